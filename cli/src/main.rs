@@ -1,0 +1,30 @@
+//! `teleglove`: the one user-facing binary. Each subcommand lives in its own module.
+
+use clap::{Parser, Subcommand};
+
+mod fingers;
+
+/// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
+#[derive(Debug, Parser)]
+#[command(name = "teleglove", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Robot finger angles for given fingertip polar angles (the paper's formulas 2-3).
+    Fingers(fingers::Args),
+}
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Fingers(args) => fingers::run(args),
+    }
+}

@@ -1,0 +1,1 @@
+//! teleglove's Zenoh nodes. Work in progress: see issue "The Zenoh node".
