@@ -9,4 +9,5 @@
 
 pub mod frame;
 pub mod geometry;
+pub mod hand;
 pub mod limits;
