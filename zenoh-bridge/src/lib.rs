@@ -1,1 +1,3 @@
 //! teleglove's Zenoh nodes. Work in progress: see issue "The Zenoh node".
+
+pub mod ros2;

@@ -1,0 +1,246 @@
+//! The ROS 2 profile against an independent CDR implementation.
+//!
+//! This test renders seeded cases (message fields, our CDR bytes, keys, attachments) into the committed
+//! `tests/python/data/ros2_golden.json` and fails when the file drifts (`UPDATE_EXPECT=1` rewrites it).
+//! `tests/python/test_ros2.py` then decodes every case's bytes with the `rosbags` package, compares the fields,
+//! re-encodes the fields with `rosbags` and compares the bytes, and recomputes the type hashes.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use teleglove_zenoh_bridge::ros2::{
+    Attachment, Distro, Duration, Header, JointState, JointTrajectory, JointTrajectoryPoint, Ros2Output, Ros2Profile,
+    Ros2Topics, RosType, Time, keys::TYPE_HASHES, rmw_zenoh_key, ros2dds_key,
+};
+
+const GOLDEN_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/python/data/ros2_golden.json");
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn time_json(sec: i32, nanosec: u32) -> Value {
+    json!({ "sec": sec, "nanosec": nanosec })
+}
+
+fn header_json(h: &Header) -> Value {
+    json!({ "stamp": time_json(h.stamp.sec, h.stamp.nanosec), "frame_id": h.frame_id })
+}
+
+fn state_case(label: &str, m: &JointState) -> Value {
+    json!({
+        "label": label,
+        "type": "sensor_msgs/msg/JointState",
+        "msg": { "header": header_json(&m.header), "name": m.name, "position": m.position,
+                 "velocity": m.velocity, "effort": m.effort },
+        "cdr": hex(&m.to_cdr().expect("valid message")),
+    })
+}
+
+fn trajectory_case(label: &str, m: &JointTrajectory) -> Value {
+    let points: Vec<Value> = m
+        .points
+        .iter()
+        .map(|p| {
+            json!({ "positions": p.positions, "velocities": p.velocities, "accelerations": p.accelerations,
+                    "effort": p.effort,
+                    "time_from_start": time_json(p.time_from_start.sec, p.time_from_start.nanosec) })
+        })
+        .collect();
+    json!({
+        "label": label,
+        "type": "trajectory_msgs/msg/JointTrajectory",
+        "msg": { "header": header_json(&m.header), "joint_names": m.joint_names, "points": points },
+        "cdr": hex(&m.to_cdr().expect("valid message")),
+    })
+}
+
+fn random_values(rng: &mut ChaCha8Rng, n: usize) -> Vec<f64> {
+    (0..n).map(|_| rng.random_range(-4.0..4.0)).collect()
+}
+
+fn random_name(rng: &mut ChaCha8Rng) -> String {
+    // Mixed lengths exercise every padding case of the strings that follow.
+    let len = rng.random_range(0..11);
+    (0..len).map(|_| char::from(b"abcdefghijklmnopqrstuvwxyz_0123456789"[rng.random_range(0..37)])).collect()
+}
+
+fn cases() -> Vec<Value> {
+    let stamp = Time { sec: 1, nanosec: 2 };
+    let joints: Vec<String> = ["j1", "j2"].map(String::from).to_vec();
+    let mut out = vec![
+        state_case(
+            "notes golden",
+            &JointState {
+                header: Header { stamp, frame_id: "base".into() },
+                name: joints.clone(),
+                position: vec![0.5, -1.0],
+                ..Default::default()
+            },
+        ),
+        trajectory_case(
+            "notes golden",
+            &JointTrajectory {
+                header: Header { stamp, frame_id: "base".into() },
+                joint_names: joints,
+                points: vec![JointTrajectoryPoint {
+                    positions: vec![0.1, 0.2],
+                    time_from_start: Duration { sec: 0, nanosec: 10_000_000 },
+                    ..Default::default()
+                }],
+            },
+        ),
+        state_case("empty", &JointState::default()),
+        state_case(
+            "unicode and extremes",
+            &JointState {
+                header: Header { stamp: Time { sec: i32::MAX, nanosec: 999_999_999 }, frame_id: "hand_ä".into() },
+                name: vec!["daumen_ä".into(), String::new(), "x".into()],
+                position: vec![-0.0, f64::MIN_POSITIVE, f64::MAX],
+                velocity: vec![1e-300, -1e300, std::f64::consts::PI],
+                effort: vec![],
+            },
+        ),
+        trajectory_case(
+            "negative start, empty arrays",
+            &JointTrajectory {
+                header: Header::default(),
+                joint_names: vec!["a".into()],
+                points: vec![
+                    JointTrajectoryPoint {
+                        positions: vec![1.0],
+                        time_from_start: Duration::from_nanos(-500_000_000).expect("in range"),
+                        ..Default::default()
+                    },
+                    JointTrajectoryPoint {
+                        positions: vec![2.0],
+                        velocities: vec![0.5],
+                        accelerations: vec![-0.25],
+                        effort: vec![3.0],
+                        time_from_start: Duration { sec: 2, nanosec: 0 },
+                    },
+                ],
+            },
+        ),
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for i in 0..6 {
+        let n = rng.random_range(0..9);
+        let name: Vec<String> = (0..n).map(|_| random_name(&mut rng)).collect();
+        let frame_id = random_name(&mut rng);
+        let stamp = Time { sec: rng.random_range(0..i32::MAX), nanosec: rng.random_range(0..1_000_000_000) };
+        let m = JointState {
+            header: Header { stamp, frame_id },
+            position: random_values(&mut rng, n),
+            velocity: if i % 2 == 0 { random_values(&mut rng, n) } else { vec![] },
+            effort: if i % 3 == 0 { random_values(&mut rng, n) } else { vec![] },
+            name,
+        };
+        out.push(state_case(&format!("seeded {i}"), &m));
+        let n_points = rng.random_range(0..4);
+        let mut t_ns = 0i64;
+        let points = (0..n_points)
+            .map(|_| {
+                t_ns += rng.random_range(1..2_000_000_000i64);
+                JointTrajectoryPoint {
+                    positions: random_values(&mut rng, n),
+                    velocities: random_values(&mut rng, n),
+                    accelerations: if i % 2 == 0 { random_values(&mut rng, n) } else { vec![] },
+                    effort: vec![],
+                    time_from_start: Duration::from_nanos(t_ns).expect("in range"),
+                }
+            })
+            .collect();
+        out.push(trajectory_case(
+            &format!("seeded {i}"),
+            &JointTrajectory { header: m.header.clone(), joint_names: m.name.clone(), points },
+        ));
+    }
+    out
+}
+
+/// The samples the bridge would put for one 7-DOF command, in both profiles.
+fn samples() -> Vec<Value> {
+    let names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
+    let profiles = [
+        ("rmw-zenoh jazzy", Ros2Profile::RmwZenoh { domain_id: 0, distro: Distro::Jazzy }),
+        ("rmw-zenoh humble domain 7", Ros2Profile::RmwZenoh { domain_id: 7, distro: Distro::Humble }),
+        ("ros2dds /bot1", Ros2Profile::Ros2Dds { namespace: "/bot1".into() }),
+    ];
+    let mut out = vec![];
+    for (label, profile) in profiles {
+        let mut o = Ros2Output::new(&profile, &Ros2Topics::default(), names.clone(), [0x5a; 16], 0.01).expect("valid");
+        let pos: Vec<f64> = (0..7).map(|i| 0.1 * f64::from(i)).collect();
+        let vel = vec![0.25; 7];
+        let acc = vec![-0.5; 7];
+        let now_ns = 1_765_500_000_000_000_000;
+        for sample in o.samples(now_ns, &pos, &vel, &acc).expect("valid command") {
+            let attachment = sample.attachment.map(|a| {
+                let parsed = Attachment::from_bytes(&a).expect("own attachment");
+                json!({ "hex": hex(&a), "sequence_number": parsed.sequence_number,
+                        "source_timestamp_ns": parsed.source_timestamp_ns, "gid": hex(&parsed.gid.0) })
+            });
+            out.push(json!({ "label": label, "key": sample.key, "cdr": hex(&sample.payload), "attachment": attachment,
+                             "names": names, "position": pos, "velocity": vel, "acceleration": acc,
+                             "now_ns": now_ns }));
+        }
+    }
+    out
+}
+
+fn render() -> String {
+    let hashes: serde_json::Map<String, Value> = TYPE_HASHES.iter().map(|(t, h)| (t.to_string(), json!(h))).collect();
+    let keys = json!([
+        { "key": rmw_zenoh_key(0, "/joint_states", RosType::JointState, Distro::Jazzy).expect("valid"),
+          "type": "sensor_msgs/msg/JointState", "domain": 0, "topic": "joint_states" },
+        { "key": rmw_zenoh_key(3, "/bot1/arm_controller/joint_trajectory", RosType::JointTrajectory, Distro::Jazzy)
+            .expect("valid"),
+          "type": "trajectory_msgs/msg/JointTrajectory", "domain": 3, "topic": "bot1/arm_controller/joint_trajectory" },
+        { "key": ros2dds_key("/bot1", "/joint_states").expect("valid"), "ros2dds": true },
+    ]);
+    let doc = json!({
+        "generated_by": "tests/e2e/ros2.rs (UPDATE_EXPECT=1 cargo test -p teleglove-tests --test e2e ros2)",
+        "type_hashes": hashes,
+        "keys": keys,
+        "cases": cases(),
+        "samples": samples(),
+    });
+    serde_json::to_string_pretty(&doc).expect("JSON") + "\n"
+}
+
+#[test]
+fn golden_file_is_up_to_date() {
+    let fresh = render();
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::write(GOLDEN_PATH, &fresh).expect("write the golden file");
+        return;
+    }
+    let committed = std::fs::read_to_string(GOLDEN_PATH).unwrap_or_default();
+    assert!(
+        committed == fresh,
+        "{GOLDEN_PATH} is stale; run `UPDATE_EXPECT=1 cargo test -p teleglove-tests --test e2e ros2` and commit it"
+    );
+}
+
+#[test]
+fn golden_cases_decode_back() {
+    let doc: Value = serde_json::from_str(&render()).expect("JSON");
+    for case in doc["cases"].as_array().expect("cases") {
+        let bytes: Vec<u8> = (0..case["cdr"].as_str().expect("hex").len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&case["cdr"].as_str().expect("hex")[i..i + 2], 16).expect("hex"))
+            .collect();
+        match case["type"].as_str() {
+            Some("sensor_msgs/msg/JointState") => {
+                let m = JointState::from_cdr(&bytes).expect("decodes");
+                assert_eq!(json!(m.name), case["msg"]["name"]);
+                assert_eq!(m.to_cdr().expect("re-encodes"), bytes);
+            }
+            _ => {
+                let m = JointTrajectory::from_cdr(&bytes).expect("decodes");
+                assert_eq!(json!(m.joint_names), case["msg"]["joint_names"]);
+                assert_eq!(m.to_cdr().expect("re-encodes"), bytes);
+            }
+        }
+    }
+}
