@@ -11,3 +11,4 @@ pub mod frame;
 pub mod geometry;
 pub mod hand;
 pub mod limits;
+pub mod pipeline;

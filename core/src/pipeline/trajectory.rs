@@ -1,0 +1,458 @@
+//! Jerk-limited, time-synchronised online trajectories for a group of joints.
+//!
+//! A [`TrajectoryGenerator`] holds the kinematic state (position, velocity, acceleration) of a group of joints and
+//! steps it forward by one control period at a time. A new target replans the group from its current state with
+//! the pure-Rust port of Ruckig ([`rsruckig`]): a time-optimal, jerk-limited profile per joint, synchronised so that
+//! every joint of the group arrives at the same time, which respects the position, velocity, acceleration and jerk
+//! limits of every joint. Replanning happens only when a target changes; stepping along an unchanged plan samples
+//! closed-form polynomials.
+//!
+//! Safety: every target is clamped into the position limits; every plan is checked before it is accepted (its
+//! position extrema, including the braking distance from the current velocity, lie inside the limits); a plan
+//! that fails the check is refused, and the generator keeps following its previous plan, which already ends at
+//! rest inside the limits. So the state is always one that can still stop inside the limits.
+//!
+//! Serialisation: the state, the current plan's start state, target and step count are plain data; the Ruckig
+//! trajectory itself is recomputed from them after deserialisation (the computation is deterministic, so a
+//! restored generator continues bit for bit as the original would have).
+
+use rsruckig::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::limits::{JointLimits, LimitsError};
+
+/// How far inside the position limits targets and plans are kept, rad, so that rounding in the polynomials can
+/// never leave the limits.
+pub const POSITION_MARGIN_RAD: f64 = 1e-7;
+
+/// The kinematic state of a group of joints: one entry per joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    /// Positions, rad.
+    pub pos: Vec<f64>,
+    /// Velocities, rad/s.
+    pub vel: Vec<f64>,
+    /// Accelerations, rad/s².
+    pub acc: Vec<f64>,
+}
+
+impl JointState {
+    /// A state at rest at `pos` (rad).
+    pub fn at_rest(pos: &[f64]) -> JointState {
+        JointState { pos: pos.to_vec(), vel: vec![0.0; pos.len()], acc: vec![0.0; pos.len()] }
+    }
+
+    /// Whether every velocity and acceleration is exactly zero.
+    pub fn is_at_rest(&self) -> bool {
+        self.vel.iter().chain(self.acc.iter()).all(|v| *v == 0.0)
+    }
+}
+
+/// How the joints of a group are synchronised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Synchronisation {
+    /// Every joint of the group reaches its target at the same time (Ruckig's time synchronisation).
+    #[default]
+    Time,
+    /// Every joint moves time-optimally on its own (cheaper to plan).
+    Independent,
+}
+
+/// What the current plan does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PlanKind {
+    /// Reach the target position and come to rest there.
+    Reach,
+    /// Come to rest as fast as the limits allow, wherever that is.
+    Stop,
+}
+
+/// Counters of a generator, since it was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct TrajectoryStats {
+    /// Plans accepted.
+    pub n_plans: u64,
+    /// Plans refused (the planner failed or its plan would leave the limits); the previous plan went on.
+    pub n_refused_plans: u64,
+    /// Targets that had at least one joint outside its position limits and were clamped.
+    pub n_clamped_targets: u64,
+}
+
+/// What [`TrajectoryGenerator::set_target`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TargetOutcome {
+    /// At least one joint of the target was outside its limits (or not finite) and was clamped (or held).
+    pub clamped: bool,
+    /// A new plan was made and accepted.
+    pub replanned: bool,
+    /// A new plan was needed but refused; the previous plan goes on.
+    pub refused: bool,
+}
+
+/// Why a generator cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrajectoryError {
+    #[error("control period must be finite and positive, got {0} s")]
+    BadPeriod(f64),
+    #[error("limits of joint {joint}: {source}")]
+    BadLimits { joint: usize, source: LimitsError },
+    #[error("expected {expected} initial positions, got {got}")]
+    WrongLength { expected: usize, got: usize },
+    #[error("initial position of joint {joint} is not finite")]
+    NotFinite { joint: usize },
+    #[error("a group needs at least one joint")]
+    Empty,
+}
+
+/// The record of the plan being followed: enough to recompute it exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Plan {
+    kind: PlanKind,
+    start: JointState,
+    target: Vec<f64>,
+    /// Control periods stepped along this plan.
+    n_steps: u64,
+}
+
+/// A jerk-limited online trajectory generator for one group of joints, stepped at a fixed control period.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrajectoryGenerator {
+    period_s: f64,
+    limits: Vec<JointLimits>,
+    sync: Synchronisation,
+    state: JointState,
+    /// The last target asked for, after clamping, rad.
+    target: Vec<f64>,
+    plan: Option<Plan>,
+    stats: TrajectoryStats,
+    #[serde(skip)]
+    engine: Engine,
+}
+
+/// Ruckig's working objects. They are not serialised or cloned: they are rebuilt from the plan record.
+#[derive(Debug, Default)]
+struct Engine(Option<Box<EngineInner>>);
+
+impl Clone for Engine {
+    fn clone(&self) -> Engine {
+        Engine(None)
+    }
+}
+
+#[derive(Debug)]
+struct EngineInner {
+    otg: Ruckig<0, ThrowErrorHandler>,
+    input: InputParameter<0>,
+    /// The trajectory of the current plan (meaningful only when a plan is set and `synced`).
+    traj: Trajectory<0>,
+    scratch: Trajectory<0>,
+    pos: DataArrayOrVec<f64, 0>,
+    vel: DataArrayOrVec<f64, 0>,
+    acc: DataArrayOrVec<f64, 0>,
+    /// Whether `traj` is the trajectory of the current plan.
+    synced: bool,
+}
+
+impl TrajectoryGenerator {
+    /// A generator at rest at `initial` (rad, clamped into the limits), stepped every `period_s` (s).
+    pub fn new(
+        period_s: f64,
+        limits: Vec<JointLimits>,
+        sync: Synchronisation,
+        initial: &[f64],
+    ) -> Result<TrajectoryGenerator, TrajectoryError> {
+        if !(period_s.is_finite() && period_s > 0.0) {
+            return Err(TrajectoryError::BadPeriod(period_s));
+        }
+        if limits.is_empty() {
+            return Err(TrajectoryError::Empty);
+        }
+        for (joint, l) in limits.iter().enumerate() {
+            l.validate().map_err(|source| TrajectoryError::BadLimits { joint, source })?;
+        }
+        if initial.len() != limits.len() {
+            return Err(TrajectoryError::WrongLength { expected: limits.len(), got: initial.len() });
+        }
+        if let Some(joint) = initial.iter().position(|q| !q.is_finite()) {
+            return Err(TrajectoryError::NotFinite { joint });
+        }
+        let start: Vec<f64> = initial.iter().zip(&limits).map(|(q, l)| clamp_inside(l, *q)).collect();
+        Ok(TrajectoryGenerator {
+            period_s,
+            limits,
+            sync,
+            state: JointState::at_rest(&start),
+            target: start,
+            plan: None,
+            stats: TrajectoryStats::default(),
+            engine: Engine(None),
+        })
+    }
+
+    /// The number of joints.
+    pub fn n_joints(&self) -> usize {
+        self.limits.len()
+    }
+
+    /// The control period, s.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// The limits of every joint.
+    pub fn limits(&self) -> &[JointLimits] {
+        &self.limits
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &JointState {
+        &self.state
+    }
+
+    /// The last target asked for, after clamping into the limits, rad.
+    pub fn target(&self) -> &[f64] {
+        &self.target
+    }
+
+    /// What the plan being followed does, or `None` at rest.
+    pub fn plan_kind(&self) -> Option<PlanKind> {
+        self.plan.as_ref().map(|p| p.kind)
+    }
+
+    /// Counters since the generator was made.
+    pub fn stats(&self) -> TrajectoryStats {
+        self.stats
+    }
+
+    /// Asks the group to move to `target` (rad) and stop there.
+    ///
+    /// Each joint's target is clamped into its limits; a non-finite value holds that joint's previous target.
+    /// Plans only when the (clamped) target differs from the one being followed.
+    pub fn set_target(&mut self, target: &[f64]) -> TargetOutcome {
+        debug_assert_eq!(target.len(), self.n_joints());
+        let mut clamped = false;
+        let mut changed = false;
+        for (idx, l) in self.limits.iter().enumerate() {
+            let raw = target.get(idx).copied().unwrap_or(f64::NAN);
+            let q = if raw.is_finite() {
+                let q = clamp_inside(l, raw);
+                clamped |= q != raw;
+                q
+            } else {
+                clamped = true;
+                self.target[idx]
+            };
+            changed |= q != self.target[idx];
+            self.target[idx] = q;
+        }
+        if clamped {
+            self.stats.n_clamped_targets += 1;
+        }
+        let following_target = match &self.plan {
+            Some(plan) => plan.kind == PlanKind::Reach && plan.target == self.target,
+            None => self.state.is_at_rest() && self.state.pos == self.target,
+        };
+        if !changed && following_target {
+            return TargetOutcome { clamped, replanned: false, refused: false };
+        }
+        let target = std::mem::take(&mut self.target);
+        let accepted = self.plan(PlanKind::Reach, &target);
+        self.target = target;
+        TargetOutcome { clamped, replanned: accepted, refused: !accepted }
+    }
+
+    /// Brings the group to rest as fast as its limits allow, inside its position limits.
+    ///
+    /// Returns whether a stopping plan was accepted; when it is refused, the group goes on with its previous
+    /// plan, which also ends at rest inside the limits. The target becomes the position where the group stops.
+    pub fn stop(&mut self) -> bool {
+        if self.plan.is_none() || self.plan_kind() == Some(PlanKind::Stop) {
+            return true;
+        }
+        let target = self.state.pos.clone();
+        let accepted = self.plan(PlanKind::Stop, &target);
+        if accepted {
+            // The final position of the stopping plan is where the group will rest.
+            if let Some(inner) = self.engine.0.as_mut() {
+                let duration = inner.traj.get_duration();
+                inner.traj.at_time(duration, &mut Some(&mut inner.pos), &mut None, &mut None, &mut None, &mut None);
+                for (idx, l) in self.limits.iter().enumerate() {
+                    self.target[idx] = clamp_inside(l, inner.pos[idx]);
+                }
+            }
+        }
+        accepted
+    }
+
+    /// Steps one control period forward and returns the new state.
+    pub fn step(&mut self) -> &JointState {
+        self.ensure_engine();
+        let Some(plan) = self.plan.as_mut() else {
+            return &self.state;
+        };
+        let inner = self.engine.0.as_mut().expect("the engine was just built");
+        plan.n_steps += 1;
+        let t = plan.n_steps as f64 * self.period_s;
+        inner.traj.at_time(
+            t,
+            &mut Some(&mut inner.pos),
+            &mut Some(&mut inner.vel),
+            &mut Some(&mut inner.acc),
+            &mut None,
+            &mut None,
+        );
+        let finished = t >= inner.traj.get_duration();
+        for idx in 0..self.limits.len() {
+            // The plan was checked to stay inside the limits; the clamp only removes rounding at the bounds.
+            self.state.pos[idx] = inner.pos[idx].clamp(self.limits[idx].min, self.limits[idx].max);
+            self.state.vel[idx] = if finished { 0.0 } else { inner.vel[idx] };
+            self.state.acc[idx] = if finished { 0.0 } else { inner.acc[idx] };
+        }
+        if finished {
+            self.plan = None;
+        }
+        &self.state
+    }
+
+    /// Builds Ruckig's objects if needed, and recomputes the current plan's trajectory (after a clone or a
+    /// deserialisation).
+    fn ensure_engine(&mut self) {
+        let n = self.limits.len();
+        let inner = self.engine.0.get_or_insert_with(|| {
+            let mut input = InputParameter::<0>::new(Some(n));
+            for (idx, l) in self.limits.iter().enumerate() {
+                input.max_velocity[idx] = l.max_vel;
+                input.max_acceleration[idx] = l.max_acc;
+                input.max_jerk[idx] = l.max_jerk;
+            }
+            let mut min_position = DataArrayOrVec::new(Some(n), 0.0);
+            let mut max_position = DataArrayOrVec::new(Some(n), 0.0);
+            for (idx, l) in self.limits.iter().enumerate() {
+                min_position[idx] = l.min + margin(l);
+                max_position[idx] = l.max - margin(l);
+            }
+            input.min_position = Some(min_position);
+            input.max_position = Some(max_position);
+            Box::new(EngineInner {
+                otg: Ruckig::<0, ThrowErrorHandler>::new(Some(n), self.period_s),
+                input,
+                traj: Trajectory::new(Some(n)),
+                scratch: Trajectory::new(Some(n)),
+                pos: DataArrayOrVec::new(Some(n), 0.0),
+                vel: DataArrayOrVec::new(Some(n), 0.0),
+                acc: DataArrayOrVec::new(Some(n), 0.0),
+                synced: false,
+            })
+        });
+        if inner.synced {
+            return;
+        }
+        inner.synced = true;
+        let Some(plan) = &self.plan else {
+            return;
+        };
+        if !compute(inner, &self.limits, self.sync, plan.kind, &plan.start, &plan.target) {
+            // Cannot happen for a plan that was accepted before (the computation is deterministic); should it
+            // anyway, hold still rather than follow nothing.
+            self.state.vel.iter_mut().for_each(|v| *v = 0.0);
+            self.state.acc.iter_mut().for_each(|a| *a = 0.0);
+            self.plan = None;
+            return;
+        }
+        std::mem::swap(&mut inner.traj, &mut inner.scratch);
+    }
+
+    /// Plans from the current state; returns whether the plan was accepted.
+    fn plan(&mut self, kind: PlanKind, target: &[f64]) -> bool {
+        self.ensure_engine();
+        let inner = self.engine.0.as_mut().expect("the engine was just built");
+        if !compute(inner, &self.limits, self.sync, kind, &self.state, target) {
+            self.stats.n_refused_plans += 1;
+            return false;
+        }
+        std::mem::swap(&mut inner.traj, &mut inner.scratch);
+        match &mut self.plan {
+            Some(plan) => {
+                plan.kind = kind;
+                plan.start.clone_from(&self.state);
+                plan.target.clear();
+                plan.target.extend_from_slice(target);
+                plan.n_steps = 0;
+            }
+            None => self.plan = Some(Plan { kind, start: self.state.clone(), target: target.to_vec(), n_steps: 0 }),
+        }
+        self.stats.n_plans += 1;
+        true
+    }
+}
+
+/// Computes a plan from `start` into `inner.scratch` and checks it; returns whether it is usable.
+fn compute(
+    inner: &mut EngineInner,
+    limits: &[JointLimits],
+    sync: Synchronisation,
+    kind: PlanKind,
+    start: &JointState,
+    target: &[f64],
+) -> bool {
+    let input = &mut inner.input;
+    for idx in 0..limits.len() {
+        input.current_position[idx] = start.pos[idx];
+        input.current_velocity[idx] = start.vel[idx];
+        input.current_acceleration[idx] = start.acc[idx];
+        input.target_position[idx] = target[idx];
+        input.target_velocity[idx] = 0.0;
+        input.target_acceleration[idx] = 0.0;
+    }
+    input.control_interface = match kind {
+        PlanKind::Reach => ControlInterface::Position,
+        PlanKind::Stop => ControlInterface::Velocity,
+    };
+    // A stop is time-optimal per joint: every joint comes to rest as fast as it can.
+    input.synchronization = match (kind, sync) {
+        (PlanKind::Reach, Synchronisation::Time) => Synchronization::Time,
+        _ => Synchronization::None,
+    };
+    match inner.otg.calculate(input, &mut inner.scratch) {
+        Ok(RuckigResult::Working) => {}
+        _ => return false,
+    }
+    let duration = inner.scratch.get_duration();
+    if !duration.is_finite() {
+        return false;
+    }
+    // Every segment of every joint's profile must respect the joint's limits (the planner's own result is checked
+    // rather than trusted: a plan that breaks a limit is refused).
+    let profiles = &inner.scratch.get_profiles()[0];
+    let within = |value: f64, limit: f64| value.is_finite() && value.abs() <= limit * (1.0 + 1e-9);
+    for (idx, l) in limits.iter().enumerate() {
+        let p = &profiles[idx];
+        let segments_ok = (0..7).all(|i| p.t[i] <= 0.0 || within(p.j[i], l.max_jerk))
+            && p.a.iter().all(|a| within(*a, l.max_acc))
+            && p.v.iter().all(|v| within(*v, l.max_vel));
+        let brake_ok =
+            p.brake.duration <= 0.0 || (0..2).all(|i| p.brake.t[i] <= 0.0 || within(p.brake.j[i], l.max_jerk));
+        if !(segments_ok && brake_ok) {
+            return false;
+        }
+    }
+    // The braking-distance check: the plan's position extrema (which include any overshoot caused by the
+    // current velocity) must lie inside the limits.
+    let extrema = inner.scratch.get_position_extrema();
+    limits.iter().enumerate().all(|(idx, l)| {
+        let e = &extrema[idx];
+        e.min.is_finite() && e.max.is_finite() && e.min >= l.min && e.max <= l.max
+    })
+}
+
+/// The margin kept inside the limits of `l`, rad.
+fn margin(l: &JointLimits) -> f64 {
+    POSITION_MARGIN_RAD.min(0.25 * (l.max - l.min))
+}
+
+/// `q` clamped into the limits of `l` less the margin.
+fn clamp_inside(l: &JointLimits, q: f64) -> f64 {
+    let m = margin(l);
+    if q.is_nan() { l.mid() } else { q.clamp(l.min + m, l.max - m) }
+}
