@@ -397,11 +397,11 @@ fn compute(
     target: &[f64],
 ) -> bool {
     let input = &mut inner.input;
-    for idx in 0..limits.len() {
+    for (idx, q) in target.iter().enumerate().take(limits.len()) {
         input.current_position[idx] = start.pos[idx];
         input.current_velocity[idx] = start.vel[idx];
         input.current_acceleration[idx] = start.acc[idx];
-        input.target_position[idx] = target[idx];
+        input.target_position[idx] = *q;
         input.target_velocity[idx] = 0.0;
         input.target_acceleration[idx] = 0.0;
     }
