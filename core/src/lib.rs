@@ -9,6 +9,7 @@
 
 pub mod finger;
 pub mod frame;
+pub mod fusion;
 pub mod geometry;
 pub mod hand;
 pub mod limits;

@@ -1,3 +1,4 @@
 //! The one integration test binary: every end-to-end test is a module here.
 
+mod broad;
 mod ros2;
