@@ -12,5 +12,7 @@ pub mod frame;
 pub mod fusion;
 pub mod geometry;
 pub mod hand;
+pub mod kinematics;
 pub mod limits;
 pub mod pipeline;
+pub mod robot;
