@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod fingers;
+mod fuse;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
 #[derive(Debug, Parser)]
@@ -16,6 +17,8 @@ struct Cli {
 enum Command {
     /// Robot finger angles for given fingertip polar angles (the paper's formulas 2-3).
     Fingers(fingers::Args),
+    /// Orientation fusion (VQF) of one IMU recording: gyr/acc/mag CSV in, quaternion CSV out.
+    Fuse(fuse::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -26,5 +29,6 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Fingers(args) => fingers::run(args),
+        Command::Fuse(args) => fuse::run(args),
     }
 }
