@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod emulate;
 mod fingers;
 mod fuse;
 
@@ -19,6 +20,8 @@ enum Command {
     Fingers(fingers::Args),
     /// Orientation fusion (VQF) of one IMU recording: gyr/acc/mag CSV in, quaternion CSV out.
     Fuse(fuse::Args),
+    /// Write an emulated glove recording (sensors and ground truth) as CSV files.
+    Emulate(emulate::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -30,5 +33,6 @@ fn main() -> anyhow::Result<()> {
     match cli.command {
         Command::Fingers(args) => fingers::run(args),
         Command::Fuse(args) => fuse::run(args),
+        Command::Emulate(args) => emulate::run(args),
     }
 }

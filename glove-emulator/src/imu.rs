@@ -27,7 +27,7 @@ pub const GRAVITY: f64 = 9.80665;
 /// The Earth's magnetic field in the operator frame, µT: 49 µT with a dip of 66° (mid-latitude Europe), magnetic
 /// north along the operator's forward axis x. So a magnetometer-aided (9D) fusion's heading is relative to the
 /// operator frame: its "north" is the operator's x.
-pub const EARTH_FIELD_UT: [f64; 3] = [19.930_148_727_158_66, 0.0, -44.763_688_566_523_01];
+pub const EARTH_FIELD_UT: [f64; 3] = [19.930_095_510_714_21, 0.0, -44.763_727_424_487_44];
 
 /// The BNO055's least significant bits (datasheet: 1 rps = 900 LSB, 1 m/s² = 100 LSB, 1 µT = 16 LSB).
 pub const GYR_LSB: f64 = 1.0 / 900.0;
@@ -201,7 +201,8 @@ impl ImuPart {
         let field = r_t * field;
         let sqrt_rate = rate_hz.sqrt();
         self.gyr_bias += gauss3(rng, noise.gyr_bias_walk * dt_s.max(0.0).sqrt());
-        let gyr = omega.component_mul(&self.gyr_scale) + self.gyr_bias + gauss3(rng, noise.gyr_noise_density * sqrt_rate);
+        let gyr =
+            omega.component_mul(&self.gyr_scale) + self.gyr_bias + gauss3(rng, noise.gyr_noise_density * sqrt_rate);
         let acc = specific_force.component_mul(&self.acc_scale)
             + self.acc_bias
             + gauss3(rng, noise.acc_noise_density * sqrt_rate);

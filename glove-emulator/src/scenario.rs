@@ -304,7 +304,8 @@ impl Trajectory {
                 sine(t, 0.010, 0.29, 2.0) + HOME[2],
             ]
         };
-        let sway_angles = || [sine(t, 3.0 * DEG, 0.19, 0.5), sine(t, 4.0 * DEG, 0.13, 1.5), sine(t, 3.0 * DEG, 0.31, 2.5)];
+        let sway_angles =
+            || [sine(t, 3.0 * DEG, 0.19, 0.5), sine(t, 4.0 * DEG, 0.13, 1.5), sine(t, 3.0 * DEG, 0.31, 2.5)];
         let all = |c: Jet| std::array::from_fn(|f| synergy(f, c, zero));
         match self.scenario {
             Scenario::OpenClose => {

@@ -55,6 +55,22 @@ pub struct FingerChain {
     pub lengths: [f64; N_PHALANGES],
 }
 
+impl FingerChain {
+    /// The finger-plane frame, the three phalanx frames and the fingertip frame, for a hand frame moving as `hand`.
+    pub fn frames(&self, hand: &Body, spread: Jet, flexion: [Jet; N_PHALANGES]) -> (Body, [Body; N_PHALANGES], Body) {
+        let flex_axis = -Vector3::z_axis();
+        let plane = hand.offset(&self.base).rotate_fixed(&self.base_rot).joint(&self.spread_axis, spread);
+        let mut segments = [plane; N_PHALANGES];
+        // Each joint sits at the end of the previous phalanx (the first at the finger's base).
+        let mut joint_at = plane;
+        for (j, (seg, angle)) in segments.iter_mut().zip(flexion).enumerate() {
+            *seg = joint_at.joint(&flex_axis, angle);
+            joint_at = seg.offset(&Vector3::new(0.0, self.lengths[j], 0.0));
+        }
+        (plane, segments, joint_at)
+    }
+}
+
 /// The hand's kinematic model: one chain per finger, thumb first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Skeleton {
@@ -94,24 +110,14 @@ impl Skeleton {
 
     /// The frames of the hand and fingers for a hand frame moving as `hand` and the joint motion `motion`.
     pub fn pose(&self, hand: Body, motion: &Motion) -> SkeletonPose {
-        let flex_axis = -Vector3::z_axis();
         let mut segments = [[hand; N_PHALANGES]; N_FINGERS];
         let mut planes = [hand; N_FINGERS];
         let mut tips = [Vector3::zeros(); N_FINGERS];
         let hand_inv = hand.rot.inverse();
         for (f, chain) in self.fingers.iter().enumerate() {
-            let fm = &motion.fingers[f];
-            let plane = hand.offset(&chain.base).rotate_fixed(&chain.base_rot).joint(&chain.spread_axis, fm.spread);
+            let (plane, segs, tip) = chain.frames(&hand, motion.fingers[f].spread, motion.fingers[f].flexion);
             planes[f] = plane;
-            let mut seg = plane;
-            for j in 0..N_PHALANGES {
-                if j > 0 {
-                    seg = seg.offset(&Vector3::new(0.0, chain.lengths[j - 1], 0.0));
-                }
-                seg = seg.joint(&flex_axis, fm.flexion[j]);
-                segments[f][j] = seg;
-            }
-            let tip = seg.offset(&Vector3::new(0.0, chain.lengths[N_PHALANGES - 1], 0.0));
+            segments[f] = segs;
             tips[f] = hand_inv * (tip.pos - hand.pos);
         }
         SkeletonPose { hand, segments, planes, tips }
@@ -120,16 +126,9 @@ impl Skeleton {
     /// The fingertip of one finger relative to the hand centre, in the hand frame (m), for static joint angles
     /// (rad): the same forward kinematics as [`Skeleton::pose`].
     pub fn fingertip(&self, finger: usize, flexion: [f64; N_PHALANGES], spread: f64) -> Vector3<f64> {
-        let chain = &self.fingers[finger];
         let hand = Body::translating(UnitQuaternion::identity(), [Jet::constant(0.0); 3]);
-        let mut seg = hand.offset(&chain.base).rotate_fixed(&chain.base_rot).joint(&chain.spread_axis, Jet::constant(spread));
-        for j in 0..N_PHALANGES {
-            if j > 0 {
-                seg = seg.offset(&Vector3::new(0.0, chain.lengths[j - 1], 0.0));
-            }
-            seg = seg.joint(&-Vector3::z_axis(), Jet::constant(flexion[j]));
-        }
-        seg.offset(&Vector3::new(0.0, chain.lengths[N_PHALANGES - 1], 0.0)).pos
+        let (_, _, tip) = self.fingers[finger].frames(&hand, Jet::constant(spread), flexion.map(Jet::constant));
+        tip.pos
     }
 
     /// The polar angle φ of formula 1 for one finger: `atan2(D_x, D_y)` of the fingertip relative to the finger's

@@ -1,0 +1,110 @@
+//! `teleglove emulate`: writes an emulated glove recording (sensors and ground truth) as CSV files.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use teleglove_core::hand::HandModel;
+use teleglove_glove_emulator::{
+    Emulator, EmulatorConfig, GloveKind, Magnet, Scenario,
+    csv::{SensorWriter, TruthWriter},
+};
+
+/// Arguments of `teleglove emulate`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// What the operator does: open-close, pinch, point, wave, reach-grasp, random or calibration.
+    #[arg(long, default_value = "open-close")]
+    pub scenario: Scenario,
+    /// Which glove: inertial (16 IMUs) or bend (5 flex sensors).
+    #[arg(long, default_value = "inertial")]
+    pub glove: GloveKind,
+    /// Duration, s (default: the scenario's own duration).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Sample rate of the glove and the tracker, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Seed of every random choice; the same seed gives the same files.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Add a magnet near the hand that disturbs the magnetometers.
+    #[arg(long)]
+    pub magnetic_disturbance: bool,
+    /// Probability that an IMU reading (inertial) or a whole frame (bend) is lost, in [0, 1).
+    #[arg(long, default_value_t = 0.0)]
+    pub dropout_rate: f64,
+    /// Perfect sensors and tracker: no noise, bias, spread or hysteresis.
+    #[arg(long)]
+    pub noiseless: bool,
+    /// The operator's hand length (wrist crease to middle fingertip), m.
+    #[arg(long, default_value_t = teleglove_glove_emulator::DEFAULT_HAND_LENGTH_M)]
+    pub hand_length: f64,
+    /// Also write the same glove's calibration recording (flat hand, fist) as calibration-sensors.csv and
+    /// calibration-truth.csv.
+    #[arg(long)]
+    pub with_calibration: bool,
+    /// Output directory (created if missing): sensors.csv and truth.csv.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+impl Args {
+    /// The emulator configuration these arguments describe.
+    pub fn config(&self) -> anyhow::Result<EmulatorConfig> {
+        let hand = HandModel::human(self.hand_length).context("--hand-length")?;
+        let mut config = EmulatorConfig {
+            seconds: self.seconds.unwrap_or(self.scenario.default_seconds()),
+            rate_hz: self.rate,
+            magnetic_disturbance: self.magnetic_disturbance.then(Magnet::default),
+            dropout_rate: self.dropout_rate,
+            hand,
+            ..EmulatorConfig::new(self.scenario, self.glove, self.seed)
+        };
+        if self.noiseless {
+            config = config.noiseless();
+        }
+        Ok(config)
+    }
+}
+
+/// Writes one recording; returns the number of samples written.
+fn write_recording(emulator: Emulator, sensors: &Path, truth: &Path) -> anyhow::Result<usize> {
+    let glove = emulator.config().glove;
+    let mut sensor_out =
+        SensorWriter::create(sensors, glove).with_context(|| format!("cannot create {}", sensors.display()))?;
+    let mut truth_out = TruthWriter::create(truth).with_context(|| format!("cannot create {}", truth.display()))?;
+    let mut n = 0;
+    for sample in emulator {
+        sensor_out.write(&sample.frame, &sample.pose).with_context(|| format!("writing {}", sensors.display()))?;
+        truth_out.write(&sample.truth).with_context(|| format!("writing {}", truth.display()))?;
+        n += 1;
+    }
+    sensor_out.flush()?;
+    truth_out.flush()?;
+    Ok(n)
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config = args.config()?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let emulator = Emulator::new(config.clone()).context("invalid emulator settings")?;
+    let total = emulator.n_samples();
+    let (sensors, truth) = (args.out.join("sensors.csv"), args.out.join("truth.csv"));
+    let n = write_recording(emulator, &sensors, &truth)?;
+    println!(
+        "{} glove, scenario {}, {} s at {} Hz, seed {}: {n} of {total} samples written to {} and {}",
+        config.glove,
+        config.scenario,
+        config.seconds,
+        config.rate_hz,
+        config.seed,
+        sensors.display(),
+        truth.display()
+    );
+    if args.with_calibration {
+        let (sensors, truth) = (args.out.join("calibration-sensors.csv"), args.out.join("calibration-truth.csv"));
+        let n = write_recording(Emulator::calibration(&config)?, &sensors, &truth)?;
+        println!("calibration: {n} samples written to {} and {}", sensors.display(), truth.display());
+    }
+    Ok(())
+}
