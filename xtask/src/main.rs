@@ -12,6 +12,7 @@ use std::{
 
 use anyhow::{Context, bail};
 
+mod fmu;
 mod python;
 
 fn main() -> anyhow::Result<()> {
@@ -21,6 +22,7 @@ fn main() -> anyhow::Result<()> {
     std::env::set_current_dir(&root)?;
     match task {
         "test" => test(&root),
+        "fmu" => fmu::task(&root, &args[1..]),
         _ => {
             eprintln!("usage: cargo xtask <test>");
             if task == "help" { Ok(()) } else { bail!("unknown task {task:?}") }
@@ -33,6 +35,7 @@ fn test(root: &Path) -> anyhow::Result<()> {
     run(cargo().args(["fmt", "--all", "--check"]))?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     run(cargo().args(["test", "--workspace"]))?;
+    fmu::build(root)?;
     python::test(root)?;
     eprintln!("xtask test: all checks passed in {:.0} s", start.elapsed().as_secs_f64());
     Ok(())

@@ -1,0 +1,719 @@
+//! The variable table: the one source of truth for every FMI variable of the FMU.
+//!
+//! [`table()`] lists every variable once, with its name, value reference, type, causality, variability, initial,
+//! start value, declared type (unit, display unit, range) and description. The getters and setters of
+//! [`crate::instance::Instance`] index it, [`crate::description`] renders `modelDescription.xml` from it and
+//! [`crate::docs`] renders `documentation/index.html` from it. [`Layout`] records where each quantity of the model
+//! lives, so the model adapter never spells a value reference.
+//!
+//! Value references are per base type (FMI 2.0 §2.2.7): Real variable `vr` is stored at `reals[vr]`, Integer
+//! variable `vr` at `integers[vr]`, and so on.
+
+use std::sync::LazyLock;
+
+use teleglove_core::frame::{FINGER_NAMES, N_FINGERS, N_IMUS, N_PHALANGES};
+
+/// Number of arm joints every robot of this FMU has (the paper's 7-DOF arm: shoulder 3, elbow 1, wrist 3).
+pub const N_ARM: usize = 7;
+/// Number of finger joints of the robot hand: five fingers, three flexion joints each.
+pub const N_FINGER_JOINTS: usize = N_FINGERS * N_PHALANGES;
+/// Number of polynomial coefficients per finger for the bend glove's calibration (degree 3).
+pub const N_BEND_COEFFS: usize = 4;
+
+/// The phalanx names, in order.
+pub const PHALANX_NAMES: [&str; N_PHALANGES] = ["proximal", "middle", "distal"];
+
+/// The FMI base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Type {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+/// FMI 2.0 causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+    Independent,
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// FMI 2.0 initial attribute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Calculated,
+}
+
+/// A start value.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    None,
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+/// A unit of the `UnitDefinitions` section.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    pub name: &'static str,
+    /// Exponents of the SI base units kg, m, s, A, rad.
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub a: i32,
+    pub rad: i32,
+    /// `BaseUnit_value = factor * Unit_value`.
+    pub factor: f64,
+    /// A display unit: name and factor (`display = factor * value`).
+    pub display: Option<(&'static str, f64)>,
+}
+
+const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
+
+/// Every unit the FMU uses.
+pub const UNITS: &[Unit] = &[
+    Unit { name: "rad", kg: 0, m: 0, s: 0, a: 0, rad: 1, factor: 1.0, display: Some(("deg", DEG_PER_RAD)) },
+    Unit { name: "rad/s", kg: 0, m: 0, s: -1, a: 0, rad: 1, factor: 1.0, display: Some(("deg/s", DEG_PER_RAD)) },
+    Unit { name: "m", kg: 0, m: 1, s: 0, a: 0, rad: 0, factor: 1.0, display: Some(("mm", 1000.0)) },
+    Unit { name: "s", kg: 0, m: 0, s: 1, a: 0, rad: 0, factor: 1.0, display: Some(("ms", 1000.0)) },
+    Unit { name: "m/s2", kg: 0, m: 1, s: -2, a: 0, rad: 0, factor: 1.0, display: None },
+    // Tesla is kg s^-2 A^-1; the IMU reports µT.
+    Unit { name: "uT", kg: 1, m: 0, s: -2, a: -1, rad: 0, factor: 1e-6, display: None },
+    Unit { name: "1", kg: 0, m: 0, s: 0, a: 0, rad: 0, factor: 1.0, display: None },
+];
+
+/// A declared type of the `TypeDefinitions` section: quantity, unit and the valid range of its variables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeclaredType {
+    pub name: &'static str,
+    pub base: Type,
+    pub quantity: Option<&'static str>,
+    pub unit: Option<&'static str>,
+    pub display_unit: Option<&'static str>,
+    /// Inclusive range; values outside are rejected by the setters.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+}
+
+const fn real(
+    name: &'static str,
+    quantity: &'static str,
+    unit: &'static str,
+    display: Option<&'static str>,
+    min: Option<f64>,
+    max: Option<f64>,
+) -> DeclaredType {
+    DeclaredType { name, base: Type::Real, quantity: Some(quantity), unit: Some(unit), display_unit: display, min, max }
+}
+
+/// Every declared type the FMU uses.
+pub mod types {
+    use super::{DeclaredType, Type, real};
+
+    pub const ANGLE: DeclaredType = real("Angle", "Angle", "rad", Some("deg"), None, None);
+    pub const ANGULAR_VELOCITY: DeclaredType =
+        real("AngularVelocity", "AngularVelocity", "rad/s", Some("deg/s"), None, None);
+    pub const LENGTH: DeclaredType = real("Length", "Length", "m", Some("mm"), None, None);
+    pub const ACCELERATION: DeclaredType = real("Acceleration", "Acceleration", "m/s2", None, None, None);
+    pub const MAGNETIC_FIELD: DeclaredType = real("MagneticField", "MagneticFluxDensity", "uT", None, None, None);
+    pub const QUATERNION: DeclaredType = real("QuaternionComponent", "Dimensionless", "1", None, Some(-1.0), Some(1.0));
+    pub const HAND_LENGTH: DeclaredType = real("HandLength", "Length", "m", Some("mm"), Some(0.1), Some(0.3));
+    pub const CONTROL_PERIOD: DeclaredType = real("ControlPeriod", "Time", "s", Some("ms"), Some(1e-4), Some(0.1));
+    pub const SCALE: DeclaredType = real("Scale", "Dimensionless", "1", None, Some(0.1), Some(10.0));
+    pub const LIMIT_FRACTION: DeclaredType = real("LimitFraction", "Dimensionless", "1", None, Some(0.01), Some(1.0));
+    pub const TIME: DeclaredType = real("Time", "Time", "s", None, None, None);
+    pub const ADC_READING: DeclaredType = DeclaredType {
+        name: "AdcReading",
+        base: Type::Integer,
+        quantity: None,
+        unit: None,
+        display_unit: None,
+        min: Some(0.0),
+        max: Some(1023.0),
+    };
+
+    /// All of them, in the order of the `TypeDefinitions` section.
+    pub const ALL: &[DeclaredType] = &[
+        ANGLE,
+        ANGULAR_VELOCITY,
+        LENGTH,
+        ACCELERATION,
+        MAGNETIC_FIELD,
+        QUATERNION,
+        HAND_LENGTH,
+        CONTROL_PERIOD,
+        SCALE,
+        LIMIT_FRACTION,
+        TIME,
+        ADC_READING,
+    ];
+}
+
+/// One FMI scalar variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Structured name (`variableNamingConvention="structured"`).
+    pub name: String,
+    /// Value reference, unique per base type.
+    pub vr: u32,
+    pub ty: Type,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// `None` where FMI forbids the attribute (inputs, the independent variable).
+    pub initial: Option<Initial>,
+    pub start: Start,
+    pub declared_type: Option<DeclaredType>,
+    pub description: String,
+}
+
+impl Variable {
+    /// The inclusive range a value must lie in (from the declared type).
+    pub fn range(&self) -> (Option<f64>, Option<f64>) {
+        self.declared_type.map_or((None, None), |t| (t.min, t.max))
+    }
+
+    /// The unit's name, if any.
+    pub fn unit(&self) -> Option<&'static str> {
+        self.declared_type.and_then(|t| t.unit)
+    }
+}
+
+/// The value references of the inputs of one IMU.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ImuVrs {
+    /// Real: angular rate, rad/s.
+    pub gyr: [u32; 3],
+    /// Real: specific force, m/s².
+    pub acc: [u32; 3],
+    /// Real: magnetic field, µT.
+    pub mag: [u32; 3],
+    /// Boolean: whether the sample is present in this frame.
+    pub valid: u32,
+}
+
+/// Where each quantity of the model lives: value references by base type.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Layout {
+    /// Real: the independent variable.
+    pub time: u32,
+    // Inputs.
+    /// The hand IMU first, then `phalanges[finger][phalanx]` in finger-major order.
+    pub imu: Vec<ImuVrs>,
+    /// Integer: bend readings per finger.
+    pub bend: [u32; N_FINGERS],
+    /// Real: fingertip positions per finger in the hand frame, m.
+    pub tip: [[u32; 3]; N_FINGERS],
+    /// Real: hand position in the operator frame, m.
+    pub tracker_position: [u32; 3],
+    /// Real: hand orientation in the operator frame, quaternion `[w, x, y, z]`.
+    pub tracker_orientation: [u32; 4],
+    // Parameters.
+    /// String: robot preset or file name.
+    pub robot: u32,
+    /// String: glove kind.
+    pub glove_kind: u32,
+    /// Real: operator hand length, m.
+    pub operator_hand_length: u32,
+    /// String: operator hand file name.
+    pub operator_hand_file: u32,
+    /// String: robot hand file name.
+    pub robot_hand_file: u32,
+    /// Real: calibration translation, m.
+    pub calibration_position: [u32; 3],
+    /// Real: calibration rotation, quaternion `[w, x, y, z]`.
+    pub calibration_orientation: [u32; 4],
+    /// Real: operator-to-robot scale.
+    pub calibration_scale: u32,
+    /// Real: bend polynomial coefficients per finger, rad per reading^k.
+    pub bend_coefficients: [[u32; N_BEND_COEFFS]; N_FINGERS],
+    /// Real: fraction of the robot's velocity limits used.
+    pub velocity_scale: u32,
+    /// Real: fraction of the robot's acceleration and jerk limits used.
+    pub acceleration_scale: u32,
+    /// Real: control period, s.
+    pub control_period: u32,
+    // Outputs.
+    /// Real: arm joint positions, rad.
+    pub arm_q: [u32; N_ARM],
+    /// Real: arm joint velocities, rad/s.
+    pub arm_qd: [u32; N_ARM],
+    /// Real: finger joint positions `[finger][phalanx]`, rad.
+    pub finger_q: [[u32; N_PHALANGES]; N_FINGERS],
+    /// Real: finger joint velocities, rad/s.
+    pub finger_qd: [[u32; N_PHALANGES]; N_FINGERS],
+    /// Real: the operator's fingertip polar angle φ per finger, rad.
+    pub phi: [u32; N_FINGERS],
+    /// Integer: the pipeline status code.
+    pub status: u32,
+    /// Boolean: whether the arm target was reached.
+    pub reachable: u32,
+    /// Real: IK position residual, m.
+    pub position_residual: u32,
+    /// Real: IK rotation residual, rad.
+    pub rotation_residual: u32,
+    /// Integer: number of rejected glove frames and tracker poses so far.
+    pub rejected: u32,
+}
+
+/// The variable table: every variable in `ModelVariables` order, and the layout.
+#[derive(Debug, Clone)]
+pub struct VariableTable {
+    pub vars: Vec<Variable>,
+    pub layout: Layout,
+    /// `by_vr[type][vr]` is the variable's index in `vars`.
+    by_vr: [Vec<usize>; 4],
+}
+
+impl VariableTable {
+    /// The variable with this base type and value reference.
+    pub fn get(&self, ty: Type, vr: u32) -> Option<&Variable> {
+        self.by_vr[ty as usize].get(vr as usize).map(|&i| &self.vars[i])
+    }
+
+    /// How many variables of this base type there are (value references are `0..count`).
+    pub fn count(&self, ty: Type) -> usize {
+        self.by_vr[ty as usize].len()
+    }
+
+    /// The variable with this name.
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.vars.iter().find(|v| v.name == name)
+    }
+
+    /// The 1-based `ModelVariables` index of every output, in order.
+    pub fn output_indices(&self) -> Vec<u32> {
+        self.vars
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.causality == Causality::Output)
+            .map(|(i, _)| i as u32 + 1)
+            .collect()
+    }
+
+    /// The 1-based indices of the initial unknowns: outputs with `initial="calculated"` (FMI 2.0 §2.2.8; this FMU
+    /// has no calculated parameters and no exposed states).
+    pub fn initial_unknown_indices(&self) -> Vec<u32> {
+        self.vars
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.causality == Causality::Output && v.initial == Some(Initial::Calculated))
+            .map(|(i, _)| i as u32 + 1)
+            .collect()
+    }
+}
+
+/// Default parameter values that the table's start values come from.
+pub mod defaults {
+    /// The robot preset.
+    pub const ROBOT: &str = "paper";
+    /// The glove kind.
+    pub const GLOVE_KIND: &str = "inertial";
+    /// Operator hand length, m.
+    pub const OPERATOR_HAND_LENGTH_M: f64 = 0.19;
+    /// Control period, s.
+    pub const CONTROL_PERIOD_S: f64 = 0.001;
+    /// Default tracker position of the hand in the operator frame, m: in front of and below the eyes.
+    pub const TRACKER_POSITION_M: [f64; 3] = [0.35, -0.15, -0.30];
+}
+
+/// The glove kinds the `glove.kind` parameter accepts.
+pub const GLOVE_KINDS: [&str; 3] = ["inertial", "bend", "fingertips"];
+
+/// The variable table, built once per process (immutable data, no mutable global state).
+pub fn table() -> &'static VariableTable {
+    static TABLE: LazyLock<VariableTable> = LazyLock::new(build);
+    &TABLE
+}
+
+struct Builder {
+    vars: Vec<Variable>,
+    next_vr: [u32; 4],
+}
+
+impl Builder {
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        name: impl Into<String>,
+        ty: Type,
+        causality: Causality,
+        variability: Variability,
+        initial: Option<Initial>,
+        start: Start,
+        declared_type: Option<DeclaredType>,
+        description: impl Into<String>,
+    ) -> u32 {
+        let vr = self.next_vr[ty as usize];
+        self.next_vr[ty as usize] += 1;
+        self.vars.push(Variable {
+            name: name.into(),
+            vr,
+            ty,
+            causality,
+            variability,
+            initial,
+            start,
+            declared_type,
+            description: description.into(),
+        });
+        vr
+    }
+
+    fn real_input(&mut self, name: impl Into<String>, start: f64, t: DeclaredType, desc: impl Into<String>) -> u32 {
+        self.push(name, Type::Real, Causality::Input, Variability::Continuous, None, Start::Real(start), Some(t), desc)
+    }
+
+    fn real_param(
+        &mut self,
+        name: impl Into<String>,
+        start: f64,
+        t: Option<DeclaredType>,
+        desc: impl Into<String>,
+    ) -> u32 {
+        self.push(
+            name,
+            Type::Real,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(Initial::Exact),
+            Start::Real(start),
+            t,
+            desc,
+        )
+    }
+
+    fn string_param(&mut self, name: &str, start: &str, desc: impl Into<String>) -> u32 {
+        self.push(
+            name,
+            Type::String,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(Initial::Exact),
+            Start::String(start.into()),
+            None,
+            desc,
+        )
+    }
+
+    fn real_output(&mut self, name: impl Into<String>, t: DeclaredType, desc: impl Into<String>) -> u32 {
+        self.push(
+            name,
+            Type::Real,
+            Causality::Output,
+            Variability::Continuous,
+            Some(Initial::Calculated),
+            Start::None,
+            Some(t),
+            desc,
+        )
+    }
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+fn build() -> VariableTable {
+    let mut b = Builder { vars: Vec::new(), next_vr: [0; 4] };
+    let mut l = Layout { time: 0, ..Layout::default() };
+    l.time = b.push(
+        "time",
+        Type::Real,
+        Causality::Independent,
+        Variability::Continuous,
+        None,
+        Start::None,
+        Some(types::TIME),
+        "Simulation time, s.",
+    );
+
+    // Inputs: the inertial glove.
+    let mut imu_names = vec![("hand".to_string(), "the IMU on the back of the hand".to_string())];
+    for finger in FINGER_NAMES {
+        for phalanx in PHALANX_NAMES {
+            imu_names.push((format!("{finger}.{phalanx}"), format!("the IMU on the {finger}'s {phalanx} phalanx")));
+        }
+    }
+    debug_assert_eq!(imu_names.len(), N_IMUS);
+    for (name, what) in &imu_names {
+        let mut vrs = ImuVrs::default();
+        let gravity = [0.0, 0.0, 9.81];
+        let field = [20.0, 0.0, -40.0];
+        for (k, axis) in AXES.iter().enumerate() {
+            vrs.gyr[k] = b.real_input(
+                format!("glove.imu.{name}.gyr[{}]", k + 1),
+                0.0,
+                types::ANGULAR_VELOCITY,
+                format!("Inertial glove: angular rate of {what} about its {axis} axis, rad/s."),
+            );
+        }
+        for (k, axis) in AXES.iter().enumerate() {
+            vrs.acc[k] = b.real_input(
+                format!("glove.imu.{name}.acc[{}]", k + 1),
+                gravity[k],
+                types::ACCELERATION,
+                format!("Inertial glove: specific force (gravity and motion) of {what} along its {axis} axis, m/s2."),
+            );
+        }
+        for (k, axis) in AXES.iter().enumerate() {
+            vrs.mag[k] = b.real_input(
+                format!("glove.imu.{name}.mag[{}]", k + 1),
+                field[k],
+                types::MAGNETIC_FIELD,
+                format!("Inertial glove: magnetic field at {what} along its {axis} axis, uT."),
+            );
+        }
+        vrs.valid = b.push(
+            format!("glove.imu.{name}.valid"),
+            Type::Boolean,
+            Causality::Input,
+            Variability::Discrete,
+            None,
+            Start::Boolean(true),
+            None,
+            format!("Inertial glove: whether {what} delivered this sample (false marks a dropout)."),
+        );
+        l.imu.push(vrs);
+    }
+
+    // Inputs: the bend glove.
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        l.bend[f] = b.push(
+            format!("glove.bend.{finger}"),
+            Type::Integer,
+            Causality::Input,
+            Variability::Discrete,
+            None,
+            Start::Integer(0),
+            Some(types::ADC_READING),
+            format!("Bend glove: the {finger}'s flex-sensor reading, 10-bit ADC counts 0..1023 (0 = straight)."),
+        );
+    }
+
+    // Inputs: pre-computed fingertips.
+    let straight_tips = straight_fingertips();
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        for (k, axis) in AXES.iter().enumerate() {
+            l.tip[f][k] = b.real_input(
+                format!("glove.tip.{finger}[{}]", k + 1),
+                straight_tips[f][k],
+                types::LENGTH,
+                format!("Fingertip glove: the {finger}'s fingertip {axis} coordinate in the hand frame, m."),
+            );
+        }
+    }
+
+    // Inputs: the tracker.
+    for (k, axis) in AXES.iter().enumerate() {
+        l.tracker_position[k] = b.real_input(
+            format!("tracker.position[{}]", k + 1),
+            defaults::TRACKER_POSITION_M[k],
+            types::LENGTH,
+            format!("VR tracker: hand centre {axis} coordinate in the operator frame (x forward, y left, z up), m."),
+        );
+    }
+    for (k, c) in ["w", "x", "y", "z"].iter().enumerate() {
+        l.tracker_orientation[k] = b.real_input(
+            format!("tracker.orientation[{}]", k + 1),
+            if k == 0 { 1.0 } else { 0.0 },
+            types::QUATERNION,
+            format!("VR tracker: hand orientation in the operator frame, unit quaternion component {c} (w, x, y, z)."),
+        );
+    }
+
+    // Parameters.
+    l.robot = b.string_param(
+        "robot",
+        defaults::ROBOT,
+        "Robot: a preset name (paper, iiwa14, panda) or the name of a file resources/robots/<name>.toml.",
+    );
+    l.glove_kind = b.string_param(
+        "glove.kind",
+        defaults::GLOVE_KIND,
+        "Which glove inputs are used: inertial (glove.imu.*), bend (glove.bend.*) or fingertips (glove.tip.*).",
+    );
+    l.operator_hand_length = b.real_param(
+        "hand.operator.length",
+        defaults::OPERATOR_HAND_LENGTH_M,
+        Some(types::HAND_LENGTH),
+        "Operator's hand length (wrist crease to middle fingertip), m; scales the default human hand model.",
+    );
+    l.operator_hand_file = b.string_param(
+        "hand.operator.file",
+        "",
+        "Operator hand model: empty for the human model scaled by hand.operator.length, or the name of a file \
+         resources/hands/<name>.toml.",
+    );
+    l.robot_hand_file = b.string_param(
+        "hand.robot.file",
+        "",
+        "Robot hand model: empty for the robot file's own hand, or the name of a file resources/hands/<name>.toml.",
+    );
+    for (k, axis) in AXES.iter().enumerate() {
+        l.calibration_position[k] = b.real_param(
+            format!("calibration.position[{}]", k + 1),
+            0.0,
+            Some(types::LENGTH),
+            format!("Calibration: {axis} coordinate of the operator frame's origin in the robot base frame, m."),
+        );
+    }
+    for (k, c) in ["w", "x", "y", "z"].iter().enumerate() {
+        l.calibration_orientation[k] = b.real_param(
+            format!("calibration.orientation[{}]", k + 1),
+            if k == 0 { 1.0 } else { 0.0 },
+            Some(types::QUATERNION),
+            format!("Calibration: rotation from the operator frame to the robot base frame, quaternion component {c}."),
+        );
+    }
+    l.calibration_scale = b.real_param(
+        "calibration.scale",
+        1.0,
+        Some(types::SCALE),
+        "Calibration: scale from operator hand displacements to robot hand displacements.",
+    );
+    let bend_default = default_bend_coefficients();
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        for (k, &start) in bend_default.iter().enumerate() {
+            l.bend_coefficients[f][k] = b.real_param(
+                format!("bend.{finger}.coefficient[{}]", k + 1),
+                start,
+                None,
+                format!(
+                    "Bend calibration: coefficient of reading^{k} in the {finger}'s polynomial phi(reading), \
+                     rad per count^{k}."
+                ),
+            );
+        }
+    }
+    l.velocity_scale = b.real_param(
+        "limits.velocity_scale",
+        1.0,
+        Some(types::LIMIT_FRACTION),
+        "Limits: fraction of the robot's joint velocity limits the trajectory may use.",
+    );
+    l.acceleration_scale = b.real_param(
+        "limits.acceleration_scale",
+        1.0,
+        Some(types::LIMIT_FRACTION),
+        "Limits: fraction of the robot's joint acceleration and jerk limits the trajectory may use.",
+    );
+    l.control_period = b.real_param(
+        "control_period",
+        defaults::CONTROL_PERIOD_S,
+        Some(types::CONTROL_PERIOD),
+        "Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it.",
+    );
+
+    // Outputs.
+    for j in 0..N_ARM {
+        l.arm_q[j] = b.real_output(
+            format!("arm.q[{}]", j + 1),
+            types::ANGLE,
+            format!("Commanded position of arm joint {} (shoulder 1-3, elbow 4, wrist 5-7), rad.", j + 1),
+        );
+    }
+    for j in 0..N_ARM {
+        l.arm_qd[j] = b.real_output(
+            format!("arm.qd[{}]", j + 1),
+            types::ANGULAR_VELOCITY,
+            format!("Commanded velocity of arm joint {}, rad/s.", j + 1),
+        );
+    }
+    let joint_names = [["CMC", "MCP", "IP"], ["MCP", "PIP", "DIP"]];
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        let names = if f == 0 { joint_names[0] } else { joint_names[1] };
+        for (p, joint) in names.iter().enumerate() {
+            l.finger_q[f][p] = b.real_output(
+                format!("hand.{finger}.q[{}]", p + 1),
+                types::ANGLE,
+                format!("Commanded flexion of the robot {finger}'s {joint} joint, rad."),
+            );
+        }
+        for (p, joint) in names.iter().enumerate() {
+            l.finger_qd[f][p] = b.real_output(
+                format!("hand.{finger}.qd[{}]", p + 1),
+                types::ANGULAR_VELOCITY,
+                format!("Commanded flexion velocity of the robot {finger}'s {joint} joint, rad/s."),
+            );
+        }
+    }
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        l.phi[f] = b.real_output(
+            format!("hand.{finger}.phi"),
+            types::ANGLE,
+            format!("Polar angle phi = atan2(D_x, D_y) of the operator's {finger} tip, kept on the robot finger, rad."),
+        );
+    }
+    l.status = b.push(
+        "status",
+        Type::Integer,
+        Causality::Output,
+        Variability::Discrete,
+        Some(Initial::Calculated),
+        Start::None,
+        None,
+        "Pipeline status: 0 = tracking, 1 = target out of reach (closest reachable pose), 2 = IK failed (holding), \
+         3 = no valid input yet (holding).",
+    );
+    l.reachable = b.push(
+        "reachable",
+        Type::Boolean,
+        Causality::Output,
+        Variability::Discrete,
+        Some(Initial::Calculated),
+        Start::None,
+        None,
+        "Whether the arm's IK reached the hand target within tolerance.",
+    );
+    l.position_residual = b.real_output(
+        "ik.position_residual",
+        types::LENGTH,
+        "Distance between the IK solution's hand position and its target, m.",
+    );
+    l.rotation_residual = b.real_output(
+        "ik.rotation_residual",
+        types::ANGLE,
+        "Angle between the IK solution's hand orientation and its target, rad.",
+    );
+    l.rejected = b.push(
+        "rejected",
+        Type::Integer,
+        Causality::Output,
+        Variability::Discrete,
+        Some(Initial::Calculated),
+        Start::None,
+        None,
+        "Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range).",
+    );
+
+    let mut by_vr: [Vec<usize>; 4] = Default::default();
+    for (i, v) in b.vars.iter().enumerate() {
+        let list = &mut by_vr[v.ty as usize];
+        debug_assert_eq!(list.len(), v.vr as usize);
+        list.push(i);
+    }
+    VariableTable { vars: b.vars, layout: l, by_vr }
+}
+
+/// Fingertips of the straight default human hand, m, for the start values of `glove.tip.*`.
+fn straight_fingertips() -> [[f64; 3]; N_FINGERS] {
+    crate::model::straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M)
+}
+
+/// The default bend polynomial, lowest power first.
+fn default_bend_coefficients() -> [f64; N_BEND_COEFFS] {
+    crate::model::default_bend_coefficients()
+}

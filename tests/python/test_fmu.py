@@ -1,0 +1,333 @@
+"""The FMU as a file and as a C API: validation, packaging rules, exported symbols, and misuse.
+
+Every misuse case runs on a fresh instance (an fmi2Error leaves an instance unusable, FMI 2.0 §2.1.3) and must
+give an error status (or fmi2Discard for bad input values) with a message through the logger, never a crash.
+"""
+
+import math
+import shutil
+import subprocess
+import sys
+import zipfile
+from ctypes import byref, c_double, c_int, c_uint, c_void_p, POINTER
+
+import fmpy
+from fmpy.validation import validate_fmu
+import pytest
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2CoSimulation, fmi2ModelExchange
+
+from fmu_helpers import FMU, Recorder, initialized, model_description, set_values, slave, unzipdir, variable, vr
+
+ERROR, DISCARD = 3, 2
+
+FMI2_CS_FUNCTIONS = sorted(
+    """fmi2GetTypesPlatform fmi2GetVersion fmi2SetDebugLogging fmi2Instantiate fmi2FreeInstance fmi2SetupExperiment
+    fmi2EnterInitializationMode fmi2ExitInitializationMode fmi2Terminate fmi2Reset fmi2GetReal fmi2GetInteger
+    fmi2GetBoolean fmi2GetString fmi2SetReal fmi2SetInteger fmi2SetBoolean fmi2SetString fmi2GetFMUstate
+    fmi2SetFMUstate fmi2FreeFMUstate fmi2SerializedFMUstateSize fmi2SerializeFMUstate fmi2DeSerializeFMUstate
+    fmi2GetDirectionalDerivative fmi2SetRealInputDerivatives fmi2GetRealOutputDerivatives fmi2DoStep fmi2CancelStep
+    fmi2GetStatus fmi2GetRealStatus fmi2GetIntegerStatus fmi2GetBooleanStatus fmi2GetStringStatus""".split()
+)
+
+
+def test_validate_fmu_finds_no_problems():
+    assert validate_fmu(str(FMU)) == []
+
+
+def test_fmpy_validate_cli_exits_zero():
+    res = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(FMU)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_archive_follows_the_zip_rules():
+    with zipfile.ZipFile(FMU) as z:
+        names = z.namelist()
+        assert "modelDescription.xml" in names
+        assert "binaries/linux64/teleglove.so" in names
+        assert "documentation/index.html" in names
+        for info in z.infolist():
+            assert "\\" not in info.filename
+            assert not info.filename.startswith(("/", "./"))
+            assert info.compress_type in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)
+            assert info.flag_bits & 0x1 == 0, "no encryption"
+            assert (info.external_attr >> 16) & 0o170000 != 0o120000, f"{info.filename} is a symlink"
+            assert info.create_version <= 63 and info.extract_version <= 20
+
+
+def test_only_the_34_fmi2_functions_are_exported():
+    nm = shutil.which("nm")
+    assert nm, "nm (binutils) is needed to list the exported symbols"
+    so = f"{unzipdir()}/binaries/linux64/teleglove.so"
+    out = subprocess.run([nm, "-D", "--defined-only", so], capture_output=True, text=True, check=True).stdout
+    symbols = sorted(line.split()[-1] for line in out.splitlines() if line.strip())
+    assert symbols == FMI2_CS_FUNCTIONS
+
+
+def test_model_structure_lists_outputs_and_initial_unknowns_exactly():
+    md = model_description()
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert [u.variable for u in md.outputs] == outputs
+    assert [u.variable for u in md.initialUnknowns] == [v for v in outputs if v.initial in (None, "calculated")]
+
+
+def test_units_and_display_units():
+    md = model_description()
+    units = {u.name: u for u in md.unitDefinitions}
+    assert units["rad"].displayUnits[0].name == "deg"
+    assert math.isclose(units["rad"].displayUnits[0].factor, 180 / math.pi)
+    assert variable("arm.q[1]").declaredType.unit == "rad"
+    assert variable("arm.qd[1]").declaredType.unit == "rad/s"
+    assert variable("tracker.position[1]").declaredType.unit == "m"
+    assert variable("control_period").declaredType.unit == "s"
+    for v in md.modelVariables:
+        assert v.description, f"{v.name} has no description"
+
+
+def test_version_and_platform():
+    s = slave(instantiate=False)
+    assert s.getVersion() == "2.0"
+    assert s.getTypesPlatform() == "default"
+    s.freeLibrary()
+
+
+def test_a_wrong_guid_or_model_exchange_does_not_instantiate():
+    for guid, kind in [("not-the-guid", fmi2CoSimulation), (model_description().guid, fmi2ModelExchange)]:
+        rec = Recorder()
+        s = slave(instantiate=False, recorder=rec)
+        c = s.fmi2Instantiate(b"x", kind, guid.encode(), b"file:///tmp", byref(rec.callbacks), 0, 0)
+        assert not c
+        assert rec.errors(), "the refusal is logged"
+        s.freeLibrary()
+
+
+# Each case: (name, action on a fresh instance that must fail with fmi2Error). `instantiated`, `init`, `stepping`
+# and `terminated` drive the instance into that state of the FMI 2.0 co-simulation state machine first.
+def instantiated():
+    s = slave()
+    s.setupExperiment(startTime=0.0, stopTime=1.0)
+    return s
+
+
+def init():
+    s = instantiated()
+    s.enterInitializationMode()
+    return s
+
+
+def stepping():
+    s = init()
+    s.exitInitializationMode()
+    return s
+
+
+def terminated():
+    s = stepping()
+    s.doStep(0.0, 0.01)
+    s.terminate()
+    return s
+
+
+def errored():
+    s = stepping()
+    with pytest.raises(FMICallException):
+        s.doStep(5.0, 0.01)
+    return s
+
+
+q1 = lambda: vr("arm.q[1]")  # noqa: E731
+period = lambda: vr("control_period")  # noqa: E731
+tip = lambda: vr("glove.tip.index[1]")  # noqa: E731
+
+ILLEGAL_CALLS = {
+    # Instantiated.
+    "exitInit in Instantiated": (instantiated, lambda s: s.exitInitializationMode()),
+    "doStep in Instantiated": (instantiated, lambda s: s.doStep(0.0, 0.01)),
+    "terminate in Instantiated": (instantiated, lambda s: s.terminate()),
+    "getReal in Instantiated": (instantiated, lambda s: s.getReal([q1()])),
+    "cancelStep in Instantiated": (instantiated, lambda s: s.cancelStep()),
+    "getRealStatus in Instantiated": (instantiated, lambda s: s.getRealStatus(2)),
+    # Initialization Mode.
+    "setupExperiment in Init": (init, lambda s: s.setupExperiment(startTime=0.0)),
+    "enterInit in Init": (init, lambda s: s.enterInitializationMode()),
+    "doStep in Init": (init, lambda s: s.doStep(0.0, 0.01)),
+    "terminate in Init": (init, lambda s: s.terminate()),
+    "getBooleanStatus in Init": (init, lambda s: s.getBooleanStatus(3)),
+    # stepComplete.
+    "setupExperiment in stepComplete": (stepping, lambda s: s.setupExperiment(startTime=0.0)),
+    "enterInit in stepComplete": (stepping, lambda s: s.enterInitializationMode()),
+    "exitInit in stepComplete": (stepping, lambda s: s.exitInitializationMode()),
+    "cancelStep in stepComplete": (stepping, lambda s: s.cancelStep()),
+    "set fixed parameter in stepComplete": (stepping, lambda s: s.setReal([period()], [0.002])),
+    # Terminated.
+    "doStep in Terminated": (terminated, lambda s: s.doStep(0.01, 0.01)),
+    "setReal input in Terminated": (terminated, lambda s: s.setReal([tip()], [0.01])),
+    "terminate in Terminated": (terminated, lambda s: s.terminate()),
+    "exitInit in Terminated": (terminated, lambda s: s.exitInitializationMode()),
+    "enterInit in Terminated": (terminated, lambda s: s.enterInitializationMode()),
+    # Error.
+    "doStep in Error": (errored, lambda s: s.doStep(0.0, 0.01)),
+    "terminate in Error": (errored, lambda s: s.terminate()),
+    "setReal in Error": (errored, lambda s: s.setReal([tip()], [0.01])),
+    # Arguments.
+    "doStep at the wrong time": (stepping, lambda s: s.doStep(0.5, 0.01)),
+    "doStep with h = 0": (stepping, lambda s: s.doStep(0.0, 0.0)),
+    "doStep with h < 0": (stepping, lambda s: s.doStep(0.0, -0.01)),
+    "doStep with NaN h": (stepping, lambda s: s.doStep(0.0, float("nan"))),
+    "doStep past stopTime": (stepping, lambda s: s.doStep(0.0, 2.0)),
+    "setReal on an output": (stepping, lambda s: s.setReal([q1()], [0.1])),
+    "setReal on an output in Init": (init, lambda s: s.setReal([q1()], [0.1])),
+    "setReal on time": (init, lambda s: s.setReal([vr("time")], [0.1])),
+    "getReal unknown vr": (stepping, lambda s: s.getReal([100000])),
+    "setReal unknown vr": (stepping, lambda s: s.setReal([100000], [1.0])),
+    "getInteger unknown vr": (stepping, lambda s: s.getInteger([100000])),
+    "getBoolean unknown vr": (stepping, lambda s: s.getBoolean([100000])),
+    "getString unknown vr": (stepping, lambda s: s.getString([100000])),
+    "setString unknown vr": (init, lambda s: s.setString([100000], ["x"])),
+    "setString on a fixed parameter in stepComplete": (stepping, lambda s: s.setString([vr("robot")], ["panda"])),
+    "unknown log category": (stepping, lambda s: s.setDebugLogging(True, ["logNoSuchThing"])),
+    # Unsupported capabilities.
+    "getDirectionalDerivative": (stepping, lambda s: s.getDirectionalDerivative([q1()], [tip()], [1.0])),
+    "setRealInputDerivatives": (stepping, lambda s: s.setRealInputDerivatives([tip()], [1], [0.0])),
+    "getRealOutputDerivatives": (stepping, lambda s: s.getRealOutputDerivatives([q1()], [1])),
+    # Invalid parameters.
+    "negative control period": (init, lambda s: s.setReal([period()], [-0.001])),
+    "NaN control period": (init, lambda s: s.setReal([period()], [float("nan")])),
+    "hand length out of range": (init, lambda s: s.setReal([vr("hand.operator.length")], [3.0])),
+    "unknown glove kind": (init, lambda s: s.setString([vr("glove.kind")], ["telepathic"])),
+    "unknown robot": (lambda: _with(init(), {"robot": "no-such-robot"}), lambda s: s.exitInitializationMode()),
+}
+
+
+def _with(s, values):
+    set_values(s, values)
+    return s
+
+
+@pytest.mark.parametrize("case", sorted(ILLEGAL_CALLS))
+def test_illegal_calls_give_fmi2error_with_a_message(case):
+    make, action = ILLEGAL_CALLS[case]
+    s = make()
+    with pytest.raises(FMICallException) as e:
+        action(s)
+    assert e.value.status == ERROR, case
+    assert s.recorder.errors(), f"{case}: no message through the logger"
+    assert all(m[1] == "logStatusError" for m in s.recorder.errors())
+    # The instance can still be reset and freed after the error (FMI 2.0.5 allows fmi2Reset in the error state).
+    s.reset()
+    s.freeInstance()
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_inputs_are_discarded_and_lose_nothing(value):
+    s = stepping()
+    before = s.getReal([tip()])
+    with pytest.raises(FMICallException) as e:
+        s.setReal([tip()], [value])
+    assert e.value.status == DISCARD
+    assert any(m[1] == "logStatusDiscard" for m in s.recorder.messages)
+    # The previous value is kept and the instance goes on stepping.
+    assert s.getReal([tip()]) == before
+    s.doStep(0.0, 0.01)
+    assert all(math.isfinite(x) for x in s.getReal([q1(), vr("arm.qd[1]")]))
+    s.terminate()
+    s.freeInstance()
+
+
+def test_out_of_range_bend_reading_is_discarded():
+    s = stepping()
+    with pytest.raises(FMICallException) as e:
+        s.setInteger([vr("glove.bend.index")], [5000])
+    assert e.value.status == DISCARD
+    assert s.getInteger([vr("glove.bend.index")]) == [0]
+    s.freeInstance()
+
+
+def test_nvr_zero_with_null_arrays_succeeds():
+    s = stepping()
+    assert s.fmi2GetReal(s.component, None, 0, None) == 0
+    assert s.fmi2SetReal(s.component, None, 0, None) == 0
+    s.freeInstance()
+
+
+def test_null_arrays_with_nvr_give_an_error():
+    s = stepping()
+    with pytest.raises(FMICallException) as e:
+        s.fmi2GetReal(s.component, None, 1, None)
+    assert e.value.status == ERROR
+    assert any("must not be NULL" in m[2] for m in s.recorder.errors())
+    s.freeInstance()
+
+
+def test_reset_returns_to_instantiated_with_start_values():
+    s = stepping()
+    s.setReal([tip()], [0.0123])
+    s.doStep(0.0, 0.01)
+    s.reset()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    assert s.getReal([tip()]) == [float(variable("glove.tip.index[1]").start)]
+    s.exitInitializationMode()
+    s.doStep(0.0, 0.01)
+    s.terminate()
+    s.freeInstance()
+
+
+def test_outputs_are_readable_in_initialization_mode():
+    s = init()
+    values = s.getReal([vr(v.name) for v in model_description().modelVariables if v.causality == "output" and v.type == "Real"])
+    assert all(math.isfinite(x) for x in values)
+    s.freeInstance()
+
+
+def test_status_functions_after_a_step():
+    s = stepping()
+    s.doStep(0.0, 0.25)
+    assert s.getRealStatus(2) == 0.25  # fmi2LastSuccessfulTime
+    assert s.getBooleanStatus(3) is False or s.getBooleanStatus(3) == 0  # fmi2Terminated
+    with pytest.raises(FMICallException) as e:
+        s.getStatus(0)  # fmi2DoStepStatus: nothing is pending
+    assert e.value.status == DISCARD
+    s.freeInstance()
+
+
+def test_debug_logging_switches_categories():
+    s = stepping()
+    s.setDebugLogging(True, ["logEvents", "logAll"])
+    s.doStep(0.0, 0.01)
+    assert any(m[1] == "logAll" for m in s.recorder.messages)
+    s.setDebugLogging(False, [])
+    n = len(s.recorder.messages)
+    s.doStep(0.01, 0.01)
+    assert len(s.recorder.messages) == n
+    s.freeInstance()
+
+
+def test_messages_with_percent_and_hash_arrive_verbatim():
+    s = init()
+    with pytest.raises(FMICallException):
+        s.setString([vr("glove.kind")], ["50% #1"])
+    assert any("50% ##1" in m[2] for m in s.recorder.errors()), s.recorder.errors()
+    s.freeInstance()
+
+
+def test_misuse_battery_in_a_subprocess_exits_cleanly():
+    """Runs every illegal call in a child process: the process survives all of them and exits 0."""
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "import test_fmu as t\n"
+        "from fmpy.fmi1 import FMICallException\n"
+        "n = 0\n"
+        "for name, (make, action) in sorted(t.ILLEGAL_CALLS.items()):\n"
+        "    s = make()\n"
+        "    try:\n"
+        "        action(s)\n"
+        "    except FMICallException as e:\n"
+        "        assert e.status == 3, name\n"
+        "        n += 1\n"
+        "    s.freeInstance()\n"
+        "print('survived', n)\n"
+    ) % str(__import__("pathlib").Path(__file__).parent)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert f"survived {len(ILLEGAL_CALLS)}" in res.stdout
