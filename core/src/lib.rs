@@ -7,6 +7,7 @@
 //! Its inputs and outputs are plain data (see [`frame`]), parsed from strings where they come from files.
 #![forbid(unsafe_code)]
 
+pub mod bend;
 pub mod finger;
 pub mod frame;
 pub mod fusion;
