@@ -1,4 +1,5 @@
 //! The one integration test binary: every end-to-end test is a module here.
 
 mod broad;
+mod pipeline;
 mod ros2;

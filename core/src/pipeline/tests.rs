@@ -127,6 +127,8 @@ fn rejects_bad_construction() {
 #[derive(Debug, Clone)]
 enum Command {
     Target(Vec<f64>),
+    TargetVel(Vec<f64>, Vec<f64>),
+    Track(Vec<f64>, Vec<f64>),
     Stop,
     Steps(usize),
 }
@@ -144,7 +146,11 @@ fn garbage_value() -> impl Strategy<Value = f64> {
 
 fn command(n: usize) -> impl Strategy<Value = Command> {
     prop_oneof![
-        6 => proptest::collection::vec(garbage_value(), n).prop_map(Command::Target),
+        4 => proptest::collection::vec(garbage_value(), n).prop_map(Command::Target),
+        4 => (proptest::collection::vec(garbage_value(), n), proptest::collection::vec(garbage_value(), n))
+            .prop_map(|(q, v)| Command::TargetVel(q, v)),
+        4 => (proptest::collection::vec(garbage_value(), n), proptest::collection::vec(garbage_value(), n))
+            .prop_map(|(q, v)| Command::Track(q, v)),
         1 => Just(Command::Stop),
         4 => (1usize..60).prop_map(Command::Steps),
     ]
@@ -164,16 +170,21 @@ proptest! {
         lim in proptest::collection::vec(joint_limits(), 1..8),
         sync in prop_oneof![Just(Synchronisation::Time), Just(Synchronisation::Independent)],
         commands in proptest::collection::vec(command(8), 1..60),
+        coast in prop_oneof![Just(0.0), 0.0..0.05f64],
+        horizon in prop_oneof![Just(0.0), 0.0..0.05f64],
     ) {
         let n = lim.len();
         let initial: Vec<f64> = lim.iter().map(|l| l.mid()).collect();
         let mut g = TrajectoryGenerator::new(DT, lim.clone(), sync, &initial).unwrap();
+        g.set_coast_s(coast);
         let mut checker = InvariantChecker::new(lim, DT, Tolerance::default());
         let mut t = 0.0;
         checker.check(t, &g.state().pos, &g.state().vel, &g.state().acc).unwrap();
         for c in commands {
             match c {
                 Command::Target(v) => { g.set_target(&v[..n]); }
+                Command::TargetVel(q, v) => { g.set_target_with_velocity(&q[..n], &v[..n]); }
+                Command::Track(q, v) => { g.track(&q[..n], &v[..n], horizon); }
                 Command::Stop => { g.stop(); }
                 Command::Steps(k) => {
                     for _ in 0..k {
@@ -193,4 +204,36 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn velocity_target_passes_through_and_then_stops() {
+    let lim = vec![limits(-1.0, 1.0, 2.0, 10.0, 200.0)];
+    let mut g = TrajectoryGenerator::new(DT, lim.clone(), Synchronisation::Time, &[0.0]).unwrap();
+    g.set_coast_s(0.015);
+    let mut checker = InvariantChecker::new(lim, DT, Tolerance::default());
+    let mut t = 0.0;
+    // A ramp target q = 0.5·t, sent at 100 Hz with its velocity, from rest: the generator catches up, then
+    // follows it closely.
+    let mut worst_late = 0.0f64;
+    for k in 0..100 {
+        let tk = k as f64 * 0.01;
+        g.track(&[0.5 * tk], &[0.5], 0.01);
+        for i in 0..10 {
+            run_checked(&mut g, &mut checker, &mut t, 1);
+            if k > 80 {
+                let truth = 0.5 * (tk + (i + 1) as f64 * DT);
+                worst_late = worst_late.max((g.state().pos[0] - truth).abs());
+            }
+        }
+    }
+    // After the start-up transient the lag is about a millisecond (measured 0.6 mrad at 0.5 rad/s).
+    assert!(worst_late < 1.5e-3, "tracking error on a ramp {worst_late}");
+    // No more targets: it stops, inside the limits, and comes to rest.
+    run_checked(&mut g, &mut checker, &mut t, 2000);
+    assert!(g.state().is_at_rest());
+    // A fast target velocity towards a near limit is reduced so that the stop stays inside.
+    g.set_target_with_velocity(&[0.99], &[2.0]);
+    run_checked(&mut g, &mut checker, &mut t, 3000);
+    assert!(g.state().is_at_rest() && g.state().pos[0] <= 1.0);
 }

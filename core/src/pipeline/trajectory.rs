@@ -111,6 +111,10 @@ struct Plan {
     kind: PlanKind,
     start: JointState,
     target: Vec<f64>,
+    /// The velocity at the target, rad/s (zero to stop there).
+    target_vel: Vec<f64>,
+    /// The plan's minimum duration, s (0: none).
+    min_duration_s: f64,
     /// Control periods stepped along this plan.
     n_steps: u64,
 }
@@ -121,11 +125,18 @@ pub struct TrajectoryGenerator {
     period_s: f64,
     limits: Vec<JointLimits>,
     sync: Synchronisation,
+    /// How long a plan that ends at a non-zero velocity goes on at that velocity before it stops, s.
+    coast_s: f64,
     state: JointState,
     /// The last target asked for, after clamping, rad.
     target: Vec<f64>,
+    /// The velocity asked for at the target, after limiting, rad/s.
+    target_vel: Vec<f64>,
     plan: Option<Plan>,
     stats: TrajectoryStats,
+    /// Scratch space of [`TrajectoryGenerator::track`] (no allocation per call).
+    #[serde(skip)]
+    scratch_target: Vec<f64>,
     #[serde(skip)]
     engine: Engine,
 }
@@ -182,12 +193,23 @@ impl TrajectoryGenerator {
             period_s,
             limits,
             sync,
+            coast_s: 0.0,
             state: JointState::at_rest(&start),
+            target_vel: vec![0.0; start.len()],
             target: start,
             plan: None,
             stats: TrajectoryStats::default(),
+            scratch_target: Vec::new(),
             engine: Engine(None),
         })
+    }
+
+    /// Sets how long a plan that ends at a non-zero target velocity goes on at that velocity before the group
+    /// stops, s (default 0; negative or non-finite values count as 0). Set it to about the input period, so that
+    /// the motion flows from one target to the next; velocities are limited so that the stop after coasting
+    /// still stays inside the limits.
+    pub fn set_coast_s(&mut self, coast_s: f64) {
+        self.coast_s = if coast_s.is_finite() { coast_s.max(0.0) } else { 0.0 };
     }
 
     /// The number of joints.
@@ -230,6 +252,57 @@ impl TrajectoryGenerator {
     /// Each joint's target is clamped into its limits; a non-finite value holds that joint's previous target.
     /// Plans only when the (clamped) target differs from the one being followed.
     pub fn set_target(&mut self, target: &[f64]) -> TargetOutcome {
+        self.set_target_with_velocity(target, &[])
+    }
+
+    /// Asks the group to pass through `target` (rad) with velocity `vel` (rad/s; an empty slice or a missing or
+    /// non-finite entry means zero), and to go on at that velocity until the next target, for at most one more
+    /// plan: when a plan ends at a non-zero velocity and no new target came, the group stops.
+    ///
+    /// Each velocity is limited to the joint's velocity limit and to what can still stop inside the position
+    /// limits from the target (the braking distance `v²/(2·a_max) + v·a_max/(2·j_max)` plus one control period
+    /// of travel, an upper bound of the jerk-limited stopping distance).
+    pub fn set_target_with_velocity(&mut self, target: &[f64], vel: &[f64]) -> TargetOutcome {
+        self.set_target_inner(target, vel, 0.0)
+    }
+
+    /// Follows a target that moves at constant velocity from now on: `pos + vel·τ` after τ seconds (rad, rad/s),
+    /// as the next input (arriving about `horizon_s` from now) will tell.
+    ///
+    /// Plans to meet the moving target `horizon_s` from now (a plan of that minimum duration towards
+    /// `pos + vel·horizon_s`, arriving with `vel`); when the limits need longer, the meeting point moves further
+    /// ahead to the duration they need, up to three plans. A group on track thus moves at constant velocity, and
+    /// one that lags catches up as fast as its limits allow, without first moving backwards to build up speed.
+    /// Targets and velocities are clamped and limited as by [`TrajectoryGenerator::set_target_with_velocity`].
+    pub fn track(&mut self, pos: &[f64], vel: &[f64], horizon_s: f64) -> TargetOutcome {
+        let horizon_s = if horizon_s.is_finite() { horizon_s.max(self.period_s) } else { self.period_s };
+        let mut meet_s = horizon_s;
+        let mut predicted = std::mem::take(&mut self.scratch_target);
+        let mut outcome = TargetOutcome { clamped: false, replanned: false, refused: false };
+        for _ in 0..3 {
+            predicted.clear();
+            predicted.extend(pos.iter().enumerate().map(|(idx, q)| q + vel.get(idx).copied().unwrap_or(0.0) * meet_s));
+            let res = self.set_target_inner(&predicted, vel, meet_s);
+            outcome.clamped |= res.clamped;
+            outcome.replanned |= res.replanned;
+            outcome.refused = res.refused;
+            let Some(duration) = self.plan_duration_s() else { break };
+            if !res.replanned || duration <= meet_s + self.period_s {
+                break;
+            }
+            meet_s = duration;
+        }
+        self.scratch_target = predicted;
+        outcome
+    }
+
+    /// The duration of the plan being followed, s, or `None` at rest.
+    pub fn plan_duration_s(&self) -> Option<f64> {
+        self.plan.as_ref()?;
+        self.engine.0.as_ref().filter(|inner| inner.synced).map(|inner| inner.traj.get_duration())
+    }
+
+    fn set_target_inner(&mut self, target: &[f64], vel: &[f64], min_duration_s: f64) -> TargetOutcome {
         debug_assert_eq!(target.len(), self.n_joints());
         let mut clamped = false;
         let mut changed = false;
@@ -243,22 +316,31 @@ impl TrajectoryGenerator {
                 clamped = true;
                 self.target[idx]
             };
-            changed |= q != self.target[idx];
+            let v_raw = vel.get(idx).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
+            let v = limit_velocity(l, q, v_raw, self.period_s + self.coast_s);
+            changed |= q != self.target[idx] || v != self.target_vel[idx];
             self.target[idx] = q;
+            self.target_vel[idx] = v;
         }
         if clamped {
             self.stats.n_clamped_targets += 1;
         }
         let following_target = match &self.plan {
-            Some(plan) => plan.kind == PlanKind::Reach && plan.target == self.target,
-            None => self.state.is_at_rest() && self.state.pos == self.target,
+            Some(plan) => {
+                plan.kind == PlanKind::Reach && plan.target == self.target && plan.target_vel == self.target_vel
+            }
+            None => {
+                self.state.is_at_rest() && self.state.pos == self.target && self.target_vel.iter().all(|v| *v == 0.0)
+            }
         };
         if !changed && following_target {
             return TargetOutcome { clamped, replanned: false, refused: false };
         }
         let target = std::mem::take(&mut self.target);
-        let accepted = self.plan(PlanKind::Reach, &target);
+        let target_vel = std::mem::take(&mut self.target_vel);
+        let accepted = self.plan(PlanKind::Reach, &target, &target_vel, min_duration_s);
         self.target = target;
+        self.target_vel = target_vel;
         TargetOutcome { clamped, replanned: accepted, refused: !accepted }
     }
 
@@ -271,7 +353,8 @@ impl TrajectoryGenerator {
             return true;
         }
         let target = self.state.pos.clone();
-        let accepted = self.plan(PlanKind::Stop, &target);
+        let zero = vec![0.0; target.len()];
+        let accepted = self.plan(PlanKind::Stop, &target, &zero, 0.0);
         if accepted {
             // The final position of the stopping plan is where the group will rest.
             if let Some(inner) = self.engine.0.as_mut() {
@@ -279,6 +362,7 @@ impl TrajectoryGenerator {
                 inner.traj.at_time(duration, &mut Some(&mut inner.pos), &mut None, &mut None, &mut None, &mut None);
                 for (idx, l) in self.limits.iter().enumerate() {
                     self.target[idx] = clamp_inside(l, inner.pos[idx]);
+                    self.target_vel[idx] = 0.0;
                 }
             }
         }
@@ -302,15 +386,20 @@ impl TrajectoryGenerator {
             &mut None,
             &mut None,
         );
-        let finished = t >= inner.traj.get_duration();
+        let duration = inner.traj.get_duration();
+        let finished = t >= duration;
+        let at_rest = plan.target_vel.iter().all(|v| *v == 0.0);
         for idx in 0..self.limits.len() {
             // The plan was checked to stay inside the limits; the clamp only removes rounding at the bounds.
             self.state.pos[idx] = inner.pos[idx].clamp(self.limits[idx].min, self.limits[idx].max);
-            self.state.vel[idx] = if finished { 0.0 } else { inner.vel[idx] };
-            self.state.acc[idx] = if finished { 0.0 } else { inner.acc[idx] };
+            self.state.vel[idx] = if finished && at_rest { 0.0 } else { inner.vel[idx] };
+            self.state.acc[idx] = if finished && at_rest { 0.0 } else { inner.acc[idx] };
         }
-        if finished {
+        if finished && at_rest {
             self.plan = None;
+        } else if finished && t >= duration + self.coast_s {
+            // The plan passed its target at speed and no new target came while coasting: stop.
+            self.stop();
         }
         &self.state
     }
@@ -352,7 +441,16 @@ impl TrajectoryGenerator {
         let Some(plan) = &self.plan else {
             return;
         };
-        if !compute(inner, &self.limits, self.sync, plan.kind, &plan.start, &plan.target) {
+        if !compute(
+            inner,
+            &self.limits,
+            self.sync,
+            plan.min_duration_s,
+            plan.kind,
+            &plan.start,
+            &plan.target,
+            &plan.target_vel,
+        ) {
             // Cannot happen for a plan that was accepted before (the computation is deterministic); should it
             // anyway, hold still rather than follow nothing.
             self.state.vel.iter_mut().for_each(|v| *v = 0.0);
@@ -364,10 +462,10 @@ impl TrajectoryGenerator {
     }
 
     /// Plans from the current state; returns whether the plan was accepted.
-    fn plan(&mut self, kind: PlanKind, target: &[f64]) -> bool {
+    fn plan(&mut self, kind: PlanKind, target: &[f64], target_vel: &[f64], min_duration_s: f64) -> bool {
         self.ensure_engine();
         let inner = self.engine.0.as_mut().expect("the engine was just built");
-        if !compute(inner, &self.limits, self.sync, kind, &self.state, target) {
+        if !compute(inner, &self.limits, self.sync, min_duration_s, kind, &self.state, target, target_vel) {
             self.stats.n_refused_plans += 1;
             return false;
         }
@@ -378,9 +476,21 @@ impl TrajectoryGenerator {
                 plan.start.clone_from(&self.state);
                 plan.target.clear();
                 plan.target.extend_from_slice(target);
+                plan.target_vel.clear();
+                plan.target_vel.extend_from_slice(target_vel);
+                plan.min_duration_s = min_duration_s;
                 plan.n_steps = 0;
             }
-            None => self.plan = Some(Plan { kind, start: self.state.clone(), target: target.to_vec(), n_steps: 0 }),
+            None => {
+                self.plan = Some(Plan {
+                    kind,
+                    start: self.state.clone(),
+                    target: target.to_vec(),
+                    target_vel: target_vel.to_vec(),
+                    min_duration_s,
+                    n_steps: 0,
+                })
+            }
         }
         self.stats.n_plans += 1;
         true
@@ -392,9 +502,11 @@ fn compute(
     inner: &mut EngineInner,
     limits: &[JointLimits],
     sync: Synchronisation,
+    min_duration_s: f64,
     kind: PlanKind,
     start: &JointState,
     target: &[f64],
+    target_vel: &[f64],
 ) -> bool {
     let input = &mut inner.input;
     for (idx, q) in target.iter().enumerate().take(limits.len()) {
@@ -402,13 +514,14 @@ fn compute(
         input.current_velocity[idx] = start.vel[idx];
         input.current_acceleration[idx] = start.acc[idx];
         input.target_position[idx] = *q;
-        input.target_velocity[idx] = 0.0;
+        input.target_velocity[idx] = if kind == PlanKind::Reach { target_vel[idx] } else { 0.0 };
         input.target_acceleration[idx] = 0.0;
     }
     input.control_interface = match kind {
         PlanKind::Reach => ControlInterface::Position,
         PlanKind::Stop => ControlInterface::Velocity,
     };
+    input.minimum_duration = if min_duration_s > 0.0 { Some(min_duration_s) } else { None };
     // A stop is time-optimal per joint: every joint comes to rest as fast as it can.
     input.synchronization = match (kind, sync) {
         (PlanKind::Reach, Synchronisation::Time) => Synchronization::Time,
@@ -444,6 +557,23 @@ fn compute(
         let e = &extrema[idx];
         e.min.is_finite() && e.max.is_finite() && e.min >= l.min && e.max <= l.max
     })
+}
+
+/// The largest velocity not above `v` in magnitude (rad/s) from which a joint at `q` (rad) can still stop inside
+/// its limits after travelling `dt` (s) more at that velocity, using the bound `v²/(2a) + v·a/(2j)` of the stopping
+/// distance with jerk limit `j` and acceleration limit `a`.
+fn limit_velocity(l: &JointLimits, q: f64, v: f64, dt: f64) -> f64 {
+    if v == 0.0 {
+        return 0.0;
+    }
+    let m = margin(l);
+    let room = if v > 0.0 { l.max - m - q } else { q - (l.min + m) };
+    let (a, j) = (l.max_acc, l.max_jerk);
+    // Largest speed with speed²/(2a) + speed·(a/(2j) + dt) ≤ room: the positive root of the quadratic.
+    let b = a / j + 2.0 * dt;
+    let stoppable = if room <= 0.0 { 0.0 } else { 0.5 * (-a * b + ((a * b).powi(2) + 8.0 * a * room).sqrt()) };
+    let speed = v.abs().min(l.max_vel * (1.0 - 1e-9)).min(stoppable.max(0.0));
+    speed.copysign(v)
 }
 
 /// The margin kept inside the limits of `l`, rad.
