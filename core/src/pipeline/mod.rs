@@ -1,5 +1,33 @@
 //! The copy-control pipeline: glove frames and tracker poses in, a safe joint trajectory out.
+//!
+//! [`Pipeline`] is the one type the CLI, the FMU and the Zenoh node drive. Per input:
+//! - a tracker pose ([`Pipeline::push_pose`]) is mapped into the robot base by the [`Calibration`], solved by the
+//!   arm's inverse kinematics seeded with the previous solution (continuity), and becomes the arm's joint target;
+//! - a glove frame ([`Pipeline::push_glove`]) becomes the fingertip polar angles φ of the operator's fingers, then
+//!   the robot fingers' equal joint angles (the paper's method, [`FingerMode::Paper`]) or the measured joint angles
+//!   themselves ([`FingerMode::PerJoint`]), and these become the finger joints' targets.
+//!
+//! Per control period ([`Pipeline::step`]) the two [`TrajectoryGenerator`]s (the arm's 7 joints, time-synchronised;
+//! the fingers' 5 equal angles, or 15 joints in per-joint mode) advance one period and the pipeline returns a
+//! [`TrajectoryRow`]: time, position, velocity and acceleration of every arm and finger joint, and a [`RowStatus`].
+//!
+//! # Faults
+//! - A bad frame (non-finite, out of range, out of order, or one the glove code cannot use) is rejected with a
+//!   [`Rejected`] error, counted in [`PipelineStats`] and reported in the next row's status; the trajectory goes on
+//!   towards the last good target.
+//! - A stale input (no glove frame, or no tracker pose, for [`PipelineConfig::stale_timeout_s`] of control time
+//!   after the stream started) brings every joint to a smooth, jerk-limited stop inside its limits; rows say
+//!   `stale` until a good frame arrives, after which the motion resumes from the current state without a jump.
+//! - An unreachable hand pose gives the IK's closest reachable configuration and the row status `unreachable`;
+//!   targets outside the joint limits are clamped (`limited`). The trajectory generator never jumps: every change
+//!   of target is a jerk-limited replan from the current state.
+//!
+//! # Time
+//! Row `k` (counted from 1) is at `start_time_s + k · control_period_s`. Inputs are applied when they are pushed;
+//! their own time stamps are only checked for order, so the output's timing is independent of the glove's rate and
+//! jitter. Staleness is measured in control time, from the step at which the last good input was pushed.
 
+pub mod arm;
 pub mod calibration;
 pub mod invariants;
 pub mod trajectory;
@@ -7,4 +35,661 @@ pub mod trajectory;
 #[cfg(test)]
 mod tests;
 
+use serde::{Deserialize, Serialize};
+
+use crate::finger::{self, FingerError, Retargeter};
+use crate::frame::{ADC_MAX, FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
+use crate::geometry::{Pose, pose_from_parts};
+use crate::hand::HandModel;
+use crate::limits::JointLimits;
+use crate::robot::Robot;
+
+pub use arm::{ArmSolver, ArmStatus};
+pub use calibration::{Calibration, CalibrationError};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
+
+/// Names of the three flexion joints of each long finger, proximal first.
+pub const FINGER_JOINTS: [&str; N_PHALANGES] = ["mcp", "pip", "dip"];
+/// Names of the thumb's three flexion joints, proximal first.
+pub const THUMB_JOINTS: [&str; N_PHALANGES] = ["cmc", "mcp", "ip"];
+
+/// How the robot fingers' joint targets are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum FingerMode {
+    /// The paper's method: keep each fingertip's polar angle φ and bend the robot finger's three joints by one
+    /// equal angle (formulas 1-3). The five equal angles are planned as 5 trajectories and expanded to 15 joints.
+    #[default]
+    Paper,
+    /// Copy the measured joint angles (gloves that measure joints: `GloveData::Joints`); other gloves fall back
+    /// to the paper's method for their frames. 15 finger trajectories.
+    PerJoint,
+}
+
+/// Everything a [`Pipeline`] needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PipelineConfig {
+    /// The robot: arm chain with limits, hand model and finger limits.
+    pub robot: Robot,
+    /// The operator's hand model (for φ from fingertips or joint angles).
+    pub operator_hand: HandModel,
+    /// The control period, s (e.g. 0.001 for 1 kHz).
+    pub control_period_s: f64,
+    /// Time of row 0 (the initial state), s; row `k` is at `start_time_s + k · control_period_s`.
+    pub start_time_s: f64,
+    /// A stream (glove or tracker) that has started and then sends nothing good for this long stops the robot, s.
+    pub stale_timeout_s: f64,
+    /// How finger targets are found.
+    pub finger_mode: FingerMode,
+    /// The operator-to-robot calibration; `None` uses [`Calibration::nominal`] at the robot's home pose.
+    pub calibration: Option<Calibration>,
+    /// The arm's initial and reference configuration, rad; `None` uses [`default_home`].
+    pub home_q: Option<Vec<f64>>,
+    /// The expected period of the tracker poses, s (e.g. 0.01 for 100 Hz): the arm's tracking horizon and how
+    /// long it coasts at the operator's speed between poses.
+    pub input_period_s: f64,
+}
+
+impl PipelineConfig {
+    /// The defaults: 1 kHz control, 100 Hz inputs, 0.1 s stale timeout, the paper's finger method, nominal
+    /// calibration at the default home configuration, start time 0.
+    pub fn new(robot: Robot, operator_hand: HandModel) -> PipelineConfig {
+        PipelineConfig {
+            robot,
+            operator_hand,
+            control_period_s: 1e-3,
+            start_time_s: 0.0,
+            stale_timeout_s: 0.1,
+            finger_mode: FingerMode::Paper,
+            calibration: None,
+            home_q: None,
+            input_period_s: 0.01,
+        }
+    }
+}
+
+/// Why a [`Pipeline`] cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    #[error("control period must be finite and positive, got {0} s")]
+    BadPeriod(f64),
+    #[error("stale timeout must be finite and positive, got {0} s")]
+    BadTimeout(f64),
+    #[error("input period must be finite and positive, got {0} s")]
+    BadInputPeriod(f64),
+    #[error("start time must be finite, got {0} s")]
+    BadStartTime(f64),
+    #[error("home configuration has {got} values, the arm has {expected} joints")]
+    HomeLength { expected: usize, got: usize },
+    #[error("trajectory: {0}")]
+    Trajectory(#[from] trajectory::TrajectoryError),
+    #[error("calibration: {0}")]
+    Calibration(#[from] CalibrationError),
+    #[error("robot hand: {0}")]
+    Hand(#[from] FingerError),
+}
+
+/// Why an input was rejected. The pipeline goes on with the last good target.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Rejected {
+    #[error("{what} is not finite")]
+    NotFinite { what: &'static str },
+    #[error("{what} = {value} is out of range")]
+    OutOfRange { what: &'static str, value: f64 },
+    #[error("sequence number {seq} after {last}: duplicate or out of order")]
+    OutOfOrder { seq: u64, last: u64 },
+    #[error("time stamp {t} s is not after the previous {last} s")]
+    TimeNotIncreasing { t: f64, last: f64 },
+    #[error("tracker orientation is not a unit quaternion")]
+    NotUnitQuaternion,
+    #[error("finger {finger}: {message}")]
+    Finger { finger: &'static str, message: String },
+    #[error("{0} frames cannot be processed yet (the glove processing for them is not available)")]
+    Unsupported(&'static str),
+}
+
+/// The status of one output row, most important first when several apply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RowStatus {
+    /// No input yet: holding the home configuration.
+    Waiting,
+    /// Following the operator.
+    Tracking,
+    /// A target was outside the joint limits and was clamped.
+    Limited,
+    /// An input was rejected since the previous row; the motion goes on to the last good target.
+    Rejected,
+    /// The hand pose is out of the arm's reach: following the closest reachable configuration.
+    Unreachable,
+    /// An input stream is stale: stopping (or stopped) smoothly, waiting for a good frame.
+    Stale,
+}
+
+impl RowStatus {
+    /// The status as written in `trajectory.csv`: one lower-case word.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            RowStatus::Waiting => "waiting",
+            RowStatus::Tracking => "tracking",
+            RowStatus::Limited => "limited",
+            RowStatus::Rejected => "rejected",
+            RowStatus::Unreachable => "unreachable",
+            RowStatus::Stale => "stale",
+        }
+    }
+}
+
+impl std::fmt::Display for RowStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One row of the output table: the state of every joint (arm first, then the fingers) at time `t`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryRow {
+    /// Time, s.
+    pub t: f64,
+    /// Positions, rad, in the order of [`Pipeline::joint_names`].
+    pub pos: Vec<f64>,
+    /// Velocities, rad/s.
+    pub vel: Vec<f64>,
+    /// Accelerations, rad/s².
+    pub acc: Vec<f64>,
+    /// What the pipeline was doing.
+    pub status: RowStatus,
+}
+
+/// Counters since the pipeline was made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct PipelineStats {
+    /// Rows produced (control periods stepped).
+    pub n_rows: u64,
+    /// Glove frames accepted.
+    pub n_glove_frames: u64,
+    /// Glove frames rejected.
+    pub n_glove_rejected: u64,
+    /// Tracker poses accepted.
+    pub n_poses: u64,
+    /// Tracker poses rejected.
+    pub n_poses_rejected: u64,
+    /// Accepted poses whose IK gave only the closest reachable configuration (or failed, keeping the target).
+    pub n_unreachable: u64,
+    /// Times an input stream went stale and the robot was stopped.
+    pub n_stale_stops: u64,
+    /// Rows with status `stale`.
+    pub n_stale_rows: u64,
+    /// The arm generator's counters.
+    pub arm: TrajectoryStats,
+    /// The finger generator's counters.
+    pub fingers: TrajectoryStats,
+}
+
+/// The last good input of one stream.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct StreamClock {
+    seq: u64,
+    t: f64,
+    /// The control step at which it was pushed.
+    step: u64,
+}
+
+/// The copy-control pipeline (see the module documentation).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Pipeline {
+    config: PipelineConfig,
+    calibration: Calibration,
+    joint_names: Vec<String>,
+    finger_limits: Vec<JointLimits>,
+    arm: TrajectoryGenerator,
+    fingers: TrajectoryGenerator,
+    /// The last IK solution, the seed of the next solve, rad.
+    ik_q: Vec<f64>,
+    /// The joint velocity estimated from the last two IK solutions, rad/s.
+    ik_vel: Vec<f64>,
+    /// Control periods stepped.
+    n_steps: u64,
+    glove_clock: Option<StreamClock>,
+    pose_clock: Option<StreamClock>,
+    stale: bool,
+    rejected_since_row: bool,
+    unreachable: bool,
+    limited: bool,
+    stats: PipelineStats,
+    row: TrajectoryRow,
+    #[serde(skip)]
+    cache: Cache,
+}
+
+/// Solver objects rebuilt from the configuration (not serialised).
+#[derive(Debug, Default)]
+struct Cache(Option<Box<CacheInner>>);
+
+impl Clone for Cache {
+    fn clone(&self) -> Cache {
+        Cache(None)
+    }
+}
+
+#[derive(Debug)]
+struct CacheInner {
+    retargeter: Retargeter,
+    solver: ArmSolver,
+    /// Scratch joint vector of the IK, rad.
+    q: Vec<f64>,
+}
+
+/// The default home configuration of an arm: for a 7-joint arm a bent, comfortable posture
+/// (0, 0.5, 0, ±1.2, 0, 0.6, 0 rad, the elbow bent the way its limits allow more), otherwise the middle of each
+/// joint's range; every value clamped into the limits.
+pub fn default_home(limits: &[JointLimits]) -> Vec<f64> {
+    if limits.len() != 7 {
+        return limits.iter().map(|l| l.mid()).collect();
+    }
+    let elbow = if limits[3].max >= -limits[3].min { 1.2 } else { -1.2 };
+    let nominal: [f64; 7] = [0.0, 0.5, 0.0, elbow, 0.0, 0.6, 0.0];
+    limits
+        .iter()
+        .zip(nominal)
+        .map(|(l, q)| q.clamp(l.min + 0.05 * (l.max - l.min), l.max - 0.05 * (l.max - l.min)))
+        .collect()
+}
+
+impl Pipeline {
+    /// A pipeline at rest at the home configuration with the fingers straight (clamped into their limits).
+    pub fn new(config: PipelineConfig) -> Result<Pipeline, PipelineError> {
+        let dt = config.control_period_s;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(PipelineError::BadPeriod(dt));
+        }
+        if !(config.stale_timeout_s.is_finite() && config.stale_timeout_s > 0.0) {
+            return Err(PipelineError::BadTimeout(config.stale_timeout_s));
+        }
+        if !config.start_time_s.is_finite() {
+            return Err(PipelineError::BadStartTime(config.start_time_s));
+        }
+        let arm_limits = config.robot.arm.limits();
+        let home = match &config.home_q {
+            Some(q) if q.len() != arm_limits.len() => {
+                return Err(PipelineError::HomeLength { expected: arm_limits.len(), got: q.len() });
+            }
+            Some(q) => q.clone(),
+            None => default_home(&arm_limits),
+        };
+        if !(config.input_period_s.is_finite() && config.input_period_s > 0.0) {
+            return Err(PipelineError::BadInputPeriod(config.input_period_s));
+        }
+        let mut arm = TrajectoryGenerator::new(dt, arm_limits.clone(), Synchronisation::Time, &home)?;
+        arm.set_coast_s(1.5 * config.input_period_s);
+        let home = arm.state().pos.clone();
+        let finger_limit = config.robot.hand.limits;
+        let n_finger_dof = match config.finger_mode {
+            FingerMode::Paper => N_FINGERS,
+            FingerMode::PerJoint => N_FINGERS * N_PHALANGES,
+        };
+        let finger_limits = vec![finger_limit; n_finger_dof];
+        let fingers = TrajectoryGenerator::new(dt, finger_limits, Synchronisation::Time, &vec![0.0; n_finger_dof])?;
+        let calibration = match &config.calibration {
+            Some(c) => {
+                c.validate()?;
+                c.clone()
+            }
+            None => {
+                let reference = config.robot.arm.fk(&home);
+                Calibration::nominal(&reference, robot_shoulder(&config.robot, &home))?
+            }
+        };
+        let mut joint_names: Vec<String> = config.robot.arm.joint_names().iter().map(|s| s.to_string()).collect();
+        for (finger_idx, finger) in FINGER_NAMES.iter().enumerate() {
+            let joints = if finger_idx == 0 { THUMB_JOINTS } else { FINGER_JOINTS };
+            for j in joints {
+                joint_names.push(format!("{finger}_{j}"));
+            }
+        }
+        // Check the robot hand once, so that the lazily built retargeter cannot fail later.
+        Retargeter::new(&config.robot.hand.model)?;
+        let n = joint_names.len();
+        let mut pipeline = Pipeline {
+            calibration,
+            joint_names,
+            finger_limits: vec![finger_limit; N_FINGERS * N_PHALANGES],
+            arm,
+            fingers,
+            ik_vel: vec![0.0; home.len()],
+            ik_q: home,
+            n_steps: 0,
+            glove_clock: None,
+            pose_clock: None,
+            stale: false,
+            rejected_since_row: false,
+            unreachable: false,
+            limited: false,
+            stats: PipelineStats::default(),
+            row: TrajectoryRow {
+                t: config.start_time_s,
+                pos: vec![0.0; n],
+                vel: vec![0.0; n],
+                acc: vec![0.0; n],
+                status: RowStatus::Waiting,
+            },
+            config,
+            cache: Cache(None),
+        };
+        pipeline.fill_row(RowStatus::Waiting);
+        Ok(pipeline)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PipelineConfig {
+        &self.config
+    }
+
+    /// The calibration in use.
+    pub fn calibration(&self) -> &Calibration {
+        &self.calibration
+    }
+
+    /// Replaces the calibration (for example after [`Calibration::fit`] on a reference recording).
+    pub fn set_calibration(&mut self, calibration: Calibration) -> Result<(), CalibrationError> {
+        calibration.validate()?;
+        self.calibration = calibration;
+        Ok(())
+    }
+
+    /// The names of every joint of a row: the arm's joints, then `<finger>_<joint>` for the fingers
+    /// (`thumb_cmc, thumb_mcp, thumb_ip, index_mcp, index_pip, index_dip, ...`).
+    pub fn joint_names(&self) -> &[String] {
+        &self.joint_names
+    }
+
+    /// The number of arm joints (the first entries of a row).
+    pub fn n_arm_joints(&self) -> usize {
+        self.arm.n_joints()
+    }
+
+    /// The limits of every joint of a row, in the order of [`Pipeline::joint_names`].
+    pub fn joint_limits(&self) -> Vec<JointLimits> {
+        let mut limits = self.arm.limits().to_vec();
+        limits.extend_from_slice(&self.finger_limits);
+        limits
+    }
+
+    /// The control period, s.
+    pub fn control_period_s(&self) -> f64 {
+        self.config.control_period_s
+    }
+
+    /// The current time (that of the last row), s.
+    pub fn time_s(&self) -> f64 {
+        self.row.t
+    }
+
+    /// The last row (row 0, the initial state, before the first step).
+    pub fn row(&self) -> &TrajectoryRow {
+        &self.row
+    }
+
+    /// Counters since the pipeline was made.
+    pub fn stats(&self) -> PipelineStats {
+        let mut stats = self.stats;
+        stats.arm = self.arm.stats();
+        stats.fingers = self.fingers.stats();
+        stats
+    }
+
+    /// The robot tool's target pose in the robot base for a tracker pose, or `None` for a bad pose.
+    pub fn target_pose(&self, pose: &TrackerPose) -> Option<Pose> {
+        pose_from_parts(pose.position, pose.orientation).map(|p| self.calibration.map(&p))
+    }
+
+    /// The arm's current joint targets, rad.
+    pub fn arm_target(&self) -> &[f64] {
+        self.arm.target()
+    }
+
+    /// Takes a glove frame: new finger targets. A bad frame is rejected, counted and reported in the next row.
+    pub fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), Rejected> {
+        let res = self.glove_targets(frame);
+        match res {
+            Ok(targets) => {
+                let outcome = self.fingers.set_target(&targets);
+                self.limited |= outcome.clamped;
+                self.glove_clock = Some(StreamClock { seq: frame.seq, t: frame.t, step: self.n_steps });
+                self.stats.n_glove_frames += 1;
+                Ok(())
+            }
+            Err(e) => {
+                self.stats.n_glove_rejected += 1;
+                self.rejected_since_row = true;
+                Err(e)
+            }
+        }
+    }
+
+    /// Takes a tracker pose: a new arm target through the calibration and the IK. A bad pose is rejected,
+    /// counted and reported in the next row.
+    pub fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), Rejected> {
+        let res = self.check_pose(pose);
+        let hand = match res {
+            Ok(hand) => hand,
+            Err(e) => {
+                self.stats.n_poses_rejected += 1;
+                self.rejected_since_row = true;
+                return Err(e);
+            }
+        };
+        let target = self.calibration.map(&hand);
+        let prev_q = std::mem::take(&mut self.ik_q);
+        let cache = self.cache();
+        let mut q = std::mem::take(&mut cache.q);
+        q.clear();
+        q.extend_from_slice(&prev_q);
+        let solution = cache.solver.solve(&target, &mut q);
+        self.unreachable = solution.status != ArmStatus::Converged;
+        if self.unreachable {
+            self.stats.n_unreachable += 1;
+        }
+        // The joint velocity of the operator's motion, from the previous solution (rad/s), feeds the tracker.
+        let dt_in = match &self.pose_clock {
+            Some(c) => (pose.t - c.t).clamp(0.2 * self.config.input_period_s, 5.0 * self.config.input_period_s),
+            None => 0.0,
+        };
+        let mut vel = std::mem::take(&mut self.ik_vel);
+        vel.clear();
+        for (idx, qi) in q.iter().enumerate() {
+            vel.push(if dt_in > 0.0 { (qi - prev_q[idx]) / dt_in } else { 0.0 });
+        }
+        let outcome = self.arm.track(&q, &vel, self.config.input_period_s);
+        self.limited |= outcome.clamped;
+        self.ik_vel = vel;
+        self.ik_q = prev_q;
+        self.ik_q.copy_from_slice(&q);
+        self.cache().q = q;
+        self.pose_clock = Some(StreamClock { seq: pose.seq, t: pose.t, step: self.n_steps });
+        self.stats.n_poses += 1;
+        Ok(())
+    }
+
+    /// Advances one control period and returns the new row.
+    pub fn step(&mut self) -> &TrajectoryRow {
+        self.n_steps += 1;
+        let timeout_steps = (self.config.stale_timeout_s / self.config.control_period_s).ceil() as u64;
+        let is_stale = |clock: &Option<StreamClock>| clock.is_some_and(|c| self.n_steps - c.step > timeout_steps);
+        let stale_now = is_stale(&self.glove_clock) || is_stale(&self.pose_clock);
+        if stale_now && !self.stale {
+            self.stats.n_stale_stops += 1;
+        }
+        if stale_now {
+            // Stopping again each period is free once stopped; it keeps the robot still until a good frame.
+            self.arm.stop();
+            self.fingers.stop();
+        }
+        self.stale = stale_now;
+        self.arm.step();
+        self.fingers.step();
+        let status = if self.stale {
+            self.stats.n_stale_rows += 1;
+            RowStatus::Stale
+        } else if self.unreachable {
+            RowStatus::Unreachable
+        } else if self.rejected_since_row {
+            RowStatus::Rejected
+        } else if self.limited {
+            RowStatus::Limited
+        } else if self.glove_clock.is_none() && self.pose_clock.is_none() {
+            RowStatus::Waiting
+        } else {
+            RowStatus::Tracking
+        };
+        self.rejected_since_row = false;
+        self.limited = false;
+        self.stats.n_rows += 1;
+        self.fill_row(status);
+        &self.row
+    }
+
+    fn fill_row(&mut self, status: RowStatus) {
+        self.row.t = self.config.start_time_s + self.n_steps as f64 * self.config.control_period_s;
+        self.row.status = status;
+        let n_arm = self.arm.n_joints();
+        let arm = self.arm.state();
+        self.row.pos[..n_arm].copy_from_slice(&arm.pos);
+        self.row.vel[..n_arm].copy_from_slice(&arm.vel);
+        self.row.acc[..n_arm].copy_from_slice(&arm.acc);
+        let fingers = self.fingers.state();
+        let per_joint = fingers.pos.len() == N_FINGERS * N_PHALANGES;
+        for idx in 0..N_FINGERS * N_PHALANGES {
+            let src = if per_joint { idx } else { idx / N_PHALANGES };
+            self.row.pos[n_arm + idx] = fingers.pos[src];
+            self.row.vel[n_arm + idx] = fingers.vel[src];
+            self.row.acc[n_arm + idx] = fingers.acc[src];
+        }
+    }
+
+    fn cache(&mut self) -> &mut CacheInner {
+        let config = &self.config;
+        self.cache.0.get_or_insert_with(|| {
+            Box::new(CacheInner {
+                retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
+                solver: ArmSolver::new(&config.robot.arm),
+                q: Vec::new(),
+            })
+        })
+    }
+
+    fn check_pose(&self, pose: &TrackerPose) -> Result<Pose, Rejected> {
+        if !pose.t.is_finite() {
+            return Err(Rejected::NotFinite { what: "tracker time stamp" });
+        }
+        if pose.position.iter().any(|v| !v.is_finite()) {
+            return Err(Rejected::NotFinite { what: "tracker position" });
+        }
+        if pose.orientation.iter().any(|v| !v.is_finite()) {
+            return Err(Rejected::NotFinite { what: "tracker orientation" });
+        }
+        // A hand more than 3 m from the operator's eyes is a tracker fault, not a pose.
+        let dist = pose.position.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if dist > 3.0 {
+            return Err(Rejected::OutOfRange { what: "tracker distance (m)", value: dist });
+        }
+        if let Some(last) = &self.pose_clock {
+            check_order(pose.seq, pose.t, last)?;
+        }
+        pose_from_parts(pose.position, pose.orientation).ok_or(Rejected::NotUnitQuaternion)
+    }
+
+    /// The finger targets (5 equal angles, or 15 joints in per-joint mode) for a glove frame.
+    fn glove_targets(&mut self, frame: &GloveFrame) -> Result<Vec<f64>, Rejected> {
+        if !frame.t.is_finite() {
+            return Err(Rejected::NotFinite { what: "glove time stamp" });
+        }
+        if let Some(last) = &self.glove_clock {
+            check_order(frame.seq, frame.t, last)?;
+        }
+        let per_joint = self.config.finger_mode == FingerMode::PerJoint;
+        let operator = self.config.operator_hand;
+        let phi: [f64; N_FINGERS] = match &frame.data {
+            GloveData::Joints { angles } => {
+                for (finger_idx, a) in angles.iter().enumerate() {
+                    for q in a {
+                        if !q.is_finite() {
+                            return Err(Rejected::NotFinite { what: "glove joint angle" });
+                        }
+                        // A joint bent more than a half turn either way is a sensor fault.
+                        if q.abs() > std::f64::consts::PI {
+                            return Err(Rejected::Finger {
+                                finger: FINGER_NAMES[finger_idx],
+                                message: format!("joint angle {q} rad out of range"),
+                            });
+                        }
+                    }
+                }
+                if per_joint {
+                    return Ok(angles.iter().flatten().copied().collect());
+                }
+                let mut phi = [0.0; N_FINGERS];
+                for (finger_idx, a) in angles.iter().enumerate() {
+                    let [dx, dy] = operator.fingers[finger_idx].tip_in_plane(*a);
+                    phi[finger_idx] = finger::phi_in_plane(dx, dy)
+                        .map_err(|e| Rejected::Finger { finger: FINGER_NAMES[finger_idx], message: e.to_string() })?;
+                }
+                phi
+            }
+            GloveData::Fingertips { tips } => {
+                let mut phi = [0.0; N_FINGERS];
+                for (finger_idx, tip) in tips.iter().enumerate() {
+                    if tip.iter().any(|v| !v.is_finite()) {
+                        return Err(Rejected::NotFinite { what: "fingertip position" });
+                    }
+                    // A fingertip more than 0.5 m from the hand centre is a sensor fault.
+                    let r = tip.iter().map(|v| v * v).sum::<f64>().sqrt();
+                    if r > 0.5 {
+                        return Err(Rejected::OutOfRange { what: "fingertip distance (m)", value: r });
+                    }
+                    phi[finger_idx] = finger::phi_from_tip(&operator.fingers[finger_idx], *tip)
+                        .map_err(|e| Rejected::Finger { finger: FINGER_NAMES[finger_idx], message: e.to_string() })?;
+                }
+                phi
+            }
+            GloveData::Bend { readings } => {
+                if let Some(r) = readings.iter().find(|r| !(0..=ADC_MAX).contains(*r)) {
+                    return Err(Rejected::OutOfRange { what: "bend reading", value: f64::from(*r) });
+                }
+                return Err(Rejected::Unsupported("bend-glove"));
+            }
+            GloveData::Inertial { .. } => return Err(Rejected::Unsupported("inertial-glove")),
+        };
+        let cache = self.cache();
+        let angles =
+            cache.retargeter.retarget(phi).map_err(|e| Rejected::Finger { finger: "hand", message: e.to_string() })?;
+        let mut targets = Vec::with_capacity(if per_joint { N_FINGERS * N_PHALANGES } else { N_FINGERS });
+        for a in &angles {
+            if per_joint {
+                targets.extend_from_slice(&a.joints());
+            } else {
+                targets.push(a.theta);
+            }
+        }
+        Ok(targets)
+    }
+}
+
+/// Checks that an input comes after the last good one of its stream.
+fn check_order(seq: u64, t: f64, last: &StreamClock) -> Result<(), Rejected> {
+    if seq <= last.seq {
+        return Err(Rejected::OutOfOrder { seq, last: last.seq });
+    }
+    if t <= last.t {
+        return Err(Rejected::TimeNotIncreasing { t, last: last.t });
+    }
+    Ok(())
+}
+
+/// The robot's shoulder in its base frame, m: the origin of the second joint's frame (where the first joints'
+/// axes meet on an anthropomorphic arm), at configuration `q`.
+pub fn robot_shoulder(robot: &Robot, q: &[f64]) -> [f64; 3] {
+    let frames = robot.arm.frames(q);
+    let idx = 2.min(frames.len() - 1);
+    frames[idx].translation.vector.into()
+}

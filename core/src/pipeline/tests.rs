@@ -237,3 +237,307 @@ fn velocity_target_passes_through_and_then_stops() {
     run_checked(&mut g, &mut checker, &mut t, 3000);
     assert!(g.state().is_at_rest() && g.state().pos[0] <= 1.0);
 }
+
+mod pipeline {
+    use proptest::prelude::*;
+
+    use crate::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
+    use crate::hand::HandModel;
+    use crate::pipeline::invariants::{InvariantChecker, Tolerance};
+    use crate::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus};
+    use crate::robot::Robot;
+
+    pub(super) fn config(preset: &str) -> PipelineConfig {
+        PipelineConfig::new(Robot::preset(preset).unwrap(), HandModel::human(0.19).unwrap())
+    }
+
+    fn checker(p: &Pipeline) -> InvariantChecker {
+        let mut c = InvariantChecker::new(p.joint_limits(), p.control_period_s(), Tolerance::default());
+        let row = p.row();
+        c.check(row.t, &row.pos, &row.vel, &row.acc).unwrap();
+        c
+    }
+
+    #[track_caller]
+    fn step_checked(p: &mut Pipeline, c: &mut InvariantChecker) -> RowStatus {
+        let row = p.step();
+        if let Err(v) = c.check(row.t, &row.pos, &row.vel, &row.acc) {
+            panic!("{v}");
+        }
+        row.status
+    }
+
+    /// The nominal reference hand pose (the one the nominal calibration maps onto the robot's home pose), moved by
+    /// `offset` (m).
+    fn hand(seq: u64, t: f64, offset: [f64; 3]) -> TrackerPose {
+        let s = crate::pipeline::calibration::NOMINAL_OPERATOR_SHOULDER;
+        let arm = crate::pipeline::calibration::NOMINAL_OPERATOR_ARM_M;
+        TrackerPose {
+            seq,
+            t,
+            position: [s[0] + arm + offset[0], s[1] + offset[1], s[2] + offset[2]],
+            orientation: [1.0, 0.0, 0.0, 0.0],
+        }
+    }
+
+    fn glove(seq: u64, t: f64, flex: f64) -> GloveFrame {
+        GloveFrame { seq, t, data: GloveData::Joints { angles: [[flex, flex * 1.1, flex * 0.7]; N_FINGERS] } }
+    }
+
+    #[test]
+    fn rows_have_every_joint_and_wait_without_input() {
+        for preset in ["paper", "iiwa14", "panda"] {
+            let mut p = Pipeline::new(config(preset)).unwrap();
+            assert_eq!(p.joint_names().len(), p.n_arm_joints() + 15);
+            assert_eq!(p.joint_names()[p.n_arm_joints()], "thumb_cmc");
+            assert_eq!(p.joint_names().last().unwrap(), "little_dip");
+            let mut c = checker(&p);
+            for _ in 0..100 {
+                assert_eq!(step_checked(&mut p, &mut c), RowStatus::Waiting);
+            }
+            assert!((p.time_s() - 0.1).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn follows_a_moving_hand_and_the_fingers() {
+        for preset in ["paper", "iiwa14", "panda"] {
+            let mut p = Pipeline::new(config(preset)).unwrap();
+            let mut c = checker(&p);
+            let mut worst = 0.0f64;
+            for k in 0..300u64 {
+                let t = k as f64 * 0.01;
+                // A 5 cm circle at 0.5 Hz in the operator's frontal plane.
+                let w = std::f64::consts::TAU * 0.5;
+                let offset = [0.0, 0.05 * (w * t).sin(), 0.05 * (w * t).cos() - 0.05];
+                let pose = hand(k + 1, t, offset);
+                p.push_pose(&pose).unwrap();
+                p.push_glove(&glove(k + 1, t, 0.4 + 0.3 * (w * t).sin())).unwrap();
+                for _ in 0..10 {
+                    step_checked(&mut p, &mut c);
+                }
+                if k > 150 {
+                    let target = p
+                        .target_pose(&hand(
+                            0,
+                            t + 0.01,
+                            [0.0, 0.05 * (w * (t + 0.01)).sin(), 0.05 * (w * (t + 0.01)).cos() - 0.05],
+                        ))
+                        .unwrap();
+                    let n_arm = p.n_arm_joints();
+                    let tool = p.config().robot.arm.fk(&p.row().pos[..n_arm]);
+                    worst = worst.max((tool.translation.vector - target.translation.vector).norm());
+                }
+            }
+            assert_eq!(p.row().status, RowStatus::Tracking, "{preset}");
+            assert!(worst < 0.005, "{preset}: worst tool error {worst} m");
+        }
+    }
+
+    #[test]
+    fn stale_glove_stops_smoothly_and_resumes_without_jump() {
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        let mut c = checker(&p);
+        let mut k = 0u64;
+        let push = |p: &mut Pipeline, k: &mut u64| {
+            *k += 1;
+            let t = *k as f64 * 0.01;
+            p.push_pose(&hand(*k, t, [0.1 * t.min(1.0), 0.0, 0.0])).unwrap();
+            p.push_glove(&glove(*k, t, 0.8 * t.min(1.0))).unwrap();
+        };
+        for _ in 0..50 {
+            push(&mut p, &mut k);
+            for _ in 0..10 {
+                step_checked(&mut p, &mut c);
+            }
+        }
+        // The inputs stop: after the timeout the rows say stale, and the robot comes to rest.
+        let mut statuses = Vec::new();
+        for _ in 0..1500 {
+            statuses.push(step_checked(&mut p, &mut c));
+        }
+        assert_eq!(statuses[50], RowStatus::Tracking);
+        assert_eq!(statuses[200], RowStatus::Stale);
+        assert!(p.row().vel.iter().chain(&p.row().acc).all(|v| *v == 0.0));
+        assert_eq!(p.stats().n_stale_stops, 1);
+        // A new glove and pose: the motion resumes (the checker proves there is no jump).
+        for _ in 0..50 {
+            push(&mut p, &mut k);
+            for _ in 0..10 {
+                step_checked(&mut p, &mut c);
+            }
+        }
+        assert_eq!(p.row().status, RowStatus::Tracking);
+    }
+
+    #[test]
+    fn bad_frames_are_rejected_counted_and_reported() {
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        let mut c = checker(&p);
+        p.push_pose(&hand(1, 0.0, [0.0; 3])).unwrap();
+        p.push_glove(&glove(1, 0.0, 0.5)).unwrap();
+        step_checked(&mut p, &mut c);
+        let mut bad = hand(2, 0.01, [0.0; 3]);
+        bad.position[1] = f64::NAN;
+        assert!(p.push_pose(&bad).is_err());
+        assert!(p.push_pose(&hand(1, 0.02, [0.0; 3])).is_err(), "a repeated sequence number");
+        let mut not_unit = hand(3, 0.03, [0.0; 3]);
+        not_unit.orientation = [2.0, 0.0, 0.0, 0.0];
+        assert!(p.push_pose(&not_unit).is_err());
+        assert!(p.push_glove(&glove(2, 0.01, f64::INFINITY)).is_err());
+        assert!(
+            p.push_glove(&GloveFrame { seq: 3, t: 0.02, data: GloveData::Bend { readings: [0, 5000, 0, 0, 0] } })
+                .is_err()
+        );
+        assert_eq!(step_checked(&mut p, &mut c), RowStatus::Rejected);
+        assert_eq!(step_checked(&mut p, &mut c), RowStatus::Tracking);
+        let s = p.stats();
+        assert_eq!((s.n_poses_rejected, s.n_glove_rejected, s.n_poses, s.n_glove_frames), (3, 2, 1, 1));
+    }
+
+    #[test]
+    fn unreachable_hand_gives_closest_reachable_without_jump() {
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        let mut c = checker(&p);
+        for k in 0..200u64 {
+            let t = k as f64 * 0.01;
+            // The hand moves 1.5 m forward: far out of the robot's reach after scaling.
+            p.push_pose(&hand(k + 1, t, [1.5 * (t / 2.0).min(1.0), 0.0, 0.0])).unwrap();
+            for _ in 0..10 {
+                step_checked(&mut p, &mut c);
+            }
+        }
+        assert_eq!(p.row().status, RowStatus::Unreachable);
+        assert!(p.stats().n_unreachable > 0);
+    }
+
+    #[test]
+    fn per_joint_mode_copies_measured_joints() {
+        let mut cfg = config("iiwa14");
+        cfg.finger_mode = FingerMode::PerJoint;
+        let mut p = Pipeline::new(cfg).unwrap();
+        let mut c = checker(&p);
+        for k in 0..100u64 {
+            p.push_glove(&glove(k + 1, k as f64 * 0.01, 0.5)).unwrap();
+            for _ in 0..10 {
+                step_checked(&mut p, &mut c);
+            }
+        }
+        let n = p.n_arm_joints();
+        let lim = p.config().robot.hand.limits;
+        let want = [0.5, 0.55, 0.35].map(|q: f64| q.clamp(lim.min, lim.max));
+        for f in 0..N_FINGERS {
+            for (j, w) in want.iter().enumerate() {
+                assert!((p.row().pos[n + 3 * f + j] - w).abs() < 1e-6, "finger {f} joint {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn serde_round_trip_continues_identically() {
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        for k in 0..40u64 {
+            let t = k as f64 * 0.01;
+            p.push_pose(&hand(k + 1, t, [0.05 * t, 0.02 * t, 0.0])).unwrap();
+            p.push_glove(&glove(k + 1, t, 0.5 * t)).unwrap();
+            for _ in 0..10 {
+                p.step();
+            }
+        }
+        let json = serde_json::to_string(&p).unwrap();
+        let mut restored: Pipeline = serde_json::from_str(&json).unwrap();
+        for k in 40..80u64 {
+            let t = k as f64 * 0.01;
+            let pose = hand(k + 1, t, [0.05 * t, 0.02 * t, 0.0]);
+            let frame = glove(k + 1, t, 0.5 * t);
+            p.push_pose(&pose).unwrap();
+            restored.push_pose(&pose).unwrap();
+            p.push_glove(&frame).unwrap();
+            restored.push_glove(&frame).unwrap();
+            for _ in 0..10 {
+                assert_eq!(p.step(), restored.step());
+            }
+        }
+        assert_eq!(p.stats(), restored.stats());
+    }
+
+    /// One input of a random stream.
+    #[derive(Debug, Clone)]
+    enum Input {
+        Pose { seq: u64, t: f64, position: [f64; 3], orientation: [f64; 4] },
+        Glove { seq: u64, t: f64, angles: [f64; 3], tips: Option<[f64; 3]> },
+        Steps(usize),
+    }
+
+    fn value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            8 => -1.0..1.0f64,
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => -1e6..1e6f64,
+        ]
+    }
+
+    fn input() -> impl Strategy<Value = Input> {
+        prop_oneof![
+            4 => (0u64..200, -1.0..20.0f64, [value(), value(), value()], [value(), value(), value(), value()], any::<bool>())
+                .prop_map(|(seq, t, position, orientation, unit)| {
+                    let orientation = if unit {
+                        let n = orientation.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        orientation.map(|v| v / n)
+                    } else {
+                        orientation
+                    };
+                    Input::Pose { seq, t, position, orientation }
+                }),
+            4 => (0u64..200, -1.0..20.0f64, [value(), value(), value()], proptest::option::of([value(), value(), value()]))
+                .prop_map(|(seq, t, angles, tips)| Input::Glove { seq, t, angles, tips }),
+            3 => (1usize..300).prop_map(Input::Steps),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, rng_seed: proptest::test_runner::RngSeed::Fixed(9), ..ProptestConfig::default() })]
+
+        /// The safety invariants hold on every row for any input stream, including garbage, on every preset.
+        #[test]
+        fn invariants_hold_for_any_input_stream(
+            preset in prop_oneof![Just("paper"), Just("iiwa14"), Just("panda")],
+            per_joint in any::<bool>(),
+            inputs in proptest::collection::vec(input(), 1..80),
+        ) {
+            let mut cfg = config(preset);
+            if per_joint {
+                cfg.finger_mode = FingerMode::PerJoint;
+            }
+            let mut p = Pipeline::new(cfg).unwrap();
+            let mut c = checker(&p);
+            for i in inputs {
+                match i {
+                    Input::Pose { seq, t, position, orientation } => {
+                        let _ = p.push_pose(&TrackerPose { seq, t, position, orientation });
+                    }
+                    Input::Glove { seq, t, angles, tips } => {
+                        let data = match tips {
+                            Some(tip) => GloveData::Fingertips { tips: [tip; N_FINGERS] },
+                            None => GloveData::Joints { angles: [angles; N_FINGERS] },
+                        };
+                        let _ = p.push_glove(&GloveFrame { seq, t, data });
+                    }
+                    Input::Steps(n) => {
+                        for _ in 0..n {
+                            let row = p.step();
+                            if let Err(v) = c.check(row.t, &row.pos, &row.vel, &row.acc) {
+                                return Err(TestCaseError::fail(v.to_string()));
+                            }
+                        }
+                    }
+                }
+                let row = p.step();
+                if let Err(v) = c.check(row.t, &row.pos, &row.vel, &row.acc) {
+                    return Err(TestCaseError::fail(v.to_string()));
+                }
+            }
+        }
+    }
+}

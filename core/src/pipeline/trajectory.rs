@@ -441,16 +441,14 @@ impl TrajectoryGenerator {
         let Some(plan) = &self.plan else {
             return;
         };
-        if !compute(
-            inner,
-            &self.limits,
-            self.sync,
-            plan.min_duration_s,
-            plan.kind,
-            &plan.start,
-            &plan.target,
-            &plan.target_vel,
-        ) {
+        let request = Request {
+            kind: plan.kind,
+            start: &plan.start,
+            target: &plan.target,
+            target_vel: &plan.target_vel,
+            min_duration_s: plan.min_duration_s,
+        };
+        if !compute(inner, &self.limits, self.sync, &request) {
             // Cannot happen for a plan that was accepted before (the computation is deterministic); should it
             // anyway, hold still rather than follow nothing.
             self.state.vel.iter_mut().for_each(|v| *v = 0.0);
@@ -465,7 +463,8 @@ impl TrajectoryGenerator {
     fn plan(&mut self, kind: PlanKind, target: &[f64], target_vel: &[f64], min_duration_s: f64) -> bool {
         self.ensure_engine();
         let inner = self.engine.0.as_mut().expect("the engine was just built");
-        if !compute(inner, &self.limits, self.sync, min_duration_s, kind, &self.state, target, target_vel) {
+        let request = Request { kind, start: &self.state, target, target_vel, min_duration_s };
+        if !compute(inner, &self.limits, self.sync, &request) {
             self.stats.n_refused_plans += 1;
             return false;
         }
@@ -497,17 +496,18 @@ impl TrajectoryGenerator {
     }
 }
 
-/// Computes a plan from `start` into `inner.scratch` and checks it; returns whether it is usable.
-fn compute(
-    inner: &mut EngineInner,
-    limits: &[JointLimits],
-    sync: Synchronisation,
-    min_duration_s: f64,
+/// What to plan: from `start` to `target` (rad) at `target_vel` (rad/s), in at least `min_duration_s` (s).
+struct Request<'a> {
     kind: PlanKind,
-    start: &JointState,
-    target: &[f64],
-    target_vel: &[f64],
-) -> bool {
+    start: &'a JointState,
+    target: &'a [f64],
+    target_vel: &'a [f64],
+    min_duration_s: f64,
+}
+
+/// Computes a plan into `inner.scratch` and checks it; returns whether it is usable.
+fn compute(inner: &mut EngineInner, limits: &[JointLimits], sync: Synchronisation, request: &Request<'_>) -> bool {
+    let Request { kind, start, target, target_vel, min_duration_s } = *request;
     let input = &mut inner.input;
     for (idx, q) in target.iter().enumerate().take(limits.len()) {
         input.current_position[idx] = start.pos[idx];
