@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use teleglove_core::hand::HandModel;
 use teleglove_glove_emulator::{
-    Emulator, EmulatorConfig, GloveKind, Magnet, Scenario,
+    Emulator, EmulatorConfig, Gap, GloveKind, Magnet, Scenario,
     csv::{SensorWriter, TruthWriter},
 };
 
@@ -33,6 +33,15 @@ pub struct Args {
     /// Probability that an IMU reading (inertial) or a whole frame (bend) is lost, in [0, 1).
     #[arg(long, default_value_t = 0.0)]
     pub dropout_rate: f64,
+    /// Magnetometer output rate, Hz (the BNO055 in NDOF mode: 20); frames in between repeat the last reading.
+    #[arg(long)]
+    pub mag_rate: Option<f64>,
+    /// A gap without samples: start and length, s (e.g. `--gap 3,0.5`).
+    #[arg(long, value_name = "START,SECONDS", value_parser = parse_gap)]
+    pub gap: Option<Gap>,
+    /// Standard deviation of each IMU's mounting error per axis, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    pub mount_error_deg: f64,
     /// Perfect sensors and tracker: no noise, bias, spread or hysteresis.
     #[arg(long)]
     pub noiseless: bool,
@@ -48,6 +57,15 @@ pub struct Args {
     pub out: PathBuf,
 }
 
+/// Parses `START,SECONDS` (s).
+fn parse_gap(text: &str) -> Result<Gap, String> {
+    let parse = |v: &str| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}"));
+    match text.split_once(',') {
+        Some((start, len)) => Ok(Gap { start_s: parse(start)?, seconds: parse(len)? }),
+        None => Err(format!("expected START,SECONDS in seconds, got {text:?}")),
+    }
+}
+
 impl Args {
     /// The emulator configuration these arguments describe.
     pub fn config(&self) -> anyhow::Result<EmulatorConfig> {
@@ -57,6 +75,9 @@ impl Args {
             rate_hz: self.rate,
             magnetic_disturbance: self.magnetic_disturbance.then(Magnet::default),
             dropout_rate: self.dropout_rate,
+            mag_rate_hz: self.mag_rate,
+            gap: self.gap,
+            mount_error_rad: self.mount_error_deg.to_radians(),
             hand,
             ..EmulatorConfig::new(self.scenario, self.glove, self.seed)
         };

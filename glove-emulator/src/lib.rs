@@ -145,6 +145,32 @@ pub struct EmulatorConfig {
     pub bend_noise: BendNoise,
     /// The tracker's jitter.
     pub tracker_noise: TrackerNoise,
+    /// The magnetometers' output rate, Hz: between two of their samples every frame repeats the last reading
+    /// (the BNO055 in NDOF mode: 20 Hz). `None`: a new reading in every frame.
+    pub mag_rate_hz: Option<f64>,
+    /// A gap in the recording: every sample inside it is lost (glove frame and tracker pose), as when the radio
+    /// link drops for a while.
+    pub gap: Option<Gap>,
+    /// Standard deviation of each IMU's mounting error about each axis, rad: the IMU frame is
+    /// `segment · imu_mounting() · error` with a small seeded rotation `error` (see [`Emulator::imu_mountings`]).
+    /// 0 mounts every IMU exactly as documented.
+    pub mount_error_rad: f64,
+}
+
+/// A time window without samples.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Gap {
+    /// Start of the gap, s.
+    pub start_s: f64,
+    /// Length of the gap, s.
+    pub seconds: f64,
+}
+
+impl Gap {
+    /// Whether `t` (s) falls inside the gap.
+    pub fn contains(&self, t: f64) -> bool {
+        t >= self.start_s && t < self.start_s + self.seconds
+    }
 }
 
 /// The default operator's hand length, m.
@@ -164,6 +190,9 @@ impl Default for EmulatorConfig {
             imu_noise: ImuNoise::default(),
             bend_noise: BendNoise::default(),
             tracker_noise: TrackerNoise::default(),
+            mag_rate_hz: None,
+            gap: None,
+            mount_error_rad: 0.0,
         }
     }
 }
@@ -192,6 +221,12 @@ pub enum EmulatorError {
     TooLong(f64),
     #[error("dropout rate must be in [0, 1), got {0}")]
     BadDropoutRate(f64),
+    #[error("magnetometer rate must be finite, positive and at most the sample rate, got {0} Hz")]
+    BadMagRate(f64),
+    #[error("gap must have a finite start and a finite, non-negative length, got {0:?}")]
+    BadGap(Gap),
+    #[error("mounting error must be finite and not negative, got {0} rad")]
+    BadMountError(f64),
     #[error("invalid operator hand: {0}")]
     Hand(#[from] HandError),
 }
@@ -243,6 +278,9 @@ pub struct Emulator {
     trajectory: Trajectory,
     imus: Vec<ImuPart>,
     flex: Vec<FlexSensor>,
+    mountings: Vec<UnitQuaternion<f64>>,
+    /// Per IMU: the magnetometer sample index and reading last output, for `mag_rate_hz`.
+    held_mag: Vec<Option<(u64, [f64; 3])>>,
     noise_rng: ChaCha8Rng,
     dropout_rng: ChaCha8Rng,
     tracker_rng: ChaCha8Rng,
@@ -283,16 +321,38 @@ impl Emulator {
         if !(0.0..1.0).contains(&config.dropout_rate) {
             return Err(EmulatorError::BadDropoutRate(config.dropout_rate));
         }
+        if let Some(r) = config.mag_rate_hz
+            && !(r.is_finite() && r > 0.0 && r <= config.rate_hz)
+        {
+            return Err(EmulatorError::BadMagRate(r));
+        }
+        if let Some(g) = config.gap
+            && !(g.start_s.is_finite() && g.seconds.is_finite() && g.seconds >= 0.0)
+        {
+            return Err(EmulatorError::BadGap(g));
+        }
+        if !config.mount_error_rad.is_finite() || config.mount_error_rad < 0.0 {
+            return Err(EmulatorError::BadMountError(config.mount_error_rad));
+        }
         config.hand.validate()?;
         let trajectory = Trajectory::new(config.scenario, config.seconds, &mut stream(config.seed, 1));
         let mut parts_rng = stream(config.seed, 2);
         let imus = (0..N_IMUS).map(|_| ImuPart::new(&config.imu_noise, &mut parts_rng)).collect();
         let flex = (0..N_FINGERS).map(|_| FlexSensor::new(&config.bend_noise, &mut parts_rng)).collect();
+        // Drawn after the other parts, so that turning mounting errors on does not change them.
+        let mountings = (0..N_IMUS)
+            .map(|_| {
+                let error = Vector3::new(gauss(&mut parts_rng), gauss(&mut parts_rng), gauss(&mut parts_rng));
+                imu_mounting() * UnitQuaternion::from_scaled_axis(error * config.mount_error_rad)
+            })
+            .collect();
         Ok(Self {
             skeleton: Skeleton::from_hand(&config.hand),
             trajectory,
             imus,
             flex,
+            mountings,
+            held_mag: vec![None; N_IMUS],
             noise_rng: stream(config.seed, 3),
             dropout_rng: stream(config.seed, 4),
             tracker_rng: stream(config.seed, 5),
@@ -373,13 +433,13 @@ impl Emulator {
     /// The noiseless-motion frames of every IMU at time `t` (s): hand first, then `[finger][phalanx]` in order.
     pub fn imu_bodies(&self, t: f64) -> [Body; N_IMUS] {
         let pose = self.skeleton_pose(t);
-        let mount = imu_mounting();
-        let mut bodies = [pose.hand.offset(&skeleton::imu_offset(None)).rotate_fixed(&mount); N_IMUS];
+        let m = &self.mountings;
+        let mut bodies = [pose.hand.offset(&skeleton::imu_offset(None)).rotate_fixed(&m[0]); N_IMUS];
         for f in 0..N_FINGERS {
             for j in 0..N_PHALANGES {
                 let len = self.skeleton.fingers[f].lengths[j];
-                bodies[1 + f * N_PHALANGES + j] =
-                    pose.segments[f][j].offset(&skeleton::imu_offset(Some(len))).rotate_fixed(&mount);
+                let i = 1 + f * N_PHALANGES + j;
+                bodies[i] = pose.segments[f][j].offset(&skeleton::imu_offset(Some(len))).rotate_fixed(&m[i]);
             }
         }
         bodies
@@ -400,6 +460,25 @@ impl Emulator {
         TrackerPose { seq: truth.seq, t: truth.t, position, orientation: wxyz(&q) }
     }
 
+    /// Each IMU's frame relative to its segment: [`imu_mounting`] times the seeded mounting error (hand first,
+    /// then `[finger][phalanx]` in order). So `q_imu = q_segment · imu_mountings()[i]`.
+    pub fn imu_mountings(&self) -> &[UnitQuaternion<f64>] {
+        &self.mountings
+    }
+
+    /// Applies the magnetometer's output rate: repeats the last reading until a new one is due.
+    fn hold_mag(&mut self, imu: usize, k: u64, mut reading: ImuSample) -> ImuSample {
+        let Some(mag_rate) = self.config.mag_rate_hz else {
+            return reading;
+        };
+        let mag_index = (k as f64 * mag_rate / self.config.rate_hz).floor() as u64;
+        match self.held_mag[imu] {
+            Some((index, held)) if index == mag_index => reading.mag = held,
+            _ => self.held_mag[imu] = Some((mag_index, reading.mag)),
+        }
+        reading
+    }
+
     fn sample(&mut self, k: u64) -> Option<Sample> {
         let rate = self.config.rate_hz;
         let t = k as f64 / rate;
@@ -418,6 +497,7 @@ impl Emulator {
                         self.config.magnetic_disturbance.as_ref(),
                         &mut self.noise_rng,
                     );
+                    let reading = self.hold_mag(i, k, reading);
                     let lost = imu::bernoulli(&mut self.dropout_rng, self.config.dropout_rate);
                     samples[i] = (!lost).then_some(reading);
                 }
@@ -436,6 +516,9 @@ impl Emulator {
                 GloveData::Bend { readings }
             }
         };
+        if self.config.gap.is_some_and(|g| g.contains(t)) {
+            return None;
+        }
         Some(Sample { frame: GloveFrame { seq: k, t, data }, pose, truth })
     }
 }
@@ -456,7 +539,9 @@ impl Iterator for Emulator {
 
     fn size_hint(&self) -> (usize, Option<usize>) {
         let left = (self.n_samples - self.next) as usize;
-        let lower = if self.config.glove == GloveKind::Bend && self.config.dropout_rate > 0.0 { 0 } else { left };
+        let lossy =
+            self.config.gap.is_some() || (self.config.glove == GloveKind::Bend && self.config.dropout_rate > 0.0);
+        let lower = if lossy { 0 } else { left };
         (lower, Some(left))
     }
 }

@@ -24,7 +24,7 @@ const DEG: f64 = PI / 180.0;
 pub enum Scenario {
     /// Fist cycles (2 s each: hold open, close, hold the fist, open) with the hand held almost still.
     OpenClose,
-    /// Thumb–index pinches (2.5 s each), the other fingers relaxed.
+    /// Thumb–index tip pinches (2.5 s each, the tips closing to 1 cm), the other fingers relaxed.
     Pinch,
     /// The index points while the wrist sweeps left-right and up-down; the other fingers are curled.
     Point,
@@ -196,6 +196,20 @@ fn synergy(finger: usize, c: Jet, dev: Jet) -> FingerMotion {
     }
 }
 
+/// The tip-pinch posture of the thumb and the index, `[flexion 1, 2, 3, spread]` in rad: found by a grid search
+/// on `HandModel::human(0.19)` for fingertips 1 cm apart with moderate flexion.
+const PINCH: [[f64; 4]; 2] =
+    [[25.0 * DEG, 5.0 * DEG, 6.5 * DEG, 0.0], [55.0 * DEG, 35.0 * DEG, 35.0 * DEG * (2.0 / 3.0), 10.0 * DEG]];
+
+/// From the (constant) motion `from` to the posture `to` by the fraction `c` (0 at `from`, 1 at `to`).
+fn blend(from: FingerMotion, to: [f64; 4], c: Jet) -> FingerMotion {
+    let lerp = |a: Jet, b: f64| a + c * (b - a.v);
+    FingerMotion {
+        flexion: [lerp(from.flexion[0], to[0]), lerp(from.flexion[1], to[1]), lerp(from.flexion[2], to[2])],
+        spread: lerp(from.spread, to[3]),
+    }
+}
+
 /// `centre + Σ amp·sin(2π f t + phase)`.
 #[derive(Debug, Clone, PartialEq)]
 struct SineSum {
@@ -315,10 +329,9 @@ impl Trajectory {
             Scenario::Pinch => {
                 let c = periodic_keyframes(t, 2.5, &[(0.0, 0.0), (0.3, 0.0), (1.2, 1.0), (1.5, 1.0), (2.5, 0.0)]);
                 let mut fingers = all(Jet::constant(0.2));
-                // Thumb and index move from relaxed to a tip pinch.
-                fingers[0] = synergy(0, c * 0.55 + 0.1, zero);
-                fingers[1] = synergy(1, c * 0.35 + 0.15, c * (-5.0 * DEG));
-                fingers[1].spread = fingers[1].spread + c * (-6.0 * DEG);
+                // Thumb and index move from relaxed to a tip pinch (tips about 1 cm apart, the pads touching).
+                fingers[0] = blend(synergy(0, Jet::constant(0.2), zero), PINCH[0], c);
+                fingers[1] = blend(synergy(1, Jet::constant(0.2), zero), PINCH[1], c);
                 Motion { hand_position: sway(), hand_angles: sway_angles(), hand_base: palm_down(), fingers }
             }
             Scenario::Point => {

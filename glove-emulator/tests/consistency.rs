@@ -5,7 +5,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use teleglove_core::frame::{ADC_MAX, GloveData, ImuSample, N_FINGERS, N_IMUS, N_PHALANGES};
 use teleglove_glove_emulator::{
-    Emulator, EmulatorConfig, GloveKind, Magnet, Sample, Scenario,
+    Emulator, EmulatorConfig, Gap, GloveKind, Magnet, Sample, Scenario,
     imu::{EARTH_FIELD_UT, GRAVITY},
     imu_mounting,
 };
@@ -92,11 +92,28 @@ fn integrated_gyro_reproduces_truth_orientation() {
 }
 
 /// At rest the noiseless accelerometer reads gravity (upwards, +9.81 m/s²) and the magnetometer the Earth's field,
-/// both in the sensor's frame.
+/// both in the sensor's frame, also for IMUs mounted with an error (whose frames the emulator reports).
 #[test]
 fn at_rest_accelerometer_reads_gravity_in_sensor_frame() {
     // The calibration sequence holds the hand still and flat for its first 2 s.
     let samples = noiseless(Scenario::Calibration, GloveKind::Inertial, 1.5, 100.0);
+    let crooked = EmulatorConfig {
+        seconds: 1.5,
+        mount_error_rad: 3f64.to_radians(),
+        ..EmulatorConfig::new(Scenario::Calibration, GloveKind::Inertial, 7).noiseless()
+    };
+    let emu = Emulator::new(crooked).unwrap();
+    let mountings = emu.imu_mountings().to_vec();
+    let errors: Vec<f64> = mountings.iter().map(|m| m.angle_to(&imu_mounting()).to_degrees()).collect();
+    assert!(errors.iter().all(|&e| e > 0.1 && e < 15.0), "mounting errors {errors:?}°");
+    for s in emu {
+        let truth = imu_truth(&s);
+        for (i, imu) in imus(&s).iter().enumerate() {
+            let q = truth[i] * imu_mounting().inverse() * mountings[i];
+            let g = q.inverse() * Vector3::new(0.0, 0.0, GRAVITY);
+            assert!((Vector3::from(imu.unwrap().acc) - g).norm() < 1e-12, "imu {i}");
+        }
+    }
     for s in &samples {
         let truth = imu_truth(s);
         for (i, imu) in imus(s).iter().enumerate() {
@@ -283,6 +300,10 @@ fn bad_configurations_are_rejected() {
         EmulatorConfig { seconds: f64::INFINITY, ..ok.clone() },
         EmulatorConfig { dropout_rate: 1.0, ..ok.clone() },
         EmulatorConfig { seconds: 1e9, rate_hz: 1e3, ..ok.clone() },
+        EmulatorConfig { mag_rate_hz: Some(0.0), ..ok.clone() },
+        EmulatorConfig { mag_rate_hz: Some(1000.0), ..ok.clone() },
+        EmulatorConfig { gap: Some(Gap { start_s: 1.0, seconds: -1.0 }), ..ok.clone() },
+        EmulatorConfig { mount_error_rad: f64::NAN, ..ok.clone() },
     ] {
         assert!(Emulator::new(bad.clone()).is_err(), "{bad:?} accepted");
     }
@@ -316,4 +337,46 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn pinch_brings_thumb_and_index_tips_together() {
+    let samples = noiseless(Scenario::Pinch, GloveKind::Bend, 2.5, 100.0);
+    let dist = |s: &Sample| (0..3).map(|k| (s.truth.tips[0][k] - s.truth.tips[1][k]).powi(2)).sum::<f64>().sqrt();
+    let closest = samples.iter().map(dist).fold(f64::MAX, f64::min);
+    let open = dist(&samples[0]);
+    assert!(closest < 0.015 && open > 0.05, "thumb-index tips: {open} m open, {closest} m closest");
+}
+
+#[test]
+fn magnetometer_rate_holds_readings_between_its_samples() {
+    let config = EmulatorConfig {
+        seconds: 1.0,
+        mag_rate_hz: Some(20.0),
+        ..EmulatorConfig::new(Scenario::Wave, GloveKind::Inertial, 4)
+    };
+    let samples: Vec<_> = Emulator::new(config).unwrap().collect();
+    let mags: Vec<[f64; 3]> = samples.iter().map(|s| imus(s)[5].unwrap().mag).collect();
+    let gyrs: Vec<[f64; 3]> = samples.iter().map(|s| imus(s)[5].unwrap().gyr).collect();
+    for k in 0..mags.len() {
+        // A new magnetometer reading every fifth frame, the same one repeated in between.
+        assert_eq!(mags[k], mags[k - k % 5], "frame {k}");
+        if k % 5 == 0 && k > 0 {
+            assert_ne!(mags[k], mags[k - 1], "frame {k}");
+        }
+        if k > 0 {
+            assert_ne!(gyrs[k], gyrs[k - 1]);
+        }
+    }
+}
+
+#[test]
+fn a_gap_loses_every_sample_inside_it_and_nothing_else() {
+    let base = EmulatorConfig { seconds: 2.0, ..EmulatorConfig::new(Scenario::Random, GloveKind::Inertial, 8) };
+    let gap = Gap { start_s: 0.5, seconds: 0.25 };
+    let full: Vec<_> = Emulator::new(base.clone()).unwrap().collect();
+    let gapped: Vec<_> = Emulator::new(EmulatorConfig { gap: Some(gap), ..base }).unwrap().collect();
+    let kept: Vec<_> = full.iter().filter(|s| !gap.contains(s.frame.t)).cloned().collect();
+    assert_eq!(gapped.len(), 200 - 25);
+    assert_eq!(gapped, kept);
 }
