@@ -107,8 +107,8 @@ fn write_recording(emulator: Emulator, sensors: &Path, truth: &Path) -> anyhow::
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let config = args.config()?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let emulator = Emulator::new(config.clone()).context("invalid emulator settings")?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let total = emulator.n_samples();
     let (sensors, truth) = (args.out.join("sensors.csv"), args.out.join("truth.csv"));
     let n = write_recording(emulator, &sensors, &truth)?;
@@ -128,4 +128,70 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("calibration: {n} samples written to {} and {}", sensors.display(), truth.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+    use teleglove_glove_emulator::csv::{read_sensors_path, read_truth_path};
+
+    use super::*;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    /// The command writes exactly what the in-process emulator produces, and the reader gets it back.
+    #[test]
+    fn files_hold_the_emulated_samples() {
+        let dir = std::env::temp_dir().join(format!("teleglove-emulate-test-{}", std::process::id()));
+        let out = dir.to_str().unwrap();
+        let cli = Cli::parse_from([
+            "emulate",
+            "--scenario",
+            "pinch",
+            "--glove",
+            "bend",
+            "--seconds",
+            "0.5",
+            "--rate",
+            "50",
+            "--seed",
+            "9",
+            "--dropout-rate",
+            "0.1",
+            "--with-calibration",
+            "--out",
+            out,
+        ]);
+        let config = cli.args.config().unwrap();
+        run(cli.args).unwrap();
+        let want: Vec<_> = Emulator::new(config.clone()).unwrap().collect();
+        let sensors = read_sensors_path(&dir.join("sensors.csv")).unwrap();
+        let truth = read_truth_path(&dir.join("truth.csv")).unwrap();
+        assert!(!want.is_empty() && want.len() < 25, "{} samples", want.len());
+        assert_eq!(sensors.len(), want.len());
+        for ((s, (frame, pose)), tr) in want.iter().zip(&sensors).zip(&truth) {
+            assert_eq!((&s.frame, &s.pose, &s.truth), (frame, pose, tr));
+        }
+        let cal = read_sensors_path(&dir.join("calibration-sensors.csv")).unwrap();
+        assert_eq!(cal.len(), Emulator::calibration(&config).unwrap().count());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_arguments_are_errors() {
+        assert!(Cli::try_parse_from(["emulate", "--scenario", "fist", "--out", "x"]).is_err());
+        assert!(Cli::try_parse_from(["emulate", "--glove", "cyber", "--out", "x"]).is_err());
+        assert!(Cli::try_parse_from(["emulate", "--gap", "1", "--out", "x"]).is_err());
+        // Invalid settings fail before anything is created.
+        let never = std::env::temp_dir().join(format!("teleglove-emulate-never-{}", std::process::id()));
+        let cli = Cli::parse_from(["emulate", "--rate=-5", "--out", never.to_str().unwrap()]);
+        assert!(run(cli.args).is_err());
+        assert!(!never.exists());
+        let cli = Cli::parse_from(["emulate", "--hand-length", "0", "--out", "x"]);
+        assert!(cli.args.config().is_err());
+    }
 }
