@@ -13,6 +13,7 @@ pub mod frame;
 pub mod fusion;
 pub mod geometry;
 pub mod hand;
+pub mod ik;
 pub mod kinematics;
 pub mod limits;
 pub mod pipeline;

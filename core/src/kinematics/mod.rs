@@ -407,8 +407,6 @@ impl Chain {
 }
 
 /// A cache of a chain's fixed transforms in matrix form, for allocation-free FK and Jacobians in the solvers.
-// The IK solvers use it; until they land it has no caller.
-#[allow(dead_code)]
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct FastChain {
     pub placements: Vec<Tf>,
@@ -418,7 +416,6 @@ pub(crate) struct FastChain {
     pub end_tool: Tf,
 }
 
-#[allow(dead_code)]
 impl FastChain {
     pub fn new(chain: &Chain) -> FastChain {
         FastChain {

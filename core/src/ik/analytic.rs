@@ -1,0 +1,719 @@
+//! The analytic arm-angle solution of S-R-S chains (Shimizu et al. 2008) with exact feasible arm-angle intervals
+//! (after Faria et al. 2018).
+//!
+//! With the chain in its spherical normal form (see [`crate::kinematics::srs`]), for a target pose:
+//! 1. the wrist point W follows from the target; `x_sw = W − S`;
+//! 2. the elbow angle θ₄ makes |SW| right: `K·cos θ₄ + L·sin θ₄ = m`, two roots (elbow branch `g₄ = ±1`);
+//! 3. the shoulder rotation is `R_S(ψ) = Rot(u, ψ)·R°` with `u = x_sw/|x_sw|` and R° the member of that family
+//!    whose elbow axis is horizontal (`u × z` direction), so `R_S(ψ) = A_s·sin ψ + B_s·cos ψ + C_s`;
+//! 4. the wrist rotation follows: `N_W(ψ) = A_w·sin ψ + B_w·cos ψ + C_w`;
+//! 5. in `N = Rz(θ₁)·Rx(π/2)·Rz(θ₂)·Rx(π/2)·Rz(θ₃)`: `θ₂ = g·acos(−N₃₃)`, `θ₁ = atan2(g·N₂₃, g·N₁₃)`,
+//!    `θ₃ = atan2(−g·N₃₂, g·N₃₁)` (1-based indices, `g = ±1` the branch), the same for the wrist.
+//!
+//! So joints 1, 3, 5, 7 are tangent-type and 2, 6 cosine-type functions of ψ. A joint meets a limit where
+//! `a·sin ψ + b·cos ψ + c = 0` (closed form); between consecutive roots it is either inside or outside its limits,
+//! which one evaluation at the midpoint decides (this replaces Faria's crossing classification and handles the
+//! ±π wrap of atan2 by construction). Intersecting the six joints' sets gives the feasible ψ set of a branch.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::{
+    kinematics::{
+        Chain, Tf,
+        srs::{SrsGeometry, rows_to_mat},
+    },
+    limits::JointLimits,
+};
+
+use std::f64::consts::{PI, TAU};
+
+/// Below this |sin| of a middle joint (or of the elbow angle from straight) a configuration is near a branch
+/// boundary, where tracking tries the neighbouring branches too.
+const NEAR: f64 = 0.25;
+
+/// Most intervals an interval set holds.
+const CAP: usize = 24;
+
+/// A set of disjoint, sorted closed intervals within [−π, π].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct IntervalSet {
+    n: usize,
+    iv: [(f64, f64); CAP],
+}
+
+impl IntervalSet {
+    const EMPTY: IntervalSet = IntervalSet { n: 0, iv: [(0.0, 0.0); CAP] };
+    const FULL: IntervalSet = {
+        let mut s = IntervalSet::EMPTY;
+        s.n = 1;
+        s.iv[0] = (-PI, PI);
+        s
+    };
+
+    fn push(&mut self, lo: f64, hi: f64) {
+        if hi <= lo {
+            return;
+        }
+        if self.n > 0 && lo <= self.iv[self.n - 1].1 + 1e-15 {
+            self.iv[self.n - 1].1 = self.iv[self.n - 1].1.max(hi);
+            return;
+        }
+        if self.n < CAP {
+            self.iv[self.n] = (lo, hi);
+            self.n += 1;
+        }
+    }
+
+    fn as_slice(&self) -> &[(f64, f64)] {
+        &self.iv[..self.n]
+    }
+
+    fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    fn intersect(&self, other: &IntervalSet) -> IntervalSet {
+        let mut out = IntervalSet::EMPTY;
+        let (a, b) = (self.as_slice(), other.as_slice());
+        let (mut i, mut j) = (0, 0);
+        while i < a.len() && j < b.len() {
+            let lo = a[i].0.max(b[j].0);
+            let hi = a[i].1.min(b[j].1);
+            if hi > lo {
+                out.push(lo, hi);
+            }
+            if a[i].1 < b[j].1 { i += 1 } else { j += 1 }
+        }
+        out
+    }
+
+    /// The set as arcs of the circle: intervals touching −π and π are joined into one arc `(lo, hi)` with
+    /// `hi > π`. Returns the number of arcs written.
+    fn arcs(&self, out: &mut [(f64, f64); CAP]) -> usize {
+        let s = self.as_slice();
+        if s.is_empty() {
+            return 0;
+        }
+        if s.len() == 1 && s[0].0 <= -PI && s[0].1 >= PI {
+            out[0] = (-PI, PI);
+            return 1;
+        }
+        let wrap = s.len() > 1 && s[0].0 <= -PI && s[s.len() - 1].1 >= PI;
+        let mut k = 0;
+        let range = if wrap { &s[1..s.len() - 1] } else { s };
+        for iv in range {
+            out[k] = *iv;
+            k += 1;
+        }
+        if wrap {
+            out[k] = (s[s.len() - 1].0, s[0].1 + TAU);
+            k += 1;
+        }
+        k
+    }
+}
+
+/// `x` wrapped into `[center − π, center + π)`.
+#[inline]
+fn wrap(x: f64, center: f64) -> f64 {
+    let d = x - center;
+    if (-PI..PI).contains(&d) { x } else { x - TAU * ((d + PI) / TAU).floor() }
+}
+
+/// Coefficients `(a, b, c)` of `a·sin ψ + b·cos ψ + c`.
+type Trig = [f64; 3];
+
+#[inline]
+fn trig(t: &Trig, s: f64, c: f64) -> f64 {
+    t[0] * s + t[1] * c + t[2]
+}
+
+/// The roots in [−π, π) of `a·sin ψ + b·cos ψ + c = 0`.
+fn trig_roots(a: f64, b: f64, c: f64, out: &mut [f64; 8], n: &mut usize) {
+    let r = a.hypot(b);
+    // NaN coefficients fall through to "no root" as well.
+    if r.is_nan() || r <= 1e-14 {
+        return;
+    }
+    let k = -c / r;
+    if k.is_nan() || k.abs() > 1.0 {
+        return;
+    }
+    let delta = a.atan2(b);
+    let alpha = k.acos();
+    for psi in [delta + alpha, delta - alpha] {
+        if *n < out.len() {
+            out[*n] = wrap(psi, 0.0);
+            *n += 1;
+        }
+    }
+}
+
+/// One joint as a function of the arm angle.
+#[derive(Debug, Clone, Copy)]
+enum JointFn {
+    /// `θ = atan2(num(ψ), den(ψ))`.
+    Tan { num: Trig, den: Trig },
+    /// `θ = g·acos(f(ψ))`.
+    Cos { f: Trig, g: f64 },
+}
+
+impl JointFn {
+    #[inline]
+    fn theta(&self, s: f64, c: f64) -> f64 {
+        match self {
+            JointFn::Tan { num, den } => trig(num, s, c).atan2(trig(den, s, c)),
+            JointFn::Cos { f, g } => g * trig(f, s, c).clamp(-1.0, 1.0).acos(),
+        }
+    }
+}
+
+/// A joint's position in the normal form: `q = wrap(θ − shift)` and its limits.
+#[derive(Debug, Clone, Copy)]
+struct JointMap {
+    shift: f64,
+    lim: JointLimits,
+    /// Whether the range covers the whole circle (then the joint never restricts ψ).
+    free: bool,
+}
+
+impl JointMap {
+    #[inline]
+    fn q(&self, theta: f64) -> f64 {
+        wrap(theta - self.shift, self.lim.mid())
+    }
+
+    #[inline]
+    fn ok(&self, q: f64) -> bool {
+        self.lim.contains(q)
+    }
+
+    /// The ψ set where this joint is inside its limits.
+    fn feasible(&self, f: &JointFn) -> IntervalSet {
+        if self.free {
+            return IntervalSet::FULL;
+        }
+        let mut roots = [0.0; 8];
+        let mut n = 0;
+        for l in [self.lim.min, self.lim.max] {
+            let lambda = l + self.shift;
+            let (sl, cl) = lambda.sin_cos();
+            match f {
+                JointFn::Tan { num, den } => trig_roots(
+                    num[0] * cl - den[0] * sl,
+                    num[1] * cl - den[1] * sl,
+                    num[2] * cl - den[2] * sl,
+                    &mut roots,
+                    &mut n,
+                ),
+                JointFn::Cos { f, .. } => trig_roots(f[0], f[1], f[2] - cl, &mut roots, &mut n),
+            }
+        }
+        let mut out = IntervalSet::EMPTY;
+        if n == 0 {
+            return if self.ok(self.q(f.theta(0.0, 1.0))) { IntervalSet::FULL } else { out };
+        }
+        let roots = &mut roots[..n];
+        roots.sort_unstable_by(f64::total_cmp);
+        // Arcs between consecutive roots, the last one wrapping around.
+        let mut wrapped: Option<(f64, f64)> = None;
+        for k in 0..n {
+            let lo = roots[k];
+            let hi = if k + 1 < n { roots[k + 1] } else { roots[0] + TAU };
+            if hi - lo < 1e-15 {
+                continue;
+            }
+            let mid = 0.5 * (lo + hi);
+            let (s, c) = mid.sin_cos();
+            if !self.ok(self.q(f.theta(s, c))) {
+                continue;
+            }
+            if hi > PI {
+                wrapped = Some((lo, hi - TAU));
+            } else {
+                out.push(lo, hi);
+            }
+        }
+        if let Some((lo, hi)) = wrapped {
+            // Split the arc across ±π into [−π, hi] and [lo, π].
+            let mut with_head = IntervalSet::EMPTY;
+            with_head.push(-PI, hi);
+            for &(a, b) in out.as_slice() {
+                with_head.push(a, b);
+            }
+            with_head.push(lo, PI);
+            out = with_head;
+        }
+        out
+    }
+}
+
+/// The per-target model of one elbow branch.
+#[derive(Debug, Clone, Copy)]
+struct ElbowModel {
+    q4: f64,
+    /// `R_S(ψ) = a_s·sin ψ + b_s·cos ψ + c_s`.
+    a_s: Matrix3<f64>,
+    b_s: Matrix3<f64>,
+    c_s: Matrix3<f64>,
+    /// `N_W(ψ) = a_w·sin ψ + b_w·cos ψ + c_w`.
+    a_w: Matrix3<f64>,
+    b_w: Matrix3<f64>,
+    c_w: Matrix3<f64>,
+}
+
+#[inline]
+fn entry(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, r: usize, k: usize, scale: f64) -> Trig {
+    [a[(r, k)] * scale, b[(r, k)] * scale, c[(r, k)] * scale]
+}
+
+/// The six ψ-dependent joints (1, 2, 3, 5, 6, 7) of a spherical triple `N(ψ)` with branch sign `g`.
+fn spherical(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, g: f64) -> [JointFn; 3] {
+    [
+        JointFn::Tan { num: entry(a, b, c, 1, 2, g), den: entry(a, b, c, 0, 2, g) },
+        JointFn::Cos { f: entry(a, b, c, 2, 2, -1.0), g },
+        JointFn::Tan { num: entry(a, b, c, 2, 1, -g), den: entry(a, b, c, 2, 0, g) },
+    ]
+}
+
+/// A candidate of a cold solve: score, answer, elbow index, shoulder and wrist signs, and its ψ arc.
+type Candidate = (f64, AnalyticSolution, usize, f64, f64, (f64, f64));
+
+/// An analytic answer.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AnalyticSolution {
+    pub q: [f64; 7],
+    pub branch: u8,
+    pub psi: f64,
+}
+
+/// The analytic solver of one S-R-S chain.
+#[derive(Debug, Clone)]
+pub(crate) struct Analytic {
+    pre_inv: Tf,
+    post_inv: Tf,
+    s1: Vector3<f64>,
+    s3: Vector3<f64>,
+    p4: Tf,
+    a_elbow: Vector3<f64>,
+    w4: Vector3<f64>,
+    w7: Vector3<f64>,
+    c5: Matrix3<f64>,
+    /// Joint maps of joints 1..7 (index 3 the elbow).
+    maps: [JointMap; 7],
+}
+
+/// `[v]×`.
+#[inline]
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// A rotation taking unit vector `a` to unit vector `b`.
+fn rotation_between(a: &Vector3<f64>, b: &Vector3<f64>) -> Matrix3<f64> {
+    let v = a.cross(b);
+    let c = a.dot(b);
+    if c > -1.0 + 1e-9 {
+        let k = skew(&v);
+        Matrix3::identity() + k + k * k * (1.0 / (1.0 + c))
+    } else {
+        // Antiparallel: a half turn about any axis perpendicular to a.
+        let mut p = a.cross(&Vector3::x());
+        if p.norm() < 1e-6 {
+            p = a.cross(&Vector3::y());
+        }
+        let p = p.normalize();
+        2.0 * p * p.transpose() - Matrix3::identity()
+    }
+}
+
+#[inline]
+fn frob(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
+    a.component_mul(b).sum()
+}
+
+/// `Rz(θ₁)·Rx(π/2)·Rz(θ₂)·Rx(π/2)·Rz(θ₃)`.
+fn spherical_rotation(t1: f64, t2: f64, t3: f64) -> Matrix3<f64> {
+    use crate::kinematics::{rot_x, rot_z};
+    let x = rot_x(std::f64::consts::FRAC_PI_2);
+    rot_z(t1) * x * rot_z(t2) * x * rot_z(t3)
+}
+
+impl Analytic {
+    pub fn new(chain: &Chain) -> Option<Analytic> {
+        let g = SrsGeometry::detect(chain)?;
+        let maps = std::array::from_fn(|i| {
+            let lim = *chain.joint_limits(i);
+            JointMap { shift: g.shift[i], lim, free: lim.max - lim.min >= TAU }
+        });
+        Some(Analytic {
+            pre_inv: g.pre_inv.into(),
+            post_inv: g.post_inv.into(),
+            s1: g.s1.into(),
+            s3: g.s3.into(),
+            p4: g.p4.into(),
+            a_elbow: g.a_elbow.into(),
+            w4: g.w4.into(),
+            w7: g.w7.into(),
+            c5: rows_to_mat(&g.c5),
+            maps,
+        })
+    }
+
+    /// The elbow model for branch `g4`, or `None` when |SW| cannot be reached by the elbow (out of reach) or the
+    /// elbow angle is outside its limits.
+    fn elbow(&self, rd: &Matrix3<f64>, x_sw: &Vector3<f64>, g4: f64, check_limits: bool) -> Option<ElbowModel> {
+        let (a, b) = (&self.a_elbow, &self.w4);
+        let kk = a.x * b.x + a.y * b.y;
+        let ll = a.y * b.x - a.x * b.y;
+        let m = 0.5 * (a.norm_squared() + b.norm_squared() - x_sw.norm_squared()) - a.z * b.z;
+        let rho = kk.hypot(ll);
+        let ratio = m / rho;
+        if ratio.is_nan() || ratio.abs() > 1.0 {
+            return None;
+        }
+        let theta4 = ll.atan2(kk) + g4 * ratio.acos();
+        let map4 = &self.maps[3];
+        let q4 = map4.q(theta4);
+        if check_limits && !map4.ok(q4) {
+            return None;
+        }
+        let r4 = self.p4.r * crate::kinematics::rot_z(theta4);
+        let d3 = self.p4.p + r4 * self.w4 - self.s3;
+        let r = x_sw.norm();
+        let u = x_sw / r;
+        let r_any = rotation_between(&(d3 / d3.norm()), &u);
+        // The elbow axis (joint 4's z axis) in frame 1−, made perpendicular to u.
+        let mut axis = r_any * self.p4.r.column(2);
+        axis -= u * axis.dot(&u);
+        if axis.norm() < 1e-9 {
+            axis = r_any * self.p4.r.column(0);
+            axis -= u * axis.dot(&u);
+        }
+        let mut reference = Vector3::z().cross(&u);
+        if reference.norm() < 1e-9 {
+            reference = Vector3::x().cross(&u);
+        }
+        let psi_any = u.dot(&reference.cross(&axis)).atan2(reference.dot(&axis));
+        let k = skew(&u);
+        let rot_back = Matrix3::identity() - psi_any.sin() * k + (1.0 - psi_any.cos()) * k * k;
+        let r0 = rot_back * r_any;
+        let a_s = k * r0;
+        let b_s = -(k * k) * r0;
+        let c_s = u * u.transpose() * r0;
+        let m_w = self.c5.transpose() * r4.transpose();
+        let a_w = m_w * a_s.transpose() * rd;
+        let b_w = m_w * b_s.transpose() * rd;
+        let c_w = m_w * c_s.transpose() * rd;
+        Some(ElbowModel { q4, a_s, b_s, c_s, a_w, b_w, c_w })
+    }
+
+    /// The six ψ-dependent joints of a branch.
+    fn joints(el: &ElbowModel, g2: f64, g6: f64) -> [JointFn; 6] {
+        let s = spherical(&el.a_s, &el.b_s, &el.c_s, g2);
+        let w = spherical(&el.a_w, &el.b_w, &el.c_w, g6);
+        [s[0], s[1], s[2], w[0], w[1], w[2]]
+    }
+
+    const JOINT_INDEX: [usize; 6] = [0, 1, 2, 4, 5, 6];
+
+    fn feasible(&self, fns: &[JointFn; 6]) -> IntervalSet {
+        let mut set = IntervalSet::FULL;
+        for (f, &j) in fns.iter().zip(&Self::JOINT_INDEX) {
+            set = set.intersect(&self.maps[j].feasible(f));
+            if set.is_empty() {
+                break;
+            }
+        }
+        set
+    }
+
+    fn eval(&self, el: &ElbowModel, fns: &[JointFn; 6], psi: f64) -> [f64; 7] {
+        let (s, c) = psi.sin_cos();
+        let mut q = [0.0; 7];
+        q[3] = el.q4;
+        for (f, &j) in fns.iter().zip(&Self::JOINT_INDEX) {
+            q[j] = self.maps[j].q(f.theta(s, c));
+        }
+        q
+    }
+
+    /// The smallest normalised distance of any joint to its limits (0 at a limit, 0.5 in the middle).
+    fn margin(&self, q: &[f64; 7]) -> f64 {
+        let mut m = f64::INFINITY;
+        for (v, map) in q.iter().zip(&self.maps) {
+            if map.free {
+                continue;
+            }
+            let range = map.lim.max - map.lim.min;
+            m = m.min((v - map.lim.min).min(map.lim.max - v) / range);
+        }
+        m
+    }
+
+    fn within(&self, q: &[f64; 7]) -> bool {
+        q.iter().zip(&self.maps).all(|(v, m)| v.is_finite() && m.ok(*v))
+    }
+
+    /// Solves for the flange-side target `target` (world frame). `cold`: choose branch and ψ farthest from the
+    /// limits; otherwise stay close to `seed`. `None` when no in-limit analytic solution exists.
+    pub fn solve(&self, target: &Tf, seed: &[f64], cold: bool, margin: f64, push: f64) -> Option<AnalyticSolution> {
+        let td = self.pre_inv.mul(target).mul(&self.post_inv);
+        let w = td.transform_point(&self.w7);
+        let x_sw = w - self.s1;
+        if x_sw.norm().is_nan() || x_sw.norm() <= 1e-9 {
+            return None;
+        }
+        let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
+        if !cold && let Some(sol) = self.track(&elbows, seed, margin, push) {
+            return Some(sol);
+        }
+        self.best(&elbows, if cold { None } else { Some(seed) })
+    }
+
+    /// The closed-form joints of one branch (see [`crate::ik::IkSolution::branch`]) at one arm angle, limits not
+    /// checked; `None` when the elbow cannot reach.
+    #[cfg(test)]
+    pub fn solve_at(&self, target: &Tf, branch: u8, psi: f64) -> Option<[f64; 7]> {
+        let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+        let td = self.pre_inv.mul(target).mul(&self.post_inv);
+        let x_sw = td.transform_point(&self.w7) - self.s1;
+        let el = self.elbow(&td.r, &x_sw, sign(2), false)?;
+        Some(self.eval(&el, &Self::joints(&el, sign(1), sign(4)), psi))
+    }
+
+    /// Whether joint values are inside the limits.
+    #[cfg(test)]
+    pub fn within_limits(&self, q: &[f64; 7]) -> bool {
+        self.within(q)
+    }
+
+    /// The branch bits and arm angle (rad) of joint values `q` reaching `target`.
+    pub fn describe(&self, target: &Tf, q: &[f64]) -> Option<(u8, f64)> {
+        let td = self.pre_inv.mul(target).mul(&self.post_inv);
+        let x_sw = td.transform_point(&self.w7) - self.s1;
+        let ([g2, g4, g6], _, r) = self.seed_branch(q);
+        let el = self.elbow(&td.r, &x_sw, g4, false)?;
+        let psi = frob(&r, &el.a_s).atan2(frob(&r, &el.b_s));
+        Some((branch_bits(g2, g4, g6), psi))
+    }
+
+    /// Whether `q` is near a shoulder, elbow or wrist singularity (a branch boundary).
+    pub fn near_singular(&self, q: &[f64]) -> bool {
+        self.seed_branch(q).1.iter().any(|n| *n < NEAR)
+    }
+
+    /// The seed's branch signs, how close each is to a branch boundary (|sin| of the middle joints, distance of the
+    /// elbow from straight), and the seed's shoulder rotation.
+    fn seed_branch(&self, seed: &[f64]) -> ([f64; 3], [f64; 3], Matrix3<f64>) {
+        let th = |i: usize| wrap(seed[i] + self.maps[i].shift, 0.0);
+        let sign = |x: f64| if x < 0.0 { -1.0 } else { 1.0 };
+        let (a, b) = (&self.a_elbow, &self.w4);
+        let base = (a.y * b.x - a.x * b.y).atan2(a.x * b.x + a.y * b.y);
+        let e4 = wrap(th(3) - base, 0.0);
+        let signs = [sign(th(1)), sign(e4), sign(th(5))];
+        let near = [th(1).sin().abs(), e4.sin().abs(), th(5).sin().abs()];
+        (signs, near, spherical_rotation(th(0), th(1), th(2)))
+    }
+
+    /// Tracking: the seed's branch (and its neighbours when the seed is near a branch boundary, where a continuous
+    /// motion changes branch), the arm angle whose joints are nearest the seed, kept `margin` inside the interval.
+    fn track(
+        &self,
+        elbows: &[Option<ElbowModel>; 2],
+        seed: &[f64],
+        margin: f64,
+        push: f64,
+    ) -> Option<AnalyticSolution> {
+        let ([g2, g4, g6], near, r_seed) = self.seed_branch(seed);
+        let mut weights = [0.0; 7];
+        for (w, m) in weights.iter_mut().zip(&self.maps) {
+            *w = 1.0 / (m.lim.max_vel * m.lim.max_vel);
+        }
+        // The weighted joint step from the seed, plus a soft barrier within `margin` of a limit (Faria-style
+        // repulsion): the answer moves away from a limit by a fraction `push` of its depth in the margin per solve,
+        // so it never jumps.
+        let dist = |q: &[f64; 7]| {
+            let mut d = 0.0;
+            for (((a, b), w), m) in q.iter().zip(seed).zip(&weights).zip(&self.maps) {
+                let depth = (margin - (a - m.lim.min).min(m.lim.max - a)).max(0.0);
+                d += w * ((a - b) * (a - b) + push * depth * depth);
+            }
+            d
+        };
+        let mut best: Option<(f64, AnalyticSolution)> = None;
+        for flip in 0..8u8 {
+            let flips = [flip & 1 != 0, flip & 2 != 0, flip & 4 != 0];
+            if flips.iter().zip(&near).any(|(f, n)| *f && *n >= NEAR) {
+                continue;
+            }
+            let f = |g: f64, on: bool| if on { -g } else { g };
+            let (b2, b4, b6) = (f(g2, flips[0]), f(g4, flips[1]), f(g6, flips[2]));
+            let Some(el) = elbows[if b4 > 0.0 { 0 } else { 1 }].as_ref() else { continue };
+            let fns = Self::joints(el, b2, b6);
+            let set = self.feasible(&fns);
+            if set.is_empty() {
+                continue;
+            }
+            let psi_star = frob(&r_seed, &el.a_s).atan2(frob(&r_seed, &el.b_s));
+            // Refine ψ for the smallest joint step (near a shoulder or wrist singularity the rotation-nearest ψ
+            // and the joint-nearest ψ differ).
+            let d_of = |p: f64| dist(&self.eval(el, &fns, p));
+            let mut psi_fine = psi_star;
+            let mut d_fine = d_of(psi_star);
+            // Parabolic steps towards the ψ of the smallest weighted joint step.
+            let mut x = psi_star;
+            for h in [0.02, 0.002, 0.0002] {
+                let (fm, f0, fp) = (d_of(x - h), d_of(x), d_of(x + h));
+                let curv = fp - 2.0 * f0 + fm;
+                if curv > 0.0 {
+                    x += (h * (fm - fp) / (2.0 * curv)).clamp(-0.3, 0.3);
+                }
+            }
+            let d_x = d_of(x);
+            if d_x < d_fine {
+                (psi_fine, d_fine) = (x, d_x);
+            }
+            if near.iter().any(|n| *n < NEAR) {
+                // Near a singularity the function has narrow valleys: search a wide bracket too.
+                let (psi_g, neg_d) = golden_max(psi_star - 0.6, psi_star + 0.6, 40, |p| -d_of(p));
+                if -neg_d < d_fine {
+                    psi_fine = psi_g;
+                }
+            }
+            let Some(psi) = nearest_inside(&set, psi_fine, 0.0, 0.0) else { continue };
+            let q = self.eval(el, &fns, psi);
+            if !self.within(&q) {
+                continue;
+            }
+            let d = dist(&q);
+            if best.as_ref().is_none_or(|(bd, _)| d < *bd) {
+                best = Some((d, AnalyticSolution { q, branch: branch_bits(b2, b4, b6), psi: wrap(psi, 0.0) }));
+            }
+        }
+        best.map(|(_, s)| s)
+    }
+
+    /// Over every branch: with a seed, the answer nearest to it; without, the one farthest from the limits.
+    fn best(&self, elbows: &[Option<ElbowModel>; 2], seed: Option<&[f64]>) -> Option<AnalyticSolution> {
+        let r_seed = seed.map(|s| self.seed_branch(s).2);
+        // (score, solution, elbow index, g2, g6, arc)
+        let mut best: Option<Candidate> = None;
+        let mut arcs = [(0.0, 0.0); CAP];
+        for (ei, el) in elbows.iter().enumerate() {
+            let Some(el) = el else { continue };
+            let g4 = if ei == 0 { 1.0 } else { -1.0 };
+            for g2 in [1.0, -1.0] {
+                for g6 in [1.0, -1.0] {
+                    let fns = Self::joints(el, g2, g6);
+                    let set = self.feasible(&fns);
+                    if set.is_empty() {
+                        continue;
+                    }
+                    let mut consider = |psi: f64, arc: (f64, f64)| {
+                        let q = self.eval(el, &fns, psi);
+                        if !self.within(&q) {
+                            return;
+                        }
+                        let score = match seed {
+                            // Nearest to the seed, in the largest joint step.
+                            Some(s) => -q.iter().zip(s).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max),
+                            None => self.margin(&q),
+                        };
+                        if best.as_ref().is_none_or(|b| score > b.0) {
+                            let sol = AnalyticSolution { q, branch: branch_bits(g2, g4, g6), psi: wrap(psi, 0.0) };
+                            best = Some((score, sol, ei, g2, g6, arc));
+                        }
+                    };
+                    match r_seed {
+                        Some(r) => {
+                            let psi_star = frob(&r, &el.a_s).atan2(frob(&r, &el.b_s));
+                            if let Some(psi) = nearest_inside(&set, psi_star, 0.0, 0.0) {
+                                consider(psi, (psi, psi));
+                            }
+                        }
+                        None => {
+                            let n = set.arcs(&mut arcs);
+                            for &(lo, hi) in &arcs[..n] {
+                                consider(0.5 * (lo + hi), (lo, hi));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let (score, sol, ei, g2, g6, (lo, hi)) = best?;
+        if seed.is_some() || hi - lo < 1e-6 {
+            return Some(sol);
+        }
+        // Refine the best arc's ψ for the largest margin (golden-section search).
+        let el = elbows[ei].as_ref()?;
+        let fns = Self::joints(el, g2, g6);
+        let (psi, refined) = golden_max(lo, hi, 8, |p| {
+            let q = self.eval(el, &fns, p);
+            if self.within(&q) { self.margin(&q) } else { -1.0 }
+        });
+        if refined > score {
+            let q = self.eval(el, &fns, psi);
+            if self.within(&q) {
+                return Some(AnalyticSolution { q, branch: sol.branch, psi: wrap(psi, 0.0) });
+            }
+        }
+        Some(sol)
+    }
+}
+
+/// The ψ of an interval set nearest to `psi` (on the circle), then pushed towards `margin` (at most a quarter of
+/// the arc's width) inside its arc by at most `push` (rad), so that the push never makes a jump.
+fn nearest_inside(set: &IntervalSet, psi: f64, margin: f64, push: f64) -> Option<f64> {
+    let mut arcs = [(0.0, 0.0); CAP];
+    let n = set.arcs(&mut arcs);
+    let mut best: Option<(f64, f64)> = None;
+    for &(lo, hi) in &arcs[..n] {
+        let width = hi - lo;
+        // The representative of psi nearest to the arc's middle.
+        let p = wrap(psi, 0.5 * (lo + hi));
+        let cand = if width >= TAU - 1e-12 {
+            p
+        } else {
+            let m = margin.min(0.25 * width);
+            let inside = p.clamp(lo, hi);
+            let goal = p.clamp(lo + m, hi - m);
+            inside + (goal - inside).clamp(-push, push)
+        };
+        let dist = (cand - p).abs();
+        if best.is_none_or(|(d, _)| dist < d) {
+            best = Some((dist, cand));
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// The maximum of a unimodal-ish function on [lo, hi] by golden-section search (a few evaluations).
+fn golden_max(lo: f64, hi: f64, iters: u32, f: impl Fn(f64) -> f64) -> (f64, f64) {
+    const INV_PHI: f64 = 0.618_033_988_749_895;
+    let (mut a, mut b) = (lo, hi);
+    let mut c = b - INV_PHI * (b - a);
+    let mut d = a + INV_PHI * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..iters {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - INV_PHI * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + INV_PHI * (b - a);
+            fd = f(d);
+        }
+    }
+    if fc > fd { (c, fc) } else { (d, fd) }
+}
+
+fn branch_bits(g2: f64, g4: f64, g6: f64) -> u8 {
+    (g2 < 0.0) as u8 | ((g4 < 0.0) as u8) << 1 | ((g6 < 0.0) as u8) << 2
+}

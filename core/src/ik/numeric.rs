@@ -1,0 +1,122 @@
+//! The numeric solver: Levenberg-Marquardt on the 6-D pose error with Chan's damping, joint clamping and
+//! deterministic restarts.
+//!
+//! Each step solves `(J·Jᵀ + λ·I)·y = e`, `Δq = Jᵀ·y` (the 6×6 dual form of `(JᵀJ + λI)·Δq = Jᵀe`, so nothing is
+//! allocated), with `λ = k·E`, `E = ½·|e|²` (Chan & Lawrence 1988, as in the Robotics Toolbox's `ik_LM`); `k` halves
+//! after an accepted step and grows fourfold after a rejected one. The error `e` is the position difference (m)
+//! and the rotation vector of `R_target·Rᵀ` (rad), both in the world frame, against the geometric Jacobian.
+//! A try that stalls is restarted from a pseudo-random configuration inside the limits (SplitMix64 with a fixed
+//! seed, so every solve is deterministic); the best pose over all tries is returned.
+
+use nalgebra::{Matrix6, Vector6};
+
+use super::{SolverConfig, rotation_log};
+use crate::kinematics::{Chain, FastChain, MAX_DOF, Tf};
+
+/// The result of a numeric solve.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NumericResult {
+    pub q: [f64; MAX_DOF],
+    pub converged: bool,
+    pub iterations: u32,
+}
+
+/// A small deterministic generator of numbers in [0, 1) (SplitMix64).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SplitMix(pub u64);
+
+impl SplitMix {
+    pub fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+#[inline]
+fn error(tip: &Tf, target: &Tf) -> Vector6<f64> {
+    let ep = target.p - tip.p;
+    let er = rotation_log(&(target.r * tip.r.transpose()));
+    Vector6::new(ep.x, ep.y, ep.z, er.x, er.y, er.z)
+}
+
+/// Solves for `target` from `seed` (inside the limits), returning the best configuration found.
+pub(crate) fn solve(fast: &FastChain, chain: &Chain, target: &Tf, seed: &[f64], cfg: &SolverConfig) -> NumericResult {
+    let n = chain.dof();
+    let mut lo = [0.0; MAX_DOF];
+    let mut hi = [0.0; MAX_DOF];
+    for i in 0..n {
+        let l = chain.joint_limits(i);
+        lo[i] = l.min;
+        hi[i] = l.max;
+    }
+    let mut rng = SplitMix(0x5EED_1C0F_FEE0_0001);
+    let mut best_q = [0.0; MAX_DOF];
+    best_q[..n].copy_from_slice(&seed[..n]);
+    let mut best_e = f64::INFINITY;
+    let mut iterations = 0u32;
+    let mut cols = [Vector6::zeros(); MAX_DOF];
+    let mut q = best_q;
+    for attempt in 0..cfg.max_tries.max(1) {
+        if attempt > 0 {
+            for i in 0..n {
+                q[i] = lo[i] + rng.next_f64() * (hi[i] - lo[i]);
+            }
+        }
+        let mut tip = fast.jacobian(&q[..n], &mut cols[..n]);
+        let mut e = error(&tip, target);
+        let mut energy = 0.5 * e.norm_squared();
+        let mut k = 1.0;
+        let mut stall = 0;
+        for _ in 0..cfg.iters_per_try {
+            if e.amax() < cfg.numeric_tol {
+                break;
+            }
+            iterations += 1;
+            let mut a = Matrix6::from_diagonal_element(k * energy + 1e-14);
+            for c in &cols[..n] {
+                a.syger(1.0, c, c, 1.0);
+            }
+            let Some(chol) = a.cholesky() else {
+                k *= 4.0;
+                continue;
+            };
+            let y = chol.solve(&e);
+            let mut trial = q;
+            for i in 0..n {
+                trial[i] = (q[i] + cols[i].dot(&y)).clamp(lo[i], hi[i]);
+            }
+            let trial_tip = fast.fk(&trial[..n]);
+            let trial_e = error(&trial_tip, target);
+            let trial_energy = 0.5 * trial_e.norm_squared();
+            if trial_energy.is_finite() && trial_energy < energy {
+                let gain = energy - trial_energy;
+                q = trial;
+                tip = fast.jacobian(&q[..n], &mut cols[..n]);
+                e = error(&tip, target);
+                energy = 0.5 * e.norm_squared();
+                k = (k * 0.5).max(1e-9);
+                stall = if gain < 1e-6 * energy { stall + 1 } else { 0 };
+            } else {
+                k *= 4.0;
+                stall += 1;
+            }
+            if stall > 8 || k > 1e9 {
+                break;
+            }
+        }
+        let _ = tip;
+        if energy < best_e {
+            best_e = energy;
+            best_q = q;
+        }
+        if e.amax() < cfg.numeric_tol {
+            return NumericResult { q: best_q, converged: true, iterations };
+        }
+    }
+    let tip = fast.fk(&best_q[..n]);
+    let (ep, er) = super::residuals(&tip, target);
+    NumericResult { q: best_q, converged: ep <= cfg.accept_pos_m && er <= cfg.accept_rot_rad, iterations }
+}

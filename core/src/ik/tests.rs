@@ -1,0 +1,297 @@
+//! Tests of the IK solvers: round trips, completeness against a brute-force search, bad inputs, tracking.
+
+use nalgebra::{Quaternion, Translation3, UnitQuaternion, Vector3};
+use proptest::prelude::*;
+
+use super::{analytic::Analytic, numeric::SplitMix, *};
+use crate::{kinematics::Chain, robot::Robot};
+
+const PRESETS: [&str; 3] = ["paper", "iiwa14", "panda"];
+
+fn chain(name: &str) -> Chain {
+    Robot::preset(name).unwrap().arm
+}
+
+fn random_q(rng: &mut SplitMix, chain: &Chain, widen: f64) -> Vec<f64> {
+    chain
+        .joints()
+        .iter()
+        .map(|j| {
+            let (mid, half) = (j.limits.mid(), 0.5 * (j.limits.max - j.limits.min) * widen);
+            mid - half + rng.next_f64() * 2.0 * half
+        })
+        .collect()
+}
+
+#[track_caller]
+fn check_solution(chain: &Chain, target: &Pose, sol: &IkSolution, tol: f64) {
+    assert_eq!(sol.status, IkStatus::Converged, "{sol:?}");
+    assert!(chain.within_limits(&sol.q, 0.0), "out of limits: {:?}", sol.q);
+    let reached = chain.fk(&sol.q);
+    let ep = (reached.translation.vector - target.translation.vector).norm();
+    let er = reached.rotation.angle_to(&target.rotation);
+    assert!(ep <= tol && er <= tol, "residuals {ep:e} m, {er:e} rad");
+    assert!((sol.pos_residual_m - ep).abs() < 1e-12 && sol.rot_residual_rad <= tol);
+}
+
+#[test]
+fn cold_round_trip_on_every_preset() {
+    for name in PRESETS {
+        let chain = chain(name);
+        let mut solver = Solver::new(&chain);
+        assert_eq!(solver.is_analytic(), name != "panda");
+        let mut rng = SplitMix(11);
+        for _ in 0..300 {
+            let q = random_q(&mut rng, &chain, 1.0);
+            let target = chain.fk(&q);
+            let sol = solver.solve(&target, Seed::Mid);
+            check_solution(&chain, &target, &sol, 1e-9);
+            assert_eq!(sol.branch.is_some(), name != "panda");
+        }
+    }
+}
+
+#[test]
+fn tracking_from_the_answer_returns_it() {
+    // With no push from the limits, the seed's own branch and arm angle reproduce the seed exactly.
+    for name in ["paper", "iiwa14"] {
+        let chain = chain(name);
+        let cfg = SolverConfig { limit_push: 0.0, ..SolverConfig::default() };
+        let mut solver = Solver::with_config(&chain, cfg);
+        let mut rng = SplitMix(12);
+        for _ in 0..300 {
+            let q = random_q(&mut rng, &chain, 1.0);
+            let sol = solver.solve(&chain.fk(&q), Seed::Joints(&q));
+            let dq = sol.q.iter().zip(&q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(dq < 1e-7, "{name}: moved by {dq} rad from {q:?} to {:?}", sol.q);
+            assert_eq!(sol.iterations, 0, "the analytic answer needed no polishing");
+        }
+    }
+}
+
+/// Whether an in-limit solution exists, by brute force: every branch on a fine grid of arm angles.
+fn brute_force_exists(an: &Analytic, target: &Tf) -> bool {
+    (0..8u8).any(|branch| {
+        (0..7200).any(|k| {
+            let psi = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / 7200.0;
+            an.solve_at(target, branch, psi).is_some_and(|q| an.within_limits(&q))
+        })
+    })
+}
+
+#[test]
+fn analytic_solver_is_complete() {
+    // Targets from configurations up to 40 % outside the limits: some have in-limit solutions, some do not.
+    // The solver must find one exactly when the brute-force search does (up to grid resolution: a solution the
+    // grid misses is allowed to be found, never the other way round).
+    for name in ["paper", "iiwa14"] {
+        let chain = chain(name);
+        let an = Analytic::new(&chain).unwrap();
+        let mut solver = Solver::new(&chain);
+        let mut rng = SplitMix(13);
+        let (mut found, mut none) = (0, 0);
+        for _ in 0..150 {
+            let q = random_q(&mut rng, &chain, 1.4);
+            let target = chain.fk(&q);
+            let tf = Tf::from_pose(&target);
+            let exists = brute_force_exists(&an, &tf);
+            let sol = solver.solve(&target, Seed::Mid);
+            if exists {
+                check_solution(&chain, &target, &sol, 1e-9);
+                found += 1;
+            } else if sol.status != IkStatus::Converged {
+                none += 1;
+            }
+            assert!(chain.within_limits(&sol.q, 0.0));
+        }
+        assert!(found > 20 && none > 5, "{name}: the sample should hold both kinds ({found} found, {none} none)");
+    }
+}
+
+#[test]
+fn every_branch_reproduces_the_pose() {
+    let chain = chain("iiwa14");
+    let an = Analytic::new(&chain).unwrap();
+    let mut rng = SplitMix(14);
+    let mut n = 0;
+    for _ in 0..100 {
+        let q = random_q(&mut rng, &chain, 1.0);
+        let target = Tf::from_pose(&chain.fk(&q));
+        for branch in 0..8 {
+            for k in 0..12 {
+                let psi = -3.0 + 0.5 * k as f64;
+                // Outside the limits too: the closed form holds for every branch and arm angle.
+                if let Some(q) = an.solve_at(&target, branch, psi) {
+                    let (ep, er) = residuals(&Tf::from_pose(&chain.fk(&q)), &target);
+                    assert!(ep < 1e-12 && er < 1e-12, "branch {branch} ψ {psi}: {ep:e} m {er:e} rad");
+                    n += 1;
+                }
+            }
+        }
+    }
+    assert!(n > 8000, "only {n} branch solutions");
+}
+
+#[test]
+fn bad_targets_fail_cleanly() {
+    for name in PRESETS {
+        let chain = chain(name);
+        let mut solver = Solver::new(&chain);
+        let bad = [
+            Pose::from_parts(Translation3::new(f64::NAN, 0.0, 0.5), UnitQuaternion::identity()),
+            Pose::from_parts(Translation3::new(f64::INFINITY, 0.0, 0.5), UnitQuaternion::identity()),
+            Pose::from_parts(
+                Translation3::new(0.3, 0.0, 0.5),
+                UnitQuaternion::new_unchecked(Quaternion::new(f64::NAN, 0.0, 0.0, 0.0)),
+            ),
+            Pose::from_parts(
+                Translation3::new(0.3, 0.0, 0.5),
+                UnitQuaternion::new_unchecked(Quaternion::new(0.0, 0.0, 0.0, 0.0)),
+            ),
+        ];
+        for target in bad {
+            let sol = solver.solve(&target, Seed::Previous);
+            assert_eq!(sol.status, IkStatus::Failed);
+            assert!(chain.within_limits(&sol.q, 0.0));
+            assert!(!sol.pos_residual_m.is_nan() && !sol.rot_residual_rad.is_nan());
+        }
+        // Out of reach: the closest pose, finite and in limits.
+        for target in [
+            Pose::from_parts(Translation3::new(5.0, 0.0, 0.5), UnitQuaternion::identity()),
+            Pose::from_parts(Translation3::new(0.0, 0.0, -1.2), UnitQuaternion::identity()),
+            Pose::from_parts(Translation3::new(1e9, -1e9, 1e9), UnitQuaternion::from_euler_angles(1.0, 2.0, 3.0)),
+        ] {
+            let sol = solver.solve(&target, Seed::Mid);
+            assert_eq!(sol.status, IkStatus::ClosestReachable, "{name}: {target:?}");
+            assert!(chain.within_limits(&sol.q, 0.0));
+            assert!(sol.pos_residual_m.is_finite() && sol.rot_residual_rad.is_finite());
+        }
+        // Seeds of the wrong length or with NaN are repaired, not trusted.
+        let q = chain.mid();
+        let sol = solver.solve(&chain.fk(&q), Seed::Joints(&[f64::NAN, 1.0]));
+        assert!(chain.within_limits(&sol.q, 0.0));
+    }
+}
+
+#[test]
+fn out_of_reach_gets_closer_than_the_seed() {
+    // A target 10 % beyond full stretch: the closest pose lies near the stretched arm, far better than the seed.
+    for name in PRESETS {
+        let chain = chain(name);
+        let mut solver = Solver::new(&chain);
+        let reach_dir = Vector3::new(0.6, 0.3, 0.5).normalize();
+        let target = Pose::from_parts(Translation3::from(reach_dir * 1.6), UnitQuaternion::identity());
+        let seed_err = (chain.fk(&chain.mid()).translation.vector - target.translation.vector).norm();
+        let sol = solver.solve(&target, Seed::Mid);
+        assert_eq!(sol.status, IkStatus::ClosestReachable);
+        assert!(sol.pos_residual_m < seed_err, "{name}: {} vs seed {seed_err}", sol.pos_residual_m);
+    }
+}
+
+/// A smooth joint path: a random walk with bounded, smoothly varying speed, reflected inside the limits.
+fn smooth_path(rng: &mut SplitMix, chain: &Chain, steps: usize, max_step: &[f64]) -> Vec<Vec<f64>> {
+    let n = chain.dof();
+    let mut q: Vec<f64> = chain
+        .joints()
+        .iter()
+        .map(|j| {
+            let (lo, hi) = (j.limits.min + 0.4, j.limits.max - 0.4);
+            lo + rng.next_f64() * (hi - lo)
+        })
+        .collect();
+    let mut v: Vec<f64> = (0..n).map(|i| (rng.next_f64() * 2.0 - 1.0) * max_step[i]).collect();
+    let mut out = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        out.push(q.clone());
+        for i in 0..n {
+            let lim = chain.joint_limits(i);
+            v[i] = (v[i] + (rng.next_f64() * 2.0 - 1.0) * 0.1 * max_step[i]).clamp(-max_step[i], max_step[i]);
+            if q[i] + v[i] > lim.max - 0.3 || q[i] + v[i] < lim.min + 0.3 {
+                v[i] = -v[i];
+            }
+            q[i] += v[i];
+        }
+    }
+    out
+}
+
+/// Control period of the tracking tests, s.
+const DT: f64 = 0.01;
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn fk_ik_fk_round_trip(preset in 0usize..3, seed in any::<u64>(), tracking in any::<bool>()) {
+        let chain = chain(PRESETS[preset]);
+        let mut solver = Solver::new(&chain);
+        let mut rng = SplitMix(seed);
+        let q = random_q(&mut rng, &chain, 1.0);
+        let target = chain.fk(&q);
+        let near: Vec<f64> = q.iter().map(|v| v + 0.01).collect();
+        let sol = if tracking { solver.solve(&target, Seed::Joints(&near)) } else { solver.solve(&target, Seed::Mid) };
+        prop_assert_eq!(sol.status, IkStatus::Converged);
+        prop_assert!(chain.within_limits(&sol.q, 0.0));
+        let reached = chain.fk(&sol.q);
+        prop_assert!((reached.translation.vector - target.translation.vector).norm() <= 1e-9);
+        prop_assert!(reached.rotation.angle_to(&target.rotation) <= 1e-9);
+    }
+
+    #[test]
+    fn any_target_gives_finite_in_limit_joints(
+        preset in 0usize..3,
+        x in -3.0f64..3.0, y in -3.0f64..3.0, z in -3.0f64..3.0,
+        w in -1.0f64..1.0, i in -1.0f64..1.0, j in -1.0f64..1.0, k in -1.0f64..1.0,
+    ) {
+        let chain = chain(PRESETS[preset]);
+        let mut solver = Solver::new(&chain);
+        let rot = UnitQuaternion::new_unchecked(Quaternion::new(w, i, j, k));
+        let sol = solver.solve(&Pose::from_parts(Translation3::new(x, y, z), rot), Seed::Mid);
+        prop_assert!(chain.within_limits(&sol.q, 0.0));
+        prop_assert!(!sol.pos_residual_m.is_nan() && !sol.rot_residual_rad.is_nan());
+        prop_assert!(sol.arm_angle.is_none_or(|a| a.is_finite()));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+
+    #[test]
+    fn tracking_never_jumps(preset in 0usize..3, seed in any::<u64>()) {
+        // The operator's path moves every joint at up to a quarter of its velocity limit; the solver, seeded with
+        // its previous answer, must never need more than the full limit between two periods.
+        // Paths keep 0.3 rad from the limits (the solver's answer differs from the path by self-motion, which must
+        // have room) and away from the singularities of S-R-S arms (a middle joint or the elbow within about 15° of its
+        // singular value), where following a Cartesian path exactly needs unbounded joint speed whatever the solver.
+        let chain = chain(PRESETS[preset]);
+        let max_step: Vec<f64> = chain.joints().iter().map(|j| 0.25 * j.limits.max_vel * DT).collect();
+        let mut rng = SplitMix(seed);
+        let an = Analytic::new(&chain);
+        let regular = |p: &[Vec<f64>]| an.as_ref().is_none_or(|an| p.iter().all(|q| !an.near_singular(q)));
+        let mut path = smooth_path(&mut rng, &chain, 200, &max_step);
+        for _ in 0..200 {
+            if regular(&path) {
+                break;
+            }
+            path = smooth_path(&mut rng, &chain, 200, &max_step);
+        }
+        prop_assume!(regular(&path));
+        let mut solver = Solver::new(&chain);
+        solver.set_previous(Some(&path[0]));
+        let mut prev = path[0].clone();
+        for q in &path {
+            let sol = solver.solve(&chain.fk(q), Seed::Previous);
+            prop_assert_eq!(sol.status, IkStatus::Converged);
+            prop_assert!(chain.within_limits(&sol.q, 0.0));
+            for (i, (a, b)) in sol.q.iter().zip(&prev).enumerate() {
+                let limit = chain.joint_limits(i).max_vel * DT;
+                prop_assert!(
+                    (a - b).abs() <= limit,
+                    "joint {} jumped {} rad > {} rad; singular {:?}; q {:?} prev {:?}", i, (a - b).abs(), limit,
+                    an.as_ref().map(|an| an.near_singular(&sol.q)), sol.q, prev
+                );
+            }
+            prev = sol.q;
+        }
+    }
+}
