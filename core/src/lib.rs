@@ -12,6 +12,7 @@ pub mod finger;
 pub mod frame;
 pub mod fusion;
 pub mod geometry;
+pub mod glove;
 pub mod hand;
 pub mod ik;
 pub mod kinematics;
