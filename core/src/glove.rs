@@ -66,8 +66,10 @@ pub fn enu_to_operator_facing_north() -> UnitQuaternion<f64> {
 pub struct GloveConfig {
     /// The operator's hand: finger bases, finger planes and phalanx lengths (m).
     pub hand: HandModel,
-    /// Orientation fusion settings for every IMU (rate in Hz, gaps, time constants).
+    /// Orientation fusion settings of the finger IMUs (rate in Hz, gaps, time constants).
     pub fusion: FusionConfig,
+    /// Orientation fusion settings of the hand IMU. Its rate must be the fingers' (one glove, one clock).
+    pub hand_fusion: FusionConfig,
     /// Fusion mode of the hand's orientation (the fingers always use 6D).
     pub hand_mode: FusionMode,
     /// Rotation from the fusion's earth frame to the operator frame, `[w, x, y, z]`. For 9D this is the operator's
@@ -87,11 +89,18 @@ pub struct GloveConfig {
 impl GloveConfig {
     /// Defaults for an operator hand and a sensor rate (Hz): 9D hand orientation, operator facing north, the
     /// emulator's mounting, a 2 s heading constant, no joint limits, no bend calibration.
+    ///
+    /// The fingers use VQF's default time constants. The hand IMU uses shorter ones (τ_acc 1.5 s, τ_mag 3 s):
+    /// a consumer IMU's residual gyroscope bias b (about 0.25 °/s for a calibrated BNO055) leaves a steady error of
+    /// about b·τ while the hand never rests long enough for VQF's rest bias estimation, which the defaults (3 s, 9 s)
+    /// turn into 1-2°; the price is more sensitivity to linear acceleration and magnetic noise.
     pub fn new(hand: HandModel, rate_hz: f64) -> Self {
         let q = |q: UnitQuaternion<f64>| [q.w, q.i, q.j, q.k];
+        let fusion = FusionConfig::new(rate_hz);
         Self {
             hand,
-            fusion: FusionConfig::new(rate_hz),
+            fusion,
+            hand_fusion: FusionConfig { tau_acc_s: 1.5, tau_mag_s: 3.0, ..fusion },
             hand_mode: FusionMode::Marg9d,
             earth_to_operator: q(enu_to_operator_facing_north()),
             imu_mounting: q(default_imu_mounting()),
@@ -234,11 +243,17 @@ impl BendCalibration {
             for pose in poses {
                 let a = pose.readings[i];
                 if !(a.is_finite() && (0.0..=f64::from(ADC_MAX)).contains(&a)) {
-                    return Err(GloveError::Calibration { reason: format!("{}: reading {a} outside 0..=1023", FINGER_NAMES[i]) });
+                    return Err(GloveError::Calibration {
+                        reason: format!("{}: reading {a} outside 0..=1023", FINGER_NAMES[i]),
+                    });
                 }
                 let q = pose.joints[i];
                 if let Some(&value) = q.iter().find(|v| !v.is_finite()) {
-                    return Err(GloveError::NotFinite { finger: FINGER_NAMES[i], what: "calibration joint angle", value });
+                    return Err(GloveError::NotFinite {
+                        finger: FINGER_NAMES[i],
+                        what: "calibration joint angle",
+                        value,
+                    });
                 }
                 let [dx, dy] = finger.tip_in_plane(q);
                 phi_pairs.push((a, finger::phi_in_plane(dx, dy)?));
@@ -248,7 +263,11 @@ impl BendCalibration {
             }
             phi.push(BendPolynomial::fit(&phi_pairs, degree)?);
             let [a, b, c] = joint_pairs;
-            joints.push([BendPolynomial::fit(&a, degree)?, BendPolynomial::fit(&b, degree)?, BendPolynomial::fit(&c, degree)?]);
+            joints.push([
+                BendPolynomial::fit(&a, degree)?,
+                BendPolynomial::fit(&b, degree)?,
+                BendPolynomial::fit(&c, degree)?,
+            ]);
         }
         Ok(Self { phi, joints })
     }
@@ -300,6 +319,8 @@ struct FingerGeometry {
     plane: UnitQuaternion<f64>,
     /// The spread axis (the finger plane's x) in the hand frame.
     spread_axis: Vector3<f64>,
+    /// The finger plane's normal (its z, the flexion axis at zero spread) in the hand frame.
+    normal: Vector3<f64>,
 }
 
 /// Turns one glove's frames into [`HandReading`]s (see the module documentation).
@@ -338,6 +359,10 @@ impl GloveProcessor {
     pub fn new(config: GloveConfig) -> Result<Self, GloveError> {
         config.hand.validate()?;
         config.fusion.validate()?;
+        config.hand_fusion.validate()?;
+        if config.hand_fusion.rate_hz != config.fusion.rate_hz {
+            return Err(GloveError::BadConfig { field: "hand_fusion.rate_hz" });
+        }
         if !(config.heading_tau_s.is_finite() && config.heading_tau_s > 0.0) {
             return Err(GloveError::BadConfig { field: "heading_tau_s" });
         }
@@ -355,14 +380,16 @@ impl GloveProcessor {
             FingerGeometry {
                 plane: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
                 spread_axis: x,
+                normal: x.cross(&y),
             }
         });
         let sensor = Sensor { fusion: Fusion::new(config.fusion)?, seen: false };
+        let hand_sensor = Sensor { fusion: Fusion::new(config.hand_fusion)?, seen: false };
         Ok(Self {
             earth_to_operator,
             mounting_inv,
             geometry,
-            hand: sensor.clone(),
+            hand: hand_sensor,
             phalanges: vec![sensor; N_FINGERS * N_PHALANGES],
             fingers: [FingerState::default(); N_FINGERS],
             last_t: None,
@@ -578,15 +605,30 @@ fn update_headings(
     segs: &[UnitQuaternion<f64>; N_PHALANGES],
     k: f64,
 ) {
-    // MCP: the spread axis (fixed in the hand) stays orthogonal to the proximal segment's flexion axis z.
-    // g(δ) = a · Rz(δ) b = 0 is solved by a damped Newton step, which weights itself by g'² (zero where the
-    // heading is unobservable, e.g. a flat hand with the spread axis vertical).
+    // MCP: the spread axis (fixed in the hand) stays orthogonal to the proximal segment's flexion axis z:
+    // g(δ) = a · Rz(δ) b = P cos δ + Q sin δ + C = 0, with two roots δ = ψ ± acos(−C / R), R = hypot(P, Q).
+    // R measures how well the heading is observed (zero for a flat hand whose spread axis is vertical). At the start
+    // the root nearer the zero-spread heading (proximal z along the finger plane's normal) is taken as the
+    // anatomical one; afterwards the root nearer the current estimate.
     let a = hand * geometry.spread_axis;
-    let b = rot_z(state.heading[0]) * (segs[0] * Vector3::z());
-    let g = a.dot(&b);
-    let dg = a.x * -b.y + a.y * b.x;
-    let step = (-g * dg / (dg * dg + 0.01)).clamp(-0.2, 0.2);
-    state.heading[0] = wrap_pi(state.heading[0] + k * step);
+    let b = segs[0] * Vector3::z();
+    let (p, q, c) = (a.x * b.x + a.y * b.y, a.y * b.x - a.x * b.y, a.z * b.z);
+    let r = p.hypot(q);
+    if r > 0.1 && c.abs() < r {
+        let psi = q.atan2(p);
+        let half = (-c / r).acos();
+        let n = hand * geometry.normal;
+        // After the start, continuity decides: the root nearer the current estimate.
+        let reference = if state.n_updates < START_FRAMES && n.x.hypot(n.y) > 0.1 && b.x.hypot(b.y) > 0.1 {
+            n.y.atan2(n.x) - b.y.atan2(b.x)
+        } else {
+            state.heading[0]
+        };
+        let (r1, r2) = (psi + half, psi - half);
+        let root = if wrap_pi(r1 - reference).abs() <= wrap_pi(r2 - reference).abs() { r1 } else { r2 };
+        let weight = r * r / (r * r + 0.05);
+        state.heading[0] = wrap_pi(state.heading[0] + k * weight * wrap_pi(root - state.heading[0]));
+    }
     // Hinges: the flexion axis z is common to parent and child.
     for j in 1..N_PHALANGES {
         let a = rot_z(state.heading[j - 1]) * (segs[j - 1] * Vector3::z());

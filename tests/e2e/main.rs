@@ -2,4 +2,5 @@
 
 mod broad;
 mod pipeline;
+mod glove;
 mod ros2;

@@ -35,8 +35,11 @@ fn imu_orientations(model: &HandModel, pose: &Pose) -> Vec<UnitQuaternion<f64>> 
     let mut out = vec![pose.hand * m];
     for (i, f) in model.fingers.iter().enumerate() {
         let (x, y) = (Vector3::from(f.flexion), Vector3::from(f.straight));
-        let plane =
-            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, x.cross(&y)])));
+        let plane = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+            x,
+            y,
+            x.cross(&y),
+        ])));
         let mut seg = pose.hand * plane * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pose.spread[i]);
         for k in 0..3 {
             seg *= UnitQuaternion::from_axis_angle(&-Vector3::z_axis(), pose.joints[i][k]);
@@ -101,7 +104,9 @@ fn static_poses_give_the_joint_angles_tips_and_phi() {
     let model = hand_model();
     let mut rng = Lcg(7);
     for _ in 0..20 {
-        let joints = std::array::from_fn(|_| [rng.uniform(0.0, 80.0) * DEG, rng.uniform(0.0, 90.0) * DEG, rng.uniform(0.0, 60.0) * DEG]);
+        let joints = std::array::from_fn(|_| {
+            [rng.uniform(0.0, 80.0) * DEG, rng.uniform(0.0, 90.0) * DEG, rng.uniform(0.0, 60.0) * DEG]
+        });
         let spread = std::array::from_fn(|_| rng.uniform(-10.0, 10.0) * DEG);
         // A hand tilted well away from palm-down, so that every joint's heading is observable.
         let hand = tilted(rng.uniform(-3.0, 3.0), rng.uniform(0.3, 0.9), rng.uniform(0.4, 1.0));
@@ -178,7 +183,8 @@ fn a_magnetic_disturbance_does_not_bend_fingers() {
         let frame = frame_between(&model, i, t, &motion(t - dt), &motion(t), dt, 0.0);
         let mut bad = frame.clone();
         if let GloveData::Inertial { hand, phalanges } = &mut bad.data {
-            let push = |s: &mut ImuSample| s.mag = [s.mag[0] + 40.0 * (0.01 * i as f64).sin(), s.mag[1] - 30.0, s.mag[2]];
+            let push =
+                |s: &mut ImuSample| s.mag = [s.mag[0] + 40.0 * (0.01 * i as f64).sin(), s.mag[1] - 30.0, s.mag[2]];
             push(hand.as_mut().unwrap());
             phalanges.iter_mut().flatten().for_each(|s| push(s.as_mut().unwrap()));
         }
@@ -193,7 +199,8 @@ fn bad_frames_are_rejected_and_change_nothing() {
     let model = hand_model();
     let pose = |t: f64| Pose { hand: tilted(0.1 * t, 0.5, 0.6), joints: [[0.4, 0.6, 0.3]; 5], spread: [0.05; 5] };
     let dt = 1.0 / RATE_HZ;
-    let frame = |i: u64| frame_between(&model, i, i as f64 * dt, &pose((i - 1) as f64 * dt), &pose(i as f64 * dt), dt, 0.0);
+    let frame =
+        |i: u64| frame_between(&model, i, i as f64 * dt, &pose((i - 1) as f64 * dt), &pose(i as f64 * dt), dt, 0.0);
     let mut p = processor();
     for i in 1..100 {
         p.process(&frame(i)).unwrap();
@@ -206,7 +213,10 @@ fn bad_frames_are_rejected_and_change_nothing() {
     }
     assert!(matches!(
         p.process(&nan),
-        Err(GloveError::Imu { imu: ImuId::Phalanx { finger: 2, phalanx: 1 }, error: FusionError::NotFinite { sensor: "acc", axis: 0, .. } })
+        Err(GloveError::Imu {
+            imu: ImuId::Phalanx { finger: 2, phalanx: 1 },
+            error: FusionError::NotFinite { sensor: "acc", axis: 0, .. }
+        })
     ));
     let mut inf = frame(100);
     if let GloveData::Inertial { hand, .. } = &mut inf.data {
@@ -304,17 +314,17 @@ fn bend_calibration_from_flat_hand_and_fist() {
     let fist = [[0.9, 1.2, 0.8]; 5];
     // A sensor whose reading grows linearly with the finger's total bend.
     let reading = |q: [f64; 3]| 700.0 + 40.0 * (q[0] + q[1] + q[2]);
-    let poses = [
-        CalibrationPose::flat([reading([0.0; 3]); 5]),
-        CalibrationPose { readings: fist.map(reading), joints: fist },
-    ];
+    let poses =
+        [CalibrationPose::flat([reading([0.0; 3]); 5]), CalibrationPose { readings: fist.map(reading), joints: fist }];
     let calibration = BendCalibration::fit(&model, &poses, 1).unwrap();
     let mut config = GloveConfig::new(model.clone(), RATE_HZ);
     config.bend = Some(calibration);
     let mut p = GloveProcessor::new(config).unwrap();
     // Halfway along the synergy the joints are halfway too.
     let half = [0.45, 0.6, 0.4];
-    let r = p.process(&GloveFrame { seq: 1, t: 0.0, data: GloveData::Bend { readings: [reading(half).round() as i32; 5] } }).unwrap();
+    let r = p
+        .process(&GloveFrame { seq: 1, t: 0.0, data: GloveData::Bend { readings: [reading(half).round() as i32; 5] } })
+        .unwrap();
     for i in 0..5 {
         for k in 0..3 {
             assert!((r.joints[i][k] - half[k]).abs() < 0.02, "finger {i}: {:?}", r.joints[i]);
@@ -323,8 +333,10 @@ fn bend_calibration_from_flat_hand_and_fist() {
     }
     assert!(BendCalibration::fit(&model, &poses[..1], 1).is_err());
     let from_frames = CalibrationPose::from_frames(
-        &[GloveFrame { seq: 0, t: 0.0, data: GloveData::Bend { readings: [700, 702, 704, 706, 708] } },
-          GloveFrame { seq: 1, t: 0.01, data: GloveData::Bend { readings: [702, 704, 706, 708, 710] } }],
+        &[
+            GloveFrame { seq: 0, t: 0.0, data: GloveData::Bend { readings: [700, 702, 704, 706, 708] } },
+            GloveFrame { seq: 1, t: 0.01, data: GloveData::Bend { readings: [702, 704, 706, 708, 710] } },
+        ],
         [[0.0; 3]; 5],
     )
     .unwrap();
