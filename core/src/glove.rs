@@ -501,8 +501,8 @@ impl GloveProcessor {
             phi: [0.0; N_FINGERS],
             stale: [false; N_FINGERS],
         };
-        for finger in 0..N_FINGERS {
-            let present = hand.is_some() && phalanges[finger].iter().all(Option::is_some);
+        for (finger, row) in phalanges.iter().enumerate() {
+            let present = hand.is_some() && row.iter().all(Option::is_some);
             let sensors = &self.phalanges[finger * N_PHALANGES..(finger + 1) * N_PHALANGES];
             let all_seen = sensors.iter().all(|s| s.seen);
             let state = &mut self.fingers[finger];
@@ -540,10 +540,10 @@ impl GloveProcessor {
         check_readings(readings)?;
         let bend = self.config.bend.as_ref().ok_or(GloveError::NotCalibrated)?;
         let mut reading = empty_reading(t);
-        for i in 0..N_FINGERS {
-            reading.phi[i] = bend.phi[i].eval(readings[i])?;
-            for k in 0..N_PHALANGES {
-                reading.joints[i][k] = bend.joints[i][k].eval(readings[i])?;
+        for (i, &a) in readings.iter().enumerate() {
+            reading.phi[i] = bend.phi[i].eval(a)?;
+            for (joint, poly) in reading.joints[i].iter_mut().zip(&bend.joints[i]) {
+                *joint = poly.eval(a)?;
             }
         }
         for (i, finger) in self.config.hand.fingers.iter().enumerate() {

@@ -2,6 +2,9 @@
 //! finger joint and fingertip errors of `GloveProcessor` (RMS and max), asserted against the goals with the
 //! margins measured here (see BENCHMARKS.md, "Sensor fusion").
 
+// Indices mirror the notation of the checks (finger i, joint k).
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use teleglove_core::{
     frame::{GloveData, N_FINGERS, N_PHALANGES},
@@ -63,7 +66,7 @@ fn score(errors: &mut Errors, sample: &Sample, reading: &HandReading) {
 
 fn run_inertial(config: EmulatorConfig) -> Errors {
     let mut processor =
-        GloveProcessor::new(GloveConfig::new(config.hand.clone(), config.rate_hz)).expect("a valid configuration");
+        GloveProcessor::new(GloveConfig::new(config.hand, config.rate_hz)).expect("a valid configuration");
     let mut errors = Errors::default();
     for sample in Emulator::new(config).expect("a valid emulator configuration") {
         let reading = processor.process(&sample.frame).expect("emulated frames are valid");
@@ -107,7 +110,7 @@ fn bend_calibration(config: &EmulatorConfig) -> BendCalibration {
 }
 
 fn run_bend(config: EmulatorConfig) -> Errors {
-    let mut glove = GloveConfig::new(config.hand.clone(), config.rate_hz);
+    let mut glove = GloveConfig::new(config.hand, config.rate_hz);
     glove.bend = Some(bend_calibration(&config));
     let mut processor = GloveProcessor::new(glove).expect("a valid configuration");
     let mut errors = Errors::default();

@@ -1,5 +1,8 @@
 //! Tests of the glove processor on synthetic, exactly consistent IMU data.
 
+// Indices mirror the notation of the checks (finger i, joint k).
+#![allow(clippy::needless_range_loop)]
+
 use super::*;
 
 const RATE_HZ: f64 = 100.0;
@@ -75,7 +78,7 @@ fn processor() -> GloveProcessor {
 
 /// Runs `n` frames of a motion given as a function of time and returns the readings and the poses.
 fn run(proc_: &mut GloveProcessor, n: usize, bias: f64, motion: impl Fn(f64) -> Pose) -> Vec<(HandReading, Pose)> {
-    let model = proc_.config().hand.clone();
+    let model = proc_.config().hand;
     let dt = 1.0 / RATE_HZ;
     (1..=n)
         .map(|i| {
@@ -317,7 +320,7 @@ fn bend_calibration_from_flat_hand_and_fist() {
     let poses =
         [CalibrationPose::flat([reading([0.0; 3]); 5]), CalibrationPose { readings: fist.map(reading), joints: fist }];
     let calibration = BendCalibration::fit(&model, &poses, 1).unwrap();
-    let mut config = GloveConfig::new(model.clone(), RATE_HZ);
+    let mut config = GloveConfig::new(model, RATE_HZ);
     config.bend = Some(calibration);
     let mut p = GloveProcessor::new(config).unwrap();
     // Halfway along the synergy the joints are halfway too.
