@@ -1,6 +1,6 @@
 //! The one integration test binary: every end-to-end test is a module here.
 
 mod broad;
-mod pipeline;
 mod glove;
+mod pipeline;
 mod ros2;
