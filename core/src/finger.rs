@@ -104,20 +104,28 @@ pub fn phi_from_tip(finger: &FingerModel, tip: [f64; 3]) -> Result<f64, FingerEr
     phi_in_plane(d_x, d_y)
 }
 
-/// The equal-angle solver for one robot finger: its lengths and its precomputed monotonic range.
+/// The equal-angle solver for one robot finger: its lengths, its precomputed monotonic range and, once
+/// [`EqualAngleFinger::tabulated`], a table of first guesses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EqualAngleFinger {
     l: [f64; 3],
     theta_max: f64,
     phi_max: f64,
-    /// `dφ/dθ` at θ = 0, for the first guess.
+    /// `dφ/dθ` at θ = 0, for the first guess without a table.
     slope0: f64,
+    /// `l1 + 4 l2 + 9 l3`, m: a bound on the residual's second derivative, for the stopping rule.
+    curvature: f64,
+    /// Guess table: θ and `h·dθ/ds` at the nodes `s = k/GUESS_NODES` of `s = 1 − sqrt(1 − φ/φ_max)`.
+    table: Option<[[f64; 2]; GUESS_NODES + 1]>,
 }
 
-/// Largest number of solver iterations; Newton converges in about five, bisection alone needs about 55.
+/// Intervals of the guess table. With the square-root map of φ onto s, θ(s) is smooth up to the bound, and a
+/// cubic Hermite interpolant on 32 intervals is good to about 1e-8 rad, so one Newton step usually suffices.
+const GUESS_NODES: usize = 32;
+/// Largest number of solver iterations; Newton from a table guess needs one or two, bisection alone about 55.
 const MAX_ITERS: usize = 100;
-/// A Newton step shorter than this (rad) ends the iteration: the error after it is of order this squared.
-const STEP_TOL: f64 = 1e-11;
+/// The solver stops once the fingertip's polar angle is provably within this of the target, rad.
+const PHI_TOL: f64 = 1e-14;
 
 impl EqualAngleFinger {
     /// The solver for a finger with these link lengths; computes the bound θ_max.
@@ -138,7 +146,14 @@ impl EqualAngleFinger {
         } else {
             None
         };
-        let mut finger = Self { l, theta_max: std::f64::consts::PI, phi_max: std::f64::consts::PI, slope0: 1.0 };
+        let mut finger = Self {
+            l,
+            theta_max: std::f64::consts::PI,
+            phi_max: std::f64::consts::PI,
+            slope0: 1.0,
+            curvature: l1 + 4.0 * l2 + 9.0 * l3,
+            table: None,
+        };
         finger.slope0 = (l1 * l1 + 2.0 * l2 * l2 + 3.0 * l3 * l3 + 3.0 * l1 * l2 + 5.0 * l2 * l3 + 4.0 * l1 * l3)
             / (l1 + l2 + l3).powi(2);
         // φ(π) ≥ 2π, so when φ is monotonic up to θ_n (or everywhere) it may pass π first; then π is the bound.
@@ -157,6 +172,43 @@ impl EqualAngleFinger {
             finger.phi_max = finger.phi(lo);
         }
         Ok(finger)
+    }
+
+    /// The same solver with a table of first guesses (about 5 µs to build, 0.5 KiB): what a stream of solves wants.
+    pub fn tabulated(mut self) -> Self {
+        let [l1, l2, l3] = self.l;
+        let h = 1.0 / GUESS_NODES as f64;
+        let mut table = [[0.0; 2]; GUESS_NODES + 1];
+        for (k, node) in table.iter_mut().enumerate() {
+            let s = k as f64 * h;
+            let phi = self.phi_max * s * (2.0 - s);
+            let theta = if k == 0 {
+                0.0
+            } else if k == GUESS_NODES {
+                self.theta_max
+            } else {
+                self.root(phi, self.chord_guess(phi))
+            };
+            let (st, ct) = theta.sin_cos();
+            let (s2t, c2t) = (2.0 * theta).sin_cos();
+            // dφ/dθ·|D|², |D|² and the derivative of the former.
+            let n =
+                (l1 * l1 + 2.0 * l2 * l2 + 3.0 * l3 * l3) + (3.0 * l1 * l2 + 5.0 * l2 * l3) * ct + 4.0 * l1 * l3 * c2t;
+            let d2 = l1 * l1 + l2 * l2 + l3 * l3 + 2.0 * (l1 * l2 + l2 * l3) * ct + 2.0 * l1 * l3 * c2t;
+            let dn = -(3.0 * l1 * l2 + 5.0 * l2 * l3) * st - 8.0 * l1 * l3 * s2t;
+            // dθ/ds = dθ/dφ · dφ/ds with dφ/ds = 2 φ_max (1 − s). At a turning-point bound both factors degenerate;
+            // there φ_max − φ ≈ ½|φ''|(θ_max − θ)², so dθ/ds = sqrt(2 φ_max / |φ''|) with φ'' = N'/|D|².
+            let slope = if k < GUESS_NODES {
+                d2 / n * 2.0 * self.phi_max * (1.0 - s)
+            } else if n.abs() <= 1e-9 * d2 {
+                (2.0 * self.phi_max * d2 / dn.abs()).sqrt()
+            } else {
+                0.0
+            };
+            *node = [theta, h * slope];
+        }
+        self.table = Some(table);
+        self
     }
 
     /// The end of the monotonic range: the largest equal joint angle, rad.
@@ -195,20 +247,46 @@ impl EqualAngleFinger {
         if phi >= self.phi_max {
             return Ok(EqualAngle { theta: self.theta_max, phi_reached: self.phi_max, saturated: phi > self.phi_max });
         }
-        let theta = self.root(phi);
+        let guess = match &self.table {
+            Some(table) => Self::table_guess(table, phi / self.phi_max),
+            None => self.chord_guess(phi),
+        };
+        let theta = self.root(phi, guess);
         Ok(EqualAngle { theta, phi_reached: self.phi(theta), saturated: false })
     }
 
-    /// The root of `D_x(θ) cos φ − D_y(θ) sin φ` in `(0, θ_max)` for `phi` in `(0, φ_max)`.
-    ///
-    /// The residual is negative at 0 and positive at θ_max and has one sign change in between.
+    /// A first guess without a table: φ(θ) is concave on most of the range, so φ / φ'(0) lies below the root and
+    /// the chord from 0 to the bound above it.
     #[inline]
-    fn root(&self, phi: f64) -> f64 {
+    fn chord_guess(&self, phi: f64) -> f64 {
+        (phi / self.slope0).min(phi * self.theta_max / self.phi_max)
+    }
+
+    /// The cubic Hermite interpolant of the table at `ratio = φ / φ_max` in `(0, 1)`.
+    #[inline]
+    fn table_guess(table: &[[f64; 2]; GUESS_NODES + 1], ratio: f64) -> f64 {
+        let s = 1.0 - (1.0 - ratio).max(0.0).sqrt();
+        let x = s * GUESS_NODES as f64;
+        let k = (x as usize).min(GUESS_NODES - 1);
+        let t = x - k as f64;
+        let [t0, m0] = table[k];
+        let [t1, m1] = table[k + 1];
+        let (t2, t3) = (t * t, t * t * t);
+        (2.0 * t3 - 3.0 * t2 + 1.0) * t0 + (t3 - 2.0 * t2 + t) * m0 + (3.0 * t2 - 2.0 * t3) * t1 + (t3 - t2) * m1
+    }
+
+    /// The root of `D_x(θ) cos φ − D_y(θ) sin φ` in `(0, θ_max)` for `phi` in `(0, φ_max)`, from a first guess.
+    ///
+    /// The residual is negative at 0 and positive at θ_max and has one sign change in between. Newton steps are kept
+    /// inside the shrinking bracket (bisection otherwise). The iteration stops after a Newton step Δ once
+    /// `½·curvature·Δ²`, a bound on the new residual (Taylor, |f''| ≤ l1 + 4 l2 + 9 l3), is below `PHI_TOL·|D|`:
+    /// the fingertip's polar angle is then within about `PHI_TOL` of φ.
+    #[inline]
+    fn root(&self, phi: f64, guess: f64) -> f64 {
         let [l1, l2, l3] = self.l;
         let (sp, cp) = phi.sin_cos();
         let (mut lo, mut hi) = (0.0, self.theta_max);
-        // φ(θ) is concave on most of the range, so φ / φ'(0) lies below the root; the chord guess lies above.
-        let mut theta = (phi / self.slope0).min(phi * self.theta_max / self.phi_max).clamp(0.0, self.theta_max);
+        let mut theta = if guess > lo && guess < hi { guess } else { 0.5 * (lo + hi) };
         for _ in 0..MAX_ITERS {
             let (s1, c1) = theta.sin_cos();
             let s2 = 2.0 * s1 * c1;
@@ -232,10 +310,17 @@ impl EqualAngleFinger {
             let fp = ddx * cp - ddy * sp;
             let newton = theta - f / fp;
             // A step out of the bracket (or a zero derivative, which gives a non-finite step) falls back to bisection.
-            let (next, is_newton) = if newton > lo && newton < hi { (newton, true) } else { (0.5 * (lo + hi), false) };
-            let step = (next - theta).abs();
-            theta = next;
-            if (is_newton && step < STEP_TOL) || hi - lo < 4.0 * f64::EPSILON {
+            if newton > lo && newton < hi {
+                let step = newton - theta;
+                theta = newton;
+                let residual_bound = 0.5 * self.curvature * step * step;
+                if residual_bound * residual_bound < PHI_TOL * PHI_TOL * (dx * dx + dy * dy) {
+                    break;
+                }
+            } else {
+                theta = 0.5 * (lo + hi);
+            }
+            if hi - lo < 4.0 * f64::EPSILON {
                 break;
             }
         }
@@ -249,7 +334,7 @@ pub fn equal_angle(lengths: &PhalanxLengths, phi: f64) -> Result<EqualAngle, Fin
     EqualAngleFinger::new(lengths)?.solve(phi)
 }
 
-/// The whole-hand retargeter for one robot hand: five precomputed [`EqualAngleFinger`]s. No allocation.
+/// The whole-hand retargeter for one robot hand: five tabulated [`EqualAngleFinger`]s. No allocation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Retargeter {
     fingers: [EqualAngleFinger; N_FINGERS],
@@ -259,9 +344,9 @@ impl Retargeter {
     /// The retargeter for a robot hand; validates it and computes each finger's bound.
     pub fn new(robot: &HandModel) -> Result<Self, FingerError> {
         robot.validate()?;
-        let mut fingers = [EqualAngleFinger { l: [1.0; 3], theta_max: 0.0, phi_max: 0.0, slope0: 1.0 }; N_FINGERS];
+        let mut fingers = [EqualAngleFinger::new(&robot.fingers[0].lengths)?; N_FINGERS];
         for (slot, finger) in fingers.iter_mut().zip(&robot.fingers) {
-            *slot = EqualAngleFinger::new(&finger.lengths)?;
+            *slot = EqualAngleFinger::new(&finger.lengths)?.tabulated();
         }
         Ok(Self { fingers })
     }
@@ -277,19 +362,29 @@ impl Retargeter {
     pub fn retarget(&self, phi: [f64; N_FINGERS]) -> Result<[EqualAngle; N_FINGERS], FingerError> {
         let mut out = [EqualAngle { theta: 0.0, phi_reached: 0.0, saturated: false }; N_FINGERS];
         for i in 0..N_FINGERS {
-            out[i] = self.fingers[i].solve(phi[i]).map_err(|e| match e {
-                FingerError::NonFinitePhi { value } => FingerError::NonFiniteHandPhi { finger: FINGER_NAMES[i], value },
-                other => other,
-            })?;
+            out[i] = self.fingers[i].solve(phi[i]).map_err(|e| name_finger(e, i))?;
         }
         Ok(out)
     }
 }
 
 /// The whole-hand retargeting in one call: the robot fingers' equal joint angles for fingertip polar angles `phi`
-/// (rad, thumb first). Builds a [`Retargeter`]; keep one instead when retargeting a stream.
+/// (rad, thumb first). Computes each finger's bound but no guess table; keep a [`Retargeter`] when retargeting
+/// a stream.
 pub fn retarget(robot: &HandModel, phi: [f64; N_FINGERS]) -> Result<[EqualAngle; N_FINGERS], FingerError> {
-    Retargeter::new(robot)?.retarget(phi)
+    robot.validate()?;
+    let mut out = [EqualAngle { theta: 0.0, phi_reached: 0.0, saturated: false }; N_FINGERS];
+    for i in 0..N_FINGERS {
+        out[i] = EqualAngleFinger::new(&robot.fingers[i].lengths)?.solve(phi[i]).map_err(|e| name_finger(e, i))?;
+    }
+    Ok(out)
+}
+
+fn name_finger(e: FingerError, i: usize) -> FingerError {
+    match e {
+        FingerError::NonFinitePhi { value } => FingerError::NonFiniteHandPhi { finger: FINGER_NAMES[i], value },
+        other => other,
+    }
 }
 
 #[cfg(test)]
@@ -484,8 +579,9 @@ mod tests {
 
     #[test]
     fn continuous_and_monotonic_sweep() {
-        for finger in HandModel::robot_default().fingers.iter().chain(&HandModel::human(0.19).unwrap().fingers) {
-            let f = EqualAngleFinger::new(&finger.lengths).unwrap();
+        let hands = [HandModel::robot_default(), HandModel::human(0.19).unwrap()];
+        for (finger, tab) in hands.iter().flat_map(|h| h.fingers.iter()).flat_map(|f| [(f, false), (f, true)]) {
+            let f = solver(&finger.lengths, tab);
             let mut prev = f.solve(-0.2).unwrap();
             let n = 40_000;
             for k in 1..=n {
@@ -499,6 +595,33 @@ mod tests {
         }
     }
 
+    fn solver(l: &PhalanxLengths, tabulated: bool) -> EqualAngleFinger {
+        let f = EqualAngleFinger::new(l).unwrap();
+        if tabulated { f.tabulated() } else { f }
+    }
+
+    #[test]
+    fn table_guesses_are_close() {
+        let hands = [HandModel::robot_default(), HandModel::human(0.19).unwrap()];
+        for finger in hands.iter().flat_map(|h| h.fingers.iter()) {
+            let plain = EqualAngleFinger::new(&finger.lengths).unwrap();
+            let tab = plain.tabulated();
+            let table = tab.table.as_ref().unwrap();
+            let mut worst: f64 = 0.0;
+            for k in 1..1000 {
+                let phi = plain.phi_max() * k as f64 / 1000.0;
+                let exact = plain.solve(phi).unwrap().theta;
+                let guess = EqualAngleFinger::table_guess(table, phi / plain.phi_max());
+                // Away from the last interval, where θ(s) has its largest derivatives.
+                if phi < 0.99 * plain.phi_max() {
+                    worst = worst.max((guess - exact).abs());
+                }
+                assert!((tab.solve(phi).unwrap().theta - exact).abs() < 1e-9);
+            }
+            assert!(worst < 1e-6, "worst guess error {worst} rad");
+        }
+    }
+
     /// Anatomical and robot-like link lengths, m: first link 15-80 mm, the others 30-100 % of it.
     fn finger_lengths() -> impl Strategy<Value = PhalanxLengths> {
         (0.015f64..0.08, 0.3f64..1.0, 0.3f64..1.0).prop_map(|(l1, r2, r3)| lengths(l1, r2 * l1, r3 * l1))
@@ -508,8 +631,8 @@ mod tests {
         #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
 
         #[test]
-        fn phi_round_trip(l in finger_lengths(), u in 0.0f64..=1.0) {
-            let f = EqualAngleFinger::new(&l).unwrap();
+        fn phi_round_trip(l in finger_lengths(), tab in any::<bool>(), u in 0.0f64..=1.0) {
+            let f = solver(&l, tab);
             let phi = u * f.phi_max();
             let got = f.solve(phi).unwrap();
             prop_assert!(!got.saturated);
@@ -519,8 +642,8 @@ mod tests {
         }
 
         #[test]
-        fn equal_lengths_recover_the_pose(l in finger_lengths(), u in 0.0f64..=1.0, spread in -0.4f64..0.4) {
-            let f = EqualAngleFinger::new(&l).unwrap();
+        fn equal_lengths_recover_the_pose(l in finger_lengths(), tab in any::<bool>(), u in 0.0f64..=1.0, spread in -0.4f64..0.4) {
+            let f = solver(&l, tab);
             let theta = u * f.theta_max();
             let finger = FingerModel::new(1, [0.01, 0.04, -0.02], l, [0.0, 1.0, 0.1], [1.0, 0.0, 0.0]).unwrap();
             let tip = finger.fingertip([theta; 3], spread);
@@ -536,8 +659,8 @@ mod tests {
         }
 
         #[test]
-        fn monotonic_in_phi(l in finger_lengths(), a in -0.5f64..3.5, b in -0.5f64..3.5) {
-            let f = EqualAngleFinger::new(&l).unwrap();
+        fn monotonic_in_phi(l in finger_lengths(), tab in any::<bool>(), a in -0.5f64..3.5, b in -0.5f64..3.5) {
+            let f = solver(&l, tab);
             let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
             let (x, y) = (f.solve(lo).unwrap(), f.solve(hi).unwrap());
             prop_assert!(x.theta <= y.theta);
@@ -546,8 +669,8 @@ mod tests {
         }
 
         #[test]
-        fn continuous_in_phi(l in finger_lengths(), u in 0.0f64..1.0) {
-            let f = EqualAngleFinger::new(&l).unwrap();
+        fn continuous_in_phi(l in finger_lengths(), tab in any::<bool>(), u in 0.0f64..1.0) {
+            let f = solver(&l, tab);
             let phi = u * f.phi_max();
             let h = 1e-7;
             let (x, y) = (f.solve(phi).unwrap(), f.solve(phi + h).unwrap());
@@ -557,8 +680,8 @@ mod tests {
         }
 
         #[test]
-        fn bounds_are_the_first_turning_point(l in finger_lengths()) {
-            let f = EqualAngleFinger::new(&l).unwrap();
+        fn bounds_are_the_first_turning_point(l in finger_lengths(), tab in any::<bool>()) {
+            let f = solver(&l, tab);
             prop_assert!(f.theta_max() > 0.5 && f.theta_max() < PI);
             prop_assert!(f.phi_max() <= PI + 1e-12);
             prop_assert!((phi_fk(&l, f.theta_max()) - f.phi_max()).abs() < 1e-9 || (f.phi_max() - PI).abs() < 1e-9);
