@@ -13,7 +13,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::measurement::{Measurement, ValueFormatter};
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use teleglove_core::finger::{self, Retargeter};
 use teleglove_core::hand::HandModel;
 
@@ -31,6 +31,8 @@ fn bench_hand<M: Measurement>(c: &mut Criterion<M>, group: &str) {
     let postures = POSTURES_DEG.map(|p| p.map(f64::to_radians));
     let human = HandModel::human(0.19).expect("a valid hand length");
     let mut g = c.benchmark_group(group);
+    // Equal iteration counts per sample: the on-CPU counter cannot time criterion's shortest linear samples.
+    g.sampling_mode(SamplingMode::Flat);
 
     // The pipeline's path: a retargeter built once, one call per glove frame.
     let mut k = 0;

@@ -41,8 +41,8 @@ use crate::hand::{FingerModel, HandError, HandModel, PhalanxLengths};
 pub struct EqualAngle {
     /// The angle of each of the finger's three joints, rad, in `[0, θ_max]`.
     pub theta: f64,
-    /// The fingertip polar angle the robot finger reaches with `theta`, rad: the asked φ, or the end of the finger's
-    /// range when saturated.
+    /// The fingertip polar angle the robot finger reaches with `theta`, rad: the asked φ (to about 1e-14 rad), or
+    /// the end of the finger's range when saturated.
     pub phi_reached: f64,
     /// Whether the asked φ lay outside the finger's range `[0, φ_max]` (hyperextension or beyond full flexion), so
     /// that `theta` is the nearer end of the range.
@@ -251,8 +251,9 @@ impl EqualAngleFinger {
             Some(table) => Self::table_guess(table, phi / self.phi_max),
             None => self.chord_guess(phi),
         };
-        let theta = self.root(phi, guess);
-        Ok(EqualAngle { theta, phi_reached: self.phi(theta), saturated: false })
+        // The stopping rule bounds |φ(θ') − φ| by about PHI_TOL (1e-14 rad), so the asked φ is the reached one;
+        // the tests check this independently through forward kinematics.
+        Ok(EqualAngle { theta: self.root(phi, guess), phi_reached: phi, saturated: false })
     }
 
     /// A first guess without a table: φ(θ) is concave on most of the range, so φ / φ'(0) lies below the root and
@@ -533,7 +534,7 @@ mod tests {
         for i in 0..N_FINGERS {
             assert!(!out[i].saturated);
             assert!((phi_fk(&robot.fingers[i].lengths, out[i].theta) - phi[i]).abs() < 1e-12);
-            assert!((out[i].phi_reached - phi[i]).abs() < 1e-12);
+            assert!((phi_fk(&robot.fingers[i].lengths, out[i].theta) - out[i].phi_reached).abs() < 1e-12);
             // Near a straight finger dφ/dθ ≈ 1.7, so θ' is a little over half of φ.
             assert!(out[i].theta > 0.5 * phi[i] && out[i].theta < 0.7 * phi[i], "{i}: {}", out[i].theta / DEG);
         }
@@ -638,7 +639,7 @@ mod tests {
             prop_assert!(!got.saturated);
             prop_assert!((0.0..=f.theta_max()).contains(&got.theta));
             prop_assert!((phi_fk(&l, got.theta) - phi).abs() <= 1e-12, "φ {} θ {}", phi, got.theta);
-            prop_assert!((got.phi_reached - phi).abs() <= 1e-12);
+            prop_assert!((phi_fk(&l, got.theta) - got.phi_reached).abs() <= 1e-12);
         }
 
         #[test]
