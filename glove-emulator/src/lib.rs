@@ -400,6 +400,10 @@ impl Emulator {
 
     /// The moving frames of the hand and fingers at time `t` (s).
     pub fn skeleton_pose(&self, t: f64) -> skeleton::SkeletonPose {
+        self.motion_and_pose(t).1
+    }
+
+    fn motion_and_pose(&self, t: f64) -> (scenario::Motion, skeleton::SkeletonPose) {
         let motion = self.trajectory.motion(t);
         let [yaw, pitch, roll] = motion.hand_angles;
         let hand = Body::translating(UnitQuaternion::identity(), motion.hand_position)
@@ -407,13 +411,17 @@ impl Emulator {
             .joint(&Vector3::y_axis(), pitch)
             .joint(&Vector3::x_axis(), roll)
             .rotate_fixed(&motion.hand_base);
-        self.skeleton.pose(hand, &motion)
+        let pose = self.skeleton.pose(hand, &motion);
+        (motion, pose)
     }
 
     /// The ground truth at time `t` (s), labelled with `seq`.
     pub fn truth_at(&self, t: f64, seq: u64) -> GroundTruth {
-        let motion = self.trajectory.motion(t);
-        let pose = self.skeleton_pose(t);
+        let (motion, pose) = self.motion_and_pose(t);
+        self.truth_from(t, seq, &motion, &pose)
+    }
+
+    fn truth_from(&self, t: f64, seq: u64, motion: &scenario::Motion, pose: &skeleton::SkeletonPose) -> GroundTruth {
         let joints = motion.fingers.map(|f| f.flexion.map(|j: Jet| j.v));
         GroundTruth {
             t,
@@ -424,7 +432,7 @@ impl Emulator {
             joints,
             spread: motion.fingers.map(|f| f.spread.v),
             tips: pose.tips.map(Into::into),
-            phi: std::array::from_fn(|f| self.skeleton.phi(&pose, f)),
+            phi: std::array::from_fn(|f| self.skeleton.phi(pose, f)),
             bend: joints.map(|j| j.iter().sum()),
             segment_orientations: pose.segments.map(|segs| segs.map(|s| wxyz(&s.rot))),
         }
@@ -432,7 +440,10 @@ impl Emulator {
 
     /// The noiseless-motion frames of every IMU at time `t` (s): hand first, then `[finger][phalanx]` in order.
     pub fn imu_bodies(&self, t: f64) -> [Body; N_IMUS] {
-        let pose = self.skeleton_pose(t);
+        self.imu_bodies_from(&self.skeleton_pose(t))
+    }
+
+    fn imu_bodies_from(&self, pose: &skeleton::SkeletonPose) -> [Body; N_IMUS] {
         let m = &self.mountings;
         let mut bodies = [pose.hand.offset(&skeleton::imu_offset(None)).rotate_fixed(&m[0]); N_IMUS];
         for f in 0..N_FINGERS {
@@ -482,11 +493,12 @@ impl Emulator {
     fn sample(&mut self, k: u64) -> Option<Sample> {
         let rate = self.config.rate_hz;
         let t = k as f64 / rate;
-        let truth = self.truth_at(t, k);
+        let (motion, skeleton_pose) = self.motion_and_pose(t);
+        let truth = self.truth_from(t, k, &motion, &skeleton_pose);
         let pose = self.tracker_pose(&truth);
         let data = match self.config.glove {
             GloveKind::Inertial => {
-                let bodies = self.imu_bodies(t);
+                let bodies = self.imu_bodies_from(&skeleton_pose);
                 let mut samples: [Option<ImuSample>; N_IMUS] = [None; N_IMUS];
                 for (i, body) in bodies.iter().enumerate() {
                     let reading = self.imus[i].measure(

@@ -251,6 +251,8 @@ struct Reach {
 
 /// The duration of one reach-grasp cycle, s.
 const REACH_CYCLE_S: f64 = 4.0;
+/// The most reach targets drawn.
+const MAX_REACHES: usize = 64;
 
 /// A scenario with its seeded parameters drawn: a deterministic function from time to [`Motion`].
 #[derive(Debug, Clone, PartialEq)]
@@ -268,7 +270,8 @@ impl Trajectory {
         let mut sines = Vec::new();
         match scenario {
             Scenario::ReachGrasp => {
-                let n = (seconds / REACH_CYCLE_S).ceil().max(1.0) as usize;
+                // Up to 64 different targets; longer recordings repeat them.
+                let n = (seconds / REACH_CYCLE_S).ceil().clamp(1.0, MAX_REACHES as f64) as usize;
                 for _ in 0..n {
                     let dist: f64 = rng.random_range(0.30..0.60);
                     let az: f64 = rng.random_range(-15.0 * DEG..45.0 * DEG);
@@ -390,9 +393,10 @@ impl Trajectory {
     }
 
     fn reach_grasp(&self, t: f64) -> Motion {
-        let k = ((t / REACH_CYCLE_S).floor().max(0.0) as usize).min(self.reaches.len().saturating_sub(1));
+        let cycle = (t / REACH_CYCLE_S).floor().max(0.0);
+        let k = (cycle as usize) % self.reaches.len();
         let reach = self.reaches[k];
-        let tau = t - k as f64 * REACH_CYCLE_S;
+        let tau = t - cycle * REACH_CYCLE_S;
         // Out to the target in 1.2 s, back home from 2.2 s to 3.4 s.
         let out = min_jerk(tau, 0.0, 1.2) - min_jerk(tau, 2.2, 3.4);
         let hand_position = std::array::from_fn(|i| out * (reach.target[i] - HOME[i]) + HOME[i]);
