@@ -27,11 +27,20 @@
 //! # How good the equal-angle model is
 //! Equal angles are a one-parameter synergy: a human finger that bends MCP, PIP and DIP by different angles has a
 //! fingertip direction the robot finger copies exactly, but at a different distance. Measured with this module's own
-//! code (the test `equal_angle_model_error` on the 0.19 m human index finger, MCP 0-90° × PIP 0-100° in 1° steps,
-//! DIP = ⅔·PIP, the operator's φ retargeted onto the same finger): the fingertip error has a median of 10.3 mm, a
-//! 95th percentile of 29.4 mm and a maximum of 44.9 mm; along a natural fist closing (MCP : PIP : DIP = 80 : 100 : 67°,
-//! scaled from 0 to 1) its maximum is 1.7 mm. This matches `glove.md` §4.3. It is a model limitation, not a bug:
-//! gloves that measure each joint can use a per-joint mode instead.
+//! code (the test `equal_angle_model_error`: the 0.19 m human hand, MCP 0-90° × PIP 0-100° in 1° steps with
+//! DIP = ⅔·PIP, the operator's φ retargeted onto the same finger; and a natural fist closing, MCP : PIP : DIP =
+//! 80 : 100 : 67° scaled from 0 to 1), the fingertip error is, in mm:
+//!
+//! | finger | grid median | grid 95th percentile | grid max | fist closing max |
+//! |---|---|---|---|---|
+//! | index | 10.3 | 29.4 | 44.9 | 1.7 |
+//! | middle | 11.1 | 32.1 | 49.2 | 1.6 |
+//! | ring | 10.5 | 29.9 | 46.2 | 1.1 |
+//! | little | 9.0 | 25.6 | 39.3 | 0.9 |
+//!
+//! This agrees with `glove.md` §4.3. It is a model limitation, not a bug: the method is excellent for power-grasp
+//! closing and poor for hook (MCP straight, PIP/DIP bent) and table (MCP bent, IP straight) postures. Gloves that
+//! measure each joint can use a per-joint mode instead.
 
 use crate::frame::{FINGER_NAMES, N_FINGERS};
 use crate::hand::{FingerModel, HandError, HandModel, PhalanxLengths};
@@ -550,32 +559,36 @@ mod tests {
     #[test]
     fn equal_angle_model_error() {
         let hand = HandModel::human(0.19).unwrap();
-        let index = &hand.fingers[1];
-        let solver = EqualAngleFinger::new(&index.lengths).unwrap();
-        let tip_error = |q: [f64; 3]| {
-            let tip = index.fingertip(q, 0.0);
-            let phi = phi_from_tip(index, tip).unwrap();
-            let theta = solver.solve(phi).unwrap().theta;
-            let robot_tip = index.fingertip([theta; 3], 0.0);
-            (0..3).map(|k| (tip[k] - robot_tip[k]).powi(2)).sum::<f64>().sqrt()
-        };
-        let mut errors = Vec::new();
-        for mcp in 0..=90 {
-            for pip in 0..=100 {
-                let pip = pip as f64 * DEG;
-                errors.push(tip_error([mcp as f64 * DEG, pip, 2.0 / 3.0 * pip]));
-            }
-        }
-        let (median, p95, max) = median_p95_max(errors);
         let mm = |x: f64| (x * 1e4).round() / 10.0;
-        assert_eq!((mm(median), mm(p95), mm(max)), (10.3, 29.4, 44.9));
-        let fist = (0..=100)
-            .map(|k| {
-                let s = k as f64 / 100.0 * DEG;
-                tip_error([80.0 * s, 100.0 * s, 67.0 * s])
-            })
-            .fold(0.0, f64::max);
-        assert_eq!(mm(fist), 1.7, "fist closing: {} mm", fist * 1e3);
+        let mut found = Vec::new();
+        for finger in &hand.fingers[1..] {
+            let solver = EqualAngleFinger::new(&finger.lengths).unwrap();
+            let tip_error = |q: [f64; 3]| {
+                let tip = finger.fingertip(q, 0.0);
+                let phi = phi_from_tip(finger, tip).unwrap();
+                let theta = solver.solve(phi).unwrap().theta;
+                let robot_tip = finger.fingertip([theta; 3], 0.0);
+                (0..3).map(|k| (tip[k] - robot_tip[k]).powi(2)).sum::<f64>().sqrt()
+            };
+            let mut errors = Vec::new();
+            for mcp in 0..=90 {
+                for pip in 0..=100 {
+                    let pip = pip as f64 * DEG;
+                    errors.push(tip_error([mcp as f64 * DEG, pip, 2.0 / 3.0 * pip]));
+                }
+            }
+            let (median, p95, max) = median_p95_max(errors);
+            let fist = (0..=100)
+                .map(|k| {
+                    let s = k as f64 / 100.0 * DEG;
+                    tip_error([80.0 * s, 100.0 * s, 67.0 * s])
+                })
+                .fold(0.0, f64::max);
+            found.push([mm(median), mm(p95), mm(max), mm(fist)]);
+        }
+        // Index, middle, ring, little: grid median, p95, max and fist-closing max, mm (the table in the module docs).
+        let want = [[10.3, 29.4, 44.9, 1.7], [11.1, 32.1, 49.2, 1.6], [10.5, 29.9, 46.2, 1.1], [9.0, 25.6, 39.3, 0.9]];
+        assert_eq!(found, want);
     }
 
     #[test]

@@ -437,6 +437,7 @@ fn norm(a: [f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
 
     const HUMAN_DEFAULT_TOML: &str = include_str!("../../hands/human-default.toml");
 
@@ -570,5 +571,29 @@ mod tests {
             HandModel::from_toml_str(&negative),
             Err(HandError::NonPositiveLength { finger: "thumb", .. })
         ));
+    }
+
+    proptest! {
+        /// Forward kinematics keeps the fingertip at the in-plane distance from the base whatever the spread, inside
+        /// the straight finger's reach, and in the spread-turned plane.
+        #[test]
+        fn fingertip_geometry(
+            finger_idx in 0usize..5,
+            q in proptest::array::uniform3(-0.3f64..1.9),
+            spread in -0.6f64..0.6,
+            hand_length in 0.15f64..0.23,
+        ) {
+            let hand = HandModel::human(hand_length).unwrap();
+            let f = &hand.fingers[finger_idx];
+            let tip = hand.fingertip(finger_idx, q, spread);
+            let [dx, dy] = hand.fingertip_in_plane(finger_idx, q);
+            let local = f.to_finger_frame(tip);
+            let r = (local[0] * local[0] + local[1] * local[1] + local[2] * local[2]).sqrt();
+            prop_assert!((r - dx.hypot(dy)).abs() < 1e-12);
+            prop_assert!(r <= f.lengths.total() + 1e-12);
+            prop_assert!((local[0] - dx).abs() < 1e-12);
+            // Out of the plane: the normal component is dy·sin(spread), the straight one dy·cos(spread).
+            prop_assert!((local[2] * spread.cos() - local[1] * spread.sin()).abs() < 1e-12);
+        }
     }
 }
