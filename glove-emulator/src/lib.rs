@@ -9,10 +9,11 @@
 //! It is an iterator of [`Sample`]s: the glove frame and the tracker pose exactly as `core` consumes them, and the
 //! [`GroundTruth`] to check them against. [`csv`] writes and reads the same data as files.
 //!
-//! Randomness comes from four independent ChaCha8 streams of one seed: the scenario's parameters, the sensor parts
-//! (biases, scale factors, flex-sensor spread), the per-sample noise, and the dropouts. So the same seed gives the
-//! same glove parts in every scenario (a calibration recorded with [`Emulator::calibration`] fits the glove of
-//! any later run with that seed), and turning dropouts on does not change the noise.
+//! Randomness comes from five independent ChaCha8 streams of one seed: the scenario's parameters, the sensor parts
+//! (biases, scale factors, flex-sensor spread, mounting errors), the per-sample sensor noise, the dropouts and the
+//! tracker's jitter. So the same seed gives the same glove parts in every scenario (a calibration recorded with
+//! [`Emulator::calibration`] fits the glove of any later run with that seed), and turning dropouts on does not
+//! change the noise.
 //!
 //! ```
 //! use teleglove_glove_emulator::{Emulator, EmulatorConfig, GloveKind, Scenario};
