@@ -521,7 +521,12 @@ impl Emulator {
             }
             GloveKind::Bend => {
                 let readings = std::array::from_fn(|f| {
-                    self.flex[f].read(truth.bend[f], self.config.bend_noise.adc_noise_lsb, &mut self.noise_rng)
+                    self.flex[f].read(
+                        truth.bend[f],
+                        self.config.bend_noise.adc_noise_lsb,
+                        1.0 / rate,
+                        &mut self.noise_rng,
+                    )
                 });
                 if imu::bernoulli(&mut self.dropout_rng, self.config.dropout_rate) {
                     return None;
