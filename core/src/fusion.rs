@@ -129,6 +129,97 @@ pub struct Fusion {
     last_t: Option<f64>,
 }
 
+/// Calls `f` on every number of a VQF state, in a fixed order (the one source of the serialised layout).
+fn visit_state(state: &mut vqf_rs::State, f: &mut impl FnMut(&mut f64)) {
+    let q = |q: &mut vqf_rs::Quaternion, f: &mut dyn FnMut(&mut f64)| {
+        f(&mut q.0);
+        f(&mut q.1);
+        f(&mut q.2);
+        f(&mut q.3);
+    };
+    q(&mut state.gyr_quat, f);
+    q(&mut state.acc_quat, f);
+    f(&mut state.delta);
+    state.last_acc_lp.iter_mut().for_each(&mut *f);
+    state.acc_lp_state.iter_mut().flatten().for_each(&mut *f);
+    f(&mut state.last_acc_corr_angular_rate);
+    f(&mut state.k_mag_init);
+    f(&mut state.last_mag_dis_angle);
+    f(&mut state.last_mag_corr_angular_rate);
+    state.bias.iter_mut().for_each(&mut *f);
+    state.bias_p.0.iter_mut().flatten().for_each(&mut *f);
+    state.motion_bias_est_rlp_state.iter_mut().flatten().for_each(&mut *f);
+    state.motion_bias_est_bias_lp_state.iter_mut().flatten().for_each(&mut *f);
+    state.rest_last_squared_deviations.iter_mut().for_each(&mut *f);
+    f(&mut state.rest_t);
+    state.rest_last_gyr_lp.iter_mut().for_each(&mut *f);
+    state.rest_gyr_lp_state.iter_mut().flatten().for_each(&mut *f);
+    state.rest_last_acc_lp.iter_mut().for_each(&mut *f);
+    state.rest_acc_lp_state.iter_mut().flatten().for_each(&mut *f);
+    for v in [
+        &mut state.mag_ref_norm,
+        &mut state.mag_ref_dip,
+        &mut state.mag_undisturbed_t,
+        &mut state.mag_reject_t,
+        &mut state.mag_candidate_norm,
+        &mut state.mag_candidate_dip,
+        &mut state.mag_candidate_t,
+    ] {
+        f(v);
+    }
+    state.mag_norm_dip.iter_mut().for_each(&mut *f);
+    state.mag_norm_dip_lp_state.iter_mut().flatten().for_each(&mut *f);
+}
+
+/// The serialised form of a [`Fusion`]: the settings, the time of the last sample and VQF's whole state.
+#[derive(Serialize, Deserialize)]
+struct FusionSnapshot {
+    config: FusionConfig,
+    last_t: Option<f64>,
+    rest_detected: bool,
+    mag_dist_detected: bool,
+    /// VQF's numbers as IEEE-754 bit patterns, so that NaN (VQF's "not initialised yet") and exact values survive
+    /// any format, JSON included.
+    state_bits: Vec<u64>,
+}
+
+impl Serialize for Fusion {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut state = *self.vqf.state();
+        let mut state_bits = Vec::with_capacity(128);
+        visit_state(&mut state, &mut |v| state_bits.push(v.to_bits()));
+        FusionSnapshot {
+            config: self.config,
+            last_t: self.last_t,
+            rest_detected: state.rest_detected,
+            mag_dist_detected: state.mag_dist_detected,
+            state_bits,
+        }
+        .serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Fusion {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let snap = FusionSnapshot::deserialize(deserializer)?;
+        let mut fusion = Fusion::new(snap.config).map_err(D::Error::custom)?;
+        let mut state = *fusion.vqf.state();
+        let mut n = 0usize;
+        visit_state(&mut state, &mut |_| n += 1);
+        if snap.state_bits.len() != n {
+            return Err(D::Error::custom(format!("fusion state has {} numbers, expected {n}", snap.state_bits.len())));
+        }
+        let mut bits = snap.state_bits.iter();
+        visit_state(&mut state, &mut |v| *v = f64::from_bits(*bits.next().expect("length checked above")));
+        state.rest_detected = snap.rest_detected;
+        state.mag_dist_detected = snap.mag_dist_detected;
+        *fusion.vqf.state_mut() = state;
+        fusion.last_t = snap.last_t;
+        Ok(fusion)
+    }
+}
+
 impl Clone for Fusion {
     fn clone(&self) -> Self {
         // `vqf_rs::VQF` is not `Clone`, but its state is plain data: rebuild the coefficients, copy the state.
@@ -540,6 +631,29 @@ mod tests {
             .rem_euclid(2.0 * std::f64::consts::PI)
             - std::f64::consts::PI;
         assert!(diff.abs().to_degrees() < 1.0, "heading off by {}°", diff.to_degrees());
+    }
+
+    #[test]
+    fn serialised_fusion_continues_bit_for_bit() {
+        let mut fusion = Fusion::new(FusionConfig::new(RATE_HZ)).unwrap();
+        // Early, while VQF's filters still hold NaN markers, and later.
+        for n in [3, 400] {
+            for i in 0..n {
+                let t = i as f64 / RATE_HZ + fusion.last_t().map_or(0.0, |t| t + 0.01);
+                fusion.update_at(t, &turning(0.4, t), true).unwrap();
+            }
+            let text = serde_json::to_string(&fusion).unwrap();
+            let mut reference = fusion.clone();
+            let mut restored: Fusion = serde_json::from_str(&text).unwrap();
+            for i in 1..200 {
+                let t = fusion.last_t().unwrap() + i as f64 / RATE_HZ;
+                reference.update_at(t, &turning(0.4, t), true).unwrap();
+                restored.update_at(t, &turning(0.4, t), true).unwrap();
+                assert_eq!(reference.orientation_9d(), restored.orientation_9d());
+                assert_eq!(reference.gyr_bias(), restored.gyr_bias());
+            }
+        }
+        assert!(serde_json::from_str::<Fusion>(r#"{"config":{"rate_hz":100.0,"max_gap_s":0.25,"tau_acc_s":3.0,"tau_mag_s":9.0},"last_t":null,"rest_detected":false,"mag_dist_detected":false,"state_bits":[1,2]}"#).is_err());
     }
 
     #[test]

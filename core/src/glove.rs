@@ -295,14 +295,14 @@ const START_FRAMES: u32 = 100;
 const START_GAIN: f64 = 0.2;
 
 /// One IMU's fusion and whether it has ever delivered a sample.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Sensor {
     fusion: Fusion,
     seen: bool,
 }
 
 /// Per finger, what the processor keeps between frames.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 struct FingerState {
     /// Heading offset of each phalanx's 6D earth frame relative to the hand's, rad.
     heading: [f64; N_PHALANGES],
@@ -335,6 +335,49 @@ pub struct GloveProcessor {
     fingers: [FingerState; N_FINGERS],
     last_t: Option<f64>,
     last: Option<HandReading>,
+}
+
+/// The serialised form of a [`GloveProcessor`]: its settings and everything it learnt; the derived geometry is
+/// recomputed from the settings.
+#[derive(Serialize, Deserialize)]
+struct GloveSnapshot {
+    config: GloveConfig,
+    hand: Sensor,
+    phalanges: Vec<Sensor>,
+    fingers: [FingerState; N_FINGERS],
+    last_t: Option<f64>,
+    last: Option<HandReading>,
+}
+
+impl Serialize for GloveProcessor {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        GloveSnapshot {
+            config: self.config.clone(),
+            hand: self.hand.clone(),
+            phalanges: self.phalanges.clone(),
+            fingers: self.fingers,
+            last_t: self.last_t,
+            last: self.last.clone(),
+        }
+        .serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for GloveProcessor {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let snap = GloveSnapshot::deserialize(deserializer)?;
+        if snap.phalanges.len() != N_FINGERS * N_PHALANGES {
+            return Err(D::Error::custom(format!("{} phalanx sensors, expected 15", snap.phalanges.len())));
+        }
+        let mut processor = GloveProcessor::new(snap.config).map_err(D::Error::custom)?;
+        processor.hand = snap.hand;
+        processor.phalanges = snap.phalanges;
+        processor.fingers = snap.fingers;
+        processor.last_t = snap.last_t;
+        processor.last = snap.last;
+        Ok(processor)
+    }
 }
 
 fn unit_from(wxyz: [f64; 4], field: &'static str) -> Result<UnitQuaternion<f64>, GloveError> {
