@@ -351,9 +351,14 @@ fn bend_calibration_from_flat_hand_and_fist() {
 #[test]
 fn serialised_processor_continues_bit_for_bit() {
     let model = hand_model();
-    let motion = |t: f64| Pose { hand: tilted(0.3 * t, 0.5, 0.6), joints: [[0.3 + 0.2 * t.sin(), 0.5, 0.4]; 5], spread: [0.02; 5] };
+    let motion = |t: f64| Pose {
+        hand: tilted(0.3 * t, 0.5, 0.6),
+        joints: [[0.3 + 0.2 * t.sin(), 0.5, 0.4]; 5],
+        spread: [0.02; 5],
+    };
     let dt = 1.0 / RATE_HZ;
-    let frame = |i: u64| frame_between(&model, i, i as f64 * dt, &motion((i - 1) as f64 * dt), &motion(i as f64 * dt), dt, 0.0);
+    let frame =
+        |i: u64| frame_between(&model, i, i as f64 * dt, &motion((i - 1) as f64 * dt), &motion(i as f64 * dt), dt, 0.0);
     let mut p = processor();
     for i in 1..150 {
         p.process(&frame(i)).unwrap();
