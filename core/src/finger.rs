@@ -345,6 +345,18 @@ pub fn equal_angle(lengths: &PhalanxLengths, phi: f64) -> Result<EqualAngle, Fin
 }
 
 /// The whole-hand retargeter for one robot hand: five tabulated [`EqualAngleFinger`]s. No allocation.
+///
+/// ```
+/// use teleglove_core::finger::Retargeter;
+/// use teleglove_core::hand::HandModel;
+///
+/// let retargeter = Retargeter::new(&HandModel::robot_default()).unwrap();
+/// // Fingertip polar angles φ (rad), thumb first.
+/// let fingers = retargeter.retarget([0.5, 0.8, 1.0, 0.3, 3.0]).unwrap();
+/// assert!(!fingers[1].saturated && fingers[1].theta > 0.4 && fingers[1].theta < 0.5);
+/// // 3 rad is beyond the little finger's reach: it stops at its bound, flagged.
+/// assert!(fingers[4].saturated && fingers[4].phi_reached < 3.0);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Retargeter {
     fingers: [EqualAngleFinger; N_FINGERS],
