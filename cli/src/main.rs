@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 mod emulate;
 mod fingers;
 mod fuse;
+mod ik;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
 #[derive(Debug, Parser)]
@@ -22,6 +23,8 @@ enum Command {
     Fuse(fuse::Args),
     /// Write an emulated glove recording (sensors and ground truth) as CSV files.
     Emulate(emulate::Args),
+    /// Arm inverse kinematics for a CSV of target poses (x,y,z,qw,qx,qy,qz) into a CSV of joint values.
+    Ik(ik::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -34,5 +37,6 @@ fn main() -> anyhow::Result<()> {
         Command::Fingers(args) => fingers::run(args),
         Command::Fuse(args) => fuse::run(args),
         Command::Emulate(args) => emulate::run(args),
+        Command::Ik(args) => ik::run(args),
     }
 }

@@ -1,0 +1,386 @@
+//! The side-by-side IK benchmark on the TRAC-IK protocol (driven by `bench/ik/run.sh`).
+//!
+//! - `ik_bench gen DIR`: for `iiwa14` and `panda`, 10,000 uniform random in-limit configurations and their FK
+//!   targets (`DIR/<robot>_cold.csv`), 20 smooth joint paths of 200 steps (at most 0.01 rad per joint per step;
+//!   `DIR/<robot>_track.csv`), and a URDF of the chain (`DIR/<robot>.urdf`) for the Python baselines. Seeded.
+//! - `ik_bench run DIR`: our solver (cold from the middle of the limits, and tracking from the previous answer)
+//!   and the `k` crate (0.32, `JacobianIkSolver(1e-5, 1e-5, 1.0, 100)`, the tuned settings of the reference notes)
+//!   on those files, in this process, one call at a time; writes `DIR/<robot>_<workload>_<solver>.sol.csv`.
+//! - `ik_bench judge DIR`: judges every `*.sol.csv` (also the Python baselines') by our own FK: inside the limits
+//!   with 1e-6 rad slack, every axis of the position error ≤ 1e-5 m and of the rotation vector ≤ 1e-5 rad (also at
+//!   1e-4); time per call including failures: mean, median, p99, max; tracking: steps where a joint moves more than
+//!   0.2 rad (jumps). Prints a Markdown table.
+//!
+//! Solution files: a header, then per target `q1..q7,time_ns`; an empty `q1` means "no solution".
+
+use std::{collections::BTreeMap, fmt::Write as _, fs, path::Path, time::Instant};
+
+use nalgebra::Vector3;
+use teleglove_core::{
+    geometry::Pose,
+    ik::{IkStatus, Seed, Solver},
+    kinematics::Chain,
+    robot::Robot,
+};
+
+const ROBOTS: [&str; 2] = ["iiwa14", "panda"];
+const N_COLD: usize = 10_000;
+const N_PATHS: usize = 20;
+const N_STEPS: usize = 200;
+const MAX_STEP_RAD: f64 = 0.01;
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn pose_fields(p: &Pose) -> [f64; 7] {
+    let t = p.translation.vector;
+    let q = p.rotation.quaternion();
+    [t.x, t.y, t.z, q.w, q.i, q.j, q.k]
+}
+
+fn pose_from_fields(f: &[f64]) -> Pose {
+    teleglove_core::geometry::pose_from_parts([f[0], f[1], f[2]], [f[3], f[4], f[5], f[6]]).expect("a valid pose")
+}
+
+fn header(n: usize) -> String {
+    let mut h: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
+    h.extend(["x", "y", "z", "qw", "qx", "qy", "qz"].map(String::from));
+    h.join(",")
+}
+
+fn row(q: &[f64], pose: &Pose) -> String {
+    q.iter().chain(pose_fields(pose).iter()).map(|v| format!("{v:.17e}")).collect::<Vec<_>>().join(",")
+}
+
+fn read_rows(path: &Path) -> Vec<Vec<f64>> {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    text.lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split(',').map(|v| v.trim().parse().unwrap_or(f64::NAN)).collect())
+        .collect()
+}
+
+/// A URDF of the chain in canonical form: one revolute joint per joint (origin = its placement, axis z), then a
+/// fixed joint to the tool frame `tool0`.
+fn urdf(name: &str, chain: &Chain) -> String {
+    let mut s = format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"world\"/>\n  <link name=\"base\"/>\n");
+    let origin = |p: &Pose| {
+        let (r, pi, y) = p.rotation.euler_angles();
+        let t = p.translation.vector;
+        format!("<origin xyz=\"{:.17e} {:.17e} {:.17e}\" rpy=\"{r:.17e} {pi:.17e} {y:.17e}\"/>", t.x, t.y, t.z)
+    };
+    let _ = writeln!(
+        s,
+        "  <joint name=\"world_base\" type=\"fixed\"><parent link=\"world\"/><child link=\"base\"/>{}</joint>",
+        origin(chain.base())
+    );
+    let mut parent = "base".to_string();
+    for (i, j) in chain.joints().iter().enumerate() {
+        let child = format!("link{}", i + 1);
+        let _ = writeln!(s, "  <link name=\"{child}\"/>");
+        let _ = writeln!(
+            s,
+            "  <joint name=\"{}\" type=\"revolute\"><parent link=\"{parent}\"/><child link=\"{child}\"/>{}<axis xyz=\"0 0 1\"/><limit lower=\"{:.17e}\" upper=\"{:.17e}\" effort=\"100\" velocity=\"{}\"/></joint>",
+            j.name,
+            origin(&placement(j)),
+            j.limits.min,
+            j.limits.max,
+            j.limits.max_vel
+        );
+        parent = child;
+    }
+    let _ = writeln!(s, "  <link name=\"tool0\"/>");
+    let _ = writeln!(
+        s,
+        "  <joint name=\"flange\" type=\"fixed\"><parent link=\"{parent}\"/><child link=\"tool0\"/>{}</joint>",
+        origin(&(chain.flange() * chain.tool()))
+    );
+    s.push_str("</robot>\n");
+    s
+}
+
+/// The joint placement with its offset folded in: `P·Rz(offset)`.
+fn placement(j: &teleglove_core::kinematics::Joint) -> Pose {
+    j.placement * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), j.offset)
+}
+
+/// The chain as rows of a 4×4 fixed transform (row-major) and the joint's limits: the base times the first
+/// placement, the other placements, then the flange times the tool (limits 0).
+fn chain_table(chain: &Chain) -> String {
+    let mut out = String::from("m00,m01,m02,m03,m10,m11,m12,m13,m20,m21,m22,m23,m30,m31,m32,m33,min,max\n");
+    let mut line = |p: &Pose, lo: f64, hi: f64| {
+        let m = p.to_homogeneous();
+        let mut v: Vec<String> = (0..16).map(|k| format!("{:.17e}", m[(k / 4, k % 4)])).collect();
+        v.push(format!("{lo:.17e}"));
+        v.push(format!("{hi:.17e}"));
+        out.push_str(&v.join(","));
+        out.push('\n');
+    };
+    for (i, j) in chain.joints().iter().enumerate() {
+        let p = if i == 0 { chain.base() * placement(j) } else { placement(j) };
+        line(&p, j.limits.min, j.limits.max);
+    }
+    line(&(chain.flange() * chain.tool()), 0.0, 0.0);
+    out
+}
+
+fn gen(dir: &Path) {
+    fs::create_dir_all(dir).unwrap();
+    for (ri, name) in ROBOTS.iter().enumerate() {
+        let chain = Robot::preset(name).unwrap().arm;
+        let mut rng = Rng(0xC01D + ri as u64);
+        let mut cold = vec![header(7)];
+        for _ in 0..N_COLD {
+            let q: Vec<f64> = chain.joints().iter().map(|j| j.limits.min + rng.next() * (j.limits.max - j.limits.min)).collect();
+            cold.push(row(&q, &chain.fk(&q)));
+        }
+        fs::write(dir.join(format!("{name}_cold.csv")), cold.join("\n") + "\n").unwrap();
+        let mut track = vec![header(7)];
+        for _ in 0..N_PATHS {
+            let mut q: Vec<f64> =
+                chain.joints().iter().map(|j| j.limits.min + 0.2 + rng.next() * (j.limits.max - j.limits.min - 0.4)).collect();
+            let mut v: Vec<f64> = (0..7).map(|_| (rng.next() * 2.0 - 1.0) * MAX_STEP_RAD).collect();
+            for _ in 0..N_STEPS {
+                track.push(row(&q, &chain.fk(&q)));
+                for i in 0..7 {
+                    let l = chain.joint_limits(i);
+                    v[i] = (v[i] + (rng.next() * 2.0 - 1.0) * 0.2 * MAX_STEP_RAD).clamp(-MAX_STEP_RAD, MAX_STEP_RAD);
+                    if q[i] + v[i] > l.max - 0.05 || q[i] + v[i] < l.min + 0.05 {
+                        v[i] = -v[i];
+                    }
+                    q[i] += v[i];
+                }
+            }
+        }
+        fs::write(dir.join(format!("{name}_track.csv")), track.join("\n") + "\n").unwrap();
+        fs::write(dir.join(format!("{name}.urdf")), urdf(name, &chain)).unwrap();
+        fs::write(dir.join(format!("{name}_chain.csv")), chain_table(&chain)).unwrap();
+    }
+}
+
+fn write_solutions(path: &Path, sols: &[(Option<Vec<f64>>, u128)]) {
+    let mut out = vec!["q1,q2,q3,q4,q5,q6,q7,time_ns".to_string()];
+    for (q, t) in sols {
+        let qs = match q {
+            Some(q) => q.iter().map(|v| format!("{v:.17e}")).collect::<Vec<_>>().join(","),
+            None => ",,,,,,".to_string(),
+        };
+        out.push(format!("{qs},{t}"));
+    }
+    fs::write(path, out.join("\n") + "\n").unwrap();
+}
+
+/// The `k` crate's arm built from our canonical chain (both were checked against an independent FK).
+fn k_arm(chain: &Chain) -> k::SerialChain<f64> {
+    use k::nalgebra as kna;
+    let iso = |p: &Pose| {
+        let t = p.translation.vector;
+        let q = p.rotation.quaternion();
+        (
+            kna::Translation3::new(t.x, t.y, t.z),
+            kna::UnitQuaternion::from_quaternion(kna::Quaternion::new(q.w, q.i, q.j, q.k)),
+        )
+    };
+    let mut nodes = Vec::new();
+    for (i, j) in chain.joints().iter().enumerate() {
+        let (t, r) = iso(&if i == 0 { chain.base() * placement(j) } else { placement(j) });
+        nodes.push(
+            k::NodeBuilder::<f64>::new()
+                .name(&j.name)
+                .translation(t)
+                .rotation(r)
+                .joint_type(k::JointType::Rotational { axis: kna::Vector3::z_axis() })
+                .limits(Some(k::joint::Range::new(j.limits.min, j.limits.max)))
+                .into_node(),
+        );
+    }
+    let (t, r) = iso(&(chain.flange() * chain.tool()));
+    nodes.push(k::NodeBuilder::<f64>::new().name("tool0").translation(t).rotation(r).joint_type(k::JointType::Fixed).into_node());
+    for w in nodes.windows(2) {
+        w[1].set_parent(&w[0]);
+    }
+    k::SerialChain::from_end(nodes.last().unwrap())
+}
+
+fn k_target(p: &Pose) -> k::nalgebra::Isometry3<f64> {
+    use k::nalgebra as kna;
+    let f = pose_fields(p);
+    kna::Isometry3::from_parts(
+        kna::Translation3::new(f[0], f[1], f[2]),
+        kna::UnitQuaternion::from_quaternion(kna::Quaternion::new(f[3], f[4], f[5], f[6])),
+    )
+}
+
+fn run(dir: &Path) {
+    use k::InverseKinematicsSolver as _;
+    for name in ROBOTS {
+        let chain = Robot::preset(name).unwrap().arm;
+        let cold = read_rows(&dir.join(format!("{name}_cold.csv")));
+        let track = read_rows(&dir.join(format!("{name}_track.csv")));
+        let mid = chain.mid();
+        // Ours, cold.
+        let mut solver = Solver::new(&chain);
+        for r in cold.iter().take(200) {
+            solver.solve(&pose_from_fields(&r[7..]), Seed::Mid);
+        }
+        let mut sols = Vec::with_capacity(cold.len());
+        for r in &cold {
+            let target = pose_from_fields(&r[7..]);
+            let t0 = Instant::now();
+            let sol = solver.solve(&target, Seed::Mid);
+            let dt = t0.elapsed().as_nanos();
+            sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
+        }
+        write_solutions(&dir.join(format!("{name}_cold_ours.sol.csv")), &sols);
+        // Ours, tracking: each path starts from its first configuration, then from the previous answer.
+        let mut sols = Vec::with_capacity(track.len());
+        for (i, r) in track.iter().enumerate() {
+            if i % N_STEPS == 0 {
+                solver.set_previous(Some(&r[..7]));
+            }
+            let target = pose_from_fields(&r[7..]);
+            let t0 = Instant::now();
+            let sol = solver.solve(&target, Seed::Previous);
+            let dt = t0.elapsed().as_nanos();
+            sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
+        }
+        write_solutions(&dir.join(format!("{name}_track_ours.sol.csv")), &sols);
+        // The k crate, cold from the middle of the limits.
+        let arm = k_arm(&chain);
+        let ksolver = k::JacobianIkSolver::new(1e-5, 1e-5, 1.0, 100);
+        let mut sols = Vec::with_capacity(cold.len());
+        for r in &cold {
+            let target = k_target(&pose_from_fields(&r[7..]));
+            arm.set_joint_positions_unchecked(&mid);
+            let t0 = Instant::now();
+            let res = ksolver.solve(&arm, &target);
+            let dt = t0.elapsed().as_nanos();
+            sols.push((res.ok().map(|_| arm.joint_positions()), dt));
+        }
+        write_solutions(&dir.join(format!("{name}_cold_k.sol.csv")), &sols);
+        let mut sols = Vec::with_capacity(track.len());
+        for (i, r) in track.iter().enumerate() {
+            if i % N_STEPS == 0 {
+                arm.set_joint_positions_unchecked(&r[..7]);
+            }
+            let target = k_target(&pose_from_fields(&r[7..]));
+            let before = arm.joint_positions();
+            let t0 = Instant::now();
+            let res = ksolver.solve(&arm, &target);
+            let dt = t0.elapsed().as_nanos();
+            if res.is_err() {
+                arm.set_joint_positions_unchecked(&before);
+            }
+            sols.push((res.ok().map(|_| arm.joint_positions()), dt));
+        }
+        write_solutions(&dir.join(format!("{name}_track_k.sol.csv")), &sols);
+        eprintln!("ik_bench run: {name} done");
+    }
+}
+
+fn stats(times: &mut [f64]) -> (f64, f64, f64, f64) {
+    times.sort_by(f64::total_cmp);
+    let n = times.len().max(1);
+    let mean = times.iter().sum::<f64>() / n as f64;
+    let pct = |p: f64| times[((p * (n - 1) as f64).round() as usize).min(n - 1)];
+    (mean, pct(0.5), pct(0.99), *times.last().unwrap_or(&0.0))
+}
+
+fn fmt_us(ns: f64) -> String {
+    if ns >= 1e6 { format!("{:.2} ms", ns / 1e6) } else { format!("{:.2} µs", ns / 1e3) }
+}
+
+fn judge(dir: &Path) {
+    let mut files: Vec<_> = fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.to_string_lossy().ends_with(".sol.csv"))
+        .collect();
+    files.sort();
+    let mut table: BTreeMap<(String, String), Vec<String>> = BTreeMap::new();
+    for f in files {
+        let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
+        let mut parts = stem.splitn(3, '_');
+        let (robot, workload, solver) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap_or("?"));
+        let chain = Robot::preset(robot).unwrap().arm;
+        let targets = read_rows(&dir.join(format!("{robot}_{workload}.csv")));
+        let sols = read_rows(&f);
+        if sols.len() != targets.len() {
+            eprintln!("{}: {} rows for {} targets, skipped", f.display(), sols.len(), targets.len());
+            continue;
+        }
+        let (mut ok5, mut ok4, mut jumps) = (0usize, 0usize, 0usize);
+        let mut times = Vec::with_capacity(sols.len());
+        let mut prev: Option<Vec<f64>> = None;
+        for (i, (s, t)) in sols.iter().zip(&targets).enumerate() {
+            times.push(s[7]);
+            if workload == "track" && i % N_STEPS == 0 {
+                prev = Some(t[..7].to_vec());
+            }
+            let q = &s[..7];
+            if q.iter().any(|v| !v.is_finite()) || !chain.within_limits(q, 1e-6) {
+                continue;
+            }
+            let qc: Vec<f64> = q.iter().enumerate().map(|(j, v)| chain.joint_limits(j).clamp(*v)).collect();
+            let reached = chain.fk(&qc);
+            let target = pose_from_fields(&t[7..]);
+            let dp: Vector3<f64> = reached.translation.vector - target.translation.vector;
+            let dw = (target.rotation * reached.rotation.inverse()).scaled_axis();
+            let err = dp.amax().max(dw.amax());
+            if err <= 1e-5 {
+                ok5 += 1;
+            }
+            if err <= 1e-4 {
+                ok4 += 1;
+            }
+            if workload == "track" {
+                if let Some(p) = &prev
+                    && p.iter().zip(q).any(|(a, b)| (a - b).abs() > 0.2)
+                {
+                    jumps += 1;
+                }
+                prev = Some(q.to_vec());
+            }
+        }
+        let n = sols.len() as f64;
+        let (mean, median, p99, max) = stats(&mut times);
+        table.entry((robot.to_string(), workload.to_string())).or_default().push(format!(
+            "| {robot} | {workload} | {solver} | {:.2} % | {:.2} % | {} | {} | {} | {} | {} |",
+            100.0 * ok5 as f64 / n,
+            100.0 * ok4 as f64 / n,
+            fmt_us(mean),
+            fmt_us(median),
+            fmt_us(p99),
+            fmt_us(max),
+            if workload == "track" { jumps.to_string() } else { "–".into() }
+        ));
+    }
+    println!("| robot | workload | solver | ok @1e-5 | ok @1e-4 | mean | median | p99 | max | jumps > 0.2 rad |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for rows in table.values() {
+        for r in rows {
+            println!("{r}");
+        }
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let dir = Path::new(args.get(1).map(String::as_str).unwrap_or("target/ik-bench"));
+    match args.first().map(String::as_str) {
+        Some("gen") => gen(dir),
+        Some("run") => run(dir),
+        Some("judge") => judge(dir),
+        _ => eprintln!("usage: ik_bench gen|run|judge DIR"),
+    }
+}
