@@ -83,9 +83,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         let mut v = [0.0; 7];
         for (k, field) in record.iter().enumerate() {
-            v[k] = field
-                .parse()
-                .with_context(|| format!("{}: line {line}: {} = {field:?} is not a number", args.poses.display(), HEADER[k]))?;
+            v[k] = field.parse().with_context(|| {
+                format!("{}: line {line}: {} = {field:?} is not a number", args.poses.display(), HEADER[k])
+            })?;
         }
         let target = Pose::from_parts(
             nalgebra::Translation3::new(v[0], v[1], v[2]),

@@ -73,7 +73,9 @@ fn read_rows(path: &Path) -> Vec<Vec<f64>> {
 /// A URDF of the chain in canonical form: one revolute joint per joint (origin = its placement, axis z), then a
 /// fixed joint to the tool frame `tool0`.
 fn urdf(name: &str, chain: &Chain) -> String {
-    let mut s = format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"world\"/>\n  <link name=\"base\"/>\n");
+    let mut s = format!(
+        "<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"world\"/>\n  <link name=\"base\"/>\n"
+    );
     let origin = |p: &Pose| {
         let (r, pi, y) = p.rotation.euler_angles();
         let t = p.translation.vector;
@@ -134,21 +136,25 @@ fn chain_table(chain: &Chain) -> String {
     out
 }
 
-fn gen(dir: &Path) {
+fn generate(dir: &Path) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
         let chain = Robot::preset(name).unwrap().arm;
         let mut rng = Rng(0xC01D + ri as u64);
         let mut cold = vec![header(7)];
         for _ in 0..N_COLD {
-            let q: Vec<f64> = chain.joints().iter().map(|j| j.limits.min + rng.next() * (j.limits.max - j.limits.min)).collect();
+            let q: Vec<f64> =
+                chain.joints().iter().map(|j| j.limits.min + rng.next() * (j.limits.max - j.limits.min)).collect();
             cold.push(row(&q, &chain.fk(&q)));
         }
         fs::write(dir.join(format!("{name}_cold.csv")), cold.join("\n") + "\n").unwrap();
         let mut track = vec![header(7)];
         for _ in 0..N_PATHS {
-            let mut q: Vec<f64> =
-                chain.joints().iter().map(|j| j.limits.min + 0.2 + rng.next() * (j.limits.max - j.limits.min - 0.4)).collect();
+            let mut q: Vec<f64> = chain
+                .joints()
+                .iter()
+                .map(|j| j.limits.min + 0.2 + rng.next() * (j.limits.max - j.limits.min - 0.4))
+                .collect();
             let mut v: Vec<f64> = (0..7).map(|_| (rng.next() * 2.0 - 1.0) * MAX_STEP_RAD).collect();
             for _ in 0..N_STEPS {
                 track.push(row(&q, &chain.fk(&q)));
@@ -205,7 +211,14 @@ fn k_arm(chain: &Chain) -> k::SerialChain<f64> {
         );
     }
     let (t, r) = iso(&(chain.flange() * chain.tool()));
-    nodes.push(k::NodeBuilder::<f64>::new().name("tool0").translation(t).rotation(r).joint_type(k::JointType::Fixed).into_node());
+    nodes.push(
+        k::NodeBuilder::<f64>::new()
+            .name("tool0")
+            .translation(t)
+            .rotation(r)
+            .joint_type(k::JointType::Fixed)
+            .into_node(),
+    );
     for w in nodes.windows(2) {
         w[1].set_parent(&w[0]);
     }
@@ -378,7 +391,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dir = Path::new(args.get(1).map(String::as_str).unwrap_or("target/ik-bench"));
     match args.first().map(String::as_str) {
-        Some("gen") => gen(dir),
+        Some("gen") => generate(dir),
         Some("run") => run(dir),
         Some("judge") => judge(dir),
         _ => eprintln!("usage: ik_bench gen|run|judge DIR"),
