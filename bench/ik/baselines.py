@@ -109,7 +109,7 @@ def run_rtb(d, robot, targets, workload, lo, hi):
         t0 = time.perf_counter_ns()
         sol = ets.ik_LM(Tep, q0=seed, ilimit=30, slimit=100, tol=1e-12, joint_limits=True, method="chan")
         dt = time.perf_counter_ns() - t0
-        q, success = sol[0], sol[1]
+        q, success = sol.q, sol.success
         if success:
             sols.append((np.array(q), dt))
             if workload == "track":
@@ -126,7 +126,10 @@ def main():
         lo, hi = chain[:7, 16], chain[:7, 17]
         for workload in ["cold", "track"]:
             targets = read(d / f"{robot}_{workload}.csv")
+            only = sys.argv[2:] or ["tracik", "rtb_ik_LM"]
             for name, fn in [("tracik", run_tracik), ("rtb_ik_LM", run_rtb)]:
+                if name not in only:
+                    continue
                 try:
                     sols = fn(d, robot, targets, workload, lo, hi)
                 except Exception as e:  # A baseline that cannot run is reported, not hidden.
