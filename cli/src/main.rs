@@ -6,6 +6,7 @@ mod emulate;
 mod fingers;
 mod fuse;
 mod ik;
+mod plan;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
 #[derive(Debug, Parser)]
@@ -25,6 +26,8 @@ enum Command {
     Emulate(emulate::Args),
     /// Arm inverse kinematics for a CSV of target poses (x,y,z,qw,qx,qy,qz) into a CSV of joint values.
     Ik(ik::Args),
+    /// Run the copy-control pipeline over a glove recording: the robot's joint trajectory as CSV (and a plot).
+    Plan(plan::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -38,5 +41,6 @@ fn main() -> anyhow::Result<()> {
         Command::Fuse(args) => fuse::run(args),
         Command::Emulate(args) => emulate::run(args),
         Command::Ik(args) => ik::run(args),
+        Command::Plan(args) => plan::run(args),
     }
 }

@@ -26,12 +26,43 @@ use serde::{Deserialize, Serialize};
 use crate::frame::TrackerPose;
 use crate::geometry::{Pose, pose_from_parts};
 
-/// The nominal operator shoulder (right arm) relative to the centre of vision, operator frame, m:
-/// 0.2 m below and 0.18 m to the right of the eyes.
-pub const NOMINAL_OPERATOR_SHOULDER: [f64; 3] = [0.0, -0.18, -0.2];
+/// The nominal operator shoulder relative to the centre of vision, operator frame, m: 0.2 m below and 0.18 m to
+/// the left of the eyes (the paper's operator wears the glove on the left hand, as the emulator's does).
+pub const NOMINAL_OPERATOR_SHOULDER: [f64; 3] = [0.0, 0.18, -0.2];
 
 /// The nominal distance from the operator's shoulder to the palm centre with the arm outstretched, m.
 pub const NOMINAL_OPERATOR_ARM_M: f64 = 0.6;
+
+/// The nominal reference hand orientation in the operator frame, `[w, x, y, z]`: palm down, fingers forward
+/// (the hand frame's +y along the operator's +x, its palmar +x along the operator's −z).
+pub const NOMINAL_HAND_ORIENTATION: [f64; 4] = [0.5, 0.5, 0.5, -0.5];
+
+/// What the calibration needs to know of the operator.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OperatorBody {
+    /// The shoulder of the gloved arm in the operator frame, m.
+    pub shoulder: [f64; 3],
+    /// The arm's length, shoulder to palm centre outstretched, m.
+    pub arm_m: f64,
+}
+
+impl Default for OperatorBody {
+    /// [`NOMINAL_OPERATOR_SHOULDER`] and [`NOMINAL_OPERATOR_ARM_M`].
+    fn default() -> OperatorBody {
+        OperatorBody { shoulder: NOMINAL_OPERATOR_SHOULDER, arm_m: NOMINAL_OPERATOR_ARM_M }
+    }
+}
+
+/// What the calibration needs to know of the robot, in its base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotReference {
+    /// The tool's pose at the reference (home) configuration.
+    pub tool: Pose,
+    /// The shoulder, m.
+    pub shoulder: [f64; 3],
+    /// The arm's length: the farthest the tool gets from the shoulder, m.
+    pub arm_m: f64,
+}
 
 /// The operator-to-robot calibration (see the module documentation for the formula).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,19 +97,28 @@ pub enum CalibrationError {
 
 impl Calibration {
     /// Fits the calibration from a reference recording of tracker poses (the operator holding still) and the
-    /// robot's reference tool pose (in the base frame) and shoulder (base frame, m).
+    /// robot's reference (its tool at home).
     ///
-    /// `operator_shoulder` is the operator's shoulder in the operator frame (m), e.g.
-    /// [`NOMINAL_OPERATOR_SHOULDER`]. Non-finite or non-unit poses in the recording are skipped.
+    /// The scale is the ratio of the arm lengths; the rotation from the operator frame to the robot base is the
+    /// yaw (about the vertical z axis of both frames, so that up stays up) that turns the operator's shoulder-to-
+    /// hand direction onto the robot's shoulder-to-tool direction; the robot-side shoulder offset is set so that
+    /// the averaged reference hand pose maps exactly onto the robot's reference tool pose, position and
+    /// orientation. Non-finite or non-unit poses in the recording are skipped; a hand that moves more than 5 cm
+    /// during the recording is refused.
     pub fn fit(
         reference: &[TrackerPose],
-        operator_shoulder: [f64; 3],
-        robot_reference: &Pose,
-        robot_shoulder: [f64; 3],
+        operator: &OperatorBody,
+        robot: &RobotReference,
     ) -> Result<Calibration, CalibrationError> {
         let poses: Vec<Pose> = reference.iter().filter_map(|p| pose_from_parts(p.position, p.orientation)).collect();
         if poses.is_empty() {
             return Err(CalibrationError::NoPose);
+        }
+        if !(operator.arm_m.is_finite() && operator.arm_m > 0.0) {
+            return Err(CalibrationError::Invalid("operator arm length"));
+        }
+        if !(robot.arm_m.is_finite() && robot.arm_m > 0.0) {
+            return Err(CalibrationError::Invalid("robot arm length"));
         }
         let n = poses.len() as f64;
         let mean_p = poses.iter().fold(Vector3::zeros(), |acc, p| acc + p.translation.vector) / n;
@@ -94,30 +134,22 @@ impl Calibration {
         });
         let mean_q = UnitQuaternion::from_quaternion(sum);
 
-        let op_shoulder = Vector3::from(operator_shoulder);
-        let op_arm = mean_p - op_shoulder;
+        let op_arm = mean_p - Vector3::from(operator.shoulder);
         if op_arm.norm() < 0.05 {
             return Err(CalibrationError::HandAtShoulder(op_arm.norm()));
         }
-        let rb_shoulder = Vector3::from(robot_shoulder);
-        let rb_arm = robot_reference.translation.vector - rb_shoulder;
+        let rb_arm = robot.tool.translation.vector - Vector3::from(robot.shoulder);
         if rb_arm.norm() < 0.05 {
             return Err(CalibrationError::ToolAtShoulder(rb_arm.norm()));
         }
-        let scale = rb_arm.norm() / op_arm.norm();
-        // The rotation that turns the operator's reference arm direction onto the robot's. Only its yaw (about
-        // the vertical z axis of both frames) is fitted, so that "up" stays up; the remaining tilt is absorbed by
-        // the scale along the arm and by the shoulder offset.
+        let scale = robot.arm_m / operator.arm_m;
         let yaw = rb_arm.y.atan2(rb_arm.x) - op_arm.y.atan2(op_arm.x);
         let eyes = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
-        // Make the reference map exactly: put the robot's shoulder so that the scaled reference arm ends at the
-        // robot's reference tool position.
-        let mapped = eyes * (scale * op_arm);
-        let robot_shoulder_fit = robot_reference.translation.vector - mapped;
-        let hand_to_tool = (eyes * mean_q).inverse() * robot_reference.rotation;
+        let robot_shoulder_fit = robot.tool.translation.vector - eyes * (scale * op_arm);
+        let hand_to_tool = (eyes * mean_q).inverse() * robot.tool.rotation;
         let cal = Calibration {
             eyes_rotation: wxyz(&eyes),
-            operator_shoulder,
+            operator_shoulder: operator.shoulder,
             robot_shoulder: robot_shoulder_fit.into(),
             scale,
             hand_to_tool: wxyz(&hand_to_tool),
@@ -126,18 +158,18 @@ impl Calibration {
         Ok(cal)
     }
 
-    /// A nominal calibration, without a recording: as if the operator had held the hand at
-    /// [`NOMINAL_OPERATOR_ARM_M`] straight ahead of the nominal shoulder, palm down, while the robot was at its
-    /// reference pose.
-    pub fn nominal(robot_reference: &Pose, robot_shoulder: [f64; 3]) -> Result<Calibration, CalibrationError> {
-        let s = NOMINAL_OPERATOR_SHOULDER;
+    /// A nominal calibration, without a recording: as if the operator had held the hand at 80 % of the arm's
+    /// length straight ahead of the shoulder, palm down ([`NOMINAL_HAND_ORIENTATION`]), while the robot was at
+    /// its reference pose.
+    pub fn nominal(operator: &OperatorBody, robot: &RobotReference) -> Result<Calibration, CalibrationError> {
+        let s = operator.shoulder;
         let hand = TrackerPose {
             seq: 0,
             t: 0.0,
-            position: [s[0] + NOMINAL_OPERATOR_ARM_M, s[1], s[2]],
-            orientation: [1.0, 0.0, 0.0, 0.0],
+            position: [s[0] + 0.8 * operator.arm_m, s[1], s[2]],
+            orientation: NOMINAL_HAND_ORIENTATION,
         };
-        Calibration::fit(&[hand], s, robot_reference, robot_shoulder)
+        Calibration::fit(&[hand], operator, robot)
     }
 
     /// Checks that every value is finite, the scale positive and the rotations unit quaternions.

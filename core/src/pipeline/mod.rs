@@ -45,7 +45,7 @@ use crate::limits::JointLimits;
 use crate::robot::Robot;
 
 pub use arm::{ArmSolver, ArmStatus};
-pub use calibration::{Calibration, CalibrationError};
+pub use calibration::{Calibration, CalibrationError, OperatorBody, RobotReference};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
 /// Names of the three flexion joints of each long finger, proximal first.
@@ -80,6 +80,8 @@ pub struct PipelineConfig {
     pub stale_timeout_s: f64,
     /// How finger targets are found.
     pub finger_mode: FingerMode,
+    /// The operator's shoulder and arm length, for the calibration.
+    pub operator: OperatorBody,
     /// The operator-to-robot calibration; `None` uses [`Calibration::nominal`] at the robot's home pose.
     pub calibration: Option<Calibration>,
     /// The arm's initial and reference configuration, rad; `None` uses [`default_home`].
@@ -100,6 +102,7 @@ impl PipelineConfig {
             start_time_s: 0.0,
             stale_timeout_s: 0.1,
             finger_mode: FingerMode::Paper,
+            operator: OperatorBody::default(),
             calibration: None,
             home_q: None,
             input_period_s: 0.01,
@@ -241,6 +244,7 @@ pub struct Pipeline {
     config: PipelineConfig,
     calibration: Calibration,
     joint_names: Vec<String>,
+    home_q: Vec<f64>,
     finger_limits: Vec<JointLimits>,
     arm: TrajectoryGenerator,
     fingers: TrajectoryGenerator,
@@ -248,6 +252,8 @@ pub struct Pipeline {
     ik_q: Vec<f64>,
     /// The joint velocity estimated from the last two IK solutions, rad/s.
     ik_vel: Vec<f64>,
+    /// The last IK solve's position (m) and orientation (rad) residuals.
+    ik_residual: [f64; 2],
     /// Control periods stepped.
     n_steps: u64,
     glove_clock: Option<StreamClock>,
@@ -335,10 +341,7 @@ impl Pipeline {
                 c.validate()?;
                 c.clone()
             }
-            None => {
-                let reference = config.robot.arm.fk(&home);
-                Calibration::nominal(&reference, robot_shoulder(&config.robot, &home))?
-            }
+            None => Calibration::nominal(&config.operator, &robot_reference(&config.robot, &home))?,
         };
         let mut joint_names: Vec<String> = config.robot.arm.joint_names().iter().map(|s| s.to_string()).collect();
         for (finger_idx, finger) in FINGER_NAMES.iter().enumerate() {
@@ -357,6 +360,8 @@ impl Pipeline {
             arm,
             fingers,
             ik_vel: vec![0.0; home.len()],
+            ik_residual: [0.0; 2],
+            home_q: home.clone(),
             ik_q: home,
             n_steps: 0,
             glove_clock: None,
@@ -388,6 +393,20 @@ impl Pipeline {
     /// The calibration in use.
     pub fn calibration(&self) -> &Calibration {
         &self.calibration
+    }
+
+    /// Fits the calibration from a reference recording (the operator holding still for about a second) so that
+    /// the recorded hand pose maps onto the robot's tool at its home configuration; `operator_shoulder` is the
+    /// operator's body is [`PipelineConfig::operator`].
+    pub fn calibrate(&mut self, reference: &[TrackerPose]) -> Result<(), CalibrationError> {
+        let robot = robot_reference(&self.config.robot, &self.home_q);
+        self.calibration = Calibration::fit(reference, &self.config.operator, &robot)?;
+        Ok(())
+    }
+
+    /// The arm's home configuration (its initial and reference configuration), rad.
+    pub fn home_q(&self) -> &[f64] {
+        &self.home_q
     }
 
     /// Replaces the calibration (for example after [`Calibration::fit`] on a reference recording).
@@ -443,6 +462,11 @@ impl Pipeline {
         pose_from_parts(pose.position, pose.orientation).map(|p| self.calibration.map(&p))
     }
 
+    /// The last IK solve's residuals: position (m) and orientation (rad) error of the arm target.
+    pub fn ik_residual(&self) -> [f64; 2] {
+        self.ik_residual
+    }
+
     /// The arm's current joint targets, rad.
     pub fn arm_target(&self) -> &[f64] {
         self.arm.target()
@@ -486,6 +510,7 @@ impl Pipeline {
         q.clear();
         q.extend_from_slice(&prev_q);
         let solution = cache.solver.solve(&target, &mut q);
+        self.ik_residual = [solution.pos_residual_m, solution.rot_residual_rad];
         self.unreachable = solution.status != ArmStatus::Converged;
         if self.unreachable {
             self.stats.n_unreachable += 1;
@@ -684,6 +709,35 @@ fn check_order(seq: u64, t: f64, last: &StreamClock) -> Result<(), Rejected> {
         return Err(Rejected::TimeNotIncreasing { t, last: last.t });
     }
     Ok(())
+}
+
+/// The robot's reference for the calibration at configuration `q` (rad): its tool pose, its shoulder and its arm
+/// length.
+pub fn robot_reference(robot: &Robot, q: &[f64]) -> RobotReference {
+    RobotReference { tool: robot.arm.fk(q), shoulder: robot_shoulder(robot, q), arm_m: robot_arm_length(robot) }
+}
+
+/// The robot arm's length, m: the largest distance from the shoulder to the tool over 4096 configurations spread
+/// over the joint limits (a deterministic low-discrepancy sequence), plus the zero configuration.
+pub fn robot_arm_length(robot: &Robot) -> f64 {
+    let limits = robot.arm.limits();
+    let n = limits.len();
+    let mut q = vec![0.0; n];
+    let reach = |q: &[f64]| {
+        let shoulder = nalgebra::Vector3::from(robot_shoulder(robot, q));
+        (robot.arm.fk(q).translation.vector - shoulder).norm()
+    };
+    let mut best = reach(&limits.iter().map(|l| l.clamp(0.0)).collect::<Vec<_>>());
+    // The additive recurrence with the fractional parts of multiples of √primes: even coverage, no randomness.
+    let primes = [2.0f64, 3.0, 5.0, 7.0, 11.0, 13.0, 17.0, 19.0, 23.0, 29.0, 31.0, 37.0];
+    for k in 1..=4096u32 {
+        for (idx, l) in limits.iter().enumerate() {
+            let u = (f64::from(k) * primes[idx % primes.len()].sqrt()).fract();
+            q[idx] = l.min + u * (l.max - l.min);
+        }
+        best = best.max(reach(&q));
+    }
+    best
 }
 
 /// The robot's shoulder in its base frame, m: the origin of the second joint's frame (where the first joints'

@@ -271,17 +271,58 @@ mod pipeline {
     /// `offset` (m).
     fn hand(seq: u64, t: f64, offset: [f64; 3]) -> TrackerPose {
         let s = crate::pipeline::calibration::NOMINAL_OPERATOR_SHOULDER;
-        let arm = crate::pipeline::calibration::NOMINAL_OPERATOR_ARM_M;
+        let arm = 0.8 * crate::pipeline::calibration::NOMINAL_OPERATOR_ARM_M;
         TrackerPose {
             seq,
             t,
             position: [s[0] + arm + offset[0], s[1] + offset[1], s[2] + offset[2]],
-            orientation: [1.0, 0.0, 0.0, 0.0],
+            orientation: crate::pipeline::calibration::NOMINAL_HAND_ORIENTATION,
         }
     }
 
     fn glove(seq: u64, t: f64, flex: f64) -> GloveFrame {
         GloveFrame { seq, t, data: GloveData::Joints { angles: [[flex, flex * 1.1, flex * 0.7]; N_FINGERS] } }
+    }
+
+    #[test]
+    fn nominal_hand_orientation_is_palm_down_fingers_forward() {
+        let q = crate::geometry::pose_from_parts([0.0; 3], crate::pipeline::calibration::NOMINAL_HAND_ORIENTATION)
+            .unwrap()
+            .rotation;
+        let y = q * nalgebra::Vector3::y();
+        let x = q * nalgebra::Vector3::x();
+        assert!((y - nalgebra::Vector3::x()).norm() < 1e-12, "{y}");
+        assert!((x + nalgebra::Vector3::z()).norm() < 1e-12, "{x}");
+    }
+
+    #[test]
+    fn calibration_fit_maps_the_reference_onto_the_robot_home() {
+        let p = Pipeline::new(config("iiwa14")).unwrap();
+        let robot = &p.config().robot;
+        let home = p.home_q().to_vec();
+        let reference = crate::pipeline::robot_reference(robot, &home);
+        let operator = crate::pipeline::OperatorBody { shoulder: [0.0, -0.2, -0.2], arm_m: 0.62 };
+        // A recording of one second, hand slightly jittering around a pose to the right and below.
+        let poses: Vec<TrackerPose> = (0..100)
+            .map(|k| {
+                let j = 1e-3 * ((k as f64) * 0.7).sin();
+                TrackerPose {
+                    seq: k,
+                    t: k as f64 * 0.01,
+                    position: [0.45 + j, -0.25, -0.3 - j],
+                    orientation: [1.0, 0.0, 0.0, 0.0],
+                }
+            })
+            .collect();
+        let cal = crate::pipeline::Calibration::fit(&poses, &operator, &reference).unwrap();
+        assert!((cal.scale - reference.arm_m / 0.62).abs() < 1e-12);
+        let mapped = cal.map(&crate::geometry::pose_from_parts([0.45, -0.25, -0.3], [1.0, 0.0, 0.0, 0.0]).unwrap());
+        assert!((mapped.translation.vector - reference.tool.translation.vector).norm() < 1e-3);
+        assert!(mapped.rotation.angle_to(&reference.tool.rotation) < 1e-9);
+        // A hand that moves during the recording is refused.
+        let mut moving = poses.clone();
+        moving[50].position[0] += 0.2;
+        assert!(crate::pipeline::Calibration::fit(&moving, &operator, &reference).is_err());
     }
 
     #[test]
