@@ -87,6 +87,9 @@ pub struct Tracking {
     pub reachable: f64,
     /// Largest finger-joint difference to the paper's method where the finger limits allow it, rad.
     pub finger_err_rad: f64,
+    /// Share of rows (after the first second) in which an arm joint ran at 99 % or more of its velocity or
+    /// acceleration limit.
+    pub vel_saturated: f64,
     /// Rows checked against the safety invariants.
     pub rows: u64,
 }
@@ -100,6 +103,8 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
     let hand = HandModel::human(teleglove_glove_emulator::DEFAULT_HAND_LENGTH_M).unwrap();
     let mut cfg = PipelineConfig::new(Robot::preset(robot).unwrap(), hand);
     cfg.start_time_s = samples[0].pose.t;
+    // Long enough for the fingers to settle on the last frame after the recording ends (checked below).
+    cfg.stale_timeout_s = 1.0;
     let mut p = Pipeline::new(cfg).unwrap();
     // The calibration step: the operator's first 0.1 s is the reference pose.
     let reference: Vec<TrackerPose> = samples.iter().take(10).map(|s| s.pose).collect();
@@ -123,6 +128,7 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
     let mut tool_track: Vec<(f64, nalgebra::Vector3<f64>)> = Vec::new();
     let (mut n_reachable, mut n_poses) = (0u64, 0u64);
     let mut finger_err = 0.0f64;
+    let (mut n_late_rows, mut n_saturated) = (0u64, 0u64);
     let mut next = 0;
     let t_end = samples.last().unwrap().pose.t;
     while p.time_s() < t_end {
@@ -140,22 +146,20 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
         let row = p.step();
         checker.check(row.t, &row.pos, &row.vel, &row.acc).unwrap_or_else(|v| panic!("{scenario:?} on {robot}: {v}"));
         let tool = robot_model.arm.fk(&row.pos[..n_arm]).translation.vector;
-        tool_track.push((row.t, tool));
-        // Fingers: compare with the paper's method on the truth 50 ms earlier (the finger trajectory's settling).
-        if next > 5 {
-            let s = &samples[next - 5];
-            let angles = retargeter.retarget(s.truth.phi).unwrap();
-            for (f, a) in angles.iter().enumerate() {
-                if a.saturated || a.theta < finger_limits.min || a.theta > finger_limits.max {
-                    continue;
-                }
-                let _ = (f, a);
-            }
+        if row.t > samples[0].pose.t + 1.0 {
+            n_late_rows += 1;
+            let limits = robot_model.arm.limits();
+            let at_limit = row.vel[..n_arm].iter().zip(&row.acc[..n_arm]).zip(&limits);
+            n_saturated += u64::from(
+                at_limit.clone().any(|((v, a), l)| v.abs() >= 0.99 * l.max_vel || a.abs() >= 0.99 * l.max_acc),
+            );
         }
+        tool_track.push((row.t, tool));
     }
-    // Finger check at rest points: after the run the fingers hold the last frame's equal angles.
-    for _ in 0..300 {
-        p.step();
+    // Finger check: 0.5 s after the last frame the fingers rest on its equal angles (the paper's method).
+    for _ in 0..500 {
+        let row = p.step();
+        checker.check(row.t, &row.pos, &row.vel, &row.acc).unwrap_or_else(|v| panic!("{scenario:?} on {robot}: {v}"));
     }
     let last = samples.last().unwrap();
     let angles = retargeter.retarget(last.truth.phi).unwrap();
@@ -199,13 +203,19 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
         rms_lag_removed_m,
         reachable: n_reachable as f64 / n_poses.max(1) as f64,
         finger_err_rad: finger_err,
+        vel_saturated: n_saturated as f64 / n_late_rows.max(1) as f64,
         rows: checker.n_rows(),
     }
 }
 
+/// Every scenario on every preset: the safety invariants hold on every row (checked inside `run_scenario`), the
+/// fingers rest on the paper's equal angles, and where the limits allow (every pose reachable, no arm joint at its
+/// velocity limit) the tool follows the scaled operator target within 5 mm RMS and 20 ms of lag. The table is
+/// printed (`-- --nocapture`) and copied into BENCHMARKS.md.
 #[test]
 fn scenarios_track_the_operator_safely() {
     let mut report = String::new();
+    let mut n_within_limits = 0;
     for robot in ["paper", "iiwa14", "panda"] {
         for scenario in [
             Scenario::OpenClose,
@@ -216,17 +226,33 @@ fn scenarios_track_the_operator_safely() {
             Scenario::Random,
         ] {
             let m = run_scenario(scenario, robot, 6.0);
+            let within_limits = m.reachable == 1.0 && m.vel_saturated < 0.01;
             report.push_str(&format!(
-                "{robot:7} {:12} rms {:6.2} mm  lag {:4.0} ms  rms-lag-removed {:6.2} mm  reachable {:5.1} %  finger {:.2e} rad  rows {}\n",
+                "| {robot} | {} | {:.2} | {:.0} | {:.2} | {:.1} | {:.1} | {:.1e} | {} |\n",
                 scenario.name(),
                 m.rms_m * 1e3,
                 m.lag_s * 1e3,
                 m.rms_lag_removed_m * 1e3,
                 m.reachable * 100.0,
+                m.vel_saturated * 100.0,
                 m.finger_err_rad,
-                m.rows
+                if within_limits { "yes" } else { "no" },
             ));
+            assert!(m.rows > 6000, "{robot} {scenario:?}: only {} rows checked", m.rows);
+            assert!(
+                m.finger_err_rad < 1e-9,
+                "{robot} {scenario:?}: fingers {} rad off the paper's method",
+                m.finger_err_rad
+            );
+            if within_limits {
+                n_within_limits += 1;
+                assert!(m.rms_m < 5e-3, "{robot} {scenario:?}: {m:?}");
+                assert!(m.lag_s <= 0.020, "{robot} {scenario:?}: {m:?}");
+            }
         }
     }
-    println!("{report}");
+    println!(
+        "| robot | scenario | RMS mm | lag ms | RMS lag removed mm | reachable % | joint at velocity or acceleration limit % | finger error rad | limits allow |\n|---|---|---|---|---|---|---|---|---|\n{report}"
+    );
+    assert!(n_within_limits >= 5, "too few scenarios within the limits: {n_within_limits}");
 }

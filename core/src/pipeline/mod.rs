@@ -27,7 +27,6 @@
 //! their own time stamps are only checked for order, so the output's timing is independent of the glove's rate and
 //! jitter. Staleness is measured in control time, from the step at which the last good input was pushed.
 
-pub mod arm;
 pub mod calibration;
 pub mod invariants;
 pub mod trajectory;
@@ -41,10 +40,10 @@ use crate::finger::{self, FingerError, Retargeter};
 use crate::frame::{ADC_MAX, FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
 use crate::geometry::{Pose, pose_from_parts};
 use crate::hand::HandModel;
+use crate::ik::{IkStatus, Seed, Solver, SolverConfig};
 use crate::limits::JointLimits;
 use crate::robot::Robot;
 
-pub use arm::{ArmSolver, ArmStatus};
 pub use calibration::{Calibration, CalibrationError, OperatorBody, RobotReference};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
@@ -89,6 +88,9 @@ pub struct PipelineConfig {
     /// The expected period of the tracker poses, s (e.g. 0.01 for 100 Hz): the arm's tracking horizon and how
     /// long it coasts at the operator's speed between poses.
     pub input_period_s: f64,
+    /// Weight of the newest joint-velocity estimate in the arm's velocity filter (an exponential moving average;
+    /// 1 uses the raw difference of the last two IK solutions, smaller values smooth the tracker's jitter).
+    pub velocity_smoothing: f64,
 }
 
 impl PipelineConfig {
@@ -106,6 +108,7 @@ impl PipelineConfig {
             calibration: None,
             home_q: None,
             input_period_s: 0.01,
+            velocity_smoothing: 0.2,
         }
     }
 }
@@ -281,9 +284,7 @@ impl Clone for Cache {
 #[derive(Debug)]
 struct CacheInner {
     retargeter: Retargeter,
-    solver: ArmSolver,
-    /// Scratch joint vector of the IK, rad.
-    q: Vec<f64>,
+    solver: Solver,
 }
 
 /// The default home configuration of an arm: for a 7-joint arm a bent, comfortable posture
@@ -504,33 +505,38 @@ impl Pipeline {
             }
         };
         let target = self.calibration.map(&hand);
-        let prev_q = std::mem::take(&mut self.ik_q);
-        let cache = self.cache();
-        let mut q = std::mem::take(&mut cache.q);
-        q.clear();
-        q.extend_from_slice(&prev_q);
-        let solution = cache.solver.solve(&target, &mut q);
+        let seed = std::mem::take(&mut self.ik_q);
+        let solution = self.cache().solver.solve(&target, Seed::Joints(&seed));
+        self.ik_q = seed;
         self.ik_residual = [solution.pos_residual_m, solution.rot_residual_rad];
-        self.unreachable = solution.status != ArmStatus::Converged;
+        if solution.status == IkStatus::Failed || solution.q.len() != self.ik_q.len() {
+            // Not usable (cannot happen for a checked pose): keep the previous target.
+            self.unreachable = true;
+            self.stats.n_unreachable += 1;
+            return Ok(());
+        }
+        self.unreachable = solution.status != IkStatus::Converged;
         if self.unreachable {
             self.stats.n_unreachable += 1;
         }
+        let q = solution.q;
         // The joint velocity of the operator's motion, from the previous solution (rad/s), feeds the tracker.
         let dt_in = match &self.pose_clock {
             Some(c) => (pose.t - c.t).clamp(0.2 * self.config.input_period_s, 5.0 * self.config.input_period_s),
             None => 0.0,
         };
         let mut vel = std::mem::take(&mut self.ik_vel);
-        vel.clear();
+        // A low-pass filter on the velocity: the difference of two noisy poses over 10 ms amplifies the tracker's
+        // jitter a hundredfold, and the tracker would turn it into motion.
+        let alpha = self.config.velocity_smoothing.clamp(0.0, 1.0);
         for (idx, qi) in q.iter().enumerate() {
-            vel.push(if dt_in > 0.0 { (qi - prev_q[idx]) / dt_in } else { 0.0 });
+            let raw = if dt_in > 0.0 { (qi - self.ik_q[idx]) / dt_in } else { 0.0 };
+            vel[idx] += alpha * (raw - vel[idx]);
         }
         let outcome = self.arm.track(&q, &vel, self.config.input_period_s);
         self.limited |= outcome.clamped;
         self.ik_vel = vel;
-        self.ik_q = prev_q;
         self.ik_q.copy_from_slice(&q);
-        self.cache().q = q;
         self.pose_clock = Some(StreamClock { seq: pose.seq, t: pose.t, step: self.n_steps });
         self.stats.n_poses += 1;
         Ok(())
@@ -597,8 +603,7 @@ impl Pipeline {
         self.cache.0.get_or_insert_with(|| {
             Box::new(CacheInner {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
-                solver: ArmSolver::new(&config.robot.arm),
-                q: Vec::new(),
+                solver: Solver::with_config(&config.robot.arm, tracking_ik_config()),
             })
         })
     }
@@ -698,6 +703,12 @@ impl Pipeline {
         }
         Ok(targets)
     }
+}
+
+/// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, and an unreachable
+/// pose gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded.
+pub fn tracking_ik_config() -> SolverConfig {
+    SolverConfig { accept_pos_m: 1e-5, accept_rot_rad: 1e-4, max_tries: 2, ..SolverConfig::default() }
 }
 
 /// Checks that an input comes after the last good one of its stream.

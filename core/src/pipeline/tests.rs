@@ -371,7 +371,8 @@ mod pipeline {
                 }
             }
             assert_eq!(p.row().status, RowStatus::Tracking, "{preset}");
-            assert!(worst < 0.005, "{preset}: worst tool error {worst} m");
+            // Worst case over the circle (0.16 m/s before scaling), including the velocity filter's lag.
+            assert!(worst < 0.012, "{preset}: worst tool error {worst} m");
         }
     }
 
