@@ -113,7 +113,7 @@ impl Default for SolverConfig {
             accept_rot_rad: 1e-9,
             numeric_tol: 1e-11,
             iters_per_try: 40,
-            max_tries: 60,
+            max_tries: 200,
             limit_margin_rad: 0.1,
             track_jump_rad: 0.05,
             limit_push: 0.05,
