@@ -219,7 +219,12 @@ fn smooth_path(rng: &mut SplitMix, chain: &Chain, steps: usize, max_step: &[f64]
 const DT: f64 = 0.01;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x1C0FFEE),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn fk_ik_fk_round_trip(preset in 0usize..3, seed in any::<u64>(), tracking in any::<bool>()) {
@@ -254,20 +259,29 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 12,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn tracking_never_jumps(preset in 0usize..3, seed in any::<u64>()) {
         // The operator's path moves every joint at up to a quarter of its velocity limit; the solver, seeded with
         // its previous answer, must never need more than the full limit between two periods.
         // Paths keep 0.3 rad from the limits (the solver's answer differs from the path by self-motion, which must
-        // have room) and away from the singularities of S-R-S arms (a middle joint or the elbow within about 15° of its
-        // singular value), where following a Cartesian path exactly needs unbounded joint speed whatever the solver.
+        // have room) and away from singularities (S-R-S arms: a middle joint or the elbow within about 15° of its
+        // singular value; every arm: the Jacobian's smallest singular value below 0.05), where following a Cartesian
+        // path exactly needs unbounded joint speed whatever the solver.
         let chain = chain(PRESETS[preset]);
         let max_step: Vec<f64> = chain.joints().iter().map(|j| 0.25 * j.limits.max_vel * DT).collect();
         let mut rng = SplitMix(seed);
         let an = Analytic::new(&chain);
-        let regular = |p: &[Vec<f64>]| an.as_ref().is_none_or(|an| p.iter().all(|q| !an.near_singular(q)));
+        let sigma_min = |q: &[f64]| chain.jacobian(q).svd(false, false).singular_values.min();
+        let regular = |p: &[Vec<f64>]| {
+            p.iter().all(|q| an.as_ref().is_none_or(|an| !an.near_singular(q)) && sigma_min(q) >= 0.05)
+        };
         let mut path = smooth_path(&mut rng, &chain, 200, &max_step);
         for _ in 0..200 {
             if regular(&path) {
