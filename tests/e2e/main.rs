@@ -4,3 +4,4 @@ mod broad;
 mod glove;
 mod pipeline;
 mod ros2;
+mod security;

@@ -244,3 +244,58 @@ fn golden_cases_decode_back() {
         }
     }
 }
+
+/// A subscriber as a ROS 2 robot on rmw_zenoh declares it (any type hash, as a tolerant robot may), fed by our
+/// sink over a real Zenoh session on loopback.
+#[test]
+fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
+    use teleglove_zenoh_bridge::ros2::{Ros2Sink, msg::JointState as Js};
+    use zenoh::Wait;
+
+    let router_cfg = zenoh::Config::from_json5(
+        r#"{ mode: "router", listen: { endpoints: ["tcp/127.0.0.1:0"] }, scouting: { multicast: { enabled: false } } }"#,
+    )
+    .expect("config");
+    let router = zenoh::open(router_cfg).wait().expect("router");
+    let endpoint = router.info().locators().wait()[0].to_string();
+    let client = |endpoint: &str| {
+        let mut cfg = zenoh::Config::default();
+        cfg.insert_json5("mode", r#""client""#).expect("mode");
+        cfg.insert_json5("connect/endpoints", &format!("[{endpoint:?}]")).expect("endpoint");
+        cfg.insert_json5("scouting/multicast/enabled", "false").expect("scouting");
+        zenoh::open(cfg).wait().expect("client")
+    };
+    let (bridge, robot) = (client(&endpoint), client(&endpoint));
+    let sub =
+        robot.declare_subscriber("0/joint_commands/sensor_msgs::msg::dds_::JointState_/*").wait().expect("subscriber");
+    let traj_sub = robot
+        .declare_subscriber("0/arm_controller/joint_trajectory/trajectory_msgs::msg::dds_::JointTrajectory_/*")
+        .wait()
+        .expect("subscriber");
+    let names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
+    let mut sink =
+        Ros2Sink::new(&bridge, &Ros2Profile::default(), &Ros2Topics::default(), names.clone(), 0.01).expect("sink");
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let pos = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7];
+    // A NaN is refused before anything is published.
+    let mut bad = pos;
+    bad[3] = f64::NAN;
+    assert!(sink.publish(5, &bad, &[0.0; 7], &[0.0; 7]).is_err());
+    for i in 0..3i64 {
+        sink.publish(1_765_500_000_000_000_000 + i, &pos, &[0.0; 7], &[0.0; 7]).expect("publish");
+    }
+    let timeout = std::time::Duration::from_secs(3);
+    for i in 0..3i64 {
+        let s = sub.recv_timeout(timeout).expect("channel").expect("a JointState sample");
+        assert!(s.key_expr().as_str().ends_with(RosType::JointState.rihs01()));
+        let a = Attachment::from_bytes(&s.attachment().expect("rmw_zenoh needs an attachment").to_bytes())
+            .expect("33-byte attachment");
+        assert_eq!((a.sequence_number, a.source_timestamp_ns), (i + 1, 1_765_500_000_000_000_000 + i));
+        let m = Js::from_cdr(&s.payload().to_bytes()).expect("CDR");
+        assert_eq!((m.name.as_slice(), m.position.as_slice()), (names.as_slice(), pos.as_slice()));
+        let t = traj_sub.recv_timeout(timeout).expect("channel").expect("a JointTrajectory sample");
+        let t = JointTrajectory::from_cdr(&t.payload().to_bytes()).expect("CDR");
+        assert_eq!(t.points[0].positions, pos);
+    }
+    assert!(sub.recv_timeout(std::time::Duration::from_millis(300)).expect("channel").is_none(), "NaN was published");
+}

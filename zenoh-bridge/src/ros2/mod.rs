@@ -23,6 +23,7 @@ pub mod attachment;
 pub mod cdr;
 pub mod keys;
 pub mod msg;
+pub mod sink;
 
 #[cfg(test)]
 mod tests;
@@ -33,6 +34,7 @@ pub use msg::{
     Duration, Header, JointState, JointTrajectory, JointTrajectoryPoint, Time, encode_joint_state,
     encode_joint_trajectory,
 };
+pub use sink::{Ros2Sink, Ros2SinkError};
 
 /// Why a ROS 2 message, name or attachment could not be encoded or decoded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

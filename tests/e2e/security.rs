@@ -1,0 +1,293 @@
+//! A secured deployment end to end: mutual TLS, user/password and the default-deny access control list of
+//! `configs/secure/`, on loopback, with certificates this test makes itself (rcgen).
+//!
+//! Every node is a client of the one gateway router, as the operator site and the robot site of a two-site
+//! deployment are. The example configuration files are loaded as they are; only the certificate paths, the
+//! credentials file and the endpoints are pointed at this test's temporary files and ports.
+
+use std::{
+    path::{Path, PathBuf},
+    sync::atomic::{AtomicUsize, Ordering},
+    time::Duration,
+};
+
+use rcgen::{
+    BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa, KeyPair,
+    KeyUsagePurpose,
+};
+use zenoh::{
+    Session, Wait,
+    sample::{Locality, Sample},
+};
+
+/// How long declarations take to reach the router and the other side (zenoh's own tests wait as long).
+const SETTLE: Duration = Duration::from_millis(700);
+/// How long to wait for a sample that should arrive; one that should not gets the same time to show up.
+const WAIT: Duration = Duration::from_secs(2);
+
+const COMMAND: &str = "teleglove/paper/arm/command";
+const STATE: &str = "teleglove/paper/arm/state";
+const GLOVE: &str = "teleglove/alice/right/glove";
+const POSE: &str = "teleglove/alice/right/pose";
+const STATUS: &str = "teleglove/paper/arm/status";
+
+fn secure_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/secure")
+}
+
+/// A deployment's CA and one certificate per identity, plus a rogue CA's certificate for `operator-alice`,
+/// written to a temporary directory that is removed on drop.
+struct Pki {
+    dir: PathBuf,
+}
+
+impl Pki {
+    fn new() -> Pki {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let dir = std::env::temp_dir().join(format!(
+            "teleglove-pki-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let pki = Pki { dir };
+        let ca = pki.ca("ca", "teleglove test CA");
+        let rogue = pki.ca("rogue-ca", "someone else's CA");
+        pki.leaf(&ca, "router", "router", &["localhost", "127.0.0.1"]);
+        for id in ["operator-alice", "bridge", "robot-paper", "recorder"] {
+            pki.leaf(&ca, id, id, &[id]);
+        }
+        pki.leaf(&rogue, "rogue-operator-alice", "operator-alice", &["operator-alice"]);
+        pki
+    }
+
+    fn ca(&self, file: &str, cn: &str) -> CertifiedIssuer<'static, KeyPair> {
+        let mut params = CertificateParams::new(Vec::<String>::new()).expect("params");
+        params.distinguished_name.push(DnType::CommonName, cn);
+        params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+        params.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
+        let ca = CertifiedIssuer::self_signed(params, KeyPair::generate().expect("key")).expect("CA");
+        std::fs::write(self.dir.join(format!("{file}.pem")), ca.pem()).expect("write CA");
+        ca
+    }
+
+    fn leaf(&self, ca: &CertifiedIssuer<'static, KeyPair>, file: &str, cn: &str, names: &[&str]) {
+        let key = KeyPair::generate().expect("key");
+        let mut params = CertificateParams::new(names.iter().map(|s| s.to_string()).collect::<Vec<_>>()).expect("SAN");
+        params.distinguished_name.push(DnType::CommonName, cn);
+        params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
+        params.key_usages = vec![KeyUsagePurpose::DigitalSignature];
+        let cert = params.signed_by(&key, ca).expect("sign");
+        std::fs::write(self.dir.join(format!("{file}.pem")), cert.pem()).expect("write cert");
+        std::fs::write(self.dir.join(format!("{file}-key.pem")), key.serialize_pem()).expect("write key");
+    }
+
+    fn path(&self, file: &str) -> String {
+        self.dir.join(file).to_str().expect("UTF-8 temp path").to_owned()
+    }
+}
+
+impl Drop for Pki {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn set(cfg: &mut zenoh::Config, key: &str, value: &str) {
+    cfg.insert_json5(key, value).unwrap_or_else(|e| panic!("cannot set {key} = {value}: {e}"));
+}
+
+fn json(s: &str) -> String {
+    serde_json::to_string(s).expect("string")
+}
+
+/// The gateway router from `configs/secure/router.json5` on a free loopback port, and the endpoint to reach it.
+fn router(pki: &Pki) -> (Session, String) {
+    let mut cfg = zenoh::Config::from_file(secure_dir().join("router.json5")).expect("router.json5 loads");
+    set(&mut cfg, "listen/endpoints", r#"["tls/127.0.0.1:0"]"#);
+    set(&mut cfg, "transport/link/tls/root_ca_certificate", &json(&pki.path("ca.pem")));
+    set(&mut cfg, "transport/link/tls/listen_certificate", &json(&pki.path("router.pem")));
+    set(&mut cfg, "transport/link/tls/listen_private_key", &json(&pki.path("router-key.pem")));
+    let credentials = secure_dir().join("credentials.txt");
+    set(&mut cfg, "transport/auth/usrpwd/dictionary_file", &json(credentials.to_str().expect("UTF-8 path")));
+    let session = zenoh::open(cfg).wait().expect("the secure router starts");
+    let port = session
+        .info()
+        .locators()
+        .wait()
+        .iter()
+        .find_map(|l| l.as_str().strip_prefix("tls/127.0.0.1:").map(str::to_owned))
+        .expect("a TLS locator");
+    (session, format!("tls/localhost:{port}"))
+}
+
+/// How a client presents itself: which certificate (by file stem, none for no certificate) and which login.
+struct Identity<'a> {
+    cert: Option<&'a str>,
+    user: &'a str,
+    password: &'a str,
+}
+
+/// A client from `configs/secure/<role>.json5`, reaching `endpoint`, optionally with another identity than
+/// the file's.
+fn client(pki: &Pki, role: &str, endpoint: &str, identity: Option<Identity<'_>>) -> zenoh::Result<Session> {
+    let mut cfg = zenoh::Config::from_file(secure_dir().join(format!("{role}.json5"))).expect("client config loads");
+    set(&mut cfg, "connect/endpoints", &format!("[{}]", json(endpoint)));
+    set(&mut cfg, "transport/link/tls/root_ca_certificate", &json(&pki.path("ca.pem")));
+    let file_cert = cfg
+        .get_json("transport/link/tls/connect_certificate")
+        .ok()
+        .and_then(|v| serde_json::from_str::<String>(&v).ok())
+        .expect("the role's certificate path");
+    let file_stem = Path::new(&file_cert).file_stem().and_then(|s| s.to_str()).expect("cert file name").to_owned();
+    let cert = match &identity {
+        Some(id) => id.cert.map(str::to_owned),
+        None => Some(file_stem),
+    };
+    match cert {
+        Some(stem) => {
+            set(&mut cfg, "transport/link/tls/connect_certificate", &json(&pki.path(&format!("{stem}.pem"))));
+            set(&mut cfg, "transport/link/tls/connect_private_key", &json(&pki.path(&format!("{stem}-key.pem"))));
+        }
+        None => {
+            set(&mut cfg, "transport/link/tls/connect_certificate", "null");
+            set(&mut cfg, "transport/link/tls/connect_private_key", "null");
+        }
+    }
+    if let Some(id) = identity {
+        set(&mut cfg, "transport/auth/usrpwd/user", &json(id.user));
+        set(&mut cfg, "transport/auth/usrpwd/password", &json(id.password));
+    }
+    zenoh::open(cfg).wait()
+}
+
+fn payloads(sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<Sample>>) -> Vec<String> {
+    let mut out = vec![];
+    while let Ok(Some(s)) = sub.recv_timeout(WAIT) {
+        out.push(s.payload().try_to_string().expect("UTF-8").into_owned());
+    }
+    out
+}
+
+fn put(session: &Session, key: &str, value: &str) {
+    // A denied put is dropped by the router, silently for the publisher: the put itself succeeds.
+    // Remote only: a session's own subscribers would otherwise get its put without the router being asked.
+    session.put(key, value).allowed_destination(Locality::Remote).wait().expect("put");
+}
+
+#[test]
+fn nodes_without_the_deployments_credentials_cannot_connect() {
+    let pki = Pki::new();
+    let (_router, endpoint) = router(&pki);
+    // The valid identity connects, so the refusals below are about the credentials alone.
+    client(&pki, "operator", &endpoint, None).expect("alice, with her certificate and password, connects");
+
+    let no_cert = Identity { cert: None, user: "alice", password: "alice-secret" };
+    assert!(client(&pki, "operator", &endpoint, Some(no_cert)).is_err(), "a client without a certificate connected");
+    let rogue = Identity { cert: Some("rogue-operator-alice"), user: "alice", password: "alice-secret" };
+    assert!(client(&pki, "operator", &endpoint, Some(rogue)).is_err(), "a certificate from another CA connected");
+    let wrong_password = Identity { cert: Some("operator-alice"), user: "alice", password: "guess" };
+    assert!(client(&pki, "operator", &endpoint, Some(wrong_password)).is_err(), "a wrong password connected");
+    let plain = endpoint.replace("tls/", "tcp/");
+    assert!(client(&pki, "operator", &plain, None).is_err(), "a plain TCP client connected");
+}
+
+#[test]
+fn only_the_bridge_can_command_the_robot() {
+    let pki = Pki::new();
+    let (_router, endpoint) = router(&pki);
+    let robot = client(&pki, "robot", &endpoint, None).expect("robot connects");
+    let recorder = client(&pki, "recorder", &endpoint, None).expect("recorder connects");
+    let bridge = client(&pki, "bridge", &endpoint, None).expect("bridge connects");
+    let alice = client(&pki, "operator", &endpoint, None).expect("operator connects");
+    // Alice's valid certificate with the bridge's (stolen) password: neither the certificate's nor the login's
+    // identity alone is the bridge's.
+    let mixed = client(
+        &pki,
+        "operator",
+        &endpoint,
+        Some(Identity { cert: Some("operator-alice"), user: "bridge", password: "bridge-secret" }),
+    )
+    .expect("a valid certificate and a valid login connect");
+
+    let robot_sub = robot.declare_subscriber(COMMAND).wait().expect("robot subscribes to its commands");
+    let recorder_sub = recorder.declare_subscriber(COMMAND).wait().expect("recorder subscribes");
+    std::thread::sleep(SETTLE);
+
+    put(&alice, COMMAND, "from alice");
+    put(&mixed, COMMAND, "from alice's certificate with the bridge's login");
+    put(&recorder, COMMAND, "from the recorder");
+    // The robot itself cannot inject commands for other subscribers either.
+    put(&robot, COMMAND, "from the robot");
+    std::thread::sleep(SETTLE);
+    put(&bridge, COMMAND, "from the bridge");
+
+    assert_eq!(
+        payloads(&robot_sub),
+        ["from the bridge"],
+        "the robot received commands from an identity other than the bridge"
+    );
+    assert_eq!(payloads(&recorder_sub), ["from the bridge"]);
+}
+
+#[test]
+fn allowed_paths_work_and_roles_stay_in_their_lanes() {
+    let pki = Pki::new();
+    let (_router, endpoint) = router(&pki);
+    let robot = client(&pki, "robot", &endpoint, None).expect("robot connects");
+    let bridge = client(&pki, "bridge", &endpoint, None).expect("bridge connects");
+    let alice = client(&pki, "operator", &endpoint, None).expect("operator connects");
+    let recorder = client(&pki, "recorder", &endpoint, None).expect("recorder connects");
+
+    let bridge_glove = bridge.declare_subscriber(GLOVE).wait().expect("subscribe");
+    let bridge_pose = bridge.declare_subscriber(POSE).wait().expect("subscribe");
+    let bridge_state = bridge.declare_subscriber(STATE).wait().expect("subscribe");
+    let alice_state = alice.declare_subscriber(STATE).wait().expect("subscribe");
+    let recorder_glove = recorder.declare_subscriber(GLOVE).wait().expect("subscribe");
+    let alice_status = alice.declare_subscriber(STATUS).wait().expect("subscribe");
+    let _status = bridge
+        .declare_queryable(STATUS)
+        .callback(|q| {
+            let _ = q.reply(q.key_expr().clone(), "tracking").wait();
+        })
+        .wait()
+        .expect("queryable");
+    let alive = bridge.liveliness().declare_subscriber("teleglove/alive/**").wait().expect("liveliness subscriber");
+    let _token = robot.liveliness().declare_token("teleglove/alive/robot/paper/arm").wait().expect("token");
+    // Nobody but the glove may announce a glove.
+    let _fake = robot.liveliness().declare_token("teleglove/alive/glove/alice/right").wait().expect("token");
+    std::thread::sleep(SETTLE);
+
+    // Allowed: operator → glove and pose, robot → state, bridge → status.
+    put(&alice, GLOVE, "glove frame");
+    put(&alice, POSE, "tracker pose");
+    put(&robot, STATE, "joint state");
+    put(&bridge, STATUS, "status");
+    // Denied: the bridge and the robot cannot forge glove frames, the operator cannot forge a robot's state.
+    put(&bridge, GLOVE, "forged by the bridge");
+    put(&robot, GLOVE, "forged by the robot");
+    put(&alice, STATE, "forged by alice");
+
+    assert_eq!(payloads(&bridge_glove), ["glove frame"]);
+    assert_eq!(payloads(&bridge_pose), ["tracker pose"]);
+    assert_eq!(payloads(&recorder_glove), ["glove frame"]);
+    assert_eq!(payloads(&bridge_state), ["joint state"]);
+    assert_eq!(payloads(&alice_state), ["joint state"]);
+    assert_eq!(payloads(&alice_status), ["status"]);
+
+    let replies: Vec<String> = alice
+        .get(STATUS)
+        .wait()
+        .expect("query")
+        .iter()
+        .filter_map(|r| r.into_result().ok())
+        .map(|s| s.payload().try_to_string().expect("UTF-8").into_owned())
+        .collect();
+    assert_eq!(replies, ["tracking"], "the operator could not query the bridge's status");
+
+    let mut tokens = vec![];
+    while let Ok(Some(s)) = alive.recv_timeout(Duration::from_millis(300)) {
+        tokens.push(s.key_expr().as_str().to_owned());
+    }
+    assert_eq!(tokens, ["teleglove/alive/robot/paper/arm"], "liveliness: only the robot's own token may pass");
+}
