@@ -19,3 +19,4 @@ pub mod kinematics;
 pub mod limits;
 pub mod pipeline;
 pub mod robot;
+pub mod urdf;

@@ -79,7 +79,10 @@ fn pose_of(joint: &str, origin: &urdf_rs::Pose) -> Result<Pose, UrdfError> {
     if xyz.iter().chain(rpy.iter()).any(|v| !v.is_finite()) {
         return Err(UrdfError::NotFinite { joint: joint.to_owned(), field: "origin" });
     }
-    Ok(Pose::from_parts(Translation3::from(Vector3::from(xyz)), UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2])))
+    Ok(Pose::from_parts(
+        Translation3::from(Vector3::from(xyz)),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    ))
 }
 
 /// The rotation taking the z axis onto the unit vector `axis`.
@@ -128,7 +131,8 @@ pub fn chain_from_urdf(urdf: &str, base_link: &str, tip_link: &str, opts: &UrdfO
             return Err(UrdfError::UnknownLink { link: link.to_owned() });
         }
     }
-    let parent_joint: HashMap<&str, &urdf_rs::Joint> = robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
+    let parent_joint: HashMap<&str, &urdf_rs::Joint> =
+        robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
     let mut path = Vec::new();
     let mut link = tip_link;
     while link != base_link {
@@ -204,10 +208,11 @@ fn write_origin(out: &mut String, pose: &Pose) {
 }
 
 /// The URDF text of `chain` as robot `name`: links `world` (the base frame), `link_1`…`link_n` (joint frames,
-/// z axes as joint axes), `flange` and `tool`, with the limits (acceleration and jerk as URDF 1.2 attributes).
+/// z axes as joint axes), `flange` and `tool`, with the limits (acceleration and jerk as URDF 1.2 attributes, so the file says `version="1.2"`).
 /// Joint names are written as they are; they must be valid XML attribute text.
 pub fn chain_to_urdf(chain: &Chain, name: &str) -> String {
-    let mut out = format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\">\n  <link name=\"world\"/>\n");
+    let mut out =
+        format!("<?xml version=\"1.0\"?>\n<robot name=\"{name}\" version=\"1.2\">\n  <link name=\"world\"/>\n");
     write_fixed(&mut out, "base_joint", "world", "base", chain.base());
     let mut parent = "base".to_string();
     for (i, j) in chain.joints().iter().enumerate() {
@@ -219,7 +224,8 @@ pub fn chain_to_urdf(chain: &Chain, name: &str) -> String {
         let l = &j.limits;
         let _ = writeln!(out, "  <link name=\"{link}\"/>");
         let _ = writeln!(out, "  <joint name=\"{}\" type=\"revolute\">", j.name);
-        let _ = writeln!(out, "    <parent link=\"{frame}\"/>\n    <child link=\"{link}\"/>\n    <axis xyz=\"0 0 1\"/>");
+        let _ =
+            writeln!(out, "    <parent link=\"{frame}\"/>\n    <child link=\"{link}\"/>\n    <axis xyz=\"0 0 1\"/>");
         let _ = writeln!(
             out,
             "    <limit lower=\"{}\" upper=\"{}\" effort=\"0\" velocity=\"{}\" acceleration=\"{}\" jerk=\"{}\"/>",

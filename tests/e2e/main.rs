@@ -5,3 +5,4 @@ mod glove;
 mod pipeline;
 mod ros2;
 mod security;
+mod urdf;

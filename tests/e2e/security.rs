@@ -252,7 +252,6 @@ fn allowed_paths_work_and_roles_stay_in_their_lanes() {
         })
         .wait()
         .expect("queryable");
-    let alive = bridge.liveliness().declare_subscriber("teleglove/alive/**").wait().expect("liveliness subscriber");
     let _token = robot.liveliness().declare_token("teleglove/alive/robot/paper/arm").wait().expect("token");
     // Nobody but the glove may announce a glove.
     let _fake = robot.liveliness().declare_token("teleglove/alive/glove/alice/right").wait().expect("token");
@@ -285,9 +284,15 @@ fn allowed_paths_work_and_roles_stay_in_their_lanes() {
         .collect();
     assert_eq!(replies, ["tracking"], "the operator could not query the bridge's status");
 
-    let mut tokens = vec![];
-    while let Ok(Some(s)) = alive.recv_timeout(Duration::from_millis(300)) {
-        tokens.push(s.key_expr().as_str().to_owned());
-    }
+    // Who is alive, as the bridge sees it: the robot's own token, not the glove token it tried to forge.
+    let tokens: Vec<String> = bridge
+        .liveliness()
+        .get("teleglove/alive/**")
+        .wait()
+        .expect("liveliness query")
+        .iter()
+        .filter_map(|r| r.into_result().ok())
+        .map(|s| s.key_expr().as_str().to_owned())
+        .collect();
     assert_eq!(tokens, ["teleglove/alive/robot/paper/arm"], "liveliness: only the robot's own token may pass");
 }
