@@ -99,13 +99,11 @@ fn limits_of(j: &urdf_rs::Joint, continuous: bool, opts: &UrdfOptions) -> Result
     } else {
         (l.lower, l.upper)
     };
-    if let Some(s) = &j.safety_controller {
-        if !continuous {
-            min = min.max(s.soft_lower_limit);
-            max = max.min(s.soft_upper_limit);
-            if min >= max {
-                return Err(UrdfError::EmptyRange { joint: name(), min, max });
-            }
+    if let Some(s) = j.safety_controller.as_ref().filter(|_| !continuous) {
+        min = min.max(s.soft_lower_limit);
+        max = max.min(s.soft_upper_limit);
+        if min >= max {
+            return Err(UrdfError::EmptyRange { joint: name(), min, max });
         }
     }
     let max_vel = if l.velocity.is_finite() && l.velocity > 0.0 {
