@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="fe9d3480-b577-bb3a-7641-4e4a51dbe194" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="82fe9b02-c694-0fc3-8449-32db1cd6ddee" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -62,6 +62,9 @@
     <SimpleType name="Time">
       <Real quantity="Time" unit="s"/>
     </SimpleType>
+    <SimpleType name="InputPeriod">
+      <Real quantity="Time" unit="s" displayUnit="ms" min="0.0001" max="10"/>
+    </SimpleType>
     <SimpleType name="AdcReading">
       <Integer min="0" max="1023"/>
     </SimpleType>
@@ -109,454 +112,454 @@
     <ScalarVariable name="glove.imu.hand.valid" valueReference="0" description="Inertial glove: whether the IMU on the back of the hand delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.gyr[1]" valueReference="10" description="Inertial glove: angular rate of the IMU on the thumb&apos;s proximal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.gyr[1]" valueReference="10" description="Inertial glove: angular rate of the IMU on the thumb&apos;s metacarpal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.gyr[2]" valueReference="11" description="Inertial glove: angular rate of the IMU on the thumb&apos;s proximal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.gyr[2]" valueReference="11" description="Inertial glove: angular rate of the IMU on the thumb&apos;s metacarpal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.gyr[3]" valueReference="12" description="Inertial glove: angular rate of the IMU on the thumb&apos;s proximal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.gyr[3]" valueReference="12" description="Inertial glove: angular rate of the IMU on the thumb&apos;s metacarpal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.acc[1]" valueReference="13" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s proximal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.acc[1]" valueReference="13" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s metacarpal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.acc[2]" valueReference="14" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s proximal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.acc[2]" valueReference="14" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s metacarpal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.acc[3]" valueReference="15" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s proximal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.acc[3]" valueReference="15" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s metacarpal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.mag[1]" valueReference="16" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s proximal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.mag[1]" valueReference="16" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s metacarpal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.mag[2]" valueReference="17" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s proximal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.mag[2]" valueReference="17" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s metacarpal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.mag[3]" valueReference="18" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s proximal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.mag[3]" valueReference="18" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s metacarpal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.proximal.valid" valueReference="1" description="Inertial glove: whether the IMU on the thumb&apos;s proximal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.thumb.metacarpal.valid" valueReference="1" description="Inertial glove: whether the IMU on the thumb&apos;s metacarpal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.gyr[1]" valueReference="19" description="Inertial glove: angular rate of the IMU on the thumb&apos;s middle phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.gyr[1]" valueReference="19" description="Inertial glove: angular rate of the IMU on the thumb&apos;s proximal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.gyr[2]" valueReference="20" description="Inertial glove: angular rate of the IMU on the thumb&apos;s middle phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.gyr[2]" valueReference="20" description="Inertial glove: angular rate of the IMU on the thumb&apos;s proximal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.gyr[3]" valueReference="21" description="Inertial glove: angular rate of the IMU on the thumb&apos;s middle phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.gyr[3]" valueReference="21" description="Inertial glove: angular rate of the IMU on the thumb&apos;s proximal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.acc[1]" valueReference="22" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s middle phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.acc[1]" valueReference="22" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s proximal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.acc[2]" valueReference="23" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s middle phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.acc[2]" valueReference="23" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s proximal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.acc[3]" valueReference="24" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s middle phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.acc[3]" valueReference="24" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s proximal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.mag[1]" valueReference="25" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s middle phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.mag[1]" valueReference="25" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s proximal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.mag[2]" valueReference="26" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s middle phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.mag[2]" valueReference="26" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s proximal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.mag[3]" valueReference="27" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s middle phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.proximal.mag[3]" valueReference="27" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s proximal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.middle.valid" valueReference="2" description="Inertial glove: whether the IMU on the thumb&apos;s middle phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.thumb.proximal.valid" valueReference="2" description="Inertial glove: whether the IMU on the thumb&apos;s proximal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.gyr[1]" valueReference="28" description="Inertial glove: angular rate of the IMU on the thumb&apos;s distal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.gyr[1]" valueReference="28" description="Inertial glove: angular rate of the IMU on the thumb&apos;s distal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.gyr[2]" valueReference="29" description="Inertial glove: angular rate of the IMU on the thumb&apos;s distal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.gyr[2]" valueReference="29" description="Inertial glove: angular rate of the IMU on the thumb&apos;s distal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.gyr[3]" valueReference="30" description="Inertial glove: angular rate of the IMU on the thumb&apos;s distal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.gyr[3]" valueReference="30" description="Inertial glove: angular rate of the IMU on the thumb&apos;s distal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.acc[1]" valueReference="31" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s distal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.acc[1]" valueReference="31" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s distal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.acc[2]" valueReference="32" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s distal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.acc[2]" valueReference="32" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s distal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.acc[3]" valueReference="33" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s distal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.acc[3]" valueReference="33" description="Inertial glove: specific force (gravity and motion) of the IMU on the thumb&apos;s distal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.mag[1]" valueReference="34" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s distal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.mag[1]" valueReference="34" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s distal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.mag[2]" valueReference="35" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s distal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.mag[2]" valueReference="35" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s distal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.mag[3]" valueReference="36" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s distal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.thumb.distal.mag[3]" valueReference="36" description="Inertial glove: magnetic field at the IMU on the thumb&apos;s distal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.thumb.distal.valid" valueReference="3" description="Inertial glove: whether the IMU on the thumb&apos;s distal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.thumb.distal.valid" valueReference="3" description="Inertial glove: whether the IMU on the thumb&apos;s distal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.gyr[1]" valueReference="37" description="Inertial glove: angular rate of the IMU on the index&apos;s proximal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.gyr[1]" valueReference="37" description="Inertial glove: angular rate of the IMU on the index&apos;s proximal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.gyr[2]" valueReference="38" description="Inertial glove: angular rate of the IMU on the index&apos;s proximal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.gyr[2]" valueReference="38" description="Inertial glove: angular rate of the IMU on the index&apos;s proximal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.gyr[3]" valueReference="39" description="Inertial glove: angular rate of the IMU on the index&apos;s proximal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.gyr[3]" valueReference="39" description="Inertial glove: angular rate of the IMU on the index&apos;s proximal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.acc[1]" valueReference="40" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s proximal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.acc[1]" valueReference="40" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s proximal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.acc[2]" valueReference="41" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s proximal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.acc[2]" valueReference="41" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s proximal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.acc[3]" valueReference="42" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s proximal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.acc[3]" valueReference="42" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s proximal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.mag[1]" valueReference="43" description="Inertial glove: magnetic field at the IMU on the index&apos;s proximal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.mag[1]" valueReference="43" description="Inertial glove: magnetic field at the IMU on the index&apos;s proximal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.mag[2]" valueReference="44" description="Inertial glove: magnetic field at the IMU on the index&apos;s proximal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.mag[2]" valueReference="44" description="Inertial glove: magnetic field at the IMU on the index&apos;s proximal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.mag[3]" valueReference="45" description="Inertial glove: magnetic field at the IMU on the index&apos;s proximal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.proximal.mag[3]" valueReference="45" description="Inertial glove: magnetic field at the IMU on the index&apos;s proximal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.proximal.valid" valueReference="4" description="Inertial glove: whether the IMU on the index&apos;s proximal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.index.proximal.valid" valueReference="4" description="Inertial glove: whether the IMU on the index&apos;s proximal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.gyr[1]" valueReference="46" description="Inertial glove: angular rate of the IMU on the index&apos;s middle phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.gyr[1]" valueReference="46" description="Inertial glove: angular rate of the IMU on the index&apos;s middle segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.gyr[2]" valueReference="47" description="Inertial glove: angular rate of the IMU on the index&apos;s middle phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.gyr[2]" valueReference="47" description="Inertial glove: angular rate of the IMU on the index&apos;s middle segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.gyr[3]" valueReference="48" description="Inertial glove: angular rate of the IMU on the index&apos;s middle phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.gyr[3]" valueReference="48" description="Inertial glove: angular rate of the IMU on the index&apos;s middle segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.acc[1]" valueReference="49" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s middle phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.acc[1]" valueReference="49" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s middle segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.acc[2]" valueReference="50" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s middle phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.acc[2]" valueReference="50" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s middle segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.acc[3]" valueReference="51" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s middle phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.acc[3]" valueReference="51" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s middle segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.mag[1]" valueReference="52" description="Inertial glove: magnetic field at the IMU on the index&apos;s middle phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.mag[1]" valueReference="52" description="Inertial glove: magnetic field at the IMU on the index&apos;s middle segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.mag[2]" valueReference="53" description="Inertial glove: magnetic field at the IMU on the index&apos;s middle phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.mag[2]" valueReference="53" description="Inertial glove: magnetic field at the IMU on the index&apos;s middle segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.mag[3]" valueReference="54" description="Inertial glove: magnetic field at the IMU on the index&apos;s middle phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.middle.mag[3]" valueReference="54" description="Inertial glove: magnetic field at the IMU on the index&apos;s middle segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.middle.valid" valueReference="5" description="Inertial glove: whether the IMU on the index&apos;s middle phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.index.middle.valid" valueReference="5" description="Inertial glove: whether the IMU on the index&apos;s middle segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.gyr[1]" valueReference="55" description="Inertial glove: angular rate of the IMU on the index&apos;s distal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.gyr[1]" valueReference="55" description="Inertial glove: angular rate of the IMU on the index&apos;s distal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.gyr[2]" valueReference="56" description="Inertial glove: angular rate of the IMU on the index&apos;s distal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.gyr[2]" valueReference="56" description="Inertial glove: angular rate of the IMU on the index&apos;s distal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.gyr[3]" valueReference="57" description="Inertial glove: angular rate of the IMU on the index&apos;s distal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.gyr[3]" valueReference="57" description="Inertial glove: angular rate of the IMU on the index&apos;s distal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.acc[1]" valueReference="58" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s distal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.acc[1]" valueReference="58" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s distal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.acc[2]" valueReference="59" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s distal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.acc[2]" valueReference="59" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s distal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.acc[3]" valueReference="60" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s distal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.acc[3]" valueReference="60" description="Inertial glove: specific force (gravity and motion) of the IMU on the index&apos;s distal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.mag[1]" valueReference="61" description="Inertial glove: magnetic field at the IMU on the index&apos;s distal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.mag[1]" valueReference="61" description="Inertial glove: magnetic field at the IMU on the index&apos;s distal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.mag[2]" valueReference="62" description="Inertial glove: magnetic field at the IMU on the index&apos;s distal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.mag[2]" valueReference="62" description="Inertial glove: magnetic field at the IMU on the index&apos;s distal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.mag[3]" valueReference="63" description="Inertial glove: magnetic field at the IMU on the index&apos;s distal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.index.distal.mag[3]" valueReference="63" description="Inertial glove: magnetic field at the IMU on the index&apos;s distal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.index.distal.valid" valueReference="6" description="Inertial glove: whether the IMU on the index&apos;s distal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.index.distal.valid" valueReference="6" description="Inertial glove: whether the IMU on the index&apos;s distal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.gyr[1]" valueReference="64" description="Inertial glove: angular rate of the IMU on the middle&apos;s proximal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.gyr[1]" valueReference="64" description="Inertial glove: angular rate of the IMU on the middle&apos;s proximal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.gyr[2]" valueReference="65" description="Inertial glove: angular rate of the IMU on the middle&apos;s proximal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.gyr[2]" valueReference="65" description="Inertial glove: angular rate of the IMU on the middle&apos;s proximal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.gyr[3]" valueReference="66" description="Inertial glove: angular rate of the IMU on the middle&apos;s proximal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.gyr[3]" valueReference="66" description="Inertial glove: angular rate of the IMU on the middle&apos;s proximal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.acc[1]" valueReference="67" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s proximal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.acc[1]" valueReference="67" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s proximal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.acc[2]" valueReference="68" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s proximal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.acc[2]" valueReference="68" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s proximal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.acc[3]" valueReference="69" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s proximal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.acc[3]" valueReference="69" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s proximal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.mag[1]" valueReference="70" description="Inertial glove: magnetic field at the IMU on the middle&apos;s proximal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.mag[1]" valueReference="70" description="Inertial glove: magnetic field at the IMU on the middle&apos;s proximal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.mag[2]" valueReference="71" description="Inertial glove: magnetic field at the IMU on the middle&apos;s proximal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.mag[2]" valueReference="71" description="Inertial glove: magnetic field at the IMU on the middle&apos;s proximal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.mag[3]" valueReference="72" description="Inertial glove: magnetic field at the IMU on the middle&apos;s proximal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.proximal.mag[3]" valueReference="72" description="Inertial glove: magnetic field at the IMU on the middle&apos;s proximal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.proximal.valid" valueReference="7" description="Inertial glove: whether the IMU on the middle&apos;s proximal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.middle.proximal.valid" valueReference="7" description="Inertial glove: whether the IMU on the middle&apos;s proximal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.gyr[1]" valueReference="73" description="Inertial glove: angular rate of the IMU on the middle&apos;s middle phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.gyr[1]" valueReference="73" description="Inertial glove: angular rate of the IMU on the middle&apos;s middle segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.gyr[2]" valueReference="74" description="Inertial glove: angular rate of the IMU on the middle&apos;s middle phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.gyr[2]" valueReference="74" description="Inertial glove: angular rate of the IMU on the middle&apos;s middle segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.gyr[3]" valueReference="75" description="Inertial glove: angular rate of the IMU on the middle&apos;s middle phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.gyr[3]" valueReference="75" description="Inertial glove: angular rate of the IMU on the middle&apos;s middle segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.acc[1]" valueReference="76" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s middle phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.acc[1]" valueReference="76" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s middle segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.acc[2]" valueReference="77" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s middle phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.acc[2]" valueReference="77" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s middle segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.acc[3]" valueReference="78" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s middle phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.acc[3]" valueReference="78" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s middle segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.mag[1]" valueReference="79" description="Inertial glove: magnetic field at the IMU on the middle&apos;s middle phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.mag[1]" valueReference="79" description="Inertial glove: magnetic field at the IMU on the middle&apos;s middle segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.mag[2]" valueReference="80" description="Inertial glove: magnetic field at the IMU on the middle&apos;s middle phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.mag[2]" valueReference="80" description="Inertial glove: magnetic field at the IMU on the middle&apos;s middle segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.mag[3]" valueReference="81" description="Inertial glove: magnetic field at the IMU on the middle&apos;s middle phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.middle.mag[3]" valueReference="81" description="Inertial glove: magnetic field at the IMU on the middle&apos;s middle segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.middle.valid" valueReference="8" description="Inertial glove: whether the IMU on the middle&apos;s middle phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.middle.middle.valid" valueReference="8" description="Inertial glove: whether the IMU on the middle&apos;s middle segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.gyr[1]" valueReference="82" description="Inertial glove: angular rate of the IMU on the middle&apos;s distal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.gyr[1]" valueReference="82" description="Inertial glove: angular rate of the IMU on the middle&apos;s distal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.gyr[2]" valueReference="83" description="Inertial glove: angular rate of the IMU on the middle&apos;s distal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.gyr[2]" valueReference="83" description="Inertial glove: angular rate of the IMU on the middle&apos;s distal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.gyr[3]" valueReference="84" description="Inertial glove: angular rate of the IMU on the middle&apos;s distal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.gyr[3]" valueReference="84" description="Inertial glove: angular rate of the IMU on the middle&apos;s distal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.acc[1]" valueReference="85" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s distal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.acc[1]" valueReference="85" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s distal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.acc[2]" valueReference="86" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s distal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.acc[2]" valueReference="86" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s distal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.acc[3]" valueReference="87" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s distal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.acc[3]" valueReference="87" description="Inertial glove: specific force (gravity and motion) of the IMU on the middle&apos;s distal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.mag[1]" valueReference="88" description="Inertial glove: magnetic field at the IMU on the middle&apos;s distal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.mag[1]" valueReference="88" description="Inertial glove: magnetic field at the IMU on the middle&apos;s distal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.mag[2]" valueReference="89" description="Inertial glove: magnetic field at the IMU on the middle&apos;s distal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.mag[2]" valueReference="89" description="Inertial glove: magnetic field at the IMU on the middle&apos;s distal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.mag[3]" valueReference="90" description="Inertial glove: magnetic field at the IMU on the middle&apos;s distal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.middle.distal.mag[3]" valueReference="90" description="Inertial glove: magnetic field at the IMU on the middle&apos;s distal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.middle.distal.valid" valueReference="9" description="Inertial glove: whether the IMU on the middle&apos;s distal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.middle.distal.valid" valueReference="9" description="Inertial glove: whether the IMU on the middle&apos;s distal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.gyr[1]" valueReference="91" description="Inertial glove: angular rate of the IMU on the ring&apos;s proximal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.gyr[1]" valueReference="91" description="Inertial glove: angular rate of the IMU on the ring&apos;s proximal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.gyr[2]" valueReference="92" description="Inertial glove: angular rate of the IMU on the ring&apos;s proximal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.gyr[2]" valueReference="92" description="Inertial glove: angular rate of the IMU on the ring&apos;s proximal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.gyr[3]" valueReference="93" description="Inertial glove: angular rate of the IMU on the ring&apos;s proximal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.gyr[3]" valueReference="93" description="Inertial glove: angular rate of the IMU on the ring&apos;s proximal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.acc[1]" valueReference="94" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s proximal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.acc[1]" valueReference="94" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s proximal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.acc[2]" valueReference="95" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s proximal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.acc[2]" valueReference="95" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s proximal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.acc[3]" valueReference="96" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s proximal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.acc[3]" valueReference="96" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s proximal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.mag[1]" valueReference="97" description="Inertial glove: magnetic field at the IMU on the ring&apos;s proximal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.mag[1]" valueReference="97" description="Inertial glove: magnetic field at the IMU on the ring&apos;s proximal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.mag[2]" valueReference="98" description="Inertial glove: magnetic field at the IMU on the ring&apos;s proximal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.mag[2]" valueReference="98" description="Inertial glove: magnetic field at the IMU on the ring&apos;s proximal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.mag[3]" valueReference="99" description="Inertial glove: magnetic field at the IMU on the ring&apos;s proximal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.proximal.mag[3]" valueReference="99" description="Inertial glove: magnetic field at the IMU on the ring&apos;s proximal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.proximal.valid" valueReference="10" description="Inertial glove: whether the IMU on the ring&apos;s proximal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.ring.proximal.valid" valueReference="10" description="Inertial glove: whether the IMU on the ring&apos;s proximal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.gyr[1]" valueReference="100" description="Inertial glove: angular rate of the IMU on the ring&apos;s middle phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.gyr[1]" valueReference="100" description="Inertial glove: angular rate of the IMU on the ring&apos;s middle segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.gyr[2]" valueReference="101" description="Inertial glove: angular rate of the IMU on the ring&apos;s middle phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.gyr[2]" valueReference="101" description="Inertial glove: angular rate of the IMU on the ring&apos;s middle segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.gyr[3]" valueReference="102" description="Inertial glove: angular rate of the IMU on the ring&apos;s middle phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.gyr[3]" valueReference="102" description="Inertial glove: angular rate of the IMU on the ring&apos;s middle segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.acc[1]" valueReference="103" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s middle phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.acc[1]" valueReference="103" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s middle segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.acc[2]" valueReference="104" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s middle phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.acc[2]" valueReference="104" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s middle segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.acc[3]" valueReference="105" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s middle phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.acc[3]" valueReference="105" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s middle segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.mag[1]" valueReference="106" description="Inertial glove: magnetic field at the IMU on the ring&apos;s middle phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.mag[1]" valueReference="106" description="Inertial glove: magnetic field at the IMU on the ring&apos;s middle segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.mag[2]" valueReference="107" description="Inertial glove: magnetic field at the IMU on the ring&apos;s middle phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.mag[2]" valueReference="107" description="Inertial glove: magnetic field at the IMU on the ring&apos;s middle segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.mag[3]" valueReference="108" description="Inertial glove: magnetic field at the IMU on the ring&apos;s middle phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.middle.mag[3]" valueReference="108" description="Inertial glove: magnetic field at the IMU on the ring&apos;s middle segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.middle.valid" valueReference="11" description="Inertial glove: whether the IMU on the ring&apos;s middle phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.ring.middle.valid" valueReference="11" description="Inertial glove: whether the IMU on the ring&apos;s middle segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.gyr[1]" valueReference="109" description="Inertial glove: angular rate of the IMU on the ring&apos;s distal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.gyr[1]" valueReference="109" description="Inertial glove: angular rate of the IMU on the ring&apos;s distal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.gyr[2]" valueReference="110" description="Inertial glove: angular rate of the IMU on the ring&apos;s distal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.gyr[2]" valueReference="110" description="Inertial glove: angular rate of the IMU on the ring&apos;s distal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.gyr[3]" valueReference="111" description="Inertial glove: angular rate of the IMU on the ring&apos;s distal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.gyr[3]" valueReference="111" description="Inertial glove: angular rate of the IMU on the ring&apos;s distal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.acc[1]" valueReference="112" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s distal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.acc[1]" valueReference="112" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s distal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.acc[2]" valueReference="113" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s distal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.acc[2]" valueReference="113" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s distal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.acc[3]" valueReference="114" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s distal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.acc[3]" valueReference="114" description="Inertial glove: specific force (gravity and motion) of the IMU on the ring&apos;s distal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.mag[1]" valueReference="115" description="Inertial glove: magnetic field at the IMU on the ring&apos;s distal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.mag[1]" valueReference="115" description="Inertial glove: magnetic field at the IMU on the ring&apos;s distal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.mag[2]" valueReference="116" description="Inertial glove: magnetic field at the IMU on the ring&apos;s distal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.mag[2]" valueReference="116" description="Inertial glove: magnetic field at the IMU on the ring&apos;s distal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.mag[3]" valueReference="117" description="Inertial glove: magnetic field at the IMU on the ring&apos;s distal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.ring.distal.mag[3]" valueReference="117" description="Inertial glove: magnetic field at the IMU on the ring&apos;s distal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.ring.distal.valid" valueReference="12" description="Inertial glove: whether the IMU on the ring&apos;s distal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.ring.distal.valid" valueReference="12" description="Inertial glove: whether the IMU on the ring&apos;s distal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.gyr[1]" valueReference="118" description="Inertial glove: angular rate of the IMU on the little&apos;s proximal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.gyr[1]" valueReference="118" description="Inertial glove: angular rate of the IMU on the little&apos;s proximal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.gyr[2]" valueReference="119" description="Inertial glove: angular rate of the IMU on the little&apos;s proximal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.gyr[2]" valueReference="119" description="Inertial glove: angular rate of the IMU on the little&apos;s proximal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.gyr[3]" valueReference="120" description="Inertial glove: angular rate of the IMU on the little&apos;s proximal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.gyr[3]" valueReference="120" description="Inertial glove: angular rate of the IMU on the little&apos;s proximal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.acc[1]" valueReference="121" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s proximal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.acc[1]" valueReference="121" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s proximal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.acc[2]" valueReference="122" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s proximal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.acc[2]" valueReference="122" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s proximal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.acc[3]" valueReference="123" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s proximal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.acc[3]" valueReference="123" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s proximal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.mag[1]" valueReference="124" description="Inertial glove: magnetic field at the IMU on the little&apos;s proximal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.mag[1]" valueReference="124" description="Inertial glove: magnetic field at the IMU on the little&apos;s proximal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.mag[2]" valueReference="125" description="Inertial glove: magnetic field at the IMU on the little&apos;s proximal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.mag[2]" valueReference="125" description="Inertial glove: magnetic field at the IMU on the little&apos;s proximal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.mag[3]" valueReference="126" description="Inertial glove: magnetic field at the IMU on the little&apos;s proximal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.proximal.mag[3]" valueReference="126" description="Inertial glove: magnetic field at the IMU on the little&apos;s proximal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.proximal.valid" valueReference="13" description="Inertial glove: whether the IMU on the little&apos;s proximal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.little.proximal.valid" valueReference="13" description="Inertial glove: whether the IMU on the little&apos;s proximal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.gyr[1]" valueReference="127" description="Inertial glove: angular rate of the IMU on the little&apos;s middle phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.gyr[1]" valueReference="127" description="Inertial glove: angular rate of the IMU on the little&apos;s middle segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.gyr[2]" valueReference="128" description="Inertial glove: angular rate of the IMU on the little&apos;s middle phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.gyr[2]" valueReference="128" description="Inertial glove: angular rate of the IMU on the little&apos;s middle segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.gyr[3]" valueReference="129" description="Inertial glove: angular rate of the IMU on the little&apos;s middle phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.gyr[3]" valueReference="129" description="Inertial glove: angular rate of the IMU on the little&apos;s middle segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.acc[1]" valueReference="130" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s middle phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.acc[1]" valueReference="130" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s middle segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.acc[2]" valueReference="131" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s middle phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.acc[2]" valueReference="131" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s middle segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.acc[3]" valueReference="132" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s middle phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.acc[3]" valueReference="132" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s middle segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.mag[1]" valueReference="133" description="Inertial glove: magnetic field at the IMU on the little&apos;s middle phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.mag[1]" valueReference="133" description="Inertial glove: magnetic field at the IMU on the little&apos;s middle segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.mag[2]" valueReference="134" description="Inertial glove: magnetic field at the IMU on the little&apos;s middle phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.mag[2]" valueReference="134" description="Inertial glove: magnetic field at the IMU on the little&apos;s middle segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.mag[3]" valueReference="135" description="Inertial glove: magnetic field at the IMU on the little&apos;s middle phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.middle.mag[3]" valueReference="135" description="Inertial glove: magnetic field at the IMU on the little&apos;s middle segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.middle.valid" valueReference="14" description="Inertial glove: whether the IMU on the little&apos;s middle phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.little.middle.valid" valueReference="14" description="Inertial glove: whether the IMU on the little&apos;s middle segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.gyr[1]" valueReference="136" description="Inertial glove: angular rate of the IMU on the little&apos;s distal phalanx about its x axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.gyr[1]" valueReference="136" description="Inertial glove: angular rate of the IMU on the little&apos;s distal segment about its x axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.gyr[2]" valueReference="137" description="Inertial glove: angular rate of the IMU on the little&apos;s distal phalanx about its y axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.gyr[2]" valueReference="137" description="Inertial glove: angular rate of the IMU on the little&apos;s distal segment about its y axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.gyr[3]" valueReference="138" description="Inertial glove: angular rate of the IMU on the little&apos;s distal phalanx about its z axis, rad/s." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.gyr[3]" valueReference="138" description="Inertial glove: angular rate of the IMU on the little&apos;s distal segment about its z axis, rad/s." causality="input" variability="continuous">
       <Real declaredType="AngularVelocity" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.acc[1]" valueReference="139" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s distal phalanx along its x axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.acc[1]" valueReference="139" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s distal segment along its x axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.acc[2]" valueReference="140" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s distal phalanx along its y axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.acc[2]" valueReference="140" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s distal segment along its y axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.acc[3]" valueReference="141" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s distal phalanx along its z axis, m/s2." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.acc[3]" valueReference="141" description="Inertial glove: specific force (gravity and motion) of the IMU on the little&apos;s distal segment along its z axis, m/s2." causality="input" variability="continuous">
       <Real declaredType="Acceleration" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.mag[1]" valueReference="142" description="Inertial glove: magnetic field at the IMU on the little&apos;s distal phalanx along its x axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.mag[1]" valueReference="142" description="Inertial glove: magnetic field at the IMU on the little&apos;s distal segment along its x axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="20"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.mag[2]" valueReference="143" description="Inertial glove: magnetic field at the IMU on the little&apos;s distal phalanx along its y axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.mag[2]" valueReference="143" description="Inertial glove: magnetic field at the IMU on the little&apos;s distal segment along its y axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.mag[3]" valueReference="144" description="Inertial glove: magnetic field at the IMU on the little&apos;s distal phalanx along its z axis, uT." causality="input" variability="continuous">
+    <ScalarVariable name="glove.imu.little.distal.mag[3]" valueReference="144" description="Inertial glove: magnetic field at the IMU on the little&apos;s distal segment along its z axis, uT." causality="input" variability="continuous">
       <Real declaredType="MagneticField" start="-40"/>
     </ScalarVariable>
-    <ScalarVariable name="glove.imu.little.distal.valid" valueReference="15" description="Inertial glove: whether the IMU on the little&apos;s distal phalanx delivered this sample (false marks a dropout)." causality="input" variability="discrete">
+    <ScalarVariable name="glove.imu.little.distal.valid" valueReference="15" description="Inertial glove: whether the IMU on the little&apos;s distal segment delivered this sample (false marks a dropout)." causality="input" variability="discrete">
       <Boolean start="true"/>
     </ScalarVariable>
     <ScalarVariable name="glove.bend.thumb" valueReference="0" description="Bend glove: the thumb&apos;s flex-sensor reading, 10-bit ADC counts 0..1023 (0 = straight)." causality="input" variability="discrete">
@@ -575,28 +578,28 @@
       <Integer declaredType="AdcReading" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.thumb[1]" valueReference="145" description="Fingertip glove: the thumb&apos;s fingertip x coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.02"/>
+      <Real declaredType="Length" start="0.045683379957671244"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.thumb[2]" valueReference="146" description="Fingertip glove: the thumb&apos;s fingertip y coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.09"/>
+      <Real declaredType="Length" start="0.0628905827603914"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.thumb[3]" valueReference="147" description="Fingertip glove: the thumb&apos;s fingertip z coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0"/>
+      <Real declaredType="Length" start="0.07611911422524463"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.index[1]" valueReference="148" description="Fingertip glove: the index&apos;s fingertip x coordinate in the hand frame, m." causality="input" variability="continuous">
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.index[2]" valueReference="149" description="Fingertip glove: the index&apos;s fingertip y coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.17"/>
+      <Real declaredType="Length" start="0.133"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.index[3]" valueReference="150" description="Fingertip glove: the index&apos;s fingertip z coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.02"/>
+      <Real declaredType="Length" start="0.019000000000000003"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.middle[1]" valueReference="151" description="Fingertip glove: the middle&apos;s fingertip x coordinate in the hand frame, m." causality="input" variability="continuous">
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.middle[2]" valueReference="152" description="Fingertip glove: the middle&apos;s fingertip y coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.18"/>
+      <Real declaredType="Length" start="0.14668"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.middle[3]" valueReference="153" description="Fingertip glove: the middle&apos;s fingertip z coordinate in the hand frame, m." causality="input" variability="continuous">
       <Real declaredType="Length" start="0"/>
@@ -605,19 +608,19 @@
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.ring[2]" valueReference="155" description="Fingertip glove: the ring&apos;s fingertip y coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.17"/>
+      <Real declaredType="Length" start="0.13889"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.ring[3]" valueReference="156" description="Fingertip glove: the ring&apos;s fingertip z coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="-0.02"/>
+      <Real declaredType="Length" start="-0.01805"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.little[1]" valueReference="157" description="Fingertip glove: the little&apos;s fingertip x coordinate in the hand frame, m." causality="input" variability="continuous">
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.little[2]" valueReference="158" description="Fingertip glove: the little&apos;s fingertip y coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="0.14"/>
+      <Real declaredType="Length" start="0.11381000000000001"/>
     </ScalarVariable>
     <ScalarVariable name="glove.tip.little[3]" valueReference="159" description="Fingertip glove: the little&apos;s fingertip z coordinate in the hand frame, m." causality="input" variability="continuous">
-      <Real declaredType="Length" start="-0.04"/>
+      <Real declaredType="Length" start="-0.0342"/>
     </ScalarVariable>
     <ScalarVariable name="tracker.position[1]" valueReference="160" description="VR tracker: hand centre x coordinate in the operator frame (x forward, y left, z up), m." causality="input" variability="continuous">
       <Real declaredType="Length" start="0.35"/>
@@ -655,256 +658,286 @@
     <ScalarVariable name="hand.robot.file" valueReference="3" description="Robot hand model: empty for the robot file&apos;s own hand, or the name of a file resources/hands/&lt;name&gt;.toml." causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.position[1]" valueReference="168" description="Calibration: x coordinate of the operator frame&apos;s origin in the robot base frame, m." causality="parameter" variability="fixed" initial="exact">
-      <Real declaredType="Length" start="0"/>
+    <ScalarVariable name="calibration.nominal" valueReference="16" description="Calibration: true for the nominal operator-to-robot calibration at the robot&apos;s home pose (the other calibration.* parameters are then ignored); false to use calibration.* as given." causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.position[2]" valueReference="169" description="Calibration: y coordinate of the operator frame&apos;s origin in the robot base frame, m." causality="parameter" variability="fixed" initial="exact">
-      <Real declaredType="Length" start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="calibration.position[3]" valueReference="170" description="Calibration: z coordinate of the operator frame&apos;s origin in the robot base frame, m." causality="parameter" variability="fixed" initial="exact">
-      <Real declaredType="Length" start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="calibration.orientation[1]" valueReference="171" description="Calibration: rotation from the operator frame to the robot base frame, quaternion component w." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[1]" valueReference="168" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component w (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.orientation[2]" valueReference="172" description="Calibration: rotation from the operator frame to the robot base frame, quaternion component x." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[2]" valueReference="169" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component x (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.orientation[3]" valueReference="173" description="Calibration: rotation from the operator frame to the robot base frame, quaternion component y." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[3]" valueReference="170" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component y (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.orientation[4]" valueReference="174" description="Calibration: rotation from the operator frame to the robot base frame, quaternion component z." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[4]" valueReference="171" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.scale" valueReference="175" description="Calibration: scale from operator hand displacements to robot hand displacements." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.operator_shoulder[1]" valueReference="172" description="Calibration: the operator&apos;s shoulder in the operator frame, x coordinate, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.operator_shoulder[2]" valueReference="173" description="Calibration: the operator&apos;s shoulder in the operator frame, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="-0.18"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.operator_shoulder[3]" valueReference="174" description="Calibration: the operator&apos;s shoulder in the operator frame, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="-0.2"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.robot_shoulder[1]" valueReference="175" description="Calibration: the robot&apos;s shoulder in the robot base frame, x coordinate, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.robot_shoulder[2]" valueReference="176" description="Calibration: the robot&apos;s shoulder in the robot base frame, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.robot_shoulder[3]" valueReference="177" description="Calibration: the robot&apos;s shoulder in the robot base frame, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="0.36"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.scale" valueReference="178" description="Calibration: workspace scale, robot arm length over operator arm length." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Scale" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[1]" valueReference="176" description="Bend calibration: coefficient of reading^0 in the thumb&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.hand_to_tool[1]" valueReference="179" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component w (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="QuaternionComponent" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.hand_to_tool[2]" valueReference="180" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component x (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="QuaternionComponent" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.hand_to_tool[3]" valueReference="181" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component y (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="QuaternionComponent" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.hand_to_tool[4]" valueReference="182" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="QuaternionComponent" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.coefficient[1]" valueReference="183" description="Bend calibration: coefficient of reading^0 in the thumb&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[2]" valueReference="177" description="Bend calibration: coefficient of reading^1 in the thumb&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.thumb.coefficient[2]" valueReference="184" description="Bend calibration: coefficient of reading^1 in the thumb&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
       <Real start="0.001466275659824047"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[3]" valueReference="178" description="Bend calibration: coefficient of reading^2 in the thumb&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.thumb.coefficient[3]" valueReference="185" description="Bend calibration: coefficient of reading^2 in the thumb&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[4]" valueReference="179" description="Bend calibration: coefficient of reading^3 in the thumb&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.thumb.coefficient[4]" valueReference="186" description="Bend calibration: coefficient of reading^3 in the thumb&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[1]" valueReference="180" description="Bend calibration: coefficient of reading^0 in the index&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.index.coefficient[1]" valueReference="187" description="Bend calibration: coefficient of reading^0 in the index&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[2]" valueReference="181" description="Bend calibration: coefficient of reading^1 in the index&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.index.coefficient[2]" valueReference="188" description="Bend calibration: coefficient of reading^1 in the index&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
       <Real start="0.001466275659824047"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[3]" valueReference="182" description="Bend calibration: coefficient of reading^2 in the index&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.index.coefficient[3]" valueReference="189" description="Bend calibration: coefficient of reading^2 in the index&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[4]" valueReference="183" description="Bend calibration: coefficient of reading^3 in the index&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.index.coefficient[4]" valueReference="190" description="Bend calibration: coefficient of reading^3 in the index&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[1]" valueReference="184" description="Bend calibration: coefficient of reading^0 in the middle&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.middle.coefficient[1]" valueReference="191" description="Bend calibration: coefficient of reading^0 in the middle&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[2]" valueReference="185" description="Bend calibration: coefficient of reading^1 in the middle&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.middle.coefficient[2]" valueReference="192" description="Bend calibration: coefficient of reading^1 in the middle&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
       <Real start="0.001466275659824047"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[3]" valueReference="186" description="Bend calibration: coefficient of reading^2 in the middle&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.middle.coefficient[3]" valueReference="193" description="Bend calibration: coefficient of reading^2 in the middle&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[4]" valueReference="187" description="Bend calibration: coefficient of reading^3 in the middle&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.middle.coefficient[4]" valueReference="194" description="Bend calibration: coefficient of reading^3 in the middle&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[1]" valueReference="188" description="Bend calibration: coefficient of reading^0 in the ring&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.ring.coefficient[1]" valueReference="195" description="Bend calibration: coefficient of reading^0 in the ring&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[2]" valueReference="189" description="Bend calibration: coefficient of reading^1 in the ring&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.ring.coefficient[2]" valueReference="196" description="Bend calibration: coefficient of reading^1 in the ring&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
       <Real start="0.001466275659824047"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[3]" valueReference="190" description="Bend calibration: coefficient of reading^2 in the ring&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.ring.coefficient[3]" valueReference="197" description="Bend calibration: coefficient of reading^2 in the ring&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[4]" valueReference="191" description="Bend calibration: coefficient of reading^3 in the ring&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.ring.coefficient[4]" valueReference="198" description="Bend calibration: coefficient of reading^3 in the ring&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[1]" valueReference="192" description="Bend calibration: coefficient of reading^0 in the little&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.little.coefficient[1]" valueReference="199" description="Bend calibration: coefficient of reading^0 in the little&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[2]" valueReference="193" description="Bend calibration: coefficient of reading^1 in the little&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.little.coefficient[2]" valueReference="200" description="Bend calibration: coefficient of reading^1 in the little&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
       <Real start="0.001466275659824047"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[3]" valueReference="194" description="Bend calibration: coefficient of reading^2 in the little&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.little.coefficient[3]" valueReference="201" description="Bend calibration: coefficient of reading^2 in the little&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[4]" valueReference="195" description="Bend calibration: coefficient of reading^3 in the little&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="bend.little.coefficient[4]" valueReference="202" description="Bend calibration: coefficient of reading^3 in the little&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
       <Real start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="limits.velocity_scale" valueReference="196" description="Limits: fraction of the robot&apos;s joint velocity limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="limits.velocity_scale" valueReference="203" description="Limits: fraction of the robot&apos;s joint velocity limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="LimitFraction" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="limits.acceleration_scale" valueReference="197" description="Limits: fraction of the robot&apos;s joint acceleration and jerk limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="limits.acceleration_scale" valueReference="204" description="Limits: fraction of the robot&apos;s joint acceleration and jerk limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="LimitFraction" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="control_period" valueReference="198" description="Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="control_period" valueReference="205" description="Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="ControlPeriod" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[1]" valueReference="199" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="input_period" valueReference="206" description="Expected period of the tracker poses, s: the arm&apos;s tracking horizon and how long it coasts between poses." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="InputPeriod" start="0.01"/>
+    </ScalarVariable>
+    <ScalarVariable name="stale_timeout" valueReference="207" description="An input stream that sends nothing good for this long brings the robot to a smooth stop, s." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="InputPeriod" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.q[1]" valueReference="208" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[2]" valueReference="200" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[2]" valueReference="209" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[3]" valueReference="201" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[3]" valueReference="210" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[4]" valueReference="202" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[4]" valueReference="211" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[5]" valueReference="203" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[5]" valueReference="212" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[6]" valueReference="204" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[6]" valueReference="213" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[7]" valueReference="205" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[7]" valueReference="214" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[1]" valueReference="206" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[1]" valueReference="215" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[2]" valueReference="207" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[2]" valueReference="216" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[3]" valueReference="208" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[3]" valueReference="217" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[4]" valueReference="209" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[4]" valueReference="218" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[5]" valueReference="210" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[5]" valueReference="219" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[6]" valueReference="211" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[6]" valueReference="220" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[7]" valueReference="212" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[7]" valueReference="221" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[1]" valueReference="213" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[1]" valueReference="222" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[2]" valueReference="214" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[2]" valueReference="223" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[3]" valueReference="215" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[3]" valueReference="224" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[1]" valueReference="216" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[1]" valueReference="225" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[2]" valueReference="217" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[2]" valueReference="226" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[3]" valueReference="218" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[3]" valueReference="227" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[1]" valueReference="219" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[1]" valueReference="228" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[2]" valueReference="220" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[2]" valueReference="229" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[3]" valueReference="221" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[3]" valueReference="230" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[1]" valueReference="222" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[1]" valueReference="231" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[2]" valueReference="223" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[2]" valueReference="232" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[3]" valueReference="224" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[3]" valueReference="233" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[1]" valueReference="225" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[1]" valueReference="234" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[2]" valueReference="226" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[2]" valueReference="235" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[3]" valueReference="227" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[3]" valueReference="236" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[1]" valueReference="228" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[1]" valueReference="237" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[2]" valueReference="229" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[2]" valueReference="238" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[3]" valueReference="230" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[3]" valueReference="239" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[1]" valueReference="231" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[1]" valueReference="240" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[2]" valueReference="232" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[2]" valueReference="241" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[3]" valueReference="233" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[3]" valueReference="242" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[1]" valueReference="234" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[1]" valueReference="243" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[2]" valueReference="235" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[2]" valueReference="244" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[3]" valueReference="236" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[3]" valueReference="245" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[1]" valueReference="237" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[1]" valueReference="246" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[2]" valueReference="238" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[2]" valueReference="247" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[3]" valueReference="239" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[3]" valueReference="248" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[1]" valueReference="240" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[1]" valueReference="249" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[2]" valueReference="241" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[2]" valueReference="250" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[3]" valueReference="242" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[3]" valueReference="251" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.phi" valueReference="243" description="Polar angle phi = atan2(D_x, D_y) of the operator&apos;s thumb tip, kept on the robot finger, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.phi" valueReference="252" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.phi" valueReference="244" description="Polar angle phi = atan2(D_x, D_y) of the operator&apos;s index tip, kept on the robot finger, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.phi" valueReference="253" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.phi" valueReference="245" description="Polar angle phi = atan2(D_x, D_y) of the operator&apos;s middle tip, kept on the robot finger, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.phi" valueReference="254" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.phi" valueReference="246" description="Polar angle phi = atan2(D_x, D_y) of the operator&apos;s ring tip, kept on the robot finger, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.phi" valueReference="255" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.phi" valueReference="247" description="Polar angle phi = atan2(D_x, D_y) of the operator&apos;s little tip, kept on the robot finger, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.phi" valueReference="256" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="status" valueReference="5" description="Pipeline status: 0 = tracking, 1 = target out of reach (closest reachable pose), 2 = IK failed (holding), 3 = no valid input yet (holding)." causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="status" valueReference="5" description="Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, 2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream stopped; stopping smoothly)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="reachable" valueReference="16" description="Whether the arm&apos;s IK reached the hand target within tolerance." causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="reachable" valueReference="17" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="ik.position_residual" valueReference="248" description="Distance between the IK solution&apos;s hand position and its target, m." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.position_residual" valueReference="257" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
-    <ScalarVariable name="ik.rotation_residual" valueReference="249" description="Angle between the IK solution&apos;s hand orientation and its target, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.rotation_residual" valueReference="258" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="rejected" valueReference="6" description="Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range)." causality="output" variability="discrete" initial="calculated">
@@ -913,16 +946,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="225"/>
-      <Unknown index="226"/>
-      <Unknown index="227"/>
-      <Unknown index="228"/>
-      <Unknown index="229"/>
-      <Unknown index="230"/>
-      <Unknown index="231"/>
-      <Unknown index="232"/>
-      <Unknown index="233"/>
-      <Unknown index="234"/>
       <Unknown index="235"/>
       <Unknown index="236"/>
       <Unknown index="237"/>
@@ -967,18 +990,18 @@
       <Unknown index="276"/>
       <Unknown index="277"/>
       <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="225"/>
-      <Unknown index="226"/>
-      <Unknown index="227"/>
-      <Unknown index="228"/>
-      <Unknown index="229"/>
-      <Unknown index="230"/>
-      <Unknown index="231"/>
-      <Unknown index="232"/>
-      <Unknown index="233"/>
-      <Unknown index="234"/>
       <Unknown index="235"/>
       <Unknown index="236"/>
       <Unknown index="237"/>
@@ -1023,6 +1046,16 @@
       <Unknown index="276"/>
       <Unknown index="277"/>
       <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -830,3 +830,103 @@ pub unsafe extern "C" fn fmi2GetStringStatus(c: Component, kind: c_int, _value: 
 
 #[cfg(test)]
 mod tests;
+
+// ---------------------------------------------------------------------------------------------------------------
+// A safe Rust caller of the C ABI, for benchmarks and tests.
+
+/// An FMU instance driven through the exported C functions, exactly as an importer calls them (minus the
+/// `dlsym` lookup): the benchmark of the FMI layer and the in-process C-ABI tests use it, so that their code
+/// needs no `unsafe`. It has no logger (stable Rust cannot define the variadic callback).
+#[derive(Debug)]
+pub struct CApiInstance {
+    c: Component,
+}
+
+/// Converts an `fmi2Status` integer into [`Status`].
+pub fn status_from_c(s: FmiStatus) -> Status {
+    match s {
+        0 => Status::Ok,
+        1 => Status::Warning,
+        2 => Status::Discard,
+        3 => Status::Error,
+        4 => Status::Fatal,
+        _ => Status::Pending,
+    }
+}
+
+impl CApiInstance {
+    /// `fmi2Instantiate` for co-simulation with this FMU's GUID; `None` when it refuses.
+    pub fn instantiate(name: &str, resource_location: Option<&str>) -> Option<Self> {
+        let name = CString::new(name).ok()?;
+        let guid = CString::new(crate::description::guid()).ok()?;
+        let resources = resource_location.map(CString::new).transpose().ok()?;
+        let f = CallbackFunctions {
+            logger: None,
+            allocate_memory: None,
+            free_memory: None,
+            step_finished: None,
+            component_environment: std::ptr::null_mut(),
+        };
+        let resources_ptr = resources.as_ref().map_or(std::ptr::null(), |r| r.as_ptr());
+        // SAFETY: every string is NUL-terminated and lives for the call; `f` is a valid callback struct.
+        let c = unsafe { fmi2Instantiate(name.as_ptr(), 1, guid.as_ptr(), resources_ptr, &f, 0, 0) };
+        (!c.is_null()).then_some(CApiInstance { c })
+    }
+
+    /// `fmi2SetupExperiment`.
+    pub fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>) -> Status {
+        let (defined, stop) = stop_time.map_or((0, 0.0), |s| (1, s));
+        // SAFETY: `self.c` is a live component owned by this value.
+        status_from_c(unsafe { fmi2SetupExperiment(self.c, 0, 0.0, start_time, defined, stop) })
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        // SAFETY: `self.c` is a live component owned by this value.
+        status_from_c(unsafe { fmi2EnterInitializationMode(self.c) })
+    }
+
+    /// `fmi2ExitInitializationMode`.
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        // SAFETY: `self.c` is a live component owned by this value.
+        status_from_c(unsafe { fmi2ExitInitializationMode(self.c) })
+    }
+
+    /// `fmi2SetReal`.
+    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
+        assert_eq!(vrs.len(), values.len());
+        // SAFETY: both arrays have `vrs.len()` elements; `self.c` is live.
+        status_from_c(unsafe { fmi2SetReal(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) })
+    }
+
+    /// `fmi2GetReal`.
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
+        assert_eq!(vrs.len(), out.len());
+        // SAFETY: both arrays have `vrs.len()` elements; `self.c` is live.
+        status_from_c(unsafe { fmi2GetReal(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) })
+    }
+
+    /// `fmi2SetString`.
+    pub fn set_string(&mut self, vrs: &[u32], values: &[&str]) -> Status {
+        assert_eq!(vrs.len(), values.len());
+        let Ok(owned) = values.iter().map(|v| CString::new(*v)).collect::<Result<Vec<_>, _>>() else {
+            return Status::Error;
+        };
+        let ptrs: Vec<FmiString> = owned.iter().map(|s| s.as_ptr()).collect();
+        // SAFETY: both arrays have `vrs.len()` elements and the strings live for the call; `self.c` is live.
+        status_from_c(unsafe { fmi2SetString(self.c, vrs.as_ptr(), vrs.len(), ptrs.as_ptr()) })
+    }
+
+    /// `fmi2DoStep`.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Status {
+        // SAFETY: `self.c` is a live component owned by this value.
+        status_from_c(unsafe { fmi2DoStep(self.c, t, h, 1) })
+    }
+}
+
+impl Drop for CApiInstance {
+    fn drop(&mut self) {
+        // SAFETY: `self.c` is live and not used after this call.
+        unsafe { fmi2FreeInstance(self.c) }
+    }
+}

@@ -15,7 +15,7 @@ use teleglove_core::frame::{GloveData, GloveFrame, ImuSample, N_FINGERS, N_PHALA
 
 use crate::{
     description::{self, LOG_CATEGORIES},
-    model::{GloveKind, Model, ModelParams, Outputs},
+    model::{CalibrationParams, GloveKind, Model, ModelParams, Outputs},
     state,
     variables::{Causality, Initial, Layout, Start, Type, Variability, Variable, table},
 };
@@ -366,19 +366,28 @@ impl Instance {
         let kind = s(l.glove_kind);
         let glove_kind = GloveKind::parse(&kind)
             .ok_or_else(|| format!("glove.kind {kind:?} is not one of {:?}", crate::variables::GLOVE_KINDS))?;
+        let b = |vr: u32| v.booleans[vr as usize];
+        let calibration = (!b(l.calibration_nominal)).then(|| CalibrationParams {
+            eyes_rotation: l.calibration_eyes_rotation.map(r),
+            operator_shoulder: l.calibration_operator_shoulder.map(r),
+            robot_shoulder: l.calibration_robot_shoulder.map(r),
+            scale: r(l.calibration_scale),
+            hand_to_tool: l.calibration_hand_to_tool.map(r),
+        });
         Ok(ModelParams {
             robot: s(l.robot),
             glove_kind,
             operator_hand_length: r(l.operator_hand_length),
             operator_hand_file: s(l.operator_hand_file),
             robot_hand_file: s(l.robot_hand_file),
-            calibration_position: l.calibration_position.map(r),
-            calibration_orientation: l.calibration_orientation.map(r),
-            calibration_scale: r(l.calibration_scale),
+            calibration,
             bend_coefficients: l.bend_coefficients.map(|c| c.map(r)),
             velocity_scale: r(l.velocity_scale),
             acceleration_scale: r(l.acceleration_scale),
             control_period: r(l.control_period),
+            input_period: r(l.input_period),
+            stale_timeout: r(l.stale_timeout),
+            start_time: self.core.start_time,
             resources: self.resources.clone(),
         })
     }
@@ -672,7 +681,7 @@ impl Instance {
         let Some(model) = self.core.model.as_mut() else {
             return self.error("fmi2DoStep: the model is not built");
         };
-        let rejected = model.push(glove, pose);
+        let rejected = model.push(&glove, &pose);
         // A tick at exactly the end of the step belongs to this step; the tolerance is far below one period.
         let mut outputs = None;
         while start + (self.core.ticks + 1) as f64 * period <= end + 1e-6 * period {

@@ -6,6 +6,7 @@
 //! - [`docs`]: `documentation/index.html`, rendered from the table;
 //! - [`instance`]: the safe instance (state machine, getters and setters, `fmi2DoStep`, FMU state);
 //! - [`state`]: the serialised FMU state format;
+//! - [`package`]: the `.fmu` archive;
 //! - `ffi` (private): the 34 exported `fmi2*` functions, the only `unsafe` code of the workspace.
 //!
 //! The library is built both as a `cdylib` (the FMU binary `teleglove.so`) and as an `rlib`, so that tests,
@@ -21,8 +22,9 @@ pub mod docs;
 mod ffi;
 pub mod instance;
 pub mod model;
+pub mod package;
 pub mod state;
 mod uri;
 pub mod variables;
 
-pub use ffi::{CallbackFunctions, Component, FmuState};
+pub use ffi::{CApiInstance, CallbackFunctions, Component, FmuState};

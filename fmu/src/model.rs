@@ -1,14 +1,23 @@
-//! The model behind the FMU: the adapter between the FMU's flat variables and the core pipeline.
+//! The model behind the FMU: the adapter between the FMU's flat variables and `teleglove_core::pipeline::Pipeline`.
 //!
-//! TEMPORARY: until `teleglove_core::pipeline::Pipeline` lands on main, this module holds a placeholder model
-//! with the interface the FMU needs (build from parameters, push one glove frame and tracker pose, step one
-//! control period, serde of the whole state). It computes only φ for fingertip inputs and holds every joint at
-//! zero. It is replaced by the real pipeline; it is not the FMU's behaviour.
+//! [`Model::new`] builds the pipeline from the FMU's parameters (robot preset or resource file, hand models,
+//! calibration, limits, periods); [`Model::push`] hands it one glove frame and one tracker pose; [`Model::step`]
+//! runs one control period and maps the pipeline's row to the FMU's outputs. The whole model, pipeline included,
+//! is serde, which is what the FMU state stores.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
+use teleglove_core::{
+    finger,
+    frame::{GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
+    geometry::{Pose, rotation_distance},
+    hand::HandModel,
+    kinematics::Chain,
+    limits::JointLimits,
+    pipeline::{Calibration, Pipeline, PipelineConfig, RowStatus},
+    robot::Robot,
+};
 
 use crate::variables::{N_ARM, N_BEND_COEFFS};
 
@@ -32,6 +41,20 @@ impl GloveKind {
     }
 }
 
+/// An explicit operator-to-robot calibration (see `teleglove_core::pipeline::calibration`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationParams {
+    /// `[w, x, y, z]`.
+    pub eyes_rotation: [f64; 4],
+    /// m.
+    pub operator_shoulder: [f64; 3],
+    /// m.
+    pub robot_shoulder: [f64; 3],
+    pub scale: f64,
+    /// `[w, x, y, z]`.
+    pub hand_to_tool: [f64; 4],
+}
+
 /// Everything the model is built from: the FMU's parameters, and where its resources are.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelParams {
@@ -41,17 +64,22 @@ pub struct ModelParams {
     pub operator_hand_length: f64,
     pub operator_hand_file: String,
     pub robot_hand_file: String,
-    /// m.
-    pub calibration_position: [f64; 3],
-    /// `[w, x, y, z]`.
-    pub calibration_orientation: [f64; 4],
-    pub calibration_scale: f64,
+    /// `None`: the nominal calibration at the robot's home pose.
+    pub calibration: Option<CalibrationParams>,
     /// Lowest power first, rad per count^k.
     pub bend_coefficients: [[f64; N_BEND_COEFFS]; N_FINGERS],
+    /// Fraction of the velocity limits, (0, 1].
     pub velocity_scale: f64,
+    /// Fraction of the acceleration and jerk limits, (0, 1].
     pub acceleration_scale: f64,
     /// s.
     pub control_period: f64,
+    /// s.
+    pub input_period: f64,
+    /// s.
+    pub stale_timeout: f64,
+    /// s.
+    pub start_time: f64,
     /// The FMU's `resources/` directory, when the importer gave one.
     pub resources: Option<PathBuf>,
 }
@@ -59,10 +87,16 @@ pub struct ModelParams {
 /// Why the model cannot be built from the parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
-    #[error("unknown robot {name:?}: neither a preset nor a file {path:?}")]
+    #[error("unknown robot {name:?}: neither a preset (paper, iiwa14, panda) nor a file {path:?}")]
     UnknownRobot { name: String, path: Option<PathBuf> },
+    #[error("unknown hand model {name:?}: no file {path:?}")]
+    UnknownHand { name: String, path: Option<PathBuf> },
     #[error("cannot read {path:?}: {reason}")]
     Read { path: PathBuf, reason: String },
+    #[error("{what}: {reason}")]
+    Invalid { what: String, reason: String },
+    #[error("robot {name:?} has {got} arm joints; this FMU's outputs are for a 7-joint arm")]
+    ArmDof { name: String, got: usize },
 }
 
 /// What one model step produces.
@@ -87,16 +121,21 @@ pub struct Outputs {
     pub rejected: i32,
 }
 
-/// The model: the placeholder until the pipeline lands (see the module documentation).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Model {
-    glove_kind: GloveKind,
-    control_period: f64,
-    outputs: Outputs,
-    last_glove: Option<GloveFrame>,
-}
+/// Position residual below which the arm's target counts as reaching the hand target, m.
+pub const REACH_POSITION_TOL_M: f64 = 1e-3;
+/// Rotation residual below which the arm's target counts as reaching the hand target, rad.
+pub const REACH_ROTATION_TOL_RAD: f64 = 1e-2;
 
-const PRESETS: [&str; 3] = ["paper", "iiwa14", "panda"];
+/// The model (see the module documentation).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Model {
+    pipeline: Pipeline,
+    /// The tool target of the last good tracker pose, in the robot base frame.
+    target: Option<Pose>,
+    position_residual: f64,
+    rotation_residual: f64,
+    outputs: Outputs,
+}
 
 /// The path of a named resource file, `resources/<dir>/<name>.toml`, if it exists.
 pub fn resource_file(resources: Option<&Path>, dir: &str, name: &str) -> Option<PathBuf> {
@@ -104,56 +143,158 @@ pub fn resource_file(resources: Option<&Path>, dir: &str, name: &str) -> Option<
     path.is_file().then_some(path)
 }
 
+fn read(path: &Path) -> Result<String, ModelError> {
+    std::fs::read_to_string(path).map_err(|e| ModelError::Read { path: path.into(), reason: e.to_string() })
+}
+
+fn hand_file(p: &ModelParams, name: &str) -> Result<HandModel, ModelError> {
+    let path = resource_file(p.resources.as_deref(), "hands", name).ok_or_else(|| ModelError::UnknownHand {
+        name: name.into(),
+        path: p.resources.as_ref().map(|r| r.join("hands").join(format!("{name}.toml"))),
+    })?;
+    HandModel::from_toml_str(&read(&path)?)
+        .map_err(|e| ModelError::Invalid { what: format!("hand file {path:?}"), reason: e.to_string() })
+}
+
+fn robot(p: &ModelParams) -> Result<Robot, ModelError> {
+    // A resource file of that name wins over a preset, so that an FMU can ship its own version of a preset.
+    if let Some(path) = resource_file(p.resources.as_deref(), "robots", &p.robot) {
+        return Robot::from_toml_str(&read(&path)?)
+            .map_err(|e| ModelError::Invalid { what: format!("robot file {path:?}"), reason: e.to_string() });
+    }
+    Robot::preset(&p.robot).map_err(|_| ModelError::UnknownRobot {
+        name: p.robot.clone(),
+        path: p.resources.as_ref().map(|r| r.join("robots").join(format!("{}.toml", p.robot))),
+    })
+}
+
+fn scaled(l: JointLimits, vel: f64, acc: f64) -> JointLimits {
+    JointLimits { max_vel: l.max_vel * vel, max_acc: l.max_acc * acc, max_jerk: l.max_jerk * acc, ..l }
+}
+
 impl Model {
     /// Builds the model from its parameters.
     pub fn new(p: &ModelParams) -> Result<Self, ModelError> {
-        if !PRESETS.contains(&p.robot.as_str()) && resource_file(p.resources.as_deref(), "robots", &p.robot).is_none() {
-            return Err(ModelError::UnknownRobot {
-                name: p.robot.clone(),
-                path: p.resources.as_ref().map(|r| r.join("robots").join(format!("{}.toml", p.robot))),
-            });
+        let mut robot = robot(p)?;
+        if robot.arm.dof() != N_ARM {
+            return Err(ModelError::ArmDof { name: robot.name, got: robot.arm.dof() });
         }
-        Ok(Self {
-            glove_kind: p.glove_kind,
-            control_period: p.control_period,
-            outputs: Outputs::default(),
-            last_glove: None,
-        })
+        if !p.robot_hand_file.is_empty() {
+            robot.hand.model = hand_file(p, &p.robot_hand_file)?;
+        }
+        if p.velocity_scale != 1.0 || p.acceleration_scale != 1.0 {
+            let (v, a) = (p.velocity_scale, p.acceleration_scale);
+            let mut joints = robot.arm.joints().to_vec();
+            for j in &mut joints {
+                j.limits = scaled(j.limits, v, a);
+            }
+            robot.arm = Chain::new(joints, *robot.arm.flange(), *robot.arm.base(), *robot.arm.tool())
+                .map_err(|e| ModelError::Invalid { what: "scaled arm limits".into(), reason: e.to_string() })?;
+            robot.hand.limits = scaled(robot.hand.limits, v, a);
+        }
+        let operator_hand = if p.operator_hand_file.is_empty() {
+            HandModel::human(p.operator_hand_length)
+                .map_err(|e| ModelError::Invalid { what: "hand.operator.length".into(), reason: e.to_string() })?
+        } else {
+            hand_file(p, &p.operator_hand_file)?
+        };
+        let mut config = PipelineConfig::new(robot, operator_hand);
+        config.control_period_s = p.control_period;
+        config.input_period_s = p.input_period;
+        config.stale_timeout_s = p.stale_timeout;
+        config.start_time_s = p.start_time;
+        config.calibration = p.calibration.as_ref().map(|c| Calibration {
+            eyes_rotation: c.eyes_rotation,
+            operator_shoulder: c.operator_shoulder,
+            robot_shoulder: c.robot_shoulder,
+            scale: c.scale,
+            hand_to_tool: c.hand_to_tool,
+        });
+        let pipeline = Pipeline::new(config)
+            .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
+        let mut model =
+            Model { pipeline, target: None, position_residual: 0.0, rotation_residual: 0.0, outputs: Outputs::default() };
+        model.fill_outputs();
+        Ok(model)
     }
 
-    /// The outputs before any step: the robot's initial state.
+    /// The outputs of the last step (before any step: the initial state, at rest at the home pose).
     pub fn outputs(&self) -> &Outputs {
         &self.outputs
     }
 
-    /// Hands one glove frame and one tracker pose to the model. Returns the reasons of rejected inputs.
-    pub fn push(&mut self, glove: GloveFrame, _pose: TrackerPose) -> Vec<String> {
-        self.last_glove = Some(glove);
-        Vec::new()
+    /// The pipeline inside.
+    pub fn pipeline(&self) -> &Pipeline {
+        &self.pipeline
+    }
+
+    /// Hands one glove frame and one tracker pose to the pipeline. Returns why inputs were rejected, if any.
+    pub fn push(&mut self, glove: &GloveFrame, pose: &TrackerPose) -> Vec<String> {
+        let mut rejected = Vec::new();
+        if let Err(e) = self.pipeline.push_glove(glove) {
+            rejected.push(format!("glove frame: {e}"));
+        }
+        match self.pipeline.push_pose(pose) {
+            Ok(()) => {
+                self.target = self.pipeline.target_pose(pose);
+                self.update_residuals();
+            }
+            Err(e) => rejected.push(format!("tracker pose: {e}")),
+        }
+        rejected
+    }
+
+    /// The distance between the tool at the arm's joint target and the hand target.
+    fn update_residuals(&mut self) {
+        let Some(target) = &self.target else { return };
+        let tool = self.pipeline.config().robot.arm.fk(self.pipeline.arm_target());
+        self.position_residual = (target.translation.vector - tool.translation.vector).norm();
+        self.rotation_residual = rotation_distance(&target.rotation, &tool.rotation);
     }
 
     /// Runs one control period.
     pub fn step(&mut self) -> &Outputs {
-        if let Some(GloveFrame { data: GloveData::Fingertips { tips }, .. }) = &self.last_glove {
-            for (f, tip) in tips.iter().enumerate() {
-                self.outputs.phi[f] = tip[0].atan2(tip[1]);
-            }
-        }
-        let _ = (self.glove_kind, self.control_period);
+        self.pipeline.step();
+        self.fill_outputs();
         &self.outputs
+    }
+
+    fn fill_outputs(&mut self) {
+        let row = self.pipeline.row();
+        let o = &mut self.outputs;
+        o.arm_q.copy_from_slice(&row.pos[..N_ARM]);
+        o.arm_qd.copy_from_slice(&row.vel[..N_ARM]);
+        let hand = &self.pipeline.config().robot.hand.model;
+        for f in 0..N_FINGERS {
+            for j in 0..N_PHALANGES {
+                o.finger_q[f][j] = row.pos[N_ARM + f * N_PHALANGES + j];
+                o.finger_qd[f][j] = row.vel[N_ARM + f * N_PHALANGES + j];
+            }
+            let [dx, dy] = hand.fingers[f].tip_in_plane(o.finger_q[f]);
+            o.phi[f] = finger::phi_in_plane(dx, dy).unwrap_or_else(|_| dx.atan2(dy));
+        }
+        o.status = match row.status {
+            RowStatus::Waiting => 0,
+            RowStatus::Tracking => 1,
+            RowStatus::Limited => 2,
+            RowStatus::Rejected => 3,
+            RowStatus::Unreachable => 4,
+            RowStatus::Stale => 5,
+        };
+        o.position_residual = self.position_residual;
+        o.rotation_residual = self.rotation_residual;
+        o.reachable = self.target.is_some()
+            && self.position_residual <= REACH_POSITION_TOL_M
+            && self.rotation_residual <= REACH_ROTATION_TOL_RAD;
+        let stats = self.pipeline.stats();
+        o.rejected = i32::try_from(stats.n_glove_rejected + stats.n_poses_rejected).unwrap_or(i32::MAX);
     }
 }
 
 /// Fingertips of the straight human hand of this length, m, in the hand frame.
 pub fn straight_fingertips(hand_length_m: f64) -> [[f64; 3]; N_FINGERS] {
-    let s = hand_length_m / 0.19;
-    [
-        [0.02 * s, 0.09 * s, 0.0],
-        [0.0, 0.17 * s, 0.02 * s],
-        [0.0, 0.18 * s, 0.0],
-        [0.0, 0.17 * s, -0.02 * s],
-        [0.0, 0.14 * s, -0.04 * s],
-    ]
+    let hand = HandModel::human(hand_length_m).expect("the default hand length is valid");
+    std::array::from_fn(|f| hand.fingertip(f, [0.0; 3], 0.0))
 }
 
 /// The default bend polynomial, lowest power first: 0 counts straight, 1023 counts 1.5 rad.

@@ -20,8 +20,10 @@ pub const N_FINGER_JOINTS: usize = N_FINGERS * N_PHALANGES;
 /// Number of polynomial coefficients per finger for the bend glove's calibration (degree 3).
 pub const N_BEND_COEFFS: usize = 4;
 
-/// The phalanx names, in order.
+/// The phalanx names of a long finger, proximal first.
 pub const PHALANX_NAMES: [&str; N_PHALANGES] = ["proximal", "middle", "distal"];
+/// The thumb's segment names (the glove's IMUs sit on the metacarpal, proximal and distal segments).
+pub const THUMB_SEGMENT_NAMES: [&str; N_PHALANGES] = ["metacarpal", "proximal", "distal"];
 
 /// The FMI base type of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,6 +139,7 @@ pub mod types {
     pub const SCALE: DeclaredType = real("Scale", "Dimensionless", "1", None, Some(0.1), Some(10.0));
     pub const LIMIT_FRACTION: DeclaredType = real("LimitFraction", "Dimensionless", "1", None, Some(0.01), Some(1.0));
     pub const TIME: DeclaredType = real("Time", "Time", "s", None, None, None);
+    pub const INPUT_PERIOD: DeclaredType = real("InputPeriod", "Time", "s", Some("ms"), Some(1e-4), Some(10.0));
     pub const ADC_READING: DeclaredType = DeclaredType {
         name: "AdcReading",
         base: Type::Integer,
@@ -160,6 +163,7 @@ pub mod types {
         SCALE,
         LIMIT_FRACTION,
         TIME,
+        INPUT_PERIOD,
         ADC_READING,
     ];
 }
@@ -233,12 +237,18 @@ pub struct Layout {
     pub operator_hand_file: u32,
     /// String: robot hand file name.
     pub robot_hand_file: u32,
-    /// Real: calibration translation, m.
-    pub calibration_position: [u32; 3],
-    /// Real: calibration rotation, quaternion `[w, x, y, z]`.
-    pub calibration_orientation: [u32; 4],
-    /// Real: operator-to-robot scale.
+    /// Boolean: use the nominal calibration at the robot's home pose instead of the values below.
+    pub calibration_nominal: u32,
+    /// Real: rotation from the operator frame to the robot base, quaternion `[w, x, y, z]`.
+    pub calibration_eyes_rotation: [u32; 4],
+    /// Real: the operator's shoulder in the operator frame, m.
+    pub calibration_operator_shoulder: [u32; 3],
+    /// Real: the robot's shoulder in the robot base frame, m.
+    pub calibration_robot_shoulder: [u32; 3],
+    /// Real: workspace scale, robot arm length over operator arm length.
     pub calibration_scale: u32,
+    /// Real: rotation from the operator's hand frame to the robot's tool frame, quaternion `[w, x, y, z]`.
+    pub calibration_hand_to_tool: [u32; 4],
     /// Real: bend polynomial coefficients per finger, rad per reading^k.
     pub bend_coefficients: [[u32; N_BEND_COEFFS]; N_FINGERS],
     /// Real: fraction of the robot's velocity limits used.
@@ -247,6 +257,10 @@ pub struct Layout {
     pub acceleration_scale: u32,
     /// Real: control period, s.
     pub control_period: u32,
+    /// Real: expected period of the tracker poses, s.
+    pub input_period: u32,
+    /// Real: time without a good input after which the robot stops, s.
+    pub stale_timeout: u32,
     // Outputs.
     /// Real: arm joint positions, rad.
     pub arm_q: [u32; N_ARM],
@@ -329,6 +343,14 @@ pub mod defaults {
     pub const CONTROL_PERIOD_S: f64 = 0.001;
     /// Default tracker position of the hand in the operator frame, m: in front of and below the eyes.
     pub const TRACKER_POSITION_M: [f64; 3] = [0.35, -0.15, -0.30];
+    /// Expected tracker period, s.
+    pub const INPUT_PERIOD_S: f64 = 0.01;
+    /// Stale-input timeout, s.
+    pub const STALE_TIMEOUT_S: f64 = 0.1;
+    /// The operator's shoulder in the operator frame, m (right arm: below and right of the eyes).
+    pub const OPERATOR_SHOULDER_M: [f64; 3] = [0.0, -0.18, -0.2];
+    /// The robot's shoulder in its base frame, m, for an explicit calibration.
+    pub const ROBOT_SHOULDER_M: [f64; 3] = [0.0, 0.0, 0.36];
 }
 
 /// The glove kinds the `glove.kind` parameter accepts.
@@ -442,9 +464,9 @@ fn build() -> VariableTable {
 
     // Inputs: the inertial glove.
     let mut imu_names = vec![("hand".to_string(), "the IMU on the back of the hand".to_string())];
-    for finger in FINGER_NAMES {
-        for phalanx in PHALANX_NAMES {
-            imu_names.push((format!("{finger}.{phalanx}"), format!("the IMU on the {finger}'s {phalanx} phalanx")));
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        for phalanx in if f == 0 { THUMB_SEGMENT_NAMES } else { PHALANX_NAMES } {
+            imu_names.push((format!("{finger}.{phalanx}"), format!("the IMU on the {finger}'s {phalanx} segment")));
         }
     }
     debug_assert_eq!(imu_names.len(), N_IMUS);
@@ -562,27 +584,61 @@ fn build() -> VariableTable {
         "",
         "Robot hand model: empty for the robot file's own hand, or the name of a file resources/hands/<name>.toml.",
     );
-    for (k, axis) in AXES.iter().enumerate() {
-        l.calibration_position[k] = b.real_param(
-            format!("calibration.position[{}]", k + 1),
-            0.0,
-            Some(types::LENGTH),
-            format!("Calibration: {axis} coordinate of the operator frame's origin in the robot base frame, m."),
-        );
-    }
-    for (k, c) in ["w", "x", "y", "z"].iter().enumerate() {
-        l.calibration_orientation[k] = b.real_param(
-            format!("calibration.orientation[{}]", k + 1),
-            if k == 0 { 1.0 } else { 0.0 },
-            Some(types::QUATERNION),
-            format!("Calibration: rotation from the operator frame to the robot base frame, quaternion component {c}."),
-        );
-    }
+    l.calibration_nominal = b.push(
+        "calibration.nominal",
+        Type::Boolean,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Initial::Exact),
+        Start::Boolean(true),
+        None,
+        "Calibration: true for the nominal operator-to-robot calibration at the robot's home pose (the other \
+         calibration.* parameters are then ignored); false to use calibration.* as given.",
+    );
+    let quaternion = |b: &mut Builder, name: &str, what: &str| -> [u32; 4] {
+        std::array::from_fn(|k| {
+            b.real_param(
+                format!("{name}[{}]", k + 1),
+                if k == 0 { 1.0 } else { 0.0 },
+                Some(types::QUATERNION),
+                format!("Calibration: {what}, unit quaternion component {} (w, x, y, z).", ["w", "x", "y", "z"][k]),
+            )
+        })
+    };
+    let point = |b: &mut Builder, name: &str, what: &str, start: [f64; 3]| -> [u32; 3] {
+        std::array::from_fn(|k| {
+            b.real_param(
+                format!("{name}[{}]", k + 1),
+                start[k],
+                Some(types::LENGTH),
+                format!("Calibration: {what}, {} coordinate, m.", AXES[k]),
+            )
+        })
+    };
+    l.calibration_eyes_rotation =
+        quaternion(&mut b, "calibration.eyes_rotation", "rotation from the operator frame to the robot base frame");
+    l.calibration_operator_shoulder = point(
+        &mut b,
+        "calibration.operator_shoulder",
+        "the operator's shoulder in the operator frame",
+        defaults::OPERATOR_SHOULDER_M,
+    );
+    l.calibration_robot_shoulder = point(
+        &mut b,
+        "calibration.robot_shoulder",
+        "the robot's shoulder in the robot base frame",
+        defaults::ROBOT_SHOULDER_M,
+    );
     l.calibration_scale = b.real_param(
         "calibration.scale",
         1.0,
         Some(types::SCALE),
-        "Calibration: scale from operator hand displacements to robot hand displacements.",
+        "Calibration: workspace scale, robot arm length over operator arm length.",
+    );
+    l.calibration_hand_to_tool = quaternion(
+        &mut b,
+        "calibration.hand_to_tool",
+        "rotation from the operator's hand frame to the robot's tool frame",
     );
     let bend_default = default_bend_coefficients();
     for (f, finger) in FINGER_NAMES.iter().enumerate() {
@@ -615,6 +671,18 @@ fn build() -> VariableTable {
         defaults::CONTROL_PERIOD_S,
         Some(types::CONTROL_PERIOD),
         "Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it.",
+    );
+    l.input_period = b.real_param(
+        "input_period",
+        defaults::INPUT_PERIOD_S,
+        Some(types::INPUT_PERIOD),
+        "Expected period of the tracker poses, s: the arm's tracking horizon and how long it coasts between poses.",
+    );
+    l.stale_timeout = b.real_param(
+        "stale_timeout",
+        defaults::STALE_TIMEOUT_S,
+        Some(types::INPUT_PERIOD),
+        "An input stream that sends nothing good for this long brings the robot to a smooth stop, s.",
     );
 
     // Outputs.
@@ -654,7 +722,10 @@ fn build() -> VariableTable {
         l.phi[f] = b.real_output(
             format!("hand.{finger}.phi"),
             types::ANGLE,
-            format!("Polar angle phi = atan2(D_x, D_y) of the operator's {finger} tip, kept on the robot finger, rad."),
+            format!(
+                "Polar angle phi = atan2(D_x, D_y) of the robot {finger}'s tip at its commanded joints (formula 1), \
+                 which follows the operator's, rad."
+            ),
         );
     }
     l.status = b.push(
@@ -665,8 +736,10 @@ fn build() -> VariableTable {
         Some(Initial::Calculated),
         Start::None,
         None,
-        "Pipeline status: 0 = tracking, 1 = target out of reach (closest reachable pose), 2 = IK failed (holding), \
-         3 = no valid input yet (holding).",
+        "Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, \
+         2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to \
+         the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream \
+         stopped; stopping smoothly).",
     );
     l.reachable = b.push(
         "reachable",
@@ -676,17 +749,18 @@ fn build() -> VariableTable {
         Some(Initial::Calculated),
         Start::None,
         None,
-        "Whether the arm's IK reached the hand target within tolerance.",
+        "Whether the arm's joint target reaches the hand target: position residual <= 1 mm and rotation residual \
+         <= 0.01 rad.",
     );
     l.position_residual = b.real_output(
         "ik.position_residual",
         types::LENGTH,
-        "Distance between the IK solution's hand position and its target, m.",
+        "Distance between the tool position at the arm's joint target and the hand target, m.",
     );
     l.rotation_residual = b.real_output(
         "ik.rotation_residual",
         types::ANGLE,
-        "Angle between the IK solution's hand orientation and its target, rad.",
+        "Angle between the tool orientation at the arm's joint target and the hand target, rad.",
     );
     l.rejected = b.push(
         "rejected",

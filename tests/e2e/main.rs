@@ -1,6 +1,7 @@
 //! The one integration test binary: every end-to-end test is a module here.
 
 mod broad;
+mod fmu;
 mod glove;
 mod pipeline;
 mod ros2;

@@ -1,14 +1,13 @@
 //! `cargo xtask fmu`: builds the FMU in release and packages `target/dist/teleglove.fmu`.
 //!
-//! The archive holds `modelDescription.xml` (rendered from the variable table, and checked against the committed
-//! `modelDescription/modelDescription.xml`), `binaries/linux64/teleglove.so`, `resources/robots/*.toml` and
-//! `resources/hands/*.toml` from the repository root, and `documentation/index.html` (rendered from the table).
-//! Entries are deflated, use forward slashes and contain no symlinks (FMI 2.0 §2.3).
+//! The layout is `teleglove::package`'s; this task builds the release library, checks the committed
+//! `modelDescription/modelDescription.xml` against the variable table and adds the cross-check artefacts found in
+//! `target/dist/cross-check/` to `documentation/`.
 
 use std::{
     fs,
-    io::Write,
     path::{Path, PathBuf},
+    process::Command,
 };
 
 use anyhow::{Context, bail};
@@ -52,48 +51,60 @@ pub fn build(root: &Path) -> anyhow::Result<PathBuf> {
     run(cargo().args(["build", "--release", "-p", "teleglove-fmu", "--lib"]))?;
     let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
     let so = target.join("release/libteleglove.so");
-    let mut files: Vec<(String, Vec<u8>)> = vec![
-        ("modelDescription.xml".into(), teleglove::description::model_description_xml().as_bytes().to_vec()),
-        ("binaries/linux64/teleglove.so".into(), fs::read(&so).with_context(|| format!("reading {}", so.display()))?),
-        ("documentation/index.html".into(), teleglove::docs::index_html().into_bytes()),
-    ];
-    for dir in ["robots", "hands"] {
-        let Ok(entries) = fs::read_dir(root.join(dir)) else { continue };
-        let mut names: Vec<PathBuf> = entries
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.is_file())
-            .collect();
-        names.sort();
-        for p in names {
-            let name = p.file_name().expect("a file").to_string_lossy().into_owned();
-            files.push((format!("resources/{dir}/{name}"), fs::read(&p)?));
-        }
-    }
-    let cross_check = root.join("target/dist/cross-check");
+    let mut extra = Vec::new();
+    let cross_check = target.join("dist/cross-check");
     if let Ok(entries) = fs::read_dir(&cross_check) {
         let mut names: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
         names.sort();
         for p in names {
-            let name = p.file_name().expect("a file").to_string_lossy().into_owned();
-            files.push((format!("documentation/{name}"), fs::read(&p)?));
+            extra.push((p.file_name().expect("a file").to_string_lossy().into_owned(), fs::read(&p)?));
         }
     }
-    let dist = target.join("dist");
-    fs::create_dir_all(&dist)?;
-    let out = dist.join("teleglove.fmu");
-    let tmp = dist.join("teleglove.fmu.tmp");
-    {
-        let mut zip = zip::ZipWriter::new(fs::File::create(&tmp)?);
-        let options = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .unix_permissions(0o644);
-        for (name, bytes) in &files {
-            zip.start_file(name.as_str(), options)?;
-            zip.write_all(bytes)?;
-        }
-        zip.finish()?;
-    }
-    fs::rename(&tmp, &out)?;
+    let out = target.join("dist/teleglove.fmu");
+    teleglove::package::write_fmu(&out, &so, root, &extra).with_context(|| format!("writing {}", out.display()))?;
     Ok(out)
+}
+
+/// Makes sure libclang is available for the `fmi` crate's bindgen (the FMU's end-to-end test in `tests/e2e/fmu.rs`
+/// imports the FMU with it): installs `libclang-dev` with apt-get when running as root, and otherwise fails with
+/// what to install.
+pub fn ensure_libclang() -> anyhow::Result<()> {
+    if std::env::var_os("LIBCLANG_PATH").is_some() || libclang_found() {
+        return Ok(());
+    }
+    let root_user = Command::new("id").arg("-u").output().is_ok_and(|o| o.stdout.starts_with(b"0"));
+    let has_apt = Command::new("apt-get").arg("--version").output().is_ok_and(|o| o.status.success());
+    if root_user && has_apt {
+        eprintln!("xtask: libclang (for the fmi crate's bindgen) is missing; installing libclang-dev with apt-get");
+        run(Command::new("apt-get").args(["update", "-q"]))?;
+        run(Command::new("apt-get")
+            .args(["install", "-y", "-q", "libclang-dev"])
+            .env("DEBIAN_FRONTEND", "noninteractive"))?;
+        if libclang_found() {
+            return Ok(());
+        }
+    }
+    bail!(
+        "libclang is needed to build the fmi crate (bindgen) used by tests/e2e/fmu.rs, and xtask cannot install it \
+         here (it needs root and apt-get): install libclang-dev (Debian/Ubuntu) or clang, or set LIBCLANG_PATH"
+    )
+}
+
+fn libclang_found() -> bool {
+    let dirs = ["/usr/lib", "/usr/lib64", "/usr/local/lib", "/usr/lib/x86_64-linux-gnu"];
+    let has = |dir: &Path| {
+        fs::read_dir(dir).is_ok_and(|entries| {
+            entries.flatten().any(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                name.starts_with("libclang.so") || name.starts_with("libclang-") && name.contains(".so")
+            })
+        })
+    };
+    if dirs.iter().any(|d| has(Path::new(d))) {
+        return true;
+    }
+    // Debian and Ubuntu put it in /usr/lib/llvm-<version>/lib.
+    fs::read_dir("/usr/lib").is_ok_and(|entries| {
+        entries.flatten().any(|e| e.file_name().to_string_lossy().starts_with("llvm-") && has(&e.path().join("lib")))
+    })
 }

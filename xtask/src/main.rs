@@ -32,6 +32,7 @@ fn main() -> anyhow::Result<()> {
 
 fn test(root: &Path) -> anyhow::Result<()> {
     let start = Instant::now();
+    fmu::ensure_libclang()?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     run(cargo().args(["test", "--workspace"]))?;
