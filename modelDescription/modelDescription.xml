@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="82fe9b02-c694-0fc3-8449-32db1cd6ddee" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="4adf65b5-90b5-af59-bc27-59bff5f0b801" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -706,226 +706,166 @@
     <ScalarVariable name="calibration.hand_to_tool[4]" valueReference="182" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[1]" valueReference="183" description="Bend calibration: coefficient of reading^0 in the thumb&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[2]" valueReference="184" description="Bend calibration: coefficient of reading^1 in the thumb&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.001466275659824047"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[3]" valueReference="185" description="Bend calibration: coefficient of reading^2 in the thumb&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.thumb.coefficient[4]" valueReference="186" description="Bend calibration: coefficient of reading^3 in the thumb&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[1]" valueReference="187" description="Bend calibration: coefficient of reading^0 in the index&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[2]" valueReference="188" description="Bend calibration: coefficient of reading^1 in the index&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.001466275659824047"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[3]" valueReference="189" description="Bend calibration: coefficient of reading^2 in the index&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.index.coefficient[4]" valueReference="190" description="Bend calibration: coefficient of reading^3 in the index&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[1]" valueReference="191" description="Bend calibration: coefficient of reading^0 in the middle&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[2]" valueReference="192" description="Bend calibration: coefficient of reading^1 in the middle&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.001466275659824047"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[3]" valueReference="193" description="Bend calibration: coefficient of reading^2 in the middle&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.middle.coefficient[4]" valueReference="194" description="Bend calibration: coefficient of reading^3 in the middle&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[1]" valueReference="195" description="Bend calibration: coefficient of reading^0 in the ring&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[2]" valueReference="196" description="Bend calibration: coefficient of reading^1 in the ring&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.001466275659824047"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[3]" valueReference="197" description="Bend calibration: coefficient of reading^2 in the ring&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.ring.coefficient[4]" valueReference="198" description="Bend calibration: coefficient of reading^3 in the ring&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[1]" valueReference="199" description="Bend calibration: coefficient of reading^0 in the little&apos;s polynomial phi(reading), rad per count^0." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[2]" valueReference="200" description="Bend calibration: coefficient of reading^1 in the little&apos;s polynomial phi(reading), rad per count^1." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0.001466275659824047"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[3]" valueReference="201" description="Bend calibration: coefficient of reading^2 in the little&apos;s polynomial phi(reading), rad per count^2." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="bend.little.coefficient[4]" valueReference="202" description="Bend calibration: coefficient of reading^3 in the little&apos;s polynomial phi(reading), rad per count^3." causality="parameter" variability="fixed" initial="exact">
-      <Real start="0"/>
-    </ScalarVariable>
-    <ScalarVariable name="limits.velocity_scale" valueReference="203" description="Limits: fraction of the robot&apos;s joint velocity limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="limits.velocity_scale" valueReference="183" description="Limits: fraction of the robot&apos;s joint velocity limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="LimitFraction" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="limits.acceleration_scale" valueReference="204" description="Limits: fraction of the robot&apos;s joint acceleration and jerk limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="limits.acceleration_scale" valueReference="184" description="Limits: fraction of the robot&apos;s joint acceleration and jerk limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="LimitFraction" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="control_period" valueReference="205" description="Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="control_period" valueReference="185" description="Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="ControlPeriod" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="input_period" valueReference="206" description="Expected period of the tracker poses, s: the arm&apos;s tracking horizon and how long it coasts between poses." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="input_period" valueReference="186" description="Expected period of the tracker poses, s: the arm&apos;s tracking horizon and how long it coasts between poses." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="InputPeriod" start="0.01"/>
     </ScalarVariable>
-    <ScalarVariable name="stale_timeout" valueReference="207" description="An input stream that sends nothing good for this long brings the robot to a smooth stop, s." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="stale_timeout" valueReference="187" description="An input stream that sends nothing good for this long brings the robot to a smooth stop, s." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="InputPeriod" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[1]" valueReference="208" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[1]" valueReference="188" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[2]" valueReference="209" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[2]" valueReference="189" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[3]" valueReference="210" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[3]" valueReference="190" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[4]" valueReference="211" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[4]" valueReference="191" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[5]" valueReference="212" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[5]" valueReference="192" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[6]" valueReference="213" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[6]" valueReference="193" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[7]" valueReference="214" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[7]" valueReference="194" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[1]" valueReference="215" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[1]" valueReference="195" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[2]" valueReference="216" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[2]" valueReference="196" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[3]" valueReference="217" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[3]" valueReference="197" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[4]" valueReference="218" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[4]" valueReference="198" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[5]" valueReference="219" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[5]" valueReference="199" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[6]" valueReference="220" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[6]" valueReference="200" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[7]" valueReference="221" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[7]" valueReference="201" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[1]" valueReference="222" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[1]" valueReference="202" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[2]" valueReference="223" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[2]" valueReference="203" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[3]" valueReference="224" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[3]" valueReference="204" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[1]" valueReference="225" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[1]" valueReference="205" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[2]" valueReference="226" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[2]" valueReference="206" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[3]" valueReference="227" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[3]" valueReference="207" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[1]" valueReference="228" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[1]" valueReference="208" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[2]" valueReference="229" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[2]" valueReference="209" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[3]" valueReference="230" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[3]" valueReference="210" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[1]" valueReference="231" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[1]" valueReference="211" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[2]" valueReference="232" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[2]" valueReference="212" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[3]" valueReference="233" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[3]" valueReference="213" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[1]" valueReference="234" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[1]" valueReference="214" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[2]" valueReference="235" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[2]" valueReference="215" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[3]" valueReference="236" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[3]" valueReference="216" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[1]" valueReference="237" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[1]" valueReference="217" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[2]" valueReference="238" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[2]" valueReference="218" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[3]" valueReference="239" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[3]" valueReference="219" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[1]" valueReference="240" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[1]" valueReference="220" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[2]" valueReference="241" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[2]" valueReference="221" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[3]" valueReference="242" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[3]" valueReference="222" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[1]" valueReference="243" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[1]" valueReference="223" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[2]" valueReference="244" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[2]" valueReference="224" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[3]" valueReference="245" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[3]" valueReference="225" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[1]" valueReference="246" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[1]" valueReference="226" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[2]" valueReference="247" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[2]" valueReference="227" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[3]" valueReference="248" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[3]" valueReference="228" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[1]" valueReference="249" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[1]" valueReference="229" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[2]" valueReference="250" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[2]" valueReference="230" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[3]" valueReference="251" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[3]" valueReference="231" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.phi" valueReference="252" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.phi" valueReference="232" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.phi" valueReference="253" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.phi" valueReference="233" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.phi" valueReference="254" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.phi" valueReference="234" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.phi" valueReference="255" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.phi" valueReference="235" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.phi" valueReference="256" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.phi" valueReference="236" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="status" valueReference="5" description="Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, 2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream stopped; stopping smoothly)." causality="output" variability="discrete" initial="calculated">
@@ -934,10 +874,10 @@
     <ScalarVariable name="reachable" valueReference="17" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="ik.position_residual" valueReference="257" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.position_residual" valueReference="237" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
-    <ScalarVariable name="ik.rotation_residual" valueReference="258" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.rotation_residual" valueReference="238" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="rejected" valueReference="6" description="Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range)." causality="output" variability="discrete" initial="calculated">
@@ -946,6 +886,26 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
+      <Unknown index="215"/>
+      <Unknown index="216"/>
+      <Unknown index="217"/>
+      <Unknown index="218"/>
+      <Unknown index="219"/>
+      <Unknown index="220"/>
+      <Unknown index="221"/>
+      <Unknown index="222"/>
+      <Unknown index="223"/>
+      <Unknown index="224"/>
+      <Unknown index="225"/>
+      <Unknown index="226"/>
+      <Unknown index="227"/>
+      <Unknown index="228"/>
+      <Unknown index="229"/>
+      <Unknown index="230"/>
+      <Unknown index="231"/>
+      <Unknown index="232"/>
+      <Unknown index="233"/>
+      <Unknown index="234"/>
       <Unknown index="235"/>
       <Unknown index="236"/>
       <Unknown index="237"/>
@@ -980,28 +940,28 @@
       <Unknown index="266"/>
       <Unknown index="267"/>
       <Unknown index="268"/>
-      <Unknown index="269"/>
-      <Unknown index="270"/>
-      <Unknown index="271"/>
-      <Unknown index="272"/>
-      <Unknown index="273"/>
-      <Unknown index="274"/>
-      <Unknown index="275"/>
-      <Unknown index="276"/>
-      <Unknown index="277"/>
-      <Unknown index="278"/>
-      <Unknown index="279"/>
-      <Unknown index="280"/>
-      <Unknown index="281"/>
-      <Unknown index="282"/>
-      <Unknown index="283"/>
-      <Unknown index="284"/>
-      <Unknown index="285"/>
-      <Unknown index="286"/>
-      <Unknown index="287"/>
-      <Unknown index="288"/>
     </Outputs>
     <InitialUnknowns>
+      <Unknown index="215"/>
+      <Unknown index="216"/>
+      <Unknown index="217"/>
+      <Unknown index="218"/>
+      <Unknown index="219"/>
+      <Unknown index="220"/>
+      <Unknown index="221"/>
+      <Unknown index="222"/>
+      <Unknown index="223"/>
+      <Unknown index="224"/>
+      <Unknown index="225"/>
+      <Unknown index="226"/>
+      <Unknown index="227"/>
+      <Unknown index="228"/>
+      <Unknown index="229"/>
+      <Unknown index="230"/>
+      <Unknown index="231"/>
+      <Unknown index="232"/>
+      <Unknown index="233"/>
+      <Unknown index="234"/>
       <Unknown index="235"/>
       <Unknown index="236"/>
       <Unknown index="237"/>
@@ -1036,26 +996,6 @@
       <Unknown index="266"/>
       <Unknown index="267"/>
       <Unknown index="268"/>
-      <Unknown index="269"/>
-      <Unknown index="270"/>
-      <Unknown index="271"/>
-      <Unknown index="272"/>
-      <Unknown index="273"/>
-      <Unknown index="274"/>
-      <Unknown index="275"/>
-      <Unknown index="276"/>
-      <Unknown index="277"/>
-      <Unknown index="278"/>
-      <Unknown index="279"/>
-      <Unknown index="280"/>
-      <Unknown index="281"/>
-      <Unknown index="282"/>
-      <Unknown index="283"/>
-      <Unknown index="284"/>
-      <Unknown index="285"/>
-      <Unknown index="286"/>
-      <Unknown index="287"/>
-      <Unknown index="288"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

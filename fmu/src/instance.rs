@@ -115,7 +115,7 @@ impl Values {
 
 /// The part of an instance that the FMU state captures: everything needed to continue, but not the instance name,
 /// logger, logging settings or resource location (FMI 2.0 §2.1.8).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Core {
     pub mode: Mode,
     pub values: Values,
@@ -381,7 +381,6 @@ impl Instance {
             operator_hand_file: s(l.operator_hand_file),
             robot_hand_file: s(l.robot_hand_file),
             calibration,
-            bend_coefficients: l.bend_coefficients.map(|c| c.map(r)),
             velocity_scale: r(l.velocity_scale),
             acceleration_scale: r(l.acceleration_scale),
             control_period: r(l.control_period),

@@ -19,7 +19,7 @@ use teleglove_core::{
     robot::Robot,
 };
 
-use crate::variables::{N_ARM, N_BEND_COEFFS};
+use crate::variables::N_ARM;
 
 /// Which of the glove inputs the model reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -66,8 +66,6 @@ pub struct ModelParams {
     pub robot_hand_file: String,
     /// `None`: the nominal calibration at the robot's home pose.
     pub calibration: Option<CalibrationParams>,
-    /// Lowest power first, rad per count^k.
-    pub bend_coefficients: [[f64; N_BEND_COEFFS]; N_FINGERS],
     /// Fraction of the velocity limits, (0, 1].
     pub velocity_scale: f64,
     /// Fraction of the acceleration and jerk limits, (0, 1].
@@ -212,8 +210,13 @@ impl Model {
         });
         let pipeline = Pipeline::new(config)
             .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
-        let mut model =
-            Model { pipeline, target: None, position_residual: 0.0, rotation_residual: 0.0, outputs: Outputs::default() };
+        let mut model = Model {
+            pipeline,
+            target: None,
+            position_residual: 0.0,
+            rotation_residual: 0.0,
+            outputs: Outputs::default(),
+        };
         model.fill_outputs();
         Ok(model)
     }
@@ -295,9 +298,4 @@ impl Model {
 pub fn straight_fingertips(hand_length_m: f64) -> [[f64; 3]; N_FINGERS] {
     let hand = HandModel::human(hand_length_m).expect("the default hand length is valid");
     std::array::from_fn(|f| hand.fingertip(f, [0.0; 3], 0.0))
-}
-
-/// The default bend polynomial, lowest power first: 0 counts straight, 1023 counts 1.5 rad.
-pub fn default_bend_coefficients() -> [f64; N_BEND_COEFFS] {
-    [0.0, 1.5 / 1023.0, 0.0, 0.0]
 }

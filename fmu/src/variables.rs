@@ -17,8 +17,6 @@ use teleglove_core::frame::{FINGER_NAMES, N_FINGERS, N_IMUS, N_PHALANGES};
 pub const N_ARM: usize = 7;
 /// Number of finger joints of the robot hand: five fingers, three flexion joints each.
 pub const N_FINGER_JOINTS: usize = N_FINGERS * N_PHALANGES;
-/// Number of polynomial coefficients per finger for the bend glove's calibration (degree 3).
-pub const N_BEND_COEFFS: usize = 4;
 
 /// The phalanx names of a long finger, proximal first.
 pub const PHALANX_NAMES: [&str; N_PHALANGES] = ["proximal", "middle", "distal"];
@@ -249,8 +247,6 @@ pub struct Layout {
     pub calibration_scale: u32,
     /// Real: rotation from the operator's hand frame to the robot's tool frame, quaternion `[w, x, y, z]`.
     pub calibration_hand_to_tool: [u32; 4],
-    /// Real: bend polynomial coefficients per finger, rad per reading^k.
-    pub bend_coefficients: [[u32; N_BEND_COEFFS]; N_FINGERS],
     /// Real: fraction of the robot's velocity limits used.
     pub velocity_scale: u32,
     /// Real: fraction of the robot's acceleration and jerk limits used.
@@ -640,20 +636,6 @@ fn build() -> VariableTable {
         "calibration.hand_to_tool",
         "rotation from the operator's hand frame to the robot's tool frame",
     );
-    let bend_default = default_bend_coefficients();
-    for (f, finger) in FINGER_NAMES.iter().enumerate() {
-        for (k, &start) in bend_default.iter().enumerate() {
-            l.bend_coefficients[f][k] = b.real_param(
-                format!("bend.{finger}.coefficient[{}]", k + 1),
-                start,
-                None,
-                format!(
-                    "Bend calibration: coefficient of reading^{k} in the {finger}'s polynomial phi(reading), \
-                     rad per count^{k}."
-                ),
-            );
-        }
-    }
     l.velocity_scale = b.real_param(
         "limits.velocity_scale",
         1.0,
@@ -785,9 +767,4 @@ fn build() -> VariableTable {
 /// Fingertips of the straight default human hand, m, for the start values of `glove.tip.*`.
 fn straight_fingertips() -> [[f64; 3]; N_FINGERS] {
     crate::model::straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M)
-}
-
-/// The default bend polynomial, lowest power first.
-fn default_bend_coefficients() -> [f64; N_BEND_COEFFS] {
-    crate::model::default_bend_coefficients()
 }

@@ -331,3 +331,30 @@ def test_misuse_battery_in_a_subprocess_exits_cleanly():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     assert f"survived {len(ILLEGAL_CALLS)}" in res.stdout
+
+
+def test_cross_check_artefacts_reproduce():
+    """documentation/teleglove_in.csv through the FMU with its default parameters gives teleglove_ref.csv."""
+    import csv
+    import io
+
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    with zipfile.ZipFile(FMU) as z:
+        files = {n: z.read(n).decode() for n in z.namelist() if n.startswith("documentation/teleglove_")}
+    assert set(files) == {f"documentation/teleglove_{x}" for x in ("in.csv", "ref.csv", "ref.opt")}
+    opt = dict(line.split(", ") for line in files["documentation/teleglove_ref.opt"].strip().splitlines())
+    rows = list(csv.reader(io.StringIO(files["documentation/teleglove_in.csv"])))
+    types = {v.name: v.type for v in model_description().modelVariables}
+    for name in rows[0][1:]:
+        assert name in types, f"input column {name} is not a variable"
+    dtype = [("time", "f8")] + [(n, {"Real": "f8", "Integer": "i4", "Boolean": "?"}[types[n]]) for n in rows[0][1:]]
+    data = np.array([tuple(float(x) for x in r) for r in rows[1:]], dtype=[(n, "f8") for n, _ in dtype]).astype(dtype)
+    ref = list(csv.reader(io.StringIO(files["documentation/teleglove_ref.csv"])))
+    result = simulate_fmu(str(FMU), start_time=float(opt["StartTime"]), stop_time=float(opt["StopTime"]),
+                          output_interval=float(opt["StepSize"]), input=data, output=ref[0][1:])
+    expected = np.array([[float(x) for x in r] for r in ref[1:]])
+    assert len(result) == len(expected)
+    for i, name in enumerate(ref[0][1:], start=1):
+        assert np.max(np.abs(result[name].astype(float) - expected[:, i])) <= 1e-9, name

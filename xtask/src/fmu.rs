@@ -53,6 +53,14 @@ pub fn build(root: &Path) -> anyhow::Result<PathBuf> {
     let so = target.join("release/libteleglove.so");
     let mut extra = Vec::new();
     let cross_check = target.join("dist/cross-check");
+    // The cross-check artefacts: the Rust pipeline run directly on an emulator recording with the FMU's default
+    // parameters (inertial glove), in the form of the FMI cross-check rules.
+    run(cargo()
+        .args(["run", "-q", "-p", "teleglove-fmu", "--example", "reference", "--", "--emulate"])
+        .args(["open-close,1,1,inertial", "--glove", "inertial", "--out"])
+        .arg(cross_check.join("teleglove_ref.csv"))
+        .arg("--cross-check")
+        .arg(&cross_check))?;
     if let Ok(entries) = fs::read_dir(&cross_check) {
         let mut names: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
         names.sort();

@@ -79,7 +79,8 @@ fn a_short_run_with_state_round_trip() {
         assert_eq!(fmi2EnterInitializationMode(c), 0);
         assert_eq!(fmi2ExitInitializationMode(c), 0);
         for k in 0..5 {
-            assert_eq!(fmi2DoStep(c, k as f64 * 0.01, 0.01, 1), 0);
+            // The default inertial glove may give a Warning (frames the pipeline cannot use yet), never worse.
+            assert!(fmi2DoStep(c, k as f64 * 0.01, 0.01, 1) <= 1);
         }
         let mut s: FmuState = std::ptr::null_mut();
         assert_eq!(fmi2GetFMUstate(c, &mut s), 0);
