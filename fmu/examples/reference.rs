@@ -275,8 +275,11 @@ fn accuracy(p: &Pipeline, outputs: &[Vec<f64>], truth: &[GroundTruth]) -> String
     s
 }
 
+/// A recording: the glove frame and tracker pose of every sample.
+type Samples = Vec<(GloveFrame, TrackerPose)>;
+
 /// Samples from the emulator: `SCENARIO,SECONDS,SEED,GLOVE`.
-fn emulated(spec: &str) -> Result<(Vec<(GloveFrame, TrackerPose)>, Vec<GroundTruth>), String> {
+fn emulated(spec: &str) -> Result<(Samples, Vec<GroundTruth>), String> {
     let parts: Vec<&str> = spec.split(',').collect();
     let [scenario, seconds, seed, glove] = parts[..] else { return Err(format!("bad --emulate {spec:?}")) };
     let config = EmulatorConfig {
