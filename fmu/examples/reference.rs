@@ -354,6 +354,9 @@ fn main() -> Result<(), String> {
         }
         rows.push(row_values(end, &pipeline));
     }
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    }
     write_csv(&a.out, &output_names(), &rows).map_err(|e| e.to_string())?;
     if let Some(path) = &a.inputs {
         let (header, rows) = inputs_csv(&a.glove, &samples, &truth);

@@ -55,10 +55,16 @@ def variable(name):
     raise KeyError(name)
 
 
+# fmpy's native logger proxy (`addLoggerProxy`) keeps the last Python logger it was given in a process-wide
+# variable, which every later FMU instance's messages go through; so every recorder stays alive until the end.
+_RECORDERS = []
+
+
 class Recorder:
     """fmi2CallbackFunctions whose logger records (status, category, message)."""
 
     def __init__(self):
+        _RECORDERS.append(self)
         self.messages = []
 
         def logger(env, name, status, category, message):
