@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="4adf65b5-90b5-af59-bc27-59bff5f0b801" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="5fc6696c-3d71-e21f-bfdb-b27beb131a54" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -677,7 +677,7 @@
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
     <ScalarVariable name="calibration.operator_shoulder[2]" valueReference="173" description="Calibration: the operator&apos;s shoulder in the operator frame, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
-      <Real declaredType="Length" start="-0.18"/>
+      <Real declaredType="Length" start="0.18"/>
     </ScalarVariable>
     <ScalarVariable name="calibration.operator_shoulder[3]" valueReference="174" description="Calibration: the operator&apos;s shoulder in the operator frame, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="-0.2"/>

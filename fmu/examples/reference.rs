@@ -29,10 +29,7 @@ use teleglove_core::{
     frame::{FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
     geometry::{pose_from_parts, rotation_distance},
     hand::HandModel,
-    pipeline::{
-        Calibration, Pipeline, PipelineConfig, RowStatus, calibration::NOMINAL_OPERATOR_SHOULDER, default_home,
-        robot_shoulder,
-    },
+    pipeline::{Calibration, Pipeline, PipelineConfig, RowStatus, default_home, robot_reference},
     robot::Robot,
 };
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth, csv};
@@ -312,13 +309,8 @@ fn main() -> Result<(), String> {
     if let Some(path) = &a.calibration {
         let home = default_home(&config.robot.arm.limits());
         let still: Vec<TrackerPose> = samples.iter().take(20).map(|(_, p)| *p).collect();
-        let c = Calibration::fit(
-            &still,
-            NOMINAL_OPERATOR_SHOULDER,
-            &config.robot.arm.fk(&home),
-            robot_shoulder(&config.robot, &home),
-        )
-        .map_err(|e| format!("calibration: {e}"))?;
+        let c = Calibration::fit(&still, &config.operator, &robot_reference(&config.robot, &home))
+            .map_err(|e| format!("calibration: {e}"))?;
         let mut json = String::from("{\"calibration.nominal\": false");
         let fields: [(&str, &[f64]); 5] = [
             ("eyes_rotation", &c.eyes_rotation),

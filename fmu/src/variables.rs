@@ -343,8 +343,9 @@ pub mod defaults {
     pub const INPUT_PERIOD_S: f64 = 0.01;
     /// Stale-input timeout, s.
     pub const STALE_TIMEOUT_S: f64 = 0.1;
-    /// The operator's shoulder in the operator frame, m (right arm: below and right of the eyes).
-    pub const OPERATOR_SHOULDER_M: [f64; 3] = [0.0, -0.18, -0.2];
+    /// The operator's shoulder in the operator frame, m (the gloved left arm: below and left of the eyes), as
+    /// `teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_SHOULDER`.
+    pub const OPERATOR_SHOULDER_M: [f64; 3] = teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_SHOULDER;
     /// The robot's shoulder in its base frame, m, for an explicit calibration.
     pub const ROBOT_SHOULDER_M: [f64; 3] = [0.0, 0.0, 0.36];
 }
