@@ -39,6 +39,7 @@ use serde::{Deserialize, Serialize};
 use crate::finger::{self, FingerError, Retargeter};
 use crate::frame::{ADC_MAX, FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
 use crate::geometry::{Pose, pose_from_parts};
+use crate::glove::{GloveConfig, GloveProcessor};
 use crate::hand::HandModel;
 use crate::ik::{IkStatus, Seed, Solver, SolverConfig};
 use crate::limits::JointLimits;
@@ -267,6 +268,9 @@ pub struct Pipeline {
     limited: bool,
     stats: PipelineStats,
     row: TrajectoryRow,
+    /// Joint angles measured by the glove code for the frame being processed (per-joint mode).
+    #[serde(skip)]
+    pending_joints: Option<[[f64; N_PHALANGES]; N_FINGERS]>,
     #[serde(skip)]
     cache: Cache,
 }
@@ -284,6 +288,9 @@ impl Clone for Cache {
 #[derive(Debug)]
 struct CacheInner {
     retargeter: Retargeter,
+    /// The sensor code's processor for inertial and bend frames (its fusion state is not serialised: a restored
+    /// pipeline restarts the orientation fusion).
+    glove: Option<GloveProcessor>,
     solver: Solver,
 }
 
@@ -380,6 +387,7 @@ impl Pipeline {
                 status: RowStatus::Waiting,
             },
             config,
+            pending_joints: None,
             cache: Cache(None),
         };
         pipeline.fill_row(RowStatus::Waiting);
@@ -604,6 +612,7 @@ impl Pipeline {
             Box::new(CacheInner {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
                 solver: Solver::with_config(&config.robot.arm, tracking_ik_config()),
+                glove: GloveProcessor::new(GloveConfig::new(config.operator_hand, 1.0 / config.input_period_s)).ok(),
             })
         })
     }
@@ -686,9 +695,9 @@ impl Pipeline {
                 if let Some(r) = readings.iter().find(|r| !(0..=ADC_MAX).contains(*r)) {
                     return Err(Rejected::OutOfRange { what: "bend reading", value: f64::from(*r) });
                 }
-                return Err(Rejected::Unsupported("bend-glove"));
+                self.process_with_glove(frame, per_joint)?
             }
-            GloveData::Inertial { .. } => return Err(Rejected::Unsupported("inertial-glove")),
+            GloveData::Inertial { .. } => self.process_with_glove(frame, per_joint)?,
         };
         let cache = self.cache();
         let angles =
@@ -709,6 +718,24 @@ impl Pipeline {
 /// pose gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded.
 pub fn tracking_ik_config() -> SolverConfig {
     SolverConfig { accept_pos_m: 1e-5, accept_rot_rad: 1e-4, max_tries: 2, ..SolverConfig::default() }
+}
+
+impl Pipeline {
+    /// Inertial and bend frames through the sensor code's `GloveProcessor`: its φ; in per-joint mode its joint
+    /// angles are kept for the caller as well. Bend frames need a bend calibration in the glove settings, which
+    /// the pipeline does not have yet: they are rejected as not calibrated.
+    fn process_with_glove(&mut self, frame: &GloveFrame, per_joint: bool) -> Result<[f64; N_FINGERS], Rejected> {
+        let cache = self.cache();
+        let Some(glove) = cache.glove.as_mut() else {
+            return Err(Rejected::Unsupported("inertial or bend"));
+        };
+        let reading = glove.process(frame).map_err(|e| Rejected::Finger { finger: "glove", message: e.to_string() })?;
+        if per_joint {
+            // Per-joint mode with a glove that measures joints: the equal-angle fallback is not needed.
+            self.pending_joints = Some(reading.joints);
+        }
+        Ok(reading.phi)
+    }
 }
 
 /// Checks that an input comes after the last good one of its stream.
