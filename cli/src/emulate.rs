@@ -53,8 +53,14 @@ pub struct Args {
     #[arg(long)]
     pub with_calibration: bool,
     /// Output directory (created if missing): sensors.csv and truth.csv.
+    #[arg(long, required_unless_present = "publish")]
+    pub out: Option<PathBuf>,
+    /// Stream the samples over Zenoh at their real rate instead of writing files
+    /// (teleglove/<operator>/<hand>/glove and .../pose).
     #[arg(long)]
-    pub out: PathBuf,
+    pub publish: bool,
+    #[command(flatten)]
+    pub publish_args: crate::net::PublishArgs,
 }
 
 /// Parses `START,SECONDS` (s).
@@ -107,10 +113,14 @@ fn write_recording(emulator: Emulator, sensors: &Path, truth: &Path) -> anyhow::
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let config = args.config()?;
+    if args.publish {
+        return crate::net::publish(config, args.hand_length, &args.publish_args);
+    }
+    let out = args.out.clone().context("--out is required unless --publish")?;
     let emulator = Emulator::new(config.clone()).context("invalid emulator settings")?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let total = emulator.n_samples();
-    let (sensors, truth) = (args.out.join("sensors.csv"), args.out.join("truth.csv"));
+    let (sensors, truth) = (out.join("sensors.csv"), out.join("truth.csv"));
     let n = write_recording(emulator, &sensors, &truth)?;
     println!(
         "{} glove, scenario {}, {} s at {} Hz, seed {}: {n} of {total} samples written to {} and {}",
@@ -123,7 +133,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         truth.display()
     );
     if args.with_calibration {
-        let (sensors, truth) = (args.out.join("calibration-sensors.csv"), args.out.join("calibration-truth.csv"));
+        let (sensors, truth) = (out.join("calibration-sensors.csv"), out.join("calibration-truth.csv"));
         let n = write_recording(Emulator::calibration(&config)?, &sensors, &truth)?;
         println!("calibration: {n} samples written to {} and {}", sensors.display(), truth.display());
     }

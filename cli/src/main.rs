@@ -2,11 +2,16 @@
 
 use clap::{Parser, Subcommand};
 
+mod bridge;
+mod demo;
 mod emulate;
 mod fingers;
 mod fuse;
 mod ik;
+mod net;
 mod plan;
+mod record;
+mod robot;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
 #[derive(Debug, Parser)]
@@ -28,6 +33,17 @@ enum Command {
     Ik(ik::Args),
     /// Run the copy-control pipeline over a glove recording: the robot's joint trajectory as CSV (and a plot).
     Plan(plan::Args),
+    /// The whole job in one process on an embedded Zenoh peer (loopback): emulated glove, bridge, simulated
+    /// robot and recorder, then a summary.
+    Demo(demo::Args),
+    /// The copy-control pipeline as a Zenoh node: glove frames in, joint commands out, per operator/robot pair.
+    Bridge(bridge::Args),
+    /// A simulated robot following joint commands over Zenoh, counting any command that breaks its limits.
+    Robot(robot::Args),
+    /// Record everything under teleglove/** into an MCAP file (FlatBuffers schema embedded); Ctrl-C finalises it.
+    Record(record::Args),
+    /// A plain Zenoh router (for gloves and robots on different sites); Ctrl-C stops it.
+    Router(net::RouterArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -42,5 +58,10 @@ fn main() -> anyhow::Result<()> {
         Command::Emulate(args) => emulate::run(args),
         Command::Ik(args) => ik::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Demo(args) => demo::run(args),
+        Command::Bridge(args) => bridge::run(args),
+        Command::Robot(args) => robot::run(args),
+        Command::Record(args) => record::run(args),
+        Command::Router(args) => net::router(args),
     }
 }

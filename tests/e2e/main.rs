@@ -7,3 +7,4 @@ mod pipeline;
 mod ros2;
 mod security;
 mod urdf;
+mod zenoh;

@@ -12,6 +12,7 @@ use std::{
 
 use anyhow::{Context, bail};
 
+mod codegen;
 mod fmu;
 mod python;
 
@@ -23,6 +24,7 @@ fn main() -> anyhow::Result<()> {
     match task {
         "test" => test(&root),
         "fmu" => fmu::task(&root, &args[1..]),
+        "codegen" => codegen::codegen(&root, &args[1..]),
         _ => {
             eprintln!("usage: cargo xtask <test>");
             if task == "help" { Ok(()) } else { bail!("unknown task {task:?}") }
@@ -34,6 +36,7 @@ fn test(root: &Path) -> anyhow::Result<()> {
     let start = Instant::now();
     fmu::ensure_libclang()?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
+    codegen::codegen(root, &["--check".into()])?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     run(cargo().args(["test", "--workspace"]))?;
     fmu::build(root)?;

@@ -1,3 +1,63 @@
-//! teleglove's Zenoh nodes. Work in progress: see issue "The Zenoh node".
+//! teleglove's Zenoh nodes: the bridge that runs the copy-control pipeline for every operator/robot pair, the
+//! glove publisher, a simulated robot and an MCAP recorder, plus the demo that runs them all in one process.
+//!
+//! - [`wire`]: the FlatBuffers wire format (schema `schema/teleglove.fbs`), verified on every receive.
+//! - [`keys`]: the key-expression scheme (`teleglove/<operator>/<hand>/glove`, `teleglove/<robot>/<arm>/command`, ...).
+//! - [`session`]: zenoh's usual options (`-m`, `-e`, `-l`, `-c`) to a session.
+//! - [`bridge`], [`glove`], [`robot`], [`record`]: the nodes. Each takes a [`zenoh::Session`], so that the same
+//!   code runs as a separate process (`teleglove bridge`, ...) or inside the demo on one shared session.
+//! - [`demo`]: everything at once on an embedded peer session, and the summary.
+//!
+//! Nodes use zenoh's blocking API from their own threads (no async runtime of ours in the control path);
+//! subscriber callbacks only verify, convert and hand over to a channel.
 
+pub mod bridge;
+pub mod controller;
+pub mod demo;
+pub mod glove;
+pub mod keys;
+pub mod record;
+pub mod robot;
 pub mod ros2;
+pub mod session;
+pub mod stats;
+pub mod wire;
+
+/// The code flatc 25.12.19 generates from `schema/teleglove.fbs` (`cargo xtask codegen`; do not edit).
+///
+/// FlatBuffers accessors use `unsafe` internally after the verifier has checked the buffer; this module is the
+/// only place in the crate where `unsafe` appears, and our code only reaches it through verified roots
+/// ([`wire::verify`]).
+#[allow(unsafe_code, clippy::all, clippy::pedantic, missing_debug_implementations, unused_imports, dead_code)]
+#[allow(mismatched_lifetime_syntaxes, rust_2018_idioms, non_camel_case_types, deprecated)]
+#[rustfmt::skip]
+#[path = "generated/teleglove_generated.rs"]
+pub mod generated;
+
+pub use session::SessionOptions;
+/// The zenoh crate this library is built with (so that binaries need no second declaration).
+pub use zenoh;
+
+/// Errors of the nodes.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    #[error("zenoh: {0}")]
+    Zenoh(zenoh::Error),
+    #[error("invalid name {name:?}: it {reason}")]
+    Name { name: String, reason: &'static str },
+    #[error("configuration: {0}")]
+    Config(String),
+    #[error("{path}: {source}")]
+    Io { path: std::path::PathBuf, source: std::io::Error },
+    #[error("mcap: {0}")]
+    Mcap(#[from] mcap::McapError),
+    #[error("controller for {pair}: {message}")]
+    Controller { pair: String, message: String },
+}
+
+impl From<zenoh::Error> for Error {
+    fn from(e: zenoh::Error) -> Error {
+        Error::Zenoh(e)
+    }
+}

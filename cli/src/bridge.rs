@@ -1,0 +1,69 @@
+//! `teleglove bridge`: the copy-control pipeline as a Zenoh node, one pipeline per operator/robot pair.
+
+use std::time::Duration;
+
+use teleglove_zenoh_bridge::{
+    bridge::{Bridge, BridgeConfig},
+    controller::PipelineSettings,
+    keys::Pair,
+    session::wait_for_signal,
+};
+
+use crate::net::NetArgs;
+
+/// Arguments of `teleglove bridge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// An operator hand driving a robot arm, as <operator>/<hand>=<robot>/<arm> (repeatable).
+    #[arg(long = "pair", default_value = "alice/right=paper/arm")]
+    pub pairs: Vec<Pair>,
+    /// The robot model (preset): paper, iiwa14 or panda.
+    #[arg(long, default_value = "paper")]
+    pub model: String,
+    /// Control rate, Hz (one joint command per period).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Expected glove and tracker rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub input_rate: f64,
+    /// A pair whose glove sends nothing for this long stops the robot smoothly, ms.
+    #[arg(long, default_value_t = 250.0)]
+    pub stale_ms: f64,
+    /// The operators' hand length, m.
+    #[arg(long, default_value_t = 0.19)]
+    pub hand_length: f64,
+    /// Stop after this many seconds (default: run until Ctrl-C).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    #[command(flatten)]
+    pub net: NetArgs,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let settings = PipelineSettings {
+        robot_model: args.model.clone(),
+        hand_length_m: args.hand_length,
+        control_rate_hz: args.rate,
+        input_rate_hz: args.input_rate,
+        stale_after_s: args.stale_ms / 1e3,
+    };
+    let cfg = BridgeConfig {
+        pairs: args.pairs.clone(),
+        stale_after: Duration::from_secs_f64(args.stale_ms / 1e3),
+        ..BridgeConfig::default()
+    };
+    let session = args.net.open()?;
+    let factory = settings.factory();
+    let bridge = Bridge::start(&session, cfg, &factory)?;
+    for p in &args.pairs {
+        tracing::info!(pair = %p, "bridging {} -> {}", p.operator.glove(), p.robot.command());
+    }
+    wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;
+    let counters = bridge.stop();
+    let pairs: Vec<_> =
+        counters.iter().map(|(p, c)| serde_json::json!({ "pair": p.to_string(), "counters": c })).collect();
+    println!("{}", serde_json::json!({ "node": "bridge", "pairs": pairs }));
+    use teleglove_zenoh_bridge::zenoh::Wait;
+    session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    Ok(())
+}

@@ -1,0 +1,91 @@
+//! `teleglove demo`: glove emulator, bridge, simulated robot and recorder in one process on an embedded Zenoh
+//! peer session (loopback, no router), then a summary.
+
+use std::path::PathBuf;
+
+use teleglove_glove_emulator::{GloveKind, Scenario};
+use teleglove_zenoh_bridge::{
+    controller::PipelineSettings,
+    demo::{self, DemoConfig},
+    glove::FrameData,
+};
+
+use crate::net::NetArgs;
+
+/// Arguments of `teleglove demo`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Length of the glove stream, s.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// What the operator does: open-close, pinch, point, wave, reach-grasp, random.
+    #[arg(long, default_value = "reach-grasp")]
+    pub scenario: Scenario,
+    /// The emulated glove: inertial or bend.
+    #[arg(long, default_value = "inertial")]
+    pub glove: GloveKind,
+    /// What the glove frames carry: sensors (the glove's own readings), fingertips or joints (an ideal
+    /// fingertip- or joint-measuring glove fed from the emulator's ground truth).
+    #[arg(long, default_value = "fingertips")]
+    pub data: FrameData,
+    /// Glove and tracker rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Control rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub control_rate: f64,
+    /// The robot model (preset): paper, iiwa14 or panda.
+    #[arg(long, default_value = "paper")]
+    pub model: String,
+    /// Seed of the emulator.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Where the recording (session.mcap) and the plot (demo.svg) go.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// Also print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub net: NetArgs,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    // The embedded default: a peer on loopback that discovers nothing else, on a port the OS picks
+    // (printed, so that other processes can join with -e). Any flag or config file overrides this.
+    let mut net = args.net.clone();
+    if net.config.is_none() {
+        if net.listen.is_empty() {
+            net.listen.push("tcp/127.0.0.1:0".into());
+        }
+        net.no_multicast_scouting = true;
+    }
+    net.mode.get_or_insert_with(|| "peer".into());
+    let session = net.open()?;
+    let cfg = DemoConfig {
+        seconds: args.seconds,
+        scenario: args.scenario,
+        glove: args.glove,
+        data: args.data,
+        rate_hz: args.rate,
+        seed: args.seed,
+        pipeline: PipelineSettings {
+            robot_model: args.model.clone(),
+            control_rate_hz: args.control_rate,
+            input_rate_hz: args.rate,
+            ..PipelineSettings::default()
+        },
+        out_dir: args.out.clone(),
+    };
+    let summary = demo::run(&session, &cfg)?;
+    println!("{summary}");
+    if args.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    }
+    use teleglove_zenoh_bridge::zenoh::Wait;
+    session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    if summary.limit_violations > 0 {
+        anyhow::bail!("{} joint commands broke the robot's limits", summary.limit_violations);
+    }
+    Ok(())
+}

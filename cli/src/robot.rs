@@ -1,0 +1,66 @@
+//! `teleglove robot`: a simulated robot following the bridge's joint commands over Zenoh.
+
+use std::time::Duration;
+
+use teleglove_core::robot::Robot as RobotModel;
+use teleglove_zenoh_bridge::{
+    keys::RobotArm,
+    robot::{Robot, RobotConfig, command_limits},
+    session::wait_for_signal,
+};
+
+use crate::net::NetArgs;
+
+/// Arguments of `teleglove robot`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The robot's name in the key space (teleglove/<name>/<arm>/...).
+    #[arg(long, default_value = "paper")]
+    pub name: String,
+    /// The arm's name in the key space.
+    #[arg(long, default_value = "arm")]
+    pub arm: String,
+    /// The robot model (preset): paper, iiwa14 or panda. Its limits are what the robot checks.
+    #[arg(long, default_value = "paper")]
+    pub model: String,
+    /// Simulation rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub sim_rate: f64,
+    /// Joint-state publication rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub state_rate: f64,
+    /// Stop after this many seconds (default: run until Ctrl-C).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    #[command(flatten)]
+    pub net: NetArgs,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let model = RobotModel::preset(&args.model)?;
+    let cfg = RobotConfig {
+        arm: RobotArm::new(&args.name, &args.arm)?,
+        limits: command_limits(&model),
+        sim_rate_hz: args.sim_rate,
+        state_rate_hz: args.state_rate,
+    };
+    let session = args.net.open()?;
+    let arm = cfg.arm.clone();
+    let robot = Robot::start(&session, cfg)?;
+    tracing::info!(%arm, model = %args.model, "simulated robot running");
+    wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;
+    let stats = robot.stop();
+    let summary = serde_json::json!({
+        "node": "robot",
+        "arm": arm.to_string(),
+        "commands": stats.commands,
+        "limit_violations": stats.limit_violations,
+        "bad_messages": stats.bad_messages,
+        "missing_commands": stats.missing_commands,
+        "first_violation": stats.first_violation,
+    });
+    println!("{summary}");
+    use teleglove_zenoh_bridge::zenoh::Wait;
+    session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    Ok(())
+}

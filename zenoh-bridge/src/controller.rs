@@ -1,0 +1,146 @@
+//! The core pipeline as the bridge's [`Controller`].
+
+use teleglove_core::{
+    frame::{GloveFrame, TrackerPose},
+    hand::HandModel,
+    limits::JointLimits,
+    pipeline::{Pipeline, PipelineConfig},
+    robot::Robot,
+};
+
+use crate::{
+    Error,
+    bridge::{Controller, Row},
+    keys::Pair,
+};
+
+/// One pair's [`Pipeline`].
+#[derive(Debug)]
+pub struct PipelineController {
+    pipeline: Pipeline,
+}
+
+impl PipelineController {
+    /// Wraps a pipeline.
+    pub fn new(pipeline: Pipeline) -> PipelineController {
+        PipelineController { pipeline }
+    }
+    /// The pipeline.
+    pub fn pipeline(&self) -> &Pipeline {
+        &self.pipeline
+    }
+}
+
+impl Controller for PipelineController {
+    fn joint_names(&self) -> Vec<String> {
+        self.pipeline.joint_names().to_vec()
+    }
+    fn limits(&self) -> Vec<JointLimits> {
+        self.pipeline.joint_limits()
+    }
+    fn period_s(&self) -> f64 {
+        self.pipeline.control_period_s()
+    }
+    fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), String> {
+        self.pipeline.push_glove(frame).map_err(|e| e.to_string())
+    }
+    fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), String> {
+        self.pipeline.push_pose(pose).map_err(|e| e.to_string())
+    }
+    fn stop(&mut self) {
+        // The pipeline has its own stale timeout (the same value as the bridge's watchdog): when no input comes
+        // it stops smoothly by itself within its jerk limits, so there is nothing more to do here.
+    }
+    fn step(&mut self) -> Row {
+        let row = self.pipeline.step();
+        Row { t: row.t, pos: row.pos.clone(), vel: row.vel.clone(), acc: row.acc.clone() }
+    }
+}
+
+/// The settings every pair's pipeline is made from.
+#[derive(Debug, Clone)]
+pub struct PipelineSettings {
+    /// Robot preset (`paper`, `iiwa14`, `panda`).
+    pub robot_model: String,
+    /// Operator hand length, m.
+    pub hand_length_m: f64,
+    /// Control rate, Hz.
+    pub control_rate_hz: f64,
+    /// Expected input (glove and tracker) rate, Hz.
+    pub input_rate_hz: f64,
+    /// Stale timeout, s.
+    pub stale_after_s: f64,
+}
+
+impl Default for PipelineSettings {
+    fn default() -> PipelineSettings {
+        PipelineSettings {
+            robot_model: "paper".into(),
+            hand_length_m: 0.19,
+            control_rate_hz: 1000.0,
+            input_rate_hz: 100.0,
+            stale_after_s: 0.25,
+        }
+    }
+}
+
+impl PipelineSettings {
+    /// The pipeline configuration these settings describe.
+    pub fn config(&self) -> Result<PipelineConfig, Error> {
+        let err = |message: String| Error::Controller { pair: String::new(), message };
+        let robot = Robot::preset(&self.robot_model).map_err(|e| err(e.to_string()))?;
+        let hand = HandModel::human(self.hand_length_m).map_err(|e| err(e.to_string()))?;
+        let mut cfg = PipelineConfig::new(robot, hand);
+        cfg.control_period_s = 1.0 / self.control_rate_hz;
+        cfg.input_period_s = 1.0 / self.input_rate_hz;
+        cfg.stale_timeout_s = self.stale_after_s;
+        Ok(cfg)
+    }
+
+    /// A factory for [`crate::bridge::Bridge::start`]: one pipeline per pair.
+    pub fn factory(self) -> impl Fn(&Pair) -> Result<Box<dyn Controller>, Error> + Send + Sync {
+        move |pair: &Pair| {
+            let cfg = self.config()?;
+            let pipeline =
+                Pipeline::new(cfg).map_err(|e| Error::Controller { pair: pair.to_string(), message: e.to_string() })?;
+            Ok(Box::new(PipelineController::new(pipeline)) as Box<dyn Controller>)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn robot_limits_match_the_pipeline_rows() {
+        for model in ["paper", "iiwa14", "panda"] {
+            let settings = PipelineSettings { robot_model: model.into(), ..PipelineSettings::default() };
+            let pipeline = Pipeline::new(settings.config().unwrap()).unwrap();
+            let robot = Robot::preset(model).unwrap();
+            assert_eq!(crate::robot::command_limits(&robot), pipeline.joint_limits(), "{model}");
+            assert_eq!(pipeline.joint_names().len(), pipeline.joint_limits().len());
+        }
+    }
+
+    #[test]
+    fn the_pipeline_controller_steps_and_stays_inside_limits() {
+        let factory = PipelineSettings::default().factory();
+        let pair: Pair = "a/b=c/d".parse().unwrap();
+        let mut c = factory(&pair).unwrap();
+        let limits = c.limits();
+        let frame = GloveFrame {
+            seq: 0,
+            t: 0.0,
+            data: teleglove_core::frame::GloveData::Joints { angles: [[0.5, 0.6, 0.4]; 5] },
+        };
+        c.push_glove(&frame).unwrap();
+        for _ in 0..500 {
+            let row = c.step();
+            for (j, l) in limits.iter().enumerate() {
+                assert!(l.contains(row.pos[j]) && row.vel[j].abs() <= l.max_vel * (1.0 + 1e-9), "joint {j}: {row:?}");
+            }
+        }
+        assert!(c.push_glove(&frame).is_err(), "a repeated sequence number must be refused");
+    }
+}

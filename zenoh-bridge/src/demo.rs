@@ -1,0 +1,388 @@
+//! The demo: the glove emulator, the bridge, the simulated robot and the recorder in one process, on one
+//! embedded peer session (loopback, no router), then a summary.
+//!
+//! The session is an ordinary peer: other processes can join a running demo with `-e` to its listening locator
+//! (printed at the start), e.g. a second `teleglove record`.
+
+use std::{
+    collections::HashMap,
+    path::{Path, PathBuf},
+    sync::{Arc, Mutex},
+    time::Duration,
+};
+
+use teleglove_core::{
+    finger::EqualAngleFinger,
+    frame::{N_FINGERS, N_PHALANGES, TrackerPose},
+    pipeline::Pipeline,
+};
+use teleglove_glove_emulator::{EmulatorConfig, GloveKind, GroundTruth, Scenario};
+use zenoh::{Session, Wait};
+
+use crate::{
+    Error,
+    bridge::{Bridge, BridgeConfig},
+    controller::PipelineSettings,
+    glove::{FrameData, GlovePublisher, PublishConfig, emulated_stream},
+    keys::{OperatorHand, Pair, RobotArm},
+    record::{RecordSummary, Recorder, RecorderConfig},
+    robot::{Robot, RobotConfig, command_limits},
+    stats::{Latencies, Percentiles},
+    wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
+};
+
+/// The demo's settings.
+#[derive(Debug, Clone)]
+pub struct DemoConfig {
+    /// Length of the glove stream, s.
+    pub seconds: f64,
+    pub scenario: Scenario,
+    /// The emulated glove.
+    pub glove: GloveKind,
+    /// What its frames carry.
+    pub data: FrameData,
+    /// Glove and tracker rate, Hz.
+    pub rate_hz: f64,
+    pub seed: u64,
+    /// The pipeline (robot model, control rate, ...).
+    pub pipeline: PipelineSettings,
+    /// Where the recording and the plot go.
+    pub out_dir: PathBuf,
+}
+
+impl Default for DemoConfig {
+    fn default() -> DemoConfig {
+        DemoConfig {
+            seconds: 10.0,
+            scenario: Scenario::ReachGrasp,
+            glove: GloveKind::Inertial,
+            data: FrameData::Fingertips,
+            rate_hz: 100.0,
+            seed: 0,
+            pipeline: PipelineSettings::default(),
+            out_dir: PathBuf::from("out/demo"),
+        }
+    }
+}
+
+/// Tracking error of the commands against the emulator's ground truth.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct TrackingError {
+    /// Commands compared.
+    pub n: usize,
+    /// Fingertip polar angle φ of the robot fingers against the operator's, mean over fingers: p50 and max, deg.
+    pub phi_p50_deg: f64,
+    pub phi_max_deg: f64,
+    /// Robot tool position against the calibrated target of the operator's true hand pose: p50 and max, mm.
+    pub hand_p50_mm: f64,
+    pub hand_max_mm: f64,
+}
+
+/// What the demo measured.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct DemoSummary {
+    pub glove_frames_sent: u64,
+    pub poses_sent: u64,
+    pub bridge: Counters,
+    pub commands_received: u64,
+    /// From a glove frame's publication to the first command reflecting it, received on the robot's key.
+    pub latency: Percentiles,
+    pub tracking: TrackingError,
+    pub limit_violations: u64,
+    /// Glove frames the bridge did not receive, commands the robot did not receive, recorded gaps.
+    pub lost_glove_frames: u64,
+    pub lost_commands: u64,
+    pub recorder_missing: u64,
+    pub recording: RecordSummary,
+    pub plot: PathBuf,
+    pub locators: Vec<String>,
+}
+
+impl std::fmt::Display for DemoSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let b = &self.bridge;
+        writeln!(f, "teleglove demo summary (session listened on {})", self.locators.join(", "))?;
+        writeln!(
+            f,
+            "  glove frames: {} sent, {} received by the bridge ({} rejected), {} tracker poses sent",
+            self.glove_frames_sent, b.glove_frames, b.rejected, self.poses_sent
+        )?;
+        writeln!(f, "  joint commands: {} published, {} received by the robot", b.commands, self.commands_received)?;
+        writeln!(f, "  glove-to-command latency: {}", self.latency)?;
+        let t = &self.tracking;
+        writeln!(
+            f,
+            "  tracking error vs ground truth ({} commands): finger phi p50 {:.2} deg, max {:.2} deg; hand position p50 {:.1} mm, max {:.1} mm",
+            t.n, t.phi_p50_deg, t.phi_max_deg, t.hand_p50_mm, t.hand_max_mm
+        )?;
+        writeln!(f, "  limit violations at the robot: {}", self.limit_violations)?;
+        writeln!(
+            f,
+            "  messages lost: {} glove frames, {} commands, {} gaps in the recording; {} bad messages",
+            self.lost_glove_frames, self.lost_commands, self.recorder_missing, b.bad_messages
+        )?;
+        writeln!(
+            f,
+            "  recording: {} ({} messages on {} keys)",
+            self.recording.path.display(),
+            self.recording.messages,
+            self.recording.keys.len()
+        )?;
+        write!(f, "  plot: {}", self.plot.display())
+    }
+}
+
+/// Runs the demo on `session` and returns its summary.
+pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
+    let locators: Vec<String> = session.info().locators().wait().iter().map(|l| l.to_string()).collect();
+    tracing::info!("demo session listening on {} (other nodes may join with -e)", locators.join(", "));
+    let pair = Pair { operator: OperatorHand::new("alice", "right")?, robot: RobotArm::new("paper", "arm")? };
+    let emu_cfg = EmulatorConfig {
+        seconds: cfg.seconds,
+        rate_hz: cfg.rate_hz,
+        ..EmulatorConfig::new(cfg.scenario, cfg.glove, cfg.seed)
+    };
+    let (samples, truth) = emulated_stream(emu_cfg, cfg.data)?;
+    let pipeline_cfg = cfg.pipeline.config()?;
+    let reference = Pipeline::new(pipeline_cfg.clone())
+        .map_err(|e| Error::Controller { pair: pair.to_string(), message: e.to_string() })?;
+    let robot_model = pipeline_cfg.robot.clone();
+
+    std::fs::create_dir_all(&cfg.out_dir).map_err(|source| Error::Io { path: cfg.out_dir.clone(), source })?;
+    let recording = cfg.out_dir.join("session.mcap");
+    let recorder = Recorder::start(session, RecorderConfig::new(&recording))?;
+    let robot = Robot::start(
+        session,
+        RobotConfig {
+            arm: pair.robot.clone(),
+            limits: command_limits(&robot_model),
+            sim_rate_hz: 1000.0,
+            state_rate_hz: 100.0,
+        },
+    )?;
+    let bridge_cfg = BridgeConfig {
+        pairs: vec![pair.clone()],
+        stale_after: Duration::from_secs_f64(cfg.pipeline.stale_after_s),
+        ..BridgeConfig::default()
+    };
+    let factory = cfg.pipeline.clone().factory();
+    let bridge = Bridge::start(session, bridge_cfg, &factory)?;
+
+    // What the robot's key carries, as received: for latency and tracking error.
+    let received: Arc<Mutex<Vec<(u64, Command)>>> = Arc::default();
+    let commands = {
+        let received = received.clone();
+        session
+            .declare_subscriber(pair.robot.command())
+            .callback(move |sample| {
+                let now = wire::now_ns();
+                if let Ok(wire::Message { body: Body::Command(c), .. }) =
+                    wire::decode_kind(&sample.payload().to_bytes(), Kind::Command)
+                {
+                    received.lock().unwrap_or_else(|e| e.into_inner()).push((now, c));
+                }
+            })
+            .wait()?
+    };
+    // Give the declarations a moment to propagate before the first frame.
+    std::thread::sleep(Duration::from_millis(300));
+
+    let publisher = GlovePublisher::new(
+        session,
+        PublishConfig {
+            source: pair.operator.clone(),
+            side: Side::Left,
+            calibration: Some(Calibration { seq: 0, hand_length: cfg.pipeline.hand_length_m, bend: Vec::new() }),
+            real_time: true,
+        },
+    )?;
+    tracing::info!(
+        "demo: {} s of {} with the {} glove sending {:?} at {} Hz, control at {} Hz",
+        cfg.seconds,
+        cfg.scenario,
+        cfg.glove,
+        cfg.data,
+        cfg.rate_hz,
+        cfg.pipeline.control_rate_hz
+    );
+    let sent = publisher.run(samples, || true)?;
+    // Let the last commands and trajectory chunks through.
+    std::thread::sleep(Duration::from_millis(300));
+    let counters = bridge.stop().into_iter().map(|(_, c)| c).next().unwrap_or_default();
+    std::thread::sleep(Duration::from_millis(100));
+    let robot_stats = robot.stop();
+    drop(commands);
+    drop(publisher);
+    let recording_summary = recorder.stop()?;
+
+    let received = std::mem::take(&mut *received.lock().unwrap_or_else(|e| e.into_inner()));
+    let mut latency = Latencies::default();
+    let mut last_glove = None;
+    for (recv_ns, c) in &received {
+        if c.state == ControlState::Tracking && last_glove != Some(c.glove_seq) && c.glove_sent_ns > 0 {
+            latency.push(recv_ns.saturating_sub(c.glove_sent_ns));
+        }
+        last_glove = Some(c.glove_seq);
+    }
+    let tracking = tracking_error(&reference, &received, &truth);
+    let plot = cfg.out_dir.join("demo.svg");
+    write_plot(&plot, &reference, &received, &truth)?;
+    Ok(DemoSummary {
+        glove_frames_sent: sent.frames,
+        poses_sent: sent.poses,
+        bridge: counters,
+        commands_received: robot_stats.commands,
+        latency: latency.percentiles(),
+        tracking,
+        limit_violations: robot_stats.limit_violations,
+        lost_glove_frames: sent.frames.saturating_sub(counters.glove_frames) + counters.glove_gaps,
+        lost_commands: counters.commands.saturating_sub(robot_stats.commands),
+        recorder_missing: recording_summary.missing,
+        recording: recording_summary,
+        plot,
+        locators,
+    })
+}
+
+fn truth_pose(t: &GroundTruth) -> TrackerPose {
+    TrackerPose { seq: t.seq, t: t.t, position: t.hand_position, orientation: t.hand_orientation }
+}
+
+/// φ of each robot finger for a command, rad.
+fn robot_phi(reference: &Pipeline, c: &Command) -> Option<[f64; N_FINGERS]> {
+    let n_arm = reference.n_arm_joints();
+    let hand = &reference.config().robot.hand.model;
+    let mut phi = [0.0; N_FINGERS];
+    for (i, p) in phi.iter_mut().enumerate() {
+        let theta = *c.positions.get(n_arm + i * N_PHALANGES)?;
+        *p = EqualAngleFinger::new(&hand.fingers[i].lengths).ok()?.phi(theta);
+    }
+    Some(phi)
+}
+
+fn tracking_error(
+    reference: &Pipeline,
+    received: &[(u64, Command)],
+    truth: &HashMap<u64, GroundTruth>,
+) -> TrackingError {
+    let chain = &reference.config().robot.arm;
+    let n_arm = reference.n_arm_joints();
+    let mut phi_err = Latencies::default();
+    let mut hand_err = Latencies::default();
+    for (_, c) in received.iter().filter(|(_, c)| c.state == ControlState::Tracking) {
+        let Some(tr) = truth.get(&c.glove_seq) else { continue };
+        if let Some(phi) = robot_phi(reference, c) {
+            let mean = phi.iter().zip(&tr.phi).map(|(a, b)| (a - b).abs()).sum::<f64>() / N_FINGERS as f64;
+            // Stored in the latency container as integer nano-degrees for its percentiles.
+            phi_err.push((mean.to_degrees() * 1e6) as u64);
+        }
+        if let Some(target) = reference.target_pose(&truth_pose(tr)) {
+            let tool = chain.fk(&c.positions[..n_arm]);
+            let d = (tool.translation.vector - target.translation.vector).norm();
+            hand_err.push((d * 1e3 * 1e6) as u64);
+        }
+    }
+    // The containers hold value·1e6 and report in "µs" (value·1e3); scale back.
+    let (p, h) = (phi_err.percentiles(), hand_err.percentiles());
+    TrackingError {
+        n: p.n.max(h.n),
+        phi_p50_deg: p.p50_us / 1e3,
+        phi_max_deg: p.max_us / 1e3,
+        hand_p50_mm: h.p50_us / 1e3,
+        hand_max_mm: h.max_us / 1e3,
+    }
+}
+
+/// Writes an SVG plot: the arm joints commanded over time, and the index finger's φ (robot against truth).
+fn write_plot(
+    path: &Path,
+    reference: &Pipeline,
+    received: &[(u64, Command)],
+    truth: &HashMap<u64, GroundTruth>,
+) -> Result<(), Error> {
+    let n_arm = reference.n_arm_joints();
+    let names = reference.joint_names();
+    let mut panels: Vec<(String, Vec<Series>)> = Vec::new();
+    let arm: Vec<Series> = (0..n_arm)
+        .map(|j| {
+            let pts = received.iter().filter_map(|(_, c)| c.positions.get(j).map(|q| (c.t, *q))).collect();
+            (names.get(j).cloned().unwrap_or_default(), pts)
+        })
+        .collect();
+    panels.push(("arm joint commands (rad)".into(), arm));
+    let mut robot = Vec::new();
+    let mut human = Vec::new();
+    for (_, c) in received {
+        if let (Some(phi), Some(tr)) = (robot_phi(reference, c), truth.get(&c.glove_seq)) {
+            robot.push((c.t, phi[1]));
+            human.push((c.t, tr.phi[1]));
+        }
+    }
+    panels.push(("index finger phi (rad)".into(), vec![("robot".into(), robot), ("operator (truth)".into(), human)]));
+    let svg = render_svg(&panels);
+    std::fs::write(path, svg).map_err(|source| Error::Io { path: path.to_path_buf(), source })
+}
+
+type Series = (String, Vec<(f64, f64)>);
+
+fn render_svg(panels: &[(String, Vec<Series>)]) -> String {
+    const W: f64 = 900.0;
+    const PH: f64 = 260.0;
+    const COLORS: [&str; 8] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"];
+    let height = PH * panels.len() as f64 + 20.0;
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    );
+    for (pi, (title, series)) in panels.iter().enumerate() {
+        let (x0, y0, w, h) = (60.0, 20.0 + pi as f64 * PH + 20.0, W - 180.0, PH - 60.0);
+        let pts = series.iter().flat_map(|(_, p)| p.iter());
+        let (mut tmin, mut tmax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(t, v) in pts {
+            tmin = tmin.min(t);
+            tmax = tmax.max(t);
+            vmin = vmin.min(v);
+            vmax = vmax.max(v);
+        }
+        if tmin >= tmax {
+            tmax = tmin + 1.0;
+        }
+        if vmin >= vmax {
+            vmin -= 0.5;
+            vmax += 0.5;
+        }
+        out += &format!(
+            "<text x=\"{x0}\" y=\"{}\" font-weight=\"bold\">{title}</text>\n<rect x=\"{x0}\" y=\"{y0}\" width=\"{w}\" height=\"{h}\" fill=\"none\" stroke=\"black\"/>\n",
+            y0 - 6.0
+        );
+        out += &format!(
+            "<text x=\"{}\" y=\"{}\">{vmax:.2}</text><text x=\"{}\" y=\"{}\">{vmin:.2}</text><text x=\"{x0}\" y=\"{}\">{tmin:.1} s</text><text x=\"{}\" y=\"{}\">{tmax:.1} s</text>\n",
+            x0 - 50.0,
+            y0 + 10.0,
+            x0 - 50.0,
+            y0 + h,
+            y0 + h + 15.0,
+            x0 + w - 40.0,
+            y0 + h + 15.0
+        );
+        for (si, (name, p)) in series.iter().enumerate() {
+            let color = COLORS[si % COLORS.len()];
+            // At most ~2000 points per line keeps the file small.
+            let stride = (p.len() / 2000).max(1);
+            let line: Vec<String> = p
+                .iter()
+                .step_by(stride)
+                .map(|(t, v)| {
+                    format!("{:.1},{:.1}", x0 + (t - tmin) / (tmax - tmin) * w, y0 + h - (v - vmin) / (vmax - vmin) * h)
+                })
+                .collect();
+            out += &format!(
+                "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.2\" points=\"{}\"/>\n<text x=\"{}\" y=\"{}\" fill=\"{color}\">{name}</text>\n",
+                line.join(" "),
+                x0 + w + 10.0,
+                y0 + 14.0 * (si as f64 + 1.0)
+            );
+        }
+    }
+    out += "</svg>\n";
+    out
+}

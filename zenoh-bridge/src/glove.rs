@@ -1,0 +1,175 @@
+//! The glove publisher: a stream of glove frames and tracker poses onto Zenoh, paced at its real rate.
+//!
+//! Glove frames and poses are published with Block, RealTime and express: every frame is wanted (the bridge
+//! counts gaps, and the recording must hold every frame), they are small and at most 1 kHz, so blocking the
+//! sender for the moment a congested link needs is the right trade; RealTime and express (no batching) keep
+//! the latency low. The first version used Drop and lost frames whenever the machine was starved of CPU for
+//! more than zenoh's 1 ms `wait_before_drop` (seen in the multi-process tests on a loaded 2-core machine).
+
+use std::{
+    collections::HashMap,
+    time::{Duration, Instant},
+};
+
+use teleglove_core::frame::{GloveData, GloveFrame, TrackerPose};
+use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth};
+use zenoh::{
+    Session, Wait,
+    qos::{CongestionControl, Priority},
+};
+
+use crate::{
+    Error,
+    keys::OperatorHand,
+    wire::{self, Body, Calibration, Message, Side},
+};
+
+/// One step of the stream: a glove frame and, when the tracker has one, a pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GloveSample {
+    pub frame: GloveFrame,
+    pub pose: Option<TrackerPose>,
+}
+
+/// The publisher's settings.
+#[derive(Debug, Clone)]
+pub struct PublishConfig {
+    pub source: OperatorHand,
+    pub side: Side,
+    /// Sent once at the start (and answered to nobody: it is a plain put).
+    pub calibration: Option<Calibration>,
+    /// Pace the stream by the frames' time stamps (`false`: as fast as possible).
+    pub real_time: bool,
+}
+
+/// What was published.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PublishSummary {
+    pub frames: u64,
+    pub poses: u64,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// Largest lateness against the schedule, s.
+    pub max_late_s: f64,
+}
+
+/// A declared glove publisher.
+#[derive(Debug)]
+pub struct GlovePublisher {
+    cfg: PublishConfig,
+    glove: zenoh::pubsub::Publisher<'static>,
+    pose: zenoh::pubsub::Publisher<'static>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+impl GlovePublisher {
+    /// Declares the publishers and the liveliness token, and sends the calibration.
+    pub fn new(session: &Session, cfg: PublishConfig) -> Result<GlovePublisher, Error> {
+        let declare = |key: String| {
+            session
+                .declare_publisher(key)
+                .congestion_control(CongestionControl::Block)
+                .priority(Priority::RealTime)
+                .express(true)
+                .wait()
+        };
+        let glove = declare(cfg.source.glove())?;
+        let pose = declare(cfg.source.pose())?;
+        let token = session.liveliness().declare_token(cfg.source.alive()).wait()?;
+        if let Some(c) = &cfg.calibration {
+            // The calibration must arrive: a blocking put on its own key.
+            let msg = Message { sent_ns: wire::now_ns(), body: Body::Calibration(c.clone()) };
+            session
+                .put(cfg.source.calibration(), wire::encode(&msg))
+                .congestion_control(CongestionControl::Block)
+                .wait()?;
+        }
+        Ok(GlovePublisher { cfg, glove, pose, _token: token })
+    }
+
+    /// Publishes one sample now.
+    pub fn publish(&self, sample: &GloveSample) -> Result<(), Error> {
+        if let Some(p) = &sample.pose {
+            self.pose.put(wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Pose(*p) })).wait()?;
+        }
+        let body = Body::Glove { frame: sample.frame.clone(), side: self.cfg.side };
+        self.glove.put(wire::encode(&Message { sent_ns: wire::now_ns(), body })).wait()?;
+        Ok(())
+    }
+
+    /// Publishes a whole stream, paced by the frames' time stamps, until it ends or `keep_going` says no.
+    pub fn run(
+        &self,
+        samples: impl IntoIterator<Item = GloveSample>,
+        keep_going: impl Fn() -> bool,
+    ) -> Result<PublishSummary, Error> {
+        let start = Instant::now();
+        let mut t_first = None;
+        let mut summary = PublishSummary::default();
+        for sample in samples {
+            if !keep_going() {
+                break;
+            }
+            if self.cfg.real_time {
+                let t0 = *t_first.get_or_insert(sample.frame.t);
+                let due = start + Duration::from_secs_f64((sample.frame.t - t0).max(0.0));
+                let now = Instant::now();
+                if due > now {
+                    std::thread::sleep(due - now);
+                } else {
+                    summary.max_late_s = summary.max_late_s.max((now - due).as_secs_f64());
+                }
+            }
+            self.publish(&sample)?;
+            summary.frames += 1;
+            summary.poses += u64::from(sample.pose.is_some());
+        }
+        summary.seconds = start.elapsed().as_secs_f64();
+        Ok(summary)
+    }
+}
+
+/// What the published glove frames carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrameData {
+    /// The emulated glove's own sensor readings (IMU samples or bend readings).
+    #[default]
+    Sensors,
+    /// A fingertip-tracking glove: the emulated operator's fingertip positions (ground truth).
+    Fingertips,
+    /// A joint-measuring glove: the emulated operator's joint angles (ground truth).
+    Joints,
+}
+
+impl std::str::FromStr for FrameData {
+    type Err = String;
+    fn from_str(s: &str) -> Result<FrameData, String> {
+        match s {
+            "sensors" => Ok(FrameData::Sensors),
+            "fingertips" => Ok(FrameData::Fingertips),
+            "joints" => Ok(FrameData::Joints),
+            _ => Err(format!("unknown frame data {s:?} (sensors, fingertips, joints)")),
+        }
+    }
+}
+
+/// The emulator's stream as glove samples, and its ground truth by sequence number.
+pub fn emulated_stream(
+    cfg: EmulatorConfig,
+    data: FrameData,
+) -> Result<(Vec<GloveSample>, HashMap<u64, GroundTruth>), Error> {
+    let emulator = Emulator::new(cfg).map_err(|e| Error::Config(format!("emulator: {e}")))?;
+    let mut samples = Vec::new();
+    let mut truth = HashMap::new();
+    for s in emulator {
+        let mut frame = s.frame;
+        match data {
+            FrameData::Fingertips => frame.data = GloveData::Fingertips { tips: s.truth.tips },
+            FrameData::Joints => frame.data = GloveData::Joints { angles: s.truth.joints },
+            FrameData::Sensors => {}
+        }
+        truth.insert(frame.seq, s.truth);
+        samples.push(GloveSample { frame, pose: Some(s.pose) });
+    }
+    Ok((samples, truth))
+}

@@ -1,0 +1,254 @@
+//! The simulated robot: follows joint commands, publishes its joint state, and counts every command that breaks
+//! its limits.
+//!
+//! The robot keeps its own copy of its limits (it does not trust the bridge). A command breaks them when it has
+//! the wrong number of joints, a non-finite value, a position outside `[min, max]`, a velocity above `max_vel`,
+//! or a position step from the previous command that needs more than `max_vel` (all with a small tolerance for
+//! rounding). The simulated joints move towards the newest command no faster than `max_vel`; the robot starts
+//! where its first command puts it (it has no other idea of its posture), so joining late is not a violation.
+
+use std::{
+    sync::{
+        Arc, Mutex,
+        atomic::{AtomicBool, Ordering},
+    },
+    thread::JoinHandle,
+    time::{Duration, Instant},
+};
+
+use teleglove_core::limits::JointLimits;
+use zenoh::{
+    Session, Wait,
+    qos::{CongestionControl, Priority},
+};
+
+use crate::{
+    Error,
+    keys::RobotArm,
+    stats::{RateLimited, SeqTracker},
+    wire::{self, Body, Command, Kind, Message, RobotState},
+};
+
+/// Relative and absolute slack on every limit check (rounding in the trajectory generator).
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
+
+/// The robot's settings.
+#[derive(Debug, Clone)]
+pub struct RobotConfig {
+    pub arm: RobotArm,
+    /// The robot's own joint limits, in command order.
+    pub limits: Vec<JointLimits>,
+    /// Simulation rate, Hz.
+    pub sim_rate_hz: f64,
+    /// Rate of the published joint state, Hz.
+    pub state_rate_hz: f64,
+}
+
+/// What the robot saw.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RobotStats {
+    /// Commands received (valid payloads).
+    pub commands: u64,
+    /// Commands that broke a limit.
+    pub limit_violations: u64,
+    /// Payloads that failed verification.
+    pub bad_messages: u64,
+    /// Command sequence numbers missing (commands may be dropped under congestion by design; counted, not hidden).
+    pub missing_commands: u64,
+    /// The newest command.
+    pub last_command: Option<Command>,
+    /// Simulated positions, rad.
+    pub positions: Vec<f64>,
+    /// First violation seen, for the report.
+    pub first_violation: Option<String>,
+}
+
+#[derive(Debug, Default)]
+struct Shared {
+    stats: RobotStats,
+    seq: SeqTracker,
+}
+
+/// A running simulated robot.
+#[derive(Debug)]
+pub struct Robot {
+    stop: Arc<AtomicBool>,
+    shared: Arc<Mutex<Shared>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
+    shared.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Why a command breaks the limits, if it does.
+pub fn check_command(limits: &[JointLimits], cmd: &Command, previous: Option<&Command>) -> Option<String> {
+    let n = limits.len();
+    if cmd.positions.len() != n || cmd.velocities.len() != n {
+        return Some(format!(
+            "command has {} positions and {} velocities for {n} joints",
+            cmd.positions.len(),
+            cmd.velocities.len()
+        ));
+    }
+    let slack = |v: f64| v.abs() * LIMIT_TOLERANCE + LIMIT_TOLERANCE;
+    for (j, l) in limits.iter().enumerate() {
+        let (q, v) = (cmd.positions[j], cmd.velocities[j]);
+        if !q.is_finite() || !v.is_finite() {
+            return Some(format!("joint {j}: non-finite command"));
+        }
+        if q < l.min - slack(l.min) || q > l.max + slack(l.max) {
+            return Some(format!("joint {j}: position {q} rad outside [{}, {}]", l.min, l.max));
+        }
+        if v.abs() > l.max_vel + slack(l.max_vel) {
+            return Some(format!("joint {j}: velocity {v} rad/s above {}", l.max_vel));
+        }
+        if let Some(prev) = previous
+            && cmd.t > prev.t
+            && prev.positions.len() == n
+        {
+            let implied = (q - prev.positions[j]).abs() / (cmd.t - prev.t);
+            // The trajectory is sampled, so the mean speed between samples may not exceed the limit either.
+            if implied > l.max_vel * (1.0 + 1e-3) + slack(l.max_vel) {
+                return Some(format!("joint {j}: step of {implied} rad/s mean speed above {}", l.max_vel));
+            }
+        }
+    }
+    None
+}
+
+impl Robot {
+    /// Subscribes to the arm's commands and starts the simulation.
+    pub fn start(session: &Session, cfg: RobotConfig) -> Result<Robot, Error> {
+        for l in &cfg.limits {
+            l.validate().map_err(|e| Error::Config(format!("robot limits: {e}")))?;
+        }
+        let shared = Arc::new(Mutex::new(Shared::default()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let limits = cfg.limits.clone();
+        let sub = {
+            let shared = shared.clone();
+            let mut log = RateLimited::new(Duration::from_secs(1));
+            let key = cfg.arm.command();
+            session
+                .declare_subscriber(cfg.arm.command())
+                .callback_mut(move |sample| {
+                    let payload = sample.payload().to_bytes();
+                    let mut s = lock(&shared);
+                    match wire::decode_kind(&payload, Kind::Command) {
+                        Ok(Message { body: Body::Command(cmd), .. }) => {
+                            s.stats.commands += 1;
+                            let gap = s.seq.observe(cmd.seq);
+                            s.stats.missing_commands += gap;
+                            let previous = if gap == 0 { s.stats.last_command.as_ref() } else { None };
+                            if let Some(why) = check_command(&limits, &cmd, previous) {
+                                s.stats.limit_violations += 1;
+                                log.log(|held| tracing::error!(key = %key, held_back = held, "limit violation: {why}"));
+                                s.stats.first_violation.get_or_insert(why);
+                            }
+                            s.stats.last_command = Some(cmd);
+                        }
+                        Ok(_) => {}
+                        Err(e) => {
+                            s.stats.bad_messages += 1;
+                            log.log(|held| tracing::warn!(key = %key, held_back = held, "dropped a bad message: {e}"));
+                        }
+                    }
+                })
+                .wait()?
+        };
+        // Joint state is feedback: newest wins, so Drop; above bulk data but below the commands.
+        let publisher = session
+            .declare_publisher(cfg.arm.state())
+            .congestion_control(CongestionControl::Drop)
+            .priority(Priority::InteractiveHigh)
+            .express(true)
+            .wait()?;
+        let token = session.liveliness().declare_token(cfg.arm.alive()).wait()?;
+        let thread = {
+            let shared = shared.clone();
+            let stop = stop.clone();
+            std::thread::Builder::new()
+                .name(format!("robot {}", cfg.arm))
+                .spawn(move || {
+                    let _keep = (sub, token);
+                    simulate(&cfg, &shared, &stop, &publisher);
+                })
+                .map_err(|e| Error::Config(format!("cannot start the robot thread: {e}")))?
+        };
+        Ok(Robot { stop, shared, thread: Some(thread) })
+    }
+
+    /// What the robot saw so far.
+    pub fn stats(&self) -> RobotStats {
+        lock(&self.shared).stats.clone()
+    }
+
+    /// Stops the simulation and returns the final statistics.
+    pub fn stop(mut self) -> RobotStats {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        self.stats()
+    }
+}
+
+fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publisher: &zenoh::pubsub::Publisher<'_>) {
+    let dt = 1.0 / cfg.sim_rate_hz.max(1.0);
+    let state_every = ((cfg.sim_rate_hz / cfg.state_rate_hz.max(0.1)).round() as u64).max(1);
+    let n = cfg.limits.len();
+    let mut pos: Option<Vec<f64>> = None;
+    let mut vel = vec![0.0; n];
+    let start = Instant::now();
+    let mut k: u64 = 0;
+    let mut seq = 0;
+    while !stop.load(Ordering::Relaxed) {
+        k += 1;
+        let due = start + Duration::from_secs_f64(dt * k as f64);
+        std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        let (target, commands, violations) = {
+            let s = lock(shared);
+            let target = s.stats.last_command.as_ref().filter(|c| c.positions.len() == n).map(|c| c.positions.clone());
+            (target, s.stats.commands, s.stats.limit_violations)
+        };
+        let Some(target) = target else { continue };
+        let p = pos.get_or_insert_with(|| target.clone());
+        for j in 0..n {
+            let l = &cfg.limits[j];
+            let max_step = l.max_vel * dt;
+            let step = (target[j] - p[j]).clamp(-max_step, max_step);
+            p[j] = l.clamp(p[j] + step);
+            vel[j] = step / dt;
+        }
+        lock(shared).stats.positions = p.clone();
+        if k.is_multiple_of(state_every) {
+            let msg = Message {
+                sent_ns: wire::now_ns(),
+                body: Body::State(RobotState {
+                    seq,
+                    t: start.elapsed().as_secs_f64(),
+                    positions: p.clone(),
+                    velocities: vel.clone(),
+                    commands,
+                    limit_violations: violations,
+                }),
+            };
+            seq += 1;
+            if let Err(e) = publisher.put(wire::encode(&msg)).wait() {
+                tracing::debug!("state put failed: {e}");
+            }
+        }
+    }
+}
+
+/// The limits of every joint a command for `robot` carries: the arm's joints, then the 15 finger flexion joints
+/// (thumb CMC, MCP, IP, then MCP, PIP, DIP of each finger), which all share the hand's limits.
+pub fn command_limits(robot: &teleglove_core::robot::Robot) -> Vec<JointLimits> {
+    let mut limits = robot.arm.limits();
+    limits.extend(std::iter::repeat_n(
+        robot.hand.limits,
+        teleglove_core::frame::N_FINGERS * teleglove_core::frame::N_PHALANGES,
+    ));
+    limits
+}
