@@ -124,7 +124,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .expect("the progress template is valid"),
     );
     let mut plot = args.plot.as_ref().map(|_| PlotData::new(pipeline.joint_names(), pipeline.n_arm_joints()));
-    let mut status_counts = [0u64; 6];
+    let mut status_counts = [0u64; RowStatus::ALL.len()];
     let mut record: Vec<String> = Vec::with_capacity(header.len());
     let mut next_sample = 0;
     let mut n_rejected_inputs = 0u64;
@@ -145,7 +145,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         checker
             .check(row.t, &row.pos, &row.vel, &row.acc)
             .with_context(|| format!("safety invariant broken at t = {} s", row.t))?;
-        status_counts[status_index(row.status)] += 1;
+        status_counts[usize::from(row.status.code())] += 1;
         record.clear();
         record.push(row.t.to_string());
         for idx in 0..row.pos.len() {
@@ -180,8 +180,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stats.n_unreachable,
         stats.n_stale_stops
     );
-    let names = ["waiting", "tracking", "limited", "rejected", "unreachable", "stale"];
-    let summary: Vec<String> = names.iter().zip(status_counts).map(|(n, c)| format!("{n} {c}")).collect();
+    let summary: Vec<String> =
+        RowStatus::ALL.iter().zip(status_counts).map(|(s, c)| format!("{} {c}", s.as_str())).collect();
     println!("row status: {}", summary.join(", "));
     println!(
         "safety invariants held on every row (largest |jerk| / limit {:.3}); arm plans {} (refused {}), finger \
@@ -200,17 +200,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("plot written to {}", path.display());
     }
     Ok(())
-}
-
-fn status_index(status: RowStatus) -> usize {
-    match status {
-        RowStatus::Waiting => 0,
-        RowStatus::Tracking => 1,
-        RowStatus::Limited => 2,
-        RowStatus::Rejected => 3,
-        RowStatus::Unreachable => 4,
-        RowStatus::Stale => 5,
-    }
 }
 
 /// The median of the positive differences of consecutive time stamps, s.

@@ -29,7 +29,7 @@ use teleglove_core::{
     frame::{FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
     geometry::{pose_from_parts, rotation_distance},
     hand::HandModel,
-    pipeline::{Calibration, Pipeline, PipelineConfig, RowStatus, default_home, robot_reference},
+    pipeline::{Calibration, Pipeline, PipelineConfig, default_home, robot_reference},
     robot::Robot,
 };
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth, csv};
@@ -95,17 +95,6 @@ fn output_names() -> Vec<String> {
     names
 }
 
-fn status_code(s: RowStatus) -> i32 {
-    match s {
-        RowStatus::Waiting => 0,
-        RowStatus::Tracking => 1,
-        RowStatus::Limited => 2,
-        RowStatus::Rejected => 3,
-        RowStatus::Unreachable => 4,
-        RowStatus::Stale => 5,
-    }
-}
-
 fn row_values(t: f64, p: &Pipeline) -> Vec<f64> {
     let row = p.row();
     let mut v = vec![t];
@@ -115,7 +104,7 @@ fn row_values(t: f64, p: &Pipeline) -> Vec<f64> {
         v.extend_from_slice(&row.pos[7 + f * N_PHALANGES..7 + (f + 1) * N_PHALANGES]);
         v.extend_from_slice(&row.vel[7 + f * N_PHALANGES..7 + (f + 1) * N_PHALANGES]);
     }
-    v.push(f64::from(status_code(row.status)));
+    v.push(f64::from(row.status.code()));
     v
 }
 

@@ -15,7 +15,7 @@ use teleglove_core::{
     hand::HandModel,
     kinematics::Chain,
     limits::JointLimits,
-    pipeline::{Calibration, Pipeline, PipelineConfig, RowStatus},
+    pipeline::{Calibration, Pipeline, PipelineConfig},
     robot::Robot,
 };
 
@@ -276,14 +276,7 @@ impl Model {
             let [dx, dy] = hand.fingers[f].tip_in_plane(o.finger_q[f]);
             o.phi[f] = finger::phi_in_plane(dx, dy).unwrap_or_else(|_| dx.atan2(dy));
         }
-        o.status = match row.status {
-            RowStatus::Waiting => 0,
-            RowStatus::Tracking => 1,
-            RowStatus::Limited => 2,
-            RowStatus::Rejected => 3,
-            RowStatus::Unreachable => 4,
-            RowStatus::Stale => 5,
-        };
+        o.status = i32::from(row.status.code());
         o.position_residual = self.position_residual;
         o.rotation_residual = self.rotation_residual;
         o.reachable = self.target.is_some()

@@ -174,6 +174,29 @@ pub enum RowStatus {
 }
 
 impl RowStatus {
+    /// Every status, in the order of [`RowStatus::code`].
+    pub const ALL: [RowStatus; 6] = [
+        RowStatus::Waiting,
+        RowStatus::Tracking,
+        RowStatus::Limited,
+        RowStatus::Rejected,
+        RowStatus::Unreachable,
+        RowStatus::Stale,
+    ];
+
+    /// The status as a small integer (the FMU's `status` output, indices of summaries): 0 waiting, 1 tracking,
+    /// 2 limited, 3 rejected, 4 unreachable, 5 stale.
+    pub fn code(self) -> u8 {
+        match self {
+            RowStatus::Waiting => 0,
+            RowStatus::Tracking => 1,
+            RowStatus::Limited => 2,
+            RowStatus::Rejected => 3,
+            RowStatus::Unreachable => 4,
+            RowStatus::Stale => 5,
+        }
+    }
+
     /// The status as written in `trajectory.csv`: one lower-case word.
     pub fn as_str(&self) -> &'static str {
         match self {
