@@ -13,6 +13,16 @@ use std::{
 
 use crate::{description, docs};
 
+/// The cargo profile the FMU binary is built with (`cargo build --profile fmu -p teleglove-fmu --lib`): release
+/// code, stripped of debug information and of the static symbol table, so the packaged binary is small and its
+/// symbols are exactly the exported `fmi2*` functions.
+pub const CARGO_PROFILE: &str = "fmu";
+
+/// The shared library `cargo build --profile fmu -p teleglove-fmu --lib` writes under the target directory.
+pub fn built_library(target_dir: &Path) -> PathBuf {
+    target_dir.join(CARGO_PROFILE).join("libteleglove.so")
+}
+
 /// The `*.toml` files of a directory, sorted by name.
 fn tomls(dir: &Path) -> Vec<PathBuf> {
     let Ok(entries) = fs::read_dir(dir) else { return Vec::new() };

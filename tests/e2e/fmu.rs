@@ -1,8 +1,8 @@
 //! `teleglove.fmu` through an importer independent of fmpy: the `fmi` crate (rust-fmi) loads the packaged FMU,
 //! runs it, and the results are compared bit for bit with the same run through the FMU's safe Rust layer.
 //!
-//! The test builds the release library (`cargo build --release -p teleglove-fmu --lib`, which takes the release
-//! directory's lock, not the one of the running test) and packages it to `target/e2e-fmu/teleglove.fmu`.
+//! The test builds the FMU library as `cargo xtask fmu` does (`cargo build --profile fmu -p teleglove-fmu --lib`,
+//! which takes the `fmu` profile directory's lock, not the one of the running test) and packages it to `target/e2e-fmu/teleglove.fmu`.
 
 use std::{
     ffi::CString,
@@ -38,14 +38,14 @@ fn fmu() -> &'static Path {
         let root = root();
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let status = Command::new(cargo)
-            .args(["build", "--release", "-p", "teleglove-fmu", "--lib"])
+            .args(["build", "--profile", teleglove::package::CARGO_PROFILE, "-p", "teleglove-fmu", "--lib"])
             .current_dir(&root)
             .status()
             .expect("cargo runs");
         assert!(status.success(), "building the FMU library failed");
         let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
         let out = target.join("e2e-fmu/teleglove.fmu");
-        teleglove::package::write_fmu(&out, &target.join("release/libteleglove.so"), &root, &[])
+        teleglove::package::write_fmu(&out, &teleglove::package::built_library(&target), &root, &[])
             .expect("the FMU is packaged");
         out
     })

@@ -5,7 +5,9 @@ give an error status (or fmi2Discard for bad input values) with a message throug
 """
 
 import math
+import pathlib
 import shutil
+import struct
 import subprocess
 import sys
 import zipfile
@@ -62,6 +64,29 @@ def test_only_the_34_fmi2_functions_are_exported():
     out = subprocess.run([nm, "-D", "--defined-only", so], capture_output=True, text=True, check=True).stdout
     symbols = sorted(line.split()[-1] for line in out.splitlines() if line.strip())
     assert symbols == FMI2_CS_FUNCTIONS
+
+
+def elf_section_names(path):
+    """The section names of a 64-bit little-endian ELF file (the linux64 binary), read from its section headers."""
+    data = pathlib.Path(path).read_bytes()
+    assert data[:4] == b"\x7fELF" and data[4] == 2 and data[5] == 1, "a 64-bit little-endian ELF file"
+    shoff, = struct.unpack_from("<Q", data, 0x28)
+    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", data, 0x3A)
+    headers = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize) for i in range(shnum)]
+    strtab_offset, strtab_size = headers[shstrndx][4], headers[shstrndx][5]
+    strtab = data[strtab_offset:strtab_offset + strtab_size]
+    return [strtab[h[0]:strtab.index(b"\0", h[0])].decode() for h in headers]
+
+
+def test_the_binary_is_stripped():
+    """The packaged binary (profile `fmu`) has no debug information and no static symbol table, only the dynamic
+    symbols of its exports; stripped, it is a small fraction of the 15 MB an unstripped release build had."""
+    so = pathlib.Path(unzipdir()) / "binaries" / "linux64" / "teleglove.so"
+    sections = elf_section_names(so)
+    assert ".dynsym" in sections and ".text" in sections
+    assert ".symtab" not in sections, sections
+    assert not [s for s in sections if s.startswith((".debug", ".zdebug"))], sections
+    assert so.stat().st_size < 5_000_000, f"{so.stat().st_size} bytes"
 
 
 def test_model_structure_lists_outputs_and_initial_unknowns_exactly():

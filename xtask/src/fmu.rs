@@ -1,6 +1,6 @@
-//! `cargo xtask fmu`: builds the FMU in release and packages `target/dist/teleglove.fmu`.
+//! `cargo xtask fmu`: builds the FMU (profile `fmu`: release, stripped) and packages `target/dist/teleglove.fmu`.
 //!
-//! The layout is `teleglove::package`'s; this task builds the release library, checks the committed
+//! The layout is `teleglove::package`'s; this task builds the stripped release library, checks the committed
 //! `modelDescription/modelDescription.xml` against the variable table and adds the cross-check artefacts found in
 //! `target/dist/cross-check/` to `documentation/`.
 
@@ -45,12 +45,12 @@ pub fn check_model_description(root: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Builds the release library, checks the model description and writes `target/dist/teleglove.fmu`.
+/// Builds the stripped release library (profile `fmu`), checks the model description and writes `target/dist/teleglove.fmu`.
 pub fn build(root: &Path) -> anyhow::Result<PathBuf> {
     check_model_description(root)?;
-    run(cargo().args(["build", "--release", "-p", "teleglove-fmu", "--lib"]))?;
+    run(cargo().args(["build", "--profile", teleglove::package::CARGO_PROFILE, "-p", "teleglove-fmu", "--lib"]))?;
     let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
-    let so = target.join("release/libteleglove.so");
+    let so = teleglove::package::built_library(&target);
     let mut extra = Vec::new();
     let cross_check = target.join("dist/cross-check");
     // The cross-check artefacts: the Rust pipeline run directly on an emulator recording with the FMU's default
