@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="5fc6696c-3d71-e21f-bfdb-b27beb131a54" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="cead33bd-dadc-7004-19bf-d245c2056fa1" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -64,6 +64,12 @@
     </SimpleType>
     <SimpleType name="InputPeriod">
       <Real quantity="Time" unit="s" displayUnit="ms" min="0.0001" max="10"/>
+    </SimpleType>
+    <SimpleType name="CalibrationDuration">
+      <Real quantity="Time" unit="s" displayUnit="ms" min="0" max="10"/>
+    </SimpleType>
+    <SimpleType name="ArmLength">
+      <Real quantity="Length" unit="m" displayUnit="mm" min="0.2" max="1.5"/>
     </SimpleType>
     <SimpleType name="AdcReading">
       <Integer min="0" max="1023"/>
@@ -658,226 +664,232 @@
     <ScalarVariable name="hand.robot.file" valueReference="3" description="Robot hand model: empty for the robot file&apos;s own hand, or the name of a file resources/hands/&lt;name&gt;.toml." causality="parameter" variability="fixed" initial="exact">
       <String start=""/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.nominal" valueReference="16" description="Calibration: true for the nominal operator-to-robot calibration at the robot&apos;s home pose (the other calibration.* parameters are then ignored); false to use calibration.* as given." causality="parameter" variability="fixed" initial="exact">
-      <Boolean start="true"/>
+    <ScalarVariable name="calibration.mode" valueReference="4" description="Operator-to-robot calibration: fit (the default, as teleglove plan does: the operator holds still for calibration.fit_duration at the start, the arm holds its home pose meanwhile, and the mean tracker pose of that time then maps onto the robot&apos;s home pose), nominal (an outstretched arm, palm down, maps onto the home pose; no wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as given)." causality="parameter" variability="fixed" initial="exact">
+      <String start="fit"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.eyes_rotation[1]" valueReference="168" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component w (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.fit_duration" valueReference="168" description="Calibration (mode fit): the tracker poses of this long after the first one are the reference pose; the hand may move at most 5 cm meanwhile (otherwise a warning, and the nominal calibration), s." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="CalibrationDuration" start="0.1"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.eyes_rotation[1]" valueReference="169" description="Calibration: (mode explicit) rotation from the operator frame to the robot base, unit quaternion component w (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.eyes_rotation[2]" valueReference="169" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component x (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[2]" valueReference="170" description="Calibration: (mode explicit) rotation from the operator frame to the robot base, unit quaternion component x (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.eyes_rotation[3]" valueReference="170" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component y (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[3]" valueReference="171" description="Calibration: (mode explicit) rotation from the operator frame to the robot base, unit quaternion component y (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.eyes_rotation[4]" valueReference="171" description="Calibration: rotation from the operator frame to the robot base frame, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.eyes_rotation[4]" valueReference="172" description="Calibration: (mode explicit) rotation from the operator frame to the robot base, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.operator_shoulder[1]" valueReference="172" description="Calibration: the operator&apos;s shoulder in the operator frame, x coordinate, m." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.operator_shoulder[1]" valueReference="173" description="Calibration: the operator&apos;s shoulder (of the gloved arm) in the operator frame, in every mode, x coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.operator_shoulder[2]" valueReference="173" description="Calibration: the operator&apos;s shoulder in the operator frame, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.operator_shoulder[2]" valueReference="174" description="Calibration: the operator&apos;s shoulder (of the gloved arm) in the operator frame, in every mode, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="0.18"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.operator_shoulder[3]" valueReference="174" description="Calibration: the operator&apos;s shoulder in the operator frame, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.operator_shoulder[3]" valueReference="175" description="Calibration: the operator&apos;s shoulder (of the gloved arm) in the operator frame, in every mode, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="-0.2"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.robot_shoulder[1]" valueReference="175" description="Calibration: the robot&apos;s shoulder in the robot base frame, x coordinate, m." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.operator_arm_length" valueReference="176" description="Calibration (modes fit and nominal): the operator&apos;s arm length, shoulder to palm centre outstretched; the workspace scale is the robot&apos;s arm length over it, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="ArmLength" start="0.6"/>
+    </ScalarVariable>
+    <ScalarVariable name="calibration.robot_shoulder[1]" valueReference="177" description="Calibration: (mode explicit) the robot&apos;s shoulder in the robot base frame, x coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.robot_shoulder[2]" valueReference="176" description="Calibration: the robot&apos;s shoulder in the robot base frame, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.robot_shoulder[2]" valueReference="178" description="Calibration: (mode explicit) the robot&apos;s shoulder in the robot base frame, y coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.robot_shoulder[3]" valueReference="177" description="Calibration: the robot&apos;s shoulder in the robot base frame, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.robot_shoulder[3]" valueReference="179" description="Calibration: (mode explicit) the robot&apos;s shoulder in the robot base frame, z coordinate, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="0.36"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.scale" valueReference="178" description="Calibration: workspace scale, robot arm length over operator arm length." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.scale" valueReference="180" description="Calibration (mode explicit): workspace scale, robot arm length over operator arm length." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Scale" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.hand_to_tool[1]" valueReference="179" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component w (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.hand_to_tool[1]" valueReference="181" description="Calibration: (mode explicit) rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component w (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.hand_to_tool[2]" valueReference="180" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component x (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.hand_to_tool[2]" valueReference="182" description="Calibration: (mode explicit) rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component x (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.hand_to_tool[3]" valueReference="181" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component y (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.hand_to_tool[3]" valueReference="183" description="Calibration: (mode explicit) rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component y (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="calibration.hand_to_tool[4]" valueReference="182" description="Calibration: rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="calibration.hand_to_tool[4]" valueReference="184" description="Calibration: (mode explicit) rotation from the operator&apos;s hand frame to the robot&apos;s tool frame, unit quaternion component z (w, x, y, z)." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="limits.velocity_scale" valueReference="183" description="Limits: fraction of the robot&apos;s joint velocity limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="limits.velocity_scale" valueReference="185" description="Limits: fraction of the robot&apos;s joint velocity limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="LimitFraction" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="limits.acceleration_scale" valueReference="184" description="Limits: fraction of the robot&apos;s joint acceleration and jerk limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="limits.acceleration_scale" valueReference="186" description="Limits: fraction of the robot&apos;s joint acceleration and jerk limits the trajectory may use." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="LimitFraction" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="control_period" valueReference="185" description="Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="control_period" valueReference="187" description="Control period of the pipeline, s: fmi2DoStep runs one pipeline step at every multiple of it." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="ControlPeriod" start="0.001"/>
     </ScalarVariable>
-    <ScalarVariable name="input_period" valueReference="186" description="Expected period of the tracker poses, s: the arm&apos;s tracking horizon and how long it coasts between poses." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="input_period" valueReference="188" description="Expected period of the tracker poses, s: the arm&apos;s tracking horizon and how long it coasts between poses." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="InputPeriod" start="0.01"/>
     </ScalarVariable>
-    <ScalarVariable name="stale_timeout" valueReference="187" description="An input stream that sends nothing good for this long brings the robot to a smooth stop, s." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="stale_timeout" valueReference="189" description="An input stream that sends nothing good for this long brings the robot to a smooth stop, s." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="InputPeriod" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[1]" valueReference="188" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[1]" valueReference="190" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[2]" valueReference="189" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[2]" valueReference="191" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[3]" valueReference="190" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[3]" valueReference="192" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[4]" valueReference="191" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[4]" valueReference="193" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[5]" valueReference="192" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[5]" valueReference="194" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[6]" valueReference="193" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[6]" valueReference="195" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[7]" valueReference="194" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[7]" valueReference="196" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[1]" valueReference="195" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[1]" valueReference="197" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[2]" valueReference="196" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[2]" valueReference="198" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[3]" valueReference="197" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[3]" valueReference="199" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[4]" valueReference="198" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[4]" valueReference="200" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[5]" valueReference="199" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[5]" valueReference="201" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[6]" valueReference="200" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[6]" valueReference="202" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[7]" valueReference="201" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[7]" valueReference="203" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[1]" valueReference="202" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[1]" valueReference="204" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[2]" valueReference="203" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[2]" valueReference="205" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[3]" valueReference="204" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[3]" valueReference="206" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[1]" valueReference="205" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[1]" valueReference="207" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[2]" valueReference="206" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[2]" valueReference="208" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[3]" valueReference="207" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[3]" valueReference="209" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[1]" valueReference="208" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[1]" valueReference="210" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[2]" valueReference="209" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[2]" valueReference="211" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[3]" valueReference="210" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[3]" valueReference="212" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[1]" valueReference="211" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[1]" valueReference="213" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[2]" valueReference="212" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[2]" valueReference="214" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[3]" valueReference="213" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[3]" valueReference="215" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[1]" valueReference="214" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[1]" valueReference="216" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[2]" valueReference="215" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[2]" valueReference="217" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[3]" valueReference="216" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[3]" valueReference="218" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[1]" valueReference="217" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[1]" valueReference="219" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[2]" valueReference="218" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[2]" valueReference="220" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[3]" valueReference="219" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[3]" valueReference="221" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[1]" valueReference="220" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[1]" valueReference="222" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[2]" valueReference="221" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[2]" valueReference="223" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[3]" valueReference="222" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[3]" valueReference="224" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[1]" valueReference="223" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[1]" valueReference="225" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[2]" valueReference="224" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[2]" valueReference="226" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[3]" valueReference="225" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[3]" valueReference="227" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[1]" valueReference="226" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[1]" valueReference="228" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[2]" valueReference="227" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[2]" valueReference="229" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[3]" valueReference="228" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[3]" valueReference="230" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[1]" valueReference="229" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[1]" valueReference="231" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[2]" valueReference="230" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[2]" valueReference="232" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[3]" valueReference="231" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[3]" valueReference="233" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.phi" valueReference="232" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.phi" valueReference="234" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.phi" valueReference="233" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.phi" valueReference="235" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.phi" valueReference="234" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.phi" valueReference="236" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.phi" valueReference="235" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.phi" valueReference="237" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.phi" valueReference="236" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.phi" valueReference="238" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="status" valueReference="5" description="Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, 2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream stopped; stopping smoothly)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="reachable" valueReference="17" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="reachable" valueReference="16" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="ik.position_residual" valueReference="237" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.position_residual" valueReference="239" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
-    <ScalarVariable name="ik.rotation_residual" valueReference="238" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.rotation_residual" valueReference="240" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="rejected" valueReference="6" description="Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range)." causality="output" variability="discrete" initial="calculated">
@@ -886,8 +898,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="215"/>
-      <Unknown index="216"/>
       <Unknown index="217"/>
       <Unknown index="218"/>
       <Unknown index="219"/>
@@ -940,10 +950,10 @@
       <Unknown index="266"/>
       <Unknown index="267"/>
       <Unknown index="268"/>
+      <Unknown index="269"/>
+      <Unknown index="270"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="215"/>
-      <Unknown index="216"/>
       <Unknown index="217"/>
       <Unknown index="218"/>
       <Unknown index="219"/>
@@ -996,6 +1006,8 @@
       <Unknown index="266"/>
       <Unknown index="267"/>
       <Unknown index="268"/>
+      <Unknown index="269"/>
+      <Unknown index="270"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

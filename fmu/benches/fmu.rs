@@ -80,6 +80,8 @@ fn bench(c: &mut Criterion) {
         let mut inst = CApiInstance::instantiate("bench", None).expect("instantiates");
         inst.setup_experiment(0.0, None);
         inst.set_string(&[vr("glove.kind")], &["fingertips"]);
+        // The direct pipeline above uses the nominal calibration from the start; so does this instance.
+        inst.set_string(&[vr("calibration.mode")], &["nominal"]);
         inst.set_real(&[vr("control_period")], &[H]);
         inst.enter_initialization_mode();
         inst.exit_initialization_mode();

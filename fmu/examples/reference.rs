@@ -1,41 +1,48 @@
 //! The Rust reference for the FMU tests and the cross-check artefacts: runs `teleglove_core::pipeline::Pipeline`
-//! directly (not through the FMU) over an emulator recording, with the FMU's co-simulation semantics, and writes
-//! the outputs the FMU must reproduce.
+//! directly (not through the FMU) over an emulator recording, with the FMU's co-simulation semantics and default
+//! parameters, and writes the outputs the FMU must reproduce.
 //!
 //! ```text
 //! cargo run -p teleglove-fmu --example reference -- --sensors rec/sensors.csv --truth rec/truth.csv \
-//!     --glove inertial|bend|fingertips --out ref.csv [--inputs in.csv] [--accuracy fmu_out.csv]
+//!     --glove inertial|bend|fingertips --out ref.csv [--inputs in.csv] [--start-values sv.json] \
+//!     [--robot paper|iiwa14|panda] [--calibration fit|nominal] [--hold SECONDS] [--accuracy fmu_out.csv]
 //! ```
 //!
 //! Semantics (those of `fmi2DoStep`, see ARCHITECTURE.md): sample `k` of the recording is the input of the
 //! communication step `[k h, (k + 1) h]` with `h = 0.01 s`; it is pushed as one glove frame and one tracker pose
 //! stamped `t = k h` with sequence number `k`, then the pipeline steps every control period up to `(k + 1) h`. Row 0
 //! of the output is the initial state at `t = 0`. With `--glove fingertips` the glove frame holds the ground truth
-//! fingertips of `truth.csv`.
+//! fingertips of `truth.csv`. `--hold SECONDS` repeats the last sample for that long after the recording (an
+//! importer holds its last input values), so that the fingers settle on the last frame.
 //!
-//! `--inputs` also writes the FMU's input CSV (cross-check form: `time` and the input variables' names).
+//! Calibration (`--calibration`, the FMU's `calibration.mode`): `fit` (the default) collects the tracker poses of
+//! the first 0.1 s without handing them to the pipeline, and at the first pose after that window calibrates the
+//! pipeline from them (`Pipeline::calibrate`); `nominal` uses the nominal calibration from the start.
+//!
+//! `--inputs` also writes the FMU's input CSV (cross-check form: `time` and the input variables' names);
+//! `--start-values` the FMU parameters of this run that differ from the defaults (JSON, for `simulate_fmu`).
 //! `--emulate SCENARIO,SECONDS,SEED,GLOVE` takes the samples from the emulator in process instead of files.
 //! `--cross-check DIR` writes the FMI cross-check artefacts `teleglove_in.csv`, `teleglove_ref.csv` and
 //! `teleglove_ref.opt` (for the FMU's default parameters).
-//! `--fit-calibration FILE` fits the operator-to-robot calibration on the first 0.2 s of tracker poses (the
-//! operator holding still) against the robot's home pose, uses it, and writes it to FILE as the FMU's
-//! `calibration.*` start values (JSON).
 //! `--accuracy FILE` computes the accuracy figures from FILE (an output CSV of the FMU in the same columns as
-//! `--out`) against the ground truth, and prints them as one JSON line.
+//! `--out`) against the ground truth, as `tests/e2e/pipeline.rs` defines them, and prints them as one JSON line.
 
 use std::{fmt::Write as _, path::PathBuf};
 
 use teleglove_core::{
+    finger::Retargeter,
     frame::{FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
     geometry::{pose_from_parts, rotation_distance},
     hand::HandModel,
-    pipeline::{Calibration, Pipeline, PipelineConfig, default_home, robot_reference},
+    pipeline::{Pipeline, PipelineConfig},
     robot::Robot,
 };
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth, csv};
 
 /// The communication step, s.
 const H: f64 = 0.01;
+/// The FMU's default `calibration.fit_duration`, s.
+const FIT_DURATION_S: f64 = 0.1;
 
 struct Args {
     sensors: Option<PathBuf>,
@@ -45,41 +52,54 @@ struct Args {
     glove: String,
     out: PathBuf,
     inputs: Option<PathBuf>,
+    start_values: Option<PathBuf>,
     accuracy: Option<PathBuf>,
-    calibration: Option<PathBuf>,
+    robot: String,
+    calibration: String,
+    hold_s: f64,
 }
 
 fn args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
-    let (mut sensors, mut truth, mut glove, mut out, mut inputs, mut accuracy) = (None, None, None, None, None, None);
-    let mut calibration = None;
-    let (mut emulate, mut cross_check) = (None, None);
-    while let Some(a) = it.next() {
-        let mut value = || it.next().ok_or(format!("{a} needs a value"));
-        match a.as_str() {
-            "--sensors" => sensors = Some(PathBuf::from(value()?)),
-            "--truth" => truth = Some(PathBuf::from(value()?)),
+    let mut a = Args {
+        sensors: None,
+        truth: None,
+        emulate: None,
+        cross_check: None,
+        glove: String::new(),
+        out: PathBuf::new(),
+        inputs: None,
+        start_values: None,
+        accuracy: None,
+        robot: "paper".into(),
+        calibration: "fit".into(),
+        hold_s: 0.0,
+    };
+    let (mut glove, mut out) = (None, None);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or(format!("{flag} needs a value"));
+        match flag.as_str() {
+            "--sensors" => a.sensors = Some(PathBuf::from(value()?)),
+            "--truth" => a.truth = Some(PathBuf::from(value()?)),
             "--glove" => glove = Some(value()?),
             "--out" => out = Some(PathBuf::from(value()?)),
-            "--inputs" => inputs = Some(PathBuf::from(value()?)),
-            "--accuracy" => accuracy = Some(PathBuf::from(value()?)),
-            "--fit-calibration" => calibration = Some(PathBuf::from(value()?)),
-            "--emulate" => emulate = Some(value()?),
-            "--cross-check" => cross_check = Some(PathBuf::from(value()?)),
-            _ => return Err(format!("unknown argument {a}")),
+            "--inputs" => a.inputs = Some(PathBuf::from(value()?)),
+            "--start-values" => a.start_values = Some(PathBuf::from(value()?)),
+            "--accuracy" => a.accuracy = Some(PathBuf::from(value()?)),
+            "--emulate" => a.emulate = Some(value()?),
+            "--cross-check" => a.cross_check = Some(PathBuf::from(value()?)),
+            "--robot" => a.robot = value()?,
+            "--calibration" => a.calibration = value()?,
+            "--hold" => a.hold_s = value()?.parse().map_err(|e| format!("--hold: {e}"))?,
+            _ => return Err(format!("unknown argument {flag}")),
         }
     }
-    Ok(Args {
-        sensors,
-        truth,
-        emulate,
-        cross_check,
-        glove: glove.ok_or("--glove is required")?,
-        out: out.ok_or("--out is required")?,
-        inputs,
-        accuracy,
-        calibration,
-    })
+    if !["fit", "nominal"].contains(&a.calibration.as_str()) {
+        return Err(format!("--calibration {:?} is neither fit nor nominal", a.calibration));
+    }
+    a.glove = glove.ok_or("--glove is required")?;
+    a.out = out.ok_or("--out is required")?;
+    Ok(a)
 }
 
 /// The FMU's output columns that the reference writes, in order.
@@ -209,56 +229,98 @@ fn read_outputs(path: &PathBuf) -> Result<Vec<Vec<f64>>, String> {
     Ok(rows)
 }
 
-/// Accuracy of a run against the ground truth: the tool's position against the calibrated true hand target
-/// (RMS at the lag that minimises it, lag searched over 0..=20 communication steps), and the robot fingertips'
-/// polar angles against the operator's true φ (RMS over all fingers, same lag).
-fn accuracy(p: &Pipeline, outputs: &[Vec<f64>], truth: &[GroundTruth]) -> String {
+/// What the reference run itself measured, at every control period (1 kHz), as `tests/e2e/pipeline.rs` does.
+#[derive(Debug, Default)]
+struct RunFigures {
+    /// Tracker poses handed to the pipeline, and those whose IK converged (position residual < 0.1 mm).
+    n_poses: u64,
+    n_reachable: u64,
+    /// Rows after the first second, and those in which an arm joint ran at 99 % of its velocity or acceleration
+    /// limit.
+    n_late_rows: u64,
+    n_saturated: u64,
+}
+
+/// Accuracy of a run against the ground truth, defined as in `tests/e2e/pipeline.rs`: the distance between the
+/// tool (forward kinematics of each output row) and the calibrated true hand target at the same instant (the truth
+/// interpolated linearly), RMS over the rows after the first second; the lag is the time shift of the target
+/// (0-100 ms, 1 ms steps) that minimises that RMS. Also: the tool's rotation error and the robot fingertips' φ
+/// against the operator's true φ (RMS at that lag, all fingers), the largest difference of the last row's finger
+/// joints to the paper's equal angles of the last sample (clamped into the finger limits), and whether the limits
+/// allow tracking (every pose reachable, no arm joint at its limits in 1 % of the late rows or more).
+fn accuracy(p: &Pipeline, outputs: &[Vec<f64>], truth: &[GroundTruth], run: &RunFigures) -> Result<String, String> {
     let robot = &p.config().robot;
-    let targets: Vec<_> = truth
+    let targets: Vec<(f64, Option<_>)> = truth
         .iter()
-        .map(|t| pose_from_parts(t.hand_position, t.hand_orientation).map(|h| p.calibration().map(&h)))
+        .map(|t| (t.t, pose_from_parts(t.hand_position, t.hand_orientation).map(|h| p.calibration().map(&h))))
         .collect();
-    let tools: Vec<_> = outputs.iter().map(|r| robot.arm.fk(&r[1..8])).collect();
-    let phis: Vec<[f64; N_FINGERS]> = outputs
-        .iter()
-        .map(|r| {
-            std::array::from_fn(|f| {
-                let base = 15 + f * 6;
-                let [dx, dy] = robot.hand.model.fingers[f].tip_in_plane([r[base], r[base + 1], r[base + 2]]);
-                dx.atan2(dy)
-            })
+    let phi_of = |r: &[f64]| -> [f64; N_FINGERS] {
+        std::array::from_fn(|f| {
+            let base = 15 + f * 6;
+            let [dx, dy] = robot.hand.model.fingers[f].tip_in_plane([r[base], r[base + 1], r[base + 2]]);
+            dx.atan2(dy)
         })
-        .collect();
-    let mut best = (f64::INFINITY, 0usize, 0.0, 0.0);
-    for lag in 0..=20usize {
+    };
+    let t_skip = truth.first().map_or(0.0, |t| t.t) + 1.0;
+    // The target pose, the true φ at time t: linear interpolation between samples (nearest for the rotation).
+    let at = |t: f64| {
+        let k = targets.partition_point(|(tk, _)| *tk <= t);
+        if k == 0 || k >= targets.len() {
+            return None;
+        }
+        let ((t0, p0), (t1, p1)) = (&targets[k - 1], &targets[k]);
+        let (p0, p1) = (p0.as_ref()?, p1.as_ref()?);
+        let u = (t - t0) / (t1 - t0);
+        let position = p0.translation.vector + (p1.translation.vector - p0.translation.vector) * u;
+        let rotation = if u < 0.5 { p0.rotation } else { p1.rotation };
+        let phi: [f64; N_FINGERS] =
+            std::array::from_fn(|f| truth[k - 1].phi[f] + (truth[k].phi[f] - truth[k - 1].phi[f]) * u);
+        Some((position, rotation, phi))
+    };
+    let figures = |lag: f64| {
         let (mut se, mut se_rot, mut se_phi, mut n) = (0.0, 0.0, 0.0, 0usize);
-        // Output row k + 1 reflects sample k; with a lag, row k + 1 + lag is compared with sample k.
-        for (k, target) in targets.iter().enumerate() {
-            let (Some(target), Some(tool)) = (target, tools.get(k + 1 + lag)) else { continue };
-            se += (target.translation.vector - tool.translation.vector).norm_squared();
-            se_rot += rotation_distance(&target.rotation, &tool.rotation).powi(2);
-            let phi = &phis[k + 1 + lag];
-            se_phi += (0..N_FINGERS).map(|f| (phi[f] - truth[k].phi[f]).powi(2)).sum::<f64>() / N_FINGERS as f64;
+        for r in outputs.iter().filter(|r| r[0] > t_skip) {
+            let Some((position, rotation, phi)) = at(r[0] - lag) else { continue };
+            let tool = robot.arm.fk(&r[1..8]);
+            se += (position - tool.translation.vector).norm_squared();
+            se_rot += rotation_distance(&rotation, &tool.rotation).powi(2);
+            let robot_phi = phi_of(r);
+            se_phi += (0..N_FINGERS).map(|f| (robot_phi[f] - phi[f]).powi(2)).sum::<f64>() / N_FINGERS as f64;
             n += 1;
         }
         let n = n.max(1) as f64;
-        let rms = (se / n).sqrt();
-        if rms < best.0 {
-            best = (rms, lag, (se_rot / n).sqrt(), (se_phi / n).sqrt());
+        ((se / n).sqrt(), (se_rot / n).sqrt(), (se_phi / n).sqrt())
+    };
+    let rms_m = figures(0.0).0;
+    let (lag_s, (rms_lag_removed_m, rot_rad, phi_rad)) = (0..=100)
+        .map(|ms| (ms as f64 * 1e-3, figures(ms as f64 * 1e-3)))
+        .fold((0.0, (f64::INFINITY, 0.0, 0.0)), |a, b| if b.1.0 < a.1.0 { b } else { a });
+    let last_row = outputs.last().ok_or("no output rows")?;
+    let last = truth.last().ok_or("no samples")?;
+    let angles = Retargeter::new(&robot.hand.model)
+        .and_then(|r| r.retarget(last.phi))
+        .map_err(|e| format!("retargeting the last sample: {e}"))?;
+    let limits = robot.hand.limits;
+    let mut finger_err = 0.0f64;
+    for (f, a) in angles.iter().enumerate() {
+        let want = a.theta.clamp(limits.min, limits.max);
+        for j in 0..N_PHALANGES {
+            finger_err = finger_err.max((last_row[15 + f * 6 + j] - want).abs());
         }
     }
+    let reachable = run.n_reachable as f64 / run.n_poses.max(1) as f64;
+    let saturated = run.n_saturated as f64 / run.n_late_rows.max(1) as f64;
     let mut s = String::new();
     let _ = write!(
         s,
-        "{{\"tool_position_rms_m\": {:?}, \"lag_s\": {:?}, \"tool_rotation_rms_rad\": {:?}, \"finger_phi_rms_rad\": {:?}, \
-         \"rows\": {}}}",
-        best.0,
-        best.1 as f64 * H,
-        best.2,
-        best.3,
+        "{{\"tool_position_rms_m\": {rms_m:?}, \"lag_s\": {lag_s:?}, \"tool_position_rms_lag_removed_m\": \
+         {rms_lag_removed_m:?}, \"tool_rotation_rms_rad\": {rot_rad:?}, \"finger_phi_rms_rad\": {phi_rad:?}, \
+         \"finger_error_last_rad\": {finger_err:?}, \"reachable\": {reachable:?}, \"saturated\": {saturated:?}, \
+         \"limits_allow\": {}, \"rows\": {}}}",
+        reachable == 1.0 && saturated < 0.01,
         outputs.len()
     );
-    s
+    Ok(s)
 }
 
 /// A recording: the glove frame and tracker pose of every sample.
@@ -281,7 +343,7 @@ fn emulated(spec: &str) -> Result<(Samples, Vec<GroundTruth>), String> {
 
 fn main() -> Result<(), String> {
     let a = args()?;
-    let (samples, truth) = match (&a.emulate, &a.sensors, &a.truth) {
+    let (mut samples, mut truth) = match (&a.emulate, &a.sensors, &a.truth) {
         (Some(spec), _, _) => emulated(spec)?,
         (None, Some(sensors), Some(truth)) => (
             csv::read_sensors_path(sensors).map_err(|e| e.to_string())?,
@@ -292,46 +354,52 @@ fn main() -> Result<(), String> {
     if samples.len() != truth.len() {
         return Err(format!("{} sensor rows but {} truth rows", samples.len(), truth.len()));
     }
-    let robot = Robot::preset("paper").map_err(|e| e.to_string())?;
-    let hand = HandModel::human(0.19).map_err(|e| e.to_string())?;
-    let mut config = PipelineConfig::new(robot, hand);
-    if let Some(path) = &a.calibration {
-        let home = default_home(&config.robot.arm.limits());
-        let still: Vec<TrackerPose> = samples.iter().take(20).map(|(_, p)| *p).collect();
-        let c = Calibration::fit(&still, &config.operator, &robot_reference(&config.robot, &home))
-            .map_err(|e| format!("calibration: {e}"))?;
-        let mut json = String::from("{\"calibration.nominal\": false");
-        let fields: [(&str, &[f64]); 5] = [
-            ("eyes_rotation", &c.eyes_rotation),
-            ("operator_shoulder", &c.operator_shoulder),
-            ("robot_shoulder", &c.robot_shoulder),
-            ("scale", std::slice::from_ref(&c.scale)),
-            ("hand_to_tool", &c.hand_to_tool),
-        ];
-        for (name, values) in fields {
-            if values.len() == 1 {
-                let _ = write!(json, ", \"calibration.{name}\": {:?}", values[0]);
-            } else {
-                for (k, v) in values.iter().enumerate() {
-                    let _ = write!(json, ", \"calibration.{name}[{}]\": {v:?}", k + 1);
-                }
-            }
-        }
-        json.push('}');
-        std::fs::write(path, json).map_err(|e| e.to_string())?;
-        config.calibration = Some(c);
+    let n_recorded = samples.len();
+    // The held inputs after the recording: the last sample again (re-stamped when it is pushed).
+    let n_hold = (a.hold_s / H).round() as usize;
+    if let (Some(s), Some(t)) = (samples.last().cloned(), truth.last().cloned()) {
+        samples.extend(std::iter::repeat_n(s, n_hold));
+        truth.extend(std::iter::repeat_n(t, n_hold));
     }
+    let robot = Robot::preset(&a.robot).map_err(|e| e.to_string())?;
+    let hand = HandModel::human(0.19).map_err(|e| e.to_string())?;
+    let config = PipelineConfig::new(robot, hand);
     let mut pipeline = Pipeline::new(config).map_err(|e| e.to_string())?;
     let period = pipeline.control_period_s();
+    let n_arm = pipeline.n_arm_joints();
+    let arm_limits = pipeline.config().robot.arm.limits();
+    let mut run = RunFigures::default();
+    let mut window: Option<Vec<TrackerPose>> = (a.calibration == "fit").then(Vec::new);
     let mut rows = vec![row_values(0.0, &pipeline)];
     let mut ticks = 0u64;
     for (k, ((g, p), tr)) in samples.iter().zip(&truth).enumerate() {
         let _ = pipeline.push_glove(&frame(k, &a.glove, g, tr));
-        let _ = pipeline.push_pose(&pose(k, p));
+        let pose = pose(k, p);
+        let mut push = true;
+        if let Some(poses) = &mut window {
+            if poses.first().is_none_or(|first| pose.t <= first.t + FIT_DURATION_S + 1e-9) {
+                poses.push(pose);
+                push = false;
+            } else {
+                pipeline.calibrate(poses).map_err(|e| format!("calibration: {e}"))?;
+                window = None;
+            }
+        }
+        if push && pipeline.push_pose(&pose).is_ok() {
+            run.n_poses += 1;
+            run.n_reachable += u64::from(pipeline.ik_residual()[0] < 1e-4);
+        }
         let end = (k + 1) as f64 * H;
         while (ticks + 1) as f64 * period <= end + 1e-6 * period {
-            pipeline.step();
+            let row = pipeline.step();
             ticks += 1;
+            if row.t > 1.0 && k < n_recorded {
+                run.n_late_rows += 1;
+                let at_limit = row.vel[..n_arm].iter().zip(&row.acc[..n_arm]).zip(&arm_limits);
+                run.n_saturated += u64::from(
+                    at_limit.into_iter().any(|((v, a), l)| v.abs() >= 0.99 * l.max_vel || a.abs() >= 0.99 * l.max_acc),
+                );
+            }
         }
         rows.push(row_values(end, &pipeline));
     }
@@ -342,6 +410,13 @@ fn main() -> Result<(), String> {
     if let Some(path) = &a.inputs {
         let (header, rows) = inputs_csv(&a.glove, &samples, &truth);
         write_csv(path, &header, &rows).map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = &a.start_values {
+        let json = format!(
+            "{{\"glove.kind\": {:?}, \"robot\": {:?}, \"calibration.mode\": {:?}}}",
+            a.glove, a.robot, a.calibration
+        );
+        std::fs::write(path, json).map_err(|e| e.to_string())?;
     }
     if let Some(dir) = &a.cross_check {
         std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
@@ -355,7 +430,7 @@ fn main() -> Result<(), String> {
     }
     if let Some(path) = &a.accuracy {
         let outputs = read_outputs(path)?;
-        println!("{}", accuracy(&pipeline, &outputs, &truth));
+        println!("{}", accuracy(&pipeline, &outputs, &truth[..n_recorded], &run)?);
     }
     Ok(())
 }

@@ -310,7 +310,7 @@ mod tests {
     use super::*;
 
     /// The committed `modelDescription/modelDescription.xml` equals a fresh rendering. Run
-    /// `cargo xtask codegen` (or set `UPDATE_MODEL_DESCRIPTION=1`) to regenerate it.
+    /// `cargo xtask fmu --update-model-description` (or set `UPDATE_MODEL_DESCRIPTION=1`) to regenerate it.
     #[test]
     fn committed_model_description_is_up_to_date() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../modelDescription/modelDescription.xml");
@@ -322,7 +322,7 @@ mod tests {
         let committed = std::fs::read_to_string(&path).unwrap_or_default();
         assert!(
             committed == fresh,
-            "modelDescription/modelDescription.xml drifted from the variable table: run `cargo xtask codegen`"
+            "modelDescription/modelDescription.xml drifted from the variable table: run `cargo xtask fmu --update-model-description`"
         );
     }
 

@@ -82,6 +82,13 @@ pub fn index_html() -> String {
          <li>Set the other parameters if the defaults do not fit: operator hand, calibration, bend polynomials, \
          limits, <code>control_period</code>. Parameters are fixed: set them before \
          <code>fmi2ExitInitializationMode</code>.</li>\n\
+         <li>Calibration: by default (<code>calibration.mode = fit</code>, as <code>teleglove plan</code> does) the \
+         operator holds still for the first <code>calibration.fit_duration</code> (0.1 s) of tracker poses while the \
+         arm holds its home pose; the mean hand pose of that time then maps onto the robot's home pose, the workspace \
+         scale is the robot's arm length over <code>calibration.operator_arm_length</code>, and the arm follows from \
+         the next pose on (an event message reports the fit; if the hand moved more than 5 cm a warning says so and \
+         the nominal calibration is used). <code>nominal</code> maps an outstretched arm, palm down, onto the home \
+         pose from the start; <code>explicit</code> takes the <code>calibration.*</code> values as given.</li>\n\
          <li>Connect the inputs of your glove kind and the tracker pose; step with any communication step size \
          (<code>canHandleVariableCommunicationStepSize</code>).</li>\n</ol>\n\
          <h2>Time and stepping</h2>\n<p><code>fmi2DoStep(t, h)</code> hands the inputs, as set before the call, to \

@@ -15,7 +15,7 @@ use teleglove_core::frame::{GloveData, GloveFrame, ImuSample, N_FINGERS, N_PHALA
 
 use crate::{
     description::{self, LOG_CATEGORIES},
-    model::{CalibrationParams, GloveKind, Model, ModelParams, Outputs},
+    model::{CalibrationChoice, CalibrationParams, GloveKind, Model, ModelParams, Outputs},
     state,
     variables::{Causality, Initial, Layout, Start, Type, Variability, Variable, table},
 };
@@ -366,14 +366,23 @@ impl Instance {
         let kind = s(l.glove_kind);
         let glove_kind = GloveKind::parse(&kind)
             .ok_or_else(|| format!("glove.kind {kind:?} is not one of {:?}", crate::variables::GLOVE_KINDS))?;
-        let b = |vr: u32| v.booleans[vr as usize];
-        let calibration = (!b(l.calibration_nominal)).then(|| CalibrationParams {
-            eyes_rotation: l.calibration_eyes_rotation.map(r),
-            operator_shoulder: l.calibration_operator_shoulder.map(r),
-            robot_shoulder: l.calibration_robot_shoulder.map(r),
-            scale: r(l.calibration_scale),
-            hand_to_tool: l.calibration_hand_to_tool.map(r),
-        });
+        let mode = s(l.calibration_mode);
+        let calibration = match mode.as_str() {
+            "fit" => CalibrationChoice::Fit { duration_s: r(l.calibration_fit_duration) },
+            "nominal" => CalibrationChoice::Nominal,
+            "explicit" => CalibrationChoice::Explicit(CalibrationParams {
+                eyes_rotation: l.calibration_eyes_rotation.map(r),
+                robot_shoulder: l.calibration_robot_shoulder.map(r),
+                scale: r(l.calibration_scale),
+                hand_to_tool: l.calibration_hand_to_tool.map(r),
+            }),
+            _ => {
+                return Err(format!(
+                    "calibration.mode {mode:?} is not one of {:?}",
+                    crate::variables::CALIBRATION_MODES
+                ));
+            }
+        };
         Ok(ModelParams {
             robot: s(l.robot),
             glove_kind,
@@ -381,6 +390,8 @@ impl Instance {
             operator_hand_file: s(l.operator_hand_file),
             robot_hand_file: s(l.robot_hand_file),
             calibration,
+            operator_shoulder: l.calibration_operator_shoulder.map(r),
+            operator_arm_length: r(l.calibration_operator_arm_length),
             velocity_scale: r(l.velocity_scale),
             acceleration_scale: r(l.acceleration_scale),
             control_period: r(l.control_period),
@@ -611,6 +622,12 @@ impl Instance {
                     crate::variables::GLOVE_KINDS
                 ));
             }
+            if var.vr == l.calibration_mode && !crate::variables::CALIBRATION_MODES.contains(x) {
+                return self.error(format!(
+                    "fmi2SetString: calibration.mode {x:?} is not one of {:?}",
+                    crate::variables::CALIBRATION_MODES
+                ));
+            }
             self.core.values.strings[var.vr as usize] = (*x).to_string();
             self.parameter_changed(var);
         }
@@ -680,7 +697,7 @@ impl Instance {
         let Some(model) = self.core.model.as_mut() else {
             return self.error("fmi2DoStep: the model is not built");
         };
-        let rejected = model.push(&glove, &pose);
+        let pushed = model.push(&glove, &pose);
         // A tick at exactly the end of the step belongs to this step; the tolerance is far below one period.
         let mut outputs = None;
         while start + (self.core.ticks + 1) as f64 * period <= end + 1e-6 * period {
@@ -692,10 +709,13 @@ impl Instance {
         }
         self.core.time = end;
         self.core.stepped = true;
-        if rejected.is_empty() {
+        for event in pushed.events {
+            self.log(Status::Ok, "logEvents", format!("fmi2DoStep at t = {current_time} s: {event}"));
+        }
+        if pushed.warnings.is_empty() {
             Status::Ok
         } else {
-            let msg = format!("fmi2DoStep at t = {current_time} s: inputs rejected: {}", rejected.join("; "));
+            let msg = format!("fmi2DoStep at t = {current_time} s: {}", pushed.warnings.join("; "));
             self.log(Status::Warning, "logStatusWarning", msg);
             Status::Warning
         }

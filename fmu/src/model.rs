@@ -4,6 +4,12 @@
 //! calibration, limits, periods); [`Model::push`] hands it one glove frame and one tracker pose; [`Model::step`]
 //! runs one control period and maps the pipeline's row to the FMU's outputs. The whole model, pipeline included,
 //! is serde, which is what the FMU state stores.
+//!
+//! The default calibration is fitted online, as `teleglove plan` fits it offline from the first 0.1 s of its
+//! recording: the tracker poses of the first [`CalibrationChoice::Fit`] duration are collected and not handed to
+//! the pipeline (the arm holds its home pose; glove frames go on), and at the first pose after that window the
+//! pipeline is calibrated from them (`Pipeline::calibrate`: their mean maps onto the robot's home pose) and the
+//! poses from then on drive the arm.
 
 use std::path::{Path, PathBuf};
 
@@ -15,7 +21,7 @@ use teleglove_core::{
     hand::HandModel,
     kinematics::Chain,
     limits::JointLimits,
-    pipeline::{Calibration, Pipeline, PipelineConfig},
+    pipeline::{Calibration, OperatorBody, Pipeline, PipelineConfig},
     robot::Robot,
 };
 
@@ -47,13 +53,26 @@ pub struct CalibrationParams {
     /// `[w, x, y, z]`.
     pub eyes_rotation: [f64; 4],
     /// m.
-    pub operator_shoulder: [f64; 3],
-    /// m.
     pub robot_shoulder: [f64; 3],
     pub scale: f64,
     /// `[w, x, y, z]`.
     pub hand_to_tool: [f64; 4],
 }
+
+/// How the operator-to-robot calibration is found (the `calibration.mode` parameter).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CalibrationChoice {
+    /// Fitted from the tracker poses of the first `duration_s` seconds (from the first pose on), during which the
+    /// arm holds its home pose.
+    Fit { duration_s: f64 },
+    /// `Calibration::nominal` at the robot's home pose.
+    Nominal,
+    /// As given.
+    Explicit(CalibrationParams),
+}
+
+/// Tolerance of the calibration window's end, s: a pose stamped exactly at its end belongs to it.
+const WINDOW_EPS_S: f64 = 1e-9;
 
 /// Everything the model is built from: the FMU's parameters, and where its resources are.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,8 +83,11 @@ pub struct ModelParams {
     pub operator_hand_length: f64,
     pub operator_hand_file: String,
     pub robot_hand_file: String,
-    /// `None`: the nominal calibration at the robot's home pose.
-    pub calibration: Option<CalibrationParams>,
+    pub calibration: CalibrationChoice,
+    /// The operator's shoulder of the gloved arm in the operator frame, m.
+    pub operator_shoulder: [f64; 3],
+    /// The operator's arm length, m.
+    pub operator_arm_length: f64,
     /// Fraction of the velocity limits, (0, 1].
     pub velocity_scale: f64,
     /// Fraction of the acceleration and jerk limits, (0, 1].
@@ -124,10 +146,29 @@ pub const REACH_POSITION_TOL_M: f64 = 1e-3;
 /// Rotation residual below which the arm's target counts as reaching the hand target, rad.
 pub const REACH_ROTATION_TOL_RAD: f64 = 1e-2;
 
+/// What one [`Model::push`] has to report.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PushOutcome {
+    /// Inputs the pipeline rejected, and a calibration that could not be fitted (a warning each).
+    pub warnings: Vec<String>,
+    /// What happened (the calibration was fitted).
+    pub events: Vec<String>,
+}
+
+/// The tracker poses collected for a fitted calibration.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CalibrationWindow {
+    /// s.
+    duration_s: f64,
+    poses: Vec<TrackerPose>,
+}
+
 /// The model (see the module documentation).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Model {
     pipeline: Pipeline,
+    /// While fitting the calibration: the poses so far.
+    window: Option<CalibrationWindow>,
     /// The tool target of the last good tracker pose, in the robot base frame.
     target: Option<Pose>,
     position_residual: f64,
@@ -196,22 +237,32 @@ impl Model {
         } else {
             hand_file(p, &p.operator_hand_file)?
         };
+        let calibration = match &p.calibration {
+            CalibrationChoice::Explicit(c) => Some(Calibration {
+                eyes_rotation: c.eyes_rotation,
+                operator_shoulder: p.operator_shoulder,
+                robot_shoulder: c.robot_shoulder,
+                scale: c.scale,
+                hand_to_tool: c.hand_to_tool,
+            }),
+            CalibrationChoice::Fit { .. } | CalibrationChoice::Nominal => None,
+        };
         let mut config = PipelineConfig::new(robot, operator_hand);
+        config.calibration = calibration;
+        config.operator = OperatorBody { shoulder: p.operator_shoulder, arm_m: p.operator_arm_length };
         config.control_period_s = p.control_period;
         config.input_period_s = p.input_period;
         config.stale_timeout_s = p.stale_timeout;
         config.start_time_s = p.start_time;
-        config.calibration = p.calibration.as_ref().map(|c| Calibration {
-            eyes_rotation: c.eyes_rotation,
-            operator_shoulder: c.operator_shoulder,
-            robot_shoulder: c.robot_shoulder,
-            scale: c.scale,
-            hand_to_tool: c.hand_to_tool,
-        });
         let pipeline = Pipeline::new(config)
             .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
+        let window = match p.calibration {
+            CalibrationChoice::Fit { duration_s } => Some(CalibrationWindow { duration_s, poses: Vec::new() }),
+            _ => None,
+        };
         let mut model = Model {
             pipeline,
+            window,
             target: None,
             position_residual: 0.0,
             rotation_residual: 0.0,
@@ -231,20 +282,53 @@ impl Model {
         &self.pipeline
     }
 
-    /// Hands one glove frame and one tracker pose to the pipeline. Returns why inputs were rejected, if any.
-    pub fn push(&mut self, glove: &GloveFrame, pose: &TrackerPose) -> Vec<String> {
-        let mut rejected = Vec::new();
+    /// Whether the model is still collecting the tracker poses of a fitted calibration.
+    pub fn calibrating(&self) -> bool {
+        self.window.is_some()
+    }
+
+    /// Hands one glove frame and one tracker pose to the pipeline (the pose to the calibration window instead,
+    /// while it is open). Returns why inputs were rejected, if any, and what happened.
+    pub fn push(&mut self, glove: &GloveFrame, pose: &TrackerPose) -> PushOutcome {
+        let mut out = PushOutcome::default();
         if let Err(e) = self.pipeline.push_glove(glove) {
-            rejected.push(format!("glove frame: {e}"));
+            out.warnings.push(format!("glove frame rejected: {e}"));
+        }
+        if let Some(window) = &mut self.window {
+            let first = window.poses.first().map_or(pose.t, |p| p.t);
+            if pose.t <= first + window.duration_s + WINDOW_EPS_S {
+                window.poses.push(*pose);
+                return out;
+            }
+            let window = self.window.take().expect("the window is open");
+            match self.pipeline.calibrate(&window.poses) {
+                Ok(()) => {
+                    let c = self.pipeline.calibration();
+                    out.events.push(format!(
+                        "calibrated from the {} tracker poses of the first {} s: workspace scale {:.4}, robot \
+                         shoulder {:?} m",
+                        window.poses.len(),
+                        window.duration_s,
+                        c.scale,
+                        c.robot_shoulder
+                    ));
+                }
+                Err(e) => out.warnings.push(format!(
+                    "calibration.mode = fit: cannot fit the calibration from the {} tracker poses of the first {} s \
+                     ({e}); using the nominal calibration instead",
+                    window.poses.len(),
+                    window.duration_s
+                )),
+            }
         }
         match self.pipeline.push_pose(pose) {
             Ok(()) => {
                 self.target = self.pipeline.target_pose(pose);
                 self.update_residuals();
             }
-            Err(e) => rejected.push(format!("tracker pose: {e}")),
+            Err(e) => out.warnings.push(format!("tracker pose rejected: {e}")),
         }
-        rejected
+        out
     }
 
     /// The distance between the tool at the arm's joint target and the hand target.
@@ -291,4 +375,83 @@ impl Model {
 pub fn straight_fingertips(hand_length_m: f64) -> [[f64; 3]; N_FINGERS] {
     let hand = HandModel::human(hand_length_m).expect("the default hand length is valid");
     std::array::from_fn(|f| hand.fingertip(f, [0.0; 3], 0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use teleglove_core::frame::GloveData;
+
+    use super::*;
+    use crate::variables::defaults;
+
+    fn params(calibration: CalibrationChoice) -> ModelParams {
+        ModelParams {
+            robot: defaults::ROBOT.into(),
+            glove_kind: GloveKind::Fingertips,
+            operator_hand_length: defaults::OPERATOR_HAND_LENGTH_M,
+            operator_hand_file: String::new(),
+            robot_hand_file: String::new(),
+            calibration,
+            operator_shoulder: defaults::OPERATOR_SHOULDER_M,
+            operator_arm_length: defaults::OPERATOR_ARM_M,
+            velocity_scale: 1.0,
+            acceleration_scale: 1.0,
+            control_period: 1e-3,
+            input_period: 0.01,
+            stale_timeout: 0.1,
+            start_time: 0.0,
+            resources: None,
+        }
+    }
+
+    /// Runs the communication steps `steps` (10 ms each) with the hand at `position(k)`; returns the outcomes.
+    fn run(model: &mut Model, steps: std::ops::Range<usize>, position: impl Fn(usize) -> [f64; 3]) -> Vec<PushOutcome> {
+        let tips = straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M);
+        steps
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let glove = GloveFrame { seq: k as u64, t, data: GloveData::Fingertips { tips } };
+                let pose = TrackerPose { seq: k as u64, t, position: position(k), orientation: [1.0, 0.0, 0.0, 0.0] };
+                let out = model.push(&glove, &pose);
+                for _ in 0..10 {
+                    model.step();
+                }
+                out
+            })
+            .collect()
+    }
+
+    /// The default: the poses of the first 0.1 s (11 poses at 100 Hz, both ends included) are the reference, the arm
+    /// holds its home pose meanwhile, and from then on the held hand maps onto the home pose: the arm stays there.
+    #[test]
+    fn fit_calibrates_on_the_first_poses_and_holds_home_meanwhile() {
+        let mut model = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
+        let home = model.outputs().arm_q;
+        let hand = [0.45, 0.1, -0.25];
+        let outcomes = run(&mut model, 0..11, |_| hand);
+        assert!(model.calibrating());
+        assert!(outcomes.iter().all(|o| o.warnings.is_empty() && o.events.is_empty()), "{outcomes:?}");
+        assert_eq!(model.outputs().arm_q, home, "the arm holds its home pose while calibrating");
+        let outcomes = run(&mut model, 11..40, |_| hand);
+        assert!(!model.calibrating());
+        assert!(outcomes[0].events[0].contains("calibrated from the 11 tracker poses"), "{outcomes:?}");
+        assert!(outcomes.iter().all(|o| o.warnings.is_empty()), "{outcomes:?}");
+        let moved = model.outputs().arm_q.iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(moved < 1e-6, "the calibrated hand maps onto the home pose: moved {moved} rad");
+        assert!(model.outputs().position_residual < 1e-5);
+    }
+
+    /// A hand that moves more than 5 cm during the window cannot be the reference: a warning, and the nominal
+    /// calibration is used (the same arm motion as a model built with the nominal calibration).
+    #[test]
+    fn a_moving_hand_falls_back_to_the_nominal_calibration() {
+        let moving = |k: usize| [0.45 + 0.02 * k as f64, 0.1, -0.25];
+        let mut fit = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
+        let outcomes = run(&mut fit, 0..12, moving);
+        assert!(outcomes[11].warnings[0].contains("using the nominal calibration"), "{outcomes:?}");
+        let mut nominal = Model::new(&params(CalibrationChoice::Nominal)).unwrap();
+        assert_eq!(fit.pipeline().calibration(), nominal.pipeline().calibration());
+        run(&mut nominal, 0..12, moving);
+        assert_ne!(fit.outputs().arm_q, nominal.outputs().arm_q, "the nominal model followed the first poses too");
+    }
 }

@@ -138,6 +138,9 @@ pub mod types {
     pub const LIMIT_FRACTION: DeclaredType = real("LimitFraction", "Dimensionless", "1", None, Some(0.01), Some(1.0));
     pub const TIME: DeclaredType = real("Time", "Time", "s", None, None, None);
     pub const INPUT_PERIOD: DeclaredType = real("InputPeriod", "Time", "s", Some("ms"), Some(1e-4), Some(10.0));
+    pub const CALIBRATION_DURATION: DeclaredType =
+        real("CalibrationDuration", "Time", "s", Some("ms"), Some(0.0), Some(10.0));
+    pub const ARM_LENGTH: DeclaredType = real("ArmLength", "Length", "m", Some("mm"), Some(0.2), Some(1.5));
     pub const ADC_READING: DeclaredType = DeclaredType {
         name: "AdcReading",
         base: Type::Integer,
@@ -162,6 +165,8 @@ pub mod types {
         LIMIT_FRACTION,
         TIME,
         INPUT_PERIOD,
+        CALIBRATION_DURATION,
+        ARM_LENGTH,
         ADC_READING,
     ];
 }
@@ -235,8 +240,12 @@ pub struct Layout {
     pub operator_hand_file: u32,
     /// String: robot hand file name.
     pub robot_hand_file: u32,
-    /// Boolean: use the nominal calibration at the robot's home pose instead of the values below.
-    pub calibration_nominal: u32,
+    /// String: how the calibration is found: `fit`, `nominal` or `explicit` ([`CALIBRATION_MODES`]).
+    pub calibration_mode: u32,
+    /// Real: how long the operator holds still at the start for `fit`, s.
+    pub calibration_fit_duration: u32,
+    /// Real: the operator's arm length, shoulder to palm centre outstretched, m (for `fit` and `nominal`).
+    pub calibration_operator_arm_length: u32,
     /// Real: rotation from the operator frame to the robot base, quaternion `[w, x, y, z]`.
     pub calibration_eyes_rotation: [u32; 4],
     /// Real: the operator's shoulder in the operator frame, m.
@@ -348,10 +357,20 @@ pub mod defaults {
     pub const OPERATOR_SHOULDER_M: [f64; 3] = teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_SHOULDER;
     /// The robot's shoulder in its base frame, m, for an explicit calibration.
     pub const ROBOT_SHOULDER_M: [f64; 3] = [0.0, 0.0, 0.36];
+    /// The calibration mode: fitted at the start, as `teleglove plan` does by default.
+    pub const CALIBRATION_MODE: &str = "fit";
+    /// How long the operator holds still at the start for the fitted calibration, s: `teleglove plan`'s
+    /// `--calibrate-s` default.
+    pub const CALIBRATION_FIT_DURATION_S: f64 = 0.1;
+    /// The operator's arm length, m, as `teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_ARM_M`.
+    pub const OPERATOR_ARM_M: f64 = teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_ARM_M;
 }
 
 /// The glove kinds the `glove.kind` parameter accepts.
 pub const GLOVE_KINDS: [&str; 3] = ["inertial", "bend", "fingertips"];
+
+/// The calibration modes the `calibration.mode` parameter accepts.
+pub const CALIBRATION_MODES: [&str; 3] = ["fit", "nominal", "explicit"];
 
 /// The variable table, built once per process (immutable data, no mutable global state).
 pub fn table() -> &'static VariableTable {
@@ -581,16 +600,21 @@ fn build() -> VariableTable {
         "",
         "Robot hand model: empty for the robot file's own hand, or the name of a file resources/hands/<name>.toml.",
     );
-    l.calibration_nominal = b.push(
-        "calibration.nominal",
-        Type::Boolean,
-        Causality::Parameter,
-        Variability::Fixed,
-        Some(Initial::Exact),
-        Start::Boolean(true),
-        None,
-        "Calibration: true for the nominal operator-to-robot calibration at the robot's home pose (the other \
-         calibration.* parameters are then ignored); false to use calibration.* as given.",
+    l.calibration_mode = b.string_param(
+        "calibration.mode",
+        defaults::CALIBRATION_MODE,
+        "Operator-to-robot calibration: fit (the default, as teleglove plan does: the operator holds still for \
+         calibration.fit_duration at the start, the arm holds its home pose meanwhile, and the mean tracker pose of \
+         that time then maps onto the robot's home pose), nominal (an outstretched arm, palm down, maps onto the \
+         home pose; no wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as \
+         given).",
+    );
+    l.calibration_fit_duration = b.real_param(
+        "calibration.fit_duration",
+        defaults::CALIBRATION_FIT_DURATION_S,
+        Some(types::CALIBRATION_DURATION),
+        "Calibration (mode fit): the tracker poses of this long after the first one are the reference pose; the \
+         hand may move at most 5 cm meanwhile (otherwise a warning, and the nominal calibration), s.",
     );
     let quaternion = |b: &mut Builder, name: &str, what: &str| -> [u32; 4] {
         std::array::from_fn(|k| {
@@ -612,30 +636,40 @@ fn build() -> VariableTable {
             )
         })
     };
-    l.calibration_eyes_rotation =
-        quaternion(&mut b, "calibration.eyes_rotation", "rotation from the operator frame to the robot base frame");
+    l.calibration_eyes_rotation = quaternion(
+        &mut b,
+        "calibration.eyes_rotation",
+        "(mode explicit) rotation from the operator frame to the robot base",
+    );
     l.calibration_operator_shoulder = point(
         &mut b,
         "calibration.operator_shoulder",
-        "the operator's shoulder in the operator frame",
+        "the operator's shoulder (of the gloved arm) in the operator frame, in every mode",
         defaults::OPERATOR_SHOULDER_M,
+    );
+    l.calibration_operator_arm_length = b.real_param(
+        "calibration.operator_arm_length",
+        defaults::OPERATOR_ARM_M,
+        Some(types::ARM_LENGTH),
+        "Calibration (modes fit and nominal): the operator's arm length, shoulder to palm centre outstretched; the \
+         workspace scale is the robot's arm length over it, m.",
     );
     l.calibration_robot_shoulder = point(
         &mut b,
         "calibration.robot_shoulder",
-        "the robot's shoulder in the robot base frame",
+        "(mode explicit) the robot's shoulder in the robot base frame",
         defaults::ROBOT_SHOULDER_M,
     );
     l.calibration_scale = b.real_param(
         "calibration.scale",
         1.0,
         Some(types::SCALE),
-        "Calibration: workspace scale, robot arm length over operator arm length.",
+        "Calibration (mode explicit): workspace scale, robot arm length over operator arm length.",
     );
     l.calibration_hand_to_tool = quaternion(
         &mut b,
         "calibration.hand_to_tool",
-        "rotation from the operator's hand frame to the robot's tool frame",
+        "(mode explicit) rotation from the operator's hand frame to the robot's tool frame",
     );
     l.velocity_scale = b.real_param(
         "limits.velocity_scale",

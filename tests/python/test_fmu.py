@@ -220,6 +220,9 @@ ILLEGAL_CALLS = {
     "NaN control period": (init, lambda s: s.setReal([period()], [float("nan")])),
     "hand length out of range": (init, lambda s: s.setReal([vr("hand.operator.length")], [3.0])),
     "unknown glove kind": (init, lambda s: s.setString([vr("glove.kind")], ["telepathic"])),
+    "unknown calibration mode": (init, lambda s: s.setString([vr("calibration.mode")], ["guess"])),
+    "negative calibration window": (init, lambda s: s.setReal([vr("calibration.fit_duration")], [-0.1])),
+    "operator arm length out of range": (init, lambda s: s.setReal([vr("calibration.operator_arm_length")], [0.0])),
     "unknown robot": (lambda: _with(init(), {"robot": "no-such-robot"}), lambda s: s.exitInitializationMode()),
 }
 

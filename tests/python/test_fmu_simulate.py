@@ -1,9 +1,13 @@
-"""fmpy.simulate_fmu against the Rust pipeline: for every emulator scenario and glove kind, the FMU fed with the
-emulator's samples gives the same outputs (to 1e-9) as `teleglove_core::pipeline::Pipeline` run directly on the same
-samples (`fmu/examples/reference.rs`), and its accuracy figures against the emulator's ground truth are recorded.
+"""fmpy.simulate_fmu against the Rust pipeline and the emulator's ground truth.
+
+For every emulator scenario and glove kind, the FMU fed with the emulator's samples gives the same outputs (to 1e-9)
+as `teleglove_core::pipeline::Pipeline` run directly on the same samples (`fmu/examples/reference.rs`), with the
+FMU's default parameters (calibration fitted on the first 0.1 s, as `teleglove plan` does). Through the FMU, the
+tracking accuracy of the pipeline issue is measured as `tests/e2e/pipeline.rs` measures it and asserted where the
+robot's limits allow it.
 
 The emulator recording comes from `teleglove emulate`; the reference writes the FMU's input CSV (the recording in the
-FMU's variable names, cross-check form), the reference output CSV and a fitted calibration (start values)."""
+FMU's variable names, cross-check form), the reference output CSV and the start values of the run."""
 
 import csv
 import json
@@ -54,61 +58,97 @@ def structured(header, data):
     return arr
 
 
-def run_case(tools, scenario, glove, tmp_path):
+def run_case(tools, scenario, glove, tmp_path, seconds=SECONDS, seed=3, robot="paper", hold=0.0):
+    """Emulates, runs the reference and simulates the FMU on the same inputs."""
     emulate, reference = tools
     rec = tmp_path / "rec"
     emu_glove = "bend" if glove == "fingertips" else glove
-    subprocess.run([str(emulate), "emulate", "--scenario", scenario, "--glove", emu_glove, "--seconds", str(SECONDS),
-                    "--rate", "100", "--seed", "3", "--out", str(rec)], check=True, capture_output=True)
-    ref, inputs, cal = tmp_path / "ref.csv", tmp_path / "in.csv", tmp_path / "cal.json"
-    subprocess.run([str(reference), "--sensors", str(rec / "sensors.csv"), "--truth", str(rec / "truth.csv"),
-                    "--glove", glove, "--out", str(ref), "--inputs", str(inputs), "--fit-calibration", str(cal)],
-                   check=True)
+    subprocess.run([str(emulate), "emulate", "--scenario", scenario, "--glove", emu_glove, "--seconds", str(seconds),
+                    "--rate", "100", "--seed", str(seed), "--out", str(rec)], check=True, capture_output=True)
+    ref, inputs, sv = tmp_path / "ref.csv", tmp_path / "in.csv", tmp_path / "start_values.json"
+    base = [str(reference), "--sensors", str(rec / "sensors.csv"), "--truth", str(rec / "truth.csv"),
+            "--glove", glove, "--robot", robot, "--hold", str(hold)]
+    subprocess.run(base + ["--out", str(ref), "--inputs", str(inputs), "--start-values", str(sv)], check=True)
     in_header, in_data = read_csv(inputs)
     ref_header, ref_data = read_csv(ref)
-    start_values = {"glove.kind": glove}
-    start_values.update(json.loads(cal.read_text()))
     n = len(in_data)
     result = simulate_fmu(
         str(FMU),
         start_time=0.0,
         stop_time=n * H,
         output_interval=H,
-        start_values=start_values,
+        start_values=json.loads(sv.read_text()),
         input=structured(in_header, in_data),
         output=ref_header[1:],
     )
-    return rec, reference, ref_header, ref_data, result
+    return base, ref_header, ref_data, result
 
 
-@pytest.mark.parametrize("glove", GLOVES)
-@pytest.mark.parametrize("scenario", SCENARIOS)
-def test_simulate_fmu_equals_the_rust_pipeline(tools, scenario, glove, tmp_path):
-    rec, reference, header, ref, result = run_case(tools, scenario, glove, tmp_path)
+def assert_equal_to_reference(result, header, ref, what):
+    """The FMU's outputs equal the reference's to 1e-9; returns the largest difference."""
     assert len(result) == len(ref), "one output row per communication point, t = 0 included"
     assert np.array_equal(result["time"], ref[:, 0])
     worst = 0.0
     for i, name in enumerate(header[1:], start=1):
         diff = np.max(np.abs(result[name].astype(float) - ref[:, i]))
-        assert diff <= 1e-9, f"{scenario}/{glove}: {name} differs by {diff}"
+        assert diff <= 1e-9, f"{what}: {name} differs by {diff}"
         worst = max(worst, diff)
-    # The run is not trivial: the arm moves (every glove kind drives the tracker pose).
-    assert np.ptp(result["arm.q[1]"]) > 1e-3
-    if glove == "fingertips":
-        assert np.ptp(result["hand.index.q[1]"]) > 1e-3, "the fingers follow the fingertips"
-    # Accuracy of the FMU's own outputs against the ground truth.
+    return worst
+
+
+def accuracy(base, header, result, tmp_path):
+    """The accuracy figures of the FMU's outputs against the ground truth (computed by the reference)."""
     out = tmp_path / "fmu_out.csv"
     with open(out, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         for row in result:
             w.writerow([repr(float(row[name])) for name in header])
-    figures = subprocess.run([str(reference), "--sensors", str(rec / "sensors.csv"), "--truth", str(rec / "truth.csv"),
-                              "--glove", glove, "--out", str(tmp_path / "ref2.csv"), "--accuracy", str(out),
-                              "--fit-calibration", str(tmp_path / "cal2.json")],
+    figures = subprocess.run(base + ["--out", str(tmp_path / "ref2.csv"), "--accuracy", str(out)],
                              check=True, capture_output=True, text=True).stdout
-    figures = json.loads(figures.strip().splitlines()[-1])
+    return json.loads(figures.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("glove", GLOVES)
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_simulate_fmu_equals_the_rust_pipeline(tools, scenario, glove, tmp_path):
+    base, header, ref, result = run_case(tools, scenario, glove, tmp_path)
+    worst = assert_equal_to_reference(result, header, ref, f"{scenario}/{glove}")
+    # The run is not trivial: the arm moves (every glove kind drives the tracker pose) and the fingers follow.
+    assert np.ptp(result["arm.q[1]"]) > 1e-3
+    if glove != "bend":  # Bend frames need a bend calibration, which the FMU does not take yet.
+        assert np.ptp(result["hand.index.q[1]"]) > 1e-3, "the fingers follow the glove"
+    figures = accuracy(base, header, result, tmp_path)
     figures.update(scenario=scenario, glove=glove, max_abs_diff_vs_rust=worst)
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"{scenario}-{glove}.json").write_text(json.dumps(figures))
     assert all(np.isfinite(v) for v in figures.values() if isinstance(v, float))
+
+
+# Where the pipeline issue's end-to-end test (`tests/e2e/pipeline.rs`, seed 1, 6 s) finds that the limits allow
+# tracking (every pose reachable, no arm joint at its velocity or acceleration limit): the same must hold through
+# the FMU, so that the goal below is asserted on them and not skipped.
+WITHIN_LIMITS = {("paper", "open-close"), ("paper", "pinch"), ("iiwa14", "open-close"), ("iiwa14", "pinch"),
+                 ("iiwa14", "point")}
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("robot", ["paper", "iiwa14"])
+def test_tracking_accuracy_through_the_fmu(tools, robot, scenario, tmp_path):
+    """The pipeline issue's figures through the FMU with its defaults: 6 s of the emulator (seed 1, as the
+    pipeline's end-to-end test), the true fingertips as the glove, then 0.5 s of held inputs. Where the limits
+    allow, the tool follows the scaled operator target within 5 mm RMS and 20 ms of lag; everywhere, the fingers
+    rest on the paper's equal angles of the last frame."""
+    base, header, ref, result = run_case(tools, scenario, "fingertips", tmp_path, seconds=6.0, seed=1, robot=robot,
+                                         hold=0.5)
+    assert_equal_to_reference(result, header, ref, f"{robot}/{scenario}")
+    m = accuracy(base, header, result, tmp_path)
+    m.update(robot=robot, scenario=scenario)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / f"tracking-{robot}-{scenario}.json").write_text(json.dumps(m))
+    assert m["finger_error_last_rad"] < 1e-9, m
+    if (robot, scenario) in WITHIN_LIMITS:
+        assert m["limits_allow"], f"{robot}/{scenario}: the limits should allow tracking: {m}"
+    if m["limits_allow"]:
+        assert m["tool_position_rms_m"] <= 5e-3, m
+        assert m["lag_s"] <= 0.020, m
