@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 
 N_STEPS = 200
+# Thread CPU time spent inside the solver calls of the current workload, ns.
+CPU_NS = [0]
 
 
 def read(path):
@@ -68,9 +70,11 @@ def run_tracik(d, robot, targets, workload, lo, hi):
         elif workload == "cold":
             seed = mid
         x, y, z, qw, qx, qy, qz = row[7:14]
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
         r = pytracik.ik(solver, seed, x, y, z, qx, qy, qz, qw)
         dt = time.perf_counter_ns() - t0
+        CPU_NS[0] += time.thread_time_ns() - c0
         if r[0] >= 0:
             q = np.array(r[1:8])
             sols.append((q, dt))
@@ -106,9 +110,11 @@ def run_rtb(d, robot, targets, workload, lo, hi):
         elif workload == "cold":
             seed = mid
         Tep = target_matrix(row)
+        c0 = time.thread_time_ns()
         t0 = time.perf_counter_ns()
         sol = ets.ik_LM(Tep, q0=seed, ilimit=30, slimit=100, tol=1e-12, joint_limits=True, method="chan")
         dt = time.perf_counter_ns() - t0
+        CPU_NS[0] += time.thread_time_ns() - c0
         q, success = sol.q, sol.success
         if success:
             sols.append((np.array(q), dt))
@@ -121,7 +127,7 @@ def run_rtb(d, robot, targets, workload, lo, hi):
 
 def main():
     d = Path(sys.argv[1])
-    for robot in ["iiwa14", "panda"]:
+    for robot in ["iiwa14", "panda", "paper"]:
         chain = read(d / f"{robot}_chain.csv")
         lo, hi = chain[:7, 16], chain[:7, 17]
         for workload in ["cold", "track"]:
@@ -131,11 +137,15 @@ def main():
                 if name not in only:
                     continue
                 try:
+                    CPU_NS[0] = 0
                     sols = fn(d, robot, targets, workload, lo, hi)
+                    cpu = CPU_NS[0]
                 except Exception as e:  # A baseline that cannot run is reported, not hidden.
                     print(f"  {name} {robot} {workload}: FAILED to run: {e!r}", flush=True)
                     continue
                 write(d / f"{robot}_{workload}_{name}.sol.csv", sols)
+                # Mean thread CPU time per call, ns.
+                (d / f"{robot}_{workload}_{name}.cpu").write_text(f"{cpu / max(len(sols), 1)}\n")
                 print(f"  {name} {robot} {workload}: {len(sols)} solves", flush=True)
 
 

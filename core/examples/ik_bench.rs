@@ -1,6 +1,6 @@
 //! The side-by-side IK benchmark on the TRAC-IK protocol (driven by `bench/ik/run.sh`).
 //!
-//! - `ik_bench gen DIR`: for `iiwa14` and `panda`, 10,000 uniform random in-limit configurations and their FK
+//! - `ik_bench gen DIR`: for `iiwa14`, `panda` and `paper`, 10,000 uniform random in-limit configurations and their FK
 //!   targets (`DIR/<robot>_cold.csv`), 20 smooth joint paths of 200 steps (at most 0.01 rad per joint per step;
 //!   `DIR/<robot>_track.csv`), and a URDF of the chain (`DIR/<robot>.urdf`) for the Python baselines. Seeded.
 //! - `ik_bench run DIR`: our solver (cold from the middle of the limits, and tracking from the previous answer)
@@ -9,7 +9,11 @@
 //! - `ik_bench judge DIR`: judges every `*.sol.csv` (also the Python baselines') by our own FK: inside the limits
 //!   with 1e-6 rad slack, every axis of the position error ≤ 1e-5 m and of the rotation vector ≤ 1e-5 rad (also at
 //!   1e-4); time per call including failures: mean, median, p99, max; tracking: steps where a joint moves more than
-//!   0.2 rad (jumps). Prints a Markdown table.
+//!   0.2 rad (jumps); the mean thread CPU time per call (`DIR/*.cpu`, written by `run` and the Python script: it
+//!   leaves out the time spent waiting for a core on a loaded machine). Prints a Markdown table.
+//!
+//! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
+//! `IK_BENCH_ROBOT=<name>` it runs that robot only.
 //!
 //! Solution files: a header, then per target `q1..q7,time_ns`; an empty `q1` means "no solution".
 
@@ -23,7 +27,7 @@ use teleglove_core::{
     robot::Robot,
 };
 
-const ROBOTS: [&str; 2] = ["iiwa14", "panda"];
+const ROBOTS: [&str; 3] = ["iiwa14", "panda", "paper"];
 const N_COLD: usize = 10_000;
 const N_PATHS: usize = 20;
 const N_STEPS: usize = 200;
@@ -174,6 +178,25 @@ fn generate(dir: &Path) {
     }
 }
 
+/// This thread's CPU time, ns (`CLOCK_THREAD_CPUTIME_ID`): unlike wall-clock time it does not count the time the
+/// thread waits for a core, so its mean over a workload stays honest on a loaded machine. The one `unsafe` of
+/// the benchmark: std has no thread CPU clock.
+#[allow(unsafe_code)]
+fn thread_cpu_ns() -> u128 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec and the clock id is a constant the kernel knows.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    ts.tv_sec as u128 * 1_000_000_000 + ts.tv_nsec as u128
+}
+
+/// Writes the mean CPU time per call of a workload (`DIR/<robot>_<workload>_<solver>.cpu`, ns).
+fn write_cpu(path: &Path, cpu_ns: u128, calls: usize) {
+    fs::write(path, format!("{}\n", cpu_ns as f64 / calls.max(1) as f64)).unwrap();
+}
+
 fn write_solutions(path: &Path, sols: &[(Option<Vec<f64>>, u128)]) {
     let mut out = vec!["q1,q2,q3,q4,q5,q6,q7,time_ns".to_string()];
     for (q, t) in sols {
@@ -236,7 +259,11 @@ fn k_target(p: &Pose) -> k::nalgebra::Isometry3<f64> {
 
 fn run(dir: &Path) {
     use k::InverseKinematicsSolver as _;
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
     for name in ROBOTS {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
         let chain = Robot::preset(name).unwrap().arm;
         let cold = read_rows(&dir.join(format!("{name}_cold.csv")));
         let track = read_rows(&dir.join(format!("{name}_track.csv")));
@@ -247,6 +274,7 @@ fn run(dir: &Path) {
             solver.solve(&pose_from_fields(&r[7..]), Seed::Mid);
         }
         let mut sols = Vec::with_capacity(cold.len());
+        let cpu0 = thread_cpu_ns();
         for r in &cold {
             let target = pose_from_fields(&r[7..]);
             let t0 = Instant::now();
@@ -254,9 +282,11 @@ fn run(dir: &Path) {
             let dt = t0.elapsed().as_nanos();
             sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
         }
+        write_cpu(&dir.join(format!("{name}_cold_ours.cpu")), thread_cpu_ns() - cpu0, cold.len());
         write_solutions(&dir.join(format!("{name}_cold_ours.sol.csv")), &sols);
         // Ours, tracking: each path starts from its first configuration, then from the previous answer.
         let mut sols = Vec::with_capacity(track.len());
+        let cpu0 = thread_cpu_ns();
         for (i, r) in track.iter().enumerate() {
             if i % N_STEPS == 0 {
                 solver.set_previous(Some(&r[..7]));
@@ -267,11 +297,17 @@ fn run(dir: &Path) {
             let dt = t0.elapsed().as_nanos();
             sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
         }
+        write_cpu(&dir.join(format!("{name}_track_ours.cpu")), thread_cpu_ns() - cpu0, track.len());
         write_solutions(&dir.join(format!("{name}_track_ours.sol.csv")), &sols);
+        if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
+            eprintln!("ik_bench run: {name} done (ours only)");
+            continue;
+        }
         // The k crate, cold from the middle of the limits.
         let arm = k_arm(&chain);
         let ksolver = k::JacobianIkSolver::new(1e-5, 1e-5, 1.0, 100);
         let mut sols = Vec::with_capacity(cold.len());
+        let cpu0 = thread_cpu_ns();
         for r in &cold {
             let target = k_target(&pose_from_fields(&r[7..]));
             arm.set_joint_positions_unchecked(&mid);
@@ -280,8 +316,10 @@ fn run(dir: &Path) {
             let dt = t0.elapsed().as_nanos();
             sols.push((res.ok().map(|_| arm.joint_positions()), dt));
         }
+        write_cpu(&dir.join(format!("{name}_cold_k.cpu")), thread_cpu_ns() - cpu0, cold.len());
         write_solutions(&dir.join(format!("{name}_cold_k.sol.csv")), &sols);
         let mut sols = Vec::with_capacity(track.len());
+        let cpu0 = thread_cpu_ns();
         for (i, r) in track.iter().enumerate() {
             if i % N_STEPS == 0 {
                 arm.set_joint_positions_unchecked(&r[..7]);
@@ -296,6 +334,7 @@ fn run(dir: &Path) {
             }
             sols.push((res.ok().map(|_| arm.joint_positions()), dt));
         }
+        write_cpu(&dir.join(format!("{name}_track_k.cpu")), thread_cpu_ns() - cpu0, track.len());
         write_solutions(&dir.join(format!("{name}_track_k.sol.csv")), &sols);
         eprintln!("ik_bench run: {name} done");
     }
@@ -367,8 +406,12 @@ fn judge(dir: &Path) {
         }
         let n = sols.len() as f64;
         let (mean, median, p99, max) = stats(&mut times);
+        let cpu = fs::read_to_string(dir.join(format!("{stem}.cpu")))
+            .ok()
+            .and_then(|t| t.trim().parse::<f64>().ok())
+            .map_or_else(|| "–".to_string(), fmt_us);
         table.entry((robot.to_string(), workload.to_string())).or_default().push(format!(
-            "| {robot} | {workload} | {solver} | {:.2} % | {:.2} % | {} | {} | {} | {} | {} |",
+            "| {robot} | {workload} | {solver} | {:.2} % | {:.2} % | {} | {cpu} | {} | {} | {} | {} |",
             100.0 * ok5 as f64 / n,
             100.0 * ok4 as f64 / n,
             fmt_us(mean),
@@ -378,8 +421,10 @@ fn judge(dir: &Path) {
             if workload == "track" { jumps.to_string() } else { "–".into() }
         ));
     }
-    println!("| robot | workload | solver | ok @1e-5 | ok @1e-4 | mean | median | p99 | max | jumps > 0.2 rad |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| robot | workload | solver | ok @1e-5 | ok @1e-4 | mean | mean CPU | median | p99 | max | jumps > 0.2 rad |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for rows in table.values() {
         for r in rows {
             println!("{r}");

@@ -31,6 +31,9 @@ use std::f64::consts::{PI, TAU};
 /// boundary, where tracking tries the neighbouring branches too.
 const NEAR: f64 = 0.25;
 
+/// Golden-section iterations of a cold solve's choice of ψ in its arc.
+const COLD_GOLDEN_ITERS: u32 = 4;
+
 /// Most intervals an interval set holds.
 const CAP: usize = 24;
 
@@ -276,9 +279,6 @@ fn spherical(a: &Matrix3<f64>, b: &Matrix3<f64>, c: &Matrix3<f64>, g: f64) -> [J
     ]
 }
 
-/// A candidate of a cold solve: score, answer, elbow index, shoulder and wrist signs, and its ψ arc.
-type Candidate = (f64, AnalyticSolution, usize, f64, f64, (f64, f64));
-
 /// An analytic answer.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct AnalyticSolution {
@@ -464,11 +464,101 @@ impl Analytic {
         if x_sw.norm().is_nan() || x_sw.norm() <= 1e-9 {
             return None;
         }
+        if cold {
+            return self.cold(&td.r, &x_sw, seed);
+        }
         let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
-        if !cold && let Some(sol) = self.track(&elbows, seed, margin, push) {
+        if let Some(sol) = self.track(&elbows, seed, margin, push) {
             return Some(sol);
         }
-        self.best(&elbows, if cold { None } else { Some(seed) })
+        self.best(&elbows, seed)
+    }
+
+    /// A cold solve: the branches in order of distance from the seed's (the seed's first, then one flipped sign,
+    /// ...), each elbow model built when first needed; the first branch with a non-empty feasible ψ set gives the
+    /// answer, at the ψ of its widest arc farthest from the limits (a short golden-section search). Complete: a
+    /// branch is only passed over when its exact feasible set is empty, or when its arcs are so thin that the
+    /// closed-form joints at them fall outside the limits by rounding.
+    fn cold(&self, rd: &Matrix3<f64>, x_sw: &Vector3<f64>, seed: &[f64]) -> Option<AnalyticSolution> {
+        /// Flip patterns (bit 0 the shoulder, 1 the elbow, 2 the wrist) by the number of flipped signs.
+        const ORDER: [u8; 8] = [0, 1, 4, 2, 5, 3, 6, 7];
+        let ([g2, g4, g6], _, _) = self.seed_branch(seed);
+        let mut elbows: [Option<Option<ElbowModel>>; 2] = [None, None];
+        let mut arcs = [(0.0, 0.0); CAP];
+        for flip in ORDER {
+            let f = |g: f64, bit: u8| if flip & bit != 0 { -g } else { g };
+            let (b2, b4, b6) = (f(g2, 1), f(g4, 2), f(g6, 4));
+            let ei = if b4 > 0.0 { 0 } else { 1 };
+            let el = elbows[ei].get_or_insert_with(|| self.elbow(rd, x_sw, b4, true));
+            let Some(el) = el.as_ref() else { continue };
+            let fns = Self::joints(el, b2, b6);
+            let set = self.feasible(&fns);
+            if set.is_empty() {
+                continue;
+            }
+            let n = set.arcs(&mut arcs);
+            let arcs = &mut arcs[..n];
+            arcs.sort_unstable_by(|a, b| (b.1 - b.0).total_cmp(&(a.1 - a.0)));
+            for &(lo, hi) in arcs.iter() {
+                let score = |p: f64| {
+                    let q = self.eval(el, &fns, p);
+                    if self.within(&q) { self.margin(&q) } else { -1.0 }
+                };
+                let mid = 0.5 * (lo + hi);
+                let (mut psi, mut best) = (mid, score(mid));
+                if hi - lo > 1e-6 {
+                    let (p, v) = golden_max(lo, hi, COLD_GOLDEN_ITERS, score);
+                    if v > best {
+                        (psi, best) = (p, v);
+                    }
+                }
+                if best >= 0.0 {
+                    let q = self.eval(el, &fns, psi);
+                    return Some(AnalyticSolution { q, branch: branch_bits(b2, b4, b6), psi: wrap(psi, 0.0) });
+                }
+            }
+        }
+        None
+    }
+
+    /// The in-limit solutions for `target` (world frame) with joint 7 at `q7`, every branch: joint 7 is a
+    /// tangent-type function of ψ, so `θ₇(ψ) = q7 + shift` is `a·sin ψ + b·cos ψ + c = 0` (two roots per branch,
+    /// the spurious half-turn ones dropped). `visit` gets each and returns true to stop; returns whether it stopped.
+    fn with_last_joint(&self, target: &Tf, q7: f64, seed: &[f64], mut visit: impl FnMut(&[f64; 7]) -> bool) -> bool {
+        const ORDER: [u8; 8] = [0, 1, 4, 2, 5, 3, 6, 7];
+        let td = self.pre_inv.mul(target).mul(&self.post_inv);
+        let x_sw = td.transform_point(&self.w7) - self.s1;
+        if x_sw.norm().is_nan() || x_sw.norm() <= 1e-9 {
+            return false;
+        }
+        let ([g2, g4, g6], _, _) = self.seed_branch(seed);
+        let mut elbows: [Option<Option<ElbowModel>>; 2] = [None, None];
+        let (sl, cl) = (q7 + self.maps[6].shift).sin_cos();
+        for flip in ORDER {
+            let f = |g: f64, bit: u8| if flip & bit != 0 { -g } else { g };
+            let (b2, b4, b6) = (f(g2, 1), f(g4, 2), f(g6, 4));
+            let ei = if b4 > 0.0 { 0 } else { 1 };
+            let el = elbows[ei].get_or_insert_with(|| self.elbow(&td.r, &x_sw, b4, true));
+            let Some(el) = el.as_ref() else { continue };
+            let fns = Self::joints(el, b2, b6);
+            let JointFn::Tan { num, den } = fns[5] else { continue };
+            let mut roots = [0.0; 8];
+            let mut n = 0;
+            trig_roots(
+                num[0] * cl - den[0] * sl,
+                num[1] * cl - den[1] * sl,
+                num[2] * cl - den[2] * sl,
+                &mut roots,
+                &mut n,
+            );
+            for &psi in &roots[..n] {
+                let q = self.eval(el, &fns, psi);
+                if (q[6] - q7).abs() < 1e-6 && self.within(&q) && visit(&q) {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// The closed-form joints of one branch (see [`crate::ik::IkSolution::branch`]) at one arm angle, limits not
@@ -594,12 +684,11 @@ impl Analytic {
         best.map(|(_, s)| s)
     }
 
-    /// Over every branch: with a seed, the answer nearest to it; without, the one farthest from the limits.
-    fn best(&self, elbows: &[Option<ElbowModel>; 2], seed: Option<&[f64]>) -> Option<AnalyticSolution> {
-        let r_seed = seed.map(|s| self.seed_branch(s).2);
-        // (score, solution, elbow index, g2, g6, arc)
-        let mut best: Option<Candidate> = None;
-        let mut arcs = [(0.0, 0.0); CAP];
+    /// Over every branch, the answer nearest to the seed (in the largest joint step), at each branch's ψ nearest
+    /// the seed's shoulder rotation: the fallback of tracking when the seed's branch has no answer.
+    fn best(&self, elbows: &[Option<ElbowModel>; 2], seed: &[f64]) -> Option<AnalyticSolution> {
+        let r_seed = self.seed_branch(seed).2;
+        let mut best: Option<(f64, AnalyticSolution)> = None;
         for (ei, el) in elbows.iter().enumerate() {
             let Some(el) = el else { continue };
             let g4 = if ei == 0 { 1.0 } else { -1.0 };
@@ -607,59 +696,21 @@ impl Analytic {
                 for g6 in [1.0, -1.0] {
                     let fns = Self::joints(el, g2, g6);
                     let set = self.feasible(&fns);
-                    if set.is_empty() {
+                    let psi_star = frob(&r_seed, &el.a_s).atan2(frob(&r_seed, &el.b_s));
+                    let Some(psi) = nearest_inside(&set, psi_star, 0.0, 0.0) else { continue };
+                    let q = self.eval(el, &fns, psi);
+                    if !self.within(&q) {
                         continue;
                     }
-                    let mut consider = |psi: f64, arc: (f64, f64)| {
-                        let q = self.eval(el, &fns, psi);
-                        if !self.within(&q) {
-                            return;
-                        }
-                        let score = match seed {
-                            // Nearest to the seed, in the largest joint step.
-                            Some(s) => -q.iter().zip(s).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max),
-                            None => self.margin(&q),
-                        };
-                        if best.as_ref().is_none_or(|b| score > b.0) {
-                            let sol = AnalyticSolution { q, branch: branch_bits(g2, g4, g6), psi: wrap(psi, 0.0) };
-                            best = Some((score, sol, ei, g2, g6, arc));
-                        }
-                    };
-                    match r_seed {
-                        Some(r) => {
-                            let psi_star = frob(&r, &el.a_s).atan2(frob(&r, &el.b_s));
-                            if let Some(psi) = nearest_inside(&set, psi_star, 0.0, 0.0) {
-                                consider(psi, (psi, psi));
-                            }
-                        }
-                        None => {
-                            let n = set.arcs(&mut arcs);
-                            for &(lo, hi) in &arcs[..n] {
-                                consider(0.5 * (lo + hi), (lo, hi));
-                            }
-                        }
+                    let score = -q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                    if best.as_ref().is_none_or(|b| score > b.0) {
+                        best =
+                            Some((score, AnalyticSolution { q, branch: branch_bits(g2, g4, g6), psi: wrap(psi, 0.0) }));
                     }
                 }
             }
         }
-        let (score, sol, ei, g2, g6, (lo, hi)) = best?;
-        if seed.is_some() || hi - lo < 1e-6 {
-            return Some(sol);
-        }
-        // Refine the best arc's ψ for the largest margin (golden-section search).
-        let el = elbows[ei].as_ref()?;
-        let fns = Self::joints(el, g2, g6);
-        let (psi, refined) = golden_max(lo, hi, 8, |p| {
-            let q = self.eval(el, &fns, p);
-            if self.within(&q) { self.margin(&q) } else { -1.0 }
-        });
-        if refined > score {
-            let q = self.eval(el, &fns, psi);
-            if self.within(&q) {
-                return Some(AnalyticSolution { q, branch: sol.branch, psi: wrap(psi, 0.0) });
-            }
-        }
-        Some(sol)
+        best.map(|(_, s)| s)
     }
 }
 
@@ -716,4 +767,86 @@ fn golden_max(lo: f64, hi: f64, iters: u32, f: impl Fn(f64) -> f64) -> (f64, f64
 
 fn branch_bits(g2: f64, g4: f64, g6: f64) -> u8 {
     (g2 < 0.0) as u8 | ((g4 < 0.0) as u8) << 1 | ((g6 < 0.0) as u8) << 2
+}
+
+/// The exact solver of a chain that is S-R-S but for an offset of its last joint's axis from the wrist (the
+/// Panda: 0.088 m between axes 6 and 7), with joint 7 as the free parameter (as IKFast does for the Panda).
+///
+/// With the last placement `P₇ = (R₇, t₇)`, the chain's tool pose is `T = F₆·Trans(t₇)·R₇·Rz(θ₇)·E` and that of
+/// the same chain without `t₇` (S-R-S, [`Analytic`]) is `Tₐ = F₆·R₇·Rz(θ₇)·E`: the same rotation, and
+/// `Tₐ.p = T.p − R_T·R_Eᵀ·Rz(θ₇)ᵀ·R₇ᵀ·t₇`. So for a fixed q₇, `Tₐ` is known, the S-R-S solution gives every
+/// joint as a function of ψ, and `q₇(ψ) = q₇` picks at most two ψ per branch: exact solutions of the real chain.
+/// q₇ is swept over its range from the seed's value outwards; the answer is complete up to the sweep's spacing
+/// (the numeric solver covers the rest).
+#[derive(Debug, Clone)]
+pub(crate) struct OffsetWrist {
+    srs: Analytic,
+    r7: Matrix3<f64>,
+    t7: Vector3<f64>,
+    r_e: Matrix3<f64>,
+    offset7: f64,
+    lim7: JointLimits,
+}
+
+impl OffsetWrist {
+    /// The solver of `chain`, when it is S-R-S without its last joint's offset (and not S-R-S with it).
+    pub fn new(chain: &Chain) -> Option<OffsetWrist> {
+        if chain.dof() != 7 || chain.is_srs() {
+            return None;
+        }
+        let mut joints = chain.joints().to_vec();
+        let p7 = Tf::from_pose(&joints[6].placement);
+        joints[6].placement.translation.vector = Vector3::zeros();
+        let approx = Chain::new(joints, *chain.flange(), *chain.base(), *chain.tool()).ok()?;
+        let srs = Analytic::new(&approx)?;
+        let e = Tf::from_pose(chain.flange()).mul(&Tf::from_pose(chain.tool()));
+        Some(OffsetWrist {
+            srs,
+            r7: p7.r,
+            t7: p7.p,
+            r_e: e.r,
+            offset7: chain.joints()[6].offset,
+            lim7: *chain.joint_limits(6),
+        })
+    }
+
+    /// The first in-limit solution for `target` found by sweeping q₇ over a grid of `steps` (a power of two) points
+    /// of its range. `near_seed`: from the seed's q₇ outwards, alternating sides (tracking: the answer nearest the
+    /// seed first); otherwise in bit-reversed order (0, ½, ¼, ¾, …: a wide interval of feasible q₇ is hit after
+    /// a few points wherever it lies). `visit` gets each solution and returns true to accept it.
+    pub fn solve(
+        &self,
+        target: &Tf,
+        seed: &[f64],
+        steps: usize,
+        near_seed: bool,
+        mut visit: impl FnMut(&[f64; 7]) -> bool,
+    ) -> bool {
+        let steps = steps.max(2).next_power_of_two();
+        let bits = steps.trailing_zeros();
+        let range = self.lim7.max - self.lim7.min;
+        let h = range / steps as f64;
+        let start = self.lim7.clamp(seed[6]);
+        let count = if near_seed { 2 * steps + 1 } else { steps };
+        for k in 0..count {
+            let q7 = if near_seed {
+                // start, +h, −h, +2h, −2h, ...: both sides until the whole range is covered.
+                start + k.div_ceil(2) as f64 * if k % 2 == 1 { h } else { -h }
+            } else {
+                let j = (k as u32).reverse_bits() >> (32 - bits);
+                self.lim7.min + (j as f64 + 0.5) * h
+            };
+            if q7 < self.lim7.min || q7 > self.lim7.max {
+                continue;
+            }
+            let (s, c) = (q7 + self.offset7).sin_cos();
+            let rz_t = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
+            let shift = target.r * self.r_e.transpose() * rz_t * self.r7.transpose() * self.t7;
+            let ta = Tf { r: target.r, p: target.p - shift };
+            if self.srs.with_last_joint(&ta, q7, seed, &mut visit) {
+                return true;
+            }
+        }
+        false
+    }
 }

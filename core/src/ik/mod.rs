@@ -8,9 +8,10 @@
 //!   feasible-arm-angle intervals of Faria et al. 2018, made exact: for each of the 8 branches (signs of the
 //!   shoulder's middle joint, the elbow and the wrist's middle joint) every joint is a closed-form function of the
 //!   arm angle ψ, its limit crossings are the roots of `a·sin ψ + b·cos ψ + c = 0`, and the feasible ψ set is the
-//!   intersection of the joints' sets. A cold solve looks at every branch and takes the ψ farthest from the limits
-//!   (complete: if any in-limit solution exists, one is returned); a tracking solve keeps the seed's branch and
-//!   the ψ closest to the seed's, kept a margin inside its interval. See [`analytic`].
+//!   intersection of the joints' sets. A cold solve goes through the branches from the seed's outwards and stops
+//!   at the first with a non-empty feasible set, at the ψ of its widest arc farthest from the limits (complete: if
+//!   any in-limit solution exists, one is returned); a tracking solve keeps the seed's branch and the ψ closest to
+//!   the seed's, kept a margin inside its interval. See [`analytic`].
 //! - **Other chains** (the Panda) and **targets out of reach**: Levenberg-Marquardt (Chan's damping λ = k·E) with
 //!   joint clamping and deterministic restarts, verified by forward kinematics; out of reach, the closest pose
 //!   found is returned as [`IkStatus::ClosestReachable`]. See [`numeric`].
@@ -29,6 +30,12 @@ use crate::{
     geometry::Pose,
     kinematics::{Chain, FastChain, MAX_DOF, Tf},
 };
+
+/// Iterations of the damped-least-squares tracking step before the analytic or restarted solve takes over.
+const TRACK_ITERS: u32 = 12;
+
+/// Steps of the semi-analytic solver's sweep of joint 7 over its range.
+const OFFSET_WRIST_STEPS: usize = 64;
 
 /// Where a solve starts from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,9 +121,9 @@ impl Default for SolverConfig {
             numeric_tol: 1e-11,
             iters_per_try: 40,
             max_tries: 200,
-            limit_margin_rad: 0.1,
+            limit_margin_rad: 0.2,
             track_jump_rad: 0.05,
-            limit_push: 0.05,
+            limit_push: 0.2,
         }
     }
 }
@@ -127,6 +134,8 @@ pub struct Solver {
     chain: Chain,
     fast: FastChain,
     analytic: Option<analytic::Analytic>,
+    /// For a chain that is S-R-S but for its last joint's offset (the Panda): the semi-analytic solver.
+    offset_wrist: Option<analytic::OffsetWrist>,
     config: SolverConfig,
     previous: Option<[f64; MAX_DOF]>,
 }
@@ -143,6 +152,7 @@ impl Solver {
             chain: chain.clone(),
             fast: FastChain::new(chain),
             analytic: analytic::Analytic::new(chain),
+            offset_wrist: analytic::OffsetWrist::new(chain),
             config,
             previous: None,
         }
@@ -150,7 +160,7 @@ impl Solver {
 
     /// A solver that never uses the analytic solution (for comparisons).
     pub fn numeric_only(chain: &Chain) -> Solver {
-        Solver { analytic: None, ..Solver::new(chain) }
+        Solver { analytic: None, offset_wrist: None, ..Solver::new(chain) }
     }
 
     /// The chain this solver solves.
@@ -220,7 +230,30 @@ impl Solver {
         let mut arm_angle = None;
         let mut iterations = 0;
         let mut done = false;
-        if let Some(an) = &self.analytic
+        let mut tracked = false;
+        // The residuals of `q` when they are already known (an analytic answer left as it is).
+        let mut known: Option<(f64, f64)> = None;
+        let one_try = SolverConfig { max_tries: 1, ..self.config };
+        let step = |q: &[f64]| q.iter().zip(&seed_q[..n]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if !cold {
+            // Tracking: damped least squares from the previous answer follows the target continuously (also
+            // through singularities) and lets the redundancy drift away from the limits in the null space.
+            let (out, res) =
+                numeric::track(&self.fast, &self.chain, &target_tf, &seed_q[..n], &self.config, TRACK_ITERS);
+            if out.converged && step(&out.q[..n]) <= self.config.track_jump_rad {
+                q[..n].copy_from_slice(&out.q[..n]);
+                iterations = out.iterations;
+                known = Some(res);
+                done = true;
+                tracked = true;
+                if let Some((b, psi)) = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n])) {
+                    branch = Some(b);
+                    arm_angle = Some(psi);
+                }
+            }
+        }
+        if !done
+            && let Some(an) = &self.analytic
             && let Some(sol) =
                 an.solve(&target_tf, &seed_q[..n], cold, self.config.limit_margin_rad, self.config.limit_push)
         {
@@ -229,17 +262,17 @@ impl Solver {
             arm_angle = Some(sol.psi);
             let (ep, er) = residuals(&self.fast.fk(&q[..n]), &target_tf);
             done = ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad;
+            known = Some((ep, er));
         }
-        if done && !cold {
+        if done && !cold && !tracked {
             // Near a double singularity (a stretched elbow with the wrist over the shoulder axis, say) the analytic
             // answer nearest the seed can still be a large step. Damped least squares from the seed follows the
             // continuous solution there; take it when it is a smaller step.
-            let step = |q: &[f64]| q.iter().zip(&seed_q[..n]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             let singular = self.analytic.as_ref().is_some_and(|an| an.near_singular(&seed_q[..n]));
             if step(&q[..n]) > self.config.track_jump_rad || (singular && step(&q[..n]) > 1e-3) {
-                let cfg = SolverConfig { max_tries: 1, ..self.config };
-                let out = numeric::solve(&self.fast, &self.chain, &target_tf, &seed_q[..n], &cfg);
+                let out = numeric::solve(&self.fast, &self.chain, &target_tf, &seed_q[..n], &one_try);
                 if out.converged && step(&out.q[..n]) < step(&q[..n]) {
+                    known = None;
                     q[..n].copy_from_slice(&out.q[..n]);
                     iterations = out.iterations;
                     let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
@@ -250,8 +283,24 @@ impl Solver {
         }
         if !done {
             // Numeric: polish an analytic answer, solve a non-S-R-S chain, or find the closest reachable pose.
+            known = None;
             let start = q;
-            let out = numeric::solve(&self.fast, &self.chain, &target_tf, &start[..n], &self.config);
+            let mut out = numeric::NumericResult { q: start, converged: false, iterations: 0 };
+            if let Some(ow) = &self.offset_wrist {
+                // Semi-analytic: sweep joint 7, solve the rest in closed form; check each answer by FK.
+                ow.solve(&target_tf, &seed_q[..n], OFFSET_WRIST_STEPS, !cold, |c| {
+                    let (ep, er) = residuals(&self.fast.fk(c), &target_tf);
+                    if ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad {
+                        out.q[..n].copy_from_slice(c);
+                        out.converged = true;
+                        known = Some((ep, er));
+                    }
+                    out.converged
+                });
+            }
+            if !out.converged {
+                out = numeric::solve(&self.fast, &self.chain, &target_tf, &start[..n], &self.config);
+            }
             q[..n].copy_from_slice(&out.q[..n]);
             iterations = out.iterations;
             if branch.is_some() && !out.converged {
@@ -260,9 +309,13 @@ impl Solver {
             }
         }
         for (i, v) in q.iter_mut().enumerate().take(n) {
-            *v = self.chain.joint_limits(i).clamp(*v);
+            let c = self.chain.joint_limits(i).clamp(*v);
+            if c != *v {
+                known = None;
+            }
+            *v = c;
         }
-        let (ep, er) = residuals(&self.fast.fk(&q[..n]), &target_tf);
+        let (ep, er) = known.unwrap_or_else(|| residuals(&self.fast.fk(&q[..n]), &target_tf));
         let status = if ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad {
             IkStatus::Converged
         } else {

@@ -120,3 +120,97 @@ pub(crate) fn solve(fast: &FastChain, chain: &Chain, target: &Tf, seed: &[f64], 
     let (ep, er) = super::residuals(&tip, target);
     NumericResult { q: best_q, converged: ep <= cfg.accept_pos_m && er <= cfg.accept_rot_rad, iterations }
 }
+
+/// A tracking step: one Levenberg-Marquardt try from `seed` (the previous answer, inside the limits), no restarts,
+/// so the answer moves continuously with the target. The first step also moves the joints within `margin` of a
+/// limit away from it by a fraction `push` of their depth in the margin, projected onto the null space of the
+/// Jacobian (`Δq = Jᵀ·y + z − Jᵀ·(J·Jᵀ + λI)⁻¹·J·z`), so the redundancy drifts away from the limits without
+/// changing the pose to first order. `converged` when the pose is reached within the acceptance tolerances.
+pub(crate) fn track(
+    fast: &FastChain,
+    chain: &Chain,
+    target: &Tf,
+    seed: &[f64],
+    cfg: &SolverConfig,
+    max_iters: u32,
+) -> (NumericResult, (f64, f64)) {
+    let n = chain.dof();
+    let mut lo = [0.0; MAX_DOF];
+    let mut hi = [0.0; MAX_DOF];
+    for i in 0..n {
+        let l = chain.joint_limits(i);
+        lo[i] = l.min;
+        hi[i] = l.max;
+    }
+    let mut q = [0.0; MAX_DOF];
+    q[..n].copy_from_slice(&seed[..n]);
+    let mut cols = [Vector6::zeros(); MAX_DOF];
+    let mut tip = fast.jacobian(&q[..n], &mut cols[..n]);
+    let mut e = error(&tip, target);
+    let mut energy = 0.5 * e.norm_squared();
+    let mut k = 1.0;
+    let mut iterations = 0u32;
+    let margin = |i: usize| cfg.limit_margin_rad.min(0.25 * (hi[i] - lo[i]));
+    let mut first = cfg.limit_push > 0.0 && (0..n).any(|i| q[i] - lo[i] < margin(i) || hi[i] - q[i] < margin(i));
+    while iterations < max_iters {
+        if e.amax() < cfg.numeric_tol && !first {
+            break;
+        }
+        iterations += 1;
+        let mut a = Matrix6::from_diagonal_element(k * energy + 1e-14);
+        for c in &cols[..n] {
+            a.syger(1.0, c, c, 1.0);
+        }
+        let Some(chol) = a.cholesky() else {
+            k *= 4.0;
+            continue;
+        };
+        let mut y = chol.solve(&e);
+        let mut z = [0.0; MAX_DOF];
+        if first {
+            let mut jz = Vector6::zeros();
+            let mut any = false;
+            for i in 0..n {
+                let m = margin(i);
+                let below = m - (q[i] - lo[i]);
+                let above = m - (hi[i] - q[i]);
+                z[i] = if below > 0.0 {
+                    cfg.limit_push * below
+                } else if above > 0.0 {
+                    -cfg.limit_push * above
+                } else {
+                    0.0
+                };
+                if z[i] != 0.0 {
+                    any = true;
+                    jz += cols[i] * z[i];
+                }
+            }
+            if any {
+                y -= chol.solve(&jz);
+            }
+        }
+        first = false;
+        let mut trial = q;
+        for i in 0..n {
+            trial[i] = (q[i] + cols[i].dot(&y) + z[i]).clamp(lo[i], hi[i]);
+        }
+        let trial_tip = fast.fk(&trial[..n]);
+        let trial_e = error(&trial_tip, target);
+        let trial_energy = 0.5 * trial_e.norm_squared();
+        if trial_energy.is_finite() && (trial_energy < energy || trial_e.amax() < cfg.numeric_tol) {
+            q = trial;
+            tip = fast.jacobian(&q[..n], &mut cols[..n]);
+            e = error(&tip, target);
+            energy = 0.5 * e.norm_squared();
+            k = (k * 0.5).max(1e-9);
+        } else {
+            k *= 4.0;
+            if k > 1e9 {
+                break;
+            }
+        }
+    }
+    let (ep, er) = super::residuals(&tip, target);
+    (NumericResult { q, converged: ep <= cfg.accept_pos_m && er <= cfg.accept_rot_rad, iterations }, (ep, er))
+}
