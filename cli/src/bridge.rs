@@ -32,6 +32,10 @@ pub struct Args {
     /// The operators' hand length, m.
     #[arg(long, default_value_t = 0.19)]
     pub hand_length: f64,
+    /// Also publish every joint command as ROS 2 JointState and JointTrajectory (CDR): rmw-zenoh (a ROS 2 robot
+    /// on rmw_zenoh, domain 0, Jazzy) or ros2dds (a DDS robot behind zenoh-bridge-ros2dds).
+    #[arg(long)]
+    pub ros2: Option<teleglove_zenoh_bridge::ros2::Ros2Profile>,
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -50,6 +54,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = BridgeConfig {
         pairs: args.pairs.clone(),
         stale_after: Duration::from_secs_f64(args.stale_ms / 1e3),
+        ros2: args.ros2.clone(),
         ..BridgeConfig::default()
     };
     let session = args.net.open()?;

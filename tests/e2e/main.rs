@@ -3,6 +3,7 @@
 mod broad;
 mod fmu;
 mod glove;
+mod nodes;
 mod pipeline;
 mod ros2;
 mod security;

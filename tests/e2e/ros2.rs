@@ -299,3 +299,157 @@ fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
     }
     assert!(sub.recv_timeout(std::time::Duration::from_millis(300)).expect("channel").is_none(), "NaN was published");
 }
+
+/// The real `teleglove bridge` processes with `--ros2 rmw-zenoh` and `--ros2 ros2dds`, fed by an emulated glove
+/// process through a router: a ROS 2 robot's subscribers (on the rmw_zenoh key with the Jazzy hash, and on the
+/// plain ros2dds keys) receive CDR that decodes, one JointState and one JointTrajectory per joint command, equal to
+/// the FlatBuffers command of the same step, with the joint names the bridge announces and inside its limits.
+#[test]
+fn bridge_process_publishes_the_ros2_profile() {
+    use std::collections::BTreeMap;
+
+    use teleglove_zenoh_bridge::{
+        ros2::msg::JointState as Js,
+        wire::{self, Body, Kind},
+    };
+    use zenoh::Wait;
+
+    use crate::nodes::{Node, args, free_port};
+
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let router = zenoh::Config::from_json5(&format!(
+        r#"{{ mode: "router", listen: {{ endpoints: ["{endpoint}"] }}, scouting: {{ multicast: {{ enabled: false }} }} }}"#
+    ))
+    .expect("config");
+    let _router = zenoh::open(router).wait().expect("router");
+    let net = || args(&["-m", "client", "--no-multicast-scouting", "-e", &endpoint]);
+    let mut test = zenoh::Config::default();
+    test.insert_json5("mode", r#""client""#).expect("mode");
+    test.insert_json5("connect/endpoints", &format!("[{endpoint:?}]")).expect("endpoint");
+    test.insert_json5("scouting/multicast/enabled", "false").expect("scouting");
+    let session = zenoh::open(test).wait().expect("client");
+
+    // Callbacks, not bounded channels: thousands of samples must not back up into the session.
+    let collect = |key: String| {
+        let got = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let sink = got.clone();
+        let sub = session
+            .declare_subscriber(key)
+            .callback(move |s| sink.lock().expect("samples").push(s))
+            .wait()
+            .expect("subscriber");
+        (sub, got)
+    };
+    let drain = |got: &std::sync::Arc<std::sync::Mutex<Vec<zenoh::sample::Sample>>>| {
+        std::mem::take(&mut *got.lock().expect("samples"))
+    };
+    // The ROS 2 robot's side: exact keys (the hash is part of the type, so a robot subscribes to this one).
+    let rmw_state =
+        collect(format!("0/joint_commands/{}/{}", RosType::JointState.dds_name(), RosType::JointState.rihs01()));
+    let rmw_traj = collect(format!(
+        "0/arm_controller/joint_trajectory/{}/{}",
+        RosType::JointTrajectory.dds_name(),
+        RosType::JointTrajectory.rihs01()
+    ));
+    let dds_state = collect("joint_commands".to_owned());
+    let dds_traj = collect("arm_controller/joint_trajectory".to_owned());
+    let commands = collect("teleglove/r1/arm/command".to_owned());
+
+    let bridge = |robot: &str, profile: &str| {
+        let mut a = args(&["bridge", "--pair", &format!("alice/right={robot}/arm"), "--ros2", profile]);
+        a.extend(net());
+        Node::spawn(&format!("bridge {profile}"), &a)
+    };
+    let rmw = bridge("r1", "rmw-zenoh");
+    let dds = bridge("r2", "ros2dds");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let mut emulate = args(&[
+        "emulate",
+        "--publish",
+        "--operator",
+        "alice",
+        "--hand",
+        "right",
+        "--data",
+        "fingertips",
+        "--scenario",
+        "open-close",
+        "--seconds",
+        "2",
+        "--seed",
+        "3",
+    ]);
+    emulate.extend(net());
+    let glove = Node::spawn("glove", &emulate).wait_json(std::time::Duration::from_secs(30));
+    assert!(glove["frames"].as_u64().unwrap_or(0) > 100, "{glove}");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+
+    // The bridge's own account of its joints and limits.
+    let config: serde_json::Value = session
+        .get("teleglove/r1/arm/config")
+        .wait()
+        .expect("query")
+        .recv_timeout(std::time::Duration::from_secs(5))
+        .expect("channel")
+        .expect("a config reply")
+        .into_result()
+        .map(|s| serde_json::from_slice(&s.payload().to_bytes()).expect("JSON"))
+        .expect("config");
+    let (rmw, dds) = (rmw.interrupt(), dds.interrupt());
+    let joints = config["joints"].as_array().expect("joints");
+    let names: Vec<String> = joints.iter().map(|j| j["name"].as_str().expect("name").to_owned()).collect();
+    let limits: Vec<(f64, f64)> =
+        joints.iter().map(|j| (j["min_rad"].as_f64().expect("min"), j["max_rad"].as_f64().expect("max"))).collect();
+    let sent = |bridge: &serde_json::Value| bridge["pairs"][0]["counters"]["commands"].as_u64().expect("commands");
+    let (rmw_sent, dds_sent) = (sent(&rmw), sent(&dds));
+    assert!(rmw_sent > 1000 && dds_sent > 1000, "{rmw} {dds}");
+
+    let fb: BTreeMap<u64, Vec<f64>> = drain(&commands.1)
+        .into_iter()
+        .map(|s| match wire::decode_kind(&s.payload().to_bytes(), Kind::Command).expect("command").body {
+            Body::Command(c) => (c.seq, c.positions),
+            _ => unreachable!("decode_kind checks the kind"),
+        })
+        .collect();
+    let mut states = BTreeMap::new();
+    for s in drain(&rmw_state.1).into_iter() {
+        let a = Attachment::from_bytes(&s.attachment().expect("rmw_zenoh attachment").to_bytes()).expect("33 bytes");
+        let m = Js::from_cdr(&s.payload().to_bytes()).expect("JointState CDR");
+        assert_eq!(m.name, names);
+        assert!(m.position.iter().zip(&limits).all(|(q, (lo, hi))| q >= lo && q <= hi), "{:?}", m.position);
+        assert!(states.insert(a.sequence_number, m.position).is_none(), "sequence number {} twice", a.sequence_number);
+    }
+    // Latest-value streams may drop under load (Drop congestion control, by design); most arrive on loopback.
+    assert!(states.len() as u64 * 2 >= rmw_sent, "{} of {rmw_sent} JointStates arrived", states.len());
+    let mut same = 0;
+    for (seq, q) in &states {
+        // Sequence numbers count from 1, command numbers from 0: the same control step.
+        if let Some(cmd) = fb.get(&(*seq as u64 - 1)) {
+            assert_eq!(q, cmd, "JointState {seq} differs from command {}", seq - 1);
+            same += 1;
+        }
+    }
+    assert!(same * 2 >= states.len(), "only {same} of {} JointStates matched a FlatBuffers command", states.len());
+    let trajs: Vec<JointTrajectory> = drain(&rmw_traj.1)
+        .into_iter()
+        .map(|s| JointTrajectory::from_cdr(&s.payload().to_bytes()).expect("CDR"))
+        .collect();
+    assert!(trajs.len() as u64 * 2 >= rmw_sent, "{} of {rmw_sent} JointTrajectories arrived", trajs.len());
+    let period_ns = (1e9 / config["control_rate_hz"].as_f64().expect("rate")).round() as i64;
+    for t in &trajs {
+        assert_eq!(t.joint_names, names);
+        assert_eq!(t.points.len(), 1);
+        let d = t.points[0].time_from_start;
+        assert_eq!(i64::from(d.sec) * 1_000_000_000 + i64::from(d.nanosec), period_ns);
+    }
+
+    // ros2dds: the same messages on the plain topic keys, without an attachment.
+    let dds_states: Vec<_> = drain(&dds_state.1).into_iter().collect();
+    assert!(dds_states.len() as u64 * 2 >= dds_sent, "{} of {dds_sent} arrived", dds_states.len());
+    for s in &dds_states {
+        assert!(s.attachment().is_none());
+        assert_eq!(Js::from_cdr(&s.payload().to_bytes()).expect("CDR").name, names);
+    }
+    assert!(drain(&dds_traj.1).into_iter().all(|s| JointTrajectory::from_cdr(&s.payload().to_bytes()).is_ok()));
+}

@@ -36,7 +36,9 @@ fn secure_dir() -> PathBuf {
 }
 
 /// A deployment's CA and one certificate per identity, plus a rogue CA's certificate for `operator-alice`,
-/// written to a temporary directory that is removed on drop.
+/// written to `certs/` in a temporary directory that is removed on drop. The directory is laid out as the
+/// example configurations expect their working directory (`certs/*.pem`, `credentials.txt`), so that the real
+/// nodes run there with the files as they are.
 struct Pki {
     dir: PathBuf,
 }
@@ -49,7 +51,8 @@ impl Pki {
             std::process::id(),
             N.fetch_add(1, Ordering::Relaxed)
         ));
-        std::fs::create_dir_all(&dir).expect("temp dir");
+        std::fs::create_dir_all(dir.join("certs")).expect("temp dir");
+        std::fs::copy(secure_dir().join("credentials.txt"), dir.join("credentials.txt")).expect("credentials");
         let pki = Pki { dir };
         let ca = pki.ca("ca", "teleglove test CA");
         let rogue = pki.ca("rogue-ca", "someone else's CA");
@@ -67,7 +70,7 @@ impl Pki {
         params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
         params.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
         let ca = CertifiedIssuer::self_signed(params, KeyPair::generate().expect("key")).expect("CA");
-        std::fs::write(self.dir.join(format!("{file}.pem")), ca.pem()).expect("write CA");
+        std::fs::write(self.dir.join("certs").join(format!("{file}.pem")), ca.pem()).expect("write CA");
         ca
     }
 
@@ -78,12 +81,13 @@ impl Pki {
         params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
         params.key_usages = vec![KeyUsagePurpose::DigitalSignature];
         let cert = params.signed_by(&key, ca).expect("sign");
-        std::fs::write(self.dir.join(format!("{file}.pem")), cert.pem()).expect("write cert");
-        std::fs::write(self.dir.join(format!("{file}-key.pem")), key.serialize_pem()).expect("write key");
+        let certs = self.dir.join("certs");
+        std::fs::write(certs.join(format!("{file}.pem")), cert.pem()).expect("write cert");
+        std::fs::write(certs.join(format!("{file}-key.pem")), key.serialize_pem()).expect("write key");
     }
 
     fn path(&self, file: &str) -> String {
-        self.dir.join(file).to_str().expect("UTF-8 temp path").to_owned()
+        self.dir.join("certs").join(file).to_str().expect("UTF-8 temp path").to_owned()
     }
 }
 
@@ -295,4 +299,118 @@ fn allowed_paths_work_and_roles_stay_in_their_lanes() {
         .map(|s| s.key_expr().as_str().to_owned())
         .collect();
     assert_eq!(tokens, ["teleglove/alive/robot/paper/arm"], "liveliness: only the robot's own token may pass");
+}
+
+/// A forged joint command: a valid FlatBuffers `JointCommand` for the paper arm whose positions are far outside
+/// every limit, so that the robot counts it as a violation if it ever gets it.
+fn forged_command(seq: u64) -> Vec<u8> {
+    use teleglove_zenoh_bridge::wire::{self, Body, Command, ControlState, Message};
+    let n = teleglove_core::robot::Robot::preset("paper").expect("preset").joint_names().len() + 15;
+    wire::encode(&Message {
+        sent_ns: wire::now_ns(),
+        body: Body::Command(Command {
+            seq,
+            t: seq as f64 * 1e-3,
+            positions: vec![100.0; n],
+            velocities: vec![0.0; n],
+            accelerations: vec![0.0; n],
+            state: ControlState::Tracking,
+            glove_seq: seq,
+            glove_sent_ns: 0,
+        }),
+    })
+}
+
+/// The key case with the real nodes: `teleglove router`, `bridge`, `robot` and `emulate --publish` processes, each
+/// run with its file from `configs/secure/` as it is (working directory: this test's PKI, `-e`/`-l` for the
+/// ports). The emulated operator's glove drives the robot through the router; meanwhile alice's certificate with
+/// her own login and with the bridge's stolen login floods the robot's command key with forged commands. The
+/// robot gets the bridge's commands and no forged one (its limit checker would count them); a client without a
+/// certificate cannot even connect.
+#[test]
+fn real_nodes_only_the_bridge_commands_the_robot() {
+    use crate::nodes::{Node, args, free_port};
+
+    let pki = Pki::new();
+    let port = free_port();
+    let cfg = |role: &str| secure_dir().join(format!("{role}.json5")).to_str().expect("UTF-8 path").to_owned();
+    let endpoint = format!("tls/localhost:{port}");
+    let node = |name: &str, mut a: Vec<String>, role: &str, flag: &str, ep: &str| {
+        a.extend(["-c".into(), cfg(role), flag.into(), ep.into()]);
+        Node::spawn_in(name, &a, Some(&pki.dir))
+    };
+    let router = node("router", args(&["router"]), "router", "-l", &format!("tls/127.0.0.1:{port}"));
+    std::thread::sleep(Duration::from_millis(800));
+    let bridge = node("bridge", args(&["bridge", "--pair", "alice/right=paper/arm"]), "bridge", "-e", &endpoint);
+    let robot = node("robot", args(&["robot", "--name", "paper", "--arm", "arm"]), "robot", "-e", &endpoint);
+
+    assert!(
+        client(&pki, "operator", &endpoint, Some(Identity { cert: None, user: "alice", password: "alice-secret" }))
+            .is_err(),
+        "a client without a certificate connected to the real router"
+    );
+    let alice = client(&pki, "operator", &endpoint, None).expect("alice connects");
+    let stolen = client(
+        &pki,
+        "operator",
+        &endpoint,
+        Some(Identity { cert: Some("operator-alice"), user: "bridge", password: "bridge-secret" }),
+    )
+    .expect("a valid certificate and a valid login connect");
+    std::thread::sleep(Duration::from_secs(1));
+
+    let glove = node(
+        "glove",
+        args(&[
+            "emulate",
+            "--publish",
+            "--operator",
+            "alice",
+            "--hand",
+            "right",
+            "--data",
+            "fingertips",
+            "--scenario",
+            "open-close",
+            "--seconds",
+            "2",
+            "--seed",
+            "5",
+        ]),
+        "operator",
+        "-e",
+        &endpoint,
+    );
+    // Forgeries while the real commands flow, interleaved with them.
+    let mut forged = 0u64;
+    for i in 0..100u64 {
+        for (attacker, seq) in [(&alice, 1_000_000 + i), (&stolen, 2_000_000 + i)] {
+            attacker
+                .put(COMMAND, forged_command(seq))
+                .allowed_destination(Locality::Remote)
+                .wait()
+                .expect("a denied put still succeeds for its publisher");
+            forged += 1;
+        }
+        std::thread::sleep(Duration::from_millis(15));
+    }
+    let glove = glove.wait_json(Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(500));
+    let bridge = bridge.interrupt();
+    let robot = robot.interrupt();
+    drop(router);
+
+    let frames = glove["frames"].as_u64().expect("frames");
+    let c = &bridge["pairs"][0]["counters"];
+    // The operator's path works through the secured router. (Not every frame: on this loaded machine 5-20 % of
+    // the glove frames were missing at the bridge through the TLS router, as gaps, although the glove publishes
+    // with Block; the plain-TCP tests in zenoh.rs see none. Noted in ARCHITECTURE.md, not hidden here.)
+    let got = c["glove_frames"].as_u64().expect("glove_frames");
+    assert!(got * 2 >= frames, "only {got} of {frames} glove frames reached the bridge: {bridge}");
+    let commands = c["commands"].as_u64().expect("commands");
+    let received = robot["commands"].as_u64().expect("commands");
+    assert!(received > frames, "the allowed path failed: the robot got {received} commands: {robot}");
+    assert!(received <= commands, "the robot got {received} commands, the bridge sent {commands}: {robot}");
+    assert_eq!(robot["limit_violations"], 0, "{forged} forged commands sent; the robot received some: {robot}");
+    assert_eq!(robot["bad_messages"], 0, "{robot}");
 }

@@ -376,3 +376,47 @@ fn soft_limits_and_defaults_apply() {
     let l = chain_from_urdf(urdf, "a", "b", &UrdfOptions::default()).expect("chain").limits()[0];
     assert_eq!((l.min, l.max, l.max_vel, l.max_acc, l.max_jerk), (-0.9, 1.0, 2.0, 3.0, 50.0));
 }
+
+/// IK on chains loaded from URDF: the presets written as URDF from their tables are solved by the IK module as the
+/// presets are (analytic for the S-R-S iiwa and paper arms, numeric for the Panda), and every solution's forward
+/// kinematics reaches its target to 1e-9 m and 1e-9 rad, from a cold start and from a nearby seed.
+#[test]
+fn ik_solves_chains_loaded_from_urdf() {
+    use teleglove_core::ik::{IkStatus, Seed, Solver};
+
+    for (name, text) in PRESETS {
+        let chain = chain_from_urdf(&urdf_from_robot_file(text), "world", "tool", &UrdfOptions::default())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut solver = Solver::new(&chain);
+        let analytic = name != "panda";
+        assert_eq!((chain.is_srs(), solver.is_analytic()), (analytic, analytic), "{name}");
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (mut worst, mut n_analytic) = ((0.0f64, 0.0f64), 0);
+        let cases = if analytic { 60 } else { 20 };
+        for case in 0..cases {
+            let q = random_q(&chain, &mut rng);
+            let target = chain.fk(&q);
+            let near: Vec<f64> = q.iter().map(|v| v + rng.random_range(-0.05..0.05)).collect();
+            for seed in [Seed::Mid, Seed::Joints(&near)] {
+                let sol = solver.solve(&target, seed);
+                assert_eq!(sol.status, IkStatus::Converged, "{name} case {case}: {sol:?}");
+                assert!(chain.within_limits(&sol.q, 0.0), "{name} case {case}: {:?} outside the limits", sol.q);
+                let (dp, dr) = pose_error(&chain.fk(&sol.q), &target);
+                worst = (worst.0.max(dp), worst.1.max(dr));
+                n_analytic += usize::from(sol.branch.is_some());
+            }
+        }
+        assert!(
+            worst.0 <= 1e-9 && worst.1 <= 1e-9,
+            "{name}: FK of the IK misses by {:.3e} m / {:.3e} rad",
+            worst.0,
+            worst.1
+        );
+        // The analytic path answered (it reports a branch), not only the numeric fallback.
+        if analytic {
+            assert!(n_analytic * 10 >= cases * 2 * 9, "{name}: only {n_analytic} of {} answers analytic", cases * 2);
+        } else {
+            assert_eq!(n_analytic, 0, "{name}");
+        }
+    }
+}

@@ -91,6 +91,8 @@ pub struct BridgeConfig {
     pub trajectory_rows: usize,
     /// Capacity of each pair's input queue (frames waiting for the control loop).
     pub queue: usize,
+    /// Also publish every joint command as ROS 2 messages (see [`crate::ros2`]).
+    pub ros2: Option<crate::ros2::Ros2Profile>,
 }
 
 impl Default for BridgeConfig {
@@ -101,6 +103,7 @@ impl Default for BridgeConfig {
             status_period: Duration::from_secs(1),
             trajectory_rows: 50,
             queue: 4096,
+            ros2: None,
         }
     }
 }
@@ -297,6 +300,17 @@ fn start_pair(
             .wait()?
     };
     let token = session.liveliness().declare_token(pair.robot.bridge_alive()).wait()?;
+    let ros2 = match &cfg.ros2 {
+        Some(profile) => Some(crate::ros2::PairSink::new(
+            session,
+            profile,
+            &pair,
+            cfg.pairs.len() > 1,
+            controller.joint_names(),
+            controller.period_s(),
+        )?),
+        None => None,
+    };
 
     let loop_state = ControlLoop {
         node,
@@ -306,6 +320,7 @@ fn start_pair(
         command,
         trajectory,
         status,
+        ros2,
         cfg: cfg.clone(),
         stop,
         chunk: Trajectory::default(),
@@ -347,6 +362,7 @@ struct ControlLoop {
     command: zenoh::pubsub::Publisher<'static>,
     trajectory: zenoh::pubsub::Publisher<'static>,
     status: zenoh::pubsub::Publisher<'static>,
+    ros2: Option<crate::ros2::PairSink>,
     cfg: BridgeConfig,
     stop: Arc<AtomicBool>,
     chunk: Trajectory,
@@ -503,6 +519,9 @@ impl ControlLoop {
         let payload = wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Command(cmd) });
         if let Err(e) = self.command.put(payload).wait() {
             tracing::warn!(node = %self.node, "command put failed: {e}");
+        }
+        if let Some(ros2) = &mut self.ros2 {
+            ros2.publish(&row.pos, &row.vel, &row.acc);
         }
         {
             let mut s = lock(&self.shared);

@@ -34,7 +34,7 @@ pub use msg::{
     Duration, Header, JointState, JointTrajectory, JointTrajectoryPoint, Time, encode_joint_state,
     encode_joint_trajectory,
 };
-pub use sink::{Ros2Sink, Ros2SinkError};
+pub use sink::{PairSink, Ros2Sink, Ros2SinkError};
 
 /// Why a ROS 2 message, name or attachment could not be encoded or decoded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -193,6 +193,26 @@ pub struct Ros2Topics {
 impl Default for Ros2Topics {
     fn default() -> Self {
         Self { joint_state: "/joint_commands".into(), joint_trajectory: "/arm_controller/joint_trajectory".into() }
+    }
+}
+
+impl Ros2Topics {
+    /// The default topics under the namespace made of `chunks` (e.g. robot and arm names), each turned into a
+    /// ROS 2 name token: characters other than ASCII letters, digits and `_` become `_`, and a token starting with
+    /// a digit gets a leading `_`. `under(&["paper", "arm"])` gives `/paper/arm/joint_commands`.
+    pub fn under(chunks: &[&str]) -> Self {
+        let mut ns = String::new();
+        for chunk in chunks {
+            let mut token: String =
+                chunk.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+            if token.is_empty() || token.starts_with(|c: char| c.is_ascii_digit()) {
+                token.insert(0, '_');
+            }
+            ns.push('/');
+            ns.push_str(&token);
+        }
+        let d = Self::default();
+        Self { joint_state: format!("{ns}{}", d.joint_state), joint_trajectory: format!("{ns}{}", d.joint_trajectory) }
     }
 }
 

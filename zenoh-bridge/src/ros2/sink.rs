@@ -77,3 +77,60 @@ impl Ros2Sink {
         Ok(())
     }
 }
+
+/// The ROS 2 output of one bridge pair: a [`Ros2Sink`] and a rate-limited log of its failures, so that a ROS 2
+/// problem never stops the control loop (the FlatBuffers command has already left when this publishes).
+pub struct PairSink {
+    sink: Ros2Sink,
+    log: crate::stats::RateLimited,
+    failures: u64,
+}
+
+impl std::fmt::Debug for PairSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PairSink").field("sink", &self.sink).field("failures", &self.failures).finish()
+    }
+}
+
+impl PairSink {
+    /// The sink of `pair` with `joint_names`, its trajectory points due one control period (`period_s`, s) after
+    /// receipt. With one pair the default topics are used; with several (`shared`), each robot's topics are put
+    /// under the namespace `/<robot>/<arm>` (non-name characters replaced by `_`).
+    pub fn new(
+        session: &Session,
+        profile: &Ros2Profile,
+        pair: &crate::keys::Pair,
+        shared: bool,
+        joint_names: Vec<String>,
+        period_s: f64,
+    ) -> Result<Self, crate::Error> {
+        let topics =
+            if shared { Ros2Topics::under(&[&pair.robot.robot, &pair.robot.arm]) } else { Ros2Topics::default() };
+        let sink = Ros2Sink::new(session, profile, &topics, joint_names, period_s)
+            .map_err(|e| crate::Error::Config(format!("ROS 2 output of {pair}: {e}")))?;
+        for key in sink.keys() {
+            tracing::info!(%pair, key, "ROS 2 output");
+        }
+        Ok(Self { sink, log: crate::stats::RateLimited::new(std::time::Duration::from_secs(1)), failures: 0 })
+    }
+
+    /// The key expressions published on (JointState, JointTrajectory).
+    pub fn keys(&self) -> [String; 2] {
+        self.sink.keys()
+    }
+
+    /// Publishes one control period's command (positions rad, velocities rad/s, accelerations rad/s²); a failure
+    /// is counted and logged at most once a second.
+    pub fn publish(&mut self, pos: &[f64], vel: &[f64], acc: &[f64]) {
+        let now_ns = i64::try_from(crate::wire::now_ns()).unwrap_or(i64::MAX);
+        if let Err(e) = self.sink.publish(now_ns, pos, vel, acc) {
+            self.failures += 1;
+            self.log.log(|held| tracing::warn!(held_back = held, "ROS 2 output failed: {e}"));
+        }
+    }
+
+    /// How many commands could not be published.
+    pub fn failures(&self) -> u64 {
+        self.failures
+    }
+}

@@ -322,3 +322,17 @@ proptest! {
 }
 
 const CDR_HEADER: [u8; 4] = cdr::CDR_LE_HEADER;
+
+#[test]
+fn topics_under_a_robot_namespace_are_valid_ros2_names() {
+    let t = Ros2Topics::under(&["paper", "arm"]);
+    assert_eq!(t.joint_state, "/paper/arm/joint_commands");
+    assert_eq!(t.joint_trajectory, "/paper/arm/arm_controller/joint_trajectory");
+    // Key chunks may hold characters a ROS 2 name may not, or start with a digit.
+    let t = Ros2Topics::under(&["r-2", "7dof.arm"]);
+    assert_eq!(t.joint_state, "/r_2/_7dof_arm/joint_commands");
+    let profile = Ros2Profile::default();
+    for topic in [&t.joint_state, &t.joint_trajectory] {
+        profile.key(topic, RosType::JointState).unwrap_or_else(|e| panic!("{topic}: {e}"));
+    }
+}

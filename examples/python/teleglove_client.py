@@ -1,0 +1,206 @@
+#!/usr/bin/env python3
+"""teleglove from Python: publish glove frames and tracker poses, subscribe to the robot's joint commands.
+
+This is what an operator station written in Python does: it joins the teleglove Zenoh network (eclipse-zenoh),
+publishes an operator's glove frames (here, joint angles of an opening and closing hand) and tracker poses (the
+hand circling in front of the operator), and receives the joint commands a `teleglove bridge` computes from them.
+Messages are the FlatBuffers wire format of `zenoh-bridge/schema/teleglove.fbs`, through the Python code flatc
+generates from it (`cargo xtask codegen` writes it to `zenoh-bridge/python/teleglove/wire/`).
+
+Run a bridge, then this example:
+
+    cargo run -p teleglove -- bridge -l tcp/127.0.0.1:7447
+    PYTHONPATH=zenoh-bridge/python python3 examples/python/teleglove_client.py -e tcp/127.0.0.1:7447
+
+Requirements: `pip install eclipse-zenoh==1.10.2 flatbuffers==25.12.19` (both are in tests/requirements.txt).
+Keys (see zenoh-bridge/src/keys.rs): the example publishes on `teleglove/<operator>/<hand>/{glove,pose}` and
+subscribes to `teleglove/<robot>/<arm>/command`. At the end it prints one JSON line: what it sent and received.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import threading
+import time
+
+import flatbuffers
+import zenoh
+
+try:
+    from teleglove.wire import (
+        Body,
+        GloveData,
+        GloveFrame,
+        Hand,
+        JointCommand,
+        JointsData,
+        Message,
+        Quat,
+        TrackerPose,
+        Vec3,
+        WireVersion,
+    )
+except ImportError:  # Run from a checkout without PYTHONPATH: use the generated code next to the schema.
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "zenoh-bridge" / "python"))
+    from teleglove.wire import (
+        Body,
+        GloveData,
+        GloveFrame,
+        Hand,
+        JointCommand,
+        JointsData,
+        Message,
+        Quat,
+        TrackerPose,
+        Vec3,
+        WireVersion,
+    )
+
+#: The FlatBuffers file identifier of every teleglove message.
+FILE_IDENTIFIER = b"TGLV"
+#: The operator's shoulder in the operator frame (x forward, y left, z up), m, as the bridge's nominal calibration
+#: assumes it; the hand circles 0.48 m in front of it, palm down, fingers forward.
+SHOULDER = (0.0, 0.18, -0.2)
+PALM_DOWN_WXYZ = (0.5, 0.5, 0.5, -0.5)
+
+
+def _message(b: flatbuffers.Builder, body_type: int, body: int) -> bytes:
+    Message.Start(b)
+    Message.AddVersion(b, WireVersion.WireVersion.Current)
+    Message.AddSentNs(b, time.time_ns())
+    Message.AddBodyType(b, body_type)
+    Message.AddBody(b, body)
+    b.Finish(Message.End(b), file_identifier=FILE_IDENTIFIER)
+    return bytes(b.Output())
+
+
+def glove_frame(seq: int, t: float, angles: list[float]) -> bytes:
+    """A glove frame carrying 15 finger joint angles (rad): thumb cmc, mcp, ip, then mcp, pip, dip of each finger."""
+    b = flatbuffers.Builder(256)
+    JointsData.StartAnglesVector(b, len(angles))
+    for a in reversed(angles):
+        b.PrependFloat64(a)
+    vec = b.EndVector()
+    JointsData.Start(b)
+    JointsData.AddAngles(b, vec)
+    data = JointsData.End(b)
+    GloveFrame.Start(b)
+    GloveFrame.AddSeq(b, seq)
+    GloveFrame.AddT(b, t)
+    GloveFrame.AddHand(b, Hand.Hand.Left)
+    GloveFrame.AddDataType(b, GloveData.GloveData.JointsData)
+    GloveFrame.AddData(b, data)
+    return _message(b, Body.Body.GloveFrame, GloveFrame.End(b))
+
+
+def tracker_pose(seq: int, t: float, position: tuple[float, float, float], wxyz: tuple[float, ...]) -> bytes:
+    """The hand's pose in the operator frame: position (m) and unit quaternion [w, x, y, z]."""
+    b = flatbuffers.Builder(128)
+    TrackerPose.Start(b)
+    TrackerPose.AddSeq(b, seq)
+    TrackerPose.AddT(b, t)
+    # Structs are written in place, just before the field is added.
+    TrackerPose.AddPosition(b, Vec3.CreateVec3(b, *position))
+    TrackerPose.AddOrientation(b, Quat.CreateQuat(b, *wxyz))
+    return _message(b, Body.Body.TrackerPose, TrackerPose.End(b))
+
+
+def decode_command(payload: bytes) -> dict | None:
+    """A joint command as a dict (positions rad, velocities rad/s), or None when the payload is not one."""
+    if not Message.Message.MessageBufferHasIdentifier(payload, 0):
+        return None
+    msg = Message.Message.GetRootAs(payload, 0)
+    if msg.BodyType() != Body.Body.JointCommand:
+        return None
+    cmd = JointCommand.JointCommand()
+    cmd.Init(msg.Body().Bytes, msg.Body().Pos)
+    return {
+        "seq": cmd.Seq(),
+        "t": cmd.T(),
+        "positions": [cmd.Positions(i) for i in range(cmd.PositionsLength())],
+        "velocities": [cmd.Velocities(i) for i in range(cmd.VelocitiesLength())],
+        "state": cmd.State(),
+        "glove_seq": cmd.GloveSeq(),
+    }
+
+
+def hand_at(t: float) -> tuple[list[float], tuple[float, float, float]]:
+    """Finger joint angles (rad) and hand position (m) at time t (s): the hand opens and closes once every 2 s
+    while it circles (5 cm radius) in front of the shoulder."""
+    closing = 0.5 * (1.0 - math.cos(math.pi * t))
+    angles = [0.3 * closing] * 3 + [0.8 * closing] * 12
+    x, y, z = SHOULDER
+    position = (x + 0.48, y + 0.05 * math.sin(math.pi * t), z + 0.05 * (1.0 - math.cos(math.pi * t)))
+    return angles, position
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("-e", "--connect", action="append", default=[], help="Zenoh endpoint, e.g. tcp/127.0.0.1:7447")
+    p.add_argument("-m", "--mode", default="client", choices=["client", "peer"])
+    p.add_argument("--operator", default="alice")
+    p.add_argument("--hand", default="right")
+    p.add_argument("--robot", default="paper", help="the robot whose commands to receive")
+    p.add_argument("--arm", default="arm")
+    p.add_argument("--rate", type=float, default=100.0, help="glove and pose rate, Hz")
+    p.add_argument("--seconds", type=float, default=3.0)
+    args = p.parse_args(argv)
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(args.mode))
+    if args.connect:
+        conf.insert_json5("connect/endpoints", json.dumps(args.connect))
+        conf.insert_json5("scouting/multicast/enabled", "false")
+    received: list[dict] = []
+    lock = threading.Lock()
+
+    def on_command(sample: zenoh.Sample) -> None:
+        cmd = decode_command(bytes(sample.payload.to_bytes()))
+        if cmd is not None:
+            with lock:
+                received.append(cmd)
+
+    base = f"teleglove/{args.operator}/{args.hand}"
+    with zenoh.open(conf) as session:
+        sub = session.declare_subscriber(f"teleglove/{args.robot}/{args.arm}/command", on_command)
+        # Glove frames and poses must all arrive: they block rather than drop under congestion.
+        glove = session.declare_publisher(f"{base}/glove", congestion_control=zenoh.CongestionControl.BLOCK)
+        pose = session.declare_publisher(f"{base}/pose", congestion_control=zenoh.CongestionControl.BLOCK)
+        time.sleep(0.5)  # Let the declarations reach the bridge.
+        n = int(args.seconds * args.rate)
+        start = time.monotonic()
+        for seq in range(n):
+            t = seq / args.rate
+            # Real time: each frame leaves at its own time stamp.
+            delay = start + t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            angles, position = hand_at(t)
+            pose.put(tracker_pose(seq, t, position, PALM_DOWN_WXYZ))
+            glove.put(glove_frame(seq, t, angles))
+        time.sleep(0.5)  # The last commands.
+        sub.undeclare()
+        glove.undeclare()
+        pose.undeclare()
+    with lock:
+        commands = list(received)
+    last = commands[-1] if commands else None
+    summary = {
+        "node": "python-example",
+        "frames": n,
+        "commands": len(commands),
+        "first_seq": commands[0]["seq"] if commands else None,
+        "distinct_seqs": len({c["seq"] for c in commands}),
+        "last": last,
+        "max_abs_position": max((abs(v) for c in commands for v in c["positions"]), default=None),
+    }
+    print(json.dumps(summary))
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,130 @@
+//! `teleglove` node processes for the ecosystem tests (ROS 2 through the bridge, the secured deployment): the
+//! binary, started with arguments, its stdout collected, stopped by SIGINT and its final JSON line read back.
+//!
+//! The binary is found as in `zenoh.rs`: built once by `cargo build -p teleglove` into this test's own target
+//! directory, or `$TELEGLOVE_BIN`.
+
+use std::{
+    io::{BufRead, BufReader},
+    net::TcpListener,
+    path::PathBuf,
+    process::{Child, Command, Stdio},
+    sync::{Arc, Mutex, OnceLock},
+    time::{Duration, Instant},
+};
+
+/// The `teleglove` binary, built on first use (or `$TELEGLOVE_BIN`).
+pub fn teleglove() -> &'static PathBuf {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        if let Some(bin) = std::env::var_os("TELEGLOVE_BIN") {
+            return PathBuf::from(bin);
+        }
+        let exe = std::env::current_exe().expect("test executable path");
+        // target/<profile>/deps/e2e-<hash> -> target/<profile>
+        let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").to_path_buf();
+        let target_dir = profile_dir.parent().expect("target").to_path_buf();
+        let profile = profile_dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug").to_owned();
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut cmd = Command::new(cargo);
+        cmd.args(["build", "--quiet", "-p", "teleglove", "--bin", "teleglove"])
+            .env("CARGO_TARGET_DIR", &target_dir)
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        if profile == "release" {
+            cmd.arg("--release");
+        }
+        let status = cmd.status().expect("cannot run cargo build");
+        assert!(status.success(), "cargo build -p teleglove failed");
+        profile_dir.join("teleglove")
+    })
+}
+
+/// A free loopback TCP port (the OS picks it; the listener is closed at once).
+pub fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").expect("bind").local_addr().expect("address").port()
+}
+
+/// Turns string slices into arguments.
+pub fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+/// One node process, its stdout collected line by line.
+pub struct Node {
+    name: String,
+    child: Child,
+    stdout: Arc<Mutex<Vec<String>>>,
+}
+
+impl Node {
+    /// Starts `teleglove <args>`.
+    pub fn spawn(name: &str, args: &[String]) -> Node {
+        Node::spawn_in(name, args, None)
+    }
+
+    /// Starts `teleglove <args>` in directory `cwd` (relative paths in its configuration are resolved there).
+    pub fn spawn_in(name: &str, args: &[String], cwd: Option<&std::path::Path>) -> Node {
+        let mut cmd = Command::new(teleglove());
+        if let Some(dir) = cwd {
+            cmd.current_dir(dir);
+        }
+        let mut child = cmd
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        let stdout = Arc::new(Mutex::new(Vec::new()));
+        let pipe = child.stdout.take().expect("stdout");
+        let lines = stdout.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                lines.lock().expect("lines").push(line);
+            }
+        });
+        Node { name: name.into(), child, stdout }
+    }
+
+    /// Whether the process still runs.
+    pub fn is_running(&mut self) -> bool {
+        self.child.try_wait().expect("try_wait").is_none()
+    }
+
+    /// Waits for the process to end by itself (bounded), and returns its final JSON line.
+    pub fn wait_json(mut self, within: Duration) -> serde_json::Value {
+        let deadline = Instant::now() + within;
+        loop {
+            if let Some(status) = self.child.try_wait().expect("try_wait") {
+                assert!(status.success(), "{} exited with {status}", self.name);
+                break;
+            }
+            assert!(Instant::now() < deadline, "{} did not finish within {within:?}", self.name);
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        // Let the reader thread take the last lines.
+        std::thread::sleep(Duration::from_millis(100));
+        let lines = self.stdout.lock().expect("lines").clone();
+        let last = lines
+            .iter()
+            .rev()
+            .find(|l| l.starts_with('{'))
+            .unwrap_or_else(|| panic!("{}: no JSON line in {lines:?}", self.name));
+        serde_json::from_str(last).expect("JSON line")
+    }
+
+    /// Ctrl-C, then the final JSON line.
+    pub fn interrupt(self) -> serde_json::Value {
+        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
+        self.wait_json(Duration::from_secs(20))
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        if self.is_running() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
