@@ -54,19 +54,42 @@ fn bench(c: &mut Criterion) {
             black_box(fusion.orientation_6d())
         })
     });
-
-    let hand = HandModel::human(0.19).expect("a valid hand");
-    let mut processor = GloveProcessor::new(GloveConfig::new(hand, RATE_HZ)).expect("a valid configuration");
-    let mut step = 0usize;
-    c.bench_function("glove_frame_16_imus", |b| {
+    // The finger IMUs' filter: no motion bias estimation, no magnetic disturbance rejection.
+    let mut lean = Fusion::new(FusionConfig::lean_6d(RATE_HZ)).expect("a valid configuration");
+    c.bench_function("fusion_update_6d_lean", |b| {
         b.iter(|| {
-            // Time must increase: every pass over the recorded frames continues where the last one ended.
-            let mut f = frames[step % frames.len()].clone();
-            f.t = step as f64 / RATE_HZ;
-            step += 1;
-            black_box(processor.process(black_box(&f)).expect("valid frames"))
+            n += 1;
+            lean.update(black_box(&sample(0, n % 1000)), false).expect("valid samples");
+            black_box(lean.orientation_6d())
         })
     });
+    let mut bare = Fusion::new(FusionConfig { rest_bias_estimation: false, ..FusionConfig::lean_6d(RATE_HZ) })
+        .expect("a valid configuration");
+    c.bench_function("fusion_update_6d_no_bias", |b| {
+        b.iter(|| {
+            n += 1;
+            bare.update(black_box(&sample(0, n % 1000)), false).expect("valid samples");
+            black_box(bare.orientation_6d())
+        })
+    });
+
+    let hand = HandModel::human(0.19).expect("a valid hand");
+    let default = GloveConfig::new(hand, RATE_HZ);
+    // For comparison: the finger IMUs with VQF's full filter (motion bias estimation, disturbance rejection).
+    let full = GloveConfig { fusion: FusionConfig::new(RATE_HZ), ..default.clone() };
+    for (name, config) in [("glove_frame_16_imus", default), ("glove_frame_16_imus_full_vqf", full)] {
+        let mut processor = GloveProcessor::new(config).expect("a valid configuration");
+        let mut step = 0usize;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                // Time must increase: every pass over the recorded frames continues where the last one ended.
+                let mut f = frames[step % frames.len()].clone();
+                f.t = step as f64 / RATE_HZ;
+                step += 1;
+                black_box(processor.process(black_box(&f)).expect("valid frames"))
+            })
+        });
+    }
 }
 
 criterion_group!(benches, bench);

@@ -50,12 +50,52 @@ pub struct FusionConfig {
     pub tau_acc_s: f64,
     /// VQF's magnetometer time constant, s (default 9 s). Smaller trusts the magnetometer more.
     pub tau_mag_s: f64,
+    /// VQF's gyroscope bias estimation while the sensor moves (default on). Off, the bias is only learnt at rest
+    /// (if [`FusionConfig::rest_bias_estimation`] is on) and a residual bias b leaves an inclination error of about
+    /// b·τ_acc.
+    #[serde(default = "yes")]
+    pub motion_bias_estimation: bool,
+    /// VQF's rest detection and gyroscope bias estimation at rest (default on).
+    #[serde(default = "yes")]
+    pub rest_bias_estimation: bool,
+    /// VQF's magnetic disturbance detection and rejection (default on). It only matters for 9D; with rest
+    /// detection also off, it saves the gyroscope low-pass filter of every step.
+    #[serde(default = "yes")]
+    pub mag_disturbance_rejection: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl FusionConfig {
     /// VQF's defaults at the given sampling rate (Hz), bridging gaps up to 0.25 s.
     pub fn new(rate_hz: f64) -> Self {
-        Self { rate_hz, max_gap_s: 0.25, tau_acc_s: 3.0, tau_mag_s: 9.0 }
+        Self {
+            rate_hz,
+            max_gap_s: 0.25,
+            tau_acc_s: 3.0,
+            tau_mag_s: 9.0,
+            motion_bias_estimation: true,
+            rest_bias_estimation: true,
+            mag_disturbance_rejection: true,
+        }
+    }
+
+    /// The lean 6D filter for sensors whose heading is not used absolutely (the finger IMUs of a glove): VQF's
+    /// defaults at the given rate (Hz) without gyroscope bias estimation (neither in motion nor at rest) and without
+    /// magnetic disturbance rejection (the magnetometer is not used). Its step costs about 60 % of the full filter's.
+    ///
+    /// With `vqf-rs`'s motion bias estimation compiled in (the hand IMU needs it), rest bias estimation alone still
+    /// runs the full bias filter in every step, so it is off too: the sensor's residual gyroscope bias b is not learnt
+    /// and leaves an inclination error of about b·τ_acc.
+    pub fn lean_6d(rate_hz: f64) -> Self {
+        Self {
+            motion_bias_estimation: false,
+            rest_bias_estimation: false,
+            mag_disturbance_rejection: false,
+            ..Self::new(rate_hz)
+        }
     }
 
     /// Checks the settings.
@@ -107,6 +147,11 @@ pub enum Step {
 
 /// Checks that a sample is usable by the filter.
 pub fn validate_sample(sample: &ImuSample, use_mag: bool) -> Result<(), FusionError> {
+    // The common case first, cheaply: every value finite and some gravity.
+    let finite = |v: &[f64; 3]| v[0].is_finite() && v[1].is_finite() && v[2].is_finite();
+    if finite(&sample.gyr) && finite(&sample.acc) && (!use_mag || finite(&sample.mag)) && sample.acc != [0.0; 3] {
+        return Ok(());
+    }
     let sensors: [(&'static str, &[f64; 3]); 3] = [("gyr", &sample.gyr), ("acc", &sample.acc), ("mag", &sample.mag)];
     for (sensor, v) in sensors.iter().take(if use_mag { 3 } else { 2 }) {
         for (axis, &value) in v.iter().enumerate() {
@@ -241,11 +286,20 @@ impl fmt::Debug for Fusion {
 }
 
 fn vqf_params(config: &FusionConfig) -> vqf_rs::Params {
-    vqf_rs::Params { tau_acc: config.tau_acc_s, tau_mag: config.tau_mag_s, ..Default::default() }
+    vqf_rs::Params {
+        tau_acc: config.tau_acc_s,
+        tau_mag: config.tau_mag_s,
+        motion_bias_est_enabled: config.motion_bias_estimation,
+        rest_bias_est_enabled: config.rest_bias_estimation,
+        mag_dist_rejection_enabled: config.mag_disturbance_rejection,
+        ..Default::default()
+    }
 }
 
+/// VQF's output quaternions are products of quaternions it normalises in every step, unit to rounding: no second
+/// normalisation.
 fn to_unit(q: vqf_rs::Quaternion) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_quaternion(Quaternion::new(q.0, q.1, q.2, q.3))
+    UnitQuaternion::new_unchecked(Quaternion::new(q.0, q.1, q.2, q.3))
 }
 
 impl Fusion {
@@ -286,6 +340,17 @@ impl Fusion {
             return Err(FusionError::BadTime { t });
         }
         validate_sample(sample, use_mag)?;
+        self.update_at_validated(t, sample, use_mag)
+    }
+
+    /// [`Fusion::update_at`] for a sample that already passed [`validate_sample`] with the same `use_mag`
+    /// (the glove checks a whole frame before any filter sees it) and a finite `t`.
+    pub(crate) fn update_at_validated(
+        &mut self,
+        t: f64,
+        sample: &ImuSample,
+        use_mag: bool,
+    ) -> Result<Step, FusionError> {
         let step = match self.last_t {
             None => Step::First,
             Some(last_t) => {

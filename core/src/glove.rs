@@ -90,17 +90,24 @@ impl GloveConfig {
     /// Defaults for an operator hand and a sensor rate (Hz): 9D hand orientation, operator facing north, the
     /// emulator's mounting, a 2 s heading constant, no joint limits, no bend calibration.
     ///
-    /// The fingers use VQF's default time constants. The hand IMU uses shorter ones (τ_acc 1.5 s, τ_mag 3 s):
-    /// a consumer IMU's residual gyroscope bias b (about 0.25 °/s for a calibrated BNO055) leaves a steady error of
-    /// about b·τ while the hand never rests long enough for VQF's rest bias estimation, which the defaults (3 s, 9 s)
-    /// turn into 1-2°; the price is more sensitivity to linear acceleration and magnetic noise.
+    /// The hand IMU runs the full VQF (motion and rest bias estimation, magnetic disturbance rejection) with
+    /// shorter time constants than VQF's defaults (τ_acc 1.5 s, τ_mag 3 s): a consumer IMU's residual gyroscope
+    /// bias b (about 0.25 °/s for a calibrated BNO055) leaves a steady error of about b·τ while the hand never rests
+    /// long enough for VQF's rest bias estimation, which the defaults (3 s, 9 s) turn into 1-2°; the price is more
+    /// sensitivity to linear acceleration and magnetic noise.
+    ///
+    /// The 15 finger IMUs run [`FusionConfig::lean_6d`] (no bias estimation, no magnetometer: 60 % of a full step,
+    /// which keeps a 16-IMU frame within its time budget) with τ_acc 1.5 s, which bounds the unlearnt bias's
+    /// inclination error to about b·1.5 s. On the emulated scenarios this is more accurate than the full filter
+    /// with the default τ_acc (0.68-1.61° against 0.82-1.75° joint RMS, seed 4). Not learning the bias costs where a
+    /// joint's heading is unobservable for long: a flat hand resting palm down lets the proximal phalanges' heading
+    /// offsets (their spread) drift at the bias rate until the hand moves again.
     pub fn new(hand: HandModel, rate_hz: f64) -> Self {
         let q = |q: UnitQuaternion<f64>| [q.w, q.i, q.j, q.k];
-        let fusion = FusionConfig::new(rate_hz);
         Self {
             hand,
-            fusion,
-            hand_fusion: FusionConfig { tau_acc_s: 1.5, tau_mag_s: 3.0, ..fusion },
+            fusion: FusionConfig { tau_acc_s: 1.5, ..FusionConfig::lean_6d(rate_hz) },
+            hand_fusion: FusionConfig { tau_acc_s: 1.5, tau_mag_s: 3.0, ..FusionConfig::new(rate_hz) },
             hand_mode: FusionMode::Marg9d,
             earth_to_operator: q(enu_to_operator_facing_north()),
             imu_mounting: q(default_imu_mounting()),
@@ -315,8 +322,8 @@ struct FingerState {
 /// Constant per-finger geometry, precomputed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct FingerGeometry {
-    /// The finger plane's frame in the hand frame (columns flexion, straight, normal).
-    plane: UnitQuaternion<f64>,
+    /// The inverse of the finger plane's frame in the hand frame (columns flexion, straight, normal).
+    plane_inv: UnitQuaternion<f64>,
     /// The spread axis (the finger plane's x) in the hand frame.
     spread_axis: Vector3<f64>,
     /// The finger plane's normal (its z, the flexion axis at zero spread) in the hand frame.
@@ -421,7 +428,7 @@ impl GloveProcessor {
             let (x, y) = (Vector3::from(f.flexion), Vector3::from(f.straight));
             let m = Matrix3::from_columns(&[x, y, x.cross(&y)]);
             FingerGeometry {
-                plane: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
+                plane_inv: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)).inverse(),
                 spread_axis: x,
                 normal: x.cross(&y),
             }
@@ -510,7 +517,7 @@ impl GloveProcessor {
         // A sensor that re-synchronised after a long gap has a new 6D heading: its finger's heading offsets
         // start over with the fast alignment.
         if let Some(s) = hand {
-            let step = self.hand.fusion.update_at(t, s, hand_mag)?;
+            let step = self.hand.fusion.update_at_validated(t, s, hand_mag)?;
             self.hand.seen = true;
             if matches!(step, Step::Resynchronised { .. }) {
                 self.fingers.iter_mut().for_each(|f| f.n_updates = 0);
@@ -520,7 +527,7 @@ impl GloveProcessor {
             for (phalanx, s) in row.iter().enumerate() {
                 if let Some(s) = s {
                     let sensor = &mut self.phalanges[finger * N_PHALANGES + phalanx];
-                    let step = sensor.fusion.update_at(t, s, false)?;
+                    let step = sensor.fusion.update_at_validated(t, s, false)?;
                     sensor.seen = true;
                     if matches!(step, Step::Resynchronised { .. }) {
                         self.fingers[finger].n_updates = 0;
@@ -554,9 +561,9 @@ impl GloveProcessor {
                     std::array::from_fn(|k| sensors[k].fusion.orientation_6d() * self.mounting_inv);
                 // A fast start (gain 0.2 per frame for the first frames), then the slow constant.
                 let k = if state.n_updates < START_FRAMES { k_slow.max(START_GAIN) } else { k_slow };
-                update_headings(state, &self.geometry[finger], &hand_seg, &segs, k);
+                let offsets = update_headings(state, &self.geometry[finger], &hand_seg, &segs, k);
                 state.n_updates = state.n_updates.saturating_add(1);
-                let (q, spread) = joint_angles(state, &self.geometry[finger], &hand_seg, &segs);
+                let (q, spread) = joint_angles(&offsets, &self.geometry[finger], &hand_seg, &segs);
                 state.joints = q;
                 state.spread = spread;
             }
@@ -571,10 +578,9 @@ impl GloveProcessor {
     /// Fills tips and φ from joints and spread.
     fn finish(&self, reading: &mut HandReading) -> Result<(), GloveError> {
         for (i, finger) in self.config.hand.fingers.iter().enumerate() {
-            let q = reading.joints[i];
-            reading.tips[i] = finger.fingertip(q, reading.spread[i]);
-            let [dx, dy] = finger.tip_in_plane(q);
+            let [dx, dy] = finger.tip_in_plane(reading.joints[i]);
             reading.phi[i] = finger::phi_in_plane(dx, dy)?;
+            reading.tips[i] = tip_from_plane(finger, [dx, dy], reading.spread[i]);
         }
         Ok(())
     }
@@ -627,6 +633,15 @@ impl GloveProcessor {
     }
 }
 
+/// [`FingerModel::fingertip`] from the in-plane tip `[D_x, D_y]` (m) already computed for φ, so that the three
+/// flexion angles' sines and cosines are evaluated once per finger (bit-for-bit equal, checked by a unit test).
+fn tip_from_plane(finger: &FingerModel, [dx, dy]: [f64; 2], spread: f64) -> [f64; 3] {
+    let n = finger.normal();
+    let (ss, cs) = spread.sin_cos();
+    // The same operations in the same order as `fingertip`, so that the result is bit-for-bit the same.
+    std::array::from_fn(|k| finger.base[k] + (dx * finger.flexion[k] + dy * (cs * finger.straight[k] + ss * n[k])))
+}
+
 fn empty_reading(t: f64) -> HandReading {
     HandReading {
         t,
@@ -640,14 +655,15 @@ fn empty_reading(t: f64) -> HandReading {
 }
 
 /// Moves each phalanx's heading offset towards what its joint's kinematic constraint says, by the fraction `k`,
-/// weighted by how well the constraint observes the heading.
+/// weighted by how well the constraint observes the heading; returns the updated offsets as rotations about the
+/// vertical.
 fn update_headings(
     state: &mut FingerState,
     geometry: &FingerGeometry,
     hand: &UnitQuaternion<f64>,
     segs: &[UnitQuaternion<f64>; N_PHALANGES],
     k: f64,
-) {
+) -> [UnitQuaternion<f64>; N_PHALANGES] {
     // MCP: the spread axis (fixed in the hand) stays orthogonal to the proximal segment's flexion axis z:
     // g(δ) = a · Rz(δ) b = P cos δ + Q sin δ + C = 0, with two roots δ = ψ ± acos(−C / R), R = hypot(P, Q).
     // R measures how well the heading is observed (zero for a flat hand whose spread axis is vertical). At the start
@@ -672,30 +688,36 @@ fn update_headings(
         let weight = r * r / (r * r + 0.05);
         state.heading[0] = wrap_pi(state.heading[0] + k * weight * wrap_pi(root - state.heading[0]));
     }
+    let mut offsets = [UnitQuaternion::identity(); N_PHALANGES];
+    offsets[0] = rot_z(state.heading[0]);
     // Hinges: the flexion axis z is common to parent and child.
     for j in 1..N_PHALANGES {
-        let a = rot_z(state.heading[j - 1]) * (segs[j - 1] * Vector3::z());
+        let a = offsets[j - 1] * (segs[j - 1] * Vector3::z());
         let b = segs[j] * Vector3::z();
-        let (wa, wb) = (a.x.hypot(a.y), b.x.hypot(b.y));
-        let measured = a.y.atan2(a.x) - b.y.atan2(b.x);
-        // The product of the horizontal parts measures how well the heading is observed; normalised so that a
+        // The heading that turns b's horizontal part onto a's is the angle of a · conj(b) in the horizontal plane;
+        // the length of that product, |a_h|·|b_h|, measures how well the heading is observed, normalised so that a
         // fairly tilted axis still converges at close to the full rate.
-        let weight = wa * wb / (wa * wb + 0.05);
+        let (cross, dot) = (a.y * b.x - a.x * b.y, a.x * b.x + a.y * b.y);
+        let observed = (cross * cross + dot * dot).sqrt();
+        let weight = observed / (observed + 0.05);
+        let measured = cross.atan2(dot);
         state.heading[j] = wrap_pi(state.heading[j] + k * weight * wrap_pi(measured - state.heading[j]));
+        offsets[j] = rot_z(state.heading[j]);
     }
+    offsets
 }
 
 /// The finger's flexion angles and spread (rad) from the segment orientations in their 6D frames, with the
-/// heading offsets applied.
+/// heading offsets (rotations about the vertical) applied.
 fn joint_angles(
-    state: &FingerState,
+    offsets: &[UnitQuaternion<f64>; N_PHALANGES],
     geometry: &FingerGeometry,
     hand: &UnitQuaternion<f64>,
     segs: &[UnitQuaternion<f64>; N_PHALANGES],
 ) -> ([f64; N_PHALANGES], f64) {
-    let p: [UnitQuaternion<f64>; N_PHALANGES] = std::array::from_fn(|k| rot_z(state.heading[k]) * segs[k]);
+    let p: [UnitQuaternion<f64>; N_PHALANGES] = std::array::from_fn(|k| offsets[k] * segs[k]);
     // MCP: U = plane⁻¹ · hand⁻¹ · P1 = Rx(σ) · R−z(q1).
-    let u = geometry.plane.inverse() * hand.inverse() * p[0];
+    let u = geometry.plane_inv * (hand.inverse() * p[0]);
     let uz = u * Vector3::z();
     let spread = (-uz.y).atan2(uz.z);
     let ux = u.inverse() * Vector3::x();

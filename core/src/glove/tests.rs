@@ -369,3 +369,16 @@ fn serialised_processor_continues_bit_for_bit() {
         assert_eq!(p.process(&frame(i)).unwrap(), restored.process(&frame(i)).unwrap());
     }
 }
+
+#[test]
+fn tip_from_plane_is_the_hand_models_fingertip() {
+    let model = hand_model();
+    let mut rng = Lcg(11);
+    for _ in 0..200 {
+        let q = [rng.uniform(-0.3, 1.6), rng.uniform(0.0, 1.9), rng.uniform(0.0, 1.4)];
+        let spread = rng.uniform(-0.4, 0.4);
+        for finger in &model.fingers {
+            assert_eq!(tip_from_plane(finger, finger.tip_in_plane(q), spread), finger.fingertip(q, spread));
+        }
+    }
+}
