@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
             black_box(fusion.orientation_6d())
         })
     });
-    // The finger IMUs' filter: no motion bias estimation, no magnetic disturbance rejection.
+    // The finger IMUs' filter: no bias estimation, no magnetic disturbance rejection.
     let mut lean = Fusion::new(FusionConfig::lean_6d(RATE_HZ)).expect("a valid configuration");
     c.bench_function("fusion_update_6d_lean", |b| {
         b.iter(|| {
@@ -63,16 +63,6 @@ fn bench(c: &mut Criterion) {
             black_box(lean.orientation_6d())
         })
     });
-    let mut bare = Fusion::new(FusionConfig { rest_bias_estimation: false, ..FusionConfig::lean_6d(RATE_HZ) })
-        .expect("a valid configuration");
-    c.bench_function("fusion_update_6d_no_bias", |b| {
-        b.iter(|| {
-            n += 1;
-            bare.update(black_box(&sample(0, n % 1000)), false).expect("valid samples");
-            black_box(bare.orientation_6d())
-        })
-    });
-
     let hand = HandModel::human(0.19).expect("a valid hand");
     let default = GloveConfig::new(hand, RATE_HZ);
     // For comparison: the finger IMUs with VQF's full filter (motion bias estimation, disturbance rejection).
