@@ -3,7 +3,8 @@
 //! - `ik_bench gen DIR`: for `iiwa14`, `panda` and `paper`, 10,000 uniform random in-limit configurations and their FK
 //!   targets (`DIR/<robot>_cold.csv`), 20 smooth joint paths of 200 steps (at most 0.01 rad per joint per step;
 //!   `DIR/<robot>_track.csv`), and a URDF of the chain (`DIR/<robot>.urdf`) for the Python baselines. Seeded.
-//! - `ik_bench run DIR`: our solver (cold from the middle of the limits, and tracking from the previous answer)
+//! - `ik_bench run DIR`: our solver (cold from the middle of the limits, and tracking from the previous answer;
+//!   `ours-continuous`: tracking with `track_max_jump_rad` 0.5, a step over 0.5 rad becomes ClosestReachable)
 //!   and the `k` crate (0.32, `JacobianIkSolver(1e-5, 1e-5, 1.0, 100)`, the tuned settings of the reference notes)
 //!   on those files, in this process, one call at a time; writes `DIR/<robot>_<workload>_<solver>.sol.csv`.
 //! - `ik_bench judge DIR`: judges every `*.sol.csv` (also the Python baselines') by our own FK: inside the limits
@@ -22,7 +23,7 @@ use std::{collections::BTreeMap, fmt::Write as _, fs, path::Path, time::Instant}
 use nalgebra::Vector3;
 use teleglove_core::{
     geometry::Pose,
-    ik::{IkStatus, Seed, Solver},
+    ik::{IkStatus, Seed, Solver, SolverConfig},
     kinematics::Chain,
     robot::Robot,
 };
@@ -299,6 +300,23 @@ fn run(dir: &Path) {
         }
         write_cpu(&dir.join(format!("{name}_track_ours.cpu")), thread_cpu_ns() - cpu0, track.len());
         write_solutions(&dir.join(format!("{name}_track_ours.sol.csv")), &sols);
+        // Ours, tracking with continuity first: never a step over 0.5 rad (ClosestReachable instead).
+        let cfg = SolverConfig { track_max_jump_rad: Some(0.5), ..SolverConfig::default() };
+        let mut solver = Solver::with_config(&chain, cfg);
+        let mut sols = Vec::with_capacity(track.len());
+        let cpu0 = thread_cpu_ns();
+        for (i, r) in track.iter().enumerate() {
+            if i % N_STEPS == 0 {
+                solver.set_previous(Some(&r[..7]));
+            }
+            let target = pose_from_fields(&r[7..]);
+            let t0 = Instant::now();
+            let sol = solver.solve(&target, Seed::Previous);
+            let dt = t0.elapsed().as_nanos();
+            sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
+        }
+        write_cpu(&dir.join(format!("{name}_track_ours-continuous.cpu")), thread_cpu_ns() - cpu0, track.len());
+        write_solutions(&dir.join(format!("{name}_track_ours-continuous.sol.csv")), &sols);
         if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
             eprintln!("ik_bench run: {name} done (ours only)");
             continue;

@@ -32,7 +32,7 @@ use crate::{
 };
 
 /// Iterations of the damped-least-squares tracking step before the analytic or restarted solve takes over.
-const TRACK_ITERS: u32 = 12;
+const TRACK_ITERS: u32 = 30;
 
 /// Steps of the semi-analytic solver's sweep of joint 7 over its range.
 const OFFSET_WRIST_STEPS: usize = 64;
@@ -111,6 +111,13 @@ pub struct SolverConfig {
     pub limit_push: f64,
     /// A tracking step larger than this (largest joint change, rad) is checked against damped least squares.
     pub track_jump_rad: f64,
+    /// Tracking never returns a step larger than this (largest joint change, rad): when the only answers that
+    /// reach the target are farther from the seed (the joint limits end the seed's self-motion, say), it returns
+    /// the closest pose reached continuously from the seed as [`IkStatus::ClosestReachable`]; a cold solve
+    /// ([`Seed::Mid`]) re-configures the arm. `None` (the default): the nearest answer that reaches the target is
+    /// returned, however far.
+    #[serde(default)]
+    pub track_max_jump_rad: Option<f64>,
 }
 
 impl Default for SolverConfig {
@@ -123,6 +130,7 @@ impl Default for SolverConfig {
             max_tries: 200,
             limit_margin_rad: 0.2,
             track_jump_rad: 0.05,
+            track_max_jump_rad: None,
             limit_push: 0.2,
         }
     }
@@ -231,6 +239,8 @@ impl Solver {
         let mut iterations = 0;
         let mut done = false;
         let mut tracked = false;
+        let mut reserve: Option<(numeric::NumericResult, (f64, f64))> = None;
+        let mut continuous: Option<(numeric::NumericResult, (f64, f64))> = None;
         // The residuals of `q` when they are already known (an analytic answer left as it is).
         let mut known: Option<(f64, f64)> = None;
         let one_try = SolverConfig { max_tries: 1, ..self.config };
@@ -240,6 +250,11 @@ impl Solver {
             // through singularities) and lets the redundancy drift away from the limits in the null space.
             let (out, res) =
                 numeric::track(&self.fast, &self.chain, &target_tf, &seed_q[..n], &self.config, TRACK_ITERS);
+            continuous = Some((out, res));
+            if out.converged {
+                // A larger step is kept in reserve: the fallbacks below may only find a larger one.
+                reserve = Some((out, res));
+            }
             if out.converged && step(&out.q[..n]) <= self.config.track_jump_rad {
                 q[..n].copy_from_slice(&out.q[..n]);
                 iterations = out.iterations;
@@ -307,6 +322,29 @@ impl Solver {
                 branch = None;
                 arm_angle = None;
             }
+        }
+        if !tracked && let Some((out, res)) = reserve {
+            // The tracking step was large, but the others found no smaller one (or none at all): keep it.
+            let (ep, er) = known.unwrap_or_else(|| residuals(&self.fast.fk(&q[..n]), &target_tf));
+            let ok = ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad;
+            if !ok || step(&out.q[..n]) <= step(&q[..n]) {
+                q[..n].copy_from_slice(&out.q[..n]);
+                iterations = out.iterations;
+                known = Some(res);
+                let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
+                branch = described.map(|d| d.0);
+                arm_angle = described.map(|d| d.1);
+            } else {
+                known = Some((ep, er));
+            }
+        }
+        if let Some((out, res)) = continuous
+            && self.config.track_max_jump_rad.is_some_and(|m| step(&q[..n]) > m)
+        {
+            // Continuity first: the answer would jump, so the closest pose reached continuously from the seed.
+            q[..n].copy_from_slice(&out.q[..n]);
+            iterations = out.iterations;
+            known = Some(res);
         }
         for (i, v) in q.iter_mut().enumerate().take(n) {
             let c = self.chain.joint_limits(i).clamp(*v);

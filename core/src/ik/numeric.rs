@@ -121,6 +121,9 @@ pub(crate) fn solve(fast: &FastChain, chain: &Chain, target: &Tf, seed: &[f64], 
     NumericResult { q: best_q, converged: ep <= cfg.accept_pos_m && er <= cfg.accept_rot_rad, iterations }
 }
 
+/// The largest null-space joint motion of one tracking step, rad.
+const MAX_NULL_STEP_RAD: f64 = 0.01;
+
 /// A tracking step: one Levenberg-Marquardt try from `seed` (the previous answer, inside the limits), no restarts,
 /// so the answer moves continuously with the target. The first step also moves the joints within `margin` of a
 /// limit away from it by a fraction `push` of their depth in the margin, projected onto the null space of the
@@ -187,7 +190,32 @@ pub(crate) fn track(
                 }
             }
             if any {
-                y -= chol.solve(&jz);
+                // The push projected onto the null space, `z_N = z − Jᵀ·A⁻¹·J·z`, then scaled so that the joint
+                // deepest in its margin moves by its full push (the projection alone can leave it almost still when
+                // the self-motion barely moves it), at most `MAX_NULL_STEP_RAD` in any joint.
+                let w = chol.solve(&jz);
+                let mut deepest = (0.0, 0usize);
+                let mut zn = [0.0; MAX_DOF];
+                let mut zn_max = 0.0f64;
+                for i in 0..n {
+                    zn[i] = z[i] - cols[i].dot(&w);
+                    zn_max = zn_max.max(zn[i].abs());
+                    if z[i].abs() > deepest.0 {
+                        deepest = (z[i].abs(), i);
+                    }
+                }
+                let i = deepest.1;
+                let mut beta = 1.0;
+                if zn[i] * z[i] > 0.0 {
+                    beta = (z[i] / zn[i]).max(1.0);
+                }
+                if zn_max > 0.0 {
+                    beta = beta.min(MAX_NULL_STEP_RAD / zn_max);
+                }
+                y -= w * beta;
+                for v in z.iter_mut().take(n) {
+                    *v *= beta;
+                }
             }
         }
         first = false;
