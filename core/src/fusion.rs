@@ -62,11 +62,22 @@ pub struct FusionConfig {
     /// detection also off, it saves the gyroscope low-pass filter of every step.
     #[serde(default = "yes")]
     pub mag_disturbance_rejection: bool,
+    /// The heading's fast start, s (0 keeps VQF's own start). VQF starts the 9D heading as the running mean of every
+    /// magnetometer disagreement since the first sample, over its first τ_mag: when the recording starts in the
+    /// middle of a motion, the first samples' inclination is poor (linear acceleration), so are their disagreements,
+    /// and the mean keeps them for seconds. With a fast start the heading follows the magnetometer with at most
+    /// this time constant during those first τ_mag seconds (after creation and after every re-synchronisation),
+    /// forgetting the poor first estimates; then VQF's own gain takes over.
+    #[serde(default)]
+    pub mag_start_tau_s: f64,
 }
 
 fn yes() -> bool {
     true
 }
+
+/// The default heading fast start ([`FusionConfig::mag_start_tau_s`]), s.
+pub const MAG_START_TAU_S: f64 = 0.3;
 
 impl FusionConfig {
     /// VQF's defaults at the given sampling rate (Hz), bridging gaps up to 0.25 s.
@@ -79,6 +90,7 @@ impl FusionConfig {
             motion_bias_estimation: true,
             rest_bias_estimation: true,
             mag_disturbance_rejection: true,
+            mag_start_tau_s: MAG_START_TAU_S,
         }
     }
 
@@ -110,6 +122,9 @@ impl FusionConfig {
             if !(value.is_finite() && value > 0.0) {
                 return Err(FusionError::BadConfig { field, value });
             }
+        }
+        if !(self.mag_start_tau_s.is_finite() && self.mag_start_tau_s >= 0.0) {
+            return Err(FusionError::BadConfig { field: "mag_start_tau_s", value: self.mag_start_tau_s });
         }
         Ok(())
     }
@@ -172,6 +187,8 @@ pub struct Fusion {
     config: FusionConfig,
     ts_s: f64,
     last_t: Option<f64>,
+    /// Magnetometer updates left in the heading's fast start.
+    mag_start_left: u32,
 }
 
 /// Calls `f` on every number of a VQF state, in a fixed order (the one source of the serialised layout).
@@ -223,6 +240,8 @@ struct FusionSnapshot {
     last_t: Option<f64>,
     rest_detected: bool,
     mag_dist_detected: bool,
+    #[serde(default)]
+    mag_start_left: u32,
     /// VQF's numbers as IEEE-754 bit patterns, so that NaN (VQF's "not initialised yet") and exact values survive
     /// any format, JSON included.
     state_bits: Vec<u64>,
@@ -238,6 +257,7 @@ impl Serialize for Fusion {
             last_t: self.last_t,
             rest_detected: state.rest_detected,
             mag_dist_detected: state.mag_dist_detected,
+            mag_start_left: self.mag_start_left,
             state_bits,
         }
         .serialize(serializer)
@@ -261,6 +281,7 @@ impl<'de> Deserialize<'de> for Fusion {
         state.mag_dist_detected = snap.mag_dist_detected;
         *fusion.vqf.state_mut() = state;
         fusion.last_t = snap.last_t;
+        fusion.mag_start_left = snap.mag_start_left;
         Ok(fusion)
     }
 }
@@ -270,7 +291,7 @@ impl Clone for Fusion {
         // `vqf_rs::VQF` is not `Clone`, but its state is plain data: rebuild the coefficients, copy the state.
         let mut vqf = VQF::new(self.ts_s, None, None, Some(*self.vqf.params()));
         *vqf.state_mut() = *self.vqf.state();
-        Self { vqf, config: self.config, ts_s: self.ts_s, last_t: self.last_t }
+        Self { vqf, config: self.config, ts_s: self.ts_s, last_t: self.last_t, mag_start_left: self.mag_start_left }
     }
 }
 
@@ -307,7 +328,42 @@ impl Fusion {
     pub fn new(config: FusionConfig) -> Result<Self, FusionError> {
         config.validate()?;
         let ts_s = 1.0 / config.rate_hz;
-        Ok(Self { vqf: VQF::new(ts_s, None, None, Some(vqf_params(&config))), config, ts_s, last_t: None })
+        let vqf = VQF::new(ts_s, None, None, Some(vqf_params(&config)));
+        let mut fusion = Self { vqf, config, ts_s, last_t: None, mag_start_left: 0 };
+        fusion.start_heading();
+        Ok(fusion)
+    }
+
+    /// Arms the heading's fast start (see [`FusionConfig::mag_start_tau_s`]) for VQF's first τ_mag of samples.
+    fn start_heading(&mut self) {
+        self.mag_start_left = if self.config.mag_start_tau_s > 0.0 {
+            (self.config.tau_mag_s / self.ts_s).ceil().min(f64::from(u32::MAX)) as u32
+        } else {
+            0
+        };
+    }
+
+    /// One magnetometer update, with the fast start's lower bound on VQF's initial gain.
+    fn update_mag(&mut self, mag: [f64; 3]) {
+        if self.mag_start_left > 0 {
+            self.mag_start_left -= 1;
+            // VQF's gain is max(its gain, k_mag_init) while k_mag_init is not zero, and k_mag_init follows 1/N:
+            // keeping it at least ts/τ makes the start a first-order filter of time constant τ once 1/N is smaller.
+            // After the fast start k_mag_init decays as 1/N again until VQF switches it off.
+            let k = (self.ts_s / self.config.mag_start_tau_s).min(1.0);
+            let state = self.vqf.state_mut();
+            state.k_mag_init = state.k_mag_init.max(k);
+        }
+        self.vqf.update_mag(mag);
+    }
+
+    /// One VQF step at the nominal rate.
+    fn step(&mut self, sample: &ImuSample, use_mag: bool) {
+        self.vqf.update_gyr(sample.gyr);
+        self.vqf.update_acc(sample.acc);
+        if use_mag {
+            self.update_mag(sample.mag);
+        }
     }
 
     /// The settings.
@@ -329,7 +385,7 @@ impl Fusion {
     /// (it only affects the 9D orientation).
     pub fn update(&mut self, sample: &ImuSample, use_mag: bool) -> Result<(), FusionError> {
         validate_sample(sample, use_mag)?;
-        self.vqf.update(sample.gyr, sample.acc, use_mag.then_some(sample.mag));
+        self.step(sample, use_mag);
         Ok(())
     }
 
@@ -367,19 +423,18 @@ impl Fusion {
                 }
             }
         };
-        let mag = use_mag.then_some(sample.mag);
         match step {
-            Step::First => self.vqf.update(sample.gyr, sample.acc, mag),
+            Step::First => self.step(sample, use_mag),
             Step::Regular { dt_s } | Step::Bridged { dt_s } => {
                 self.vqf.update_gyr_with_ts(sample.gyr, dt_s);
                 self.vqf.update_acc(sample.acc);
-                if let Some(mag) = mag {
-                    self.vqf.update_mag(mag);
+                if use_mag {
+                    self.update_mag(sample.mag);
                 }
             }
             Step::Resynchronised { .. } => {
                 self.resynchronise();
-                self.vqf.update(sample.gyr, sample.acc, mag);
+                self.step(sample, use_mag);
             }
         }
         self.last_t = Some(t);
@@ -397,12 +452,14 @@ impl Fusion {
         if norm > 0.0 {
             self.vqf.set_mag_ref(norm, dip);
         }
+        self.start_heading();
     }
 
     /// Forgets everything, as if newly created.
     pub fn reset(&mut self) {
         self.vqf.reset_state();
         self.last_t = None;
+        self.start_heading();
     }
 
     /// The orientation in the given mode, sensor to earth.
@@ -719,6 +776,40 @@ mod tests {
             }
         }
         assert!(serde_json::from_str::<Fusion>(r#"{"config":{"rate_hz":100.0,"max_gap_s":0.25,"tau_acc_s":3.0,"tau_mag_s":9.0},"last_t":null,"rest_detected":false,"mag_dist_detected":false,"state_bits":[1,2]}"#).is_err());
+    }
+
+    /// A recording that starts in the middle of a motion: for the first 0.4 s a linear acceleration tilts the
+    /// measured gravity by about 17° one way, then the other, so the first inclination estimates, and the heading disagreements measured
+    /// with them, are poor. VQF's own start keeps their mean for seconds; the fast start forgets them.
+    #[test]
+    fn the_heading_fast_start_forgets_a_poor_first_estimate() {
+        let run = |mag_start_tau_s: f64| {
+            let mut fusion = Fusion::new(FusionConfig { mag_start_tau_s, ..FusionConfig::new(RATE_HZ) }).unwrap();
+            let mut errors = Vec::new();
+            for i in 0..500 {
+                let t = i as f64 / RATE_HZ;
+                let mut sample = turning(0.5, t);
+                // The hand accelerates, then brakes: the linear acceleration averages out, as over any motion.
+                if t < 0.2 {
+                    sample.acc[0] += 3.0;
+                } else if t < 0.4 {
+                    sample.acc[0] -= 3.0;
+                }
+                fusion.update_at(t, &sample, true).unwrap();
+                let truth = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5 * t);
+                errors.push(OrientationError::between(&fusion.orientation_9d(), &truth).heading.to_degrees());
+            }
+            errors
+        };
+        let (vqf, fast) = (run(0.0), run(MAG_START_TAU_S));
+        // Measured: at 2 s 4.5° with VQF's start, 0.1° with the fast start; at 5 s 1.6° and 0.7°.
+        assert!(vqf[200] > 3.0, "{}", vqf[200]);
+        assert!(fast[200] < 0.5, "{}", fast[200]);
+        assert!(fast[499] < 1.0 && fast[499] < vqf[499], "{} {}", fast[499], vqf[499]);
+        assert!(matches!(
+            Fusion::new(FusionConfig { mag_start_tau_s: -1.0, ..FusionConfig::new(RATE_HZ) }),
+            Err(FusionError::BadConfig { field: "mag_start_tau_s", .. })
+        ));
     }
 
     #[test]

@@ -192,8 +192,9 @@ fn fusion_bridges_dropped_samples_on_broad() {
 }
 
 /// A one-second hole in the middle of fast motion re-synchronises the filter once; the orientation is unknown
-/// after it and re-converges over some seconds (the heading from the magnetometer within VQF's τ_mag = 9 s),
-/// which shows in the RMSE, but it stays finite and bounded.
+/// after it and re-converges (the heading from the magnetometer, fast for its first τ_mag thanks to the heading
+/// fast start), which shows in the RMSE, but it stays finite and bounded: measured 5.51° (6.39° without the fast
+/// start).
 #[test]
 fn fusion_resynchronises_after_a_gap_on_broad() {
     let ([total, heading, inclination], resyncs) = run_with_dropouts(true);
@@ -201,5 +202,5 @@ fn fusion_resynchronises_after_a_gap_on_broad() {
         "trial 21, 10 % dropped and a 1 s gap: total {total:.3}°, heading {heading:.3}°, inclination {inclination:.3}°"
     );
     assert_eq!(resyncs, 1, "exactly the one long gap re-synchronises");
-    assert!(total <= 8.0, "total RMSE {total:.3}° after a gap");
+    assert!(total <= 6.0, "total RMSE {total:.3}° after a gap");
 }

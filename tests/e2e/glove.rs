@@ -140,11 +140,9 @@ fn inertial_glove_accuracy_per_scenario() {
     for scenario in SCENARIOS {
         let e = run_inertial(EmulatorConfig::new(scenario, GloveKind::Inertial, SEED));
         report("inertial", scenario, &e);
-        // The goal is 2° RMS. The wave starts in the middle of a fast motion, so the 9D heading converges from a
-        // poor first estimate during the first seconds (8.7° at 1 s, under 2° after 4 s): measured 3.2° RMS over
-        // 1-8 s, asserted with a margin, and reported as short of the goal.
-        let hand_bound = if scenario == Scenario::Wave { 3.5 } else { 2.0 };
-        if e.hand.rms() > hand_bound {
+        // The goal, 2° RMS, in every scenario. The wave starts in the middle of a fast motion, which the fusion's
+        // heading fast start (`FusionConfig::mag_start_tau_s`) is for: without it 3.2° RMS.
+        if e.hand.rms() > 2.0 {
             failures.push(format!("{scenario}: hand orientation RMS {:.2}°", e.hand.rms()));
         }
         if e.joints.rms() > 3.0 {
