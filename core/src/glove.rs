@@ -28,7 +28,8 @@
 //! zero it is the finger plane's frame (`[flexion, straight, normal]` of [`FingerModel`]). Flexion is a rotation about
 //! the segment's −z, spread a rotation of the finger plane about its x at the base. Each IMU is mounted on its segment
 //! with the constant rotation [`GloveConfig::imu_mounting`] (`q_imu = q_segment · mounting`), by default
-//! [`default_imu_mounting`].
+//! [`mounting::imu_mounting`]: the glove's layout ([`mounting`]) is defined here, and the emulator mounts its IMUs
+//! with it.
 //!
 //! # Bad input
 //! A frame is checked whole before any filter sees it: a NaN or an infinite value, an ADC reading outside 0..=1023,
@@ -48,12 +49,7 @@ use crate::{
     limits::JointLimits,
 };
 
-/// The default IMU mounting: IMU x along the bone (segment y), IMU y = segment −z, IMU z out of the back of the
-/// segment (segment −x). This is how `glove-emulator` mounts its IMUs.
-pub fn default_imu_mounting() -> UnitQuaternion<f64> {
-    let m = Matrix3::from_columns(&[Vector3::y(), -Vector3::z(), -Vector3::x()]);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
-}
+pub mod mounting;
 
 /// The rotation from the fusion's 9D earth frame (ENU: x east, y magnetic north, z up) to the operator frame when the
 /// operator faces magnetic north (operator x forward = north, y left = west, z up): a quarter turn about z.
@@ -110,7 +106,7 @@ impl GloveConfig {
             hand_fusion: FusionConfig { tau_acc_s: 1.5, tau_mag_s: 3.0, ..FusionConfig::new(rate_hz) },
             hand_mode: FusionMode::Marg9d,
             earth_to_operator: q(enu_to_operator_facing_north()),
-            imu_mounting: q(default_imu_mounting()),
+            imu_mounting: q(mounting::imu_mounting()),
             heading_tau_s: 2.0,
             joint_limits: None,
             bend: None,

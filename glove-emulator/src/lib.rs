@@ -446,12 +446,12 @@ impl Emulator {
 
     fn imu_bodies_from(&self, pose: &skeleton::SkeletonPose) -> [Body; N_IMUS] {
         let m = &self.mountings;
-        let mut bodies = [pose.hand.offset(&skeleton::imu_offset(None)).rotate_fixed(&m[0]); N_IMUS];
+        let mut bodies = [pose.hand.offset(&skeleton::imu_position(None)).rotate_fixed(&m[0]); N_IMUS];
         for f in 0..N_FINGERS {
             for j in 0..N_PHALANGES {
                 let len = self.skeleton.fingers[f].lengths[j];
                 let i = 1 + f * N_PHALANGES + j;
-                bodies[i] = pose.segments[f][j].offset(&skeleton::imu_offset(Some(len))).rotate_fixed(&m[i]);
+                bodies[i] = pose.segments[f][j].offset(&skeleton::imu_position(Some(len))).rotate_fixed(&m[i]);
             }
         }
         bodies

@@ -8,38 +8,20 @@
 //! of the whole finger plane about its x axis at the base (it turns y towards n), exactly as `HandModel::fingertip`.
 //!
 //! # IMU frames
-//! Each IMU lies on the back (dorsal side) of its segment: the hand IMU 15 mm dorsal of the hand centre, each
-//! phalanx IMU halfway along the bone and 8 mm dorsal of its axis. Its frame relative to its segment is the constant
+//! Where each IMU sits is `teleglove_core::glove::mounting`, the glove's one layout, re-exported here: each IMU lies
+//! on the back (dorsal side) of its segment, the hand IMU 15 mm dorsal of the hand centre, each phalanx IMU halfway
+//! along the bone and 8 mm dorsal of its axis ([`imu_position`]). Its frame relative to its segment is the constant
 //! [`imu_mounting`]: IMU x = segment y (distal), IMU y = segment −z, IMU z = segment −x (out of the back of the
 //! hand). So `q_imu = q_segment · imu_mounting()`, and `q_segment = q_imu · imu_mounting()⁻¹`.
 
 use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
+pub use teleglove_core::glove::mounting::{HAND_IMU_DEPTH_M, PHALANX_IMU_DEPTH_M, imu_mounting, imu_position};
 use teleglove_core::{
     frame::{N_FINGERS, N_PHALANGES},
     hand::HandModel,
 };
 
 use crate::{body::Body, jet::Jet, scenario::Motion};
-
-/// How far the hand IMU sits dorsal of the hand centre, m.
-pub const HAND_IMU_DEPTH_M: f64 = 0.015;
-/// How far each phalanx IMU sits dorsal of the bone's axis, m.
-pub const PHALANX_IMU_DEPTH_M: f64 = 0.008;
-
-/// The IMU frame relative to its segment frame (see the module documentation).
-pub fn imu_mounting() -> UnitQuaternion<f64> {
-    // Columns: the IMU axes expressed in the segment frame.
-    let m = Matrix3::from_columns(&[Vector3::y(), -Vector3::z(), -Vector3::x()]);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
-}
-
-/// The IMU's position in its segment frame, m.
-pub fn imu_offset(phalanx_length_m: Option<f64>) -> Vector3<f64> {
-    match phalanx_length_m {
-        None => Vector3::new(-HAND_IMU_DEPTH_M, 0.0, 0.0),
-        Some(len) => Vector3::new(-PHALANX_IMU_DEPTH_M, 0.5 * len, 0.0),
-    }
-}
 
 /// The kinematic chain of one finger.
 #[derive(Debug, Clone, PartialEq)]

@@ -34,7 +34,7 @@ fn hand_model() -> HandModel {
 
 /// The IMU orientations (ENU) of a pose: the hand first, then the phalanges.
 fn imu_orientations(model: &HandModel, pose: &Pose) -> Vec<UnitQuaternion<f64>> {
-    let m = default_imu_mounting();
+    let m = mounting::imu_mounting();
     let mut out = vec![pose.hand * m];
     for (i, f) in model.fingers.iter().enumerate() {
         let (x, y) = (Vector3::from(f.flexion), Vector3::from(f.straight));
