@@ -3,6 +3,15 @@
 //! Input: a sensor file in the emulator's CSV format (`teleglove emulate` writes one; see
 //! `teleglove_glove_emulator::csv`): glove frames and tracker poses with their time stamps.
 //!
+//! A bend-glove recording needs the glove's bend calibration (`--bend-calibration FILE`):
+//! - a calibration recording, `calibration-sensors.csv` (what `teleglove emulate --with-calibration` writes), with
+//!   the operator's joint angles during it in the truth file beside it (`calibration-truth.csv`: the name with
+//!   `sensors` replaced by `truth`); the polynomials are fitted on it (`pipeline::fit_bend_calibration`);
+//! - or a fitted calibration, a JSON file of `glove::BendCalibration` (`--save-bend-calibration` writes one).
+//!
+//! Without the option, a bend recording is calibrated from `calibration-sensors.csv` in the recording's
+//! directory when it is there (the command says so), and is refused otherwise.
+//!
 //! Output, `trajectory.csv`: a header row, then one row per control period from the first input's time stamp
 //! (row 0 is the initial state) until `--tail` seconds after the last input. Columns: `t_s` (s), then for every arm
 //! joint and then every finger joint (`thumb_cmc, thumb_mcp, thumb_ip, index_mcp, index_pip, index_dip, ...,
@@ -16,9 +25,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
+use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
+use teleglove_core::glove::BendCalibration;
 use teleglove_core::hand::HandModel;
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
-use teleglove_core::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus};
+use teleglove_core::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus, fit_bend_calibration};
 use teleglove_core::robot::Robot;
 
 /// Arguments of `teleglove plan`.
@@ -55,6 +66,63 @@ pub struct Args {
     /// Keep planning this long after the last input (to show the stop), s.
     #[arg(long, default_value_t = 0.5)]
     pub tail: f64,
+    /// The bend glove's calibration: a calibration recording (`calibration-sensors.csv`, with
+    /// `calibration-truth.csv` beside it) or a fitted calibration (JSON). Default for a bend recording:
+    /// `calibration-sensors.csv` next to it.
+    #[arg(long)]
+    pub bend_calibration: Option<PathBuf>,
+    /// Also write the bend calibration in use to this JSON file (reusable with --bend-calibration).
+    #[arg(long)]
+    pub save_bend_calibration: Option<PathBuf>,
+}
+
+/// The bend calibration for a recording: from `--bend-calibration`, or `calibration-sensors.csv` beside a bend
+/// recording; `None` for other gloves without the option.
+fn bend_calibration(args: &Args, hand: &HandModel, bend_recording: bool) -> anyhow::Result<Option<BendCalibration>> {
+    let path = match &args.bend_calibration {
+        Some(path) => path.clone(),
+        None if bend_recording => {
+            let beside = args.glove.with_file_name("calibration-sensors.csv");
+            if !beside.is_file() {
+                bail!(
+                    "{} is a bend-glove recording and needs its bend calibration: give --bend-calibration FILE (a \
+                     calibration recording, as `teleglove emulate --with-calibration` writes, or a JSON calibration)",
+                    args.glove.display()
+                );
+            }
+            println!("bend calibration fitted on {} (the recording beside the glove file)", beside.display());
+            beside
+        }
+        None => return Ok(None),
+    };
+    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    if is_json {
+        let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let bend: BendCalibration =
+            serde_json::from_str(&text).with_context(|| format!("bend calibration {}", path.display()))?;
+        return Ok(Some(bend));
+    }
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+    if !name.contains("sensors") {
+        bail!(
+            "--bend-calibration {}: expected a `*sensors*.csv` calibration recording or a .json file",
+            path.display()
+        );
+    }
+    let truth_path = path.with_file_name(name.replacen("sensors", "truth", 1));
+    let sensors = teleglove_glove_emulator::csv::read_sensors_path(&path)
+        .with_context(|| format!("cannot read the calibration recording {}", path.display()))?;
+    let truth = teleglove_glove_emulator::csv::read_truth_path(&truth_path).with_context(|| {
+        format!("cannot read {} (the joint angles during the calibration recording)", truth_path.display())
+    })?;
+    if sensors.len() != truth.len() {
+        bail!("{} has {} rows but {} has {}", path.display(), sensors.len(), truth_path.display(), truth.len());
+    }
+    let recording: Vec<(GloveFrame, [[f64; N_PHALANGES]; N_FINGERS])> =
+        sensors.into_iter().zip(truth).map(|((frame, _), truth)| (frame, truth.joints)).collect();
+    let bend = fit_bend_calibration(hand, &recording)
+        .with_context(|| format!("cannot fit the bend calibration on {}", path.display()))?;
+    Ok(Some(bend))
 }
 
 /// Loads a robot preset or file.
@@ -93,20 +161,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("the recording's time stamps are not finite and increasing ({t_first} s .. {t_last} s)");
     }
 
-    let mut config = PipelineConfig::new(robot, operator_hand);
+    let bend_recording = matches!(first.0.data, GloveData::Bend { .. });
+    let bend = bend_calibration(&args, &operator_hand, bend_recording)?;
+    if let (Some(bend), Some(path)) = (&bend, &args.save_bend_calibration) {
+        std::fs::write(path, serde_json::to_string_pretty(bend)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        println!("bend calibration written to {}", path.display());
+    }
+    let mut config = PipelineConfig::calibrated(robot, operator_hand, None, bend);
     config.control_period_s = 1.0 / args.control_rate;
     config.start_time_s = t_first;
     config.stale_timeout_s = args.stale_timeout;
     config.finger_mode = if args.fingers == "per-joint" { FingerMode::PerJoint } else { FingerMode::Paper };
     config.input_period_s = median_period(&samples.iter().map(|s| s.0.t).collect::<Vec<_>>()).unwrap_or(0.01);
-    let mut pipeline = Pipeline::new(config).context("cannot build the pipeline")?;
     if args.calibrate_s > 0.0 {
-        let reference: Vec<_> =
+        let reference: Vec<TrackerPose> =
             samples.iter().take_while(|s| s.1.t <= t_first + args.calibrate_s).map(|s| s.1).collect();
-        pipeline
-            .calibrate(&reference)
+        config
+            .fit_calibration(&reference)
             .with_context(|| format!("cannot calibrate from the first {} s of the recording", args.calibrate_s))?;
     }
+    let mut pipeline = Pipeline::new(config).context("cannot build the pipeline")?;
 
     let mut out = csv::Writer::from_path(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut header = vec!["t_s".to_string()];
@@ -303,5 +378,80 @@ impl PlotData {
         }
         root.present()?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use teleglove_glove_emulator::csv::{SensorWriter, TruthWriter};
+    use teleglove_glove_emulator::{Emulator, EmulatorConfig, GloveKind, Scenario};
+
+    use super::*;
+
+    fn write(emulator: Emulator, sensors: &Path, truth: &Path, glove: GloveKind) {
+        let mut s = SensorWriter::create(sensors, glove).unwrap();
+        let mut t = TruthWriter::create(truth).unwrap();
+        for sample in emulator {
+            s.write(&sample.frame, &sample.pose).unwrap();
+            t.write(&sample.truth).unwrap();
+        }
+        s.flush().unwrap();
+        t.flush().unwrap();
+    }
+
+    fn args(dir: &Path, out: &str) -> Args {
+        Args {
+            glove: dir.join("sensors.csv"),
+            robot: "iiwa14".into(),
+            hand: None,
+            out: dir.join(out),
+            plot: None,
+            control_rate: 1000.0,
+            fingers: "paper".into(),
+            stale_timeout: 0.1,
+            calibrate_s: 0.1,
+            tail: 0.1,
+            bend_calibration: None,
+            save_bend_calibration: None,
+        }
+    }
+
+    fn statuses(path: &Path) -> Vec<String> {
+        let mut reader = csv::Reader::from_path(path).unwrap();
+        reader.records().map(|r| r.unwrap().iter().last().unwrap().to_string()).collect()
+    }
+
+    /// A bend recording plans with the calibration recording beside it (no frame rejected), is refused without one,
+    /// and the saved JSON calibration gives the same trajectory.
+    #[test]
+    fn bend_recording_plans_with_its_calibration() {
+        let dir = std::env::temp_dir().join(format!("teleglove-plan-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let config = EmulatorConfig { seconds: 1.0, ..EmulatorConfig::new(Scenario::OpenClose, GloveKind::Bend, 3) };
+        write(Emulator::new(config.clone()).unwrap(), &dir.join("sensors.csv"), &dir.join("truth.csv"), config.glove);
+
+        let err = run(args(&dir, "none.csv")).unwrap_err();
+        assert!(format!("{err:#}").contains("--bend-calibration"), "{err:#}");
+
+        write(
+            Emulator::calibration(&config).unwrap(),
+            &dir.join("calibration-sensors.csv"),
+            &dir.join("calibration-truth.csv"),
+            config.glove,
+        );
+        let mut a = args(&dir, "fitted.csv");
+        a.save_bend_calibration = Some(dir.join("bend.json"));
+        run(a).unwrap();
+        let rows = statuses(&dir.join("fitted.csv"));
+        assert!(rows.len() > 1000, "{} rows", rows.len());
+        assert!(rows.iter().all(|s| s != "rejected"), "a bend frame was rejected");
+        assert!(rows.iter().filter(|s| *s == "tracking").count() > 900);
+
+        let mut a = args(&dir, "json.csv");
+        a.bend_calibration = Some(dir.join("bend.json"));
+        run(a).unwrap();
+        let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+        assert_eq!(read("fitted.csv"), read("json.csv"));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

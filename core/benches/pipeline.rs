@@ -1,16 +1,18 @@
 //! Benchmark of the copy-control loop: glove frames and tracker poses in at 100 Hz, trajectory rows out at 1 kHz,
-//! for a 7-joint arm and five fingers (22 joints in a row).
+//! for a 7-joint arm and five fingers (22 joints in a row). Every case runs the realistic stream: one glove frame
+//! and one tracker pose every ten control periods, time stamps 10 ms apart.
 //!
-//! - `control_period_mean/<robot>`: ten control periods with one new glove frame and tracker pose (calibration
-//!   map, IK, finger retargeting, replanning of arm and fingers, ten rows): criterion's time divided by ten is the
-//!   mean cost per control period. Goal ≤ 20 µs.
-//! - `period_with_frame/<robot>`: one control period in which a frame arrives (push both, replan, step). Goal ≤ 60 µs.
-//!
-//! A period without a frame costs `(10 · mean − with_frame) / 9`.
+//! - `control_period_mean/<robot>`: ten control periods, the first with a new frame and pose (calibration map,
+//!   IK, finger retargeting, replanning of arm and fingers) and nine stepping along the plan: criterion's time
+//!   divided by ten is the mean cost per control period. Goal ≤ 20 µs.
+//! - `period_with_frame/<robot>`: the same stream, timing only the period in which the frame arrives (push both,
+//!   replan, step). Goal ≤ 60 µs.
+//! - `period_without_frame/<robot>`: the same stream, timing only the nine periods between frames, per period.
 //!
 //! Run with `cargo bench -p teleglove-core --bench pipeline`.
 
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
@@ -59,7 +61,7 @@ fn pipeline(robot: &str) -> Pipeline {
 }
 
 fn bench_pipeline(c: &mut Criterion) {
-    for robot in ["iiwa14", "paper"] {
+    for robot in ["iiwa14", "paper", "panda"] {
         let mut p = pipeline(robot);
         let mut k = 200;
         c.bench_function(&format!("control_period_mean/{robot}"), |b| {
@@ -74,15 +76,47 @@ fn bench_pipeline(c: &mut Criterion) {
             })
         });
 
+        // One iteration is one input period: the period with the frame is timed, the nine after it are not.
         let mut p = pipeline(robot);
         let mut k = 200;
         c.bench_function(&format!("period_with_frame/{robot}"), |b| {
-            b.iter(|| {
-                let (pose, frame) = inputs(k);
-                k += 1;
-                let _ = p.push_pose(black_box(&pose));
-                let _ = p.push_glove(black_box(&frame));
-                black_box(p.step());
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    let (pose, frame) = inputs(k);
+                    k += 1;
+                    let start = Instant::now();
+                    let _ = p.push_pose(black_box(&pose));
+                    let _ = p.push_glove(black_box(&frame));
+                    black_box(p.step());
+                    total += start.elapsed();
+                    for _ in 0..9 {
+                        black_box(p.step());
+                    }
+                }
+                total
+            })
+        });
+
+        // The nine periods between frames, per period.
+        let mut p = pipeline(robot);
+        let mut k = 200;
+        c.bench_function(&format!("period_without_frame/{robot}"), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    let (pose, frame) = inputs(k);
+                    k += 1;
+                    let _ = p.push_pose(black_box(&pose));
+                    let _ = p.push_glove(black_box(&frame));
+                    black_box(p.step());
+                    let start = Instant::now();
+                    for _ in 0..9 {
+                        black_box(p.step());
+                    }
+                    total += start.elapsed() / 9;
+                }
+                total
             })
         });
     }

@@ -66,11 +66,11 @@ fn trajectory_matches_official_ruckig() {
     assert!(worst.iter().all(|w| *w < 1e-9), "largest difference in pos, vel, acc: {worst:?}");
 }
 
-use teleglove_core::frame::{GloveData, GloveFrame, TrackerPose};
+use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
 use teleglove_core::geometry::pose_from_parts;
 use teleglove_core::hand::HandModel;
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
-use teleglove_core::pipeline::{Pipeline, PipelineConfig};
+use teleglove_core::pipeline::{Pipeline, PipelineConfig, fit_bend_calibration};
 use teleglove_core::robot::Robot;
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GloveKind, Sample, Scenario};
 
@@ -85,8 +85,14 @@ pub struct Tracking {
     pub rms_lag_removed_m: f64,
     /// Share of accepted poses whose target was reachable (IK converged).
     pub reachable: f64,
-    /// Largest finger-joint difference to the paper's method where the finger limits allow it, rad.
+    /// Largest finger-joint difference to the paper's method applied to the glove's φ (the truth's for the
+    /// joint-angle frames, the bend calibration's for bend frames) where the finger limits allow it, rad.
     pub finger_err_rad: f64,
+    /// Largest finger-joint difference to the paper's method applied to the true φ, rad (the glove's own error
+    /// for bend frames; equal to `finger_err_rad` for the joint-angle frames).
+    pub finger_truth_err_rad: f64,
+    /// Glove frames rejected.
+    pub glove_rejected: u64,
     /// Share of rows (after the first second) in which an arm joint ran at 99 % or more of its velocity or
     /// acceleration limit.
     pub vel_saturated: f64,
@@ -94,14 +100,21 @@ pub struct Tracking {
     pub rows: u64,
 }
 
-/// Runs `scenario` through the emulator and the pipeline on `robot`, with the glove's ground-truth joint angles as
-/// the glove data (so that the measurement isolates the pipeline from the sensor fusion), checks every row
-/// against the safety invariants, and measures the tracking.
-pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
-    let config = EmulatorConfig { seconds, ..EmulatorConfig::new(scenario, GloveKind::Inertial, 1) };
-    let samples: Vec<Sample> = Emulator::new(config).unwrap().collect();
+/// Runs `scenario` through the emulator and the pipeline on `robot`, checks every row against the safety
+/// invariants, and measures the tracking. With `GloveKind::Inertial` the glove data are the ground-truth joint
+/// angles (so that the measurement isolates the pipeline from the sensor fusion); with `GloveKind::Bend` they are
+/// the emulated bend glove's frames, calibrated by `fit_bend_calibration` on the same glove's calibration
+/// recording (the emulator's `calibration` scenario with the true joint angles as the goniometer).
+pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64, glove: GloveKind) -> Tracking {
+    let config = EmulatorConfig { seconds, ..EmulatorConfig::new(scenario, glove, 1) };
     let hand = HandModel::human(teleglove_glove_emulator::DEFAULT_HAND_LENGTH_M).unwrap();
-    let mut cfg = PipelineConfig::new(Robot::preset(robot).unwrap(), hand);
+    let bend = (glove == GloveKind::Bend).then(|| {
+        let recording: Vec<_> =
+            Emulator::calibration(&config).unwrap().map(|s| (s.frame.clone(), s.truth.joints)).collect();
+        fit_bend_calibration(&hand, &recording).unwrap()
+    });
+    let samples: Vec<Sample> = Emulator::new(config).unwrap().collect();
+    let mut cfg = PipelineConfig::calibrated(Robot::preset(robot).unwrap(), hand, None, bend.clone());
     cfg.start_time_s = samples[0].pose.t;
     // Long enough for the fingers to settle on the last frame after the recording ends (checked below).
     cfg.stale_timeout_s = 1.0;
@@ -127,7 +140,7 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
         .collect();
     let mut tool_track: Vec<(f64, nalgebra::Vector3<f64>)> = Vec::new();
     let (mut n_reachable, mut n_poses) = (0u64, 0u64);
-    let mut finger_err = 0.0f64;
+    let (mut finger_err, mut finger_truth_err, mut glove_rejected) = (0.0f64, 0.0f64, 0u64);
     let (mut n_late_rows, mut n_saturated) = (0u64, 0u64);
     let mut next = 0;
     let t_end = samples.last().unwrap().pose.t;
@@ -135,9 +148,13 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
         let now = p.time_s() + p.control_period_s();
         while next < samples.len() && samples[next].pose.t <= now + 1e-9 {
             let s = &samples[next];
-            let frame =
-                GloveFrame { seq: s.frame.seq, t: s.frame.t, data: GloveData::Joints { angles: s.truth.joints } };
-            p.push_glove(&frame).unwrap();
+            let frame = match glove {
+                GloveKind::Bend => s.frame.clone(),
+                _ => GloveFrame { seq: s.frame.seq, t: s.frame.t, data: GloveData::Joints { angles: s.truth.joints } },
+            };
+            if p.push_glove(&frame).is_err() {
+                glove_rejected += 1;
+            }
             p.push_pose(&s.pose).unwrap();
             n_poses += 1;
             n_reachable += u64::from(p.ik_residual()[0] < 1e-4);
@@ -162,11 +179,19 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
         checker.check(row.t, &row.pos, &row.vel, &row.acc).unwrap_or_else(|v| panic!("{scenario:?} on {robot}: {v}"));
     }
     let last = samples.last().unwrap();
-    let angles = retargeter.retarget(last.truth.phi).unwrap();
-    for (f, a) in angles.iter().enumerate() {
-        let want = a.theta.clamp(finger_limits.min, finger_limits.max);
-        for j in 0..3 {
-            finger_err = finger_err.max((p.row().pos[n_arm + 3 * f + j] - want).abs());
+    let glove_phi = match (&last.frame.data, &bend) {
+        (GloveData::Bend { readings }, Some(bend)) => {
+            std::array::from_fn::<_, N_FINGERS, _>(|f| bend.phi[f].eval(readings[f]).unwrap())
+        }
+        _ => last.truth.phi,
+    };
+    for (phi, err) in [(glove_phi, &mut finger_err), (last.truth.phi, &mut finger_truth_err)] {
+        let angles = retargeter.retarget(phi).unwrap();
+        for (f, a) in angles.iter().enumerate() {
+            let want = a.theta.clamp(finger_limits.min, finger_limits.max);
+            for j in 0..3 {
+                *err = err.max((p.row().pos[n_arm + 3 * f + j] - want).abs());
+            }
         }
     }
 
@@ -203,6 +228,8 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64) -> Tracking {
         rms_lag_removed_m,
         reachable: n_reachable as f64 / n_poses.max(1) as f64,
         finger_err_rad: finger_err,
+        finger_truth_err_rad: finger_truth_err,
+        glove_rejected,
         vel_saturated: n_saturated as f64 / n_late_rows.max(1) as f64,
         rows: checker.n_rows(),
     }
@@ -225,7 +252,7 @@ fn scenarios_track_the_operator_safely() {
             Scenario::ReachGrasp,
             Scenario::Random,
         ] {
-            let m = run_scenario(scenario, robot, 6.0);
+            let m = run_scenario(scenario, robot, 6.0, GloveKind::Inertial);
             let within_limits = m.reachable == 1.0 && m.vel_saturated < 0.01;
             report.push_str(&format!(
                 "| {robot} | {} | {:.2} | {:.0} | {:.2} | {:.1} | {:.1} | {:.1e} | {} |\n",
@@ -255,4 +282,31 @@ fn scenarios_track_the_operator_safely() {
         "| robot | scenario | RMS mm | lag ms | RMS lag removed mm | reachable % | joint at velocity or acceleration limit % | finger error rad | limits allow |\n|---|---|---|---|---|---|---|---|---|\n{report}"
     );
     assert!(n_within_limits >= 5, "too few scenarios within the limits: {n_within_limits}");
+}
+
+/// The bend glove through the pipeline on every scenario: no frame rejected (the bend calibration fitted on the
+/// glove's calibration recording), the safety invariants on every row, and the fingers on the paper's equal
+/// angles of the calibrated φ; the difference to the true φ's equal angles (the bend glove's own error) is
+/// printed and bounded.
+#[test]
+fn bend_glove_scenarios_follow_the_paper_method() {
+    let mut report = String::new();
+    for scenario in
+        [Scenario::OpenClose, Scenario::Pinch, Scenario::Point, Scenario::Wave, Scenario::ReachGrasp, Scenario::Random]
+    {
+        let m = run_scenario(scenario, "iiwa14", 3.0, GloveKind::Bend);
+        report.push_str(&format!(
+            "| iiwa14 | {} | bend | {:.1e} | {:.1} |\n",
+            scenario.name(),
+            m.finger_err_rad,
+            m.finger_truth_err_rad.to_degrees()
+        ));
+        assert_eq!(m.glove_rejected, 0, "{scenario:?}");
+        assert!(m.rows > 3000, "{scenario:?}: only {} rows checked", m.rows);
+        assert!(m.finger_err_rad < 1e-9, "{scenario:?}: {m:?}");
+        assert!(m.finger_truth_err_rad < 10f64.to_radians(), "{scenario:?}: {m:?}");
+    }
+    println!(
+        "| robot | scenario | glove | finger error to the paper method on the glove's φ (rad) | to the true φ's (°) |\n|---|---|---|---|---|\n{report}"
+    );
 }

@@ -23,8 +23,10 @@
 use nalgebra::{Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::frame::TrackerPose;
+use crate::frame::{GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
 use crate::geometry::{Pose, pose_from_parts};
+use crate::glove::{BendCalibration, CalibrationPose, GloveError};
+use crate::hand::HandModel;
 
 /// The nominal operator shoulder relative to the centre of vision, operator frame, m: 0.2 m below and 0.18 m to
 /// the left of the eyes (the paper's operator wears the glove on the left hand, as the emulator's does).
@@ -202,6 +204,29 @@ impl Calibration {
         let r = eyes * hand_in_operator.rotation * quat(self.hand_to_tool);
         Pose::from_parts(Translation3::from(p), r)
     }
+}
+
+/// The degree of the bend polynomials [`fit_bend_calibration`] fits: a cubic follows the flex sensors' bend curve
+/// (see BENCHMARKS.md, "Sensor fusion").
+pub const BEND_DEGREE: usize = 3;
+
+/// Fits the bend glove's calibration ([`BendCalibration`], the sensor code's polynomials, one source of truth)
+/// from a calibration recording: bend frames, each with the operator's joint angles at that instant (`[MCP, PIP,
+/// DIP]`, thumb `[CMC, MCP, IP]`, rad; a goniometer's, or the emulator's ground truth in `calibration-truth.csv`).
+///
+/// Every frame is one pose of [`BendCalibration::fit`], so a recording that closes the hand slowly and opens it
+/// again (the emulator's `calibration` scenario: flat, closing, fist, opening, flat) covers the sensor's whole
+/// range and averages its hysteresis. Polynomials of degree [`BEND_DEGREE`]. A frame that is not a bend frame,
+/// or a reading outside 0..=1023, is an error; so is a recording that does not span enough distinct readings.
+pub fn fit_bend_calibration(
+    hand: &HandModel,
+    recording: &[(GloveFrame, [[f64; N_PHALANGES]; N_FINGERS])],
+) -> Result<BendCalibration, GloveError> {
+    let poses = recording
+        .iter()
+        .map(|(frame, joints)| CalibrationPose::from_frames(std::slice::from_ref(frame), *joints))
+        .collect::<Result<Vec<_>, _>>()?;
+    BendCalibration::fit(hand, &poses, BEND_DEGREE)
 }
 
 fn quat(q: [f64; 4]) -> UnitQuaternion<f64> {

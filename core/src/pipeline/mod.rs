@@ -39,13 +39,13 @@ use serde::{Deserialize, Serialize};
 use crate::finger::{self, FingerError, Retargeter};
 use crate::frame::{ADC_MAX, FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
 use crate::geometry::{Pose, pose_from_parts};
-use crate::glove::{GloveConfig, GloveProcessor};
+use crate::glove::{BendCalibration, GloveConfig, GloveError, GloveProcessor};
 use crate::hand::HandModel;
 use crate::ik::{IkStatus, Seed, Solver, SolverConfig};
 use crate::limits::JointLimits;
 use crate::robot::Robot;
 
-pub use calibration::{Calibration, CalibrationError, OperatorBody, RobotReference};
+pub use calibration::{Calibration, CalibrationError, OperatorBody, RobotReference, fit_bend_calibration};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
 /// Names of the three flexion joints of each long finger, proximal first.
@@ -60,8 +60,9 @@ pub enum FingerMode {
     /// equal angle (formulas 1-3). The five equal angles are planned as 5 trajectories and expanded to 15 joints.
     #[default]
     Paper,
-    /// Copy the measured joint angles (gloves that measure joints: `GloveData::Joints`); other gloves fall back
-    /// to the paper's method for their frames. 15 finger trajectories.
+    /// Copy the measured joint angles: those of `GloveData::Joints` frames, those the inertial glove's segment
+    /// orientations give, those of the bend glove's calibrated joint polynomials; fingertip frames fall back to
+    /// the paper's equal angles. 15 finger trajectories.
     PerJoint,
 }
 
@@ -92,6 +93,11 @@ pub struct PipelineConfig {
     /// Weight of the newest joint-velocity estimate in the arm's velocity filter (an exponential moving average;
     /// 1 uses the raw difference of the last two IK solutions, smaller values smooth the tracker's jitter).
     pub velocity_smoothing: f64,
+    /// The bend glove's calibration (per finger, polynomials of the ADC reading giving φ and the joint angles; see
+    /// [`crate::glove::BendCalibration`] and [`fit_bend_calibration`]). Needed for bend frames: without it they
+    /// are rejected as not calibrated. Absent from older serialised configurations (then `None`).
+    #[serde(default)]
+    pub bend: Option<BendCalibration>,
 }
 
 impl PipelineConfig {
@@ -110,7 +116,44 @@ impl PipelineConfig {
             home_q: None,
             input_period_s: 0.01,
             velocity_smoothing: 0.2,
+            bend: None,
         }
+    }
+
+    /// The defaults of [`PipelineConfig::new`] with an operator-to-robot calibration (`None`: the nominal one) and
+    /// a bend-glove calibration (`None`: bend frames are rejected). The one place the CLI, the FMU and its
+    /// reference build a configuration from; set the periods and the rest on the result.
+    pub fn calibrated(
+        robot: Robot,
+        operator_hand: HandModel,
+        calibration: Option<Calibration>,
+        bend: Option<BendCalibration>,
+    ) -> PipelineConfig {
+        PipelineConfig { calibration, bend, ..PipelineConfig::new(robot, operator_hand) }
+    }
+
+    /// The arm's home configuration this configuration gives (the pipeline's initial state and the calibration's
+    /// reference): [`PipelineConfig::home_q`] or [`default_home`], clamped into the joint limits as the trajectory
+    /// generator clamps its initial state (rad).
+    pub fn home(&self) -> Vec<f64> {
+        let limits = self.robot.arm.limits();
+        let q = self.home_q.clone().unwrap_or_else(|| default_home(&limits));
+        q.iter().zip(&limits).map(|(q, l)| trajectory::clamp_inside(l, *q)).collect()
+    }
+
+    /// Fits the operator-to-robot calibration from a reference recording (the operator holding still, about a
+    /// second) against the robot's tool at [`PipelineConfig::home`], stores it in
+    /// [`PipelineConfig::calibration`] and returns it.
+    pub fn fit_calibration(&mut self, reference: &[TrackerPose]) -> Result<&Calibration, CalibrationError> {
+        let robot = robot_reference(&self.robot, &self.home());
+        Ok(self.calibration.insert(Calibration::fit(reference, &self.operator, &robot)?))
+    }
+
+    /// The settings of the glove processing (inertial and bend frames) for this configuration.
+    pub fn glove_config(&self) -> GloveConfig {
+        let mut glove = GloveConfig::new(self.operator_hand, 1.0 / self.input_period_s);
+        glove.bend = self.bend.clone();
+        glove
     }
 }
 
@@ -134,6 +177,8 @@ pub enum PipelineError {
     Calibration(#[from] CalibrationError),
     #[error("robot hand: {0}")]
     Hand(#[from] FingerError),
+    #[error("glove settings: {0}")]
+    Glove(#[from] GloveError),
 }
 
 /// Why an input was rejected. The pipeline goes on with the last good target.
@@ -291,9 +336,6 @@ pub struct Pipeline {
     limited: bool,
     stats: PipelineStats,
     row: TrajectoryRow,
-    /// Joint angles measured by the glove code for the frame being processed (per-joint mode).
-    #[serde(skip)]
-    pending_joints: Option<[[f64; N_PHALANGES]; N_FINGERS]>,
     #[serde(skip)]
     cache: Cache,
 }
@@ -381,8 +423,9 @@ impl Pipeline {
                 joint_names.push(format!("{finger}_{j}"));
             }
         }
-        // Check the robot hand once, so that the lazily built retargeter cannot fail later.
+        // Check the robot hand and the glove settings once, so that the lazily built objects cannot fail later.
         Retargeter::new(&config.robot.hand.model)?;
+        GloveProcessor::new(config.glove_config())?;
         let n = joint_names.len();
         let mut pipeline = Pipeline {
             calibration,
@@ -410,7 +453,6 @@ impl Pipeline {
                 status: RowStatus::Waiting,
             },
             config,
-            pending_joints: None,
             cache: Cache(None),
         };
         pipeline.fill_row(RowStatus::Waiting);
@@ -635,7 +677,7 @@ impl Pipeline {
             Box::new(CacheInner {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
                 solver: Solver::with_config(&config.robot.arm, tracking_ik_config()),
-                glove: GloveProcessor::new(GloveConfig::new(config.operator_hand, 1.0 / config.input_period_s)).ok(),
+                glove: GloveProcessor::new(config.glove_config()).ok(),
             })
         })
     }
@@ -718,9 +760,15 @@ impl Pipeline {
                 if let Some(r) = readings.iter().find(|r| !(0..=ADC_MAX).contains(*r)) {
                     return Err(Rejected::OutOfRange { what: "bend reading", value: f64::from(*r) });
                 }
-                self.process_with_glove(frame, per_joint)?
+                match self.process_with_glove(frame, per_joint)? {
+                    GloveTargets::Phi(phi) => phi,
+                    GloveTargets::Joints(joints) => return Ok(joints),
+                }
             }
-            GloveData::Inertial { .. } => self.process_with_glove(frame, per_joint)?,
+            GloveData::Inertial { .. } => match self.process_with_glove(frame, per_joint)? {
+                GloveTargets::Phi(phi) => phi,
+                GloveTargets::Joints(joints) => return Ok(joints),
+            },
         };
         let cache = self.cache();
         let angles =
@@ -743,21 +791,36 @@ pub fn tracking_ik_config() -> SolverConfig {
     SolverConfig { accept_pos_m: 1e-5, accept_rot_rad: 1e-4, max_tries: 2, ..SolverConfig::default() }
 }
 
+/// What the glove code gave for an inertial or bend frame.
+enum GloveTargets {
+    /// The operator's fingertip polar angles φ, rad (the paper's method follows).
+    Phi([f64; N_FINGERS]),
+    /// The measured joint angles, 15 values thumb first (per-joint mode), rad.
+    Joints(Vec<f64>),
+}
+
 impl Pipeline {
-    /// Inertial and bend frames through the sensor code's `GloveProcessor`: its φ; in per-joint mode its joint
-    /// angles are kept for the caller as well. Bend frames need a bend calibration in the glove settings, which
-    /// the pipeline does not have yet: they are rejected as not calibrated.
-    fn process_with_glove(&mut self, frame: &GloveFrame, per_joint: bool) -> Result<[f64; N_FINGERS], Rejected> {
+    /// Inertial and bend frames through the sensor code's `GloveProcessor`: its φ, or in per-joint mode the joint
+    /// angles it measured (inertial: from the segment orientations; bend: from the calibrated joint polynomials).
+    /// Bend frames need [`PipelineConfig::bend`]; without it they are rejected as not calibrated.
+    fn process_with_glove(&mut self, frame: &GloveFrame, per_joint: bool) -> Result<GloveTargets, Rejected> {
         let cache = self.cache();
         let Some(glove) = cache.glove.as_mut() else {
             return Err(Rejected::Unsupported("inertial or bend"));
         };
         let reading = glove.process(frame).map_err(|e| Rejected::Finger { finger: "glove", message: e.to_string() })?;
-        if per_joint {
-            // Per-joint mode with a glove that measures joints: the equal-angle fallback is not needed.
-            self.pending_joints = Some(reading.joints);
+        if !per_joint {
+            return Ok(GloveTargets::Phi(reading.phi));
         }
-        Ok(reading.phi)
+        for (finger_idx, a) in reading.joints.iter().enumerate() {
+            if let Some(q) = a.iter().find(|q| !(q.is_finite() && q.abs() <= std::f64::consts::PI)) {
+                return Err(Rejected::Finger {
+                    finger: FINGER_NAMES[finger_idx],
+                    message: format!("measured joint angle {q} rad out of range"),
+                });
+            }
+        }
+        Ok(GloveTargets::Joints(reading.joints.iter().flatten().copied().collect()))
     }
 }
 

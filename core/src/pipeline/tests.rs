@@ -481,6 +481,96 @@ mod pipeline {
         }
     }
 
+    /// A bend calibration for a sensor reading 700 + 40 · (total bend) counts, fitted by the pipeline's
+    /// `fit_bend_calibration` on a slow close from flat to the fist `[0.9, 1.2, 0.8]` rad.
+    fn bend_calibration() -> (crate::glove::BendCalibration, impl Fn([f64; 3]) -> i32) {
+        let reading = |q: [f64; 3]| (700.0 + 40.0 * (q[0] + q[1] + q[2])).round() as i32;
+        let recording: Vec<_> = (0..=50u64)
+            .map(|k| {
+                let u = k as f64 / 50.0;
+                let q = [0.9 * u, 1.2 * u, 0.8 * u];
+                let frame =
+                    GloveFrame { seq: k, t: k as f64 * 0.01, data: GloveData::Bend { readings: [reading(q); 5] } };
+                (frame, [q; 5])
+            })
+            .collect();
+        (crate::pipeline::fit_bend_calibration(&HandModel::human(0.19).unwrap(), &recording).unwrap(), reading)
+    }
+
+    /// Bend frames are rejected without a bend calibration and followed with one: the paper's equal angle for the
+    /// polynomial's φ, or the polynomials' joint angles in per-joint mode.
+    #[test]
+    fn bend_frames_follow_the_calibration() {
+        let half = [0.45, 0.6, 0.4];
+        let (bend, reading) = bend_calibration();
+        let frame = |k: u64| GloveFrame {
+            seq: k + 1,
+            t: k as f64 * 0.01,
+            data: GloveData::Bend { readings: [reading(half); 5] },
+        };
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        assert!(p.push_glove(&frame(0)).is_err(), "no bend calibration");
+        for mode in [FingerMode::Paper, FingerMode::PerJoint] {
+            let mut cfg = PipelineConfig::calibrated(
+                Robot::preset("iiwa14").unwrap(),
+                HandModel::human(0.19).unwrap(),
+                None,
+                Some(bend.clone()),
+            );
+            cfg.finger_mode = mode;
+            let mut p = Pipeline::new(cfg).unwrap();
+            let mut c = checker(&p);
+            for k in 0..100u64 {
+                p.push_glove(&frame(k)).unwrap();
+                for _ in 0..10 {
+                    step_checked(&mut p, &mut c);
+                }
+            }
+            let lim = p.config().robot.hand.limits;
+            let a = reading(half);
+            let want: Vec<f64> = match mode {
+                FingerMode::Paper => {
+                    let phi: [f64; N_FINGERS] = std::array::from_fn(|f| bend.phi[f].eval(a).unwrap());
+                    let angles =
+                        crate::finger::Retargeter::new(&p.config().robot.hand.model).unwrap().retarget(phi).unwrap();
+                    angles.iter().flat_map(|e| [e.theta; 3]).collect()
+                }
+                FingerMode::PerJoint => (0..N_FINGERS)
+                    .flat_map(|f| (0..3).map(move |j| (f, j)))
+                    .map(|(f, j)| bend.joints[f][j].eval(a).unwrap())
+                    .collect(),
+            };
+            let n = p.n_arm_joints();
+            for (idx, w) in want.iter().enumerate() {
+                let w = w.clamp(lim.min, lim.max);
+                assert!(
+                    (p.row().pos[n + idx] - w).abs() < 1e-9,
+                    "{mode:?} joint {idx}: {} vs {w}",
+                    p.row().pos[n + idx]
+                );
+            }
+            if mode == FingerMode::PerJoint {
+                // The calibrated joints are those of the sensor's pose (within the fit's rounding of the reading).
+                for f in 0..N_FINGERS {
+                    for (j, h) in half.iter().enumerate() {
+                        assert!((want[3 * f + j] - h).abs() < 0.02, "finger {f} joint {j}: {}", want[3 * f + j]);
+                    }
+                }
+            }
+            assert_eq!(p.stats().n_glove_rejected, 0);
+        }
+    }
+
+    /// A configuration serialised before the bend calibration existed still loads (without one).
+    #[test]
+    fn config_without_bend_field_loads() {
+        let cfg = config("paper");
+        let mut json: serde_json::Value = serde_json::to_value(&cfg).unwrap();
+        json.as_object_mut().unwrap().remove("bend");
+        let back: PipelineConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(back, cfg);
+    }
+
     #[test]
     fn serde_round_trip_continues_identically() {
         let mut p = Pipeline::new(config("iiwa14")).unwrap();

@@ -582,7 +582,7 @@ fn margin(l: &JointLimits) -> f64 {
 }
 
 /// `q` clamped into the limits of `l` less the margin.
-fn clamp_inside(l: &JointLimits, q: f64) -> f64 {
+pub(crate) fn clamp_inside(l: &JointLimits, q: f64) -> f64 {
     let m = margin(l);
     if q.is_nan() { l.mid() } else { q.clamp(l.min + m, l.max - m) }
 }
