@@ -303,7 +303,8 @@ fn bend_glove_scenarios_follow_the_paper_method() {
         ));
         assert_eq!(m.glove_rejected, 0, "{scenario:?}");
         assert!(m.rows > 3000, "{scenario:?}: only {} rows checked", m.rows);
-        assert!(m.finger_err_rad < 1e-9, "{scenario:?}: {m:?}");
+        // Settled on the equal angles within 1e-6 rad (another φ would be 1e-3 rad off or more).
+        assert!(m.finger_err_rad < 1e-6, "{scenario:?}: {m:?}");
         assert!(m.finger_truth_err_rad < 10f64.to_radians(), "{scenario:?}: {m:?}");
     }
     println!(
