@@ -418,7 +418,7 @@ mod tests {
 
     fn statuses(path: &Path) -> Vec<String> {
         let mut reader = csv::Reader::from_path(path).unwrap();
-        reader.records().map(|r| r.unwrap().iter().last().unwrap().to_string()).collect()
+        reader.records().map(|r| r.unwrap().iter().next_back().unwrap().to_string()).collect()
     }
 
     /// A bend recording plans with the calibration recording beside it (no frame rejected), is refused without one,
