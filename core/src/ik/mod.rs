@@ -10,11 +10,14 @@
 //!   arm angle ψ, its limit crossings are the roots of `a·sin ψ + b·cos ψ + c = 0`, and the feasible ψ set is the
 //!   intersection of the joints' sets. A cold solve goes through the branches from the seed's outwards and stops
 //!   at the first with a non-empty feasible set, at the ψ of its widest arc farthest from the limits (complete: if
-//!   any in-limit solution exists, one is returned); a tracking solve keeps the seed's branch and the ψ closest to
-//!   the seed's, kept a margin inside its interval. See [`analytic`].
-//! - **Other chains** (the Panda) and **targets out of reach**: Levenberg-Marquardt (Chan's damping λ = k·E) with
-//!   joint clamping and deterministic restarts, verified by forward kinematics; out of reach, the closest pose
-//!   found is returned as [`IkStatus::ClosestReachable`]. See [`numeric`].
+//!   any in-limit solution exists, one is returned). See [`analytic`].
+//! - **S-R-S but for the last joint's offset** (the Panda): exact semi-analytic, joint 7 swept over a grid and the
+//!   rest in closed form (`analytic::OffsetWrist`).
+//! - **Tracking** (any chain): damped least squares from the previous answer with a null-space push away from the
+//!   limits, continuous by construction; the analytic solutions take over only when it fails.
+//! - **Other chains** and **targets out of reach**: Levenberg-Marquardt (Chan's damping λ = k·E) with joint
+//!   clamping and deterministic restarts, verified by forward kinematics; out of reach, the closest pose found is
+//!   returned as [`IkStatus::ClosestReachable`]. See [`numeric`].
 //!
 //! No input makes it panic or return NaN: a non-finite target gives [`IkStatus::Failed`] and the seed.
 
