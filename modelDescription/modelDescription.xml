@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="cead33bd-dadc-7004-19bf-d245c2056fa1" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="695bf2f3-dbca-f92d-906b-2bf11471acc0" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -70,6 +70,9 @@
     </SimpleType>
     <SimpleType name="ArmLength">
       <Real quantity="Length" unit="m" displayUnit="mm" min="0.2" max="1.5"/>
+    </SimpleType>
+    <SimpleType name="AdcCounts">
+      <Real min="0" max="1023"/>
     </SimpleType>
     <SimpleType name="AdcReading">
       <Integer min="0" max="1023"/>
@@ -733,163 +736,286 @@
     <ScalarVariable name="stale_timeout" valueReference="189" description="An input stream that sends nothing good for this long brings the robot to a smooth stop, s." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="InputPeriod" start="0.1"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[1]" valueReference="190" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="bend.calibrated" valueReference="16" description="Bend glove: true when the bend.&lt;finger&gt;.* polynomials are given (needed for glove.kind = bend, whose frames are otherwise rejected: fmi2ExitInitializationMode then fails)." causality="parameter" variability="fixed" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.centre" valueReference="190" description="Bend glove: the thumb&apos;s polynomial phi(u) takes u = (reading - centre) / half_span; the reading mapped to u = 0, ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.half_span" valueReference="191" description="Bend glove: the thumb&apos;s reading distance mapped to u = 1 (positive), ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.phi[1]" valueReference="192" description="Bend glove: coefficient c_0 of the thumb&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.phi[2]" valueReference="193" description="Bend glove: coefficient c_1 of the thumb&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.phi[3]" valueReference="194" description="Bend glove: coefficient c_2 of the thumb&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.phi[4]" valueReference="195" description="Bend glove: coefficient c_3 of the thumb&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.phi[5]" valueReference="196" description="Bend glove: coefficient c_4 of the thumb&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.thumb.phi[6]" valueReference="197" description="Bend glove: coefficient c_5 of the thumb&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.centre" valueReference="198" description="Bend glove: the index&apos;s polynomial phi(u) takes u = (reading - centre) / half_span; the reading mapped to u = 0, ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.half_span" valueReference="199" description="Bend glove: the index&apos;s reading distance mapped to u = 1 (positive), ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.phi[1]" valueReference="200" description="Bend glove: coefficient c_0 of the index&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.phi[2]" valueReference="201" description="Bend glove: coefficient c_1 of the index&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.phi[3]" valueReference="202" description="Bend glove: coefficient c_2 of the index&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.phi[4]" valueReference="203" description="Bend glove: coefficient c_3 of the index&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.phi[5]" valueReference="204" description="Bend glove: coefficient c_4 of the index&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.index.phi[6]" valueReference="205" description="Bend glove: coefficient c_5 of the index&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.centre" valueReference="206" description="Bend glove: the middle&apos;s polynomial phi(u) takes u = (reading - centre) / half_span; the reading mapped to u = 0, ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.half_span" valueReference="207" description="Bend glove: the middle&apos;s reading distance mapped to u = 1 (positive), ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.phi[1]" valueReference="208" description="Bend glove: coefficient c_0 of the middle&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.phi[2]" valueReference="209" description="Bend glove: coefficient c_1 of the middle&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.phi[3]" valueReference="210" description="Bend glove: coefficient c_2 of the middle&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.phi[4]" valueReference="211" description="Bend glove: coefficient c_3 of the middle&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.phi[5]" valueReference="212" description="Bend glove: coefficient c_4 of the middle&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.middle.phi[6]" valueReference="213" description="Bend glove: coefficient c_5 of the middle&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.centre" valueReference="214" description="Bend glove: the ring&apos;s polynomial phi(u) takes u = (reading - centre) / half_span; the reading mapped to u = 0, ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.half_span" valueReference="215" description="Bend glove: the ring&apos;s reading distance mapped to u = 1 (positive), ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.phi[1]" valueReference="216" description="Bend glove: coefficient c_0 of the ring&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.phi[2]" valueReference="217" description="Bend glove: coefficient c_1 of the ring&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.phi[3]" valueReference="218" description="Bend glove: coefficient c_2 of the ring&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.phi[4]" valueReference="219" description="Bend glove: coefficient c_3 of the ring&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.phi[5]" valueReference="220" description="Bend glove: coefficient c_4 of the ring&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.ring.phi[6]" valueReference="221" description="Bend glove: coefficient c_5 of the ring&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.centre" valueReference="222" description="Bend glove: the little&apos;s polynomial phi(u) takes u = (reading - centre) / half_span; the reading mapped to u = 0, ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.half_span" valueReference="223" description="Bend glove: the little&apos;s reading distance mapped to u = 1 (positive), ADC counts." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="AdcCounts" start="511.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.phi[1]" valueReference="224" description="Bend glove: coefficient c_0 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.phi[2]" valueReference="225" description="Bend glove: coefficient c_1 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.phi[3]" valueReference="226" description="Bend glove: coefficient c_2 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.phi[4]" valueReference="227" description="Bend glove: coefficient c_3 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.phi[5]" valueReference="228" description="Bend glove: coefficient c_4 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="bend.little.phi[6]" valueReference="229" description="Bend glove: coefficient c_5 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.q[1]" valueReference="230" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[2]" valueReference="191" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[2]" valueReference="231" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[3]" valueReference="192" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[3]" valueReference="232" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[4]" valueReference="193" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[4]" valueReference="233" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[5]" valueReference="194" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[5]" valueReference="234" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[6]" valueReference="195" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[6]" valueReference="235" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[7]" valueReference="196" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[7]" valueReference="236" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[1]" valueReference="197" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[1]" valueReference="237" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[2]" valueReference="198" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[2]" valueReference="238" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[3]" valueReference="199" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[3]" valueReference="239" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[4]" valueReference="200" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[4]" valueReference="240" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[5]" valueReference="201" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[5]" valueReference="241" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[6]" valueReference="202" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[6]" valueReference="242" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[7]" valueReference="203" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[7]" valueReference="243" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[1]" valueReference="204" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[1]" valueReference="244" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[2]" valueReference="205" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[2]" valueReference="245" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[3]" valueReference="206" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[3]" valueReference="246" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[1]" valueReference="207" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[1]" valueReference="247" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[2]" valueReference="208" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[2]" valueReference="248" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[3]" valueReference="209" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[3]" valueReference="249" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[1]" valueReference="210" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[1]" valueReference="250" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[2]" valueReference="211" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[2]" valueReference="251" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[3]" valueReference="212" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[3]" valueReference="252" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[1]" valueReference="213" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[1]" valueReference="253" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[2]" valueReference="214" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[2]" valueReference="254" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[3]" valueReference="215" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[3]" valueReference="255" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[1]" valueReference="216" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[1]" valueReference="256" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[2]" valueReference="217" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[2]" valueReference="257" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[3]" valueReference="218" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[3]" valueReference="258" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[1]" valueReference="219" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[1]" valueReference="259" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[2]" valueReference="220" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[2]" valueReference="260" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[3]" valueReference="221" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[3]" valueReference="261" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[1]" valueReference="222" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[1]" valueReference="262" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[2]" valueReference="223" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[2]" valueReference="263" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[3]" valueReference="224" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[3]" valueReference="264" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[1]" valueReference="225" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[1]" valueReference="265" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[2]" valueReference="226" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[2]" valueReference="266" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[3]" valueReference="227" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[3]" valueReference="267" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[1]" valueReference="228" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[1]" valueReference="268" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[2]" valueReference="229" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[2]" valueReference="269" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[3]" valueReference="230" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[3]" valueReference="270" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[1]" valueReference="231" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[1]" valueReference="271" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[2]" valueReference="232" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[2]" valueReference="272" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[3]" valueReference="233" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[3]" valueReference="273" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.phi" valueReference="234" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.phi" valueReference="274" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.phi" valueReference="235" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.phi" valueReference="275" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.phi" valueReference="236" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.phi" valueReference="276" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.phi" valueReference="237" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.phi" valueReference="277" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.phi" valueReference="238" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.phi" valueReference="278" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="status" valueReference="5" description="Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, 2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream stopped; stopping smoothly)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="reachable" valueReference="16" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="reachable" valueReference="17" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="ik.position_residual" valueReference="239" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.position_residual" valueReference="279" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
-    <ScalarVariable name="ik.rotation_residual" valueReference="240" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.rotation_residual" valueReference="280" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="rejected" valueReference="6" description="Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range)." causality="output" variability="discrete" initial="calculated">
@@ -898,47 +1024,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="217"/>
-      <Unknown index="218"/>
-      <Unknown index="219"/>
-      <Unknown index="220"/>
-      <Unknown index="221"/>
-      <Unknown index="222"/>
-      <Unknown index="223"/>
-      <Unknown index="224"/>
-      <Unknown index="225"/>
-      <Unknown index="226"/>
-      <Unknown index="227"/>
-      <Unknown index="228"/>
-      <Unknown index="229"/>
-      <Unknown index="230"/>
-      <Unknown index="231"/>
-      <Unknown index="232"/>
-      <Unknown index="233"/>
-      <Unknown index="234"/>
-      <Unknown index="235"/>
-      <Unknown index="236"/>
-      <Unknown index="237"/>
-      <Unknown index="238"/>
-      <Unknown index="239"/>
-      <Unknown index="240"/>
-      <Unknown index="241"/>
-      <Unknown index="242"/>
-      <Unknown index="243"/>
-      <Unknown index="244"/>
-      <Unknown index="245"/>
-      <Unknown index="246"/>
-      <Unknown index="247"/>
-      <Unknown index="248"/>
-      <Unknown index="249"/>
-      <Unknown index="250"/>
-      <Unknown index="251"/>
-      <Unknown index="252"/>
-      <Unknown index="253"/>
-      <Unknown index="254"/>
-      <Unknown index="255"/>
-      <Unknown index="256"/>
-      <Unknown index="257"/>
       <Unknown index="258"/>
       <Unknown index="259"/>
       <Unknown index="260"/>
@@ -952,49 +1037,49 @@
       <Unknown index="268"/>
       <Unknown index="269"/>
       <Unknown index="270"/>
+      <Unknown index="271"/>
+      <Unknown index="272"/>
+      <Unknown index="273"/>
+      <Unknown index="274"/>
+      <Unknown index="275"/>
+      <Unknown index="276"/>
+      <Unknown index="277"/>
+      <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
+      <Unknown index="289"/>
+      <Unknown index="290"/>
+      <Unknown index="291"/>
+      <Unknown index="292"/>
+      <Unknown index="293"/>
+      <Unknown index="294"/>
+      <Unknown index="295"/>
+      <Unknown index="296"/>
+      <Unknown index="297"/>
+      <Unknown index="298"/>
+      <Unknown index="299"/>
+      <Unknown index="300"/>
+      <Unknown index="301"/>
+      <Unknown index="302"/>
+      <Unknown index="303"/>
+      <Unknown index="304"/>
+      <Unknown index="305"/>
+      <Unknown index="306"/>
+      <Unknown index="307"/>
+      <Unknown index="308"/>
+      <Unknown index="309"/>
+      <Unknown index="310"/>
+      <Unknown index="311"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="217"/>
-      <Unknown index="218"/>
-      <Unknown index="219"/>
-      <Unknown index="220"/>
-      <Unknown index="221"/>
-      <Unknown index="222"/>
-      <Unknown index="223"/>
-      <Unknown index="224"/>
-      <Unknown index="225"/>
-      <Unknown index="226"/>
-      <Unknown index="227"/>
-      <Unknown index="228"/>
-      <Unknown index="229"/>
-      <Unknown index="230"/>
-      <Unknown index="231"/>
-      <Unknown index="232"/>
-      <Unknown index="233"/>
-      <Unknown index="234"/>
-      <Unknown index="235"/>
-      <Unknown index="236"/>
-      <Unknown index="237"/>
-      <Unknown index="238"/>
-      <Unknown index="239"/>
-      <Unknown index="240"/>
-      <Unknown index="241"/>
-      <Unknown index="242"/>
-      <Unknown index="243"/>
-      <Unknown index="244"/>
-      <Unknown index="245"/>
-      <Unknown index="246"/>
-      <Unknown index="247"/>
-      <Unknown index="248"/>
-      <Unknown index="249"/>
-      <Unknown index="250"/>
-      <Unknown index="251"/>
-      <Unknown index="252"/>
-      <Unknown index="253"/>
-      <Unknown index="254"/>
-      <Unknown index="255"/>
-      <Unknown index="256"/>
-      <Unknown index="257"/>
       <Unknown index="258"/>
       <Unknown index="259"/>
       <Unknown index="260"/>
@@ -1008,6 +1093,47 @@
       <Unknown index="268"/>
       <Unknown index="269"/>
       <Unknown index="270"/>
+      <Unknown index="271"/>
+      <Unknown index="272"/>
+      <Unknown index="273"/>
+      <Unknown index="274"/>
+      <Unknown index="275"/>
+      <Unknown index="276"/>
+      <Unknown index="277"/>
+      <Unknown index="278"/>
+      <Unknown index="279"/>
+      <Unknown index="280"/>
+      <Unknown index="281"/>
+      <Unknown index="282"/>
+      <Unknown index="283"/>
+      <Unknown index="284"/>
+      <Unknown index="285"/>
+      <Unknown index="286"/>
+      <Unknown index="287"/>
+      <Unknown index="288"/>
+      <Unknown index="289"/>
+      <Unknown index="290"/>
+      <Unknown index="291"/>
+      <Unknown index="292"/>
+      <Unknown index="293"/>
+      <Unknown index="294"/>
+      <Unknown index="295"/>
+      <Unknown index="296"/>
+      <Unknown index="297"/>
+      <Unknown index="298"/>
+      <Unknown index="299"/>
+      <Unknown index="300"/>
+      <Unknown index="301"/>
+      <Unknown index="302"/>
+      <Unknown index="303"/>
+      <Unknown index="304"/>
+      <Unknown index="305"/>
+      <Unknown index="306"/>
+      <Unknown index="307"/>
+      <Unknown index="308"/>
+      <Unknown index="309"/>
+      <Unknown index="310"/>
+      <Unknown index="311"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

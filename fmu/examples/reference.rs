@@ -5,7 +5,8 @@
 //! ```text
 //! cargo run -p teleglove-fmu --example reference -- --sensors rec/sensors.csv --truth rec/truth.csv \
 //!     --glove inertial|bend|fingertips --out ref.csv [--inputs in.csv] [--start-values sv.json] \
-//!     [--robot paper|iiwa14|panda] [--calibration fit|nominal] [--hold SECONDS] [--accuracy fmu_out.csv]
+//!     [--robot paper|iiwa14|panda] [--calibration fit|nominal] [--hold SECONDS] [--bend-calibration DIR] \
+//!     [--accuracy fmu_out.csv]
 //! ```
 //!
 //! Semantics (those of `fmi2DoStep`, see ARCHITECTURE.md): sample `k` of the recording is the input of the
@@ -19,6 +20,11 @@
 //! the first 0.1 s without handing them to the pipeline, and at the first pose after that window calibrates the
 //! pipeline from them (`Pipeline::calibrate`); `nominal` uses the nominal calibration from the start.
 //!
+//! Bend glove: `--bend-calibration DIR` fits the bend calibration (`teleglove_core::pipeline::fit_bend_calibration`)
+//! on the same glove's calibration recording, `DIR/calibration-sensors.csv` and `DIR/calibration-truth.csv`
+//! (`teleglove emulate --with-calibration`), uses it, and gives its φ polynomials to the FMU as the `bend.*` start
+//! values.
+//!
 //! `--inputs` also writes the FMU's input CSV (cross-check form: `time` and the input variables' names);
 //! `--start-values` the FMU parameters of this run that differ from the defaults (JSON, for `simulate_fmu`).
 //! `--emulate SCENARIO,SECONDS,SEED,GLOVE` takes the samples from the emulator in process instead of files.
@@ -29,12 +35,14 @@
 
 use std::{fmt::Write as _, path::PathBuf};
 
+use teleglove::model::BendFinger;
 use teleglove_core::{
     finger::Retargeter,
     frame::{FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
     geometry::{pose_from_parts, rotation_distance},
+    glove::BendCalibration,
     hand::HandModel,
-    pipeline::{Pipeline, PipelineConfig},
+    pipeline::{Pipeline, PipelineConfig, fit_bend_calibration},
     robot::Robot,
 };
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth, csv};
@@ -57,6 +65,7 @@ struct Args {
     robot: String,
     calibration: String,
     hold_s: f64,
+    bend_calibration: Option<PathBuf>,
 }
 
 fn args() -> Result<Args, String> {
@@ -74,6 +83,7 @@ fn args() -> Result<Args, String> {
         robot: "paper".into(),
         calibration: "fit".into(),
         hold_s: 0.0,
+        bend_calibration: None,
     };
     let (mut glove, mut out) = (None, None);
     while let Some(flag) = it.next() {
@@ -91,6 +101,7 @@ fn args() -> Result<Args, String> {
             "--robot" => a.robot = value()?,
             "--calibration" => a.calibration = value()?,
             "--hold" => a.hold_s = value()?.parse().map_err(|e| format!("--hold: {e}"))?,
+            "--bend-calibration" => a.bend_calibration = Some(PathBuf::from(value()?)),
             _ => return Err(format!("unknown argument {flag}")),
         }
     }
@@ -323,6 +334,14 @@ fn accuracy(p: &Pipeline, outputs: &[Vec<f64>], truth: &[GroundTruth], run: &Run
     Ok(s)
 }
 
+/// The bend calibration fitted on the calibration recording in `dir` (frames with the true joint angles).
+fn bend_calibration(dir: &std::path::Path, hand: &HandModel) -> Result<BendCalibration, String> {
+    let sensors = csv::read_sensors_path(&dir.join("calibration-sensors.csv")).map_err(|e| e.to_string())?;
+    let truth = csv::read_truth_path(&dir.join("calibration-truth.csv")).map_err(|e| e.to_string())?;
+    let recording: Vec<_> = sensors.into_iter().zip(truth).map(|((frame, _), t)| (frame, t.joints)).collect();
+    fit_bend_calibration(hand, &recording).map_err(|e| format!("bend calibration: {e}"))
+}
+
 /// A recording: the glove frame and tracker pose of every sample.
 type Samples = Vec<(GloveFrame, TrackerPose)>;
 
@@ -363,7 +382,8 @@ fn main() -> Result<(), String> {
     }
     let robot = Robot::preset(&a.robot).map_err(|e| e.to_string())?;
     let hand = HandModel::human(0.19).map_err(|e| e.to_string())?;
-    let config = PipelineConfig::new(robot, hand);
+    let bend = a.bend_calibration.as_ref().map(|dir| bend_calibration(dir, &hand)).transpose()?;
+    let config = PipelineConfig::calibrated(robot, hand, None, bend.clone());
     let mut pipeline = Pipeline::new(config).map_err(|e| e.to_string())?;
     let period = pipeline.control_period_s();
     let n_arm = pipeline.n_arm_joints();
@@ -412,10 +432,25 @@ fn main() -> Result<(), String> {
         write_csv(path, &header, &rows).map_err(|e| e.to_string())?;
     }
     if let Some(path) = &a.start_values {
-        let json = format!(
-            "{{\"glove.kind\": {:?}, \"robot\": {:?}, \"calibration.mode\": {:?}}}",
+        let mut json = format!(
+            "{{\"glove.kind\": {:?}, \"robot\": {:?}, \"calibration.mode\": {:?}",
             a.glove, a.robot, a.calibration
         );
+        if let Some(bend) = &bend {
+            json.push_str(", \"bend.calibrated\": true");
+            for (finger, poly) in FINGER_NAMES.iter().zip(&bend.phi) {
+                let p = BendFinger::from_polynomial(poly);
+                let _ = write!(
+                    json,
+                    ", \"bend.{finger}.centre\": {:?}, \"bend.{finger}.half_span\": {:?}",
+                    p.centre, p.half_span
+                );
+                for (k, c) in p.phi.iter().enumerate() {
+                    let _ = write!(json, ", \"bend.{finger}.phi[{}]\": {c:?}", k + 1);
+                }
+            }
+        }
+        json.push('}');
         std::fs::write(path, json).map_err(|e| e.to_string())?;
     }
     if let Some(dir) = &a.cross_check {

@@ -89,6 +89,13 @@ pub fn index_html() -> String {
          the next pose on (an event message reports the fit; if the hand moved more than 5 cm a warning says so and \
          the nominal calibration is used). <code>nominal</code> maps an outstretched arm, palm down, onto the home \
          pose from the start; <code>explicit</code> takes the <code>calibration.*</code> values as given.</li>\n\
+         <li>Bend glove (<code>glove.kind = bend</code>): set <code>bend.calibrated = true</code> and, per finger, \
+         the calibrated polynomial of its sensor: phi = c_0 + c_1 u + ... + c_5 u^5 (rad, the fingertip polar angle \
+         of formula 1) with u = (reading - <code>bend.&lt;finger&gt;.centre</code>) / \
+         <code>bend.&lt;finger&gt;.half_span</code>, coefficients <code>bend.&lt;finger&gt;.phi[1..6]</code> = \
+         c_0..c_5 (the form of <code>teleglove_core::bend::BendPolynomial</code>, which \
+         <code>teleglove_core::pipeline::fit_bend_calibration</code> fits from a calibration recording). Without \
+         them <code>fmi2ExitInitializationMode</code> fails.</li>\n\
          <li>Connect the inputs of your glove kind and the tracker pose; step with any communication step size \
          (<code>canHandleVariableCommunicationStepSize</code>).</li>\n</ol>\n\
          <h2>Time and stepping</h2>\n<p><code>fmi2DoStep(t, h)</code> hands the inputs, as set before the call, to \

@@ -15,7 +15,7 @@ use teleglove_core::frame::{GloveData, GloveFrame, ImuSample, N_FINGERS, N_PHALA
 
 use crate::{
     description::{self, LOG_CATEGORIES},
-    model::{CalibrationChoice, CalibrationParams, GloveKind, Model, ModelParams, Outputs},
+    model::{BendFinger, CalibrationChoice, CalibrationParams, GloveKind, Model, ModelParams, Outputs},
     state,
     variables::{Causality, Initial, Layout, Start, Type, Variability, Variable, table},
 };
@@ -392,6 +392,13 @@ impl Instance {
             calibration,
             operator_shoulder: l.calibration_operator_shoulder.map(r),
             operator_arm_length: r(l.calibration_operator_arm_length),
+            bend: v.booleans[l.bend_calibrated as usize].then(|| {
+                std::array::from_fn(|f| BendFinger {
+                    centre: r(l.bend_centre[f]),
+                    half_span: r(l.bend_half_span[f]),
+                    phi: l.bend_phi[f].map(r),
+                })
+            }),
             velocity_scale: r(l.velocity_scale),
             acceleration_scale: r(l.acceleration_scale),
             control_period: r(l.control_period),

@@ -15,9 +15,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use teleglove_core::{
+    bend::{BendPolynomial, BendPolynomialParts},
     finger,
     frame::{GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
     geometry::{Pose, rotation_distance},
+    glove::BendCalibration,
     hand::HandModel,
     kinematics::Chain,
     limits::JointLimits,
@@ -25,7 +27,7 @@ use teleglove_core::{
     robot::Robot,
 };
 
-use crate::variables::N_ARM;
+use crate::variables::{N_ARM, N_BEND_COEFFS};
 
 /// Which of the glove inputs the model reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -71,6 +73,57 @@ pub enum CalibrationChoice {
     Explicit(CalibrationParams),
 }
 
+/// One finger's bend polynomial φ(u) = Σ c_k u^k with u = (reading − centre) / half_span.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BendFinger {
+    /// ADC counts.
+    pub centre: f64,
+    /// ADC counts, positive.
+    pub half_span: f64,
+    /// `c_0 ..= c_5`, rad; the degree is that of the last non-zero coefficient (at least 1).
+    pub phi: [f64; N_BEND_COEFFS],
+}
+
+impl BendFinger {
+    /// The finger's polynomial from a fitted calibration's φ polynomial.
+    pub fn from_polynomial(p: &BendPolynomial) -> Self {
+        let parts = BendPolynomialParts::from(*p);
+        let mut phi = [0.0; N_BEND_COEFFS];
+        phi[..parts.coeffs.len()].copy_from_slice(&parts.coeffs);
+        BendFinger { centre: parts.centre, half_span: parts.half_span, phi }
+    }
+
+    fn polynomial(&self, coeffs: &[f64]) -> Result<BendPolynomial, teleglove_core::bend::BendError> {
+        let degree = coeffs.iter().rposition(|c| *c != 0.0).unwrap_or(0).max(1);
+        BendPolynomial::try_from(BendPolynomialParts {
+            coeffs: coeffs[..=degree].to_vec(),
+            centre: self.centre,
+            half_span: self.half_span,
+            calibrated_range: (0.0, f64::from(teleglove_core::frame::ADC_MAX)),
+            rms_residual: 0.0,
+            max_residual: 0.0,
+        })
+    }
+}
+
+/// The bend glove's calibration as the FMU takes it: φ per finger. The pipeline's `BendCalibration` also has
+/// joint-angle polynomials, which only its per-joint finger mode reads; the FMU runs the paper's method (φ), so
+/// they are set to zero.
+pub fn bend_calibration(fingers: &[BendFinger; N_FINGERS]) -> Result<BendCalibration, ModelError> {
+    let mut phi = Vec::with_capacity(N_FINGERS);
+    let mut joints = Vec::with_capacity(N_FINGERS);
+    for (f, finger) in fingers.iter().enumerate() {
+        let invalid = |e: teleglove_core::bend::BendError| ModelError::Invalid {
+            what: format!("bend.{}.*", teleglove_core::frame::FINGER_NAMES[f]),
+            reason: e.to_string(),
+        };
+        phi.push(finger.polynomial(&finger.phi).map_err(invalid)?);
+        let zero = finger.polynomial(&[0.0, 0.0]).map_err(invalid)?;
+        joints.push([zero; N_PHALANGES]);
+    }
+    Ok(BendCalibration { phi, joints })
+}
+
 /// Tolerance of the calibration window's end, s: a pose stamped exactly at its end belongs to it.
 const WINDOW_EPS_S: f64 = 1e-9;
 
@@ -88,6 +141,8 @@ pub struct ModelParams {
     pub operator_shoulder: [f64; 3],
     /// The operator's arm length, m.
     pub operator_arm_length: f64,
+    /// The bend glove's polynomials (`bend.calibrated`).
+    pub bend: Option<[BendFinger; N_FINGERS]>,
     /// Fraction of the velocity limits, (0, 1].
     pub velocity_scale: f64,
     /// Fraction of the acceleration and jerk limits, (0, 1].
@@ -247,8 +302,16 @@ impl Model {
             }),
             CalibrationChoice::Fit { .. } | CalibrationChoice::Nominal => None,
         };
-        let mut config = PipelineConfig::new(robot, operator_hand);
-        config.calibration = calibration;
+        let bend = p.bend.as_ref().map(bend_calibration).transpose()?;
+        if p.glove_kind == GloveKind::Bend && bend.is_none() {
+            return Err(ModelError::Invalid {
+                what: "glove.kind = bend".into(),
+                reason: "bend frames need a bend calibration: set bend.calibrated = true and the bend.<finger>.* \
+                         polynomials"
+                    .into(),
+            });
+        }
+        let mut config = PipelineConfig::calibrated(robot, operator_hand, calibration, bend);
         config.operator = OperatorBody { shoulder: p.operator_shoulder, arm_m: p.operator_arm_length };
         config.control_period_s = p.control_period;
         config.input_period_s = p.input_period;
@@ -394,6 +457,7 @@ mod tests {
             calibration,
             operator_shoulder: defaults::OPERATOR_SHOULDER_M,
             operator_arm_length: defaults::OPERATOR_ARM_M,
+            bend: None,
             velocity_scale: 1.0,
             acceleration_scale: 1.0,
             control_period: 1e-3,
@@ -453,5 +517,29 @@ mod tests {
         assert_eq!(fit.pipeline().calibration(), nominal.pipeline().calibration());
         run(&mut nominal, 0..12, moving);
         assert_ne!(fit.outputs().arm_q, nominal.outputs().arm_q, "the nominal model followed the first poses too");
+    }
+
+    /// A fitted polynomial goes through the FMU's parameters unchanged: the same φ, bit for bit, for every reading.
+    #[test]
+    fn bend_parameters_reproduce_a_fitted_polynomial() {
+        let pairs: Vec<(f64, f64)> =
+            (0..12).map(|k| (80.0 + 70.0 * k as f64, 0.1 * k as f64 + 0.002 * (k * k) as f64)).collect();
+        let fitted = BendPolynomial::fit(&pairs, 3).unwrap();
+        let finger = BendFinger::from_polynomial(&fitted);
+        let calibration = bend_calibration(&[finger; N_FINGERS]).unwrap();
+        for reading in 0..=teleglove_core::frame::ADC_MAX {
+            assert_eq!(calibration.phi[2].eval(reading).unwrap(), fitted.eval(reading).unwrap(), "reading {reading}");
+        }
+        let bad = BendFinger { half_span: 0.0, ..finger };
+        assert!(matches!(bend_calibration(&[bad; N_FINGERS]), Err(ModelError::Invalid { .. })));
+    }
+
+    /// The bend glove needs its polynomials: without them the model is not built, with a message saying what to set.
+    #[test]
+    fn bend_glove_without_a_calibration_is_refused() {
+        let mut p = params(CalibrationChoice::Nominal);
+        p.glove_kind = GloveKind::Bend;
+        let e = Model::new(&p).unwrap_err();
+        assert!(e.to_string().contains("bend.calibrated"), "{e}");
     }
 }

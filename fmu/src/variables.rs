@@ -17,6 +17,8 @@ use teleglove_core::frame::{FINGER_NAMES, N_FINGERS, N_IMUS, N_PHALANGES};
 pub const N_ARM: usize = 7;
 /// Number of finger joints of the robot hand: five fingers, three flexion joints each.
 pub const N_FINGER_JOINTS: usize = N_FINGERS * N_PHALANGES;
+/// Number of coefficients of a bend polynomial parameter (degrees up to `teleglove_core::bend::MAX_DEGREE`).
+pub const N_BEND_COEFFS: usize = teleglove_core::bend::MAX_DEGREE + 1;
 
 /// The phalanx names of a long finger, proximal first.
 pub const PHALANX_NAMES: [&str; N_PHALANGES] = ["proximal", "middle", "distal"];
@@ -141,6 +143,16 @@ pub mod types {
     pub const CALIBRATION_DURATION: DeclaredType =
         real("CalibrationDuration", "Time", "s", Some("ms"), Some(0.0), Some(10.0));
     pub const ARM_LENGTH: DeclaredType = real("ArmLength", "Length", "m", Some("mm"), Some(0.2), Some(1.5));
+    /// A (fractional) ADC reading or distance of readings of the bend glove, counts.
+    pub const ADC_COUNTS: DeclaredType = DeclaredType {
+        name: "AdcCounts",
+        base: Type::Real,
+        quantity: None,
+        unit: None,
+        display_unit: None,
+        min: Some(0.0),
+        max: Some(1023.0),
+    };
     pub const ADC_READING: DeclaredType = DeclaredType {
         name: "AdcReading",
         base: Type::Integer,
@@ -167,6 +179,7 @@ pub mod types {
         INPUT_PERIOD,
         CALIBRATION_DURATION,
         ARM_LENGTH,
+        ADC_COUNTS,
         ADC_READING,
     ];
 }
@@ -266,6 +279,14 @@ pub struct Layout {
     pub input_period: u32,
     /// Real: time without a good input after which the robot stops, s.
     pub stale_timeout: u32,
+    /// Boolean: whether the bend polynomials below are given.
+    pub bend_calibrated: u32,
+    /// Real: per finger, the reading mapped to `u = 0`, ADC counts.
+    pub bend_centre: [u32; N_FINGERS],
+    /// Real: per finger, the reading distance mapped to `u = 1`, ADC counts.
+    pub bend_half_span: [u32; N_FINGERS],
+    /// Real: per finger, the coefficients `c_0 ..= c_5` of φ(u), rad.
+    pub bend_phi: [[u32; N_BEND_COEFFS]; N_FINGERS],
     // Outputs.
     /// Real: arm joint positions, rad.
     pub arm_q: [u32; N_ARM],
@@ -364,6 +385,10 @@ pub mod defaults {
     pub const CALIBRATION_FIT_DURATION_S: f64 = 0.1;
     /// The operator's arm length, m, as `teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_ARM_M`.
     pub const OPERATOR_ARM_M: f64 = teleglove_core::pipeline::calibration::NOMINAL_OPERATOR_ARM_M;
+    /// The bend polynomials' centre, ADC counts: with [`BEND_HALF_SPAN`], `u` runs from -1 to 1 over 0..=1023.
+    pub const BEND_CENTRE: f64 = 511.5;
+    /// The bend polynomials' half span, ADC counts.
+    pub const BEND_HALF_SPAN: f64 = 511.5;
 }
 
 /// The glove kinds the `glove.kind` parameter accepts.
@@ -701,6 +726,45 @@ fn build() -> VariableTable {
         Some(types::INPUT_PERIOD),
         "An input stream that sends nothing good for this long brings the robot to a smooth stop, s.",
     );
+    l.bend_calibrated = b.push(
+        "bend.calibrated",
+        Type::Boolean,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(Initial::Exact),
+        Start::Boolean(false),
+        None,
+        "Bend glove: true when the bend.<finger>.* polynomials are given (needed for glove.kind = bend, whose \
+         frames are otherwise rejected: fmi2ExitInitializationMode then fails).",
+    );
+    for (f, finger) in FINGER_NAMES.iter().enumerate() {
+        l.bend_centre[f] = b.real_param(
+            format!("bend.{finger}.centre"),
+            defaults::BEND_CENTRE,
+            Some(types::ADC_COUNTS),
+            format!(
+                "Bend glove: the {finger}'s polynomial phi(u) takes u = (reading - centre) / half_span; the reading \
+                 mapped to u = 0, ADC counts."
+            ),
+        );
+        l.bend_half_span[f] = b.real_param(
+            format!("bend.{finger}.half_span"),
+            defaults::BEND_HALF_SPAN,
+            Some(types::ADC_COUNTS),
+            format!("Bend glove: the {finger}'s reading distance mapped to u = 1 (positive), ADC counts."),
+        );
+        l.bend_phi[f] = std::array::from_fn(|k| {
+            b.real_param(
+                format!("bend.{finger}.phi[{}]", k + 1),
+                0.0,
+                Some(types::ANGLE),
+                format!(
+                    "Bend glove: coefficient c_{k} of the {finger}'s calibrated polynomial phi = c_0 + c_1 u + ... + \
+                     c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad."
+                ),
+            )
+        });
+    }
 
     // Outputs.
     for j in 0..N_ARM {

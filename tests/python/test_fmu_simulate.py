@@ -63,11 +63,17 @@ def run_case(tools, scenario, glove, tmp_path, seconds=SECONDS, seed=3, robot="p
     emulate, reference = tools
     rec = tmp_path / "rec"
     emu_glove = "bend" if glove == "fingertips" else glove
+    # A bend recording comes with the same glove's calibration recording, from which the reference fits the bend
+    # calibration that it uses and hands to the FMU as its bend.* start values.
+    calibration = ["--with-calibration"] if emu_glove == "bend" else []
     subprocess.run([str(emulate), "emulate", "--scenario", scenario, "--glove", emu_glove, "--seconds", str(seconds),
-                    "--rate", "100", "--seed", str(seed), "--out", str(rec)], check=True, capture_output=True)
+                    "--rate", "100", "--seed", str(seed), "--out", str(rec)] + calibration,
+                   check=True, capture_output=True)
     ref, inputs, sv = tmp_path / "ref.csv", tmp_path / "in.csv", tmp_path / "start_values.json"
     base = [str(reference), "--sensors", str(rec / "sensors.csv"), "--truth", str(rec / "truth.csv"),
             "--glove", glove, "--robot", robot, "--hold", str(hold)]
+    if glove == "bend":
+        base += ["--bend-calibration", str(rec)]
     subprocess.run(base + ["--out", str(ref), "--inputs", str(inputs), "--start-values", str(sv)], check=True)
     in_header, in_data = read_csv(inputs)
     ref_header, ref_data = read_csv(ref)
@@ -79,7 +85,7 @@ def run_case(tools, scenario, glove, tmp_path, seconds=SECONDS, seed=3, robot="p
         output_interval=H,
         start_values=json.loads(sv.read_text()),
         input=structured(in_header, in_data),
-        output=ref_header[1:],
+        output=ref_header[1:] + ["rejected"],
     )
     return base, ref_header, ref_data, result
 
@@ -116,8 +122,8 @@ def test_simulate_fmu_equals_the_rust_pipeline(tools, scenario, glove, tmp_path)
     worst = assert_equal_to_reference(result, header, ref, f"{scenario}/{glove}")
     # The run is not trivial: the arm moves (every glove kind drives the tracker pose) and the fingers follow.
     assert np.ptp(result["arm.q[1]"]) > 1e-3
-    if glove != "bend":  # Bend frames need a bend calibration, which the FMU does not take yet.
-        assert np.ptp(result["hand.index.q[1]"]) > 1e-3, "the fingers follow the glove"
+    assert np.ptp(result["hand.index.q[1]"]) > 1e-3, "the fingers follow the glove"
+    assert result["rejected"][-1] == 0, "no glove frame or pose was rejected"
     figures = accuracy(base, header, result, tmp_path)
     figures.update(scenario=scenario, glove=glove, max_abs_diff_vs_rust=worst)
     RESULTS.mkdir(parents=True, exist_ok=True)
