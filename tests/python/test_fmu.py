@@ -224,6 +224,11 @@ ILLEGAL_CALLS = {
     "negative calibration window": (init, lambda s: s.setReal([vr("calibration.fit_duration")], [-0.1])),
     "operator arm length out of range": (init, lambda s: s.setReal([vr("calibration.operator_arm_length")], [0.0])),
     "unknown robot": (lambda: _with(init(), {"robot": "no-such-robot"}), lambda s: s.exitInitializationMode()),
+    "bend glove without a calibration": (lambda: _with(init(), {"glove.kind": "bend"}),
+                                         lambda s: s.exitInitializationMode()),
+    "bend polynomial with zero half span": (
+        lambda: _with(init(), {"glove.kind": "bend", "bend.calibrated": True, "bend.index.half_span": 0.0}),
+        lambda s: s.exitInitializationMode()),
 }
 
 
@@ -386,3 +391,27 @@ def test_cross_check_artefacts_reproduce():
     assert len(result) == len(expected)
     for i, name in enumerate(ref[0][1:], start=1):
         assert np.max(np.abs(result[name].astype(float) - expected[:, i])) <= 1e-9, name
+
+
+def test_default_calibration_is_fitted_on_the_first_poses_and_logged():
+    """`calibration.mode = fit` (the default): the arm holds its home pose while the poses of the first 0.1 s are
+    collected, then the fit is logged as an event and the held hand maps onto the home pose (the arm stays)."""
+    s = slave(logging_on=True)
+    s.setupExperiment(startTime=0.0, stopTime=1.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    arm = [vr(f"arm.q[{j}]") for j in range(1, 8)]
+    home = s.getReal(arm)
+    s.setReal([vr("tracker.position[1]"), vr("tracker.position[2]")], [0.45, 0.1])
+    for k in range(11):
+        s.doStep(k * 0.01, 0.01)
+    assert s.getReal(arm) == home, "the arm holds its home pose during the calibration window"
+    assert not any("calibrated from" in m[2] for m in s.recorder.messages)
+    for k in range(11, 40):
+        s.doStep(k * 0.01, 0.01)
+    events = [m for m in s.recorder.messages if "calibrated from the 11 tracker poses" in m[2]]
+    assert events and events[0][1] == "logEvents", s.recorder.messages
+    assert max(abs(a - b) for a, b in zip(s.getReal(arm), home)) < 1e-6
+    assert not s.recorder.errors()
+    s.terminate()
+    s.freeInstance()
