@@ -12,6 +12,7 @@ mod net;
 mod plan;
 mod record;
 mod robot;
+mod view;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
 #[derive(Debug, Parser)]
@@ -42,6 +43,8 @@ enum Command {
     Robot(robot::Args),
     /// Record everything under teleglove/** into an MCAP file (FlatBuffers schema embedded); Ctrl-C finalises it.
     Record(record::Args),
+    /// The live Foxglove view: the robots' arm and finger frames and joint states on a Foxglove WebSocket server.
+    View(view::Args),
     /// A plain Zenoh router (for gloves and robots on different sites); Ctrl-C stops it.
     Router(net::RouterArgs),
 }
@@ -63,5 +66,6 @@ fn main() -> anyhow::Result<()> {
         Command::Robot(args) => robot::run(args),
         Command::Record(args) => record::run(args),
         Command::Router(args) => net::router(args),
+        Command::View(args) => view::run(args),
     }
 }

@@ -21,6 +21,10 @@ pub struct Args {
     /// The recorder's name (its liveliness token is teleglove/alive/recorder/<name>).
     #[arg(long, default_value = "recorder")]
     pub name: String,
+    /// The robot model (preset: paper, iiwa14, panda) of the Foxglove channels written beside the raw ones
+    /// (`/tf` frame transforms, `/<robot>/<arm>/joint_states`), or `none`.
+    #[arg(long, default_value = "paper")]
+    pub view_model: String,
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -30,7 +34,12 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let session = args.net.open()?;
-    let cfg = RecorderConfig { out: args.out.clone(), key_expr: args.key_expr.clone(), name: args.name.clone() };
+    let cfg = RecorderConfig {
+        out: args.out.clone(),
+        key_expr: args.key_expr.clone(),
+        name: args.name.clone(),
+        view_model: (args.view_model != "none").then(|| args.view_model.clone()),
+    };
     let recorder = Recorder::start(&session, cfg)?;
     tracing::info!(out = %args.out.display(), key_expr = %args.key_expr, "recording; Ctrl-C to finish");
     wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;

@@ -21,6 +21,7 @@ pub mod robot;
 pub mod ros2;
 pub mod session;
 pub mod stats;
+pub mod view;
 pub mod wire;
 
 /// The code flatc 25.12.19 generates from `schema/teleglove.fbs` (`cargo xtask codegen`; do not edit).

@@ -36,12 +36,20 @@ pub struct RecorderConfig {
     pub key_expr: String,
     /// The recorder's name (for its liveliness token).
     pub name: String,
+    /// The robot model (preset) whose Foxglove channels (`/tf`, `/<robot>/<arm>/joint_states`) are written beside
+    /// the raw ones, from the commands (see [`crate::view::McapView`]); `None`: raw channels only.
+    pub view_model: Option<String>,
 }
 
 impl RecorderConfig {
     /// Records everything into `out`.
     pub fn new(out: impl Into<PathBuf>) -> RecorderConfig {
-        RecorderConfig { out: out.into(), key_expr: keys::ALL.into(), name: "recorder".into() }
+        RecorderConfig {
+            out: out.into(),
+            key_expr: keys::ALL.into(),
+            name: "recorder".into(),
+            view_model: Some("paper".into()),
+        }
     }
 }
 
@@ -97,9 +105,10 @@ impl Recorder {
         let schema = writer.add_schema(wire::ROOT_TABLE, "flatbuffer", wire::BFBS)?;
         let (tx, rx) = std::sync::mpsc::channel::<Item>();
         let path = cfg.out.clone();
+        let view = cfg.view_model.clone().map(|m| crate::view::McapView::new(m, crate::view::RECORDING_RATE_HZ));
         let thread = std::thread::Builder::new()
             .name("recorder".into())
-            .spawn(move || write_loop(writer, schema, rx, path))
+            .spawn(move || write_loop(writer, schema, rx, path, view))
             .map_err(|e| Error::Config(format!("cannot start the recorder thread: {e}")))?;
         let callback_tx = tx.clone();
         let subscriber = session
@@ -139,6 +148,7 @@ fn write_loop(
     schema: u16,
     rx: Receiver<Item>,
     path: PathBuf,
+    mut view: Option<crate::view::McapView>,
 ) -> Result<RecordSummary, Error> {
     let mut channels: BTreeMap<String, (u16, SeqTracker, u32)> = BTreeMap::new();
     let mut summary = RecordSummary { path, ..RecordSummary::default() };
@@ -148,7 +158,15 @@ fn write_loop(
     // `recv` ends when every sender is gone: the callback's after undeclaration, and ours in `stop`.
     while let Ok(item) = rx.recv() {
         let (seq, sent_ns) = match wire::decode(&item.payload) {
-            Ok(msg) => (msg.body.seq(), msg.sent_ns),
+            Ok(msg) => {
+                if let Some(view) = &mut view
+                    && let Err(e) = view.on_message(&mut writer, &item.key, &msg, item.log_time)
+                {
+                    result = Err(e);
+                    break;
+                }
+                (msg.body.seq(), msg.sent_ns)
+            }
             Err(e) => {
                 summary.invalid += 1;
                 log.log(|held| tracing::warn!(key = %item.key, held_back = held, "recorder: not recorded: {e}"));
