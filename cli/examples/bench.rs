@@ -9,13 +9,18 @@
 //! 2. Glove-to-command through the bridge: this process publishes glove frames at 1 kHz, a `bridge` child process
 //!    runs the pipeline (1 kHz control) and publishes commands; latency from the frame's publication to the first
 //!    command reflecting it (also two hops between two processes, plus the pipeline).
-//! 3. Capacity: K gloves at 1 kHz into one bridge process (K pairs); zero loss means every frame reached its
-//!    pair's pipeline (no gap, no queue overflow) and every pair kept its command rate. K grows until loss.
+//! 3. Capacity: K gloves at 1 kHz (tracker poses at 100 Hz) into one bridge process (K pairs, 1 kHz control).
+//!    Served with zero loss means, for every pair: every glove frame reached the pipeline (the bridge's counters:
+//!    frames received = frames sent, no sequence gap, none refused), no control period went without its command
+//!    (`missed_periods` = 0), every command published reached this process (no gap in the command sequence
+//!    numbers), and every glove frame has a command reflecting it (its `glove_seq`). The sender must also keep
+//!    its own schedule (otherwise the row is marked invalid). K grows until one of these fails.
 //!
 //! Children are this same executable (`bench pong|bridge <port> [pairs]`); everything runs on loopback with
 //! multicast scouting off. Output: a Markdown table for BENCHMARKS.md.
 
 use std::{
+    collections::HashMap,
     io::Read,
     process::{Child, Command, Stdio},
     sync::{Arc, Mutex},
@@ -28,7 +33,7 @@ use teleglove_zenoh_bridge::{
     bridge::{Bridge, BridgeConfig},
     controller::PipelineSettings,
     keys::{OperatorHand, Pair, RobotArm},
-    stats::Latencies,
+    stats::{Latencies, StallProbe},
     wire::{self, Body, Kind, Message, Side},
     zenoh::{
         self, Wait,
@@ -179,8 +184,14 @@ fn ping_pong(session: &zenoh::Session, port: u16, seconds: f64) -> Result<Latenc
     Ok(out)
 }
 
-/// Publishes `gloves` gloves at 1 kHz for `seconds` (poses every `pose_every` frames); returns frames sent per glove.
-fn stream_gloves(session: &zenoh::Session, gloves: usize, seconds: f64, pose_every: u64) -> Result<u64> {
+/// What a glove stream did: frames sent per glove, the sender's largest lateness against its schedule.
+struct Sent {
+    frames: u64,
+    max_late: Duration,
+}
+
+/// Publishes `gloves` gloves at 1 kHz for `seconds` (poses every `pose_every` frames, sent before the frame).
+fn stream_gloves(session: &zenoh::Session, gloves: usize, seconds: f64, pose_every: u64) -> Result<Sent> {
     let mut pubs = Vec::new();
     for i in 0..gloves {
         let p = pair(i);
@@ -197,8 +208,10 @@ fn stream_gloves(session: &zenoh::Session, gloves: usize, seconds: f64, pose_eve
     std::thread::sleep(Duration::from_secs(1));
     let n = (seconds * 1000.0) as u64;
     let start = Instant::now();
+    let mut max_late = Duration::ZERO;
     for k in 0..n {
         pace(start, k, 1000.0);
+        max_late = max_late.max(Instant::now().saturating_duration_since(start + Duration::from_micros(k * 1000)));
         let t = k as f64 * 1e-3;
         for (glove, pose_pub) in &pubs {
             if k % pose_every == 0 {
@@ -208,48 +221,113 @@ fn stream_gloves(session: &zenoh::Session, gloves: usize, seconds: f64, pose_eve
             glove.put(glove_payload(k, t)).wait()?;
         }
     }
-    Ok(n)
+    Ok(Sent { frames: n, max_late })
+}
+
+/// What one pair's commands looked like at this end.
+#[derive(Default)]
+struct CommandLog {
+    received: u64,
+    last_seq: Option<u64>,
+    seq_gaps: u64,
+    last_glove: Option<u64>,
+    /// Glove sequence numbers some command reflected.
+    reflected: Vec<bool>,
+    latency: Latencies,
+}
+
+impl CommandLog {
+    fn observe(&mut self, now_ns: u64, c: &wire::Command, warmup: u64) {
+        self.received += 1;
+        if let Some(last) = self.last_seq
+            && c.seq > last + 1
+        {
+            self.seq_gaps += c.seq - last - 1;
+        }
+        self.last_seq = Some(c.seq);
+        // The first command that reflects a new frame.
+        if self.last_glove != Some(c.glove_seq) && c.glove_sent_ns > 0 {
+            if c.glove_seq >= warmup {
+                self.latency.push(now_ns.saturating_sub(c.glove_sent_ns));
+            }
+            let i = c.glove_seq as usize;
+            if self.reflected.len() <= i {
+                self.reflected.resize(i + 1, false);
+            }
+            self.reflected[i] = true;
+        }
+        self.last_glove = Some(c.glove_seq);
+    }
+}
+
+/// Every pair's command log, keyed by pair index.
+type CommandLogs = Arc<Mutex<HashMap<usize, CommandLog>>>;
+
+/// Subscribes to every robot's commands.
+fn command_logs(session: &zenoh::Session, warmup: u64) -> Result<(zenoh::pubsub::Subscriber<()>, CommandLogs)> {
+    let logs: CommandLogs = Arc::default();
+    let sink = logs.clone();
+    let sub = session
+        .declare_subscriber("teleglove/*/arm/command")
+        .callback(move |s| {
+            let now = wire::now_ns();
+            let Some(i) = s.key_expr().as_str().split('/').nth(1).and_then(|r| r.strip_prefix("robot")) else { return };
+            let Ok(i) = i.parse::<usize>() else { return };
+            if let Ok(Message { body: Body::Command(c), .. }) =
+                wire::decode_kind(&s.payload().to_bytes(), Kind::Command)
+            {
+                sink.lock().unwrap().entry(i).or_default().observe(now, &c, warmup);
+            }
+        })
+        .wait()?;
+    Ok((sub, logs))
 }
 
 fn bridge_latency(session: &zenoh::Session, port: u16, seconds: f64) -> Result<Latencies> {
     let child = spawn(&["bridge".into(), port.to_string(), "1".into(), "1000".into()])?;
-    let lat = Arc::new(Mutex::new((Latencies::default(), None::<u64>)));
-    let sink = lat.clone();
-    let _sub = session
-        .declare_subscriber(pair(0).robot.command())
-        .callback(move |s| {
-            let now = wire::now_ns();
-            if let Ok(Message { body: Body::Command(c), .. }) =
-                wire::decode_kind(&s.payload().to_bytes(), Kind::Command)
-            {
-                let mut g = sink.lock().unwrap();
-                // The first command that reflects a new frame; skip the first second (warm-up).
-                if g.1 != Some(c.glove_seq) && c.glove_seq >= 1000 {
-                    g.0.push(now.saturating_sub(c.glove_sent_ns));
-                }
-                g.1 = Some(c.glove_seq);
-            }
-        })
-        .wait()?;
+    // Skip the first second (warm-up).
+    let (sub, logs) = command_logs(session, 1000)?;
     std::thread::sleep(Duration::from_millis(500));
     stream_gloves(session, 1, seconds + 1.0, 1)?;
     std::thread::sleep(Duration::from_millis(200));
     stop(child);
-    let out = lat.lock().unwrap().0.clone();
+    drop(sub);
+    let out = logs.lock().unwrap().remove(&0).map(|l| l.latency).unwrap_or_default();
     Ok(out)
 }
 
-/// Runs K gloves into one bridge; returns (lost frames, pairs short of their command rate, worst pair's rate).
-fn capacity(session: &zenoh::Session, port: u16, gloves: usize, seconds: f64) -> Result<(u64, usize, f64)> {
+/// One capacity run.
+struct Capacity {
+    /// Frames the bridge did not take (not received, gaps, refused), all pairs.
+    frames_lost: u64,
+    /// Control periods without a command (the bridge's count), all pairs.
+    missed_periods: u64,
+    /// Commands published but not received here, all pairs.
+    commands_lost: u64,
+    /// Glove frames no command reflected, all pairs.
+    unreflected: u64,
+    latency: Latencies,
+    /// The worst pair's commands per second of streaming.
+    worst_rate: f64,
+    sender_max_late: Duration,
+}
+
+/// Runs K gloves into one bridge.
+fn capacity(session: &zenoh::Session, port: u16, gloves: usize, seconds: f64) -> Result<Capacity> {
     let child = spawn(&["bridge".into(), port.to_string(), gloves.to_string(), "100".into()])?;
+    let (sub, logs) = command_logs(session, 0)?;
     std::thread::sleep(Duration::from_secs(1));
-    let t0 = Instant::now();
     let sent = stream_gloves(session, gloves, seconds, 10)?;
-    let elapsed = t0.elapsed().as_secs_f64() - 1.0;
     std::thread::sleep(Duration::from_millis(300));
-    let mut lost = 0;
-    let mut slow = 0;
-    let mut worst_rate = f64::MAX;
+    let mut out = Capacity {
+        frames_lost: 0,
+        missed_periods: 0,
+        commands_lost: 0,
+        unreflected: 0,
+        latency: Latencies::default(),
+        worst_rate: f64::MAX,
+        sender_max_late: sent.max_late,
+    };
     for i in 0..gloves {
         let replies = session.get(pair(i).robot.status()).timeout(Duration::from_secs(5)).wait()?;
         let reply = replies.recv_timeout(Duration::from_secs(5))?.ok_or("no status reply")?;
@@ -258,16 +336,31 @@ fn capacity(session: &zenoh::Session, port: u16, gloves: usize, seconds: f64) ->
             return Err("not a status".into());
         };
         let c = st.counters;
-        lost += sent.saturating_sub(c.glove_frames) + c.glove_gaps + c.rejected;
-        // Commands are published from the first frame on: about `elapsed` seconds at 1 kHz.
-        let rate = c.commands as f64 / elapsed.max(1e-3);
-        worst_rate = worst_rate.min(rate);
-        if rate < 990.0 {
-            slow += 1;
+        out.frames_lost += sent.frames.saturating_sub(c.glove_frames) + c.glove_gaps + c.rejected;
+        out.missed_periods += c.missed_periods;
+        let logs = logs.lock().unwrap();
+        let log = logs.get(&i);
+        let received = log.map_or(0, |l| l.received);
+        // Commands still flow after the stream (the pipeline holds its last target): compare with what the
+        // bridge had published when it answered, less what may still have been in flight.
+        out.commands_lost += c.commands.saturating_sub(received + 5) + log.map_or(0, |l| l.seq_gaps);
+        out.unreflected += (0..sent.frames as usize)
+            .filter(|&j| !log.is_some_and(|l| l.reflected.get(j).copied().unwrap_or(false)))
+            .count() as u64;
+        if let Some(l) = log {
+            out.latency.extend(&l.latency);
         }
+        out.worst_rate = out.worst_rate.min(c.commands as f64 / (seconds + 0.3));
     }
     stop(child);
-    Ok((lost, slow, worst_rate))
+    drop(sub);
+    Ok(out)
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
 }
 
 fn main() -> Result<()> {
@@ -278,10 +371,14 @@ fn main() -> Result<()> {
         _ => {}
     }
     let seconds: f64 = std::env::var("BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(5.0);
+    println!("load average before: {}", load_average());
     let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
     let session = options(None, Some(port)).open()?;
+    // What the machine allows a real-time 1 kHz thread meanwhile (the bridge's clock runs at the same priority).
+    let probe = StallProbe::start(Some(teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY));
     let rtt = ping_pong(&session, port, seconds)?.percentiles();
     let through = bridge_latency(&session, port, seconds)?.percentiles();
+    let machine = probe.stop();
     println!("| path (1 kHz, {seconds} s, separate processes, loopback) | p50 µs | p90 µs | p99 µs | max µs | n |");
     println!("|---|---|---|---|---|---|");
     println!(
@@ -293,29 +390,49 @@ fn main() -> Result<()> {
         through.p50_us, through.p90_us, through.p99_us, through.max_us, through.n
     );
     println!(
-        "\nbridge adds {:.0} µs at p50 and {:.0} µs at p99 over raw Zenoh\n",
+        "\nbridge adds {:.0} µs at p50 and {:.0} µs at p99 over raw Zenoh (load average {})\n",
         through.p50_us - rtt.p50_us,
-        through.p99_us - rtt.p99_us
+        through.p99_us - rtt.p99_us,
+        load_average()
     );
+    println!("machine during the latency runs: {machine}\n");
     println!(
-        "| gloves at 1 kHz into one bridge ({seconds} s) | frames lost | pairs below 990 commands/s | slowest pair, commands/s |"
+        "| gloves at 1 kHz into one bridge ({seconds} s) | frames lost | periods without command | commands lost | frames without command | slowest pair, commands/s | latency p50 / p99 µs | sender late max ms | probe wake-ups > 10 ms late |"
     );
-    println!("|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let counts: Vec<usize> = std::env::var("BENCH_GLOVES")
         .ok()
         .map(|s| s.split(',').filter_map(|n| n.parse().ok()).collect())
         .unwrap_or_else(|| vec![1, 5, 10, 20, 30, 40]);
     let mut best = 0;
     for k in counts {
-        let (lost, slow, worst) = capacity(&session, port, k, seconds)?;
-        println!("| {k} | {lost} | {slow} | {worst:.0} |");
-        if lost == 0 && slow == 0 {
+        let probe = StallProbe::start(Some(teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY));
+        let c = capacity(&session, port, k, seconds)?;
+        let machine = probe.stop();
+        let p = c.latency.percentiles();
+        // A sender that fell behind its own schedule did not offer the full load.
+        let sender_ok = c.sender_max_late < Duration::from_millis(50);
+        println!(
+            "| {k} | {} | {} | {} | {} | {:.0} | {:.0} / {:.0} | {:.1}{} | {} (max {:.0} ms) |",
+            c.frames_lost,
+            c.missed_periods,
+            c.commands_lost,
+            c.unreflected,
+            c.worst_rate,
+            p.p50_us,
+            p.p99_us,
+            c.sender_max_late.as_secs_f64() * 1e3,
+            if sender_ok { "" } else { " (sender fell behind: invalid)" },
+            machine.late_10ms,
+            machine.max_late_ms
+        );
+        if c.frames_lost == 0 && c.missed_periods == 0 && c.commands_lost == 0 && c.unreflected == 0 && sender_ok {
             best = k;
         } else {
             break;
         }
     }
-    println!("\nlargest number of 1 kHz gloves served with zero loss: {best}");
+    println!("\nlargest number of 1 kHz gloves served with zero loss: {best} (load average after: {})", load_average());
     session.close().wait()?;
     Ok(())
 }

@@ -36,6 +36,10 @@ pub struct Args {
     /// on rmw_zenoh, domain 0, Jazzy) or ros2dds (a DDS robot behind zenoh-bridge-ros2dds).
     #[arg(long)]
     pub ros2: Option<teleglove_zenoh_bridge::ros2::Ros2Profile>,
+    /// Real-time (SCHED_FIFO) priority of the bridge's clock thread, 1-99; 0 leaves it to the normal scheduler.
+    /// Without the right to it the bridge warns once and runs normally.
+    #[arg(long, default_value_t = teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY)]
+    pub rt_priority: u8,
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -54,6 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = BridgeConfig {
         pairs: args.pairs.clone(),
         stale_after: Duration::from_secs_f64(args.stale_ms / 1e3),
+        realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
         ros2: args.ros2.clone(),
         ..BridgeConfig::default()
     };

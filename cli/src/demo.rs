@@ -24,9 +24,10 @@ pub struct Args {
     /// The emulated glove: inertial or bend.
     #[arg(long, default_value = "inertial")]
     pub glove: GloveKind,
-    /// What the glove frames carry: sensors (the glove's own readings), fingertips or joints (an ideal
-    /// fingertip- or joint-measuring glove fed from the emulator's ground truth).
-    #[arg(long, default_value = "fingertips")]
+    /// What the glove frames carry: sensors (the glove's own readings: 16 IMUs, or 5 bend sensors with
+    /// `--glove bend`, fused by the bridge's pipeline), fingertips or joints (an ideal fingertip- or
+    /// joint-measuring glove fed from the emulator's ground truth).
+    #[arg(long, default_value = "sensors")]
     pub data: FrameData,
     /// Glove and tracker rate, Hz.
     #[arg(long, default_value_t = 100.0)]
@@ -43,6 +44,9 @@ pub struct Args {
     /// Where the recording (session.mcap) and the plot (demo.svg) go.
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
+    /// Real-time (SCHED_FIFO) priority of the bridge's clock thread, 1-99; 0 leaves it to the normal scheduler.
+    #[arg(long, default_value_t = teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY)]
+    pub rt_priority: u8,
     /// Also print the summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -76,6 +80,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ..PipelineSettings::default()
         },
         out_dir: args.out.clone(),
+        realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
     };
     let summary = demo::run(&session, &cfg)?;
     println!("{summary}");

@@ -1,4 +1,4 @@
-//! The bridge node: one control loop per operator/robot pair, between glove frames in and joint commands out.
+//! The bridge node: one pipeline per operator/robot pair, between glove frames in and joint commands out.
 //!
 //! For every [`Pair`] the bridge subscribes to the operator's glove, pose and calibration keys, runs a
 //! [`Controller`] (the core pipeline) and publishes, on the robot's keys:
@@ -8,11 +8,22 @@
 //! - `config`: a queryable answering the pair's configuration as JSON;
 //! - a liveliness token `teleglove/alive/bridge/<robot>/<arm>`.
 //!
-//! Timing: control step k is due at `T_k = t0 + k·period` and may run anywhere in `[T_k - period/2, T_k + period/2)`.
-//! A glove frame arriving inside the window runs the step at once (so the command leaves right after the frame it
-//! reflects), otherwise the step runs at the end of the window with what the pipeline has. `t0` is anchored to the
-//! first glove frame, so a glove running at the control rate lands in the middle of each window. The step count
-//! therefore follows the wall clock exactly and the command rate is the control rate.
+//! Timing (planning on arrival): control step k is due at `T_k = t0 + k·period` and may run anywhere in
+//! `[T_k - period/2, T_k + period/2)`. A glove frame arriving inside the window of the next step runs that step at
+//! once, in the subscriber callback that received it (decode, push, step, encode, put; no thread hop), so the
+//! command leaves right after the frame it reflects. A frame arriving before the window opens (this window's step
+//! already ran) waits for it to open. Without a frame, the bridge's clock thread runs the step at the end of its
+//! window with what the pipeline has. `t0` is anchored on the first glove frame and then follows the frames'
+//! arrival phase (a slow phase-locked loop, gain 1/8 of the phase error per frame), so a glove at the control rate
+//! stays in the middle of each window even when its clock drifts from ours or one frame comes late. The step count
+//! follows the wall clock, so the command rate is the control rate. When the bridge falls more than ten periods
+//! behind (the machine stalled), it skips the missed steps instead of bursting them, and counts them
+//! (`missed_periods` in the status).
+//!
+//! Threads: zenoh's receive threads run the frame-triggered steps and the poses (IK); one clock thread per bridge
+//! runs the deadline steps, the watchdog and the periodic status of every pair; one outbox thread does the
+//! blocking puts (trajectory chunks, status), so that neither a receive thread nor the clock ever waits on a
+//! congested link. Joint commands are put with Drop at once. Each pair's state is one mutex, held for one step.
 //!
 //! Watchdog: when no glove frame came for `stale_after`, the pair goes `Stale`, asks the controller for a smooth
 //! stop, and says so in its status; the next frame resumes tracking. Bad payloads on any subscribed key are
@@ -20,14 +31,15 @@
 
 use std::{
     sync::{
-        Arc, Mutex,
-        atomic::{AtomicBool, Ordering},
-        mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError},
+        Arc, Mutex, OnceLock,
+        atomic::{AtomicBool, AtomicU64, Ordering},
+        mpsc::{Receiver, Sender},
     },
-    thread::JoinHandle,
+    thread::{JoinHandle, Thread},
     time::{Duration, Instant},
 };
 
+use flatbuffers::FlatBufferBuilder;
 use teleglove_core::{
     frame::{GloveFrame, TrackerPose},
     limits::JointLimits,
@@ -57,7 +69,18 @@ pub struct Row {
     pub acc: Vec<f64>,
 }
 
-/// What the bridge runs for one pair: the core pipeline (see [`crate::bridge::pipeline_controller`]).
+impl Row {
+    /// Overwrites this row, reusing its vectors (no allocation once they have grown).
+    pub fn set(&mut self, t: f64, pos: &[f64], vel: &[f64], acc: &[f64]) {
+        self.t = t;
+        for (dst, src) in [(&mut self.pos, pos), (&mut self.vel, vel), (&mut self.acc, acc)] {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+    }
+}
+
+/// What the bridge runs for one pair: the core pipeline (see [`crate::controller::PipelineController`]).
 pub trait Controller: Send {
     /// The joints, in command order.
     fn joint_names(&self) -> Vec<String>;
@@ -71,8 +94,8 @@ pub trait Controller: Send {
     fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), String>;
     /// Asks for a smooth stop (the glove went stale); new input resumes tracking.
     fn stop(&mut self);
-    /// Advances one control period.
-    fn step(&mut self) -> Row;
+    /// Advances one control period and writes its output into `row` (whose vectors are reused).
+    fn step(&mut self, row: &mut Row);
 }
 
 /// Makes the controller of a pair.
@@ -81,7 +104,7 @@ pub type ControllerFactory = dyn Fn(&Pair) -> Result<Box<dyn Controller>, Error>
 /// The bridge's settings.
 #[derive(Debug, Clone)]
 pub struct BridgeConfig {
-    /// The operator/robot pairs, one control loop each.
+    /// The operator/robot pairs, one pipeline each.
     pub pairs: Vec<Pair>,
     /// A pair goes stale when no glove frame came for this long.
     pub stale_after: Duration,
@@ -89,8 +112,9 @@ pub struct BridgeConfig {
     pub status_period: Duration,
     /// Rows per trajectory chunk.
     pub trajectory_rows: usize,
-    /// Capacity of each pair's input queue (frames waiting for the control loop).
-    pub queue: usize,
+    /// Real-time (SCHED_FIFO) priority of the clock thread, 1-99; `None` leaves it to the normal scheduler.
+    /// Without the right (CAP_SYS_NICE or an rtprio limit) the bridge says so once and runs normally.
+    pub realtime_priority: Option<u8>,
     /// Also publish every joint command as ROS 2 messages (see [`crate::ros2`]).
     pub ros2: Option<crate::ros2::Ros2Profile>,
 }
@@ -102,20 +126,26 @@ impl Default for BridgeConfig {
             stale_after: Duration::from_millis(250),
             status_period: Duration::from_secs(1),
             trajectory_rows: 50,
-            queue: 4096,
+            realtime_priority: Some(DEFAULT_REALTIME_PRIORITY),
             ros2: None,
         }
     }
 }
 
-// A glove frame is moved once per sample; boxing it would cost an allocation for nothing.
-#[allow(clippy::large_enum_variant)]
-enum Input {
-    Glove { frame: GloveFrame, sent_ns: u64 },
-    Pose(TrackerPose),
-}
+/// The clock thread's default real-time priority: above ordinary work, below the kernel's own threads (50) and
+/// what audio or motor drivers usually take.
+pub const DEFAULT_REALTIME_PRIORITY: u8 = 40;
 
-/// State shared between a pair's subscriber callbacks, its control thread and its queryables.
+/// The fraction of a frame's phase error (arrival against its step's due time) the schedule follows per frame.
+const PHASE_GAIN: u32 = 8;
+/// A bridge this many periods behind skips the missed steps.
+const MAX_BEHIND_PERIODS: u32 = 10;
+/// The clock thread re-checks the stop flag at least this often.
+const MAX_SLEEP: Duration = Duration::from_millis(50);
+/// The clock runs what is due within this much of its wake-up (the timer's own slack is about as much).
+const CLOCK_SLACK: Duration = Duration::from_micros(20);
+
+/// State shared between a pair's subscriber callbacks, the clock thread and the queryables.
 #[derive(Debug, Default)]
 struct Shared {
     counters: Counters,
@@ -126,71 +156,143 @@ struct Shared {
     t: f64,
 }
 
-/// A running bridge. Dropping it without [`Bridge::stop`] leaves the threads to end with the session.
+/// What the outbox thread puts (blocking): the index of the pair and the payload.
+enum Outgoing {
+    Trajectory(usize, Vec<u8>),
+    Status(usize, Vec<u8>),
+}
+
+/// A running bridge. Dropping it stops it as [`Bridge::stop`] does.
 #[derive(Debug)]
 pub struct Bridge {
     stop: Arc<AtomicBool>,
     pairs: Vec<RunningPair>,
+    clock: Option<JoinHandle<()>>,
+    outbox: Option<JoinHandle<()>>,
 }
 
 #[derive(Debug)]
 struct RunningPair {
     pair: Pair,
-    shared: Arc<Mutex<Shared>>,
-    thread: Option<JoinHandle<()>>,
+    core: Arc<Mutex<PairCore>>,
+    declarations: Option<Declarations>,
+}
+
+/// What a pair declared on the session; undeclared (dropped) when the bridge stops.
+#[derive(Debug)]
+struct Declarations {
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    _queryables: Vec<zenoh::query::Queryable<()>>,
+    _token: zenoh::liveliness::LivelinessToken,
 }
 
 impl Bridge {
-    /// Declares everything for every pair and starts the control loops.
+    /// Declares everything for every pair and starts the clock and outbox threads.
     pub fn start(session: &Session, cfg: BridgeConfig, factory: &ControllerFactory) -> Result<Bridge, Error> {
         if cfg.pairs.is_empty() {
             return Err(Error::Config("the bridge needs at least one operator/robot pair".into()));
         }
         let stop = Arc::new(AtomicBool::new(false));
+        let clock_thread: Arc<OnceLock<Thread>> = Arc::default();
+        let (outbox_tx, outbox_rx) = std::sync::mpsc::channel::<Outgoing>();
         let mut pairs = Vec::new();
-        for pair in &cfg.pairs {
+        let mut blocking = Vec::new();
+        for (index, pair) in cfg.pairs.iter().enumerate() {
             let controller = factory(pair)?;
-            pairs.push(start_pair(session, &cfg, pair.clone(), controller, stop.clone())?);
+            let (running, publishers) =
+                start_pair(session, &cfg, index, pair.clone(), controller, outbox_tx.clone(), clock_thread.clone())?;
+            pairs.push(running);
+            blocking.push(publishers);
         }
-        Ok(Bridge { stop, pairs })
+        drop(outbox_tx);
+        let outbox = std::thread::Builder::new()
+            .name("bridge outbox".into())
+            .spawn(move || outbox_loop(outbox_rx, blocking))
+            .map_err(|e| Error::Config(format!("cannot start the outbox thread: {e}")))?;
+        let cores: Vec<_> = pairs.iter().map(|p| (p.core.clone(), lock(&p.core).next_due.clone())).collect();
+        let clock = {
+            let stop = stop.clone();
+            let priority = cfg.realtime_priority;
+            std::thread::Builder::new()
+                .name("bridge clock".into())
+                .spawn(move || {
+                    if let Some(p) = priority {
+                        // On a loaded machine the normal scheduler may leave a runnable thread waiting for tens
+                        // of milliseconds; a real-time thread runs as soon as it wakes (see `set_realtime`).
+                        match crate::stats::set_realtime(p) {
+                            Ok(()) => tracing::debug!(priority = p, "bridge clock thread runs under SCHED_FIFO"),
+                            Err(e) => tracing::warn!(
+                                priority = p,
+                                "cannot give the bridge's clock thread real-time priority ({e}); it runs under the \
+                                 normal scheduler, where a loaded machine may delay its steps"
+                            ),
+                        }
+                    }
+                    clock_loop(&cores, &stop);
+                })
+                .map_err(|e| Error::Config(format!("cannot start the clock thread: {e}")))?
+        };
+        let _ = clock_thread.set(clock.thread().clone());
+        // The frames that came before the handle was set found no thread to wake: let the clock plan again.
+        clock.thread().unpark();
+        Ok(Bridge { stop, pairs, clock: Some(clock), outbox: Some(outbox) })
     }
 
     /// The counters of every pair.
     pub fn counters(&self) -> Vec<(Pair, Counters)> {
-        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.shared).counters)).collect()
+        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).shared.counters)).collect()
     }
 
     /// The current state of every pair.
     pub fn states(&self) -> Vec<(Pair, ControlState)> {
-        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.shared).state)).collect()
+        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).shared.state)).collect()
     }
 
-    /// Stops the control loops (publishing a last status) and waits for them.
+    /// Stops every pair (flushing its trajectory and publishing a last status) and waits for the threads.
     pub fn stop(mut self) -> Vec<(Pair, Counters)> {
-        self.stop.store(true, Ordering::SeqCst);
-        for p in &mut self.pairs {
-            if let Some(t) = p.thread.take() {
-                let _ = t.join();
-            }
-        }
+        self.shutdown();
         self.counters()
+    }
+
+    fn shutdown(&mut self) {
+        // No new input first, then no new deadline steps, then the last words of every pair.
+        for p in &mut self.pairs {
+            drop(p.declarations.take());
+        }
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.clock.take() {
+            t.thread().unpark();
+            let _ = t.join();
+        }
+        for p in &self.pairs {
+            lock(&p.core).finish();
+        }
+        if let Some(t) = self.outbox.take() {
+            let _ = t.join();
+        }
     }
 }
 
-fn lock(shared: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
-    // A panicking control thread must not take the queryables down with it.
-    shared.lock().unwrap_or_else(|e| e.into_inner())
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    // A panic in one callback must not take the pair's other callbacks and queryables down with it.
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 fn start_pair(
     session: &Session,
     cfg: &BridgeConfig,
+    index: usize,
     pair: Pair,
     controller: Box<dyn Controller>,
-    stop: Arc<AtomicBool>,
-) -> Result<RunningPair, Error> {
-    let shared = Arc::new(Mutex::new(Shared { message: "waiting for the glove".into(), ..Shared::default() }));
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Input>(cfg.queue);
+    outbox: Sender<Outgoing>,
+    clock: Arc<OnceLock<Thread>>,
+) -> Result<(RunningPair, [zenoh::pubsub::Publisher<'static>; 2]), Error> {
     let node = format!("bridge/{pair}");
 
     // Joint commands: only the newest matters to a position-controlled robot, and a late command is worse than
@@ -203,7 +305,7 @@ fn start_pair(
         .express(true)
         .wait()?;
     // Trajectory chunks are the record of what was commanded: they must not be lost, so they block (bounded by
-    // zenoh's wait_before_close) and travel at a lower priority, batched.
+    // zenoh's wait_before_close, on the outbox thread) and travel at a lower priority, batched.
     let trajectory = session
         .declare_publisher(pair.robot.trajectory())
         .congestion_control(CongestionControl::Block)
@@ -216,60 +318,6 @@ fn start_pair(
         .priority(Priority::InteractiveLow)
         .wait()?;
 
-    let mut subscribers = Vec::new();
-    for (key, kind) in [
-        (pair.operator.glove(), Kind::Glove),
-        (pair.operator.pose(), Kind::Pose),
-        (pair.operator.calibration(), Kind::Calibration),
-    ] {
-        let tx: SyncSender<Input> = tx.clone();
-        let shared = shared.clone();
-        let mut log = RateLimited::new(Duration::from_secs(1));
-        let key_name = key.clone();
-        let sub = session
-            .declare_subscriber(key)
-            .callback_mut(move |sample| {
-                let payload = sample.payload().to_bytes();
-                let input = match wire::decode_kind(&payload, kind) {
-                    Ok(Message { sent_ns, body: Body::Glove { frame, .. } }) => Some(Input::Glove { frame, sent_ns }),
-                    Ok(Message { body: Body::Pose(p), .. }) => Some(Input::Pose(p)),
-                    Ok(Message { body: Body::Calibration(c), .. }) => {
-                        lock(&shared).calibration = Some(c);
-                        None
-                    }
-                    Ok(_) => None,
-                    Err(e) => {
-                        lock(&shared).counters.bad_messages += 1;
-                        log.log(|held| {
-                            tracing::warn!(key = %key_name, len = payload.len(), held_back = held, "dropped a bad message: {e}")
-                        });
-                        None
-                    }
-                };
-                if let Some(input) = input
-                    && let Err(TrySendError::Full(_)) = tx.try_send(input)
-                {
-                    lock(&shared).counters.rejected += 1;
-                    log.log(|held| tracing::warn!(key = %key_name, held_back = held, "control loop queue full: frame dropped"));
-                }
-            })
-            .wait()?;
-        subscribers.push(sub);
-    }
-
-    let status_queryable = {
-        let shared = shared.clone();
-        let node = node.clone();
-        session
-            .declare_queryable(pair.robot.status())
-            .callback(move |query| {
-                let payload = status_payload(&node, &lock(&shared));
-                if let Err(e) = query.reply(query.key_expr().clone(), payload).wait() {
-                    tracing::debug!("status query reply failed: {e}");
-                }
-            })
-            .wait()?
-    };
     let config_json = {
         let names = controller.joint_names();
         let limits = controller.limits();
@@ -283,23 +331,6 @@ fn start_pair(
             })).collect::<Vec<_>>(),
         })
     };
-    let config_queryable = {
-        let shared = shared.clone();
-        session
-            .declare_queryable(pair.robot.config())
-            .callback(move |query| {
-                let mut cfg = config_json.clone();
-                if let Some(c) = &lock(&shared).calibration {
-                    cfg["calibration"] =
-                        serde_json::json!({ "seq": c.seq, "hand_length_m": c.hand_length, "bend": c.bend });
-                }
-                if let Err(e) = query.reply(query.key_expr().clone(), cfg.to_string()).wait() {
-                    tracing::debug!("config query reply failed: {e}");
-                }
-            })
-            .wait()?
-    };
-    let token = session.liveliness().declare_token(pair.robot.bridge_alive()).wait()?;
     let ros2 = match &cfg.ros2 {
         Some(profile) => Some(crate::ros2::PairSink::new(
             session,
@@ -311,33 +342,87 @@ fn start_pair(
         )?),
         None => None,
     };
+    let mut core = PairCore::new(node.clone(), controller, cfg, index, command, outbox);
+    core.ros2 = ros2;
+    let core = Arc::new(Mutex::new(core));
 
-    let loop_state = ControlLoop {
-        node,
-        controller,
-        rx,
-        shared: shared.clone(),
-        command,
-        trajectory,
-        status,
-        ros2,
-        cfg: cfg.clone(),
-        stop,
-        chunk: Trajectory::default(),
-        chunk_seq: 0,
-        command_seq: 0,
-        glove_seq: SeqTracker::default(),
-        latest_glove: (0, 0),
+    let mut subscribers = Vec::new();
+    for (key, kind) in [
+        (pair.operator.glove(), Kind::Glove),
+        (pair.operator.pose(), Kind::Pose),
+        (pair.operator.calibration(), Kind::Calibration),
+    ] {
+        let core = core.clone();
+        let clock = clock.clone();
+        let mut log = RateLimited::new(Duration::from_secs(1));
+        let key_name = key.clone();
+        let sub = session
+            .declare_subscriber(key)
+            .callback_mut(move |sample| {
+                let payload = sample.payload().to_bytes();
+                match wire::decode_kind(&payload, kind) {
+                    Ok(Message { sent_ns, body: Body::Glove { frame, .. } }) => {
+                        let wake = {
+                            let mut c = lock(&core);
+                            let now = Instant::now();
+                            c.on_glove(&frame, sent_ns, now)
+                        };
+                        if wake && let Some(t) = clock.get() {
+                            t.unpark();
+                        }
+                    }
+                    Ok(Message { body: Body::Pose(p), .. }) => lock(&core).on_pose(&p),
+                    Ok(Message { body: Body::Calibration(c), .. }) => lock(&core).shared.calibration = Some(c),
+                    Ok(_) => {}
+                    Err(e) => {
+                        lock(&core).shared.counters.bad_messages += 1;
+                        log.log(|held| {
+                            tracing::warn!(key = %key_name, len = payload.len(), held_back = held, "dropped a bad message: {e}")
+                        });
+                    }
+                }
+            })
+            .wait()?;
+        subscribers.push(sub);
+    }
+
+    let status_queryable = {
+        let core = core.clone();
+        let node = node.clone();
+        session
+            .declare_queryable(pair.robot.status())
+            .callback(move |query| {
+                let payload = status_payload(&node, &lock(&core).shared);
+                if let Err(e) = query.reply(query.key_expr().clone(), payload).wait() {
+                    tracing::debug!("status query reply failed: {e}");
+                }
+            })
+            .wait()?
     };
-    let thread = std::thread::Builder::new()
-        .name(format!("bridge {pair}"))
-        .spawn(move || {
-            // The declarations live as long as the loop: undeclared when it ends.
-            let _keep = (subscribers, status_queryable, config_queryable, token);
-            loop_state.run();
-        })
-        .map_err(|e| Error::Config(format!("cannot start the control thread: {e}")))?;
-    Ok(RunningPair { pair, shared, thread: Some(thread) })
+    let config_queryable = {
+        let core = core.clone();
+        session
+            .declare_queryable(pair.robot.config())
+            .callback(move |query| {
+                let mut cfg = config_json.clone();
+                if let Some(c) = &lock(&core).shared.calibration {
+                    cfg["calibration"] =
+                        serde_json::json!({ "seq": c.seq, "hand_length_m": c.hand_length, "bend": c.bend });
+                }
+                if let Err(e) = query.reply(query.key_expr().clone(), cfg.to_string()).wait() {
+                    tracing::debug!("config query reply failed: {e}");
+                }
+            })
+            .wait()?
+    };
+    let token = session.liveliness().declare_token(pair.robot.bridge_alive()).wait()?;
+    lock(&core).publish_status(ControlState::Waiting, "waiting for the glove".into(), Instant::now());
+    let declarations = Declarations {
+        _subscribers: subscribers,
+        _queryables: vec![status_queryable, config_queryable],
+        _token: token,
+    };
+    Ok((RunningPair { pair, core, declarations: Some(declarations) }, [trajectory, status]))
 }
 
 fn status_payload(node: &str, s: &Shared) -> Vec<u8> {
@@ -354,144 +439,358 @@ fn status_payload(node: &str, s: &Shared) -> Vec<u8> {
     })
 }
 
-struct ControlLoop {
+/// The deadline steps, the watchdog and the periodic status of every pair, each at its time.
+///
+/// Each pair publishes when it next needs the clock ([`PairCore::next_due`], kept up to date under its lock), so
+/// a wake-up only locks the pairs that are due: with frames at the control rate the frames run every step and
+/// the clock finds nothing to do, without taking any pair's lock.
+fn clock_loop(cores: &[(Arc<Mutex<PairCore>>, Arc<NextDue>)], stop: &AtomicBool) {
+    while !stop.load(Ordering::Acquire) {
+        let now = Instant::now();
+        let mut next = now + MAX_SLEEP;
+        for (core, due) in cores {
+            let mut at = due.get();
+            if at <= now + CLOCK_SLACK {
+                let mut c = lock(core);
+                at = c.tick(Instant::now());
+            }
+            next = next.min(at);
+        }
+        let now = Instant::now();
+        if next > now {
+            // A callback unparks this thread when a pair needs it earlier than planned.
+            std::thread::park_timeout(next - now);
+        }
+    }
+}
+
+/// When a pair next needs the clock thread, readable without its lock.
+#[derive(Debug)]
+struct NextDue {
+    epoch: Instant,
+    /// ns after `epoch`.
+    ns: AtomicU64,
+}
+
+impl NextDue {
+    fn new(epoch: Instant) -> NextDue {
+        NextDue { epoch, ns: AtomicU64::new(0) }
+    }
+    fn get(&self) -> Instant {
+        self.epoch + Duration::from_nanos(self.ns.load(Ordering::Acquire))
+    }
+    fn set(&self, at: Instant) {
+        let ns = at.saturating_duration_since(self.epoch).as_nanos().min(u128::from(u64::MAX)) as u64;
+        self.ns.store(ns, Ordering::Release);
+    }
+}
+
+/// The blocking puts, in order, until every pair has finished.
+fn outbox_loop(rx: Receiver<Outgoing>, publishers: Vec<[zenoh::pubsub::Publisher<'static>; 2]>) {
+    while let Ok(item) = rx.recv() {
+        let (index, what, payload) = match item {
+            Outgoing::Trajectory(i, p) => (i, 0, p),
+            Outgoing::Status(i, p) => (i, 1, p),
+        };
+        let publisher = &publishers[index][what];
+        if let Err(e) = publisher.put(payload).wait() {
+            tracing::warn!(key = %publisher.key_expr(), "put failed: {e}");
+        }
+    }
+}
+
+/// What a pair's schedule says is due.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Due {
+    /// Run the next control step now.
+    Step,
+    /// The bridge fell more than ten periods behind: `missed` steps are skipped and the schedule starts again.
+    Skip { missed: u64, behind: Duration },
+}
+
+/// When a pair's control steps run (see the module documentation). Pure: every method takes the time, so the
+/// tests drive it with made-up clocks.
+#[derive(Debug, Clone)]
+struct Schedule {
+    period: Duration,
+    period_ns: u64,
+    /// Step `k` is due at `t0 + k·period`.
+    t0: Instant,
+    k: u64,
+    anchored: bool,
+    /// When the frame that the next step is the first to reflect arrived (a frame pushed, not yet stepped).
+    pending: Option<Instant>,
+}
+
+impl Schedule {
+    fn new(period: Duration, now: Instant) -> Schedule {
+        let period = period.max(Duration::from_nanos(2));
+        Schedule { period, period_ns: period.as_nanos() as u64, t0: now, k: 0, anchored: false, pending: None }
+    }
+
+    fn anchored(&self) -> bool {
+        self.anchored
+    }
+
+    /// The next step's due time and its window `[start, end)`.
+    fn window(&self) -> (Instant, Instant, Instant) {
+        let due = self.t0 + Duration::from_nanos(self.period_ns.saturating_mul(self.k));
+        let half = self.period / 2;
+        (due, due.checked_sub(half).unwrap_or(due), due + half)
+    }
+
+    /// A glove frame was pushed at `now`: the first one anchors the schedule (its window is centred on it).
+    fn frame(&mut self, now: Instant) {
+        if !self.anchored {
+            self.anchored = true;
+            self.t0 = now;
+            self.k = 0;
+        }
+        self.pending = Some(now);
+    }
+
+    /// What is due at `now`; call until `None`. A step is due when its window has closed, or when a pushed
+    /// frame waits and its window is open.
+    fn poll(&mut self, now: Instant) -> Option<Due> {
+        if !self.anchored {
+            return None;
+        }
+        let (due, start, end) = self.window();
+        if now > end + self.period * MAX_BEHIND_PERIODS {
+            let behind = now - end;
+            let missed = (behind.as_nanos() / u128::from(self.period_ns)) as u64 + 1;
+            // Start again centred on now; the pending frame (if any) runs the first step.
+            self.t0 = now;
+            self.k = 0;
+            return Some(Due::Skip { missed, behind });
+        }
+        if !(now >= end || (self.pending.is_some() && now >= start)) {
+            return None;
+        }
+        if let Some(arrival) = self.pending.take() {
+            // The phase-locked loop: follow a fraction of the frame's phase error (bounded by one period).
+            if arrival >= due {
+                self.t0 += (arrival - due).min(self.period) / PHASE_GAIN;
+            } else {
+                let early = (due - arrival).min(self.period) / PHASE_GAIN;
+                self.t0 = self.t0.checked_sub(early).unwrap_or(self.t0);
+            }
+        }
+        self.k += 1;
+        Some(Due::Step)
+    }
+
+    /// When [`Schedule::poll`] next has something to do (without a new frame).
+    fn next_wake(&self) -> Option<Instant> {
+        self.anchored.then(|| {
+            let (_, start, end) = self.window();
+            if self.pending.is_some() { start } else { end }
+        })
+    }
+}
+
+/// One pair: its controller, its schedule, its counters and its command publisher.
+struct PairCore {
     node: String,
     controller: Box<dyn Controller>,
-    rx: Receiver<Input>,
-    shared: Arc<Mutex<Shared>>,
+    n_joints: usize,
+    period: Duration,
+    stale_after: Duration,
+    status_period: Duration,
+    trajectory_rows: usize,
+    index: usize,
     command: zenoh::pubsub::Publisher<'static>,
-    trajectory: zenoh::pubsub::Publisher<'static>,
-    status: zenoh::pubsub::Publisher<'static>,
+    /// The ROS 2 output profile, when on.
     ros2: Option<crate::ros2::PairSink>,
-    cfg: BridgeConfig,
-    stop: Arc<AtomicBool>,
+    outbox: Option<Sender<Outgoing>>,
+    /// Reused for every command.
+    fbb: FlatBufferBuilder<'static>,
+    row: Row,
+    cmd: Command,
     chunk: Trajectory,
     chunk_seq: u64,
-    command_seq: u64,
     glove_seq: SeqTracker,
     /// Sequence number and `sent_ns` of the newest glove frame pushed.
     latest_glove: (u64, u64),
+    schedule: Schedule,
+    last_glove: Instant,
+    last_status: Instant,
+    /// When the clock thread must next run this pair (see [`PairCore::plan`]).
+    next_due: Arc<NextDue>,
+    /// The watchdog's state (the status may say `Fault` on top of it).
+    watched: ControlState,
+    overrun_log: RateLimited,
+    finished: bool,
+    shared: Shared,
 }
 
-impl ControlLoop {
-    fn run(mut self) {
-        let period = Duration::from_secs_f64(self.controller.period_s());
-        let half = period / 2;
-        let mut t0 = Instant::now();
-        let mut k: u32 = 0;
-        let mut anchored = false;
-        let mut pending = false;
-        let mut last_glove = Instant::now();
-        let mut last_status = Instant::now();
-        let mut state = ControlState::Waiting;
-        let mut overrun_log = RateLimited::new(Duration::from_secs(1));
-        self.publish_status(ControlState::Waiting, "waiting for the glove".into());
-        while !self.stop.load(Ordering::Relaxed) {
-            let due = t0 + period * k;
-            let (start, end) = (due.checked_sub(half).unwrap_or(due), due + half);
-            let now = Instant::now();
-            if now > end + period * 10 {
-                // The loop fell far behind (the machine stalled): skip the missed steps instead of bursting them.
-                let late_ms = (now - end).as_secs_f64() * 1e3;
-                overrun_log
-                    .log(|held| tracing::warn!(node = %self.node, late_ms, held_back = held, "control loop overrun"));
-                t0 = now;
-                k = 0;
-                continue;
-            }
-            let step_now = if now >= start && pending {
-                true
-            } else {
-                let wait_until = if now < start { start } else { end };
-                match self.rx.recv_timeout(wait_until.saturating_duration_since(now)) {
-                    Ok(Input::Glove { frame, sent_ns }) => {
-                        let gap = self.glove_seq.observe(frame.seq);
-                        let result = self.controller.push_glove(&frame);
-                        let mut s = lock(&self.shared);
-                        s.counters.glove_frames += 1;
-                        s.counters.glove_gaps += gap;
-                        match result {
-                            Ok(()) => {
-                                self.latest_glove = (frame.seq, sent_ns);
-                                last_glove = Instant::now();
-                                pending = true;
-                                if !anchored {
-                                    // Anchor the schedule on the first frame: its window is centred on it.
-                                    anchored = true;
-                                    t0 = last_glove;
-                                    k = 0;
-                                }
-                            }
-                            Err(e) => {
-                                s.counters.rejected += 1;
-                                drop(s);
-                                tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
-                            }
-                        }
-                        Instant::now() >= start && pending
-                    }
-                    Ok(Input::Pose(pose)) => {
-                        let result = self.controller.push_pose(&pose);
-                        let mut s = lock(&self.shared);
-                        s.counters.poses += 1;
-                        if let Err(e) = result {
-                            s.counters.rejected += 1;
-                            drop(s);
-                            tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
-                        }
-                        false
-                    }
-                    Err(RecvTimeoutError::Timeout) => Instant::now() >= end,
-                    Err(RecvTimeoutError::Disconnected) => break,
-                }
-            };
-            // The watchdog.
-            let new_state = if !anchored {
-                ControlState::Waiting
-            } else if last_glove.elapsed() > self.cfg.stale_after {
-                ControlState::Stale
-            } else {
-                ControlState::Tracking
-            };
-            if new_state != state {
-                let message = match new_state {
-                    ControlState::Stale => {
-                        self.controller.stop();
-                        lock(&self.shared).counters.stale_events += 1;
-                        tracing::warn!(node = %self.node, "glove stale for {:?}: smooth stop", self.cfg.stale_after);
-                        format!("no glove frame for {} ms: smooth stop", self.cfg.stale_after.as_millis())
-                    }
-                    ControlState::Tracking => {
-                        tracing::info!(node = %self.node, "tracking the operator");
-                        "tracking".to_owned()
-                    }
-                    other => format!("{other:?}"),
-                };
-                state = new_state;
-                self.publish_status(state, message);
-                last_status = Instant::now();
-            }
-            if step_now {
-                if anchored {
-                    self.step(state);
-                }
-                pending = false;
-                k += 1;
-            }
-            if last_status.elapsed() >= self.cfg.status_period {
-                let message = lock(&self.shared).message.clone();
-                self.publish_status(state, message);
-                last_status = Instant::now();
-            }
+impl std::fmt::Debug for PairCore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PairCore")
+            .field("node", &self.node)
+            .field("schedule", &self.schedule)
+            .field("shared", &self.shared)
+            .finish()
+    }
+}
+
+impl PairCore {
+    fn new(
+        node: String,
+        controller: Box<dyn Controller>,
+        cfg: &BridgeConfig,
+        index: usize,
+        command: zenoh::pubsub::Publisher<'static>,
+        outbox: Sender<Outgoing>,
+    ) -> PairCore {
+        let period = Duration::from_secs_f64(controller.period_s());
+        let now = Instant::now();
+        PairCore {
+            n_joints: controller.joint_names().len(),
+            node,
+            controller,
+            period,
+            schedule: Schedule::new(period, now),
+            stale_after: cfg.stale_after,
+            status_period: cfg.status_period,
+            trajectory_rows: cfg.trajectory_rows.max(1),
+            index,
+            command,
+            ros2: None,
+            outbox: Some(outbox),
+            fbb: FlatBufferBuilder::with_capacity(1024),
+            row: Row::default(),
+            cmd: Command::default(),
+            chunk: Trajectory::default(),
+            chunk_seq: 0,
+            glove_seq: SeqTracker::default(),
+            latest_glove: (0, 0),
+            last_glove: now,
+            last_status: now,
+            next_due: Arc::new(NextDue::new(now)),
+            watched: ControlState::Waiting,
+            overrun_log: RateLimited::new(Duration::from_secs(1)),
+            finished: false,
+            shared: Shared { message: "waiting for the glove".into(), ..Shared::default() },
         }
-        self.flush_chunk();
-        let message = lock(&self.shared).message.clone();
-        self.publish_status(state, format!("{message} (bridge stopped)"));
     }
 
-    fn step(&mut self, state: ControlState) {
-        let row = self.controller.step();
-        let n = self.controller.joint_names().len();
+    /// A glove frame arrived at `now`. Returns whether the clock thread must plan again (the frame waits for its
+    /// window to open, or it anchored the schedule).
+    fn on_glove(&mut self, frame: &GloveFrame, sent_ns: u64, now: Instant) -> bool {
+        if self.finished {
+            return false;
+        }
+        // Steps whose window closed before this frame came do not reflect it.
+        self.catch_up(now);
+        let gap = self.glove_seq.observe(frame.seq);
+        self.shared.counters.glove_frames += 1;
+        self.shared.counters.glove_gaps += gap;
+        if let Err(e) = self.controller.push_glove(frame) {
+            self.shared.counters.rejected += 1;
+            tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
+            return false;
+        }
+        self.latest_glove = (frame.seq, sent_ns);
+        self.last_glove = now;
+        let anchoring = !self.schedule.anchored();
+        self.schedule.frame(now);
+        self.watchdog(now);
+        self.catch_up(now);
+        // The clock may sleep until the old plan: wake it when this pair now needs it earlier (the first frame
+        // starts the deadlines, an early frame waits for its window to open).
+        let before = self.next_due.get();
+        anchoring || self.plan() < before
+    }
+
+    fn on_pose(&mut self, pose: &TrackerPose) {
+        if self.finished {
+            return;
+        }
+        let result = self.controller.push_pose(pose);
+        self.shared.counters.poses += 1;
+        if let Err(e) = result {
+            self.shared.counters.rejected += 1;
+            tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
+        }
+    }
+
+    /// Runs what is due at `now` and returns when it next needs to run.
+    fn tick(&mut self, now: Instant) -> Instant {
+        if self.finished {
+            return now + MAX_SLEEP;
+        }
+        self.catch_up(now);
+        self.watchdog(now);
+        if now.duration_since(self.last_status) >= self.status_period {
+            let message = self.shared.message.clone();
+            self.publish_status(self.watched, message, now);
+        }
+        self.plan()
+    }
+
+    /// When the clock thread must next run this pair; also published in `next_due`.
+    fn plan(&self) -> Instant {
+        let mut next = self.last_status + self.status_period;
+        if let Some(at) = self.schedule.next_wake() {
+            next = next.min(at);
+            if self.watched == ControlState::Tracking {
+                next = next.min(self.last_glove + self.stale_after + Duration::from_micros(1));
+            }
+        }
+        self.next_due.set(next);
+        next
+    }
+
+    /// Runs what the schedule says is due at `now`.
+    fn catch_up(&mut self, now: Instant) {
+        while let Some(due) = self.schedule.poll(now) {
+            match due {
+                Due::Step => self.step(),
+                Due::Skip { missed, behind } => {
+                    self.shared.counters.missed_periods += missed;
+                    let late_ms = behind.as_secs_f64() * 1e3;
+                    self.overrun_log.log(|held| {
+                        tracing::warn!(node = %self.node, late_ms, missed, held_back = held, "bridge fell behind: steps skipped")
+                    });
+                }
+            }
+        }
+    }
+
+    /// The watchdog: waiting, tracking or stale.
+    fn watchdog(&mut self, now: Instant) {
+        let state = if !self.schedule.anchored() {
+            ControlState::Waiting
+        } else if now.duration_since(self.last_glove) > self.stale_after {
+            ControlState::Stale
+        } else {
+            ControlState::Tracking
+        };
+        if state == self.watched {
+            return;
+        }
+        self.watched = state;
+        let message = match state {
+            ControlState::Stale => {
+                self.controller.stop();
+                self.shared.counters.stale_events += 1;
+                tracing::warn!(node = %self.node, "glove stale for {:?}: smooth stop", self.stale_after);
+                format!("no glove frame for {} ms: smooth stop", self.stale_after.as_millis())
+            }
+            ControlState::Tracking => {
+                tracing::info!(node = %self.node, "tracking the operator");
+                "tracking".to_owned()
+            }
+            other => format!("{other:?}"),
+        };
+        self.publish_status(state, message, now);
+    }
+
+    fn step(&mut self) {
+        self.controller.step(&mut self.row);
+        let n = self.n_joints;
+        let row = &self.row;
         let sane = row.pos.len() == n
             && row.vel.len() == n
             && row.acc.len() == n
@@ -499,44 +798,47 @@ impl ControlLoop {
             && row.t.is_finite();
         if !sane {
             // Never let a malformed or non-finite row reach the robot: hold it back and report a fault.
-            let mut s = lock(&self.shared);
-            s.counters.rejected += 1;
-            s.state = ControlState::Fault;
-            s.message = "the controller produced a non-finite or malformed row; command withheld".into();
+            self.shared.counters.rejected += 1;
+            self.shared.state = ControlState::Fault;
+            self.shared.message = "the controller produced a non-finite or malformed row; command withheld".into();
             return;
         }
-        let cmd = Command {
-            seq: self.command_seq,
-            t: row.t,
-            positions: row.pos.clone(),
-            velocities: row.vel.clone(),
-            accelerations: row.acc.clone(),
-            state,
-            glove_seq: self.latest_glove.0,
-            glove_sent_ns: self.latest_glove.1,
-        };
-        self.command_seq += 1;
-        let payload = wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Command(cmd) });
-        if let Err(e) = self.command.put(payload).wait() {
+        let state = self.watched;
+        let cmd = &mut self.cmd;
+        cmd.seq = self.shared.counters.commands;
+        cmd.t = row.t;
+        for (dst, src) in
+            [(&mut cmd.positions, &row.pos), (&mut cmd.velocities, &row.vel), (&mut cmd.accelerations, &row.acc)]
+        {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+        cmd.state = state;
+        cmd.glove_seq = self.latest_glove.0;
+        cmd.glove_sent_ns = self.latest_glove.1;
+        let msg = Message { sent_ns: wire::now_ns(), body: Body::Command(std::mem::take(cmd)) };
+        wire::encode_into(&mut self.fbb, &msg);
+        if let Body::Command(c) = msg.body {
+            self.cmd = c;
+        }
+        if let Err(e) = self.command.put(self.fbb.finished_data().to_vec()).wait() {
             tracing::warn!(node = %self.node, "command put failed: {e}");
         }
         if let Some(ros2) = &mut self.ros2 {
-            ros2.publish(&row.pos, &row.vel, &row.acc);
+            ros2.publish(&self.row.pos, &self.row.vel, &self.row.acc);
         }
-        {
-            let mut s = lock(&self.shared);
-            s.counters.commands += 1;
-            s.t = row.t;
-        }
+        self.shared.counters.commands += 1;
+        self.shared.t = self.row.t;
+        let row = &self.row;
         if self.chunk.positions.is_empty() {
             self.chunk.t0 = row.t;
-            self.chunk.dt = self.controller.period_s();
+            self.chunk.dt = self.period.as_secs_f64();
             self.chunk.n_joints = n as u32;
         }
         self.chunk.positions.extend_from_slice(&row.pos);
         self.chunk.velocities.extend_from_slice(&row.vel);
         self.chunk.accelerations.extend_from_slice(&row.acc);
-        if self.chunk.positions.len() >= n * self.cfg.trajectory_rows.max(1) {
+        if self.chunk.positions.len() >= n * self.trajectory_rows {
             self.flush_chunk();
         }
     }
@@ -549,23 +851,185 @@ impl ControlLoop {
         chunk.seq = self.chunk_seq;
         self.chunk_seq += 1;
         let payload = wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Trajectory(chunk) });
-        if let Err(e) = self.trajectory.put(payload).wait() {
-            tracing::warn!(node = %self.node, "trajectory put failed: {e}");
+        if let Some(outbox) = &self.outbox {
+            let _ = outbox.send(Outgoing::Trajectory(self.index, payload));
         }
     }
 
-    fn publish_status(&mut self, state: ControlState, message: String) {
-        let payload = {
-            let mut s = lock(&self.shared);
-            if s.state != ControlState::Fault || state != ControlState::Tracking {
-                s.state = state;
-                s.message = message;
-            }
-            s.status_seq += 1;
-            status_payload(&self.node, &s)
-        };
-        if let Err(e) = self.status.put(payload).wait() {
-            tracing::warn!(node = %self.node, "status put failed: {e}");
+    fn publish_status(&mut self, state: ControlState, message: String, now: Instant) {
+        let s = &mut self.shared;
+        if s.state != ControlState::Fault || state != ControlState::Tracking {
+            s.state = state;
+            s.message = message;
         }
+        s.status_seq += 1;
+        let payload = status_payload(&self.node, s);
+        self.last_status = now;
+        if let Some(outbox) = &self.outbox {
+            let _ = outbox.send(Outgoing::Status(self.index, payload));
+        }
+    }
+
+    /// The last trajectory chunk and the last status; nothing runs after this.
+    fn finish(&mut self) {
+        if self.finished {
+            return;
+        }
+        self.flush_chunk();
+        let message = format!("{} (bridge stopped)", self.shared.message);
+        self.publish_status(self.watched, message, Instant::now());
+        self.finished = true;
+        self.outbox = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One step of a simulated run: when it ran (µs) and the index of the frame it was the first to reflect.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct Ran {
+        at_us: f64,
+        frame: Option<usize>,
+    }
+
+    /// Drives a schedule with frames arriving at `frames` (µs) and a clock that wakes exactly when asked (or at
+    /// the times in `clock_stalls`, (from µs, to µs): no wake-up and no frame in between), until `until_us`.
+    fn simulate(period_us: f64, frames: &[f64], stalls: &[(f64, f64)], until_us: f64) -> (Vec<Ran>, u64) {
+        let base = Instant::now();
+        let at = |us: f64| base + Duration::from_nanos((us * 1e3).round() as u64);
+        let us = |t: Instant| t.duration_since(base).as_nanos() as f64 / 1e3;
+        let mut s = Schedule::new(Duration::from_nanos((period_us * 1e3) as u64), base);
+        let mut ran = Vec::new();
+        let mut missed = 0;
+        let mut poll = |s: &mut Schedule, now: f64, frame: Option<usize>, ran: &mut Vec<Ran>| {
+            let mut frame = frame;
+            while let Some(d) = s.poll(at(now)) {
+                match d {
+                    Due::Step => ran.push(Ran { at_us: now, frame: frame.take() }),
+                    Due::Skip { missed: m, .. } => missed += m,
+                }
+            }
+        };
+        let mut i = 0;
+        loop {
+            let wake = s.next_wake().map(us).unwrap_or(f64::INFINITY);
+            let frame_at = frames.get(i).copied().unwrap_or(f64::INFINITY);
+            let mut now = wake.min(frame_at);
+            // A stall holds both the clock and the frames until it ends.
+            for &(from, to) in stalls {
+                if now >= from && now < to {
+                    now = to;
+                }
+            }
+            if now > until_us {
+                break;
+            }
+            if frame_at <= now {
+                // Steps overdue before the frame do not reflect it; the frame may then run the next one.
+                poll(&mut s, now, None, &mut ran);
+                s.frame(at(now));
+                poll(&mut s, now, Some(i), &mut ran);
+                i += 1;
+            } else {
+                poll(&mut s, now, None, &mut ran);
+            }
+        }
+        (ran, missed)
+    }
+
+    /// For every frame, how long after its arrival the first step reflecting it ran, µs (`None`: superseded).
+    fn latencies(frames: &[f64], ran: &[Ran]) -> Vec<Option<f64>> {
+        let mut out = vec![None; frames.len()];
+        for r in ran {
+            if let Some(i) = r.frame {
+                out[i] = Some(r.at_us - frames[i]);
+            }
+        }
+        // A frame still pending when a later step runs is reflected by that step.
+        out
+    }
+
+    #[test]
+    fn frames_at_the_control_rate_run_every_step_on_arrival() {
+        let frames: Vec<f64> = (0..2000).map(|j| 1000.0 * j as f64).collect();
+        let (ran, missed) = simulate(1000.0, &frames, &[], 1_999_000.0 + 100.0);
+        assert_eq!(missed, 0);
+        assert_eq!(ran.len(), frames.len(), "one step per frame, no deadline step");
+        assert!(latencies(&frames, &ran).iter().all(|l| *l == Some(0.0)));
+    }
+
+    #[test]
+    fn the_schedule_follows_a_drifting_glove_clock() {
+        // 500 ppm fast and 500 ppm slow gloves: 10 s at 1 kHz drift by 5 ms, five periods.
+        for glove_period in [999.5, 1000.5] {
+            let frames: Vec<f64> = (0..10_000).map(|j| glove_period * j as f64).collect();
+            let end = *frames.last().unwrap();
+            let (ran, missed) = simulate(1000.0, &frames, &[], end);
+            assert_eq!(missed, 0);
+            let lat = latencies(&frames, &ran);
+            let late = lat.iter().skip(20).filter(|l| **l != Some(0.0)).count();
+            assert_eq!(late, 0, "glove period {glove_period} µs: frames waited");
+            // Step count follows the glove's clock: one step per frame.
+            assert_eq!(ran.len(), frames.len(), "glove period {glove_period} µs");
+        }
+    }
+
+    #[test]
+    fn without_frames_steps_run_at_the_end_of_each_window() {
+        let (ran, _) = simulate(1000.0, &[0.0], &[], 10_600.0);
+        let times: Vec<f64> = ran.iter().map(|r| r.at_us).collect();
+        let expected: Vec<f64> = std::iter::once(0.0).chain((1..=10).map(|k| 1000.0 * k as f64 + 500.0)).collect();
+        assert_eq!(times, expected);
+        assert_eq!(ran[0].frame, Some(0));
+    }
+
+    #[test]
+    fn a_late_frame_costs_a_few_frames_then_arrival_planning_resumes() {
+        let mut frames: Vec<f64> = (0..400).map(|j| 1000.0 * j as f64).collect();
+        frames[100] += 700.0;
+        let (ran, missed) = simulate(1000.0, &frames, &[], 399_000.0 + 100.0);
+        assert_eq!(missed, 0);
+        let lat = latencies(&frames, &ran);
+        let waited: Vec<usize> = (0..frames.len()).filter(|&j| lat[j] != Some(0.0)).collect();
+        assert!(waited.iter().all(|&j| (100..130).contains(&j)), "frames that waited: {waited:?}");
+        assert!(lat.iter().flatten().all(|l| *l < 1000.0), "no frame waits a whole period: {lat:?}");
+        // The step count follows the wall clock: one step per period over the run.
+        assert!((ran.len() as i64 - frames.len() as i64).abs() <= 1, "{} steps for {} frames", ran.len(), frames.len());
+    }
+
+    #[test]
+    fn slow_gloves_get_one_step_per_period_and_a_step_on_each_frame() {
+        // 100 Hz glove, 1 kHz control, for 1 s.
+        let frames: Vec<f64> = (0..100).map(|j| 10_000.0 * j as f64).collect();
+        let (ran, _) = simulate(1000.0, &frames, &[], 999_999.0);
+        assert!((ran.len() as i64 - 1000).abs() <= 1, "{} steps", ran.len());
+        assert!(latencies(&frames, &ran).iter().all(|l| *l == Some(0.0)));
+        for w in ran.windows(2) {
+            let gap = w[1].at_us - w[0].at_us;
+            assert!((500.0..=1500.0).contains(&gap), "steps {w:?}");
+        }
+    }
+
+    #[test]
+    fn a_stall_longer_than_ten_periods_skips_and_counts_the_missed_steps() {
+        let frames: Vec<f64> = (0..300).map(|j| 1000.0 * j as f64).collect();
+        let (ran, missed) = simulate(1000.0, &frames, &[(100_200.0, 150_200.0)], 299_000.0 + 100.0);
+        // About 50 periods of the stall are skipped, not burst.
+        assert!((49..=51).contains(&missed), "missed {missed}");
+        let burst = ran.iter().filter(|r| r.at_us == 150_200.0).count();
+        assert!(burst <= 2, "{burst} steps at the end of the stall");
+        // Arrival planning resumes after the stall.
+        let lat = latencies(&frames, &ran);
+        assert!(lat[200..].iter().all(|l| *l == Some(0.0)), "{:?}", &lat[150..200]);
+    }
+
+    #[test]
+    fn a_short_stall_is_caught_up() {
+        let frames: Vec<f64> = (0..100).map(|j| 1000.0 * j as f64).collect();
+        let (ran, missed) = simulate(1000.0, &frames, &[(20_200.0, 25_200.0)], 99_000.0 + 100.0);
+        assert_eq!(missed, 0);
+        assert!((ran.len() as i64 - 100).abs() <= 1, "{} steps", ran.len());
     }
 }

@@ -51,9 +51,9 @@ impl Controller for PipelineController {
         // The pipeline has its own stale timeout (the same value as the bridge's watchdog): when no input comes
         // it stops smoothly by itself within its jerk limits, so there is nothing more to do here.
     }
-    fn step(&mut self) -> Row {
+    fn step(&mut self, out: &mut Row) {
         let row = self.pipeline.step();
-        Row { t: row.t, pos: row.pos.clone(), vel: row.vel.clone(), acc: row.acc.clone() }
+        out.set(row.t, &row.pos, &row.vel, &row.acc);
     }
 }
 
@@ -135,8 +135,9 @@ mod tests {
             data: teleglove_core::frame::GloveData::Joints { angles: [[0.5, 0.6, 0.4]; 5] },
         };
         c.push_glove(&frame).unwrap();
+        let mut row = Row::default();
         for _ in 0..500 {
-            let row = c.step();
+            c.step(&mut row);
             for (j, l) in limits.iter().enumerate() {
                 assert!(l.contains(row.pos[j]) && row.vel[j].abs() <= l.max_vel * (1.0 + 1e-9), "joint {j}: {row:?}");
             }

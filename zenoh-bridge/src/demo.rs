@@ -27,7 +27,7 @@ use crate::{
     keys::{OperatorHand, Pair, RobotArm},
     record::{RecordSummary, Recorder, RecorderConfig},
     robot::{Robot, RobotConfig, command_limits},
-    stats::{Latencies, Percentiles},
+    stats::{Latencies, Percentiles, StallProbe, StallSummary},
     wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
 };
 
@@ -48,6 +48,8 @@ pub struct DemoConfig {
     pub pipeline: PipelineSettings,
     /// Where the recording and the plot go.
     pub out_dir: PathBuf,
+    /// Real-time priority of the bridge's clock thread (see [`BridgeConfig::realtime_priority`]).
+    pub realtime_priority: Option<u8>,
 }
 
 impl Default for DemoConfig {
@@ -56,11 +58,12 @@ impl Default for DemoConfig {
             seconds: 10.0,
             scenario: Scenario::ReachGrasp,
             glove: GloveKind::Inertial,
-            data: FrameData::Fingertips,
+            data: FrameData::Sensors,
             rate_hz: 100.0,
             seed: 0,
             pipeline: PipelineSettings::default(),
             out_dir: PathBuf::from("out/demo"),
+            realtime_priority: Some(crate::bridge::DEFAULT_REALTIME_PRIORITY),
         }
     }
 }
@@ -96,6 +99,8 @@ pub struct DemoSummary {
     pub recording: RecordSummary,
     pub plot: PathBuf,
     pub locators: Vec<String>,
+    /// How late the machine woke a 1 kHz probe thread during the run (same priority as the bridge's clock).
+    pub machine: StallSummary,
 }
 
 impl std::fmt::Display for DemoSummary {
@@ -107,7 +112,11 @@ impl std::fmt::Display for DemoSummary {
             "  glove frames: {} sent, {} received by the bridge ({} rejected), {} tracker poses sent",
             self.glove_frames_sent, b.glove_frames, b.rejected, self.poses_sent
         )?;
-        writeln!(f, "  joint commands: {} published, {} received by the robot", b.commands, self.commands_received)?;
+        writeln!(
+            f,
+            "  joint commands: {} published, {} received by the robot; {} control periods without a command (bridge behind)",
+            b.commands, self.commands_received, b.missed_periods
+        )?;
         writeln!(f, "  glove-to-command latency: {}", self.latency)?;
         let t = &self.tracking;
         writeln!(
@@ -116,6 +125,7 @@ impl std::fmt::Display for DemoSummary {
             t.n, t.phi_p50_deg, t.phi_max_deg, t.hand_p50_mm, t.hand_max_mm
         )?;
         writeln!(f, "  limit violations at the robot: {}", self.limit_violations)?;
+        writeln!(f, "  machine: {}", self.machine)?;
         writeln!(
             f,
             "  messages lost: {} glove frames, {} commands, {} gaps in the recording; {} bad messages",
@@ -163,6 +173,7 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
     let bridge_cfg = BridgeConfig {
         pairs: vec![pair.clone()],
         stale_after: Duration::from_secs_f64(cfg.pipeline.stale_after_s),
+        realtime_priority: cfg.realtime_priority,
         ..BridgeConfig::default()
     };
     let factory = cfg.pipeline.clone().factory();
@@ -205,7 +216,9 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         cfg.rate_hz,
         cfg.pipeline.control_rate_hz
     );
+    let probe = StallProbe::start(cfg.realtime_priority);
     let sent = publisher.run(samples, || true)?;
+    let machine = probe.stop();
     // Let the last commands and trajectory chunks through.
     std::thread::sleep(Duration::from_millis(300));
     let counters = bridge.stop().into_iter().map(|(_, c)| c).next().unwrap_or_default();
@@ -241,6 +254,7 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         recording: recording_summary,
         plot,
         locators,
+        machine,
     })
 }
 

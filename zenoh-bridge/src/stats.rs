@@ -1,6 +1,14 @@
-//! Small measurement helpers: sequence-gap tracking, latency percentiles and rate-limited logging.
+//! Small measurement helpers: sequence-gap tracking, latency percentiles, rate-limited logging, real-time
+//! scheduling and a probe of how late the machine wakes a real-time thread.
 
-use std::time::{Duration, Instant};
+use std::{
+    sync::{
+        Arc,
+        atomic::{AtomicBool, Ordering},
+    },
+    thread::JoinHandle,
+    time::{Duration, Instant},
+};
 
 /// Counts missing sequence numbers on one stream.
 #[derive(Debug, Clone, Default)]
@@ -122,6 +130,100 @@ impl RateLimited {
         } else {
             self.suppressed += 1;
         }
+    }
+}
+
+/// Puts the calling thread under SCHED_FIFO at `priority` (1-99), or says why not.
+///
+/// On a loaded machine the normal scheduler may leave a runnable thread waiting for tens of milliseconds (the
+/// first bridge's control thread spent 1.6 s of 8 s waiting for a CPU under a load average of 14 on 2 cores); a
+/// real-time thread runs as soon as it wakes, unless the kernel or the hypervisor holds the CPU. The kernel's
+/// real-time throttling (95 % of each second by default) bounds what it may take.
+pub fn set_realtime(priority: u8) -> Result<(), String> {
+    use thread_priority::{
+        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        set_thread_priority_and_policy, thread_native_id,
+    };
+    let value = ThreadPriorityValue::try_from(priority.clamp(1, 99)).map_err(|e| e.to_string())?;
+    set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(value),
+        ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+    )
+    .map_err(|e| format!("{e:?}"))
+}
+
+/// How late a periodic real-time thread was woken: what the machine allows any control loop.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct StallSummary {
+    /// Periods slept.
+    pub wakes: u64,
+    /// Whether the probe thread ran under SCHED_FIFO.
+    pub realtime: bool,
+    /// Wake-ups later than 1 ms, and later than 10 ms.
+    pub late_1ms: u64,
+    pub late_10ms: u64,
+    /// The latest wake-up, ms.
+    pub max_late_ms: f64,
+}
+
+impl std::fmt::Display for StallSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "a 1 kHz {} probe thread woke more than 1 ms late {} times and more than 10 ms late {} times in {} periods (max {:.1} ms)",
+            if self.realtime { "real-time" } else { "normal-priority" },
+            self.late_1ms,
+            self.late_10ms,
+            self.wakes,
+            self.max_late_ms
+        )
+    }
+}
+
+/// A thread that sleeps to absolute 1 ms deadlines and records how late it wakes (a small `cyclictest`), so that
+/// a figure measured on a shared machine comes with what the machine itself allowed.
+#[derive(Debug)]
+pub struct StallProbe {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<StallSummary>>,
+}
+
+impl StallProbe {
+    /// Starts the probe, under SCHED_FIFO at `priority` when given and allowed.
+    pub fn start(priority: Option<u8>) -> StallProbe {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("stall probe".into())
+            .spawn(move || {
+                let period = Duration::from_millis(1);
+                let mut s =
+                    StallSummary { realtime: priority.is_some_and(|p| set_realtime(p).is_ok()), ..Default::default() };
+                let mut due = Instant::now();
+                while !flag.load(Ordering::Relaxed) {
+                    due += period;
+                    std::thread::sleep(due.saturating_duration_since(Instant::now()));
+                    let late = Instant::now().saturating_duration_since(due);
+                    s.wakes += 1;
+                    s.late_1ms += u64::from(late > period);
+                    s.late_10ms += u64::from(late > period * 10);
+                    s.max_late_ms = s.max_late_ms.max(late.as_secs_f64() * 1e3);
+                    if late > period {
+                        // Start again from now rather than counting every period of one stall.
+                        due = Instant::now();
+                    }
+                }
+                s
+            })
+            .ok();
+        StallProbe { stop, thread }
+    }
+
+    /// Stops the probe and returns what it saw.
+    pub fn stop(mut self) -> StallSummary {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread.take().and_then(|t| t.join().ok()).unwrap_or_default()
     }
 }
 

@@ -122,6 +122,7 @@ pub struct Counters {
     pub bad_messages: u64,
     pub stale_events: u64,
     pub rejected: u64,
+    pub missed_periods: u64,
 }
 
 /// A node's health report.
@@ -340,6 +341,7 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
                 bad_messages: c.bad_messages,
                 stale_events: c.stale_events,
                 rejected: c.rejected,
+                missed_periods: c.missed_periods,
             };
             (fb::Body::Status, fb::Status::create(fbb, &args).as_union_value())
         }
@@ -522,6 +524,7 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                     bad_messages: s.bad_messages(),
                     stale_events: s.stale_events(),
                     rejected: s.rejected(),
+                    missed_periods: s.missed_periods(),
                 },
             })
         }
@@ -721,6 +724,7 @@ mod tests {
                     bad_messages: 5,
                     stale_events: 6,
                     rejected: 7,
+                    missed_periods: 8,
                 },
             }),
             Body::Calibration(Calibration {

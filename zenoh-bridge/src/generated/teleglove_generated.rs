@@ -2430,6 +2430,7 @@ impl<'a> Status<'a> {
   pub const VT_BAD_MESSAGES: ::flatbuffers::VOffsetT = 22;
   pub const VT_STALE_EVENTS: ::flatbuffers::VOffsetT = 24;
   pub const VT_REJECTED: ::flatbuffers::VOffsetT = 26;
+  pub const VT_MISSED_PERIODS: ::flatbuffers::VOffsetT = 28;
 
   #[inline]
   pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
@@ -2441,6 +2442,7 @@ impl<'a> Status<'a> {
     args: &'args StatusArgs<'args>
   ) -> ::flatbuffers::WIPOffset<Status<'bldr>> {
     let mut builder = StatusBuilder::new(_fbb);
+    builder.add_missed_periods(args.missed_periods);
     builder.add_rejected(args.rejected);
     builder.add_stale_events(args.stale_events);
     builder.add_bad_messages(args.bad_messages);
@@ -2547,6 +2549,14 @@ impl<'a> Status<'a> {
     // which contains a valid value in this slot
     unsafe { self._tab.get::<u64>(Status::VT_REJECTED, Some(0)).unwrap()}
   }
+  /// Control periods without a command: steps the bridge skipped after falling more than ten periods behind.
+  #[inline]
+  pub fn missed_periods(&self) -> u64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<u64>(Status::VT_MISSED_PERIODS, Some(0)).unwrap()}
+  }
 }
 
 impl ::flatbuffers::Verifiable for Status<'_> {
@@ -2567,6 +2577,7 @@ impl ::flatbuffers::Verifiable for Status<'_> {
      .visit_field::<u64>("bad_messages", Self::VT_BAD_MESSAGES, false)?
      .visit_field::<u64>("stale_events", Self::VT_STALE_EVENTS, false)?
      .visit_field::<u64>("rejected", Self::VT_REJECTED, false)?
+     .visit_field::<u64>("missed_periods", Self::VT_MISSED_PERIODS, false)?
      .finish();
     Ok(())
   }
@@ -2584,6 +2595,7 @@ pub struct StatusArgs<'a> {
     pub bad_messages: u64,
     pub stale_events: u64,
     pub rejected: u64,
+    pub missed_periods: u64,
 }
 impl<'a> Default for StatusArgs<'a> {
   #[inline]
@@ -2601,6 +2613,7 @@ impl<'a> Default for StatusArgs<'a> {
       bad_messages: 0,
       stale_events: 0,
       rejected: 0,
+      missed_periods: 0,
     }
   }
 }
@@ -2659,6 +2672,10 @@ impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> StatusBuilder<'a, 'b, A> {
     self.fbb_.push_slot::<u64>(Status::VT_REJECTED, rejected, 0);
   }
   #[inline]
+  pub fn add_missed_periods(&mut self, missed_periods: u64) {
+    self.fbb_.push_slot::<u64>(Status::VT_MISSED_PERIODS, missed_periods, 0);
+  }
+  #[inline]
   pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> StatusBuilder<'a, 'b, A> {
     let start = _fbb.start_table();
     StatusBuilder {
@@ -2688,6 +2705,7 @@ impl ::core::fmt::Debug for Status<'_> {
       ds.field("bad_messages", &self.bad_messages());
       ds.field("stale_events", &self.stale_events());
       ds.field("rejected", &self.rejected());
+      ds.field("missed_periods", &self.missed_periods());
       ds.finish()
   }
 }

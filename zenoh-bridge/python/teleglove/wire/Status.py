@@ -119,8 +119,16 @@ class Status(object):
             return self._tab.Get(flatbuffers.number_types.Uint64Flags, o + self._tab.Pos)
         return 0
 
+    # Control periods without a command: steps the bridge skipped after falling more than ten periods behind.
+    # Status
+    def MissedPeriods(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(28))
+        if o != 0:
+            return self._tab.Get(flatbuffers.number_types.Uint64Flags, o + self._tab.Pos)
+        return 0
+
 def StatusStart(builder):
-    builder.StartObject(12)
+    builder.StartObject(13)
 
 def Start(builder):
     StatusStart(builder)
@@ -196,6 +204,12 @@ def StatusAddRejected(builder, rejected):
 
 def AddRejected(builder, rejected):
     StatusAddRejected(builder, rejected)
+
+def StatusAddMissedPeriods(builder, missedPeriods):
+    builder.PrependUint64Slot(12, missedPeriods, 0)
+
+def AddMissedPeriods(builder, missedPeriods):
+    StatusAddMissedPeriods(builder, missedPeriods)
 
 def StatusEnd(builder):
     return builder.EndObject()
