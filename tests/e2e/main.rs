@@ -3,6 +3,7 @@
 mod broad;
 mod fmu;
 mod glove;
+mod ik;
 mod nodes;
 mod pipeline;
 mod ros2;
