@@ -179,18 +179,11 @@ fn generate(dir: &Path) {
     }
 }
 
-/// This thread's CPU time, ns (`CLOCK_THREAD_CPUTIME_ID`): unlike wall-clock time it does not count the time the
-/// thread waits for a core, so its mean over a workload stays honest on a loaded machine. The one `unsafe` of
-/// the benchmark: std has no thread CPU clock.
-#[allow(unsafe_code)]
+/// This thread's CPU time, ns (`CLOCK_THREAD_CPUTIME_ID` through the `cpu-time` crate): unlike wall-clock time it
+/// does not count the time the thread waits for a core, so its mean over a workload stays honest on a loaded
+/// machine.
 fn thread_cpu_ns() -> u128 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: `ts` is a valid, writable timespec and the clock id is a constant the kernel knows.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return 0;
-    }
-    ts.tv_sec as u128 * 1_000_000_000 + ts.tv_nsec as u128
+    cpu_time::ThreadTime::try_now().map_or(0, |t| t.as_duration().as_nanos())
 }
 
 /// Writes the mean CPU time per call of a workload (`DIR/<robot>_<workload>_<solver>.cpu`, ns).
