@@ -21,7 +21,7 @@ use crate::instance::Core;
 /// The first bytes of every serialised state.
 pub const MAGIC: &[u8; 8] = b"TGLVSTAT";
 /// The version of the format; bumped whenever [`Core`] or the pipeline state changes shape.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// Why bytes are not a state this FMU can restore.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

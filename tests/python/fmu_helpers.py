@@ -1,5 +1,6 @@
 """Shared helpers of the FMU tests: where the FMU is, and fmpy slaves that record the FMU's log messages."""
 
+import atexit
 import os
 import pathlib
 import shutil
@@ -37,6 +38,7 @@ def unzipdir():
     global _unzipdir
     if _unzipdir is None:
         _unzipdir = fmpy.extract(str(FMU), tempfile.mkdtemp(prefix="teleglove-fmu-"))
+        atexit.register(shutil.rmtree, _unzipdir, True)
     return _unzipdir
 
 
