@@ -7,36 +7,10 @@
 use std::{
     path::{Path, PathBuf},
     process::{Command, Output},
-    sync::OnceLock,
 };
 
+use crate::nodes::teleglove;
 use teleglove_core::{geometry::Pose, kinematics::Chain, robot::Robot};
-
-/// The `teleglove` binary, built on first use (or `$TELEGLOVE_BIN`).
-fn teleglove() -> &'static PathBuf {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        if let Some(bin) = std::env::var_os("TELEGLOVE_BIN") {
-            return PathBuf::from(bin);
-        }
-        let exe = std::env::current_exe().expect("test executable path");
-        // target/<profile>/deps/e2e-<hash> -> target/<profile>
-        let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").to_path_buf();
-        let target_dir = profile_dir.parent().expect("target").to_path_buf();
-        let profile = profile_dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug").to_owned();
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--quiet", "-p", "teleglove", "--bin", "teleglove"])
-            .env("CARGO_TARGET_DIR", &target_dir)
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
-        if profile == "release" {
-            cmd.arg("--release");
-        }
-        let status = cmd.status().expect("cannot run cargo build");
-        assert!(status.success(), "cargo build -p teleglove failed");
-        profile_dir.join("teleglove")
-    })
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("teleglove-e2e-ik-{}-{name}", std::process::id()));

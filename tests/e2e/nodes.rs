@@ -1,7 +1,7 @@
 //! `teleglove` node processes for the ecosystem tests (ROS 2 through the bridge, the secured deployment): the
 //! binary, started with arguments, its stdout collected, stopped by SIGINT and its final JSON line read back.
 //!
-//! The binary is found as in `zenoh.rs`: built once by `cargo build -p teleglove` into this test's own target
+//! The binary (shared by every node test and the `ik` CLI test): built once by `cargo build -p teleglove` into this test's own target
 //! directory, or `$TELEGLOVE_BIN`.
 
 use std::{

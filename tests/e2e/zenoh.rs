@@ -6,52 +6,21 @@
 
 use std::{
     io::{BufRead, BufReader},
-    net::TcpListener,
     path::PathBuf,
     process::{Child, Command, Stdio},
     sync::{
-        Arc, Mutex, OnceLock,
+        Arc, Mutex,
         atomic::{AtomicU64, Ordering},
     },
     time::{Duration, Instant},
 };
 
+use crate::nodes::{args, free_port, teleglove};
 use teleglove_zenoh_bridge::{
     keys::{OperatorHand, RobotArm},
     wire::{self, Body, Kind},
     zenoh::{self, Wait},
 };
-
-/// The `teleglove` binary, built on first use (or `$TELEGLOVE_BIN`, e.g. a release build).
-fn teleglove() -> &'static PathBuf {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        if let Some(bin) = std::env::var_os("TELEGLOVE_BIN") {
-            return PathBuf::from(bin);
-        }
-        let exe = std::env::current_exe().expect("test executable path");
-        // target/<profile>/deps/e2e-<hash> -> target/<profile>
-        let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").to_path_buf();
-        let target_dir = profile_dir.parent().expect("target").to_path_buf();
-        let profile = profile_dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug").to_owned();
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--quiet", "-p", "teleglove", "--bin", "teleglove"])
-            .env("CARGO_TARGET_DIR", &target_dir)
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
-        if profile == "release" {
-            cmd.arg("--release");
-        }
-        let status = cmd.status().expect("cannot run cargo build");
-        assert!(status.success(), "cargo build -p teleglove failed");
-        profile_dir.join("teleglove")
-    })
-}
-
-/// A free loopback TCP port (the OS picks it; the listener is closed at once).
-fn free_port() -> u16 {
-    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
-}
 
 fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
@@ -128,10 +97,6 @@ impl Drop for Node {
             let _ = self.child.wait();
         }
     }
-}
-
-fn args(list: &[&str]) -> Vec<String> {
-    list.iter().map(|s| s.to_string()).collect()
 }
 
 fn net(mode: &str, connect: &[u16], listen: &[u16]) -> Vec<String> {
