@@ -6,10 +6,8 @@ then stops the recorder with SIGINT and reads the file back.
 """
 
 import json
-import os
 import pathlib
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -24,23 +22,9 @@ sys.path.insert(0, str(ROOT / "zenoh-bridge" / "python"))
 
 from teleglove.wire import GloveData, GloveFrame, JointsData, Message, WireVersion  # noqa: E402
 from teleglove.wire import Body as BodyType  # noqa: E402
+from node_helpers import free_port, teleglove_binary  # noqa: E402
 
 N_MESSAGES = 5000
-
-
-def teleglove_binary() -> pathlib.Path:
-    if os.environ.get("TELEGLOVE_BIN"):
-        return pathlib.Path(os.environ["TELEGLOVE_BIN"])
-    cargo = os.environ.get("CARGO", "cargo")
-    subprocess.run([cargo, "build", "--quiet", "-p", "teleglove", "--bin", "teleglove"], cwd=ROOT, check=True)
-    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    return target / "debug" / "teleglove"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def glove_message(seq: int) -> bytes:
