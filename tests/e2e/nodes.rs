@@ -113,9 +113,24 @@ impl Node {
         serde_json::from_str(last).expect("JSON line")
     }
 
+    /// The name the node was started with.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Sends a signal (`kill`'s argument, e.g. `-KILL`).
+    pub fn signal(&self, sig: &str) {
+        let _ = Command::new("kill").args([sig, &self.child.id().to_string()]).status();
+    }
+
+    /// Waits for the process to end, whatever its status (after a `signal`).
+    pub fn wait(&mut self) {
+        let _ = self.child.wait();
+    }
+
     /// Ctrl-C, then the final JSON line.
     pub fn interrupt(self) -> serde_json::Value {
-        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
+        self.signal("-INT");
         self.wait_json(Duration::from_secs(20))
     }
 }

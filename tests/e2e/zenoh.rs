@@ -5,17 +5,15 @@
 //! scouting off, bounded waits, and reads each node's final JSON line from its stdout after a SIGINT.
 
 use std::{
-    io::{BufRead, BufReader},
     path::PathBuf,
-    process::{Child, Command, Stdio},
     sync::{
-        Arc, Mutex,
+        Arc,
         atomic::{AtomicU64, Ordering},
     },
     time::{Duration, Instant},
 };
 
-use crate::nodes::{args, free_port, teleglove};
+use crate::nodes::{Node, args, free_port};
 use teleglove_zenoh_bridge::{
     keys::{OperatorHand, RobotArm},
     wire::{self, Body, Kind},
@@ -24,79 +22,6 @@ use teleglove_zenoh_bridge::{
 
 fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
-}
-
-/// One node process, its stdout collected line by line.
-struct Node {
-    name: String,
-    child: Child,
-    stdout: Arc<Mutex<Vec<String>>>,
-}
-
-impl Node {
-    fn spawn(name: &str, args: &[String]) -> Node {
-        let mut child = Command::new(teleglove())
-            .args(args)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-        let stdout = Arc::new(Mutex::new(Vec::new()));
-        let pipe = child.stdout.take().unwrap();
-        let lines = stdout.clone();
-        std::thread::spawn(move || {
-            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-                lines.lock().unwrap().push(line);
-            }
-        });
-        Node { name: name.into(), child, stdout }
-    }
-
-    fn is_running(&mut self) -> bool {
-        self.child.try_wait().unwrap().is_none()
-    }
-
-    fn signal(&self, sig: &str) {
-        let _ = Command::new("kill").args([sig, &self.child.id().to_string()]).status();
-    }
-
-    /// Waits for the process to end by itself (bounded), and returns its final JSON line.
-    fn wait_json(mut self, within: Duration) -> serde_json::Value {
-        let deadline = Instant::now() + within;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                assert!(status.success(), "{} exited with {status}", self.name);
-                break;
-            }
-            assert!(Instant::now() < deadline, "{} did not finish within {within:?}", self.name);
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        // Let the reader thread take the last lines.
-        std::thread::sleep(Duration::from_millis(100));
-        let lines = self.stdout.lock().unwrap().clone();
-        let last = lines
-            .iter()
-            .rev()
-            .find(|l| l.starts_with('{'))
-            .unwrap_or_else(|| panic!("{}: no JSON line in {lines:?}", self.name));
-        serde_json::from_str(last).unwrap()
-    }
-
-    /// Ctrl-C, then the final JSON line.
-    fn interrupt(self) -> serde_json::Value {
-        self.signal("-INT");
-        self.wait_json(Duration::from_secs(20))
-    }
-}
-
-impl Drop for Node {
-    fn drop(&mut self) {
-        if self.is_running() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
 }
 
 fn net(mode: &str, connect: &[u16], listen: &[u16]) -> Vec<String> {
@@ -263,10 +188,10 @@ fn nodes_survive_a_router_restart() {
     let before = seen.load(Ordering::Relaxed);
     assert!(before > 0, "no command before the restart");
     router.signal("-KILL");
-    let _ = router.child.wait();
+    router.wait();
     std::thread::sleep(Duration::from_secs(1));
     for n in [&mut bridge, &mut robot, &mut glove] {
-        assert!(n.is_running(), "{} died with the router", n.name);
+        assert!(n.is_running(), "{} died with the router", n.name());
     }
     router = spawn_router();
     // Reconnection retries back off up to 4 s: wait (bounded) until commands flow again.
