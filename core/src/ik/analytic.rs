@@ -34,6 +34,10 @@ const NEAR: f64 = 0.25;
 /// Golden-section iterations of a cold solve's choice of ψ in its arc.
 const COLD_GOLDEN_ITERS: u32 = 4;
 
+/// How far (rad) a closed-form joint value may overshoot its limit by rounding and still count as inside (then
+/// it is clamped onto the limit: a pose change of the same order, far below the 1e-9 acceptance).
+const EDGE_SLACK: f64 = 1e-12;
+
 /// Most intervals an interval set holds.
 const CAP: usize = 24;
 
@@ -451,8 +455,23 @@ impl Analytic {
         m
     }
 
+    #[cfg(test)]
     fn within(&self, q: &[f64; 7]) -> bool {
         q.iter().zip(&self.maps).all(|(v, m)| v.is_finite() && m.ok(*v))
+    }
+
+    /// Whether `q` is inside the limits up to [`EDGE_SLACK`]; if so, the joints that overshoot by rounding are
+    /// clamped onto their limits. At an end of a feasible arc a joint sits exactly at its limit, and its
+    /// closed-form value there can overshoot by an ulp: without this an answer riding a shrinking arc's end would
+    /// be rejected, and tracking would jump to another branch.
+    fn fit(&self, q: &mut [f64; 7]) -> bool {
+        for (v, m) in q.iter_mut().zip(&self.maps) {
+            if !v.is_finite() || *v < m.lim.min - EDGE_SLACK || *v > m.lim.max + EDGE_SLACK {
+                return false;
+            }
+            *v = v.clamp(m.lim.min, m.lim.max);
+        }
+        true
     }
 
     /// Solves for the flange-side target `target` (world frame). `cold`: choose branch and ψ farthest from the
@@ -501,8 +520,8 @@ impl Analytic {
             arcs.sort_unstable_by(|a, b| (b.1 - b.0).total_cmp(&(a.1 - a.0)));
             for &(lo, hi) in arcs.iter() {
                 let score = |p: f64| {
-                    let q = self.eval(el, &fns, p);
-                    if self.within(&q) { self.margin(&q) } else { -1.0 }
+                    let mut q = self.eval(el, &fns, p);
+                    if self.fit(&mut q) { self.margin(&q) } else { -1.0 }
                 };
                 let mid = 0.5 * (lo + hi);
                 let (mut psi, mut best) = (mid, score(mid));
@@ -512,8 +531,8 @@ impl Analytic {
                         (psi, best) = (p, v);
                     }
                 }
-                if best >= 0.0 {
-                    let q = self.eval(el, &fns, psi);
+                let mut q = self.eval(el, &fns, psi);
+                if best >= 0.0 && self.fit(&mut q) {
                     return Some(AnalyticSolution { q, branch: branch_bits(b2, b4, b6), psi: wrap(psi, 0.0) });
                 }
             }
@@ -552,8 +571,8 @@ impl Analytic {
                 &mut n,
             );
             for &psi in &roots[..n] {
-                let q = self.eval(el, &fns, psi);
-                if (q[6] - q7).abs() < 1e-6 && self.within(&q) && visit(&q) {
+                let mut q = self.eval(el, &fns, psi);
+                if (q[6] - q7).abs() < 1e-6 && self.fit(&mut q) && visit(&q) {
                     return true;
                 }
             }
@@ -570,6 +589,20 @@ impl Analytic {
         let x_sw = td.transform_point(&self.w7) - self.s1;
         let el = self.elbow(&td.r, &x_sw, sign(2), false)?;
         Some(self.eval(&el, &Self::joints(&el, sign(1), sign(4)), psi))
+    }
+
+    /// The feasible arm-angle set of one branch for `target` (arcs of the circle, rad); empty when the elbow
+    /// cannot reach.
+    #[cfg(test)]
+    pub fn feasible_arcs(&self, target: &Tf, branch: u8) -> Vec<(f64, f64)> {
+        let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+        let td = self.pre_inv.mul(target).mul(&self.post_inv);
+        let x_sw = td.transform_point(&self.w7) - self.s1;
+        let Some(el) = self.elbow(&td.r, &x_sw, sign(2), true) else { return Vec::new() };
+        let set = self.feasible(&Self::joints(&el, sign(1), sign(4)));
+        let mut arcs = [(0.0, 0.0); CAP];
+        let n = set.arcs(&mut arcs);
+        arcs[..n].to_vec()
     }
 
     /// Whether joint values are inside the limits.
@@ -672,8 +705,8 @@ impl Analytic {
                 }
             }
             let Some(psi) = nearest_inside(&set, psi_fine, 0.0, 0.0) else { continue };
-            let q = self.eval(el, &fns, psi);
-            if !self.within(&q) {
+            let mut q = self.eval(el, &fns, psi);
+            if !self.fit(&mut q) {
                 continue;
             }
             let d = dist(&q);
@@ -698,8 +731,8 @@ impl Analytic {
                     let set = self.feasible(&fns);
                     let psi_star = frob(&r_seed, &el.a_s).atan2(frob(&r_seed, &el.b_s));
                     let Some(psi) = nearest_inside(&set, psi_star, 0.0, 0.0) else { continue };
-                    let q = self.eval(el, &fns, psi);
-                    if !self.within(&q) {
+                    let mut q = self.eval(el, &fns, psi);
+                    if !self.fit(&mut q) {
                         continue;
                     }
                     let score = -q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);

@@ -341,6 +341,27 @@ impl Solver {
                 known = Some((ep, er));
             }
         }
+        if let Some((out, _)) = continuous
+            && !out.converged
+            && step(&q[..n]) > self.config.track_jump_rad
+            && let (ep, er) = known.unwrap_or_else(|| residuals(&self.fast.fk(&q[..n]), &target_tf))
+            && ep <= self.config.accept_pos_m
+            && er <= self.config.accept_rot_rad
+        {
+            // The tracking step stalled (near a singularity, or at a limit) and the others found only a larger
+            // step to the target: Levenberg-Marquardt from where the tracking step got to, which is still near
+            // the seed, may find a nearer one. (Not for unreachable targets: then the analytic search, which is
+            // complete, already found none.)
+            let polished = numeric::solve(&self.fast, &self.chain, &target_tf, &out.q[..n], &one_try);
+            if polished.converged && step(&polished.q[..n]) < step(&q[..n]) {
+                q[..n].copy_from_slice(&polished.q[..n]);
+                iterations += polished.iterations;
+                known = None;
+                let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
+                branch = described.map(|d| d.0);
+                arm_angle = described.map(|d| d.1);
+            }
+        }
         if let Some((out, res)) = continuous
             && self.config.track_max_jump_rad.is_some_and(|m| step(&q[..n]) > m)
         {

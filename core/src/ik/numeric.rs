@@ -128,7 +128,9 @@ const MAX_NULL_STEP_RAD: f64 = 0.01;
 /// so the answer moves continuously with the target. The first step also moves the joints within `margin` of a
 /// limit away from it by a fraction `push` of their depth in the margin, projected onto the null space of the
 /// Jacobian (`Δq = Jᵀ·y + z − Jᵀ·(J·Jᵀ + λI)⁻¹·J·z`), so the redundancy drifts away from the limits without
-/// changing the pose to first order. `converged` when the pose is reached within the acceptance tolerances.
+/// changing the pose to first order. A joint that a step would take through its limit is locked there (its column
+/// of the Jacobian dropped) and the other joints solve the pose, so that an answer riding a limit keeps following
+/// the target instead of stalling. `converged` when the pose is reached within the acceptance tolerances.
 pub(crate) fn track(
     fast: &FastChain,
     chain: &Chain,
@@ -148,6 +150,16 @@ pub(crate) fn track(
     let mut q = [0.0; MAX_DOF];
     q[..n].copy_from_slice(&seed[..n]);
     let mut cols = [Vector6::zeros(); MAX_DOF];
+    // Joints a step pushed into their limit: they stay where they are and the others solve the pose (an active
+    // set), so a limit the answer rides does not stall the step in clamped, rejected tries.
+    let mut locked = [false; MAX_DOF];
+    let lock = |cols: &mut [Vector6<f64>], locked: &[bool]| {
+        for (c, l) in cols.iter_mut().zip(locked) {
+            if *l {
+                *c = Vector6::zeros();
+            }
+        }
+    };
     let mut tip = fast.jacobian(&q[..n], &mut cols[..n]);
     let mut e = error(&tip, target);
     let mut energy = 0.5 * e.norm_squared();
@@ -220,8 +232,14 @@ pub(crate) fn track(
         }
         first = false;
         let mut trial = q;
+        let mut newly_locked = false;
         for i in 0..n {
-            trial[i] = (q[i] + cols[i].dot(&y) + z[i]).clamp(lo[i], hi[i]);
+            let v = q[i] + cols[i].dot(&y) + z[i];
+            trial[i] = v.clamp(lo[i], hi[i]);
+            if trial[i] != v && !locked[i] {
+                locked[i] = true;
+                newly_locked = true;
+            }
         }
         let trial_tip = fast.fk(&trial[..n]);
         let trial_e = error(&trial_tip, target);
@@ -229,9 +247,13 @@ pub(crate) fn track(
         if trial_energy.is_finite() && (trial_energy < energy || trial_e.amax() < cfg.numeric_tol) {
             q = trial;
             tip = fast.jacobian(&q[..n], &mut cols[..n]);
+            lock(&mut cols[..n], &locked[..n]);
             e = error(&tip, target);
             energy = 0.5 * e.norm_squared();
             k = (k * 0.5).max(1e-9);
+        } else if newly_locked {
+            // Retry from the same joints without the joint that hit its limit.
+            lock(&mut cols[..n], &locked[..n]);
         } else {
             k *= 4.0;
             if k > 1e9 {

@@ -309,3 +309,99 @@ proptest! {
         }
     }
 }
+
+/// The tracking paths of `core/examples/ik_bench.rs` (the same generator and seed): path `index` of robot number
+/// `robot_index` (0 iiwa14, 1 panda, 2 paper).
+fn bench_path(chain: &Chain, robot_index: u64, index: usize) -> Vec<Vec<f64>> {
+    let mut rng = SplitMix(0xC01D + robot_index);
+    for _ in 0..10_000 * chain.dof() {
+        rng.next_f64();
+    }
+    let mut out = Vec::new();
+    for _ in 0..=index {
+        out.clear();
+        let mut q: Vec<f64> = chain
+            .joints()
+            .iter()
+            .map(|j| j.limits.min + 0.2 + rng.next_f64() * (j.limits.max - j.limits.min - 0.4))
+            .collect();
+        let mut v: Vec<f64> = (0..7).map(|_| (rng.next_f64() * 2.0 - 1.0) * 0.01).collect();
+        for _ in 0..200 {
+            out.push(q.clone());
+            for i in 0..7 {
+                let l = chain.joint_limits(i);
+                v[i] = (v[i] + (rng.next_f64() * 2.0 - 1.0) * 0.2 * 0.01).clamp(-0.01, 0.01);
+                if q[i] + v[i] > l.max - 0.05 || q[i] + v[i] < l.min + 0.05 {
+                    v[i] = -v[i];
+                }
+                q[i] += v[i];
+            }
+        }
+    }
+    out
+}
+
+/// Tracks one path of the bench from its first configuration with the default solver and returns the largest joint
+/// step, rad, after checking that every answer reaches its target inside the limits.
+fn track_bench_path(name: &str, robot_index: u64, index: usize) -> (f64, usize) {
+    let chain = chain(name);
+    let path = bench_path(&chain, robot_index, index);
+    let mut solver = Solver::new(&chain);
+    solver.set_previous(Some(&path[0]));
+    let mut prev = path[0].clone();
+    let (mut largest, mut at) = (0.0f64, 0);
+    for (k, q) in path.iter().enumerate() {
+        let target = chain.fk(q);
+        let sol = solver.solve(&target, Seed::Previous);
+        check_solution(&chain, &target, &sol, 1e-9);
+        let step = sol.q.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if step > largest {
+            (largest, at) = (step, k);
+        }
+        prev = sol.q;
+    }
+    (largest, at)
+}
+
+#[test]
+fn tracking_rides_the_end_of_a_shrinking_arm_angle_interval() {
+    // The paper arm's bench path 15: from step 195 the answer's arm angle sits at the upper end of its branch's
+    // feasible interval (joint 6 at its limit) while the interval shrinks. At step 198 the closed-form joint 6 at
+    // that end came out 4.4e-16 rad above its limit, the branch was rejected and tracking jumped 3.15 rad to
+    // another branch. The generator's own path stays inside the same interval, so the answer must stay continuous.
+    let (largest, at) = track_bench_path("paper", 2, 15);
+    assert!(largest < 0.2, "paper path 15: a {largest:.3} rad jump at step {at}");
+    // The analytic tracking step itself, from the old answer at step 197 (the upper end of that step's interval):
+    // the seed's arm angle lies beyond the shrunk interval of step 198, so the answer is that interval's end.
+    let chain = chain("paper");
+    let an = Analytic::new(&chain).unwrap();
+    let path = bench_path(&chain, 2, 15);
+    let end = |k: usize| {
+        let tf = Tf::from_pose(&chain.fk(&path[k]));
+        let &(_, hi) = an.feasible_arcs(&tf, 2).iter().find(|a| a.0 < 0.3 && a.1 > 0.3).unwrap();
+        (tf, hi, an.solve_at(&tf, 2, hi).unwrap())
+    };
+    let (_, _, mut seed) = end(197);
+    seed[5] = seed[5].min(chain.joint_limits(5).max);
+    let (tf, hi, q) = end(198);
+    assert!(q[5] > chain.joint_limits(5).max, "the end's closed form overshoots (the case this test guards)");
+    let sol = an.solve(&tf, &seed, false, 0.2, 0.0).expect("an answer");
+    let step = sol.q.iter().zip(&seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(
+        sol.branch == 2 && (sol.psi - hi).abs() < 1e-9,
+        "branch {} ψ {} at a {step:.3} rad step",
+        sol.branch,
+        sol.psi
+    );
+    assert!(step < 0.1 && chain.within_limits(&sol.q, 0.0));
+}
+
+#[test]
+fn tracking_locks_a_joint_that_reaches_its_limit() {
+    // The Panda's bench path 3: the answer's joint 3 reaches its limit (2.8973 rad) at step 178 while the pose
+    // moves on. Damped least squares kept proposing steps through the limit, clamped them, stalled, and the
+    // semi-analytic fallback jumped 3.13 rad to the shoulder's other branch; with the joint locked at its limit
+    // the other six follow the pose.
+    let (largest, at) = track_bench_path("panda", 1, 3);
+    assert!(largest < 0.2, "panda path 3: a {largest:.3} rad jump at step {at}");
+}
