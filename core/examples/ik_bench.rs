@@ -13,6 +13,10 @@
 //!   0.2 rad (jumps); the mean thread CPU time per call (`DIR/*.cpu`, written by `run` and the Python script: it
 //!   leaves out the time spent waiting for a core on a loaded machine). Prints a Markdown table.
 //!
+//! - `ik_bench continuity [N]`: `N` (500) more tracking paths per robot, default tracking against continuity first
+//!   (`track_max_jump_rad` 0.5), every answer judged in order, ClosestReachable ones included: the evidence for the
+//!   pipeline's choice (BENCHMARKS.md).
+//!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
 //!
@@ -141,6 +145,82 @@ fn chain_table(chain: &Chain) -> String {
     out
 }
 
+/// One tracking path: from a random configuration 0.2 rad inside the limits, `N_STEPS` steps of a random walk whose
+/// per-joint step (≤ `MAX_STEP_RAD`) changes smoothly and reverses 0.05 rad before a limit. (The IK unit tests
+/// rebuild these paths, `core/src/ik/tests.rs`, `bench_path`: change both together.)
+fn track_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
+    let mut q: Vec<f64> =
+        chain.joints().iter().map(|j| j.limits.min + 0.2 + rng.next() * (j.limits.max - j.limits.min - 0.4)).collect();
+    let mut v: Vec<f64> = (0..7).map(|_| (rng.next() * 2.0 - 1.0) * MAX_STEP_RAD).collect();
+    let mut out = Vec::with_capacity(N_STEPS);
+    for _ in 0..N_STEPS {
+        out.push(q.clone());
+        for i in 0..7 {
+            let l = chain.joint_limits(i);
+            v[i] = (v[i] + (rng.next() * 2.0 - 1.0) * 0.2 * MAX_STEP_RAD).clamp(-MAX_STEP_RAD, MAX_STEP_RAD);
+            if q[i] + v[i] > l.max - 0.05 || q[i] + v[i] < l.min + 0.05 {
+                v[i] = -v[i];
+            }
+            q[i] += v[i];
+        }
+    }
+    out
+}
+
+/// `ik_bench continuity [N]`: `N` more tracking paths per robot (default 500, other seeds than the bench's), solved
+/// in this process with the default configuration and with continuity first (`track_max_jump_rad` 0.5), judged on
+/// every answer in order, ClosestReachable ones included (what the pipeline would command): steps where a joint
+/// moves more than 0.2 rad, paths with one, steps over 1 rad, ClosestReachable answers, the longest run of them
+/// and their largest position residual.
+fn continuity(n_paths: usize) {
+    println!(
+        "| robot | tracking | steps | jumps > 0.2 rad | paths with a jump | steps > 1 rad | closest-reachable | longest hold | worst hold residual |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for (ri, name) in ROBOTS.iter().enumerate() {
+        let chain = Robot::preset(name).unwrap().arm;
+        for (label, max_jump) in [("default", None), ("continuity first (0.5 rad)", Some(0.5))] {
+            let mut rng = Rng(0xC0_471 + ri as u64);
+            let cfg = SolverConfig { track_max_jump_rad: max_jump, ..SolverConfig::default() };
+            let mut solver = Solver::with_config(&chain, cfg);
+            let (mut steps, mut jumps, mut bad_paths, mut big, mut holds, mut longest, mut worst) =
+                (0usize, 0usize, 0usize, 0usize, 0usize, 0usize, 0.0f64);
+            for _ in 0..n_paths {
+                let path = track_path(&chain, &mut rng);
+                solver.set_previous(Some(&path[0]));
+                let mut prev = path[0].clone();
+                let (mut bad, mut run) = (false, 0usize);
+                for q in &path {
+                    let sol = solver.solve(&chain.fk(q), Seed::Previous);
+                    steps += 1;
+                    let step = sol.q.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                    if step > 0.2 {
+                        jumps += 1;
+                        bad = true;
+                    }
+                    if step > 1.0 {
+                        big += 1;
+                    }
+                    if sol.status == IkStatus::Converged {
+                        run = 0;
+                    } else {
+                        holds += 1;
+                        run += 1;
+                        longest = longest.max(run);
+                        worst = worst.max(sol.pos_residual_m);
+                    }
+                    prev = sol.q;
+                }
+                bad_paths += bad as usize;
+            }
+            println!(
+                "| {name} | {label} | {steps} | {jumps} | {bad_paths} of {n_paths} | {big} | {holds} | {longest} | {} |",
+                if holds > 0 { format!("{:.1} mm", worst * 1e3) } else { "–".into() }
+            );
+        }
+    }
+}
+
 fn generate(dir: &Path) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
@@ -155,22 +235,8 @@ fn generate(dir: &Path) {
         fs::write(dir.join(format!("{name}_cold.csv")), cold.join("\n") + "\n").unwrap();
         let mut track = vec![header(7)];
         for _ in 0..N_PATHS {
-            let mut q: Vec<f64> = chain
-                .joints()
-                .iter()
-                .map(|j| j.limits.min + 0.2 + rng.next() * (j.limits.max - j.limits.min - 0.4))
-                .collect();
-            let mut v: Vec<f64> = (0..7).map(|_| (rng.next() * 2.0 - 1.0) * MAX_STEP_RAD).collect();
-            for _ in 0..N_STEPS {
+            for q in track_path(&chain, &mut rng) {
                 track.push(row(&q, &chain.fk(&q)));
-                for i in 0..7 {
-                    let l = chain.joint_limits(i);
-                    v[i] = (v[i] + (rng.next() * 2.0 - 1.0) * 0.2 * MAX_STEP_RAD).clamp(-MAX_STEP_RAD, MAX_STEP_RAD);
-                    if q[i] + v[i] > l.max - 0.05 || q[i] + v[i] < l.min + 0.05 {
-                        v[i] = -v[i];
-                    }
-                    q[i] += v[i];
-                }
             }
         }
         fs::write(dir.join(format!("{name}_track.csv")), track.join("\n") + "\n").unwrap();
@@ -450,6 +516,7 @@ fn main() {
         Some("gen") => generate(dir),
         Some("run") => run(dir),
         Some("judge") => judge(dir),
-        _ => eprintln!("usage: ik_bench gen|run|judge DIR"),
+        Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
+        _ => eprintln!("usage: ik_bench gen|run|judge DIR, or ik_bench continuity [N_PATHS]"),
     }
 }
