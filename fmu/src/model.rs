@@ -299,6 +299,7 @@ impl Model {
                 robot_shoulder: c.robot_shoulder,
                 scale: c.scale,
                 hand_to_tool: c.hand_to_tool,
+                reference_q: None,
             }),
             CalibrationChoice::Fit { .. } | CalibrationChoice::Nominal => None,
         };
@@ -486,7 +487,8 @@ mod tests {
     }
 
     /// The default: the poses of the first 0.1 s (11 poses at 100 Hz, both ends included) are the reference, the arm
-    /// holds its home pose meanwhile, and from then on the held hand maps onto the home pose: the arm stays there.
+    /// holds its initial pose meanwhile, and from then on the held hand maps onto the calibration's reference
+    /// configuration: the arm moves there smoothly and rests there, the tool on the hand's target.
     #[test]
     fn fit_calibrates_on_the_first_poses_and_holds_home_meanwhile() {
         let mut model = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
@@ -495,13 +497,14 @@ mod tests {
         let outcomes = run(&mut model, 0..11, |_| hand);
         assert!(model.calibrating());
         assert!(outcomes.iter().all(|o| o.warnings.is_empty() && o.events.is_empty()), "{outcomes:?}");
-        assert_eq!(model.outputs().arm_q, home, "the arm holds its home pose while calibrating");
-        let outcomes = run(&mut model, 11..40, |_| hand);
+        assert_eq!(model.outputs().arm_q, home, "the arm holds its initial pose while calibrating");
+        let outcomes = run(&mut model, 11..300, |_| hand);
         assert!(!model.calibrating());
         assert!(outcomes[0].events[0].contains("calibrated from the 11 tracker poses"), "{outcomes:?}");
         assert!(outcomes.iter().all(|o| o.warnings.is_empty()), "{outcomes:?}");
-        let moved = model.outputs().arm_q.iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(moved < 1e-6, "the calibrated hand maps onto the home pose: moved {moved} rad");
+        let reference = model.pipeline().calibration().reference_q.clone().unwrap();
+        let off = model.outputs().arm_q.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(off < 1e-6, "the calibrated hand maps onto the reference configuration: {off} rad away");
         assert!(model.outputs().position_residual < 1e-5);
     }
 

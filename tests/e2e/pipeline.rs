@@ -70,9 +70,9 @@ use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
 use teleglove_core::geometry::pose_from_parts;
 use teleglove_core::hand::HandModel;
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
-use teleglove_core::pipeline::{Pipeline, PipelineConfig, fit_bend_calibration};
+use teleglove_core::pipeline::{JointFilter, Pipeline, PipelineConfig, fit_bend_calibration};
 use teleglove_core::robot::Robot;
-use teleglove_glove_emulator::{Emulator, EmulatorConfig, GloveKind, Sample, Scenario};
+use teleglove_glove_emulator::{Emulator, EmulatorConfig, GloveKind, Sample, Scenario, TrackerNoise};
 
 /// What one scenario run measured.
 #[derive(Debug)]
@@ -98,6 +98,63 @@ pub struct Tracking {
     pub vel_saturated: f64,
     /// Rows checked against the safety invariants.
     pub rows: u64,
+    /// What the noise-free target path asks of the arm (exact IK of every target, see [`path_demand`]).
+    pub demand: PathDemand,
+}
+
+/// What a target path asks of the arm: the exact IK of every noise-free target (the calibrated true hand pose of
+/// each sample, 100 Hz), solved continuously from the pipeline's initial configuration with the pipeline's own
+/// tracking IK, and the joint motion that path needs (central differences of the solutions).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PathDemand {
+    /// Share of the targets the IK reached (converged).
+    pub converged: f64,
+    /// The largest |velocity| over all arm joints and samples, as a share of that joint's limit.
+    pub vel: f64,
+    /// The largest |acceleration|, as a share of the limit.
+    pub acc: f64,
+    /// The largest |jerk|, as a share of the limit.
+    pub jerk: f64,
+}
+
+impl PathDemand {
+    /// Whether the limits allow the path: every target reached, and the path's velocity, acceleration and jerk
+    /// within `share` of every arm joint's limits (the rest is the trajectory's room to correct errors).
+    pub fn allowed(&self, share: f64) -> bool {
+        self.converged == 1.0 && self.vel <= share && self.acc <= share && self.jerk <= share
+    }
+}
+
+/// The exact IK of the target path (see [`PathDemand`]); `q0` is where the arm starts (rad).
+pub fn path_demand(p: &Pipeline, samples: &[Sample], q0: &[f64]) -> PathDemand {
+    let arm = &p.config().robot.arm;
+    let limits = arm.limits();
+    let mut solver = teleglove_core::ik::Solver::with_config(arm, teleglove_core::pipeline::tracking_ik_config());
+    let mut q = q0.to_vec();
+    let mut path: Vec<(f64, Vec<f64>)> = Vec::with_capacity(samples.len());
+    let mut n_converged = 0usize;
+    for s in samples {
+        let pose = pose_from_parts(s.truth.hand_position, s.truth.hand_orientation).unwrap();
+        let target = p.calibration().map(&pose);
+        let sol = solver.solve(&target, teleglove_core::ik::Seed::Joints(&q));
+        n_converged += usize::from(sol.status == teleglove_core::ik::IkStatus::Converged);
+        q = sol.q;
+        path.push((s.truth.t, q.clone()));
+    }
+    let mut d = PathDemand { converged: n_converged as f64 / samples.len().max(1) as f64, ..PathDemand::default() };
+    for k in 2..path.len().saturating_sub(2) {
+        let h = path[k + 1].0 - path[k].0;
+        for (j, l) in limits.iter().enumerate() {
+            let x = |i: usize| path[i].1[j];
+            let vel = (x(k + 1) - x(k - 1)) / (2.0 * h);
+            let acc = (x(k + 1) - 2.0 * x(k) + x(k - 1)) / (h * h);
+            let jerk = (x(k + 2) - 2.0 * x(k + 1) + 2.0 * x(k - 1) - x(k - 2)) / (2.0 * h * h * h);
+            d.vel = d.vel.max(vel.abs() / l.max_vel);
+            d.acc = d.acc.max(acc.abs() / l.max_acc);
+            d.jerk = d.jerk.max(jerk.abs() / l.max_jerk);
+        }
+    }
+    d
 }
 
 /// Runs `scenario` through the emulator and the pipeline on `robot`, checks every row against the safety
@@ -106,7 +163,19 @@ pub struct Tracking {
 /// the emulated bend glove's frames, calibrated by `fit_bend_calibration` on the same glove's calibration
 /// recording (the emulator's `calibration` scenario with the true joint angles as the goniometer).
 pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64, glove: GloveKind) -> Tracking {
-    let config = EmulatorConfig { seconds, ..EmulatorConfig::new(scenario, glove, 1) };
+    run_scenario_with(scenario, robot, seconds, glove, JointFilter::default(), TrackerNoise::default())
+}
+
+/// [`run_scenario`] with the given joint filter.
+pub fn run_scenario_with(
+    scenario: Scenario,
+    robot: &str,
+    seconds: f64,
+    glove: GloveKind,
+    filter: JointFilter,
+    tracker_noise: TrackerNoise,
+) -> Tracking {
+    let config = EmulatorConfig { seconds, tracker_noise, ..EmulatorConfig::new(scenario, glove, 1) };
     let hand = HandModel::human(teleglove_glove_emulator::DEFAULT_HAND_LENGTH_M).unwrap();
     let bend = (glove == GloveKind::Bend).then(|| {
         let recording: Vec<_> =
@@ -118,10 +187,15 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64, glove: GloveK
     cfg.start_time_s = samples[0].pose.t;
     // Long enough for the fingers to settle on the last frame after the recording ends (checked below).
     cfg.stale_timeout_s = 1.0;
-    let mut p = Pipeline::new(cfg).unwrap();
-    // The calibration step: the operator's first 0.1 s is the reference pose.
+    cfg.joint_filter = filter;
+    // The calibration step, as `teleglove plan` does it: the operator's first 0.1 s is the reference pose, and
+    // the arm starts at the calibration's reference configuration.
     let reference: Vec<TrackerPose> = samples.iter().take(10).map(|s| s.pose).collect();
-    p.calibrate(&reference).unwrap();
+    cfg.fit_calibration(&reference).unwrap();
+    let p0 = Pipeline::new(cfg.clone()).unwrap();
+    let q0 = p0.row().pos[..p0.n_arm_joints()].to_vec();
+    let demand = path_demand(&p0, &samples, &q0);
+    let mut p = Pipeline::new(cfg).unwrap();
 
     let mut checker = InvariantChecker::new(p.joint_limits(), p.control_period_s(), Tolerance::default());
     let row = p.row();
@@ -232,56 +306,88 @@ pub fn run_scenario(scenario: Scenario, robot: &str, seconds: f64, glove: GloveK
         glove_rejected,
         vel_saturated: n_saturated as f64 / n_late_rows.max(1) as f64,
         rows: checker.n_rows(),
+        demand,
     }
 }
 
+/// The share of every arm joint's velocity, acceleration and jerk limit a noise-free target path may need for the
+/// limits to allow tracking it (the rest is the trajectory's room to correct errors): see [`PathDemand::allowed`].
+pub const PATH_SHARE: f64 = 0.9;
+
+/// The runs whose target path the limits allow (by [`PathDemand::allowed`] with [`PATH_SHARE`]), pinned: the test
+/// fails if a run drops out of this list, or joins it unlisted.
+pub const QUALIFYING: &[(&str, &str)] = &[
+    ("paper", "open-close"),
+    ("paper", "pinch"),
+    ("iiwa14", "open-close"),
+    ("iiwa14", "pinch"),
+    ("iiwa14", "point"),
+    ("iiwa14", "random"),
+    ("panda", "open-close"),
+    ("panda", "pinch"),
+    ("panda", "point"),
+    ("panda", "random"),
+];
+
+/// The six scenarios, in table order.
+pub const SCENARIOS: [Scenario; 6] =
+    [Scenario::OpenClose, Scenario::Pinch, Scenario::Point, Scenario::Wave, Scenario::ReachGrasp, Scenario::Random];
+
+/// One table row of a scenario run (the columns of BENCHMARKS.md's tracking table).
+pub fn table_row(robot: &str, scenario: Scenario, m: &Tracking) -> String {
+    let d = m.demand;
+    format!(
+        "| {robot} | {} | {:.2} | {:.0} | {:.2} | {:.1} | {:.1} | {:.1e} | {:.1} | {:.2} / {:.2} / {:.2} | {} |\n",
+        scenario.name(),
+        m.rms_m * 1e3,
+        m.lag_s * 1e3,
+        m.rms_lag_removed_m * 1e3,
+        m.reachable * 100.0,
+        m.vel_saturated * 100.0,
+        m.finger_err_rad,
+        d.converged * 100.0,
+        d.vel,
+        d.acc,
+        d.jerk,
+        if d.allowed(PATH_SHARE) { "yes" } else { "no" },
+    )
+}
+
+/// The header of [`table_row`]'s table.
+pub const TABLE_HEADER: &str = "| robot | scenario | RMS mm | lag ms | RMS lag removed mm | reachable % | joint at velocity or acceleration limit % | finger error rad | target path: IK converged % | target path: velocity / acceleration / jerk, share of the limit | limits allow |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+
 /// Every scenario on every preset: the safety invariants hold on every row (checked inside `run_scenario`), the
-/// fingers rest on the paper's equal angles, and where the limits allow (every pose reachable, no arm joint at its
-/// velocity limit) the tool follows the scaled operator target within 5 mm RMS and 20 ms of lag. The table is
-/// printed (`-- --nocapture`) and copied into BENCHMARKS.md.
+/// fingers rest on the paper's equal angles, and where the limits allow the noise-free target path (every target
+/// reached by the exact IK, and that path within [`PATH_SHARE`] of every arm joint's velocity, acceleration and
+/// jerk limits) the tool follows the scaled operator target within 5 mm RMS and 20 ms of lag. Those runs are
+/// pinned in [`QUALIFYING`]. The table is printed (`-- --nocapture`) and copied into BENCHMARKS.md.
 #[test]
 fn scenarios_track_the_operator_safely() {
     let mut report = String::new();
-    let mut n_within_limits = 0;
+    let mut runs = Vec::new();
     for robot in ["paper", "iiwa14", "panda"] {
-        for scenario in [
-            Scenario::OpenClose,
-            Scenario::Pinch,
-            Scenario::Point,
-            Scenario::Wave,
-            Scenario::ReachGrasp,
-            Scenario::Random,
-        ] {
+        for scenario in SCENARIOS {
             let m = run_scenario(scenario, robot, 6.0, GloveKind::Inertial);
-            let within_limits = m.reachable == 1.0 && m.vel_saturated < 0.01;
-            report.push_str(&format!(
-                "| {robot} | {} | {:.2} | {:.0} | {:.2} | {:.1} | {:.1} | {:.1e} | {} |\n",
-                scenario.name(),
-                m.rms_m * 1e3,
-                m.lag_s * 1e3,
-                m.rms_lag_removed_m * 1e3,
-                m.reachable * 100.0,
-                m.vel_saturated * 100.0,
-                m.finger_err_rad,
-                if within_limits { "yes" } else { "no" },
-            ));
-            assert!(m.rows > 6000, "{robot} {scenario:?}: only {} rows checked", m.rows);
-            assert!(
-                m.finger_err_rad < 1e-9,
-                "{robot} {scenario:?}: fingers {} rad off the paper's method",
-                m.finger_err_rad
-            );
-            if within_limits {
-                n_within_limits += 1;
-                assert!(m.rms_m < 5e-3, "{robot} {scenario:?}: {m:?}");
-                assert!(m.lag_s <= 0.020, "{robot} {scenario:?}: {m:?}");
-            }
+            report.push_str(&table_row(robot, scenario, &m));
+            runs.push((robot, scenario, m));
         }
     }
-    println!(
-        "| robot | scenario | RMS mm | lag ms | RMS lag removed mm | reachable % | joint at velocity or acceleration limit % | finger error rad | limits allow |\n|---|---|---|---|---|---|---|---|---|\n{report}"
-    );
-    assert!(n_within_limits >= 5, "too few scenarios within the limits: {n_within_limits}");
+    println!("{TABLE_HEADER}{report}");
+    for (robot, scenario, m) in &runs {
+        assert!(m.rows > 6000, "{robot} {scenario:?}: only {} rows checked", m.rows);
+        assert!(
+            m.finger_err_rad < 1e-9,
+            "{robot} {scenario:?}: fingers {} rad off the paper's method",
+            m.finger_err_rad
+        );
+        let qualifies = m.demand.allowed(PATH_SHARE);
+        let pinned = QUALIFYING.contains(&(*robot, scenario.name()));
+        assert_eq!(qualifies, pinned, "{robot} {scenario:?}: limits allow {qualifies}, pinned {pinned}: {m:?}");
+        if qualifies {
+            assert!(m.rms_m < 5e-3, "{robot} {scenario:?}: {m:?}");
+            assert!(m.lag_s <= 0.020, "{robot} {scenario:?}: {m:?}");
+        }
+    }
 }
 
 /// The bend glove through the pipeline on every scenario: no frame rejected (the bend calibration fitted on the

@@ -16,17 +16,25 @@
 //! - `scale`: the workspace scale, robot arm length over operator arm length;
 //! - `R_hand_tool`: the fixed rotation from the operator's hand frame to the robot's tool frame.
 //!
-//! [`Calibration::fit`] fits them from a recorded reference pose: the operator holds the hand still in a known
-//! posture (for example the arm straight ahead) for about a second, and the robot's tool is at its reference pose
-//! (its home configuration). The averaged reference hand pose then maps exactly onto the robot's reference pose.
+//! [`Calibration::fit`] fits them from a recorded reference pose: the operator holds the hand still in a
+//! comfortable posture (for example the resting hand in front of the body, or the arm straight ahead) for about a
+//! second. The fit maps the operator's shoulder onto the robot's real shoulder, with the scale
+//! [`WORKSPACE_MARGIN`] × robot reach / operator arm length, so that the operator's full reach stays 15 % inside
+//! the robot's. The averaged reference hand position then maps onto a point inside the robot's workspace, and the
+//! fit chooses the robot's **reference configuration** there: the tool at that point, the orientation free, the
+//! joints as far from their limits and from singular postures as the position allows
+//! ([`reference_configuration`]). `R_hand_tool` maps the operator's reference hand orientation onto that
+//! configuration's tool orientation, so the reference hand pose maps exactly onto a pose the arm holds with margin
+//! to move (and turn) in every direction. The pipeline starts at (or moves smoothly to) that configuration.
 
-use nalgebra::{Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::frame::{GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
 use crate::geometry::{Pose, pose_from_parts};
 use crate::glove::{BendCalibration, CalibrationPose, GloveError};
 use crate::hand::HandModel;
+use crate::kinematics::Chain;
 
 /// The nominal operator shoulder relative to the centre of vision, operator frame, m: 0.2 m below and 0.18 m to
 /// the left of the eyes (the paper's operator wears the glove on the left hand, as the emulator's does).
@@ -55,15 +63,22 @@ impl Default for OperatorBody {
     }
 }
 
+/// The share of the robot's reach the operator's full reach maps onto: the workspace scale is this times the
+/// robot arm's length over the operator arm's length, so that the operator's outstretched arm stays 15 % inside
+/// the robot's reach (dimensionless).
+pub const WORKSPACE_MARGIN: f64 = 0.85;
+
 /// What the calibration needs to know of the robot, in its base frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RobotReference {
-    /// The tool's pose at the reference (home) configuration.
-    pub tool: Pose,
+#[derive(Debug, Clone, Copy)]
+pub struct RobotReference<'a> {
+    /// The arm, with its joint limits.
+    pub arm: &'a Chain,
     /// The shoulder, m.
     pub shoulder: [f64; 3],
     /// The arm's length: the farthest the tool gets from the shoulder, m.
     pub arm_m: f64,
+    /// Where the search for the reference configuration starts (the home configuration), rad.
+    pub seed_q: &'a [f64],
 }
 
 /// The operator-to-robot calibration (see the module documentation for the formula).
@@ -75,10 +90,17 @@ pub struct Calibration {
     pub operator_shoulder: [f64; 3],
     /// The robot's shoulder in the robot base frame, m.
     pub robot_shoulder: [f64; 3],
-    /// Workspace scale: robot arm length over operator arm length (dimensionless, > 0).
+    /// Workspace scale: robot arm length over operator arm length, times [`WORKSPACE_MARGIN`] for a fitted
+    /// calibration (dimensionless, > 0).
     pub scale: f64,
     /// Rotation from the operator's hand frame to the robot's tool frame, unit quaternion `[w, x, y, z]`.
     pub hand_to_tool: [f64; 4],
+    /// The robot's reference configuration, rad: the configuration whose tool pose the reference hand pose maps
+    /// onto (see [`reference_configuration`]). The pipeline starts there, or moves there smoothly when it is
+    /// calibrated while running. `None` for an explicit calibration without one (absent from older serialised
+    /// calibrations).
+    #[serde(default)]
+    pub reference_q: Option<Vec<f64>>,
 }
 
 /// Why a calibration cannot be fitted.
@@ -89,8 +111,8 @@ pub enum CalibrationError {
     NoPose,
     #[error("the reference hand is {0} m from the operator's shoulder: too close to fit an arm length")]
     HandAtShoulder(f64),
-    #[error("the robot's reference tool position is {0} m from its shoulder: too close to fit an arm length")]
-    ToolAtShoulder(f64),
+    #[error("the reference hand maps {0} m away from the tool's closest reachable position")]
+    ReferenceOutOfReach(f64),
     #[error("the reference hand moved by {0} m during the recording (at most 0.05 m allowed)")]
     NotStill(f64),
     #[error("calibration value {0} is not finite or not positive")]
@@ -99,18 +121,19 @@ pub enum CalibrationError {
 
 impl Calibration {
     /// Fits the calibration from a reference recording of tracker poses (the operator holding still) and the
-    /// robot's reference (its tool at home).
+    /// robot (see the module documentation).
     ///
-    /// The scale is the ratio of the arm lengths; the rotation from the operator frame to the robot base is the
-    /// yaw (about the vertical z axis of both frames, so that up stays up) that turns the operator's shoulder-to-
-    /// hand direction onto the robot's shoulder-to-tool direction; the robot-side shoulder offset is set so that
-    /// the averaged reference hand pose maps exactly onto the robot's reference tool pose, position and
-    /// orientation. Non-finite or non-unit poses in the recording are skipped; a hand that moves more than 5 cm
-    /// during the recording is refused.
+    /// The operator's shoulder maps onto the robot's shoulder; the scale is [`WORKSPACE_MARGIN`] times the ratio
+    /// of the arm lengths; the operator frame's axes map onto the robot base's (forward onto +x, up onto +z: the
+    /// robot's eyes look where its arm points at the middle of its first joint's range); the averaged reference
+    /// hand pose maps onto the tool pose of the reference configuration ([`reference_configuration`] from
+    /// `robot.seed_q`), stored in [`Calibration::reference_q`]. Non-finite or non-unit poses in the recording are
+    /// skipped; a hand that moves more than 5 cm during the recording is refused, and so is a reference hand that
+    /// maps outside the arm's reach.
     pub fn fit(
         reference: &[TrackerPose],
         operator: &OperatorBody,
-        robot: &RobotReference,
+        robot: &RobotReference<'_>,
     ) -> Result<Calibration, CalibrationError> {
         let poses: Vec<Pose> = reference.iter().filter_map(|p| pose_from_parts(p.position, p.orientation)).collect();
         if poses.is_empty() {
@@ -121,6 +144,9 @@ impl Calibration {
         }
         if !(robot.arm_m.is_finite() && robot.arm_m > 0.0) {
             return Err(CalibrationError::Invalid("robot arm length"));
+        }
+        if !(operator.shoulder.iter().chain(&robot.shoulder).all(|v| v.is_finite())) {
+            return Err(CalibrationError::Invalid("shoulder"));
         }
         let n = poses.len() as f64;
         let mean_p = poses.iter().fold(Vector3::zeros(), |acc, p| acc + p.translation.vector) / n;
@@ -140,30 +166,30 @@ impl Calibration {
         if op_arm.norm() < 0.05 {
             return Err(CalibrationError::HandAtShoulder(op_arm.norm()));
         }
-        let rb_arm = robot.tool.translation.vector - Vector3::from(robot.shoulder);
-        if rb_arm.norm() < 0.05 {
-            return Err(CalibrationError::ToolAtShoulder(rb_arm.norm()));
+        let scale = WORKSPACE_MARGIN * robot.arm_m / operator.arm_m;
+        let eyes = UnitQuaternion::identity();
+        let tool_position = Vector3::from(robot.shoulder) + eyes * (scale * op_arm);
+        let (q_ref, miss) = reference_configuration(robot.arm, &tool_position, robot.seed_q);
+        if miss > REFERENCE_TOLERANCE_M {
+            return Err(CalibrationError::ReferenceOutOfReach(miss));
         }
-        let scale = robot.arm_m / operator.arm_m;
-        let yaw = rb_arm.y.atan2(rb_arm.x) - op_arm.y.atan2(op_arm.x);
-        let eyes = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
-        let robot_shoulder_fit = robot.tool.translation.vector - eyes * (scale * op_arm);
-        let hand_to_tool = (eyes * mean_q).inverse() * robot.tool.rotation;
+        let tool = robot.arm.fk(&q_ref);
+        let hand_to_tool = (eyes * mean_q).inverse() * tool.rotation;
         let cal = Calibration {
             eyes_rotation: wxyz(&eyes),
             operator_shoulder: operator.shoulder,
-            robot_shoulder: robot_shoulder_fit.into(),
+            robot_shoulder: robot.shoulder,
             scale,
             hand_to_tool: wxyz(&hand_to_tool),
+            reference_q: Some(q_ref),
         };
         cal.validate()?;
         Ok(cal)
     }
 
     /// A nominal calibration, without a recording: as if the operator had held the hand at 80 % of the arm's
-    /// length straight ahead of the shoulder, palm down ([`NOMINAL_HAND_ORIENTATION`]), while the robot was at
-    /// its reference pose.
-    pub fn nominal(operator: &OperatorBody, robot: &RobotReference) -> Result<Calibration, CalibrationError> {
+    /// length straight ahead of the shoulder, palm down ([`NOMINAL_HAND_ORIENTATION`]).
+    pub fn nominal(operator: &OperatorBody, robot: &RobotReference<'_>) -> Result<Calibration, CalibrationError> {
         let s = operator.shoulder;
         let hand = TrackerPose {
             seq: 0,
@@ -193,6 +219,9 @@ impl Calibration {
         if !(self.scale.is_finite() && self.scale > 0.0) {
             return Err(CalibrationError::Invalid("scale"));
         }
+        if self.reference_q.as_ref().is_some_and(|q| q.iter().any(|v| !v.is_finite())) {
+            return Err(CalibrationError::Invalid("reference_q"));
+        }
         Ok(())
     }
 
@@ -204,6 +233,106 @@ impl Calibration {
         let r = eyes * hand_in_operator.rotation * quat(self.hand_to_tool);
         Pose::from_parts(Translation3::from(p), r)
     }
+}
+
+/// How close the reference configuration's tool must come to the mapped reference hand position, m.
+pub const REFERENCE_TOLERANCE_M: f64 = 1e-6;
+
+/// Weight of the manipulability term in the reference configuration's cost (see [`reference_configuration`]).
+const MANIPULABILITY_WEIGHT: f64 = 0.15;
+
+/// The reference configuration of an arm for a tool position (robot base, m), searched from `seed` (rad; the
+/// home configuration, whose posture, elbow and wrist branch, the search keeps): the
+/// tool at `position`, its orientation free, and the remaining freedom (four of a 7-joint arm's seven) spent on
+/// margin: the configuration minimises
+///
+/// ```text
+/// H(q) = Σ_i ((q_i − mid_i) / half_range_i)²  −  0.15 · ln det(J(q) J(q)ᵀ)
+/// ```
+///
+/// (every joint as near the middle of its range as possible, dimensionless, and away from singular postures,
+/// where the 6 × n Jacobian `J` loses rank and a small turn of the tool needs a large joint motion). Gradient
+/// descent from `seed`, projected into the position task's null space (damped least squares on the position
+/// error), every joint kept inside its limits: the cost's local minimum nearest the seed's posture (a global
+/// search finds postures on other branches, which measured worse on the emulated scenarios). Deterministic. Returns the configuration and its tool's distance to `position`
+/// (m; more than [`REFERENCE_TOLERANCE_M`] when the position is out of reach).
+pub fn reference_configuration(chain: &Chain, position: &Vector3<f64>, seed: &[f64]) -> (Vec<f64>, f64) {
+    let (q, miss, _) = descend(chain, position, seed);
+    (q, miss)
+}
+
+fn descend(chain: &Chain, position: &Vector3<f64>, seed: &[f64]) -> (Vec<f64>, f64, f64) {
+    let limits = chain.limits();
+    let n = limits.len();
+    let mut q: Vec<f64> = (0..n).map(|i| limits[i].clamp(seed.get(i).copied().unwrap_or(f64::NAN))).collect();
+    let inside = |i: usize, v: f64| {
+        let l = &limits[i];
+        let m = 1e-3 * (l.max - l.min);
+        v.clamp(l.min + m, l.max - m)
+    };
+    for (i, v) in q.iter_mut().enumerate() {
+        *v = inside(i, *v);
+    }
+    let cost = |q: &[f64]| -> f64 {
+        let margin: f64 = q
+            .iter()
+            .zip(&limits)
+            .map(|(v, l)| {
+                let half = 0.5 * (l.max - l.min);
+                if half > 0.0 { ((v - l.mid()) / half).powi(2) } else { 0.0 }
+            })
+            .sum();
+        let j = chain.jacobian(q);
+        let det = (&j * j.transpose()).determinant();
+        margin - MANIPULABILITY_WEIGHT * det.max(1e-300).ln()
+    };
+    let miss = |q: &[f64]| (position - chain.fk(q).translation.vector).norm();
+    let mut gain = 0.1;
+    for iter in 0..600 {
+        let j = chain.jacobian(&q);
+        let jp = DMatrix::from_fn(3, n, |r, c| j[(r, c)]);
+        let e = position - chain.fk(&q).translation.vector;
+        let e = DVector::from_column_slice(e.as_slice());
+        // Damped pseudo-inverse of the position Jacobian and its null-space projector.
+        let jjt = &jp * jp.transpose() + DMatrix::identity(3, 3) * 1e-6;
+        let Some(inv) = jjt.try_inverse() else { break };
+        let pinv = jp.transpose() * inv;
+        let null = DMatrix::identity(n, n) - &pinv * &jp;
+        let capped = |mut step: DVector<f64>| {
+            let largest = step.amax();
+            if largest > 0.1 {
+                step *= 0.1 / largest;
+            }
+            step
+        };
+        let position_step = capped(&pinv * e);
+        let moved = |step: &DVector<f64>| -> Vec<f64> { (0..n).map(|i| inside(i, q[i] + step[i])).collect() };
+        let mut next = moved(&position_step);
+        // The first iterations also descend the cost in the position task's null space; the last ones only polish
+        // the position. A null-space step that raises the cost overshot: the gain halves and only the position
+        // step is taken; one that lowers it lets the gain grow.
+        if iter < 550 {
+            let eps = 1e-6;
+            let grad = DVector::from_fn(n, |i, _| {
+                let mut a = q.clone();
+                let mut b = q.clone();
+                a[i] += eps;
+                b[i] -= eps;
+                (cost(&a) - cost(&b)) / (2.0 * eps)
+            });
+            let candidate = moved(&capped(&position_step - &null * grad * gain));
+            if cost(&candidate) <= cost(&next) {
+                next = candidate;
+                gain = (gain * 1.2).min(1.0);
+            } else {
+                gain *= 0.5;
+            }
+        }
+        q = next;
+    }
+    let d = miss(&q);
+    let c = cost(&q);
+    (q, d, c)
 }
 
 /// The degree of the bend polynomials [`fit_bend_calibration`] fits: a cubic follows the flex sensors' bend curve

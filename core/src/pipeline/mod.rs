@@ -45,7 +45,10 @@ use crate::ik::{IkStatus, Seed, Solver, SolverConfig};
 use crate::limits::JointLimits;
 use crate::robot::Robot;
 
-pub use calibration::{Calibration, CalibrationError, OperatorBody, RobotReference, fit_bend_calibration};
+pub use calibration::{
+    Calibration, CalibrationError, OperatorBody, RobotReference, WORKSPACE_MARGIN, fit_bend_calibration,
+    reference_configuration,
+};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
 /// Names of the three flexion joints of each long finger, proximal first.
@@ -83,16 +86,28 @@ pub struct PipelineConfig {
     pub finger_mode: FingerMode,
     /// The operator's shoulder and arm length, for the calibration.
     pub operator: OperatorBody,
-    /// The operator-to-robot calibration; `None` uses [`Calibration::nominal`] at the robot's home pose.
+    /// The operator-to-robot calibration; `None` uses [`Calibration::nominal`] (searched from the home
+    /// configuration).
     pub calibration: Option<Calibration>,
-    /// The arm's initial and reference configuration, rad; `None` uses [`default_home`].
+    /// The arm's home configuration, rad: where the search for the calibration's reference configuration starts,
+    /// and the initial state when it is given; `None` uses [`default_home`] for the search and starts the arm at
+    /// the calibration's [`Calibration::reference_q`] (or at [`default_home`] when it has none).
     pub home_q: Option<Vec<f64>>,
-    /// The expected period of the tracker poses, s (e.g. 0.01 for 100 Hz): the arm's tracking horizon and how
-    /// long it coasts at the operator's speed between poses.
+    /// The expected period of the tracker poses, s (e.g. 0.01 for 100 Hz): how long the arm coasts at the
+    /// operator's speed after the last pose, and the default of the tracking horizon.
     pub input_period_s: f64,
-    /// Weight of the newest joint-velocity estimate in the arm's velocity filter (an exponential moving average;
-    /// 1 uses the raw difference of the last two IK solutions, smaller values smooth the tracker's jitter).
-    pub velocity_smoothing: f64,
+    /// How far ahead the arm plans to meet each new pose's target, s (it aims at the filtered position plus the
+    /// filtered velocity times this, moving at that velocity); `None`: [`DEFAULT_HORIZON_POSES`] input periods.
+    /// A horizon of a few poses lets a joint with low jerk limits (the iiwa's 100 rad/s³) take up the
+    /// tracker's residual velocity jitter without planning past every pose: measured on the emulated scenarios,
+    /// the iiwa's lag fell from 15-28 ms (one period) to 11-14 ms (three). Absent from older serialised
+    /// configurations (then `None`).
+    #[serde(default)]
+    pub tracking_horizon_s: Option<f64>,
+    /// The arm's joint filter: removes the tracker's jitter from the IK solutions without lagging a steadily
+    /// moving hand (see [`JointFilter`]). Absent from older serialised configurations (then the default).
+    #[serde(default)]
+    pub joint_filter: JointFilter,
     /// The bend glove's calibration (per finger, polynomials of the ADC reading giving φ and the joint angles; see
     /// [`crate::glove::BendCalibration`] and [`fit_bend_calibration`]). Needed for bend frames: without it they
     /// are rejected as not calibrated. Absent from older serialised configurations (then `None`).
@@ -115,7 +130,8 @@ impl PipelineConfig {
             calibration: None,
             home_q: None,
             input_period_s: 0.01,
-            velocity_smoothing: 0.2,
+            joint_filter: JointFilter::default(),
+            tracking_horizon_s: None,
             bend: None,
         }
     }
@@ -132,9 +148,9 @@ impl PipelineConfig {
         PipelineConfig { calibration, bend, ..PipelineConfig::new(robot, operator_hand) }
     }
 
-    /// The arm's home configuration this configuration gives (the pipeline's initial state and the calibration's
-    /// reference): [`PipelineConfig::home_q`] or [`default_home`], clamped into the joint limits as the trajectory
-    /// generator clamps its initial state (rad).
+    /// The arm's home configuration this configuration gives (where the calibration's search for its reference
+    /// configuration starts): [`PipelineConfig::home_q`] or [`default_home`], clamped into the joint limits as the
+    /// trajectory generator clamps its initial state (rad).
     pub fn home(&self) -> Vec<f64> {
         let limits = self.robot.arm.limits();
         let q = self.home_q.clone().unwrap_or_else(|| default_home(&limits));
@@ -142,10 +158,12 @@ impl PipelineConfig {
     }
 
     /// Fits the operator-to-robot calibration from a reference recording (the operator holding still, about a
-    /// second) against the robot's tool at [`PipelineConfig::home`], stores it in
-    /// [`PipelineConfig::calibration`] and returns it.
+    /// second; see [`Calibration::fit`], searched from [`PipelineConfig::home`]), stores it in
+    /// [`PipelineConfig::calibration`] and returns it. A pipeline built from this configuration without a
+    /// [`PipelineConfig::home_q`] starts at the calibration's reference configuration.
     pub fn fit_calibration(&mut self, reference: &[TrackerPose]) -> Result<&Calibration, CalibrationError> {
-        let robot = robot_reference(&self.robot, &self.home());
+        let home = self.home();
+        let robot = robot_reference(&self.robot, &home);
         Ok(self.calibration.insert(Calibration::fit(reference, &self.operator, &robot)?))
     }
 
@@ -157,6 +175,48 @@ impl PipelineConfig {
     }
 }
 
+/// The arm's joint filter: an alpha-beta filter (the steady-state Kalman filter of a constant-velocity model) on
+/// each joint of the IK solutions, run once per tracker pose. With `h` the time since the previous pose (s), `z`
+/// the new IK solution (rad), and the filter's position `x` (rad) and velocity `v` (rad/s):
+///
+/// ```text
+/// predicted = x + v·h;   r = z − predicted;   x = predicted + α·r;   v = v + (β / h)·r
+/// ```
+///
+/// `x` and `v` become the arm's tracking target (it meets `x + v·horizon` at the horizon, moving at `v`). Unlike
+/// an exponential average of the velocity (session 1's filter, about 40 ms behind a steadily moving hand), it
+/// follows a constant-velocity motion with no steady-state lag; a constant acceleration `a` leaves a position
+/// offset of `a·h²·(1 − α)/β` (0.3 mrad at 100 Hz for 1 rad/s² with the defaults). The first pose (and the first
+/// after a calibration or a stale stop) starts it at `x = z`, `v = 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointFilter {
+    /// Position gain α, dimensionless in (0, 1]: the share of a pose's surprise taken into the position (1 takes
+    /// the IK solution as it is; smaller values smooth the tracker's jitter more and follow manoeuvres less).
+    pub alpha: f64,
+    /// Velocity gain β, dimensionless in [0, 2): the share of the surprise per pose period taken into the velocity.
+    pub beta: f64,
+}
+
+impl JointFilter {
+    /// The Benedict-Bordner filter for a position gain `alpha`: `β = α² / (2 − α)`, the least transient error for
+    /// its noise reduction.
+    pub fn benedict_bordner(alpha: f64) -> JointFilter {
+        JointFilter { alpha, beta: alpha * alpha / (2.0 - alpha) }
+    }
+}
+
+impl Default for JointFilter {
+    /// [`JointFilter::benedict_bordner`] with α = 0.5 (β = 1/6): the tracker's jitter in the joint positions
+    /// falls to 0.64 of its RMS, in the velocity to 20 σ/s per rad of position jitter σ at 100 Hz (the raw
+    /// difference of two poses: 141 σ/s).
+    fn default() -> JointFilter {
+        JointFilter::benedict_bordner(0.5)
+    }
+}
+
+/// The default tracking horizon in input periods (see [`PipelineConfig::tracking_horizon_s`]).
+pub const DEFAULT_HORIZON_POSES: f64 = 3.0;
+
 /// Why a [`Pipeline`] cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -167,6 +227,8 @@ pub enum PipelineError {
     BadTimeout(f64),
     #[error("input period must be finite and positive, got {0} s")]
     BadInputPeriod(f64),
+    #[error("tracking horizon must be finite and positive, got {0} s")]
+    BadHorizon(f64),
     #[error("start time must be finite, got {0} s")]
     BadStartTime(f64),
     #[error("home configuration has {got} values, the arm has {expected} joints")]
@@ -322,10 +384,14 @@ pub struct Pipeline {
     fingers: TrajectoryGenerator,
     /// The last IK solution, the seed of the next solve, rad.
     ik_q: Vec<f64>,
-    /// The joint velocity estimated from the last two IK solutions, rad/s.
+    /// The joint filter's position, rad (see [`JointFilter`]).
+    filter_q: Vec<f64>,
+    /// The joint filter's velocity, rad/s.
     ik_vel: Vec<f64>,
     /// The last IK solve's position (m) and orientation (rad) residuals.
     ik_residual: [f64; 2],
+    /// Whether the next pose restarts the joint filter (no pose yet, or a new calibration).
+    filter_fresh: bool,
     /// Control periods stepped.
     n_steps: u64,
     glove_clock: Option<StreamClock>,
@@ -389,16 +455,32 @@ impl Pipeline {
             return Err(PipelineError::BadStartTime(config.start_time_s));
         }
         let arm_limits = config.robot.arm.limits();
-        let home = match &config.home_q {
-            Some(q) if q.len() != arm_limits.len() => {
-                return Err(PipelineError::HomeLength { expected: arm_limits.len(), got: q.len() });
-            }
-            Some(q) => q.clone(),
-            None => default_home(&arm_limits),
-        };
+        if let Some(q) = &config.home_q
+            && q.len() != arm_limits.len()
+        {
+            return Err(PipelineError::HomeLength { expected: arm_limits.len(), got: q.len() });
+        }
         if !(config.input_period_s.is_finite() && config.input_period_s > 0.0) {
             return Err(PipelineError::BadInputPeriod(config.input_period_s));
         }
+        if let Some(h) = config.tracking_horizon_s
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(PipelineError::BadHorizon(h));
+        }
+        let calibration = match &config.calibration {
+            Some(c) => {
+                c.validate()?;
+                c.clone()
+            }
+            None => Calibration::nominal(&config.operator, &robot_reference(&config.robot, &config.home()))?,
+        };
+        // The initial state: the given home, else the calibration's reference configuration, else the default.
+        let home = match (&config.home_q, &calibration.reference_q) {
+            (Some(q), _) => q.clone(),
+            (None, Some(q)) if q.len() == arm_limits.len() => q.clone(),
+            _ => default_home(&arm_limits),
+        };
         let mut arm = TrajectoryGenerator::new(dt, arm_limits.clone(), Synchronisation::Time, &home)?;
         arm.set_coast_s(1.5 * config.input_period_s);
         let home = arm.state().pos.clone();
@@ -409,13 +491,6 @@ impl Pipeline {
         };
         let finger_limits = vec![finger_limit; n_finger_dof];
         let fingers = TrajectoryGenerator::new(dt, finger_limits, Synchronisation::Time, &vec![0.0; n_finger_dof])?;
-        let calibration = match &config.calibration {
-            Some(c) => {
-                c.validate()?;
-                c.clone()
-            }
-            None => Calibration::nominal(&config.operator, &robot_reference(&config.robot, &home))?,
-        };
         let mut joint_names: Vec<String> = config.robot.arm.joint_names().iter().map(|s| s.to_string()).collect();
         for (finger_idx, finger) in FINGER_NAMES.iter().enumerate() {
             let joints = if finger_idx == 0 { THUMB_JOINTS } else { FINGER_JOINTS };
@@ -434,7 +509,9 @@ impl Pipeline {
             arm,
             fingers,
             ik_vel: vec![0.0; home.len()],
+            filter_q: home.clone(),
             ik_residual: [0.0; 2],
+            filter_fresh: true,
             home_q: home.clone(),
             ik_q: home,
             n_steps: 0,
@@ -469,24 +546,48 @@ impl Pipeline {
         &self.calibration
     }
 
-    /// Fits the calibration from a reference recording (the operator holding still for about a second) so that
-    /// the recorded hand pose maps onto the robot's tool at its home configuration; `operator_shoulder` is the
-    /// operator's body is [`PipelineConfig::operator`].
+    /// Fits the calibration from a reference recording (the operator holding still for about a second; the
+    /// operator's body is [`PipelineConfig::operator`]), see [`Calibration::fit`]: the recorded hand pose maps
+    /// onto the tool of a reference configuration searched from the arm's initial configuration. The new
+    /// calibration is used from the next tracker pose on and stored in [`PipelineConfig::calibration`] as well
+    /// (so that a pipeline rebuilt from [`Pipeline::config`] maps the same way). The arm moves there smoothly:
+    /// the reference configuration becomes its target (jerk-limited, inside the limits) until a tracker pose
+    /// arrives, and the next pose's IK starts from it. On error nothing changes.
     pub fn calibrate(&mut self, reference: &[TrackerPose]) -> Result<(), CalibrationError> {
         let robot = robot_reference(&self.config.robot, &self.home_q);
-        self.calibration = Calibration::fit(reference, &self.config.operator, &robot)?;
+        let calibration = Calibration::fit(reference, &self.config.operator, &robot)?;
+        self.apply_calibration(calibration);
         Ok(())
     }
 
-    /// The arm's home configuration (its initial and reference configuration), rad.
+    /// Makes `calibration` the one in use (and the configuration's), and moves towards its reference configuration.
+    fn apply_calibration(&mut self, calibration: Calibration) {
+        if let Some(q) = calibration.reference_q.as_ref().filter(|q| q.len() == self.ik_q.len()) {
+            let outcome = self.arm.set_target(q);
+            self.limited |= outcome.clamped;
+            self.ik_q.copy_from_slice(self.arm.target());
+            self.ik_vel.iter_mut().for_each(|v| *v = 0.0);
+            // The next pose's velocity estimate starts afresh.
+            self.filter_fresh = true;
+        }
+        self.config.calibration = Some(calibration.clone());
+        self.calibration = calibration;
+    }
+
+    /// The arm's initial configuration, rad.
     pub fn home_q(&self) -> &[f64] {
         &self.home_q
     }
 
-    /// Replaces the calibration (for example after [`Calibration::fit`] on a reference recording).
+    /// Replaces the calibration (for example after [`Calibration::fit`] on a reference recording), as
+    /// [`Pipeline::calibrate`] does: stored in the configuration too, and the arm moves smoothly to its reference
+    /// configuration if it has one.
     pub fn set_calibration(&mut self, calibration: Calibration) -> Result<(), CalibrationError> {
         calibration.validate()?;
-        self.calibration = calibration;
+        if calibration.reference_q.as_ref().is_some_and(|q| q.len() != self.ik_q.len()) {
+            return Err(CalibrationError::Invalid("reference_q length"));
+        }
+        self.apply_calibration(calibration);
         Ok(())
     }
 
@@ -541,6 +642,11 @@ impl Pipeline {
         self.ik_residual
     }
 
+    /// How far ahead the arm plans to meet a pose's target, s (see [`PipelineConfig::tracking_horizon_s`]).
+    pub fn tracking_horizon_s(&self) -> f64 {
+        self.config.tracking_horizon_s.unwrap_or(DEFAULT_HORIZON_POSES * self.config.input_period_s)
+    }
+
     /// The arm's current joint targets, rad.
     pub fn arm_target(&self) -> &[f64] {
         self.arm.target()
@@ -593,20 +699,31 @@ impl Pipeline {
             self.stats.n_unreachable += 1;
         }
         let q = solution.q;
-        // The joint velocity of the operator's motion, from the previous solution (rad/s), feeds the tracker.
+        // The joint filter (see `JointFilter`): the difference of two noisy poses over 10 ms amplifies the
+        // tracker's jitter a hundredfold, and the arm would turn it into motion.
         let dt_in = match &self.pose_clock {
-            Some(c) => (pose.t - c.t).clamp(0.2 * self.config.input_period_s, 5.0 * self.config.input_period_s),
-            None => 0.0,
+            Some(c) if !self.filter_fresh => {
+                (pose.t - c.t).clamp(0.2 * self.config.input_period_s, 5.0 * self.config.input_period_s)
+            }
+            _ => 0.0,
         };
+        self.filter_fresh = false;
+        let JointFilter { alpha, beta } = self.config.joint_filter;
+        let alpha = if alpha.is_finite() { alpha.clamp(1e-3, 1.0) } else { 1.0 };
+        let beta = if beta.is_finite() { beta.clamp(0.0, 1.9) } else { 0.0 };
         let mut vel = std::mem::take(&mut self.ik_vel);
-        // A low-pass filter on the velocity: the difference of two noisy poses over 10 ms amplifies the tracker's
-        // jitter a hundredfold, and the tracker would turn it into motion.
-        let alpha = self.config.velocity_smoothing.clamp(0.0, 1.0);
         for (idx, qi) in q.iter().enumerate() {
-            let raw = if dt_in > 0.0 { (qi - self.ik_q[idx]) / dt_in } else { 0.0 };
-            vel[idx] += alpha * (raw - vel[idx]);
+            if dt_in > 0.0 {
+                let predicted = self.filter_q[idx] + vel[idx] * dt_in;
+                let r = qi - predicted;
+                self.filter_q[idx] = predicted + alpha * r;
+                vel[idx] += beta / dt_in * r;
+            } else {
+                self.filter_q[idx] = *qi;
+                vel[idx] = 0.0;
+            }
         }
-        let outcome = self.arm.track(&q, &vel, self.config.input_period_s);
+        let outcome = self.arm.track(&self.filter_q, &vel, self.tracking_horizon_s());
         self.limited |= outcome.clamped;
         self.ik_vel = vel;
         self.ik_q.copy_from_slice(&q);
@@ -628,6 +745,7 @@ impl Pipeline {
             // Stopping again each period is free once stopped; it keeps the robot still until a good frame.
             self.arm.stop();
             self.fingers.stop();
+            self.filter_fresh = true;
         }
         self.stale = stale_now;
         self.arm.step();
@@ -835,10 +953,10 @@ fn check_order(seq: u64, t: f64, last: &StreamClock) -> Result<(), Rejected> {
     Ok(())
 }
 
-/// The robot's reference for the calibration at configuration `q` (rad): its tool pose, its shoulder and its arm
-/// length.
-pub fn robot_reference(robot: &Robot, q: &[f64]) -> RobotReference {
-    RobotReference { tool: robot.arm.fk(q), shoulder: robot_shoulder(robot, q), arm_m: robot_arm_length(robot) }
+/// The robot's reference for the calibration, the search for its reference configuration starting at `q` (rad):
+/// its arm, its shoulder and its arm length.
+pub fn robot_reference<'a>(robot: &'a Robot, q: &'a [f64]) -> RobotReference<'a> {
+    RobotReference { arm: &robot.arm, shoulder: robot_shoulder(robot, q), arm_m: robot_arm_length(robot), seed_q: q }
 }
 
 /// The robot arm's length, m: the largest distance from the shoulder to the tool over 4096 configurations spread

@@ -295,34 +295,103 @@ mod pipeline {
         assert!((x + nalgebra::Vector3::z()).norm() < 1e-12, "{x}");
     }
 
+    /// The fit maps the operator's shoulder onto the robot's, scales by 0.85 × the arm ratio, and maps the
+    /// reference hand pose exactly onto the tool of a reference configuration that keeps every joint away from
+    /// its limits; a moving hand is refused.
     #[test]
-    fn calibration_fit_maps_the_reference_onto_the_robot_home() {
-        let p = Pipeline::new(config("iiwa14")).unwrap();
-        let robot = &p.config().robot;
-        let home = p.home_q().to_vec();
-        let reference = crate::pipeline::robot_reference(robot, &home);
-        let operator = crate::pipeline::OperatorBody { shoulder: [0.0, -0.2, -0.2], arm_m: 0.62 };
-        // A recording of one second, hand slightly jittering around a pose to the right and below.
-        let poses: Vec<TrackerPose> = (0..100)
-            .map(|k| {
-                let j = 1e-3 * ((k as f64) * 0.7).sin();
-                TrackerPose {
-                    seq: k,
+    fn calibration_fit_maps_shoulder_onto_shoulder_and_the_reference_onto_a_configuration_with_margin() {
+        for preset in ["paper", "iiwa14", "panda"] {
+            let p = Pipeline::new(config(preset)).unwrap();
+            let robot = &p.config().robot;
+            let home = crate::pipeline::default_home(&robot.arm.limits());
+            let reference = crate::pipeline::robot_reference(robot, &home);
+            let operator = crate::pipeline::OperatorBody { shoulder: [0.0, 0.2, -0.2], arm_m: 0.62 };
+            // A recording of one second, hand slightly jittering around a resting pose in front and below.
+            let poses: Vec<TrackerPose> = (0..100)
+                .map(|k| {
+                    let j = 1e-3 * ((k as f64) * 0.7).sin();
+                    TrackerPose {
+                        seq: k,
+                        t: k as f64 * 0.01,
+                        position: [0.35 + j, 0.15, -0.3 - j],
+                        orientation: crate::pipeline::calibration::NOMINAL_HAND_ORIENTATION,
+                    }
+                })
+                .collect();
+            let cal = crate::pipeline::Calibration::fit(&poses, &operator, &reference).unwrap();
+            assert!((cal.scale - 0.85 * reference.arm_m / 0.62).abs() < 1e-12, "{preset}");
+            assert_eq!(cal.robot_shoulder, reference.shoulder, "{preset}");
+            let shoulder = crate::geometry::pose_from_parts([0.0, 0.2, -0.2], [1.0, 0.0, 0.0, 0.0]).unwrap();
+            let mapped = cal.map(&shoulder).translation.vector;
+            assert!((mapped - nalgebra::Vector3::from(reference.shoulder)).norm() < 1e-12, "{preset}");
+            let q_ref = cal.reference_q.clone().unwrap();
+            let tool = robot.arm.fk(&q_ref);
+            let hand = crate::geometry::pose_from_parts(
+                [0.35, 0.15, -0.3],
+                crate::pipeline::calibration::NOMINAL_HAND_ORIENTATION,
+            )
+            .unwrap();
+            let mapped = cal.map(&hand);
+            assert!((mapped.translation.vector - tool.translation.vector).norm() < 1e-3, "{preset}");
+            assert!(mapped.rotation.angle_to(&tool.rotation) < 1e-9, "{preset}");
+            // Every joint at least 10 % of its half range from its limits (measured: 11 %, the iiwa's elbow,
+            // which the tool's distance from the shoulder bends).
+            for (q, l) in q_ref.iter().zip(robot.arm.limits()) {
+                let margin = (q - l.min).min(l.max - q) / (0.5 * (l.max - l.min));
+                assert!(margin > 0.1, "{preset}: joint at {q} in [{}, {}]: {q_ref:?}", l.min, l.max);
+            }
+            // A hand that moves during the recording is refused.
+            let mut moving = poses.clone();
+            moving[50].position[0] += 0.2;
+            assert!(crate::pipeline::Calibration::fit(&moving, &operator, &reference).is_err());
+        }
+    }
+
+    /// `Pipeline::calibrate` while running: the new calibration is the one in use and the configuration's (a
+    /// pipeline rebuilt from the configuration maps the same way and starts at its reference configuration), and
+    /// the arm moves there smoothly, inside every limit, and stays.
+    #[test]
+    fn calibrate_updates_the_config_and_moves_smoothly_to_the_reference() {
+        for preset in ["paper", "iiwa14", "panda"] {
+            let mut p = Pipeline::new(config(preset)).unwrap();
+            let nominal = p.calibration().clone();
+            let mut c = checker(&p);
+            for _ in 0..50 {
+                step_checked(&mut p, &mut c);
+            }
+            // The operator rests the hand lower and to the right of the nominal reference, palm turned.
+            let reference: Vec<TrackerPose> = (0..20)
+                .map(|k| TrackerPose {
+                    seq: k + 1,
                     t: k as f64 * 0.01,
-                    position: [0.45 + j, -0.25, -0.3 - j],
-                    orientation: [1.0, 0.0, 0.0, 0.0],
-                }
-            })
-            .collect();
-        let cal = crate::pipeline::Calibration::fit(&poses, &operator, &reference).unwrap();
-        assert!((cal.scale - reference.arm_m / 0.62).abs() < 1e-12);
-        let mapped = cal.map(&crate::geometry::pose_from_parts([0.45, -0.25, -0.3], [1.0, 0.0, 0.0, 0.0]).unwrap());
-        assert!((mapped.translation.vector - reference.tool.translation.vector).norm() < 1e-3);
-        assert!(mapped.rotation.angle_to(&reference.tool.rotation) < 1e-9);
-        // A hand that moves during the recording is refused.
-        let mut moving = poses.clone();
-        moving[50].position[0] += 0.2;
-        assert!(crate::pipeline::Calibration::fit(&moving, &operator, &reference).is_err());
+                    position: [0.3, 0.1, -0.35],
+                    orientation: [0.9238795325112867, 0.0, 0.0, 0.3826834323650898],
+                })
+                .collect();
+            p.calibrate(&reference).unwrap();
+            let cal = p.calibration().clone();
+            assert_ne!(cal, nominal, "{preset}");
+            assert_eq!(p.config().calibration.as_ref(), Some(&cal), "{preset}");
+            let rebuilt = Pipeline::new(p.config().clone()).unwrap();
+            assert_eq!(rebuilt.calibration(), &cal, "{preset}");
+            let q_ref = cal.reference_q.clone().unwrap();
+            let n_arm = p.n_arm_joints();
+            assert_eq!(&rebuilt.row().pos[..n_arm], &q_ref[..], "{preset}");
+            let start = p.row().pos[..n_arm].to_vec();
+            assert!(start.iter().zip(&q_ref).any(|(a, b)| (a - b).abs() > 0.05), "{preset}: nothing to move");
+            for _ in 0..4000 {
+                assert_eq!(step_checked(&mut p, &mut c), RowStatus::Waiting, "{preset}");
+            }
+            let row = p.row();
+            let off = row.pos[..n_arm].iter().zip(&q_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(off < 1e-9 && row.vel[..n_arm].iter().all(|v| *v == 0.0), "{preset}: {off} rad from the reference");
+            // The reference hand now maps onto the tool there.
+            let hand = crate::geometry::pose_from_parts(reference[0].position, reference[0].orientation).unwrap();
+            let tool = p.config().robot.arm.fk(&row.pos[..n_arm]);
+            let target = p.calibration().map(&hand);
+            assert!((tool.translation.vector - target.translation.vector).norm() < 1e-5, "{preset}");
+            assert!(tool.rotation.angle_to(&target.rotation) < 1e-6, "{preset}");
+        }
     }
 
     #[test]
@@ -374,11 +443,12 @@ mod pipeline {
                 }
             }
             assert_eq!(p.row().status, RowStatus::Tracking, "{preset}");
-            // A 5 cm circle (0.16 m/s before scaling, up to 0.3 m/s after) at 100 Hz, noise-free. Measured: RMS
-            // 7.3 mm (paper arm), 13.1 mm (iiwa14, scale 2), nearly constant: about 40 ms of lag from the velocity
-            // filter, which the noisy emulated tracker needs (see tests/e2e/pipeline.rs). The bound has margin.
+            // A 5 cm circle (0.16 m/s before scaling, up to 0.21 m/s after) at 100 Hz, noise-free. Measured with
+            // the alpha-beta joint filter and a 30 ms tracking horizon: RMS 3.8 mm (paper arm), 5.4 mm (iiwa14),
+            // 0.7 mm (Panda); with session 1's exponential velocity filter (and a 10 ms horizon) on the same
+            // calibration it read 5.6, 8.2 and 2.9 mm (about 40 ms of lag on a steadily moving target).
             let rms = (sum_sq / f64::from(n_late)).sqrt();
-            assert!(rms < 0.02 && worst < 0.025, "{preset}: tool error RMS {rms} m, worst {worst} m");
+            assert!(rms < 0.0075 && worst < 0.009, "{preset}: tool error RMS {rms} m, worst {worst} m");
         }
     }
 
