@@ -10,11 +10,18 @@
 //! - `period_without_frame/<robot>`: the same stream, timing only the nine periods between frames, per period.
 //!
 //! Run with `cargo bench -p teleglove-core --bench pipeline`.
+//!
+//! Instruction counts (independent of the machine's load): with `PIPELINE_BENCH_COUNT=<robot>:<n>` the bench binary
+//! runs no criterion case but the same stream for `n` input periods after the warm-up, each period with a frame in
+//! the function `period_with_frame` (never inlined); under
+//! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*period_with_frame*'` the count divided by `n`
+//! is the instructions of one period with a frame, and without the toggle the difference of two `n` over their
+//! difference is the instructions of one input period (ten control periods).
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
 use teleglove_core::hand::HandModel;
 use teleglove_core::pipeline::calibration::{
@@ -60,6 +67,29 @@ fn pipeline(robot: &str) -> Pipeline {
     p
 }
 
+/// One control period in which a new frame and pose arrive: push both, step once.
+#[inline(never)]
+fn period_with_frame(p: &mut Pipeline, pose: &TrackerPose, frame: &GloveFrame) {
+    let _ = p.push_pose(black_box(pose));
+    let _ = p.push_glove(black_box(frame));
+    black_box(p.step());
+}
+
+/// The callgrind driver: `<robot>:<n>` runs `n` input periods after the warm-up.
+fn count(spec: &str) {
+    let (robot, n) = spec.split_once(':').expect("PIPELINE_BENCH_COUNT=<robot>:<n>");
+    let n: u64 = n.parse().expect("a number of input periods");
+    let mut p = pipeline(robot);
+    for k in 200..200 + n {
+        let (pose, frame) = inputs(k);
+        period_with_frame(&mut p, &pose, &frame);
+        for _ in 0..9 {
+            black_box(p.step());
+        }
+    }
+    println!("{robot}: {n} input periods, {} plans", p.stats().arm.n_plans + p.stats().fingers.n_plans);
+}
+
 fn bench_pipeline(c: &mut Criterion) {
     for robot in ["iiwa14", "paper", "panda"] {
         let mut p = pipeline(robot);
@@ -86,9 +116,7 @@ fn bench_pipeline(c: &mut Criterion) {
                     let (pose, frame) = inputs(k);
                     k += 1;
                     let start = Instant::now();
-                    let _ = p.push_pose(black_box(&pose));
-                    let _ = p.push_glove(black_box(&frame));
-                    black_box(p.step());
+                    period_with_frame(&mut p, &pose, &frame);
                     total += start.elapsed();
                     for _ in 0..9 {
                         black_box(p.step());
@@ -123,4 +151,12 @@ fn bench_pipeline(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench_pipeline);
-criterion_main!(benches);
+
+fn main() {
+    if let Ok(spec) = std::env::var("PIPELINE_BENCH_COUNT") {
+        count(&spec);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -7,6 +7,14 @@
 //! limits of every joint. Replanning happens only when a target changes; stepping along an unchanged plan samples
 //! closed-form polynomials.
 //!
+//! Tracking bound: [`TrajectoryGenerator::track`] plans with a share of the acceleration limit
+//! ([`TRACK_ACC_FRACTION`] by default) and a jerk limit that ramps that acceleration up over no less than one input
+//! period. Ruckig's profiles always run at the jerk limit, so with a robot's full limits a 10 ms tracking plan of a
+//! Panda (jerk 3750-10000 rad/s³) reaches its acceleration limit within a millisecond and every replan is
+//! bang-bang in acceleration, following the IK's jitter at full acceleration. A target further from the joint than
+//! it travels in [`JUMP_PERIODS`] input periods at full speed is a jump, not tracking: that plan, and every stop,
+//! uses the full limits.
+//!
 //! Safety: every target is clamped into the position limits; every plan is checked before it is accepted (its
 //! position extrema, including the braking distance from the current velocity, lie inside the limits); a plan
 //! that fails the check is refused, and the generator keeps following its previous plan, which already ends at
@@ -24,6 +32,14 @@ use crate::limits::{JointLimits, LimitsError};
 /// How far inside the position limits targets and plans are kept, rad, so that rounding in the polynomials can
 /// never leave the limits.
 pub const POSITION_MARGIN_RAD: f64 = 1e-7;
+
+/// The default share of each joint's acceleration limit that a tracking plan ([`TrajectoryGenerator::track`])
+/// uses; the rest is the reserve of stops and of catching up after a jump.
+pub const TRACK_ACC_FRACTION: f64 = 0.7;
+
+/// A tracking target further from a joint than it travels in this many input periods at its velocity limit is a
+/// jump: [`TrajectoryGenerator::track`] catches up with the full limits.
+pub const JUMP_PERIODS: f64 = 2.0;
 
 /// The kinematic state of a group of joints: one entry per joint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -115,8 +131,36 @@ struct Plan {
     target_vel: Vec<f64>,
     /// The plan's minimum duration, s (0: none).
     min_duration_s: f64,
+    /// The plan's limits, when it does not use the full ones (a tracking plan).
+    #[serde(default)]
+    bound: Option<Bound>,
     /// Control periods stepped along this plan.
     n_steps: u64,
+}
+
+/// Reduced limits of a plan: a share of every joint's acceleration limit, and a jerk limit that takes at least
+/// `ramp_s` to reach that acceleration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Bound {
+    /// The share of the acceleration limit, in (0, 1].
+    acc_fraction: f64,
+    /// The shortest time from zero to the reduced acceleration, s (positive).
+    ramp_s: f64,
+}
+
+impl Bound {
+    /// The acceleration (rad/s²) and jerk (rad/s³) limits of joint `l` under the bound `b` (`None`: the full ones).
+    /// A joint whose jerk limit takes `ramp_s` or longer to reach its acceleration limit (the iiwa14's and the
+    /// paper arm's 100 rad/s³ against 10 rad/s²) cannot plan bang-bang within `ramp_s`: it keeps its full limits.
+    fn limits(b: Option<Bound>, l: &JointLimits) -> (f64, f64) {
+        match b {
+            Some(b) if l.max_jerk * b.ramp_s > l.max_acc => {
+                let acc = b.acc_fraction * l.max_acc;
+                (acc, l.max_jerk.min(acc / b.ramp_s))
+            }
+            _ => (l.max_acc, l.max_jerk),
+        }
+    }
 }
 
 /// A jerk-limited online trajectory generator for one group of joints, stepped at a fixed control period.
@@ -127,6 +171,9 @@ pub struct TrajectoryGenerator {
     sync: Synchronisation,
     /// How long a plan that ends at a non-zero velocity goes on at that velocity before it stops, s.
     coast_s: f64,
+    /// The share of the acceleration limits that tracking plans use, in (0, 1].
+    #[serde(default = "default_track_acc_fraction")]
+    track_acc_fraction: f64,
     state: JointState,
     /// The last target asked for, after clamping, rad.
     target: Vec<f64>,
@@ -194,6 +241,7 @@ impl TrajectoryGenerator {
             limits,
             sync,
             coast_s: 0.0,
+            track_acc_fraction: TRACK_ACC_FRACTION,
             state: JointState::at_rest(&start),
             target_vel: vec![0.0; start.len()],
             target: start,
@@ -210,6 +258,13 @@ impl TrajectoryGenerator {
     /// still stays inside the limits.
     pub fn set_coast_s(&mut self, coast_s: f64) {
         self.coast_s = if coast_s.is_finite() { coast_s.max(0.0) } else { 0.0 };
+    }
+
+    /// Sets the share of every joint's acceleration limit that [`TrajectoryGenerator::track`] plans with (default
+    /// [`TRACK_ACC_FRACTION`]; values outside (0, 1] or not finite count as 1, the full limits).
+    pub fn set_track_acc_fraction(&mut self, fraction: f64) {
+        self.track_acc_fraction =
+            if fraction.is_finite() && fraction > 0.0 && fraction <= 1.0 { fraction } else { 1.0 };
     }
 
     /// The number of joints.
@@ -263,7 +318,7 @@ impl TrajectoryGenerator {
     /// limits from the target (the braking distance `v²/(2·a_max) + v·a_max/(2·j_max)` plus one control period
     /// of travel, an upper bound of the jerk-limited stopping distance).
     pub fn set_target_with_velocity(&mut self, target: &[f64], vel: &[f64]) -> TargetOutcome {
-        self.set_target_inner(target, vel, 0.0)
+        self.set_target_inner(target, vel, 0.0, None)
     }
 
     /// Follows a target that moves at constant velocity from now on: `pos + vel·τ` after τ seconds (rad, rad/s),
@@ -274,15 +329,32 @@ impl TrajectoryGenerator {
     /// ahead to the duration they need, up to three plans. A group on track thus moves at constant velocity, and
     /// one that lags catches up as fast as its limits allow, without first moving backwards to build up speed.
     /// Targets and velocities are clamped and limited as by [`TrajectoryGenerator::set_target_with_velocity`].
+    ///
+    /// The plans use the tracking bound (a share of the acceleration limits, see
+    /// [`TrajectoryGenerator::set_track_acc_fraction`], and a jerk limit that reaches it in no less than
+    /// `horizon_s`), unless a joint's target is further away than the joint travels in [`JUMP_PERIODS`] ×
+    /// `horizon_s` at its velocity limit (a jump: catching up uses the full limits) or the bounded plan is refused.
     pub fn track(&mut self, pos: &[f64], vel: &[f64], horizon_s: f64) -> TargetOutcome {
         let horizon_s = if horizon_s.is_finite() { horizon_s.max(self.period_s) } else { self.period_s };
         let mut meet_s = horizon_s;
         let mut predicted = std::mem::take(&mut self.scratch_target);
         let mut outcome = TargetOutcome { clamped: false, replanned: false, refused: false };
+        let jump = self.limits.iter().enumerate().any(|(idx, l)| {
+            let q = pos.get(idx).copied().unwrap_or(f64::NAN) + vel.get(idx).copied().unwrap_or(0.0) * horizon_s;
+            // A non-finite target holds the joint's previous target (see `set_target_inner`): not a jump.
+            q.is_finite() && (clamp_inside(l, q) - self.state.pos[idx]).abs() > JUMP_PERIODS * l.max_vel * horizon_s
+        });
+        let mut bound = (!jump && self.track_acc_fraction < 1.0)
+            .then_some(Bound { acc_fraction: self.track_acc_fraction, ramp_s: horizon_s });
         for _ in 0..3 {
             predicted.clear();
             predicted.extend(pos.iter().enumerate().map(|(idx, q)| q + vel.get(idx).copied().unwrap_or(0.0) * meet_s));
-            let res = self.set_target_inner(&predicted, vel, meet_s);
+            let mut res = self.set_target_inner(&predicted, vel, meet_s, bound);
+            if res.refused && bound.is_some() {
+                // The bounded plan was refused: the full limits may still find one.
+                bound = None;
+                res = self.set_target_inner(&predicted, vel, meet_s, bound);
+            }
             outcome.clamped |= res.clamped;
             outcome.replanned |= res.replanned;
             outcome.refused = res.refused;
@@ -302,7 +374,13 @@ impl TrajectoryGenerator {
         self.engine.0.as_ref().filter(|inner| inner.synced).map(|inner| inner.traj.get_duration())
     }
 
-    fn set_target_inner(&mut self, target: &[f64], vel: &[f64], min_duration_s: f64) -> TargetOutcome {
+    fn set_target_inner(
+        &mut self,
+        target: &[f64],
+        vel: &[f64],
+        min_duration_s: f64,
+        bound: Option<Bound>,
+    ) -> TargetOutcome {
         debug_assert_eq!(target.len(), self.n_joints());
         let mut clamped = false;
         let mut changed = false;
@@ -338,7 +416,7 @@ impl TrajectoryGenerator {
         }
         let target = std::mem::take(&mut self.target);
         let target_vel = std::mem::take(&mut self.target_vel);
-        let accepted = self.plan(PlanKind::Reach, &target, &target_vel, min_duration_s);
+        let accepted = self.plan(PlanKind::Reach, &target, &target_vel, min_duration_s, bound);
         self.target = target;
         self.target_vel = target_vel;
         TargetOutcome { clamped, replanned: accepted, refused: !accepted }
@@ -354,7 +432,7 @@ impl TrajectoryGenerator {
         }
         let target = self.state.pos.clone();
         let zero = vec![0.0; target.len()];
-        let accepted = self.plan(PlanKind::Stop, &target, &zero, 0.0);
+        let accepted = self.plan(PlanKind::Stop, &target, &zero, 0.0, None);
         if accepted {
             // The final position of the stopping plan is where the group will rest.
             if let Some(inner) = self.engine.0.as_mut() {
@@ -447,6 +525,7 @@ impl TrajectoryGenerator {
             target: &plan.target,
             target_vel: &plan.target_vel,
             min_duration_s: plan.min_duration_s,
+            bound: plan.bound,
         };
         if !compute(inner, &self.limits, self.sync, &request) {
             // Cannot happen for a plan that was accepted before (the computation is deterministic); should it
@@ -460,10 +539,17 @@ impl TrajectoryGenerator {
     }
 
     /// Plans from the current state; returns whether the plan was accepted.
-    fn plan(&mut self, kind: PlanKind, target: &[f64], target_vel: &[f64], min_duration_s: f64) -> bool {
+    fn plan(
+        &mut self,
+        kind: PlanKind,
+        target: &[f64],
+        target_vel: &[f64],
+        min_duration_s: f64,
+        bound: Option<Bound>,
+    ) -> bool {
         self.ensure_engine();
         let inner = self.engine.0.as_mut().expect("the engine was just built");
-        let request = Request { kind, start: &self.state, target, target_vel, min_duration_s };
+        let request = Request { kind, start: &self.state, target, target_vel, min_duration_s, bound };
         if !compute(inner, &self.limits, self.sync, &request) {
             self.stats.n_refused_plans += 1;
             return false;
@@ -478,6 +564,7 @@ impl TrajectoryGenerator {
                 plan.target_vel.clear();
                 plan.target_vel.extend_from_slice(target_vel);
                 plan.min_duration_s = min_duration_s;
+                plan.bound = bound;
                 plan.n_steps = 0;
             }
             None => {
@@ -487,6 +574,7 @@ impl TrajectoryGenerator {
                     target: target.to_vec(),
                     target_vel: target_vel.to_vec(),
                     min_duration_s,
+                    bound,
                     n_steps: 0,
                 })
             }
@@ -503,12 +591,17 @@ struct Request<'a> {
     target: &'a [f64],
     target_vel: &'a [f64],
     min_duration_s: f64,
+    /// Reduced limits (a tracking plan), or `None` for the full limits.
+    bound: Option<Bound>,
 }
 
 /// Computes a plan into `inner.scratch` and checks it; returns whether it is usable.
 fn compute(inner: &mut EngineInner, limits: &[JointLimits], sync: Synchronisation, request: &Request<'_>) -> bool {
-    let Request { kind, start, target, target_vel, min_duration_s } = *request;
+    let Request { kind, start, target, target_vel, min_duration_s, bound } = *request;
     let input = &mut inner.input;
+    for (idx, l) in limits.iter().enumerate() {
+        (input.max_acceleration[idx], input.max_jerk[idx]) = Bound::limits(bound, l);
+    }
     for (idx, q) in target.iter().enumerate().take(limits.len()) {
         input.current_position[idx] = start.pos[idx];
         input.current_velocity[idx] = start.vel[idx];
@@ -538,7 +631,6 @@ fn compute(inner: &mut EngineInner, limits: &[JointLimits], sync: Synchronisatio
     // Every segment of every joint's profile must respect the joint's limits (the planner's own result is checked
     // rather than trusted: a plan that breaks a limit is refused).
     let profiles = &inner.scratch.get_profiles()[0];
-    let within = |value: f64, limit: f64| value.is_finite() && value.abs() <= limit * (1.0 + 1e-9);
     for (idx, l) in limits.iter().enumerate() {
         let p = &profiles[idx];
         let segments_ok = (0..7).all(|i| p.t[i] <= 0.0 || within(p.j[i], l.max_jerk))
@@ -551,12 +643,84 @@ fn compute(inner: &mut EngineInner, limits: &[JointLimits], sync: Synchronisatio
         }
     }
     // The braking-distance check: the plan's position extrema (which include any overshoot caused by the
-    // current velocity) must lie inside the limits.
-    let extrema = inner.scratch.get_position_extrema();
+    // current velocity) must lie inside the limits; and so must the velocity inside every segment.
     limits.iter().enumerate().all(|(idx, l)| {
-        let e = &extrema[idx];
-        e.min.is_finite() && e.max.is_finite() && e.min >= l.min && e.max <= l.max
+        let e = extrema(&profiles[idx]);
+        e.finite && e.pos.0 >= l.min && e.pos.1 <= l.max && within(e.vel.0, l.max_vel) && within(e.vel.1, l.max_vel)
     })
+}
+
+/// The lowest and highest position (rad) and velocity (rad/s) of a profile.
+struct Extrema {
+    pos: (f64, f64),
+    vel: (f64, f64),
+    /// Every value and duration of the profile was finite.
+    finite: bool,
+}
+
+/// The extrema of a profile: its brake pre-trajectory, its seven phases and its acceleration post-trajectory,
+/// each segment's ends and the turning points inside it.
+///
+/// Computed here rather than by `Trajectory::get_position_extrema`, which looks for turning points only inside
+/// segments of non-zero jerk and so misses one inside a segment of constant, non-zero acceleration (a plan that
+/// brakes at a constant deceleration through zero velocity past a position limit); the profile's velocities are
+/// given only at the ends of its segments, and a segment whose acceleration changes sign peaks in between (a
+/// plan whose jerk limit is too low to stop the acceleration before the velocity limit).
+fn extrema(p: &Profile) -> Extrema {
+    let mut ext =
+        Extrema { pos: (f64::INFINITY, f64::NEG_INFINITY), vel: (f64::INFINITY, f64::NEG_INFINITY), finite: true };
+    let mut segment = |t: f64, p0: f64, v: f64, a: f64, j: f64| {
+        if ![t, p0, v, a, j].iter().all(|x| x.is_finite()) {
+            ext.finite = false;
+            return;
+        }
+        if t <= 0.0 {
+            return;
+        }
+        let at = |tau: f64| p0 + tau * (v + tau * (a / 2.0 + tau * j / 6.0));
+        let vel_at = |tau: f64| v + tau * (a + tau * j / 2.0);
+        let see = |range: &mut (f64, f64), q: f64| *range = (range.0.min(q), range.1.max(q));
+        see(&mut ext.pos, p0);
+        see(&mut ext.pos, at(t));
+        see(&mut ext.vel, v);
+        see(&mut ext.vel, vel_at(t));
+        // Turning points of the position (v + a·τ + j·τ²/2 = 0) and of the velocity (a + j·τ = 0) inside.
+        let inside = |tau: f64| tau > 0.0 && tau < t;
+        if j != 0.0 {
+            let d = a * a - 2.0 * j * v;
+            if d >= 0.0 {
+                let d = d.sqrt();
+                for tau in [(-a - d) / j, (-a + d) / j] {
+                    if inside(tau) {
+                        see(&mut ext.pos, at(tau));
+                    }
+                }
+            }
+            if inside(-a / j) {
+                see(&mut ext.vel, vel_at(-a / j));
+            }
+        } else if a != 0.0 && inside(-v / a) {
+            see(&mut ext.pos, at(-v / a));
+        }
+    };
+    for pre in [&p.brake, &p.accel] {
+        if pre.duration > 0.0 {
+            for i in 0..2 {
+                segment(pre.t[i], pre.p[i], pre.v[i], pre.a[i], pre.j[i]);
+            }
+        }
+    }
+    for i in 0..7 {
+        segment(p.t[i], p.p[i], p.v[i], p.a[i], p.j[i]);
+    }
+    // The end state (the phases above may all be empty).
+    segment(f64::MIN_POSITIVE, p.p[7], p.v[7], 0.0, 0.0);
+    ext
+}
+
+/// Whether `value` is finite and within `limit` in magnitude (with a relative tolerance of 1e-9 for rounding).
+fn within(value: f64, limit: f64) -> bool {
+    value.is_finite() && value.abs() <= limit * (1.0 + 1e-9)
 }
 
 /// The largest velocity not above `v` in magnitude (rad/s) from which a joint at `q` (rad) can still stop inside
@@ -576,6 +740,10 @@ fn limit_velocity(l: &JointLimits, q: f64, v: f64, dt: f64) -> f64 {
     speed.copysign(v)
 }
 
+fn default_track_acc_fraction() -> f64 {
+    TRACK_ACC_FRACTION
+}
+
 /// The margin kept inside the limits of `l`, rad.
 fn margin(l: &JointLimits) -> f64 {
     POSITION_MARGIN_RAD.min(0.25 * (l.max - l.min))
@@ -585,4 +753,98 @@ fn margin(l: &JointLimits) -> f64 {
 pub(crate) fn clamp_inside(l: &JointLimits, q: f64) -> f64 {
     let m = margin(l);
     if q.is_nan() { l.mid() } else { q.clamp(l.min + m, l.max - m) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Robot;
+
+    /// What tracking a jittery, slowly moving target measured.
+    struct Followed {
+        /// Share of control periods with a joint at 99 % or more of its acceleration limit.
+        at_acc_limit: f64,
+        /// RMS over joints and periods of the distance to the noise-free target, rad.
+        rms_rad: f64,
+        /// The time shift of the noise-free target (0-50 ms) that minimises that RMS, s.
+        lag_s: f64,
+    }
+
+    /// The Panda's arm follows what its IK gives on a near-still hand: a slow 0.5 Hz motion of 0.02 rad plus
+    /// ±5 mrad of jitter at 100 Hz, the velocity from the last two targets through the pipeline's low-pass (0.2),
+    /// as `Pipeline::push_pose` feeds it.
+    fn follow_jittery_target(acc_fraction: f64) -> Followed {
+        let limits = Robot::preset("panda").unwrap().arm.limits().to_vec();
+        let n = limits.len();
+        let home = [0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8];
+        let clean = |t: f64| -> Vec<f64> {
+            (0..n).map(|j| home[j] + 0.02 * (std::f64::consts::TAU * 0.5 * t + j as f64).sin()).collect()
+        };
+        let mut g = TrajectoryGenerator::new(1e-3, limits.clone(), Synchronisation::Time, &clean(0.0)).unwrap();
+        g.set_coast_s(0.015);
+        g.set_track_acc_fraction(acc_fraction);
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut noise = move || {
+            // xorshift64*: deterministic jitter in [-0.005, 0.005] rad.
+            seed ^= seed >> 12;
+            seed ^= seed << 25;
+            seed ^= seed >> 27;
+            let u = (seed.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+            0.01 * (u - 0.5)
+        };
+        let (mut last, mut vel) = (clean(0.0), vec![0.0; n]);
+        let (mut n_rows, mut n_at_limit) = (0u64, 0u64);
+        let mut track: Vec<(f64, Vec<f64>)> = Vec::new();
+        for frame in 0..400 {
+            let t = frame as f64 * 0.01;
+            let q: Vec<f64> = clean(t).iter().map(|q| q + noise()).collect();
+            for j in 0..n {
+                vel[j] += 0.2 * ((q[j] - last[j]) / 0.01 - vel[j]);
+            }
+            last.clone_from(&q);
+            g.track(&q, &vel, 0.01);
+            for k in 1..=10 {
+                let s = g.step();
+                if frame >= 100 {
+                    n_rows += 1;
+                    n_at_limit += u64::from(s.acc.iter().zip(&limits).any(|(a, l)| a.abs() >= 0.99 * l.max_acc));
+                    track.push((t + k as f64 * 1e-3, s.pos.clone()));
+                }
+            }
+        }
+        let rms_at = |lag: f64| {
+            let sum: f64 = track
+                .iter()
+                .map(|(t, pos)| pos.iter().zip(clean(t - lag)).map(|(p, c)| (p - c).powi(2)).sum::<f64>())
+                .sum();
+            (sum / (track.len() * n) as f64).sqrt()
+        };
+        let (lag_s, _) = (0..=50)
+            .map(|ms| (ms as f64 * 1e-3, rms_at(ms as f64 * 1e-3)))
+            .fold((0.0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+        Followed { at_acc_limit: n_at_limit as f64 / n_rows as f64, rms_rad: rms_at(0.0), lag_s }
+    }
+
+    /// With the full limits every 10 ms tracking plan of the Panda (jerk 3750-10000 rad/s³) is bang-bang in
+    /// acceleration; the tracking bound keeps every joint below its acceleration limit while the arm follows the
+    /// motion as closely and with no more lag.
+    #[test]
+    fn tracking_bound_keeps_the_panda_off_its_acceleration_limits() {
+        let full = follow_jittery_target(1.0);
+        let bounded = follow_jittery_target(TRACK_ACC_FRACTION);
+        eprintln!(
+            "full limits: {:.1} % at the acceleration limit, {:.2} mrad RMS, lag {:.0} ms; tracking bound: {:.1} %, \
+             {:.2} mrad, {:.0} ms",
+            100.0 * full.at_acc_limit,
+            1e3 * full.rms_rad,
+            1e3 * full.lag_s,
+            100.0 * bounded.at_acc_limit,
+            1e3 * bounded.rms_rad,
+            1e3 * bounded.lag_s
+        );
+        assert!(full.at_acc_limit > 0.2, "the full limits were expected to saturate: {}", full.at_acc_limit);
+        assert!(bounded.at_acc_limit < 0.01, "{} of the periods at the acceleration limit", bounded.at_acc_limit);
+        assert!(bounded.rms_rad < 1.2 * full.rms_rad, "{} rad RMS against {}", bounded.rms_rad, full.rms_rad);
+        assert!(bounded.lag_s <= full.lag_s + 0.005, "lag {} s against {}", bounded.lag_s, full.lag_s);
+    }
 }
