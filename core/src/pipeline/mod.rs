@@ -8,8 +8,9 @@
 //!   themselves ([`FingerMode::PerJoint`]), and these become the finger joints' targets.
 //!
 //! Per control period ([`Pipeline::step`]) the two [`TrajectoryGenerator`]s (the arm's 7 joints, time-synchronised;
-//! the fingers' 5 equal angles, or 15 joints in per-joint mode) advance one period and the pipeline returns a
-//! [`TrajectoryRow`]: time, position, velocity and acceleration of every arm and finger joint, and a [`RowStatus`].
+//! the fingers' 5 equal angles, or 15 joints in per-joint mode, each on its own) advance one period and the pipeline
+//! returns a [`TrajectoryRow`]: time, position, velocity and acceleration of every arm and finger joint, and a
+//! [`RowStatus`].
 //!
 //! # Faults
 //! - A bad frame (non-finite, out of range, out of order, or one the glove code cannot use) is rejected with a
@@ -490,7 +491,8 @@ impl Pipeline {
             FingerMode::PerJoint => N_FINGERS * N_PHALANGES,
         };
         let finger_limits = vec![finger_limit; n_finger_dof];
-        let fingers = TrajectoryGenerator::new(dt, finger_limits, Synchronisation::Time, &vec![0.0; n_finger_dof])?;
+        let fingers =
+            TrajectoryGenerator::new(dt, finger_limits, Synchronisation::Independent, &vec![0.0; n_finger_dof])?;
         let mut joint_names: Vec<String> = config.robot.arm.joint_names().iter().map(|s| s.to_string()).collect();
         for (finger_idx, finger) in FINGER_NAMES.iter().enumerate() {
             let joints = if finger_idx == 0 { THUMB_JOINTS } else { FINGER_JOINTS };
