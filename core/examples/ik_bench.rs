@@ -3,8 +3,9 @@
 //! - `ik_bench gen DIR`: for `iiwa14`, `panda` and `paper`, 10,000 uniform random in-limit configurations and their FK
 //!   targets (`DIR/<robot>_cold.csv`), 20 smooth joint paths of 200 steps (at most 0.01 rad per joint per step;
 //!   `DIR/<robot>_track.csv`), and a URDF of the chain (`DIR/<robot>.urdf`) for the Python baselines. Seeded.
-//! - `ik_bench run DIR`: our solver (cold from the middle of the limits, and tracking from the previous answer;
-//!   `ours-continuous`: tracking with `track_max_jump_rad` 0.5, a step over 0.5 rad becomes ClosestReachable)
+//! - `ik_bench run DIR`: our solver (cold from the middle of the limits, and tracking from the previous answer with
+//!   the default configuration: continuity first, never a step over 0.2 rad, ClosestReachable instead;
+//!   `ours-nearest`: tracking with `track_max_jump_rad` `None`, the nearest answer that reaches the target)
 //!   and the `k` crate (0.32, `JacobianIkSolver(1e-5, 1e-5, 1.0, 100)`, the tuned settings of the reference notes)
 //!   on those files, in this process, one call at a time; writes `DIR/<robot>_<workload>_<solver>.sol.csv`.
 //! - `ik_bench judge DIR`: judges every `*.sol.csv` (also the Python baselines') by our own FK: inside the limits
@@ -13,9 +14,9 @@
 //!   0.2 rad (jumps); the mean thread CPU time per call (`DIR/*.cpu`, written by `run` and the Python script: it
 //!   leaves out the time spent waiting for a core on a loaded machine). Prints a Markdown table.
 //!
-//! - `ik_bench continuity [N]`: `N` (500) more tracking paths per robot, default tracking against continuity first
-//!   (`track_max_jump_rad` 0.5), every answer judged in order, ClosestReachable ones included: the evidence for the
-//!   pipeline's choice (BENCHMARKS.md).
+//! - `ik_bench continuity [N]`: `N` (500) more tracking paths per robot, tracking with `track_max_jump_rad` `None`,
+//!   0.5 and 0.2 rad (the default), every answer judged in order, ClosestReachable ones included: the evidence for
+//!   the default the pipeline uses (BENCHMARKS.md).
 //!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
@@ -168,23 +169,29 @@ fn track_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
 }
 
 /// `ik_bench continuity [N]`: `N` more tracking paths per robot (default 500, other seeds than the bench's), solved
-/// in this process with the default configuration and with continuity first (`track_max_jump_rad` 0.5), judged on
-/// every answer in order, ClosestReachable ones included (what the pipeline would command): steps where a joint
+/// in this process with `track_max_jump_rad` `None`, 0.5 and 0.2 rad (the default), judged on every answer in
+/// order, ClosestReachable ones included (what the pipeline would command): steps where a joint
 /// moves more than 0.2 rad, paths with one, steps over 1 rad, ClosestReachable answers, the longest run of them
 /// and their largest position residual.
 fn continuity(n_paths: usize) {
     println!(
-        "| robot | tracking | steps | jumps > 0.2 rad | paths with a jump | steps > 1 rad | closest-reachable | longest hold | worst hold residual |"
+        "| robot | tracking | steps | jumps > 0.2 rad | paths with a jump | steps > 1 rad | closest-reachable | longest hold | paths ending held | worst hold residual |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for (ri, name) in ROBOTS.iter().enumerate() {
         let chain = Robot::preset(name).unwrap().arm;
-        for (label, max_jump) in [("default", None), ("continuity first (0.5 rad)", Some(0.5))] {
+        let configs = [
+            ("nearest answer (`None`)", None),
+            ("continuity first, 0.5 rad", Some(0.5)),
+            ("continuity first, 0.2 rad (the default)", Some(0.2)),
+        ];
+        for (label, max_jump) in configs {
             let mut rng = Rng(0xC0_471 + ri as u64);
             let cfg = SolverConfig { track_max_jump_rad: max_jump, ..SolverConfig::default() };
             let mut solver = Solver::with_config(&chain, cfg);
             let (mut steps, mut jumps, mut bad_paths, mut big, mut holds, mut longest, mut worst) =
                 (0usize, 0usize, 0usize, 0usize, 0usize, 0usize, 0.0f64);
+            let mut ending_held = 0usize;
             for _ in 0..n_paths {
                 let path = track_path(&chain, &mut rng);
                 solver.set_previous(Some(&path[0]));
@@ -212,9 +219,10 @@ fn continuity(n_paths: usize) {
                     prev = sol.q;
                 }
                 bad_paths += bad as usize;
+                ending_held += (run > 0) as usize;
             }
             println!(
-                "| {name} | {label} | {steps} | {jumps} | {bad_paths} of {n_paths} | {big} | {holds} | {longest} | {} |",
+                "| {name} | {label} | {steps} | {jumps} | {bad_paths} of {n_paths} | {big} | {holds} | {longest} | {ending_held} | {} |",
                 if holds > 0 { format!("{:.1} mm", worst * 1e3) } else { "–".into() }
             );
         }
@@ -359,8 +367,8 @@ fn run(dir: &Path) {
         }
         write_cpu(&dir.join(format!("{name}_track_ours.cpu")), thread_cpu_ns() - cpu0, track.len());
         write_solutions(&dir.join(format!("{name}_track_ours.sol.csv")), &sols);
-        // Ours, tracking with continuity first: never a step over 0.5 rad (ClosestReachable instead).
-        let cfg = SolverConfig { track_max_jump_rad: Some(0.5), ..SolverConfig::default() };
+        // Ours, tracking with the nearest answer that reaches the target however far (no continuity first).
+        let cfg = SolverConfig { track_max_jump_rad: None, ..SolverConfig::default() };
         let mut solver = Solver::with_config(&chain, cfg);
         let mut sols = Vec::with_capacity(track.len());
         let cpu0 = thread_cpu_ns();
@@ -374,8 +382,8 @@ fn run(dir: &Path) {
             let dt = t0.elapsed().as_nanos();
             sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
         }
-        write_cpu(&dir.join(format!("{name}_track_ours-continuous.cpu")), thread_cpu_ns() - cpu0, track.len());
-        write_solutions(&dir.join(format!("{name}_track_ours-continuous.sol.csv")), &sols);
+        write_cpu(&dir.join(format!("{name}_track_ours-nearest.cpu")), thread_cpu_ns() - cpu0, track.len());
+        write_solutions(&dir.join(format!("{name}_track_ours-nearest.sol.csv")), &sols);
         if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
             eprintln!("ik_bench run: {name} done (ours only)");
             continue;

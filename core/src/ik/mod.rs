@@ -116,11 +116,20 @@ pub struct SolverConfig {
     pub track_jump_rad: f64,
     /// Tracking never returns a step larger than this (largest joint change, rad): when the only answers that
     /// reach the target are farther from the seed (the joint limits end the seed's self-motion, say), it returns
-    /// the closest pose reached continuously from the seed as [`IkStatus::ClosestReachable`]; a cold solve
-    /// ([`Seed::Mid`]) re-configures the arm. `None` (the default): the nearest answer that reaches the target is
-    /// returned, however far.
-    #[serde(default)]
+    /// the closest pose reached continuously from the seed as [`IkStatus::ClosestReachable`] (a larger step of
+    /// that continuous motion is cut to this length); a cold solve ([`Seed::Mid`]) re-configures the arm. The
+    /// default, 0.2 rad ([`DEFAULT_TRACK_MAX_JUMP_RAD`]), is continuity first; `None`: the nearest answer that
+    /// reaches the target is returned, however far (a re-configuration of the arm in one step).
+    #[serde(default = "default_track_max_jump")]
     pub track_max_jump_rad: Option<f64>,
+}
+
+/// The default [`SolverConfig::track_max_jump_rad`], rad: tracking never steps a joint further in one solve (the
+/// side-by-side benchmark's definition of a jump). `ik_bench continuity` (BENCHMARKS.md) measures the choice.
+pub const DEFAULT_TRACK_MAX_JUMP_RAD: f64 = 0.2;
+
+fn default_track_max_jump() -> Option<f64> {
+    Some(DEFAULT_TRACK_MAX_JUMP_RAD)
 }
 
 impl Default for SolverConfig {
@@ -133,7 +142,7 @@ impl Default for SolverConfig {
             max_tries: 200,
             limit_margin_rad: 0.2,
             track_jump_rad: 0.05,
-            track_max_jump_rad: None,
+            track_max_jump_rad: default_track_max_jump(),
             limit_push: 0.2,
         }
     }
@@ -363,12 +372,25 @@ impl Solver {
             }
         }
         if let Some((out, res)) = continuous
-            && self.config.track_max_jump_rad.is_some_and(|m| step(&q[..n]) > m)
+            && let Some(max_jump) = self.config.track_max_jump_rad
+            && step(&q[..n]) > max_jump
         {
-            // Continuity first: the answer would jump, so the closest pose reached continuously from the seed.
+            // Continuity first: the answer would jump, so the closest pose reached continuously from the seed (the
+            // tracking step's answer). When even that is a larger step (damped least squares swinging through
+            // a singularity, or re-configuring towards a far target), only its first `max_jump` of the way:
+            // inside the limits (between two in-limit points), and the next solve goes on from there.
             q[..n].copy_from_slice(&out.q[..n]);
             iterations = out.iterations;
             known = Some(res);
+            let s = step(&q[..n]);
+            if s > max_jump {
+                // A hair short of the bound, so that rounding never puts the step above it.
+                let f = max_jump * (1.0 - 1e-9) / s;
+                for (v, s0) in q.iter_mut().zip(&seed_q).take(n) {
+                    *v = s0 + (*v - s0) * f;
+                }
+                known = None;
+            }
         }
         for (i, v) in q.iter_mut().enumerate().take(n) {
             let c = self.chain.joint_limits(i).clamp(*v);

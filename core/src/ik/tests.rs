@@ -341,12 +341,24 @@ fn bench_path(chain: &Chain, robot_index: u64, index: usize) -> Vec<Vec<f64>> {
     out
 }
 
-/// Tracks one path of the bench from its first configuration with the default solver and returns the largest joint
-/// step, rad, after checking that every answer reaches its target inside the limits.
+/// Tracks one path of the bench from its first configuration and returns the largest joint step, rad, after
+/// checking that every answer reaches its target inside the limits. Both with the default configuration
+/// (continuity first) and with the nearest answer however far (`track_max_jump_rad` `None`): the larger step.
 fn track_bench_path(name: &str, robot_index: u64, index: usize) -> (f64, usize) {
+    let a = track_bench_path_with(name, robot_index, index, SolverConfig::default());
+    let b = track_bench_path_with(
+        name,
+        robot_index,
+        index,
+        SolverConfig { track_max_jump_rad: None, ..SolverConfig::default() },
+    );
+    if a.0 >= b.0 { a } else { b }
+}
+
+fn track_bench_path_with(name: &str, robot_index: u64, index: usize, config: SolverConfig) -> (f64, usize) {
     let chain = chain(name);
     let path = bench_path(&chain, robot_index, index);
-    let mut solver = Solver::new(&chain);
+    let mut solver = Solver::with_config(&chain, config);
     solver.set_previous(Some(&path[0]));
     let mut prev = path[0].clone();
     let (mut largest, mut at) = (0.0f64, 0);
@@ -404,4 +416,49 @@ fn tracking_locks_a_joint_that_reaches_its_limit() {
     // the other six follow the pose.
     let (largest, at) = track_bench_path("panda", 1, 3);
     assert!(largest < 0.2, "panda path 3: a {largest:.3} rad jump at step {at}");
+}
+
+#[test]
+fn continuity_first_never_steps_further_than_its_bound() {
+    // From a seed far from every answer of the target (another random configuration), a tracking solve moves no
+    // joint more than `track_max_jump_rad` and stays inside the limits. Solving again from each answer (the
+    // pipeline holding one target) gets there continuously when the limits leave a way; otherwise the answer holds
+    // as ClosestReachable, and a cold solve (the deliberate re-configuration) reaches the target.
+    for name in PRESETS {
+        let chain = chain(name);
+        let mut solver = Solver::new(&chain);
+        let bound = solver.config.track_max_jump_rad.expect("continuity first by default");
+        let mut rng = SplitMix(21);
+        let (mut cut, mut reached) = (0, 0);
+        for _ in 0..40 {
+            let start = random_q(&mut rng, &chain, 0.9);
+            let goal = random_q(&mut rng, &chain, 0.9);
+            let target = chain.fk(&goal);
+            solver.set_previous(Some(&start));
+            let mut prev = start.clone();
+            let mut converged = false;
+            for k in 0..200 {
+                let sol = solver.solve(&target, Seed::Previous);
+                let step = sol.q.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                assert!(step <= bound, "{name}: a {step} rad step");
+                assert!(chain.within_limits(&sol.q, 0.0));
+                if k == 0 && sol.status != IkStatus::Converged {
+                    cut += 1;
+                }
+                if sol.status == IkStatus::Converged {
+                    check_solution(&chain, &target, &sol, 1e-9);
+                    converged = true;
+                    break;
+                }
+                prev = sol.q;
+            }
+            if converged {
+                reached += 1;
+            } else {
+                check_solution(&chain, &target, &solver.solve(&target, Seed::Mid), 1e-9);
+            }
+        }
+        assert!(cut > 30, "{name}: most first solves are far ({cut} of 40 were cut)");
+        assert!(reached > 20, "{name}: only {reached} of 40 targets reached continuously");
+    }
 }
