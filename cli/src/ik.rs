@@ -9,7 +9,9 @@
 //! joints and infinite residuals; the file goes on.
 //!
 //! `--seed mid` solves every row cold from the middle of the limits; `--seed previous` (tracking) solves each row
-//! from the previous row's answer.
+//! from the previous row's answer, continuity first: no joint moves more than 0.2 rad from one row to the next
+//! (`ik::DEFAULT_TRACK_MAX_JUMP_RAD`); a row whose answers are all farther gives the closest pose reached
+//! continuously, `closest_reachable` (for a file of unrelated poses, use `mid`).
 
 use std::{path::PathBuf, time::Instant};
 
