@@ -4,20 +4,35 @@
 //! cargo run --release -p teleglove --example bench
 //! ```
 //!
-//! 1. Raw Zenoh ping-pong: this process publishes a glove-sized payload at 1 kHz, a `pong` child process echoes it;
-//!    round trip time (two hops between two processes).
-//! 2. Glove-to-command through the bridge: this process publishes glove frames at 1 kHz, a `bridge` child process
-//!    runs the pipeline (1 kHz control) and publishes commands; latency from the frame's publication to the first
-//!    command reflecting it (also two hops between two processes, plus the pipeline).
-//! 3. Capacity: K gloves at 1 kHz (tracker poses at 100 Hz) into one bridge process (K pairs, 1 kHz control).
-//!    Served with zero loss means, for every pair: every glove frame reached the pipeline (the bridge's counters:
-//!    frames received = frames sent, no sequence gap, none refused), no control period went without its command
-//!    (`missed_periods` = 0), every command published reached this process (no gap in the command sequence
-//!    numbers), and every glove frame has a command reflecting it (its `glove_seq`). The sender must also keep
-//!    its own schedule (otherwise the row is marked invalid). K grows until one of these fails.
+//! Every node is a separate process on loopback (multicast scouting off); children are this same executable
+//! (`bench pong|bridge ...`). Three parts, each with a probe of the machine beside it:
 //!
-//! Children are this same executable (`bench pong|bridge <port> [pairs]`); everything runs on loopback with
-//! multicast scouting off. Output: a Markdown table for BENCHMARKS.md.
+//! 1. Latency, raw Zenoh against the bridge, interleaved in one run. This process (peer, listening) sends, from
+//!    one real-time thread, every millisecond a ping at the period's start and a glove frame half a period later
+//!    (tracker poses at 100 Hz, a quarter period before the frame). A `pong` child echoes each ping; a `bridge`
+//!    child (one pair) runs the pipeline on each frame and publishes its command. Both children are peers
+//!    connected to this process the same way, and the two paths are made alike on purpose: the ping carries a
+//!    real encoded glove frame (same size, same encoding work before it leaves), the pong answers with a payload
+//!    of a joint command's size, under the command publisher's QoS (Drop, RealTime, express) and with one
+//!    allocation, as the bridge does. So the difference between the two round trips is what the bridge does
+//!    with a frame: verify, decode, pipeline step, encode, put.
+//! 2. Capacity: K gloves at 1 kHz (each its own Zenoh session, a client of the bridge, as a glove device is; 100 Hz
+//!    poses, staggered) into one bridge process (K pairs, 1 kHz control); the robots are one further session in
+//!    this process that subscribes to every pair's commands (zenoh's receive threads check them). Gloves and
+//!    robots are in this process, on other threads than the bridge's.
+//! 3. The machine: stall probes (one SCHED_FIFO thread per CPU sleeping to 1 ms deadlines, `stats::StallProbe`)
+//!    run through both parts, and the glove sender itself records when it woke more than 1 ms late. Each such
+//!    stall, with its drain time after it, is a stall window (`stats::StallWindows`).
+//!
+//! "Served with zero loss" (per K, every pair): every glove frame sent reached the bridge (the bridge's
+//! counters: frames received = frames sent, no sequence gap, none refused); every command the bridge published
+//! reached its robot (no gap in the command sequence numbers, the first one 0); every frame has a command
+//! reflecting it (`glove_seq`), except frames that a stall window made arrive together with the next one (counted
+//! apart: that is the machine's lateness, not loss); and the bridge keeps up on average: the median latency of
+//! the run's last second outside stall windows is below 1 ms (a growing backlog would push it up without bound).
+//! Control periods the bridge skipped after a stall longer than ten periods are reported next to the probe's
+//! stalls; they are lateness, not a lost message. Percentiles are given over all samples and, labelled, over the
+//! samples outside stall windows.
 
 use std::{
     collections::HashMap,
@@ -30,11 +45,11 @@ use std::{
 use teleglove_core::frame::{GloveData, GloveFrame, TrackerPose};
 use teleglove_zenoh_bridge::{
     SessionOptions,
-    bridge::{Bridge, BridgeConfig},
+    bridge::{Bridge, BridgeConfig, DEFAULT_REALTIME_PRIORITY, TimingSummary},
     controller::PipelineSettings,
     keys::{OperatorHand, Pair, RobotArm},
-    stats::{Latencies, StallProbe},
-    wire::{self, Body, Kind, Message, Side},
+    stats::{Latencies, SeqTracker, StageSummary, Stall, StallProbe, StallSummary, StallWindows, set_realtime},
+    wire::{self, Body, ControlState, Kind, Message, Side},
     zenoh::{
         self, Wait,
         qos::{CongestionControl, Priority},
@@ -43,11 +58,22 @@ use teleglove_zenoh_bridge::{
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
-fn options(connect: Option<u16>, listen: Option<u16>) -> SessionOptions {
+/// Glove frames (and pings) per second.
+const RATE_HZ: u64 = 1000;
+/// Tracker poses every this many glove frames (100 Hz).
+const POSE_EVERY: u64 = 10;
+/// Samples sent in the first second are warm-up: counted for loss, left out of the latency figures.
+const WARMUP_TICKS: u64 = 1000;
+
+fn endpoint(port: u16) -> Vec<String> {
+    vec![format!("tcp/127.0.0.1:{port}")]
+}
+
+fn options(mode: &str, connect: Option<u16>, listen: Option<u16>) -> SessionOptions {
     SessionOptions {
-        mode: Some("peer".into()),
-        connect: connect.map(|p| vec![format!("tcp/127.0.0.1:{p}")]).unwrap_or_default(),
-        listen: listen.map(|p| vec![format!("tcp/127.0.0.1:{p}")]).unwrap_or_default(),
+        mode: Some(mode.into()),
+        connect: connect.map(endpoint).unwrap_or_default(),
+        listen: listen.map(endpoint).unwrap_or_default(),
         no_multicast_scouting: true,
         ..Default::default()
     }
@@ -55,9 +81,14 @@ fn options(connect: Option<u16>, listen: Option<u16>) -> SessionOptions {
 
 fn pair(i: usize) -> Pair {
     Pair {
-        operator: OperatorHand::new(&format!("op{i}"), "right").unwrap(),
-        robot: RobotArm::new(&format!("robot{i}"), "arm").unwrap(),
+        operator: OperatorHand::new(&format!("op{i}"), "right").expect("valid name"),
+        robot: RobotArm::new(&format!("robot{i}"), "arm").expect("valid name"),
     }
+}
+
+fn settings() -> PipelineSettings {
+    // Poses come at 100 Hz (the pipeline's input period is the tracker's); glove frames at 1 kHz.
+    PipelineSettings { input_rate_hz: (RATE_HZ / POSE_EVERY) as f64, ..PipelineSettings::default() }
 }
 
 /// Blocks until the parent closes our stdin.
@@ -66,47 +97,139 @@ fn wait_for_parent() {
     while std::io::stdin().read(&mut buf).map(|n| n > 0).unwrap_or(false) {}
 }
 
+/// The size of the bridge's joint command for the benchmark's robot (a payload of that size is the pong).
+fn command_size() -> Result<usize> {
+    let n = teleglove_core::robot::Robot::preset(&settings().robot_model)?.joint_names().len()
+        + teleglove_core::frame::N_FINGERS * teleglove_core::frame::N_PHALANGES;
+    Ok(wire::encode(&Message {
+        sent_ns: wire::now_ns(),
+        body: Body::Command(wire::Command {
+            seq: 1,
+            t: 1.0,
+            positions: vec![0.5; n],
+            velocities: vec![0.5; n],
+            accelerations: vec![0.5; n],
+            state: ControlState::Tracking,
+            glove_seq: 1,
+            glove_sent_ns: 1,
+        }),
+    })
+    .len())
+}
+
+/// The raw echo: every ping back at once, as a command-sized payload under the command publisher's QoS.
 fn pong(port: u16) -> Result<()> {
-    let session = options(Some(port), None).open()?;
+    let session = options("peer", Some(port), None).open()?;
+    let size = command_size()?;
     let publisher = session
         .declare_publisher("bench/pong")
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(CongestionControl::Drop)
         .priority(Priority::RealTime)
         .express(true)
         .wait()?;
     let _sub = session
         .declare_subscriber("bench/ping")
         .callback(move |s| {
-            let _ = publisher.put(s.payload().clone()).wait();
+            let bytes = s.payload().to_bytes();
+            if bytes.len() >= 8 {
+                let mut reply = vec![0u8; size];
+                reply[..8].copy_from_slice(&bytes[..8]);
+                let _ = publisher.put(reply).wait();
+            }
         })
         .wait()?;
     wait_for_parent();
     Ok(())
 }
 
-fn bridge(port: u16, pairs: usize, input_rate_hz: f64) -> Result<()> {
-    let session = options(Some(port), None).open()?;
-    let settings = PipelineSettings { input_rate_hz, ..PipelineSettings::default() };
-    let factory = settings.factory();
+/// The bridge under test: `pairs` pairs, connecting to or listening on `port`.
+fn bridge(how: &str, port: u16, pairs: usize) -> Result<()> {
+    let session = match how {
+        "listen" => options("peer", None, Some(port)),
+        _ => options("peer", Some(port), None),
+    }
+    .open()?;
+    let factory = settings().factory();
     let cfg = BridgeConfig { pairs: (0..pairs).map(pair).collect(), ..BridgeConfig::default() };
     let bridge = Bridge::start(&session, cfg, &factory)?;
     wait_for_parent();
+    // Where the bridge's time went, for the parent (one JSON line on stdout).
+    let timings: Vec<_> = bridge.timings().into_iter().map(|(_, t)| t).collect();
     drop(bridge);
+    println!("{}", serde_json::to_string(&timings)?);
     Ok(())
 }
 
-fn spawn(args: &[String]) -> Result<Child> {
-    Ok(Command::new(std::env::current_exe()?).args(args).stdin(Stdio::piped()).spawn()?)
+struct ChildNode {
+    child: Child,
 }
 
-fn stop(mut child: Child) {
-    drop(child.stdin.take());
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while child.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(20));
+impl ChildNode {
+    fn spawn(args: &[String]) -> Result<ChildNode> {
+        let child =
+            Command::new(std::env::current_exe()?).args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn()?;
+        Ok(ChildNode { child })
     }
-    let _ = child.kill();
-    let _ = child.wait();
+
+    /// Stops the child and returns what it printed.
+    fn finish(mut self) -> String {
+        self.stop();
+        let mut out = String::new();
+        if let Some(mut pipe) = self.child.stdout.take() {
+            let _ = pipe.read_to_string(&mut out);
+        }
+        out
+    }
+
+    fn stop(&mut self) {
+        drop(self.child.stdin.take());
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while self.child.try_wait().ok().flatten().is_none() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// User plus system CPU time of the process so far, s (/proc, in USER_HZ ticks of 10 ms).
+    fn cpu_s(&self) -> Option<f64> {
+        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id())).ok()?;
+        // The fields after the command name (which is in parentheses and may hold spaces).
+        let rest = &stat[stat.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+        Some(ticks as f64 / 100.0)
+    }
+}
+
+impl Drop for ChildNode {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// The bridge child's timings (one per pair), from its last stdout line.
+fn timings(out: &str) -> Vec<TimingSummary> {
+    out.lines().last().and_then(|l| serde_json::from_str::<Vec<serde_json::Value>>(l).ok()).map_or_else(Vec::new, |v| {
+        v.iter()
+            .map(|t| {
+                let stage = |name: &str| StageSummary {
+                    n: t[name]["n"].as_u64().unwrap_or(0),
+                    mean_us: t[name]["mean_us"].as_f64().unwrap_or(0.0),
+                    p50_us: t[name]["p50_us"].as_f64().unwrap_or(0.0),
+                    p99_us: t[name]["p99_us"].as_f64().unwrap_or(0.0),
+                };
+                TimingSummary {
+                    decode: stage("decode"),
+                    push: stage("push"),
+                    step: stage("step"),
+                    encode: stage("encode"),
+                    put: stage("put"),
+                    frame_to_command: stage("frame_to_command"),
+                }
+            })
+            .collect()
+    })
 }
 
 fn fingertips_frame(seq: u64, t: f64) -> GloveFrame {
@@ -129,6 +252,7 @@ fn pose(seq: u64, t: f64) -> TrackerPose {
     }
 }
 
+/// A glove frame on the wire, stamped (`sent_ns`) before it is encoded.
 fn glove_payload(seq: u64, t: f64) -> Vec<u8> {
     wire::encode(&Message {
         sent_ns: wire::now_ns(),
@@ -136,120 +260,128 @@ fn glove_payload(seq: u64, t: f64) -> Vec<u8> {
     })
 }
 
-/// Sleeps until `start + k / rate`.
-fn pace(start: Instant, k: u64, rate_hz: f64) {
-    let due = start + Duration::from_secs_f64(k as f64 / rate_hz);
-    let now = Instant::now();
-    if due > now {
-        std::thread::sleep(due - now);
-    }
+fn pose_payload(seq: u64, t: f64) -> Vec<u8> {
+    wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Pose(pose(seq, t)) })
 }
 
-fn ping_pong(session: &zenoh::Session, port: u16, seconds: f64) -> Result<Latencies> {
-    let child = spawn(&["pong".into(), port.to_string()])?;
-    let rtts = Arc::new(Mutex::new(Latencies::default()));
-    let sink = rtts.clone();
-    let _sub = session
-        .declare_subscriber("bench/pong")
-        .callback(move |s| {
-            let now = wire::now_ns();
-            let bytes = s.payload().to_bytes();
-            let sent = u64::from_le_bytes(bytes[..8].try_into().unwrap());
-            if sent > 0 {
-                sink.lock().unwrap().push(now - sent);
-            }
-        })
-        .wait()?;
-    let publisher = session
-        .declare_publisher("bench/ping")
+fn declare(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publisher<'static>> {
+    // The glove publisher's QoS (teleglove_zenoh_bridge::glove).
+    session
+        .declare_publisher(key)
         .congestion_control(CongestionControl::Block)
         .priority(Priority::RealTime)
         .express(true)
-        .wait()?;
-    std::thread::sleep(Duration::from_secs(1));
-    let size = glove_payload(0, 0.0).len();
-    let n = (seconds * 1000.0) as u64;
-    let warmup = 500;
-    let start = Instant::now();
-    for k in 0..n + warmup {
-        pace(start, k, 1000.0);
-        let mut payload = vec![0u8; size];
-        let stamp = if k >= warmup { wire::now_ns() } else { 0 };
-        payload[..8].copy_from_slice(&stamp.to_le_bytes());
-        publisher.put(payload).wait()?;
+        .wait()
+}
+
+/// What a paced sender did.
+struct Paced {
+    /// Wall-clock time of each tick's first send, ns.
+    tick_ns: Vec<u64>,
+    /// Moments the sender itself woke more than 1 ms late (it is a probe too).
+    stalls: Vec<Stall>,
+    /// Wall time of the whole stream.
+    elapsed: Duration,
+}
+
+/// Runs `send(tick, slot)` for `ticks` ticks of 1 ms, `slots` evenly spaced slots each, from one SCHED_FIFO
+/// thread, catching up without sleeping when late.
+fn paced(ticks: u64, slots: u32, send: impl FnMut(u64, u32) -> Result<()> + Send) -> Result<Paced> {
+    std::thread::scope(|scope| {
+        std::thread::Builder::new()
+            .name("glove sender".into())
+            .spawn_scoped(scope, move || paced_here(ticks, slots, send))?
+            .join()
+            .map_err(|_| "the sender thread panicked")?
+    })
+}
+
+fn paced_here(ticks: u64, slots: u32, mut send: impl FnMut(u64, u32) -> Result<()>) -> Result<Paced> {
+    // The same priority as the bridge's clock and the probes: a glove device keeps its own rate.
+    let _ = set_realtime(DEFAULT_REALTIME_PRIORITY);
+    let period = Duration::from_nanos(1_000_000_000 / RATE_HZ);
+    let slot = period / slots;
+    let mut out = Paced { tick_ns: Vec::with_capacity(ticks as usize), stalls: Vec::new(), elapsed: Duration::ZERO };
+    let start = Instant::now() + Duration::from_millis(1);
+    let mut behind = false;
+    for k in 0..ticks {
+        for s in 0..slots {
+            let due = start + period * k as u32 + slot * s;
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+            let now = Instant::now();
+            let wall = wire::now_ns();
+            let late = now.saturating_duration_since(due);
+            if late > teleglove_zenoh_bridge::stats::STALL_THRESHOLD {
+                // One stall per episode: the slots that catch up after it extend it until the sender is on time.
+                match out.stalls.last_mut() {
+                    Some(last) if behind => last.to_ns = wall,
+                    _ => out.stalls.push(Stall { from_ns: wall.saturating_sub(late.as_nanos() as u64), to_ns: wall }),
+                }
+                behind = true;
+            } else {
+                behind = false;
+            }
+            if s == 0 {
+                out.tick_ns.push(wall);
+            }
+            send(k, s)?;
+        }
     }
-    std::thread::sleep(Duration::from_millis(200));
-    stop(child);
-    let out = rtts.lock().unwrap().clone();
+    out.elapsed = start.elapsed();
     Ok(out)
 }
 
-/// What a glove stream did: frames sent per glove, the sender's largest lateness against its schedule.
-struct Sent {
-    frames: u64,
-    max_late: Duration,
-}
+/// Latency samples as (sent, received) wall-clock ns.
+#[derive(Default, Clone)]
+struct Samples(Vec<(u64, u64)>);
 
-/// Publishes `gloves` gloves at 1 kHz for `seconds` (poses every `pose_every` frames, sent before the frame).
-fn stream_gloves(session: &zenoh::Session, gloves: usize, seconds: f64, pose_every: u64) -> Result<Sent> {
-    let mut pubs = Vec::new();
-    for i in 0..gloves {
-        let p = pair(i);
-        let declare = |key: String| {
-            session
-                .declare_publisher(key)
-                .congestion_control(CongestionControl::Block)
-                .priority(Priority::RealTime)
-                .express(true)
-                .wait()
-        };
-        pubs.push((declare(p.operator.glove())?, declare(p.operator.pose())?));
-    }
-    std::thread::sleep(Duration::from_secs(1));
-    let n = (seconds * 1000.0) as u64;
-    let start = Instant::now();
-    let mut max_late = Duration::ZERO;
-    for k in 0..n {
-        pace(start, k, 1000.0);
-        max_late = max_late.max(Instant::now().saturating_duration_since(start + Duration::from_micros(k * 1000)));
-        let t = k as f64 * 1e-3;
-        for (glove, pose_pub) in &pubs {
-            if k % pose_every == 0 {
-                let msg = Message { sent_ns: wire::now_ns(), body: Body::Pose(pose(k / pose_every, t)) };
-                pose_pub.put(wire::encode(&msg)).wait()?;
-            }
-            glove.put(glove_payload(k, t)).wait()?;
+impl Samples {
+    fn all(&self) -> Latencies {
+        let mut l = Latencies::default();
+        for &(a, b) in &self.0 {
+            l.push(b.saturating_sub(a));
         }
+        l
     }
-    Ok(Sent { frames: n, max_late })
+    /// The samples whose flight does not overlap a stall window.
+    fn outside(&self, w: &StallWindows) -> Latencies {
+        let mut l = Latencies::default();
+        for &(a, b) in self.0.iter().filter(|(a, b)| !w.overlaps(*a, *b)) {
+            l.push(b.saturating_sub(a));
+        }
+        l
+    }
+    fn sent_after(&self, t_ns: u64) -> Samples {
+        Samples(self.0.iter().copied().filter(|s| s.0 >= t_ns).collect())
+    }
 }
 
-/// What one pair's commands looked like at this end.
+/// What one pair's commands looked like at the robot.
 #[derive(Default)]
 struct CommandLog {
-    received: u64,
-    last_seq: Option<u64>,
-    seq_gaps: u64,
+    seq: SeqTracker,
+    last_ns: u64,
+    /// Commands missing before a received one: how many, and between which receive times (ns).
+    gaps: Vec<(u64, u64, u64)>,
     last_glove: Option<u64>,
     /// Glove sequence numbers some command reflected.
     reflected: Vec<bool>,
-    latency: Latencies,
+    latency: Samples,
 }
 
 impl CommandLog {
-    fn observe(&mut self, now_ns: u64, c: &wire::Command, warmup: u64) {
-        self.received += 1;
-        if let Some(last) = self.last_seq
-            && c.seq > last + 1
-        {
-            self.seq_gaps += c.seq - last - 1;
+    fn observe(&mut self, now_ns: u64, c: &wire::Command) {
+        let gap = self.seq.observe(c.seq);
+        if gap > 0 {
+            self.gaps.push((gap, self.last_ns, now_ns));
         }
-        self.last_seq = Some(c.seq);
+        self.last_ns = now_ns;
         // The first command that reflects a new frame.
         if self.last_glove != Some(c.glove_seq) && c.glove_sent_ns > 0 {
-            if c.glove_seq >= warmup {
-                self.latency.push(now_ns.saturating_sub(c.glove_sent_ns));
-            }
+            self.latency.0.push((c.glove_sent_ns, now_ns));
             let i = c.glove_seq as usize;
             if self.reflected.len() <= i {
                 self.reflected.resize(i + 1, false);
@@ -263,8 +395,8 @@ impl CommandLog {
 /// Every pair's command log, keyed by pair index.
 type CommandLogs = Arc<Mutex<HashMap<usize, CommandLog>>>;
 
-/// Subscribes to every robot's commands.
-fn command_logs(session: &zenoh::Session, warmup: u64) -> Result<(zenoh::pubsub::Subscriber<()>, CommandLogs)> {
+/// Subscribes to every robot's commands (the robots' side).
+fn command_logs(session: &zenoh::Session) -> Result<(zenoh::pubsub::Subscriber<()>, CommandLogs)> {
     let logs: CommandLogs = Arc::default();
     let sink = logs.clone();
     let sub = session
@@ -276,84 +408,261 @@ fn command_logs(session: &zenoh::Session, warmup: u64) -> Result<(zenoh::pubsub:
             if let Ok(Message { body: Body::Command(c), .. }) =
                 wire::decode_kind(&s.payload().to_bytes(), Kind::Command)
             {
-                sink.lock().unwrap().entry(i).or_default().observe(now, &c, warmup);
+                sink.lock().unwrap_or_else(|e| e.into_inner()).entry(i).or_default().observe(now, &c);
             }
         })
         .wait()?;
     Ok((sub, logs))
 }
 
-fn bridge_latency(session: &zenoh::Session, port: u16, seconds: f64) -> Result<Latencies> {
-    let child = spawn(&["bridge".into(), port.to_string(), "1".into(), "1000".into()])?;
-    // Skip the first second (warm-up).
-    let (sub, logs) = command_logs(session, 1000)?;
-    std::thread::sleep(Duration::from_millis(500));
-    stream_gloves(session, 1, seconds + 1.0, 1)?;
-    std::thread::sleep(Duration::from_millis(200));
-    stop(child);
-    drop(sub);
-    let out = logs.lock().unwrap().remove(&0).map(|l| l.latency).unwrap_or_default();
-    Ok(out)
+fn machine(probe: StallProbe, sender: &[Stall]) -> (StallSummary, StallWindows, Vec<Stall>) {
+    let (summary, mut stalls) = probe.stop_with_stalls();
+    stalls.extend_from_slice(sender);
+    (summary, StallWindows::new(&stalls), stalls)
 }
 
-/// One capacity run.
-struct Capacity {
-    /// Frames the bridge did not take (not received, gaps, refused), all pairs.
-    frames_lost: u64,
-    /// Control periods without a command (the bridge's count), all pairs.
-    missed_periods: u64,
-    /// Commands published but not received here, all pairs.
-    commands_lost: u64,
-    /// Glove frames no command reflected, all pairs.
-    unreflected: u64,
-    latency: Latencies,
-    /// The worst pair's commands per second of streaming.
-    worst_rate: f64,
-    sender_max_late: Duration,
+fn pct(l: &Latencies) -> String {
+    let p = l.percentiles();
+    format!("{:.0} | {:.0} | {:.0} | {:.0}", p.p50_us, p.p90_us, p.p99_us, p.max_us)
 }
 
-/// Runs K gloves into one bridge.
-fn capacity(session: &zenoh::Session, port: u16, gloves: usize, seconds: f64) -> Result<Capacity> {
-    let child = spawn(&["bridge".into(), port.to_string(), gloves.to_string(), "100".into()])?;
-    let (sub, logs) = command_logs(session, 0)?;
-    std::thread::sleep(Duration::from_secs(1));
-    let sent = stream_gloves(session, gloves, seconds, 10)?;
+/// Part 1: raw ping-pong and glove → bridge → command, interleaved.
+fn latency(session: &zenoh::Session, port: u16, seconds: f64) -> Result<()> {
+    let pong_node = ChildNode::spawn(&["pong".into(), port.to_string()])?;
+    let bridge_node = ChildNode::spawn(&["bridge".into(), "connect".into(), port.to_string(), "1".into()])?;
+    let rtts = Arc::new(Mutex::new(Samples::default()));
+    let sink = rtts.clone();
+    let _pong_sub = session
+        .declare_subscriber("bench/pong")
+        .callback(move |s| {
+            let now = wire::now_ns();
+            let bytes = s.payload().to_bytes();
+            if let Some(sent) = bytes.get(..8).and_then(|b| b.try_into().ok()).map(u64::from_le_bytes) {
+                sink.lock().unwrap_or_else(|e| e.into_inner()).0.push((sent, now));
+            }
+        })
+        .wait()?;
+    let (commands_sub, logs) = command_logs(session)?;
+    let ping = declare(session, "bench/ping".into())?;
+    let p = pair(0);
+    let glove = declare(session, p.operator.glove())?;
+    let pose_pub = declare(session, p.operator.pose())?;
+    std::thread::sleep(Duration::from_millis(1500));
+
+    let probe = StallProbe::start(Some(DEFAULT_REALTIME_PRIORITY));
+    let ticks = WARMUP_TICKS + (seconds * RATE_HZ as f64) as u64;
+    // Slots of 250 µs: ping at 0, pose (every tenth period) at 250 µs, glove frame at 500 µs.
+    let sent = paced(ticks, 4, |k, slot| {
+        let t = k as f64 / RATE_HZ as f64;
+        match slot {
+            0 => {
+                let stamp = wire::now_ns();
+                let mut payload = glove_payload(k, t);
+                payload[..8].copy_from_slice(&stamp.to_le_bytes());
+                ping.put(payload).wait()?;
+            }
+            1 if k % POSE_EVERY == 0 => pose_pub.put(pose_payload(k / POSE_EVERY, t)).wait()?,
+            2 => glove.put(glove_payload(k, t)).wait()?,
+            _ => {}
+        }
+        Ok(())
+    })?;
     std::thread::sleep(Duration::from_millis(300));
-    let mut out = Capacity {
-        frames_lost: 0,
-        missed_periods: 0,
-        commands_lost: 0,
-        unreflected: 0,
-        latency: Latencies::default(),
-        worst_rate: f64::MAX,
-        sender_max_late: sent.max_late,
-    };
+    let (summary, windows, _) = machine(probe, &sent.stalls);
+    let bridge_out = bridge_node.finish();
+    drop((pong_node, commands_sub));
+
+    let after = sent.tick_ns.get(WARMUP_TICKS as usize).copied().unwrap_or(0);
+    let end = sent.tick_ns.last().copied().unwrap_or(after) + 1_000_000;
+    let raw = rtts.lock().unwrap_or_else(|e| e.into_inner()).sent_after(after);
+    let through = logs.lock().unwrap_or_else(|e| e.into_inner()).remove(&0).map(|l| l.latency).unwrap_or_default();
+    let through = through.sent_after(after);
+    let (raw_all, raw_out) = (raw.all(), raw.outside(&windows));
+    let (br_all, br_out) = (through.all(), through.outside(&windows));
+    println!(
+        "## Latency: raw Zenoh ping-pong against glove → bridge → command ({seconds} s at 1 kHz each, interleaved)\n"
+    );
+    println!("| path | sent | received | p50 µs | p90 µs | p99 µs | max µs | outside stall windows: n, p50 / p99 µs |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let measured = ticks - WARMUP_TICKS;
+    for (name, all, out) in
+        [("raw Zenoh ping → pong", &raw_all, &raw_out), ("glove → bridge (pipeline) → command", &br_all, &br_out)]
+    {
+        let o = out.percentiles();
+        println!("| {name} | {measured} | {} | {} | {}, {:.0} / {:.0} |", all.len(), pct(all), o.n, o.p50_us, o.p99_us);
+    }
+    let (a, b) = (raw_all.percentiles(), br_all.percentiles());
+    let (ao, bo) = (raw_out.percentiles(), br_out.percentiles());
+    println!(
+        "\nthe bridge adds {:.0} µs at p50 (outside stall windows {:.0} µs); p99 through the bridge {:.0} µs, outside stall windows {:.0} µs",
+        b.p50_us - a.p50_us,
+        bo.p50_us - ao.p50_us,
+        b.p99_us,
+        bo.p99_us
+    );
+    println!(
+        "machine meanwhile: {summary}; sender late > 1 ms {} times; stall windows {} covering {:.1} % of the run\n",
+        sent.stalls.len(),
+        windows.len(),
+        100.0 * windows.covered(sent.tick_ns.first().copied().unwrap_or(0), end)
+    );
+    if let Some(t) = timings(&bridge_out).first() {
+        println!("The bridge's own work (measured inside the bridge process, warm-up included):\n");
+        println!("| stage | n | mean µs | p50 µs | p99 µs |");
+        println!("|---|---|---|---|---|");
+        for (name, s) in [
+            ("verify + decode the frame", t.decode),
+            ("pipeline: push the frame", t.push),
+            ("pipeline: step", t.step),
+            ("encode the command", t.encode),
+            ("zenoh put of the command", t.put),
+            ("frame arrival → command put done", t.frame_to_command),
+        ] {
+            println!("| {name} | {} | {:.1} | {:.0} | {:.0} |", s.n, s.mean_us, s.p50_us, s.p99_us);
+        }
+        println!();
+    }
+    Ok(())
+}
+
+/// One capacity run's verdict and figures.
+struct Capacity {
+    sent: u64,
+    frames_lost: u64,
+    commands_lost: u64,
+    /// Of `commands_lost`, those dropped (Drop QoS) while a stall window was open.
+    commands_lost_in_stalls: u64,
+    merged_in_stalls: u64,
+    unreflected_outside: u64,
+    missed_periods: u64,
+    all: Latencies,
+    outside: Latencies,
+    last_second_p50_us: f64,
+    machine: StallSummary,
+    windows_pct: f64,
+    bridge_cpu_pct: Option<f64>,
+    sender_stretch: f64,
+    /// The bridge's own mean time from a frame's arrival to its command's put, µs.
+    frame_to_command_us: f64,
+}
+
+impl Capacity {
+    /// Nothing lost, nothing left without its command outside stall windows, no backlog.
+    fn zero_loss(&self) -> bool {
+        self.commands_lost == 0 && self.zero_loss_but_dropped_in_stalls()
+    }
+
+    /// The same, except commands dropped (Drop QoS) while the machine stalled.
+    fn zero_loss_but_dropped_in_stalls(&self) -> bool {
+        self.frames_lost == 0
+            && self.commands_lost == self.commands_lost_in_stalls
+            && self.unreflected_outside == 0
+            && self.last_second_p50_us < 1000.0
+            && !self.all.is_empty()
+    }
+}
+
+/// Part 2: K gloves into one bridge.
+fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+    let bridge_node = ChildNode::spawn(&["bridge".into(), "listen".into(), port.to_string(), gloves.to_string()])?;
+    std::thread::sleep(Duration::from_millis(700));
+    let robots = options("client", Some(port), None).open()?;
+    let (commands_sub, logs) = command_logs(&robots)?;
+    let mut sessions = Vec::new();
+    let mut pubs = Vec::new();
     for i in 0..gloves {
-        let replies = session.get(pair(i).robot.status()).timeout(Duration::from_secs(5)).wait()?;
+        let s = options("client", Some(port), None).open()?;
+        let p = pair(i);
+        pubs.push((declare(&s, p.operator.glove())?, declare(&s, p.operator.pose())?));
+        sessions.push(s);
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+
+    let probe = StallProbe::start(Some(DEFAULT_REALTIME_PRIORITY));
+    let cpu0 = bridge_node.cpu_s();
+    let ticks = WARMUP_TICKS + (seconds * RATE_HZ as f64) as u64;
+    let sent = paced(ticks, 1, |k, _| {
+        let t = k as f64 / RATE_HZ as f64;
+        for (i, (glove, pose_pub)) in pubs.iter().enumerate() {
+            // Poses staggered over the ten periods, so that their IK does not all fall on one.
+            if k % POSE_EVERY == i as u64 % POSE_EVERY {
+                pose_pub.put(pose_payload(k / POSE_EVERY, t)).wait()?;
+            }
+            glove.put(glove_payload(k, t)).wait()?;
+        }
+        Ok(())
+    })?;
+    let cpu1 = bridge_node.cpu_s();
+    std::thread::sleep(Duration::from_secs(1));
+    let (machine, windows, _) = machine(probe, &sent.stalls);
+
+    let mut out = Capacity {
+        sent: ticks * gloves as u64,
+        frames_lost: 0,
+        commands_lost: 0,
+        commands_lost_in_stalls: 0,
+        merged_in_stalls: 0,
+        unreflected_outside: 0,
+        missed_periods: 0,
+        all: Latencies::default(),
+        outside: Latencies::default(),
+        last_second_p50_us: 0.0,
+        machine,
+        windows_pct: 0.0,
+        bridge_cpu_pct: cpu0.zip(cpu1).map(|(a, b)| 100.0 * (b - a) / sent.elapsed.as_secs_f64()),
+        sender_stretch: sent.elapsed.as_secs_f64() / (ticks as f64 / RATE_HZ as f64),
+        frame_to_command_us: 0.0,
+    };
+    let first = sent.tick_ns.first().copied().unwrap_or(0);
+    let last = sent.tick_ns.last().copied().unwrap_or(first);
+    out.windows_pct = 100.0 * windows.covered(first, last + 1_000_000);
+    let after = sent.tick_ns.get(WARMUP_TICKS as usize).copied().unwrap_or(first);
+    let mut last_second = Samples::default();
+    for i in 0..gloves {
+        let replies = robots.get(pair(i).robot.status()).timeout(Duration::from_secs(5)).wait()?;
         let reply = replies.recv_timeout(Duration::from_secs(5))?.ok_or("no status reply")?;
         let sample = reply.result().map_err(|e| format!("status error: {e:?}"))?;
         let Body::Status(st) = wire::decode_kind(&sample.payload().to_bytes(), Kind::Status)?.body else {
             return Err("not a status".into());
         };
         let c = st.counters;
-        out.frames_lost += sent.frames.saturating_sub(c.glove_frames) + c.glove_gaps + c.rejected;
+        out.frames_lost += ticks.saturating_sub(c.glove_frames) + c.glove_gaps + c.rejected;
         out.missed_periods += c.missed_periods;
-        let logs = logs.lock().unwrap();
-        let log = logs.get(&i);
-        let received = log.map_or(0, |l| l.received);
-        // Commands still flow after the stream (the pipeline holds its last target): compare with what the
-        // bridge had published when it answered, less what may still have been in flight.
-        out.commands_lost += c.commands.saturating_sub(received + 5) + log.map_or(0, |l| l.seq_gaps);
-        out.unreflected += (0..sent.frames as usize)
-            .filter(|&j| !log.is_some_and(|l| l.reflected.get(j).copied().unwrap_or(false)))
-            .count() as u64;
-        if let Some(l) = log {
-            out.latency.extend(&l.latency);
+        let logs = logs.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(log) = logs.get(&i) else {
+            out.commands_lost += c.commands;
+            out.unreflected_outside += ticks;
+            continue;
+        };
+        out.commands_lost += log.seq.missing + log.seq.first.unwrap_or(0);
+        out.commands_lost_in_stalls +=
+            log.gaps.iter().filter(|(_, from, to)| windows.overlaps(*from, *to)).map(|g| g.0).sum::<u64>();
+        for (k, tick) in sent.tick_ns.iter().enumerate() {
+            if log.reflected.get(k).copied().unwrap_or(false) {
+                continue;
+            }
+            // A frame sent in (or just before) a stall window arrived with the next one: lateness, not loss.
+            if windows.overlaps(*tick, tick + 2_000_000) {
+                out.merged_in_stalls += 1;
+            } else {
+                out.unreflected_outside += 1;
+            }
         }
-        out.worst_rate = out.worst_rate.min(c.commands as f64 / (seconds + 0.3));
+        let measured = log.latency.sent_after(after);
+        out.all.extend(&measured.all());
+        out.outside.extend(&measured.outside(&windows));
+        last_second.0.extend(log.latency.sent_after(last.saturating_sub(1_000_000_000)).0);
     }
-    stop(child);
-    drop(sub);
+    out.last_second_p50_us = last_second.outside(&windows).percentiles().p50_us;
+    drop(commands_sub);
+    let t = timings(&bridge_node.finish());
+    out.frame_to_command_us = t.iter().map(|t| t.frame_to_command.mean_us * t.frame_to_command.n as f64).sum::<f64>()
+        / t.iter().map(|t| t.frame_to_command.n as f64).sum::<f64>().max(1.0);
+    for s in sessions {
+        let _ = s.close().wait();
+    }
+    let _ = robots.close().wait();
     Ok(out)
 }
 
@@ -367,72 +676,74 @@ fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("pong") => return pong(args[1].parse()?),
-        Some("bridge") => return bridge(args[1].parse()?, args[2].parse()?, args[3].parse()?),
+        Some("bridge") => return bridge(&args[1], args[2].parse()?, args[3].parse()?),
         _ => {}
     }
     let seconds: f64 = std::env::var("BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(5.0);
-    println!("load average before: {}", load_average());
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
-    let session = options(None, Some(port)).open()?;
-    // What the machine allows a real-time 1 kHz thread meanwhile (the bridge's clock runs at the same priority).
-    let probe = StallProbe::start(Some(teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY));
-    let rtt = ping_pong(&session, port, seconds)?.percentiles();
-    let through = bridge_latency(&session, port, seconds)?.percentiles();
-    let machine = probe.stop();
-    println!("| path (1 kHz, {seconds} s, separate processes, loopback) | p50 µs | p90 µs | p99 µs | max µs | n |");
-    println!("|---|---|---|---|---|---|");
+    println!("load average before: {}\n", load_average());
+    if std::env::var("BENCH_SKIP_LATENCY").is_err() {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
+        let session = options("peer", None, Some(port)).open()?;
+        latency(&session, port, seconds)?;
+        session.close().wait()?;
+    }
+    println!("## Capacity: K gloves at 1 kHz into one bridge ({seconds} s + 1 s warm-up each)\n");
     println!(
-        "| raw Zenoh ping-pong round trip | {:.0} | {:.0} | {:.0} | {:.0} | {} |",
-        rtt.p50_us, rtt.p90_us, rtt.p99_us, rtt.max_us, rtt.n
+        "| gloves | frames sent | frames lost | commands lost (of them in stall windows) | frames merged in stall windows / without command outside them | periods skipped | latency p50 / p99 µs | outside stall windows: p50 / p99 µs | last second p50 µs | bridge: CPU %, own work per frame µs | probe: late > 1 ms / > 10 ms (max ms), steal ms | stall windows % of run | zero loss: strict / but commands dropped in stalls |"
     );
-    println!(
-        "| glove → bridge (pipeline) → command | {:.0} | {:.0} | {:.0} | {:.0} | {} |",
-        through.p50_us, through.p90_us, through.p99_us, through.max_us, through.n
-    );
-    println!(
-        "\nbridge adds {:.0} µs at p50 and {:.0} µs at p99 over raw Zenoh (load average {})\n",
-        through.p50_us - rtt.p50_us,
-        through.p99_us - rtt.p99_us,
-        load_average()
-    );
-    println!("machine during the latency runs: {machine}\n");
-    println!(
-        "| gloves at 1 kHz into one bridge ({seconds} s) | frames lost | periods without command | commands lost | frames without command | slowest pair, commands/s | latency p50 / p99 µs | sender late max ms | probe wake-ups > 10 ms late |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let counts: Vec<usize> = std::env::var("BENCH_GLOVES")
         .ok()
         .map(|s| s.split(',').filter_map(|n| n.parse().ok()).collect())
-        .unwrap_or_else(|| vec![1, 5, 10, 20, 30, 40]);
-    let mut best = 0;
+        .unwrap_or_else(|| vec![1, 2, 5, 10, 20, 30]);
+    let (mut best, mut best_but_stalls) = (0, 0);
+    let (mut all_below, mut all_below_but_stalls) = (true, true);
     for k in counts {
-        let probe = StallProbe::start(Some(teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY));
-        let c = capacity(&session, port, k, seconds)?;
-        let machine = probe.stop();
-        let p = c.latency.percentiles();
-        // A sender that fell behind its own schedule did not offer the full load.
-        let sender_ok = c.sender_max_late < Duration::from_millis(50);
+        let c = capacity(k, seconds)?;
+        let (p, o) = (c.all.percentiles(), c.outside.percentiles());
+        let m = &c.machine;
         println!(
-            "| {k} | {} | {} | {} | {} | {:.0} | {:.0} / {:.0} | {:.1}{} | {} (max {:.0} ms) |",
+            "| {k} | {} | {} | {} ({}) | {} / {} | {} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} | {}, {:.0} | {} / {} ({:.0}), {} | {:.1} | {} / {}{} |",
+            c.sent,
             c.frames_lost,
-            c.missed_periods,
             c.commands_lost,
-            c.unreflected,
-            c.worst_rate,
+            c.commands_lost_in_stalls,
+            c.merged_in_stalls,
+            c.unreflected_outside,
+            c.missed_periods,
             p.p50_us,
             p.p99_us,
-            c.sender_max_late.as_secs_f64() * 1e3,
-            if sender_ok { "" } else { " (sender fell behind: invalid)" },
-            machine.late_10ms,
-            machine.max_late_ms
+            o.p50_us,
+            o.p99_us,
+            c.last_second_p50_us,
+            c.bridge_cpu_pct.map_or("?".into(), |v| format!("{v:.0}")),
+            c.frame_to_command_us,
+            m.late_1ms,
+            m.late_10ms,
+            m.max_late_ms,
+            m.steal_ms.map_or("?".into(), |v| format!("{v:.0}")),
+            c.windows_pct,
+            if c.zero_loss() { "yes" } else { "**no**" },
+            if c.zero_loss_but_dropped_in_stalls() { "yes" } else { "**no**" },
+            if c.sender_stretch > 1.02 {
+                format!(" (sender took {:.0} % longer)", 100.0 * (c.sender_stretch - 1.0))
+            } else {
+                String::new()
+            },
         );
-        if c.frames_lost == 0 && c.missed_periods == 0 && c.commands_lost == 0 && c.unreflected == 0 && sender_ok {
+        all_below &= c.zero_loss();
+        all_below_but_stalls &= c.zero_loss_but_dropped_in_stalls();
+        if all_below {
             best = k;
-        } else {
-            break;
+        }
+        if all_below_but_stalls {
+            best_but_stalls = k;
         }
     }
-    println!("\nlargest number of 1 kHz gloves served with zero loss: {best} (load average after: {})", load_average());
-    session.close().wait()?;
+    println!(
+        "\nlargest number of 1 kHz gloves served with zero loss (and every smaller count too): {best}; the same but for \
+         commands dropped during machine stalls: {best_but_stalls} (load average after: {})",
+        load_average()
+    );
     Ok(())
 }

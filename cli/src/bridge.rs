@@ -69,9 +69,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         tracing::info!(pair = %p, "bridging {} -> {}", p.operator.glove(), p.robot.command());
     }
     wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;
+    let timings = bridge.timings();
     let counters = bridge.stop();
-    let pairs: Vec<_> =
-        counters.iter().map(|(p, c)| serde_json::json!({ "pair": p.to_string(), "counters": c })).collect();
+    let pairs: Vec<_> = counters
+        .iter()
+        .zip(&timings)
+        .map(|((p, c), (_, t))| serde_json::json!({ "pair": p.to_string(), "counters": c, "timings_us": t }))
+        .collect();
     println!("{}", serde_json::json!({ "node": "bridge", "pairs": pairs }));
     use teleglove_zenoh_bridge::zenoh::Wait;
     session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;

@@ -400,6 +400,7 @@ fn real_nodes_only_the_bridge_commands_the_robot() {
     let robot = robot.interrupt();
     drop(router);
 
+    eprintln!("glove: {glove}\nbridge: {bridge}\nrobot: {robot}");
     let frames = glove["frames"].as_u64().expect("frames");
     let c = &bridge["pairs"][0]["counters"];
     // The operator's path works through the secured router. (Not every frame: on this loaded machine 5-20 % of

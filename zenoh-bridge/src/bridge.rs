@@ -52,7 +52,7 @@ use zenoh::{
 use crate::{
     Error,
     keys::Pair,
-    stats::{RateLimited, SeqTracker},
+    stats::{RateLimited, SeqTracker, StageSummary, StageTimer},
     wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Message, StatusReport, Trajectory},
 };
 
@@ -144,6 +144,50 @@ const MAX_BEHIND_PERIODS: u32 = 10;
 const MAX_SLEEP: Duration = Duration::from_millis(50);
 /// The clock runs what is due within this much of its wake-up (the timer's own slack is about as much).
 const CLOCK_SLACK: Duration = Duration::from_micros(20);
+
+/// Where a pair's time goes, per glove frame and per control step (measured with the monotonic clock around each
+/// stage; the bridge's own work, without the network on either side).
+#[derive(Debug, Clone, Default)]
+pub struct Timings {
+    /// Verifying and decoding a glove frame's payload.
+    pub decode: StageTimer,
+    /// Feeding the frame to the controller (`Controller::push_glove`: the pipeline's work on a new frame).
+    pub push: StageTimer,
+    /// One control period (`Controller::step`).
+    pub step: StageTimer,
+    /// Encoding the joint command.
+    pub encode: StageTimer,
+    /// Handing the command to zenoh (`put`).
+    pub put: StageTimer,
+    /// From the frame's arrival in the callback until its command was handed to zenoh, for the frames that ran
+    /// their step at once.
+    pub frame_to_command: StageTimer,
+}
+
+/// [`Timings`] as µs summaries.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct TimingSummary {
+    pub decode: StageSummary,
+    pub push: StageSummary,
+    pub step: StageSummary,
+    pub encode: StageSummary,
+    pub put: StageSummary,
+    pub frame_to_command: StageSummary,
+}
+
+impl Timings {
+    /// The summaries of every stage.
+    pub fn summary(&self) -> TimingSummary {
+        TimingSummary {
+            decode: self.decode.summary(),
+            push: self.push.summary(),
+            step: self.step.summary(),
+            encode: self.encode.summary(),
+            put: self.put.summary(),
+            frame_to_command: self.frame_to_command.summary(),
+        }
+    }
+}
 
 /// State shared between a pair's subscriber callbacks, the clock thread and the queryables.
 #[derive(Debug, Default)]
@@ -241,6 +285,11 @@ impl Bridge {
     /// The counters of every pair.
     pub fn counters(&self) -> Vec<(Pair, Counters)> {
         self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).shared.counters)).collect()
+    }
+
+    /// Where every pair's time went so far.
+    pub fn timings(&self) -> Vec<(Pair, TimingSummary)> {
+        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).timings.summary())).collect()
     }
 
     /// The current state of every pair.
@@ -359,13 +408,16 @@ fn start_pair(
         let sub = session
             .declare_subscriber(key)
             .callback_mut(move |sample| {
+                let arrived = Instant::now();
                 let payload = sample.payload().to_bytes();
-                match wire::decode_kind(&payload, kind) {
+                let decoded = wire::decode_kind(&payload, kind);
+                let decode_time = arrived.elapsed();
+                match decoded {
                     Ok(Message { sent_ns, body: Body::Glove { frame, .. } }) => {
                         let wake = {
                             let mut c = lock(&core);
-                            let now = Instant::now();
-                            c.on_glove(&frame, sent_ns, now)
+                            c.timings.decode.add(decode_time);
+                            c.on_glove(&frame, sent_ns, arrived)
                         };
                         if wake && let Some(t) = clock.get() {
                             t.unpark();
@@ -622,6 +674,9 @@ struct PairCore {
     overrun_log: RateLimited,
     finished: bool,
     shared: Shared,
+    timings: Timings,
+    /// While a frame's own step may run: when the frame arrived.
+    frame_arrived: Option<Instant>,
 }
 
 impl std::fmt::Debug for PairCore {
@@ -672,6 +727,8 @@ impl PairCore {
             overrun_log: RateLimited::new(Duration::from_secs(1)),
             finished: false,
             shared: Shared { message: "waiting for the glove".into(), ..Shared::default() },
+            timings: Timings::default(),
+            frame_arrived: None,
         }
     }
 
@@ -686,7 +743,10 @@ impl PairCore {
         let gap = self.glove_seq.observe(frame.seq);
         self.shared.counters.glove_frames += 1;
         self.shared.counters.glove_gaps += gap;
-        if let Err(e) = self.controller.push_glove(frame) {
+        let pushing = Instant::now();
+        let pushed = self.controller.push_glove(frame);
+        self.timings.push.add(pushing.elapsed());
+        if let Err(e) = pushed {
             self.shared.counters.rejected += 1;
             tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
             return false;
@@ -696,7 +756,9 @@ impl PairCore {
         let anchoring = !self.schedule.anchored();
         self.schedule.frame(now);
         self.watchdog(now);
+        self.frame_arrived = Some(now);
         self.catch_up(now);
+        self.frame_arrived = None;
         // The clock may sleep until the old plan: wake it when this pair now needs it earlier (the first frame
         // starts the deadlines, an early frame waits for its window to open).
         let before = self.next_due.get();
@@ -788,7 +850,9 @@ impl PairCore {
     }
 
     fn step(&mut self) {
+        let stepping = Instant::now();
         self.controller.step(&mut self.row);
+        self.timings.step.add(stepping.elapsed());
         let n = self.n_joints;
         let row = &self.row;
         let sane = row.pos.len() == n
@@ -816,13 +880,21 @@ impl PairCore {
         cmd.state = state;
         cmd.glove_seq = self.latest_glove.0;
         cmd.glove_sent_ns = self.latest_glove.1;
+        let encoding = Instant::now();
         let msg = Message { sent_ns: wire::now_ns(), body: Body::Command(std::mem::take(cmd)) };
         wire::encode_into(&mut self.fbb, &msg);
         if let Body::Command(c) = msg.body {
             self.cmd = c;
         }
-        if let Err(e) = self.command.put(self.fbb.finished_data().to_vec()).wait() {
+        let payload = self.fbb.finished_data().to_vec();
+        let putting = Instant::now();
+        self.timings.encode.add(putting - encoding);
+        if let Err(e) = self.command.put(payload).wait() {
             tracing::warn!(node = %self.node, "command put failed: {e}");
+        }
+        self.timings.put.add(putting.elapsed());
+        if let Some(arrived) = self.frame_arrived.take() {
+            self.timings.frame_to_command.add(arrived.elapsed());
         }
         if let Some(ros2) = &mut self.ros2 {
             ros2.publish(&self.row.pos, &self.row.vel, &self.row.acc);

@@ -107,6 +107,62 @@ impl Latencies {
     }
 }
 
+/// Durations of one stage of work, in 1 µs bins up to 1 ms (and one bin above): count, mean, p50 and p99 to the
+/// microsecond, at the cost of one array increment per sample.
+#[derive(Debug, Clone)]
+pub struct StageTimer {
+    n: u64,
+    sum_ns: u64,
+    bins: Box<[u32; STAGE_BINS + 1]>,
+}
+
+const STAGE_BINS: usize = 1000;
+
+impl Default for StageTimer {
+    fn default() -> StageTimer {
+        StageTimer { n: 0, sum_ns: 0, bins: Box::new([0; STAGE_BINS + 1]) }
+    }
+}
+
+/// A stage's summary, µs (a percentile in the overflow bin reads 1000).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct StageSummary {
+    pub n: u64,
+    pub mean_us: f64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+}
+
+impl StageTimer {
+    /// Adds one duration.
+    pub fn add(&mut self, d: Duration) {
+        let ns = d.as_nanos().min(u128::from(u64::MAX)) as u64;
+        self.n += 1;
+        self.sum_ns = self.sum_ns.saturating_add(ns);
+        let bin = ((ns / 1000) as usize).min(STAGE_BINS);
+        self.bins[bin] = self.bins[bin].saturating_add(1);
+    }
+
+    /// Count, mean and the p50 and p99 bins (their upper edges).
+    pub fn summary(&self) -> StageSummary {
+        if self.n == 0 {
+            return StageSummary::default();
+        }
+        let at = |q: f64| {
+            let rank = ((q * self.n as f64).ceil() as u64).max(1);
+            let mut seen = 0u64;
+            for (i, c) in self.bins.iter().enumerate() {
+                seen += u64::from(*c);
+                if seen >= rank {
+                    return (i + 1).min(STAGE_BINS) as f64;
+                }
+            }
+            STAGE_BINS as f64
+        };
+        StageSummary { n: self.n, mean_us: self.sum_ns as f64 / self.n as f64 / 1e3, p50_us: at(0.5), p99_us: at(0.99) }
+    }
+}
+
 /// Logs at most once per interval; counts what it held back and reports it with the next line.
 #[derive(Debug)]
 pub struct RateLimited {
@@ -153,77 +209,209 @@ pub fn set_realtime(priority: u8) -> Result<(), String> {
     .map_err(|e| format!("{e:?}"))
 }
 
-/// How late a periodic real-time thread was woken: what the machine allows any control loop.
+/// A probe wake-up later than this is a stall: the machine did not run a runnable real-time thread.
+pub const STALL_THRESHOLD: Duration = Duration::from_millis(1);
+
+/// One stall a probe saw, as wall-clock times (ns since the Unix epoch, the clock of `wire::now_ns`, so that
+/// time stamps taken in other processes can be compared with it): the thread was due at `from_ns` and ran at
+/// `to_ns`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Stall {
+    pub from_ns: u64,
+    pub to_ns: u64,
+}
+
+/// How late periodic real-time threads were woken: what the machine allows any control loop.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct StallSummary {
-    /// Periods slept.
+    /// Periods slept, all probe threads.
     pub wakes: u64,
-    /// Whether the probe thread ran under SCHED_FIFO.
+    /// Probe threads (one per CPU).
+    pub threads: usize,
+    /// Whether the probe threads ran under SCHED_FIFO.
     pub realtime: bool,
     /// Wake-ups later than 1 ms, and later than 10 ms.
     pub late_1ms: u64,
     pub late_10ms: u64,
     /// The latest wake-up, ms.
     pub max_late_ms: f64,
+    /// The time the hypervisor ran something else on this VM's CPUs meanwhile (`steal` in /proc/stat, every
+    /// CPU summed), ms; `None` where the kernel does not say.
+    pub steal_ms: Option<f64>,
 }
 
 impl std::fmt::Display for StallSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "a 1 kHz {} probe thread woke more than 1 ms late {} times and more than 10 ms late {} times in {} periods (max {:.1} ms)",
+            "{} 1 kHz {} probe thread(s) woke more than 1 ms late {} times and more than 10 ms late {} times in {} periods (max {:.1} ms)",
+            self.threads,
             if self.realtime { "real-time" } else { "normal-priority" },
             self.late_1ms,
             self.late_10ms,
             self.wakes,
             self.max_late_ms
-        )
+        )?;
+        if let Some(steal) = self.steal_ms {
+            write!(f, "; CPU time stolen by the hypervisor {steal:.0} ms")?;
+        }
+        Ok(())
     }
 }
 
-/// A thread that sleeps to absolute 1 ms deadlines and records how late it wakes (a small `cyclictest`), so that
-/// a figure measured on a shared machine comes with what the machine itself allowed.
+/// The `steal` time of all CPUs so far (/proc/stat, in USER_HZ ticks of 10 ms), ms.
+pub fn steal_ms() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let cpu = stat.lines().find(|l| l.starts_with("cpu "))?;
+    let ticks: u64 = cpu.split_whitespace().nth(8)?.parse().ok()?;
+    Some(ticks as f64 * 10.0)
+}
+
+/// Threads that sleep to absolute 1 ms deadlines and record how late they wake (a small `cyclictest`), so that
+/// a figure measured on a shared machine comes with what the machine itself allowed, and with the moments it
+/// stalled ([`Stall`]).
+///
+/// There is one probe thread per CPU. They are not pinned; they share their deadlines, so they wake together
+/// and the kernel's real-time balancing puts them on different CPUs: a CPU that is not run (the hypervisor
+/// holds it) shows as a late wake-up of the probe that last ran there.
 #[derive(Debug)]
 pub struct StallProbe {
     stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<StallSummary>>,
+    threads: Vec<JoinHandle<(StallSummary, Vec<Stall>)>>,
+    steal_start: Option<f64>,
 }
 
 impl StallProbe {
     /// Starts the probe, under SCHED_FIFO at `priority` when given and allowed.
     pub fn start(priority: Option<u8>) -> StallProbe {
         let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("stall probe".into())
-            .spawn(move || {
-                let period = Duration::from_millis(1);
-                let mut s =
-                    StallSummary { realtime: priority.is_some_and(|p| set_realtime(p).is_ok()), ..Default::default() };
-                let mut due = Instant::now();
-                while !flag.load(Ordering::Relaxed) {
-                    due += period;
-                    std::thread::sleep(due.saturating_duration_since(Instant::now()));
-                    let late = Instant::now().saturating_duration_since(due);
-                    s.wakes += 1;
-                    s.late_1ms += u64::from(late > period);
-                    s.late_10ms += u64::from(late > period * 10);
-                    s.max_late_ms = s.max_late_ms.max(late.as_secs_f64() * 1e3);
-                    if late > period {
-                        // Start again from now rather than counting every period of one stall.
-                        due = Instant::now();
-                    }
-                }
-                s
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let epoch = Instant::now();
+        let threads = (0..n)
+            .filter_map(|i| {
+                let flag = stop.clone();
+                std::thread::Builder::new()
+                    .name(format!("stall probe {i}"))
+                    .spawn(move || probe(priority, epoch, &flag))
+                    .ok()
             })
-            .ok();
-        StallProbe { stop, thread }
+            .collect();
+        StallProbe { stop, threads, steal_start: steal_ms() }
     }
 
     /// Stops the probe and returns what it saw.
-    pub fn stop(mut self) -> StallSummary {
+    pub fn stop(self) -> StallSummary {
+        self.stop_with_stalls().0
+    }
+
+    /// Stops the probe and returns what it saw and every stall, in time order.
+    pub fn stop_with_stalls(mut self) -> (StallSummary, Vec<Stall>) {
         self.stop.store(true, Ordering::Relaxed);
-        self.thread.take().and_then(|t| t.join().ok()).unwrap_or_default()
+        let mut total = StallSummary::default();
+        let mut stalls = Vec::new();
+        for t in self.threads.drain(..) {
+            let Ok((s, mut st)) = t.join() else { continue };
+            total.wakes += s.wakes;
+            total.threads += 1;
+            total.realtime = s.realtime || total.realtime;
+            total.late_1ms += s.late_1ms;
+            total.late_10ms += s.late_10ms;
+            total.max_late_ms = total.max_late_ms.max(s.max_late_ms);
+            stalls.append(&mut st);
+        }
+        total.steal_ms = self.steal_start.zip(steal_ms()).map(|(a, b)| (b - a).max(0.0));
+        stalls.sort_by_key(|s| s.from_ns);
+        (total, stalls)
+    }
+}
+
+impl Drop for StallProbe {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+/// One probe thread: 1 ms deadlines from `epoch` until `stop`.
+fn probe(priority: Option<u8>, epoch: Instant, stop: &AtomicBool) -> (StallSummary, Vec<Stall>) {
+    let period = Duration::from_millis(1);
+    let mut s =
+        StallSummary { threads: 1, realtime: priority.is_some_and(|p| set_realtime(p).is_ok()), ..Default::default() };
+    let mut stalls = Vec::new();
+    let mut due = epoch;
+    while !stop.load(Ordering::Relaxed) {
+        due += period;
+        std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        let now = Instant::now();
+        let late = now.saturating_duration_since(due);
+        s.wakes += 1;
+        s.late_10ms += u64::from(late > period * 10);
+        s.max_late_ms = s.max_late_ms.max(late.as_secs_f64() * 1e3);
+        if late > STALL_THRESHOLD {
+            s.late_1ms += 1;
+            let to_ns = crate::wire::now_ns();
+            stalls.push(Stall { from_ns: to_ns.saturating_sub(late.as_nanos() as u64), to_ns });
+            // Start again from the next whole period rather than counting every period of one stall.
+            let behind = now.duration_since(epoch).as_nanos() / period.as_nanos();
+            due = epoch + period * behind as u32;
+        }
+    }
+    (s, stalls)
+}
+
+/// The stretches of time in which a stall may have delayed something: each stall from 1 ms before it until as
+/// long after its end as it lasted (at least 2 ms), the time a backlog built up during a stall needs to drain
+/// at twice the offered rate. Used to tell lateness the machine caused from what the measured code did.
+#[derive(Debug, Clone, Default)]
+pub struct StallWindows {
+    /// Merged, sorted `[from, to]` in ns since the Unix epoch.
+    windows: Vec<(u64, u64)>,
+}
+
+impl StallWindows {
+    /// The windows of `stalls` (any order).
+    pub fn new(stalls: &[Stall]) -> StallWindows {
+        let mut w: Vec<(u64, u64)> = stalls
+            .iter()
+            .map(|s| {
+                let len = s.to_ns.saturating_sub(s.from_ns).max(2_000_000);
+                (s.from_ns.saturating_sub(1_000_000), s.to_ns.saturating_add(len))
+            })
+            .collect();
+        w.sort_unstable();
+        let mut windows: Vec<(u64, u64)> = Vec::with_capacity(w.len());
+        for (a, b) in w {
+            match windows.last_mut() {
+                Some(last) if a <= last.1 => last.1 = last.1.max(b),
+                _ => windows.push((a, b)),
+            }
+        }
+        StallWindows { windows }
+    }
+
+    /// Whether `[from_ns, to_ns]` overlaps a window.
+    pub fn overlaps(&self, from_ns: u64, to_ns: u64) -> bool {
+        // The first window ending at or after `from_ns`.
+        let i = self.windows.partition_point(|w| w.1 < from_ns);
+        self.windows.get(i).is_some_and(|w| w.0 <= to_ns)
+    }
+
+    /// The fraction of `[from_ns, to_ns]` the windows cover, in [0, 1].
+    pub fn covered(&self, from_ns: u64, to_ns: u64) -> f64 {
+        if to_ns <= from_ns {
+            return 0.0;
+        }
+        let inside: u64 = self.windows.iter().map(|&(a, b)| b.min(to_ns).saturating_sub(a.max(from_ns))).sum();
+        inside as f64 / (to_ns - from_ns) as f64
+    }
+
+    /// Number of (merged) windows.
+    pub fn len(&self) -> usize {
+        self.windows.len()
+    }
+
+    /// Whether there is no window.
+    pub fn is_empty(&self) -> bool {
+        self.windows.is_empty()
     }
 }
 
@@ -251,6 +439,19 @@ mod tests {
     }
 
     #[test]
+    fn stage_timer_bins_by_microsecond() {
+        let mut t = StageTimer::default();
+        for us in 0..100u64 {
+            t.add(Duration::from_nanos(us * 1000 + 500));
+        }
+        t.add(Duration::from_secs(1));
+        let s = t.summary();
+        assert_eq!((s.n, s.p50_us, s.p99_us), (101, 51.0, 100.0));
+        assert!((s.mean_us - (50_000.0 + 1e6) / 101.0).abs() < 1e-6, "{s:?}");
+        assert_eq!(StageTimer::default().summary(), StageSummary::default());
+    }
+
+    #[test]
     fn rate_limited_holds_back_and_reports() {
         let mut r = RateLimited::new(Duration::from_secs(3600));
         let mut lines = Vec::new();
@@ -259,5 +460,37 @@ mod tests {
         }
         assert_eq!(lines, vec![0]);
         assert_eq!(r.suppressed, 4);
+    }
+
+    #[test]
+    fn stall_windows_cover_each_stall_and_its_drain() {
+        let ms = 1_000_000;
+        // A 5 ms stall at 100 ms, a 0.5 ms one at 200 ms (drain at least 2 ms), and one overlapping the first.
+        let stalls = [
+            Stall { from_ns: 100 * ms, to_ns: 105 * ms },
+            Stall { from_ns: 200 * ms, to_ns: 200 * ms + ms / 2 },
+            Stall { from_ns: 104 * ms, to_ns: 106 * ms },
+        ];
+        let w = StallWindows::new(&stalls);
+        assert_eq!(w.len(), 2);
+        assert!(w.overlaps(99 * ms, 99 * ms), "1 ms before the stall");
+        assert!(!w.overlaps(98 * ms, 98 * ms + ms / 2));
+        assert!(w.overlaps(110 * ms, 110 * ms), "draining as long as the stall lasted");
+        assert!(!w.overlaps(111 * ms, 150 * ms));
+        assert!(w.overlaps(150 * ms, 199 * ms + 1), "an interval reaching into a window");
+        assert!(w.overlaps(202 * ms, 202 * ms) && !w.overlaps(203 * ms, 300 * ms));
+        // [99, 110] and [199, 202.5] ms of [0, 1000] ms.
+        assert!((w.covered(0, 1000 * ms) - 0.0145).abs() < 1e-9, "{}", w.covered(0, 1000 * ms));
+        assert!(StallWindows::new(&[]).is_empty() && !StallWindows::new(&[]).overlaps(0, u64::MAX));
+    }
+
+    #[test]
+    fn the_probe_counts_its_periods() {
+        let probe = StallProbe::start(None);
+        std::thread::sleep(Duration::from_millis(30));
+        let (s, stalls) = probe.stop_with_stalls();
+        assert!(s.threads >= 1 && s.wakes >= 10, "{s:?}");
+        assert_eq!(s.late_1ms as usize, stalls.len());
+        assert!(stalls.iter().all(|st| st.to_ns > st.from_ns));
     }
 }
