@@ -70,7 +70,8 @@ impl Node {
         }
         let mut child = cmd
             .args(args)
-            .env("RUST_LOG", "warn")
+            // `TELEGLOVE_NODE_LOG` (a tracing filter) makes the nodes say more when a test is being investigated.
+            .env("RUST_LOG", std::env::var("TELEGLOVE_NODE_LOG").unwrap_or_else(|_| "warn".into()))
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()

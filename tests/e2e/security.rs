@@ -400,14 +400,14 @@ fn real_nodes_only_the_bridge_commands_the_robot() {
     let robot = robot.interrupt();
     drop(router);
 
-    eprintln!("glove: {glove}\nbridge: {bridge}\nrobot: {robot}");
     let frames = glove["frames"].as_u64().expect("frames");
     let c = &bridge["pairs"][0]["counters"];
-    // The operator's path works through the secured router. (Not every frame: on this loaded machine 5-20 % of
-    // the glove frames were missing at the bridge through the TLS router, as gaps, although the glove publishes
-    // with Block; the plain-TCP tests in zenoh.rs see none. Noted in ARCHITECTURE.md, not hidden here.)
+    // The operator's path works through the secured router, and loses nothing: the glove publishes with Block.
+    // (zenoh 1.10.2's own TLS link lost 5-20 % here, frames and commands alike, whenever the bridge's link broke
+    // under full-duplex load: vendor/zenoh-link-tls/PATCH.md.)
     let got = c["glove_frames"].as_u64().expect("glove_frames");
-    assert!(got * 2 >= frames, "only {got} of {frames} glove frames reached the bridge: {bridge}");
+    assert_eq!(got, frames, "only {got} of {frames} glove frames reached the bridge: {bridge}");
+    assert_eq!(c["glove_gaps"], 0, "glove frames missing at the bridge: {bridge}");
     let commands = c["commands"].as_u64().expect("commands");
     let received = robot["commands"].as_u64().expect("commands");
     assert!(received > frames, "the allowed path failed: the robot got {received} commands: {robot}");

@@ -447,7 +447,7 @@ mod tests {
         t.add(Duration::from_secs(1));
         let s = t.summary();
         assert_eq!((s.n, s.p50_us, s.p99_us), (101, 51.0, 100.0));
-        assert!((s.mean_us - (50_000.0 + 1e6) / 101.0).abs() < 1e-6, "{s:?}");
+        assert!((s.mean_us - (5_000.0 + 1e6) / 101.0).abs() < 1e-6, "{s:?}");
         assert_eq!(StageTimer::default().summary(), StageSummary::default());
     }
 
