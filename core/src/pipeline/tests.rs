@@ -347,6 +347,47 @@ mod pipeline {
         }
     }
 
+    /// How far the tool turns about each world axis, both ways (x+, x−, y+, y−, z+, z−), from `q0` with the
+    /// position held, by the tracking IK in 2° steps (each converged, no joint jumping more than 0.3 rad), deg,
+    /// up to 90.
+    fn rotation_range(arm: &crate::kinematics::Chain, q0: &[f64]) -> [f64; 6] {
+        let start = arm.fk(q0);
+        std::array::from_fn(|k| {
+            let axis = [nalgebra::Vector3::x_axis(), nalgebra::Vector3::y_axis(), nalgebra::Vector3::z_axis()][k / 2];
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let mut solver = crate::ik::Solver::with_config(arm, crate::pipeline::tracking_ik_config());
+            let mut q = q0.to_vec();
+            let mut deg = 0.0;
+            while deg < 90.0 {
+                let next = deg + 2.0;
+                let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, sign * f64::to_radians(next));
+                let target = crate::geometry::Pose::from_parts(start.translation, rot * start.rotation);
+                let sol = solver.solve(&target, crate::ik::Seed::Joints(&q));
+                if sol.status != crate::ik::IkStatus::Converged || sol.q.iter().zip(&q).any(|(a, b)| (a - b).abs() > 0.3)
+                {
+                    break;
+                }
+                q = sol.q;
+                deg = next;
+            }
+            deg
+        })
+    }
+
+    /// The reference configuration's tool orientation has margin: from the nominal calibration's reference
+    /// configuration the tool turns at least 26° about every world axis both ways with its position held
+    /// (measured: 28-30° about the vertical on the paper arm, whose last wrist joints span only ±70° and ±40°,
+    /// 78-90° about the other axes; 66-90° on the iiwa14; 80-90° on the Panda).
+    #[test]
+    fn the_reference_orientation_can_turn_every_way() {
+        for preset in ["paper", "iiwa14", "panda"] {
+            let p = Pipeline::new(config(preset)).unwrap();
+            let q_ref = p.calibration().reference_q.clone().unwrap();
+            let range = rotation_range(&p.config().robot.arm, &q_ref);
+            assert!(range.iter().all(|d| *d >= 26.0), "{preset}: {range:?}");
+        }
+    }
+
     /// `Pipeline::calibrate` while running: the new calibration is the one in use and the configuration's (a
     /// pipeline rebuilt from the configuration maps the same way and starts at its reference configuration), and
     /// the arm moves there smoothly, inside every limit, and stays.
