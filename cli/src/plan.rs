@@ -59,8 +59,9 @@ pub struct Args {
     /// Stop the robot after this long without a good input, s.
     #[arg(long, default_value_t = 0.1)]
     pub stale_timeout: f64,
-    /// Calibrate from the first this many seconds of the recording: the operator's pose then maps onto the
-    /// robot's home pose (0: the nominal calibration, an outstretched arm palm down).
+    /// Calibrate from the first this many seconds of the recording: the operator's shoulder maps onto the
+    /// robot's, and the operator's pose then onto a reference configuration with margin in every direction,
+    /// where the robot starts (0: the nominal calibration, an outstretched arm palm down).
     #[arg(long, default_value_t = 0.1)]
     pub calibrate_s: f64,
     /// Keep planning this long after the last input (to show the stop), s.
