@@ -417,4 +417,3 @@ fn bend_glove_scenarios_follow_the_paper_method() {
         "| robot | scenario | glove | finger error to the paper method on the glove's φ (rad) | to the true φ's (°) |\n|---|---|---|---|---|\n{report}"
     );
 }
-

@@ -363,7 +363,8 @@ mod pipeline {
                 let rot = nalgebra::UnitQuaternion::from_axis_angle(&axis, sign * f64::to_radians(next));
                 let target = crate::geometry::Pose::from_parts(start.translation, rot * start.rotation);
                 let sol = solver.solve(&target, crate::ik::Seed::Joints(&q));
-                if sol.status != crate::ik::IkStatus::Converged || sol.q.iter().zip(&q).any(|(a, b)| (a - b).abs() > 0.3)
+                if sol.status != crate::ik::IkStatus::Converged
+                    || sol.q.iter().zip(&q).any(|(a, b)| (a - b).abs() > 0.3)
                 {
                     break;
                 }
