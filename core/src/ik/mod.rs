@@ -382,6 +382,9 @@ impl Solver {
             q[..n].copy_from_slice(&out.q[..n]);
             iterations = out.iterations;
             known = Some(res);
+            let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
+            branch = described.map(|d| d.0);
+            arm_angle = described.map(|d| d.1);
             let s = step(&q[..n]);
             if s > max_jump {
                 // A hair short of the bound, so that rounding never puts the step above it.
