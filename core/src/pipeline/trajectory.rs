@@ -8,12 +8,13 @@
 //! closed-form polynomials.
 //!
 //! Tracking bound: [`TrajectoryGenerator::track`] plans with a share of the acceleration limit
-//! ([`TRACK_ACC_FRACTION`] by default) and a jerk limit that ramps that acceleration up over no less than one input
-//! period. Ruckig's profiles always run at the jerk limit, so with a robot's full limits a 10 ms tracking plan of a
-//! Panda (jerk 3750-10000 rad/s³) reaches its acceleration limit within a millisecond and every replan is
-//! bang-bang in acceleration, following the IK's jitter at full acceleration. A target further from the joint than
-//! it travels in [`JUMP_PERIODS`] input periods at full speed is a jump, not tracking: that plan, and every stop,
-//! uses the full limits.
+//! ([`TRACK_ACC_FRACTION`] by default) and a jerk limit that ramps that acceleration up over no less than
+//! [`TRACK_RAMP_S`] (the input period of a 100 Hz glove). Ruckig's profiles always run at the jerk limit, so with a
+//! robot's full limits a tracking plan of a Panda (jerk 3750-10000 rad/s³) reaches its acceleration limit within
+//! a millisecond and every replan is bang-bang in acceleration, following the IK's jitter at full acceleration.
+//! Joints whose jerk limit needs that long anyway to reach their acceleration limit (the iiwa14's and the paper
+//! arm's) keep their full limits. A target further from the joint than it travels in [`JUMP_HORIZONS`] tracking
+//! horizons at full speed is a jump, not tracking: that plan, and every stop, uses the full limits.
 //!
 //! Safety: every target is clamped into the position limits; every plan is checked before it is accepted (its
 //! position extrema, including the braking distance from the current velocity, lie inside the limits); a plan
@@ -35,11 +36,15 @@ pub const POSITION_MARGIN_RAD: f64 = 1e-7;
 
 /// The default share of each joint's acceleration limit that a tracking plan ([`TrajectoryGenerator::track`])
 /// uses; the rest is the reserve of stops and of catching up after a jump.
-pub const TRACK_ACC_FRACTION: f64 = 0.7;
+pub const TRACK_ACC_FRACTION: f64 = 0.85;
 
-/// A tracking target further from a joint than it travels in this many input periods at its velocity limit is a
-/// jump: [`TrajectoryGenerator::track`] catches up with the full limits.
-pub const JUMP_PERIODS: f64 = 2.0;
+/// The default shortest time in which a tracking plan may ramp a joint's acceleration from zero to its tracking
+/// bound, s: the jerk limit of tracking plans is at most `TRACK_ACC_FRACTION · max_acc / TRACK_RAMP_S`.
+pub const TRACK_RAMP_S: f64 = 0.01;
+
+/// A tracking target further from a joint than it travels in this many tracking horizons at its velocity limit is
+/// a jump: [`TrajectoryGenerator::track`] catches up with the full limits.
+pub const JUMP_HORIZONS: f64 = 2.0;
 
 /// The kinematic state of a group of joints: one entry per joint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -174,6 +179,9 @@ pub struct TrajectoryGenerator {
     /// The share of the acceleration limits that tracking plans use, in (0, 1].
     #[serde(default = "default_track_acc_fraction")]
     track_acc_fraction: f64,
+    /// The shortest ramp of a tracking plan's acceleration to its bound, s (positive).
+    #[serde(default = "default_track_ramp_s")]
+    track_ramp_s: f64,
     state: JointState,
     /// The last target asked for, after clamping, rad.
     target: Vec<f64>,
@@ -242,6 +250,7 @@ impl TrajectoryGenerator {
             sync,
             coast_s: 0.0,
             track_acc_fraction: TRACK_ACC_FRACTION,
+            track_ramp_s: TRACK_RAMP_S,
             state: JointState::at_rest(&start),
             target_vel: vec![0.0; start.len()],
             target: start,
@@ -260,11 +269,14 @@ impl TrajectoryGenerator {
         self.coast_s = if coast_s.is_finite() { coast_s.max(0.0) } else { 0.0 };
     }
 
-    /// Sets the share of every joint's acceleration limit that [`TrajectoryGenerator::track`] plans with (default
-    /// [`TRACK_ACC_FRACTION`]; values outside (0, 1] or not finite count as 1, the full limits).
-    pub fn set_track_acc_fraction(&mut self, fraction: f64) {
+    /// Sets the tracking bound of [`TrajectoryGenerator::track`]: the share of every joint's acceleration limit
+    /// its plans use (default [`TRACK_ACC_FRACTION`]; values outside (0, 1] or not finite count as 1, the full
+    /// limits) and the shortest time in which they ramp a joint's acceleration to that share, s (default
+    /// [`TRACK_RAMP_S`]; values not finite or not positive count as the default).
+    pub fn set_track_bound(&mut self, acc_fraction: f64, ramp_s: f64) {
         self.track_acc_fraction =
-            if fraction.is_finite() && fraction > 0.0 && fraction <= 1.0 { fraction } else { 1.0 };
+            if acc_fraction.is_finite() && acc_fraction > 0.0 && acc_fraction <= 1.0 { acc_fraction } else { 1.0 };
+        self.track_ramp_s = if ramp_s.is_finite() && ramp_s > 0.0 { ramp_s } else { TRACK_RAMP_S };
     }
 
     /// The number of joints.
@@ -330,10 +342,10 @@ impl TrajectoryGenerator {
     /// one that lags catches up as fast as its limits allow, without first moving backwards to build up speed.
     /// Targets and velocities are clamped and limited as by [`TrajectoryGenerator::set_target_with_velocity`].
     ///
-    /// The plans use the tracking bound (a share of the acceleration limits, see
-    /// [`TrajectoryGenerator::set_track_acc_fraction`], and a jerk limit that reaches it in no less than
-    /// `horizon_s`), unless a joint's target is further away than the joint travels in [`JUMP_PERIODS`] ×
-    /// `horizon_s` at its velocity limit (a jump: catching up uses the full limits) or the bounded plan is refused.
+    /// The plans use the tracking bound (a share of the acceleration limits, and a jerk limit that reaches it in no
+    /// less than a ramp time; see [`TrajectoryGenerator::set_track_bound`]), unless a joint's target is further
+    /// away than the joint travels in [`JUMP_HORIZONS`] × `horizon_s` at its velocity limit (a jump: catching up
+    /// uses the full limits) or the bounded plan is refused.
     pub fn track(&mut self, pos: &[f64], vel: &[f64], horizon_s: f64) -> TargetOutcome {
         let horizon_s = if horizon_s.is_finite() { horizon_s.max(self.period_s) } else { self.period_s };
         let mut meet_s = horizon_s;
@@ -342,10 +354,10 @@ impl TrajectoryGenerator {
         let jump = self.limits.iter().enumerate().any(|(idx, l)| {
             let q = pos.get(idx).copied().unwrap_or(f64::NAN) + vel.get(idx).copied().unwrap_or(0.0) * horizon_s;
             // A non-finite target holds the joint's previous target (see `set_target_inner`): not a jump.
-            q.is_finite() && (clamp_inside(l, q) - self.state.pos[idx]).abs() > JUMP_PERIODS * l.max_vel * horizon_s
+            q.is_finite() && (clamp_inside(l, q) - self.state.pos[idx]).abs() > JUMP_HORIZONS * l.max_vel * horizon_s
         });
         let mut bound = (!jump && self.track_acc_fraction < 1.0)
-            .then_some(Bound { acc_fraction: self.track_acc_fraction, ramp_s: horizon_s });
+            .then_some(Bound { acc_fraction: self.track_acc_fraction, ramp_s: self.track_ramp_s });
         for _ in 0..3 {
             predicted.clear();
             predicted.extend(pos.iter().enumerate().map(|(idx, q)| q + vel.get(idx).copied().unwrap_or(0.0) * meet_s));
@@ -744,6 +756,10 @@ fn default_track_acc_fraction() -> f64 {
     TRACK_ACC_FRACTION
 }
 
+fn default_track_ramp_s() -> f64 {
+    TRACK_RAMP_S
+}
+
 /// The margin kept inside the limits of `l`, rad.
 fn margin(l: &JointLimits) -> f64 {
     POSITION_MARGIN_RAD.min(0.25 * (l.max - l.min))
@@ -771,8 +787,8 @@ mod tests {
     }
 
     /// The Panda's arm follows what its IK gives on a near-still hand: a slow 0.5 Hz motion of 0.02 rad plus
-    /// ±5 mrad of jitter at 100 Hz, the velocity from the last two targets through the pipeline's low-pass (0.2),
-    /// as `Pipeline::push_pose` feeds it.
+    /// ±5 mrad of jitter at 100 Hz, with the velocity from the last two targets through a low-pass (0.2), tracked
+    /// with the pipeline's horizon of three input periods.
     fn follow_jittery_target(acc_fraction: f64) -> Followed {
         let limits = Robot::preset("panda").unwrap().arm.limits().to_vec();
         let n = limits.len();
@@ -782,7 +798,7 @@ mod tests {
         };
         let mut g = TrajectoryGenerator::new(1e-3, limits.clone(), Synchronisation::Time, &clean(0.0)).unwrap();
         g.set_coast_s(0.015);
-        g.set_track_acc_fraction(acc_fraction);
+        g.set_track_bound(acc_fraction, TRACK_RAMP_S);
         let mut seed = 0x2545_f491_4f6c_dd1d_u64;
         let mut noise = move || {
             // xorshift64*: deterministic jitter in [-0.005, 0.005] rad.
@@ -802,7 +818,7 @@ mod tests {
                 vel[j] += 0.2 * ((q[j] - last[j]) / 0.01 - vel[j]);
             }
             last.clone_from(&q);
-            g.track(&q, &vel, 0.01);
+            g.track(&q, &vel, 0.03);
             for k in 1..=10 {
                 let s = g.step();
                 if frame >= 100 {
