@@ -139,6 +139,9 @@ struct Plan {
     /// The plan's limits, when it does not use the full ones (a tracking plan).
     #[serde(default)]
     bound: Option<Bound>,
+    /// Whether Ruckig was given the position limits (see [`Request::position_limits`]).
+    #[serde(default = "yes")]
+    position_limits: bool,
     /// Control periods stepped along this plan.
     n_steps: u64,
 }
@@ -218,6 +221,8 @@ struct EngineInner {
     acc: DataArrayOrVec<f64, 0>,
     /// Whether `traj` is the trajectory of the current plan.
     synced: bool,
+    /// The position limits less the margin (min, max), rad, while `input` plans without them.
+    stashed_position_limits: (Option<DataArrayOrVec<f64, 0>>, Option<DataArrayOrVec<f64, 0>>),
 }
 
 impl TrajectoryGenerator {
@@ -522,6 +527,7 @@ impl TrajectoryGenerator {
                 vel: DataArrayOrVec::new(Some(n), 0.0),
                 acc: DataArrayOrVec::new(Some(n), 0.0),
                 synced: false,
+                stashed_position_limits: (None, None),
             })
         });
         if inner.synced {
@@ -538,6 +544,7 @@ impl TrajectoryGenerator {
             target_vel: &plan.target_vel,
             min_duration_s: plan.min_duration_s,
             bound: plan.bound,
+            position_limits: plan.position_limits,
         };
         if !compute(inner, &self.limits, self.sync, &request) {
             // Cannot happen for a plan that was accepted before (the computation is deterministic); should it
@@ -561,11 +568,28 @@ impl TrajectoryGenerator {
     ) -> bool {
         self.ensure_engine();
         let inner = self.engine.0.as_mut().expect("the engine was just built");
-        let request = Request { kind, start: &self.state, target, target_vel, min_duration_s, bound };
-        if !compute(inner, &self.limits, self.sync, &request) {
+        // Ruckig's own position limits cost about a tenth of a plan and matter only near the limits: a plan is
+        // first made without them (the check below refuses one that leaves the limits) and then with them. A stop
+        // always has them (they cap its target velocity).
+        let mut request = Request {
+            kind,
+            start: &self.state,
+            target,
+            target_vel,
+            min_duration_s,
+            bound,
+            position_limits: kind == PlanKind::Stop,
+        };
+        let mut accepted = compute(inner, &self.limits, self.sync, &request);
+        if !accepted && !request.position_limits {
+            request.position_limits = true;
+            accepted = compute(inner, &self.limits, self.sync, &request);
+        }
+        if !accepted {
             self.stats.n_refused_plans += 1;
             return false;
         }
+        let position_limits = request.position_limits;
         std::mem::swap(&mut inner.traj, &mut inner.scratch);
         match &mut self.plan {
             Some(plan) => {
@@ -577,6 +601,7 @@ impl TrajectoryGenerator {
                 plan.target_vel.extend_from_slice(target_vel);
                 plan.min_duration_s = min_duration_s;
                 plan.bound = bound;
+                plan.position_limits = position_limits;
                 plan.n_steps = 0;
             }
             None => {
@@ -587,6 +612,7 @@ impl TrajectoryGenerator {
                     target_vel: target_vel.to_vec(),
                     min_duration_s,
                     bound,
+                    position_limits,
                     n_steps: 0,
                 })
             }
@@ -605,12 +631,21 @@ struct Request<'a> {
     min_duration_s: f64,
     /// Reduced limits (a tracking plan), or `None` for the full limits.
     bound: Option<Bound>,
+    /// Whether Ruckig plans with the position limits (less the margin); without them it may return a plan that
+    /// leaves them, which the check refuses.
+    position_limits: bool,
 }
 
 /// Computes a plan into `inner.scratch` and checks it; returns whether it is usable.
 fn compute(inner: &mut EngineInner, limits: &[JointLimits], sync: Synchronisation, request: &Request<'_>) -> bool {
-    let Request { kind, start, target, target_vel, min_duration_s, bound } = *request;
+    let Request { kind, start, target, target_vel, min_duration_s, bound, position_limits } = *request;
     let input = &mut inner.input;
+    // Move the position limits into or out of the input (no allocation).
+    let stash = &mut inner.stashed_position_limits;
+    if position_limits != input.min_position.is_some() {
+        std::mem::swap(&mut input.min_position, &mut stash.0);
+        std::mem::swap(&mut input.max_position, &mut stash.1);
+    }
     for (idx, l) in limits.iter().enumerate() {
         (input.max_acceleration[idx], input.max_jerk[idx]) = Bound::limits(bound, l);
     }
@@ -758,6 +793,10 @@ fn default_track_acc_fraction() -> f64 {
 
 fn default_track_ramp_s() -> f64 {
     TRACK_RAMP_S
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// The margin kept inside the limits of `l`, rad.
