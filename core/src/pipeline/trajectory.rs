@@ -903,3 +903,39 @@ mod tests {
         assert!(bounded.lag_s <= full.lag_s + 0.005, "lag {} s against {}", bounded.lag_s, full.lag_s);
     }
 }
+
+#[cfg(test)]
+mod extrema_tests {
+    use super::*;
+    use crate::pipeline::invariants::{InvariantChecker, Tolerance};
+
+    /// A joint running fast towards its upper limit is asked to track a target behind it: with the tracking
+    /// bound's lower deceleration no plan can stop inside the limit, and Ruckig returns one that brakes at a
+    /// constant deceleration through zero velocity beyond it (a turning point its own extrema miss). The check
+    /// refuses it, the full limits stop in time, and every row keeps the invariants.
+    #[test]
+    fn a_bounded_plan_past_the_limit_is_refused() {
+        let l = JointLimits { min: 0.0, max: 1.24, max_vel: 4.5, max_acc: 20.0, max_jerk: 5000.0 };
+        let mut g = TrajectoryGenerator::new(1e-3, vec![l], Synchronisation::Time, &[0.2]).unwrap();
+        let mut checker = InvariantChecker::new(vec![l], 1e-3, Tolerance::default());
+        let mut t = 0.0;
+        let mut run = |g: &mut TrajectoryGenerator, n: usize| {
+            for _ in 0..n {
+                t += 1e-3;
+                let s = g.step();
+                checker.check(t, &s.pos, &s.vel, &s.acc).unwrap();
+            }
+        };
+        g.set_target_with_velocity(&[0.9], &[4.0]);
+        run(&mut g, 1);
+        while g.state().pos[0] < 0.85 {
+            run(&mut g, 1);
+        }
+        let refused = g.stats().n_refused_plans;
+        assert!(g.state().vel[0] > 3.0, "{:?}", g.state());
+        g.track(&[0.8], &[0.0], 0.03);
+        assert!(g.stats().n_refused_plans > refused, "the bounded plan should have been refused");
+        run(&mut g, 2000);
+        assert!(g.state().is_at_rest() && g.state().pos[0] <= l.max);
+    }
+}
