@@ -8,12 +8,12 @@
 //! (`bench pong|bridge ...`). Three parts, each with a probe of the machine beside it:
 //!
 //! 1. Latency, raw Zenoh against the bridge, interleaved in one run. This process (peer, listening) sends, from
-//!    one real-time thread, every millisecond a ping at the period's start and a glove frame half a period later
-//!    (tracker poses at 100 Hz, a quarter period before the frame). A `pong` child echoes each ping; a `bridge`
+//!    one real-time thread, every millisecond a ping and a glove frame a quarter period apart, in turns which one
+//!    goes first (tracker poses at 100 Hz, three quarters into the period). A `pong` child echoes each ping; a `bridge`
 //!    child (one pair) runs the pipeline on each frame and publishes its command. Both children are peers
 //!    connected to this process the same way, and the two paths are made alike on purpose: the ping carries a
 //!    real encoded glove frame (same size, same encoding work before it leaves), the pong answers with a payload
-//!    of a joint command's size, under the command publisher's QoS (Drop, RealTime, express) and with one
+//!    of a joint command's size, under the command publisher's QoS (Drop, RealTime, no express) and with one
 //!    allocation, as the bridge does. So the difference between the two round trips is what the bridge does
 //!    with a frame: verify, decode, pipeline step, encode, put.
 //! 2. Capacity: K gloves at 1 kHz (each its own Zenoh session, a client of the bridge, as a glove device is; 100 Hz
@@ -125,7 +125,7 @@ fn pong(port: u16) -> Result<()> {
         .declare_publisher("bench/pong")
         .congestion_control(CongestionControl::Drop)
         .priority(Priority::RealTime)
-        .express(true)
+        .express(false)
         .wait()?;
     let _sub = session
         .declare_subscriber("bench/ping")
@@ -270,7 +270,7 @@ fn declare(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publi
         .declare_publisher(key)
         .congestion_control(CongestionControl::Block)
         .priority(Priority::RealTime)
-        .express(true)
+        .express(false)
         .wait()
 }
 
@@ -451,18 +451,22 @@ fn latency(session: &zenoh::Session, port: u16, seconds: f64) -> Result<()> {
 
     let probe = StallProbe::start(Some(DEFAULT_REALTIME_PRIORITY));
     let ticks = WARMUP_TICKS + (seconds * RATE_HZ as f64) as u64;
-    // Slots of 250 µs: ping at 0, pose (every tenth period) at 250 µs, glove frame at 500 µs.
+    // Slots of 250 µs: a ping and a glove frame at 0 and 250 µs, in turns (even periods the ping first, odd
+    // ones the frame: on this VM the first message after a quiet spell pays for waking idle CPUs and threads, so
+    // neither path may always go first), and the pose (every tenth period) at 750 µs, away from both measured
+    // round trips, as is the bridge's clock thread, which wakes half a period after each frame.
     let sent = paced(ticks, 4, |k, slot| {
         let t = k as f64 / RATE_HZ as f64;
+        let ping_slot = (k % 2) as u32;
         match slot {
-            0 => {
+            0 | 1 if slot == ping_slot => {
                 let stamp = wire::now_ns();
                 let mut payload = glove_payload(k, t);
                 payload[..8].copy_from_slice(&stamp.to_le_bytes());
                 ping.put(payload).wait()?;
             }
-            1 if k % POSE_EVERY == 0 => pose_pub.put(pose_payload(k / POSE_EVERY, t)).wait()?,
-            2 => glove.put(glove_payload(k, t)).wait()?,
+            0 | 1 => glove.put(glove_payload(k, t)).wait()?,
+            3 if k % POSE_EVERY == 0 => pose_pub.put(pose_payload(k / POSE_EVERY, t)).wait()?,
             _ => {}
         }
         Ok(())

@@ -351,7 +351,7 @@ fn start_pair(
         .declare_publisher(pair.robot.command())
         .congestion_control(CongestionControl::Drop)
         .priority(Priority::RealTime)
-        .express(true)
+        .express(false)
         .wait()?;
     // Trajectory chunks are the record of what was commanded: they must not be lost, so they block (bounded by
     // zenoh's wait_before_close, on the outbox thread) and travel at a lower priority, batched.

@@ -70,7 +70,7 @@ impl GlovePublisher {
                 .declare_publisher(key)
                 .congestion_control(CongestionControl::Block)
                 .priority(Priority::RealTime)
-                .express(true)
+                .express(false)
                 .wait()
         };
         let glove = declare(cfg.source.glove())?;
