@@ -275,7 +275,13 @@ fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
     let names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
     let mut sink =
         Ros2Sink::new(&bridge, &Ros2Profile::default(), &Ros2Topics::default(), names.clone(), 0.01).expect("sink");
-    std::thread::sleep(std::time::Duration::from_millis(500));
+    // The robot's subscriptions must have reached the bridge through the router (a fixed pause was not always
+    // enough on the loaded machine while the other multi-process tests ran).
+    let settle = std::time::Instant::now();
+    while !sink.matched() && settle.elapsed() < std::time::Duration::from_secs(10) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(sink.matched(), "the robot's subscribers never matched the sink's publishers");
     let pos = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6, 0.7];
     // A NaN is refused before anything is published.
     let mut bad = pos;

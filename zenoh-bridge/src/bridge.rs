@@ -2,7 +2,7 @@
 //!
 //! For every [`Pair`] the bridge subscribes to the operator's glove, pose and calibration keys, runs a
 //! [`Controller`] (the core pipeline) and publishes, on the robot's keys:
-//! - `command`: one joint command per control period (latest-value semantics: Drop, RealTime, express);
+//! - `command`: one joint command per control period (latest-value semantics: Drop, RealTime, not express);
 //! - `trajectory`: every row, in chunks (no loss: Block, Data, batched);
 //! - `status`: on every state change and periodically (Block, InteractiveLow), also answered by a queryable;
 //! - `config`: a queryable answering the pair's configuration as JSON;
@@ -345,8 +345,10 @@ fn start_pair(
     let node = format!("bridge/{pair}");
 
     // Joint commands: only the newest matters to a position-controlled robot, and a late command is worse than
-    // none, so they may be dropped under congestion rather than block the control loop; RealTime and express
-    // (no batching) keep them ahead of everything else and off the batching timer.
+    // none, so they may be dropped under congestion rather than block the control loop; RealTime keeps them
+    // ahead of everything else. Not express: on an idle link zenoh sends them at once all the same, but an
+    // express message takes a batch of its own and the queue holds two, so a TX thread stalled for a moment
+    // (this VM does that) dropped every command after the second; batched, about a hundred wait in one batch.
     let command = session
         .declare_publisher(pair.robot.command())
         .congestion_control(CongestionControl::Drop)

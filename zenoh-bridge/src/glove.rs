@@ -1,9 +1,10 @@
 //! The glove publisher: a stream of glove frames and tracker poses onto Zenoh, paced at its real rate.
 //!
-//! Glove frames and poses are published with Block, RealTime and express: every frame is wanted (the bridge
-//! counts gaps, and the recording must hold every frame), they are small and at most 1 kHz, so blocking the
-//! sender for the moment a congested link needs is the right trade; RealTime and express (no batching) keep
-//! the latency low. The first version used Drop and lost frames whenever the machine was starved of CPU for
+//! Glove frames and poses are published with Block and RealTime, not express: every frame is wanted (the
+//! bridge counts gaps, and the recording must hold every frame), they are small and at most 1 kHz, so blocking
+//! the sender for the moment a congested link needs is the right trade; RealTime keeps the latency low. Not
+//! express, because zenoh sends a message at once on an idle link anyway, and under back-pressure batching lets
+//! frames share a batch instead of blocking the sender after two (see the bridge's command publisher). The first version used Drop and lost frames whenever the machine was starved of CPU for
 //! more than zenoh's 1 ms `wait_before_drop` (seen in the multi-process tests on a loaded 2-core machine).
 
 use std::{

@@ -57,6 +57,11 @@ impl Ros2Sink {
     }
 
     /// The key expressions published on (JointState, JointTrajectory).
+    /// Whether both publishers have a matching subscriber (a ROS 2 robot) on the network right now.
+    pub fn matched(&self) -> bool {
+        self.publishers.iter().all(|p| p.matching_status().wait().is_ok_and(|m| m.matching()))
+    }
+
     pub fn keys(&self) -> [String; 2] {
         self.output.publishers().map(|p| p.key().to_owned())
     }
