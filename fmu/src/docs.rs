@@ -84,11 +84,12 @@ pub fn index_html() -> String {
          <code>fmi2ExitInitializationMode</code>.</li>\n\
          <li>Calibration: by default (<code>calibration.mode = fit</code>, as <code>teleglove plan</code> does) the \
          operator holds still for the first <code>calibration.fit_duration</code> (0.1 s) of tracker poses while the \
-         arm holds its home pose; the mean hand pose of that time then maps onto the robot's home pose, the workspace \
-         scale is the robot's arm length over <code>calibration.operator_arm_length</code>, and the arm follows from \
-         the next pose on (an event message reports the fit; if the hand moved more than 5 cm a warning says so and \
-         the nominal calibration is used). <code>nominal</code> maps an outstretched arm, palm down, onto the home \
-         pose from the start; <code>explicit</code> takes the <code>calibration.*</code> values as given.</li>\n\
+         arm holds its home pose; then the operator's shoulder maps onto the robot's, the workspace scale is 0.85 \
+         times the robot's reach over <code>calibration.operator_arm_length</code>, the mean hand pose of that time \
+         maps onto the tool of a reference configuration (searched from the home pose, with margin to the joint \
+         limits and singular postures), the arm moves there smoothly and follows from the next pose on (an event \
+         message reports the fit; if the hand moved more than 5 cm a warning says so and the nominal calibration is \
+         used). <code>nominal</code> does the same for an outstretched arm, palm down, from the start; <code>explicit</code> takes the <code>calibration.*</code> values as given.</li>\n\
          <li>Bend glove (<code>glove.kind = bend</code>): set <code>bend.calibrated = true</code> and, per finger, \
          the calibrated polynomial of its sensor: phi = c_0 + c_1 u + ... + c_5 u^5 (rad, the fingertip polar angle \
          of formula 1) with u = (reading - <code>bend.&lt;finger&gt;.centre</code>) / \

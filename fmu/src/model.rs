@@ -8,7 +8,8 @@
 //! The default calibration is fitted online, as `teleglove plan` fits it offline from the first 0.1 s of its
 //! recording: the tracker poses of the first [`CalibrationChoice::Fit`] duration are collected and not handed to
 //! the pipeline (the arm holds its home pose; glove frames go on), and at the first pose after that window the
-//! pipeline is calibrated from them (`Pipeline::calibrate`: their mean maps onto the robot's home pose) and the
+//! pipeline is calibrated from them (`Pipeline::calibrate`: their mean maps onto the tool of the calibration's reference configuration, which
+//! the arm then moves to smoothly) and the
 //! poses from then on drive the arm.
 
 use std::path::{Path, PathBuf};
@@ -67,7 +68,7 @@ pub enum CalibrationChoice {
     /// Fitted from the tracker poses of the first `duration_s` seconds (from the first pose on), during which the
     /// arm holds its home pose.
     Fit { duration_s: f64 },
-    /// `Calibration::nominal` at the robot's home pose.
+    /// `Calibration::nominal`, its reference configuration searched from the robot's home pose.
     Nominal,
     /// As given.
     Explicit(CalibrationParams),

@@ -630,8 +630,9 @@ fn build() -> VariableTable {
         defaults::CALIBRATION_MODE,
         "Operator-to-robot calibration: fit (the default, as teleglove plan does: the operator holds still for \
          calibration.fit_duration at the start, the arm holds its home pose meanwhile, and the mean tracker pose of \
-         that time then maps onto the robot's home pose), nominal (an outstretched arm, palm down, maps onto the \
-         home pose; no wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as \
+         that time then maps onto the tool of the calibration's reference configuration, near home with margin to \
+         the limits, which the arm moves to smoothly), nominal (the same for an outstretched arm, palm down; no \
+         wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as \
          given).",
     );
     l.calibration_fit_duration = b.real_param(

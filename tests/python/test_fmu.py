@@ -10,6 +10,7 @@ import shutil
 import struct
 import subprocess
 import sys
+import tomllib
 import zipfile
 from ctypes import byref, c_double, c_int, c_uint, c_void_p, POINTER
 
@@ -19,7 +20,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2CoSimulation, fmi2ModelExchange
 
-from fmu_helpers import FMU, Recorder, initialized, model_description, set_values, slave, unzipdir, variable, vr
+from fmu_helpers import FMU, ROOT, Recorder, initialized, model_description, set_values, slave, unzipdir, variable, vr
 
 ERROR, DISCARD = 3, 2
 
@@ -395,9 +396,11 @@ def test_cross_check_artefacts_reproduce():
 
 def test_default_calibration_is_fitted_on_the_first_poses_and_logged():
     """`calibration.mode = fit` (the default): the arm holds its home pose while the poses of the first 0.1 s are
-    collected, then the fit is logged as an event and the held hand maps onto the home pose (the arm stays)."""
+    collected, then the fit is logged as an event and the held hand maps onto the calibration's reference
+    configuration: the arm moves there without a jump (within its velocity limits) and comes to rest with the
+    tool on the hand's target."""
     s = slave(logging_on=True)
-    s.setupExperiment(startTime=0.0, stopTime=1.0)
+    s.setupExperiment(startTime=0.0, stopTime=4.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
     arm = [vr(f"arm.q[{j}]") for j in range(1, 8)]
@@ -407,11 +410,22 @@ def test_default_calibration_is_fitted_on_the_first_poses_and_logged():
         s.doStep(k * 0.01, 0.01)
     assert s.getReal(arm) == home, "the arm holds its home pose during the calibration window"
     assert not any("calibrated from" in m[2] for m in s.recorder.messages)
-    for k in range(11, 40):
+    # The default robot's velocity limits, from its robot file.
+    joints = tomllib.loads((ROOT / "robots" / "paper.toml").read_text())["arm"]["joints"]
+    qd_max = [j["max_vel"] for j in joints]
+    previous, largest_step = home, 0.0
+    for k in range(11, 300):
         s.doStep(k * 0.01, 0.01)
+        q = s.getReal(arm)
+        largest_step = max([largest_step] + [abs(a - b) / (m * 0.01) for a, b, m in zip(q, previous, qd_max)])
+        previous = q
     events = [m for m in s.recorder.messages if "calibrated from the 11 tracker poses" in m[2]]
     assert events and events[0][1] == "logEvents", s.recorder.messages
-    assert max(abs(a - b) for a, b in zip(s.getReal(arm), home)) < 1e-6
+    assert max(abs(a - b) for a, b in zip(previous, home)) > 1e-3, "the arm moves to the reference configuration"
+    assert largest_step <= 1.0 + 1e-9, f"a step of {largest_step} x the velocity limit"
+    s.doStep(3.0, 0.01)
+    assert max(abs(a - b) for a, b in zip(s.getReal(arm), previous)) < 1e-9, "the arm has come to rest"
+    assert s.getReal([vr("ik.position_residual")])[0] < 1e-5, "the tool is on the hand's target"
     assert not s.recorder.errors()
     s.terminate()
     s.freeInstance()
