@@ -325,6 +325,25 @@ fn k_target(p: &Pose) -> k::nalgebra::Isometry3<f64> {
     )
 }
 
+/// Our solver over the tracking paths (each path from its first configuration, then from the previous answer);
+/// writes `DIR/<stem>.cpu` and `DIR/<stem>.sol.csv`.
+fn track_ours(dir: &Path, stem: &str, solver: &mut Solver, track: &[Vec<f64>]) {
+    let mut sols = Vec::with_capacity(track.len());
+    let cpu0 = thread_cpu_ns();
+    for (i, r) in track.iter().enumerate() {
+        if i % N_STEPS == 0 {
+            solver.set_previous(Some(&r[..7]));
+        }
+        let target = pose_from_fields(&r[7..]);
+        let t0 = Instant::now();
+        let sol = solver.solve(&target, Seed::Previous);
+        let dt = t0.elapsed().as_nanos();
+        sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
+    }
+    write_cpu(&dir.join(format!("{stem}.cpu")), thread_cpu_ns() - cpu0, track.len());
+    write_solutions(&dir.join(format!("{stem}.sol.csv")), &sols);
+}
+
 fn run(dir: &Path) {
     use k::InverseKinematicsSolver as _;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
@@ -353,37 +372,10 @@ fn run(dir: &Path) {
         write_cpu(&dir.join(format!("{name}_cold_ours.cpu")), thread_cpu_ns() - cpu0, cold.len());
         write_solutions(&dir.join(format!("{name}_cold_ours.sol.csv")), &sols);
         // Ours, tracking: each path starts from its first configuration, then from the previous answer.
-        let mut sols = Vec::with_capacity(track.len());
-        let cpu0 = thread_cpu_ns();
-        for (i, r) in track.iter().enumerate() {
-            if i % N_STEPS == 0 {
-                solver.set_previous(Some(&r[..7]));
-            }
-            let target = pose_from_fields(&r[7..]);
-            let t0 = Instant::now();
-            let sol = solver.solve(&target, Seed::Previous);
-            let dt = t0.elapsed().as_nanos();
-            sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
-        }
-        write_cpu(&dir.join(format!("{name}_track_ours.cpu")), thread_cpu_ns() - cpu0, track.len());
-        write_solutions(&dir.join(format!("{name}_track_ours.sol.csv")), &sols);
+        track_ours(dir, &format!("{name}_track_ours"), &mut solver, &track);
         // Ours, tracking with the nearest answer that reaches the target however far (no continuity first).
         let cfg = SolverConfig { track_max_jump_rad: None, ..SolverConfig::default() };
-        let mut solver = Solver::with_config(&chain, cfg);
-        let mut sols = Vec::with_capacity(track.len());
-        let cpu0 = thread_cpu_ns();
-        for (i, r) in track.iter().enumerate() {
-            if i % N_STEPS == 0 {
-                solver.set_previous(Some(&r[..7]));
-            }
-            let target = pose_from_fields(&r[7..]);
-            let t0 = Instant::now();
-            let sol = solver.solve(&target, Seed::Previous);
-            let dt = t0.elapsed().as_nanos();
-            sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
-        }
-        write_cpu(&dir.join(format!("{name}_track_ours-nearest.cpu")), thread_cpu_ns() - cpu0, track.len());
-        write_solutions(&dir.join(format!("{name}_track_ours-nearest.sol.csv")), &sols);
+        track_ours(dir, &format!("{name}_track_ours-nearest"), &mut Solver::with_config(&chain, cfg), &track);
         if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
             eprintln!("ik_bench run: {name} done (ours only)");
             continue;

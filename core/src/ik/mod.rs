@@ -257,6 +257,8 @@ impl Solver {
         let mut known: Option<(f64, f64)> = None;
         let one_try = SolverConfig { max_tries: 1, ..self.config };
         let step = |q: &[f64]| q.iter().zip(&seed_q[..n]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        // The S-R-S branch and arm angle (rad) of an answer, if the chain has the analytic solver.
+        let describe = |q: &[f64]| self.analytic.as_ref().and_then(|an| an.describe(&target_tf, q)).unzip();
         if !cold {
             // Tracking: damped least squares from the previous answer follows the target continuously (also
             // through singularities) and lets the redundancy drift away from the limits in the null space.
@@ -273,10 +275,7 @@ impl Solver {
                 known = Some(res);
                 done = true;
                 tracked = true;
-                if let Some((b, psi)) = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n])) {
-                    branch = Some(b);
-                    arm_angle = Some(psi);
-                }
+                (branch, arm_angle) = describe(&q[..n]);
             }
         }
         if !done
@@ -302,9 +301,7 @@ impl Solver {
                     known = None;
                     q[..n].copy_from_slice(&out.q[..n]);
                     iterations = out.iterations;
-                    let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
-                    branch = described.map(|d| d.0);
-                    arm_angle = described.map(|d| d.1);
+                    (branch, arm_angle) = describe(&q[..n]);
                 }
             }
         }
@@ -343,9 +340,7 @@ impl Solver {
                 q[..n].copy_from_slice(&out.q[..n]);
                 iterations = out.iterations;
                 known = Some(res);
-                let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
-                branch = described.map(|d| d.0);
-                arm_angle = described.map(|d| d.1);
+                (branch, arm_angle) = describe(&q[..n]);
             } else {
                 known = Some((ep, er));
             }
@@ -366,9 +361,7 @@ impl Solver {
                 q[..n].copy_from_slice(&polished.q[..n]);
                 iterations += polished.iterations;
                 known = None;
-                let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
-                branch = described.map(|d| d.0);
-                arm_angle = described.map(|d| d.1);
+                (branch, arm_angle) = describe(&q[..n]);
             }
         }
         if let Some((out, res)) = continuous
@@ -382,9 +375,7 @@ impl Solver {
             q[..n].copy_from_slice(&out.q[..n]);
             iterations = out.iterations;
             known = Some(res);
-            let described = self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &q[..n]));
-            branch = described.map(|d| d.0);
-            arm_angle = described.map(|d| d.1);
+            (branch, arm_angle) = describe(&q[..n]);
             let s = step(&q[..n]);
             if s > max_jump {
                 // A hair short of the bound, so that rounding never puts the step above it.
