@@ -325,22 +325,23 @@ fn k_target(p: &Pose) -> k::nalgebra::Isometry3<f64> {
     )
 }
 
-/// Our solver over the tracking paths (each path from its first configuration, then from the previous answer);
-/// writes `DIR/<stem>.cpu` and `DIR/<stem>.sol.csv`.
-fn track_ours(dir: &Path, stem: &str, solver: &mut Solver, track: &[Vec<f64>]) {
-    let mut sols = Vec::with_capacity(track.len());
+/// Our solver over the target rows, every row from `seed`: `Seed::Mid` for the cold targets; `Seed::Previous` for
+/// the tracking paths, each path started from its first configuration. Writes `DIR/<stem>.cpu` and
+/// `DIR/<stem>.sol.csv`.
+fn solve_ours(dir: &Path, stem: &str, solver: &mut Solver, rows: &[Vec<f64>], seed: Seed<'_>) {
+    let mut sols = Vec::with_capacity(rows.len());
     let cpu0 = thread_cpu_ns();
-    for (i, r) in track.iter().enumerate() {
-        if i % N_STEPS == 0 {
+    for (i, r) in rows.iter().enumerate() {
+        if seed == Seed::Previous && i % N_STEPS == 0 {
             solver.set_previous(Some(&r[..7]));
         }
         let target = pose_from_fields(&r[7..]);
         let t0 = Instant::now();
-        let sol = solver.solve(&target, Seed::Previous);
+        let sol = solver.solve(&target, seed);
         let dt = t0.elapsed().as_nanos();
         sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
     }
-    write_cpu(&dir.join(format!("{stem}.cpu")), thread_cpu_ns() - cpu0, track.len());
+    write_cpu(&dir.join(format!("{stem}.cpu")), thread_cpu_ns() - cpu0, rows.len());
     write_solutions(&dir.join(format!("{stem}.sol.csv")), &sols);
 }
 
@@ -360,22 +361,18 @@ fn run(dir: &Path) {
         for r in cold.iter().take(200) {
             solver.solve(&pose_from_fields(&r[7..]), Seed::Mid);
         }
-        let mut sols = Vec::with_capacity(cold.len());
-        let cpu0 = thread_cpu_ns();
-        for r in &cold {
-            let target = pose_from_fields(&r[7..]);
-            let t0 = Instant::now();
-            let sol = solver.solve(&target, Seed::Mid);
-            let dt = t0.elapsed().as_nanos();
-            sols.push(((sol.status == IkStatus::Converged).then_some(sol.q), dt));
-        }
-        write_cpu(&dir.join(format!("{name}_cold_ours.cpu")), thread_cpu_ns() - cpu0, cold.len());
-        write_solutions(&dir.join(format!("{name}_cold_ours.sol.csv")), &sols);
+        solve_ours(dir, &format!("{name}_cold_ours"), &mut solver, &cold, Seed::Mid);
         // Ours, tracking: each path starts from its first configuration, then from the previous answer.
-        track_ours(dir, &format!("{name}_track_ours"), &mut solver, &track);
+        solve_ours(dir, &format!("{name}_track_ours"), &mut solver, &track, Seed::Previous);
         // Ours, tracking with the nearest answer that reaches the target however far (no continuity first).
         let cfg = SolverConfig { track_max_jump_rad: None, ..SolverConfig::default() };
-        track_ours(dir, &format!("{name}_track_ours-nearest"), &mut Solver::with_config(&chain, cfg), &track);
+        solve_ours(
+            dir,
+            &format!("{name}_track_ours-nearest"),
+            &mut Solver::with_config(&chain, cfg),
+            &track,
+            Seed::Previous,
+        );
         if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
             eprintln!("ik_bench run: {name} done (ours only)");
             continue;
