@@ -24,15 +24,39 @@
 //!    run through both parts, and the glove sender itself records when it woke more than 1 ms late. Each such
 //!    stall, with its drain time after it, is a stall window (`stats::StallWindows`).
 //!
-//! "Served with zero loss" (per K, every pair): every glove frame sent reached the bridge (the bridge's
-//! counters: frames received = frames sent, no sequence gap, none refused); every command the bridge published
-//! reached its robot (no gap in the command sequence numbers, the first one 0); every frame has a command
-//! reflecting it (`glove_seq`), except frames that a stall window made arrive together with the next one (counted
-//! apart: that is the machine's lateness, not loss); and the bridge keeps up on average: the median latency of
-//! the run's last second outside stall windows is below 1 ms (a growing backlog would push it up without bound).
-//! Control periods the bridge skipped after a stall longer than ten periods are reported next to the probe's
-//! stalls; they are lateness, not a lost message. Percentiles are given over all samples and, labelled, over the
-//! samples outside stall windows.
+//! The gloves' streams are the glove emulator's (`teleglove_glove_emulator`): the inertial glove's raw IMU samples
+//! at 1 kHz, which the bridge fuses, and the tracker's poses at 100 Hz, of an operator moving hand and fingers at
+//! random (scenario `random`, one seed per glove), so the bridge does the work a real glove asks of it.
+//!
+//! "Served with zero loss" (per K, every pair), counted message by message:
+//! - every glove frame sent reached the bridge and went into its pipeline (the bridge's counters: frames received =
+//!   frames sent, no sequence gap, none refused), and a command reflecting it or a newer frame of its glove reached
+//!   the robot;
+//! - every command the bridge published reached its robot (no gap in the command sequence numbers, the first 0);
+//! - no robot went without a command for more than ten control periods outside stall windows;
+//! - the bridge keeps up on average: the median latency of the run's last second outside stall windows is below
+//!   1 ms (a growing backlog would push it up without bound).
+//!
+//! The strict verdict counts every command lost; the second one forgives commands dropped (Drop QoS, by design:
+//! a stale command must not hold up the next one) while a stall window was open.
+//!
+//! What is not loss: joint commands are latest-sample data (ARCHITECTURE.md). The control loop makes one row per
+//! period whatever the input does, so when two frames of one glove reach the pipeline within one control period
+//! (the network or a busy receive thread bunched them), the step reflects the newer one and the older is
+//! *superseded*: its data went into the pipeline (the IMU fusion integrates every sample) and the command that
+//! left carries the newer sample. Giving it a command of its own would mean bursting rows ahead of the clock, which a
+//! robot taking the newest command would skip anyway. Superseded frames are counted (in and outside stall
+//! windows), with the freshness of every frame: from its tick until the first command reflecting it or a newer
+//! frame reached the robot. The last column says whether every frame outside stall windows had a command of its
+//! own. Control periods the bridge skipped after a stall longer than ten periods are reported next to the probe's
+//! stalls. Percentiles are given over all samples and, labelled, over the samples outside stall windows.
+//!
+//! The gloves and the robots run on the same two CPUs as the bridge (this process), so the measured capacity is
+//! that of the whole system on one machine; the CPU of both sides is reported.
+//!
+//! Settings (environment): `BENCH_SECONDS` (per part and K, default 5), `BENCH_GLOVES` (the K, default
+//! `1,2,5,10,20,30`), `BENCH_SKIP_LATENCY` (capacity only), `BENCH_ZENOH_CONFIG` (a zenoh JSON5 file every session
+//! of the benchmark reads first, to try zenoh settings).
 
 use std::{
     collections::HashMap,
@@ -42,11 +66,13 @@ use std::{
     time::{Duration, Instant},
 };
 
-use teleglove_core::frame::{GloveData, GloveFrame, TrackerPose};
+use teleglove_core::frame::TrackerPose;
+use teleglove_glove_emulator::{EmulatorConfig, GloveKind, Scenario};
 use teleglove_zenoh_bridge::{
     SessionOptions,
     bridge::{Bridge, BridgeConfig, DEFAULT_REALTIME_PRIORITY, TimingSummary},
     controller::PipelineSettings,
+    glove::{FrameData, GloveSample, emulated_stream},
     keys::{OperatorHand, Pair, RobotArm},
     stats::{Latencies, SeqTracker, StageSummary, Stall, StallProbe, StallSummary, StallWindows, set_realtime},
     wire::{self, Body, ControlState, Kind, Message, Side},
@@ -75,7 +101,7 @@ fn options(mode: &str, connect: Option<u16>, listen: Option<u16>) -> SessionOpti
         connect: connect.map(endpoint).unwrap_or_default(),
         listen: listen.map(endpoint).unwrap_or_default(),
         no_multicast_scouting: true,
-        ..Default::default()
+        config: std::env::var_os("BENCH_ZENOH_CONFIG").map(Into::into),
     }
 }
 
@@ -191,15 +217,20 @@ impl ChildNode {
         let _ = self.child.wait();
     }
 
-    /// User plus system CPU time of the process so far, s (/proc, in USER_HZ ticks of 10 ms).
+    /// User plus system CPU time of the child so far, s.
     fn cpu_s(&self) -> Option<f64> {
-        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id())).ok()?;
-        // The fields after the command name (which is in parentheses and may hold spaces).
-        let rest = &stat[stat.rfind(')')? + 2..];
-        let f: Vec<&str> = rest.split_whitespace().collect();
-        let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
-        Some(ticks as f64 / 100.0)
+        cpu_s(self.child.id())
     }
+}
+
+/// User plus system CPU time of process `pid` so far, s (/proc, in USER_HZ ticks of 10 ms).
+fn cpu_s(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: u64 = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+    Some(ticks as f64 / 100.0)
 }
 
 impl Drop for ChildNode {
@@ -232,36 +263,34 @@ fn timings(out: &str) -> Vec<TimingSummary> {
     })
 }
 
-fn fingertips_frame(seq: u64, t: f64) -> GloveFrame {
-    // A slow open-close of every finger: fingertip on an arc in the finger plane.
-    let a = 0.6 + 0.5 * (t * 2.0).sin();
-    let mut tips = [[0.0; 3]; 5];
-    let bases = [[0.02, 0.03, 0.03], [0.0, 0.09, 0.025], [0.0, 0.095, 0.0], [0.0, 0.09, -0.02], [0.0, 0.08, -0.04]];
-    for (tip, base) in tips.iter_mut().zip(bases) {
-        *tip = [base[0] + 0.06 * a.sin(), base[1] + 0.06 * a.cos(), base[2]];
+/// One emulated operator's recording at the glove rate: what a glove and its tracker send (the glove emulator's
+/// inertial glove, its raw IMU samples, which the bridge fuses; smooth random motion of the hand and every finger,
+/// seeded by `glove`). The robot reaches 95.5 % of its poses (the rest are solved as the closest reachable pose,
+/// which costs the IK more: the benchmark pays for that too).
+fn recording(glove: usize, ticks: u64) -> Result<Vec<GloveSample>> {
+    let cfg = EmulatorConfig {
+        seconds: ticks as f64 / RATE_HZ as f64,
+        rate_hz: RATE_HZ as f64,
+        ..EmulatorConfig::new(Scenario::Random, GloveKind::Inertial, glove as u64)
+    };
+    let (samples, _) = emulated_stream(cfg, FrameData::Sensors)?;
+    if (samples.len() as u64) < ticks {
+        return Err(format!("the emulator gave {} samples for {ticks} ticks", samples.len()).into());
     }
-    GloveFrame { seq, t, data: GloveData::Fingertips { tips } }
+    Ok(samples)
 }
 
-fn pose(seq: u64, t: f64) -> TrackerPose {
-    TrackerPose {
-        seq,
-        t,
-        position: [0.35 + 0.05 * (t * 1.5).sin(), -0.2, -0.1 + 0.05 * (t * 1.5).cos()],
-        orientation: [1.0, 0.0, 0.0, 0.0],
-    }
+/// Tick `k`'s glove frame on the wire, stamped (`sent_ns`) before it is encoded.
+fn glove_payload(samples: &[GloveSample], k: u64) -> Vec<u8> {
+    let frame = samples[k as usize].frame.clone();
+    wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Glove { frame, side: Side::Left } })
 }
 
-/// A glove frame on the wire, stamped (`sent_ns`) before it is encoded.
-fn glove_payload(seq: u64, t: f64) -> Vec<u8> {
-    wire::encode(&Message {
-        sent_ns: wire::now_ns(),
-        body: Body::Glove { frame: fingertips_frame(seq, t), side: Side::Right },
-    })
-}
-
-fn pose_payload(seq: u64, t: f64) -> Vec<u8> {
-    wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Pose(pose(seq, t)) })
+/// Tick `k`'s tracker pose on the wire (poses are numbered at their own rate).
+fn pose_payload(samples: &[GloveSample], k: u64) -> Result<Vec<u8>> {
+    let pose = samples[k as usize].pose.ok_or("the emulator gave a sample without a pose")?;
+    let pose = TrackerPose { seq: k / POSE_EVERY, ..pose };
+    Ok(wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Pose(pose) }))
 }
 
 fn declare(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publisher<'static>> {
@@ -367,10 +396,16 @@ struct CommandLog {
     /// Commands missing before a received one: how many, and between which receive times (ns).
     gaps: Vec<(u64, u64, u64)>,
     last_glove: Option<u64>,
-    /// Glove sequence numbers some command reflected.
-    reflected: Vec<bool>,
+    /// For every glove sequence number, when the first command reflecting it arrived (wall-clock ns; 0: none did).
+    reflected_ns: Vec<u64>,
     latency: Samples,
+    /// Stretches longer than [`SILENCE_NS`] between two commands arriving (receive times, ns).
+    silences: Vec<(u64, u64)>,
 }
+
+/// A robot without a command for longer than this was starved (ten control periods: the bridge skips steps when
+/// it is that far behind).
+const SILENCE_NS: u64 = 10_000_000;
 
 impl CommandLog {
     fn observe(&mut self, now_ns: u64, c: &wire::Command) {
@@ -378,15 +413,18 @@ impl CommandLog {
         if gap > 0 {
             self.gaps.push((gap, self.last_ns, now_ns));
         }
+        if self.last_ns > 0 && now_ns.saturating_sub(self.last_ns) > SILENCE_NS {
+            self.silences.push((self.last_ns, now_ns));
+        }
         self.last_ns = now_ns;
         // The first command that reflects a new frame.
         if self.last_glove != Some(c.glove_seq) && c.glove_sent_ns > 0 {
             self.latency.0.push((c.glove_sent_ns, now_ns));
             let i = c.glove_seq as usize;
-            if self.reflected.len() <= i {
-                self.reflected.resize(i + 1, false);
+            if self.reflected_ns.len() <= i {
+                self.reflected_ns.resize(i + 1, 0);
             }
-            self.reflected[i] = true;
+            self.reflected_ns[i] = now_ns;
         }
         self.last_glove = Some(c.glove_seq);
     }
@@ -449,24 +487,24 @@ fn latency(session: &zenoh::Session, port: u16, seconds: f64) -> Result<()> {
     let pose_pub = declare(session, p.operator.pose())?;
     std::thread::sleep(Duration::from_millis(1500));
 
-    let probe = StallProbe::start(Some(DEFAULT_REALTIME_PRIORITY));
     let ticks = WARMUP_TICKS + (seconds * RATE_HZ as f64) as u64;
+    let samples = recording(0, ticks)?;
+    let probe = StallProbe::start(Some(DEFAULT_REALTIME_PRIORITY));
     // Slots of 250 µs: a ping and a glove frame at 0 and 250 µs, in turns (even periods the ping first, odd
     // ones the frame: on this VM the first message after a quiet spell pays for waking idle CPUs and threads, so
     // neither path may always go first), and the pose (every tenth period) at 750 µs, away from both measured
     // round trips, as is the bridge's clock thread, which wakes half a period after each frame.
     let sent = paced(ticks, 4, |k, slot| {
-        let t = k as f64 / RATE_HZ as f64;
         let ping_slot = (k % 2) as u32;
         match slot {
             0 | 1 if slot == ping_slot => {
                 let stamp = wire::now_ns();
-                let mut payload = glove_payload(k, t);
+                let mut payload = glove_payload(&samples, k);
                 payload[..8].copy_from_slice(&stamp.to_le_bytes());
                 ping.put(payload).wait()?;
             }
-            0 | 1 => glove.put(glove_payload(k, t)).wait()?,
-            3 if k % POSE_EVERY == 0 => pose_pub.put(pose_payload(k / POSE_EVERY, t)).wait()?,
+            0 | 1 => glove.put(glove_payload(&samples, k)).wait()?,
+            3 if k % POSE_EVERY == 0 => pose_pub.put(pose_payload(&samples, k)?).wait()?,
             _ => {}
         }
         Ok(())
@@ -536,22 +574,35 @@ struct Capacity {
     commands_lost: u64,
     /// Of `commands_lost`, those dropped (Drop QoS) while a stall window was open.
     commands_lost_in_stalls: u64,
-    merged_in_stalls: u64,
-    unreflected_outside: u64,
+    /// Frames that no command reflected because a newer frame of the same glove went into the pipeline before
+    /// the next control step (latest-sample semantics): sent in (or just before) a stall window, and outside.
+    superseded_in_stalls: u64,
+    superseded_outside: u64,
     missed_periods: u64,
+    /// Robots left without a command for more than ten periods while the gloves streamed, outside stall windows.
+    silences_outside: u64,
+    /// The longest such stretch at any robot, inside stall windows or not, ms.
+    longest_silence_ms: f64,
     all: Latencies,
     outside: Latencies,
+    /// For the frames sent outside stall windows after the warm-up: from the frame's tick until the first command
+    /// reflecting it or a newer frame of its glove reached the robot.
+    freshness: Latencies,
     last_second_p50_us: f64,
     machine: StallSummary,
     windows_pct: f64,
     bridge_cpu_pct: Option<f64>,
+    /// This process: the gloves' and the robots' sessions, the sender and the probes.
+    gloves_robots_cpu_pct: Option<f64>,
     sender_stretch: f64,
     /// The bridge's own mean time from a frame's arrival to its command's put, µs.
     frame_to_command_us: f64,
+    /// The bridge's mean time per stage over every pair, µs: decode, push, step, encode, put.
+    stages_us: [f64; 5],
 }
 
 impl Capacity {
-    /// Nothing lost, nothing left without its command outside stall windows, no backlog.
+    /// No message lost, no backlog (see the module documentation).
     fn zero_loss(&self) -> bool {
         self.commands_lost == 0 && self.zero_loss_but_dropped_in_stalls()
     }
@@ -560,9 +611,14 @@ impl Capacity {
     fn zero_loss_but_dropped_in_stalls(&self) -> bool {
         self.frames_lost == 0
             && self.commands_lost == self.commands_lost_in_stalls
-            && self.unreflected_outside == 0
+            && self.silences_outside == 0
             && self.last_second_p50_us < 1000.0
             && !self.all.is_empty()
+    }
+
+    /// Zero loss, and outside stall windows every frame had a command of its own (none superseded).
+    fn own_command_per_frame(&self) -> bool {
+        self.zero_loss() && self.superseded_outside == 0
     }
 }
 
@@ -581,23 +637,23 @@ fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
         pubs.push((declare(&s, p.operator.glove())?, declare(&s, p.operator.pose())?));
         sessions.push(s);
     }
+    let ticks = WARMUP_TICKS + (seconds * RATE_HZ as f64) as u64;
+    let recordings = (0..gloves).map(|i| recording(i, ticks)).collect::<Result<Vec<_>>>()?;
     std::thread::sleep(Duration::from_millis(1500));
 
     let probe = StallProbe::start(Some(DEFAULT_REALTIME_PRIORITY));
-    let cpu0 = bridge_node.cpu_s();
-    let ticks = WARMUP_TICKS + (seconds * RATE_HZ as f64) as u64;
+    let (cpu0, own0) = (bridge_node.cpu_s(), cpu_s(std::process::id()));
     let sent = paced(ticks, 1, |k, _| {
-        let t = k as f64 / RATE_HZ as f64;
-        for (i, (glove, pose_pub)) in pubs.iter().enumerate() {
+        for (i, ((glove, pose_pub), samples)) in pubs.iter().zip(&recordings).enumerate() {
             // Poses staggered over the ten periods, so that their IK does not all fall on one.
             if k % POSE_EVERY == i as u64 % POSE_EVERY {
-                pose_pub.put(pose_payload(k / POSE_EVERY, t)).wait()?;
+                pose_pub.put(pose_payload(samples, k)?).wait()?;
             }
-            glove.put(glove_payload(k, t)).wait()?;
+            glove.put(glove_payload(samples, k)).wait()?;
         }
         Ok(())
     })?;
-    let cpu1 = bridge_node.cpu_s();
+    let (cpu1, own1) = (bridge_node.cpu_s(), cpu_s(std::process::id()));
     std::thread::sleep(Duration::from_secs(1));
     let (machine, windows, _) = machine(probe, &sent.stalls);
 
@@ -606,17 +662,22 @@ fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
         frames_lost: 0,
         commands_lost: 0,
         commands_lost_in_stalls: 0,
-        merged_in_stalls: 0,
-        unreflected_outside: 0,
+        superseded_in_stalls: 0,
+        superseded_outside: 0,
         missed_periods: 0,
+        silences_outside: 0,
+        longest_silence_ms: 0.0,
         all: Latencies::default(),
         outside: Latencies::default(),
+        freshness: Latencies::default(),
         last_second_p50_us: 0.0,
         machine,
         windows_pct: 0.0,
         bridge_cpu_pct: cpu0.zip(cpu1).map(|(a, b)| 100.0 * (b - a) / sent.elapsed.as_secs_f64()),
+        gloves_robots_cpu_pct: own0.zip(own1).map(|(a, b)| 100.0 * (b - a) / sent.elapsed.as_secs_f64()),
         sender_stretch: sent.elapsed.as_secs_f64() / (ticks as f64 / RATE_HZ as f64),
         frame_to_command_us: 0.0,
+        stages_us: [0.0; 5],
     };
     let first = sent.tick_ns.first().copied().unwrap_or(0);
     let last = sent.tick_ns.last().copied().unwrap_or(first);
@@ -636,21 +697,38 @@ fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
         let logs = logs.lock().unwrap_or_else(|e| e.into_inner());
         let Some(log) = logs.get(&i) else {
             out.commands_lost += c.commands;
-            out.unreflected_outside += ticks;
+            out.frames_lost += ticks;
             continue;
         };
         out.commands_lost += log.seq.missing + log.seq.first.unwrap_or(0);
         out.commands_lost_in_stalls +=
             log.gaps.iter().filter(|(_, from, to)| windows.overlaps(*from, *to)).map(|g| g.0).sum::<u64>();
-        for (k, tick) in sent.tick_ns.iter().enumerate() {
-            if log.reflected.get(k).copied().unwrap_or(false) {
+        for &(from, to) in log.silences.iter().filter(|(from, _)| (first..=last).contains(from)) {
+            out.silences_outside += u64::from(!windows.overlaps(from, to));
+            out.longest_silence_ms = out.longest_silence_ms.max((to - from) as f64 / 1e6);
+        }
+        // Backwards, so that `next_ns` is when the first command reflecting this frame or a newer one arrived
+        // (one publisher on one link: the commands arrive in order).
+        let mut next_ns = 0;
+        for (k, &tick) in sent.tick_ns.iter().enumerate().rev() {
+            let own = log.reflected_ns.get(k).copied().unwrap_or(0);
+            if own > 0 {
+                next_ns = own;
+            }
+            if next_ns == 0 {
+                // Neither this frame nor any later one reached the robot: its data is lost.
+                out.frames_lost += 1;
                 continue;
             }
-            // A frame sent in (or just before) a stall window arrived with the next one: lateness, not loss.
-            if windows.overlaps(*tick, tick + 2_000_000) {
-                out.merged_in_stalls += 1;
-            } else {
-                out.unreflected_outside += 1;
+            if own == 0 {
+                if windows.overlaps(tick, tick + 2_000_000) {
+                    out.superseded_in_stalls += 1;
+                } else {
+                    out.superseded_outside += 1;
+                }
+            }
+            if k as u64 >= WARMUP_TICKS && !windows.overlaps(tick, next_ns) {
+                out.freshness.push(next_ns.saturating_sub(tick));
             }
         }
         let measured = log.latency.sent_after(after);
@@ -661,8 +739,12 @@ fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
     out.last_second_p50_us = last_second.outside(&windows).percentiles().p50_us;
     drop(commands_sub);
     let t = timings(&bridge_node.finish());
-    out.frame_to_command_us = t.iter().map(|t| t.frame_to_command.mean_us * t.frame_to_command.n as f64).sum::<f64>()
-        / t.iter().map(|t| t.frame_to_command.n as f64).sum::<f64>().max(1.0);
+    let mean = |stage: fn(&TimingSummary) -> StageSummary| {
+        t.iter().map(|t| stage(t).mean_us * stage(t).n as f64).sum::<f64>()
+            / t.iter().map(|t| stage(t).n as f64).sum::<f64>().max(1.0)
+    };
+    out.frame_to_command_us = mean(|t| t.frame_to_command);
+    out.stages_us = [mean(|t| t.decode), mean(|t| t.push), mean(|t| t.step), mean(|t| t.encode), mean(|t| t.put)];
     for s in sessions {
         let _ = s.close().wait();
     }
@@ -693,60 +775,82 @@ fn main() -> Result<()> {
     }
     println!("## Capacity: K gloves at 1 kHz into one bridge ({seconds} s + 1 s warm-up each)\n");
     println!(
-        "| gloves | frames sent | frames lost | commands lost (of them in stall windows) | frames merged in stall windows / without command outside them | periods skipped | latency p50 / p99 µs | outside stall windows: p50 / p99 µs | last second p50 µs | bridge: CPU %, own work per frame µs | probe: late > 1 ms / > 10 ms (max ms), steal ms | stall windows % of run | zero loss: strict / but commands dropped in stalls |"
+        "| gloves | frames sent | frames lost | commands lost (of them in stall windows) | frames superseded in stall windows / outside | periods skipped; robots without command > 10 ms outside stall windows (longest ms) | latency p50 / p99 µs | outside stall windows: p50 / p99 µs | freshness outside stall windows: p50 / p99 / max µs | last second p50 µs | bridge: CPU %, own work per frame µs | gloves + robots CPU % | probe: late > 1 ms / > 10 ms (max ms), steal ms | stall windows % of run | zero loss: strict / but commands dropped in stalls | own command per frame |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let counts: Vec<usize> = std::env::var("BENCH_GLOVES")
         .ok()
         .map(|s| s.split(',').filter_map(|n| n.parse().ok()).collect())
         .unwrap_or_else(|| vec![1, 2, 5, 10, 20, 30]);
-    let (mut best, mut best_but_stalls) = (0, 0);
-    let (mut all_below, mut all_below_but_stalls) = (true, true);
+    // The largest K for which the verdict held at K and at every smaller K measured.
+    let mut stages = Vec::new();
+    let mut best = [0; 3];
+    let mut holding = [true; 3];
+    let yes = |b: bool| if b { "yes" } else { "**no**" };
+    let cpu = |v: Option<f64>| v.map_or("?".into(), |v| format!("{v:.0}"));
     for k in counts {
         let c = capacity(k, seconds)?;
-        let (p, o) = (c.all.percentiles(), c.outside.percentiles());
+        let (p, o, f) = (c.all.percentiles(), c.outside.percentiles(), c.freshness.percentiles());
         let m = &c.machine;
         println!(
-            "| {k} | {} | {} | {} ({}) | {} / {} | {} | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} | {}, {:.0} | {} / {} ({:.0}), {} | {:.1} | {} / {}{} |",
+            "| {k} | {} | {} | {} ({}) | {} / {} | {}; {} ({:.0}) | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {:.0} | {}, {:.0} | {} | {} / {} ({:.0}), {} | {:.1} | {} / {} | {}{} |",
             c.sent,
             c.frames_lost,
             c.commands_lost,
             c.commands_lost_in_stalls,
-            c.merged_in_stalls,
-            c.unreflected_outside,
+            c.superseded_in_stalls,
+            c.superseded_outside,
             c.missed_periods,
+            c.silences_outside,
+            c.longest_silence_ms,
             p.p50_us,
             p.p99_us,
             o.p50_us,
             o.p99_us,
+            f.p50_us,
+            f.p99_us,
+            f.max_us,
             c.last_second_p50_us,
-            c.bridge_cpu_pct.map_or("?".into(), |v| format!("{v:.0}")),
+            cpu(c.bridge_cpu_pct),
             c.frame_to_command_us,
+            cpu(c.gloves_robots_cpu_pct),
             m.late_1ms,
             m.late_10ms,
             m.max_late_ms,
             m.steal_ms.map_or("?".into(), |v| format!("{v:.0}")),
             c.windows_pct,
-            if c.zero_loss() { "yes" } else { "**no**" },
-            if c.zero_loss_but_dropped_in_stalls() { "yes" } else { "**no**" },
+            yes(c.zero_loss()),
+            yes(c.zero_loss_but_dropped_in_stalls()),
+            yes(c.own_command_per_frame()),
             if c.sender_stretch > 1.02 {
                 format!(" (sender took {:.0} % longer)", 100.0 * (c.sender_stretch - 1.0))
             } else {
                 String::new()
             },
         );
-        all_below &= c.zero_loss();
-        all_below_but_stalls &= c.zero_loss_but_dropped_in_stalls();
-        if all_below {
-            best = k;
-        }
-        if all_below_but_stalls {
-            best_but_stalls = k;
+        stages.push((k, c.stages_us));
+        for (i, held) in
+            [c.zero_loss(), c.zero_loss_but_dropped_in_stalls(), c.own_command_per_frame()].into_iter().enumerate()
+        {
+            holding[i] &= held;
+            if holding[i] {
+                best[i] = k;
+            }
         }
     }
+    println!("\nThe bridge's own work per stage (mean µs over every pair, warm-up included):\n");
+    println!("| gloves | verify + decode | pipeline push | step | encode | put |");
+    println!("|---|---|---|---|---|---|");
+    for (k, s) in stages {
+        println!("| {k} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |", s[0], s[1], s[2], s[3], s[4]);
+    }
     println!(
-        "\nlargest number of 1 kHz gloves served with zero loss (and every smaller count too): {best}; the same but for \
-         commands dropped during machine stalls: {best_but_stalls} (load average after: {})",
+        "\nlargest number of 1 kHz gloves served with zero loss (and every smaller count too): {}; the same but for \
+         commands dropped during machine stalls: {}; with zero loss and a command of its own for every frame outside \
+         stall windows: {} (load average after: {})",
+        best[0],
+        best[1],
+        best[2],
         load_average()
     );
     Ok(())

@@ -4,6 +4,16 @@ use std::path::PathBuf;
 
 use crate::Error;
 
+/// The batches each link may queue at the real-time priority, which carries the glove frames and the joint
+/// commands; zenoh's default is 2, its maximum 16. A link whose sending thread is held up for a moment (this
+/// 2-core VM deschedules a virtual CPU for tens of milliseconds when both are busy) fills two 64 KiB batches of
+/// commands in about 10 ms at 20 pairs of 1 kHz: after that the commands' Drop publisher drops and a glove's Block
+/// publisher blocks. Sixteen ride out about 80 ms. Zenoh allocates a batch only when it is needed, so an idle link
+/// costs nothing more.
+pub const REAL_TIME_QUEUE_BATCHES: usize = 16;
+const REAL_TIME_QUEUE_KEY: &str = "transport/link/tx/queue/size/real_time";
+const ZENOH_REAL_TIME_QUEUE: &str = "2";
+
 /// How a node joins the network. The fields map onto zenoh's configuration as the zenoh examples do:
 /// `mode` → `mode`, `connect` → `connect/endpoints`, `listen` → `listen/endpoints`,
 /// `no_multicast_scouting` → `scouting/multicast/enabled: false`; the file, when given, is read first.
@@ -22,16 +32,22 @@ pub struct SessionOptions {
 }
 
 impl SessionOptions {
-    /// The zenoh configuration these options describe.
+    /// The zenoh configuration these options describe, with teleglove's one change to zenoh's defaults: each
+    /// link may queue [`REAL_TIME_QUEUE_BATCHES`] batches at the real-time priority (unless the file sets a value
+    /// other than zenoh's default).
     pub fn to_config(&self) -> Result<zenoh::Config, Error> {
         let mut cfg = match &self.config {
             Some(path) => zenoh::Config::from_file(path)
                 .map_err(|e| Error::Config(format!("cannot load zenoh config {}: {e}", path.display())))?,
             None => zenoh::Config::default(),
         };
+        let queue_is_default = cfg.get_json(REAL_TIME_QUEUE_KEY).is_ok_and(|v| v.trim() == ZENOH_REAL_TIME_QUEUE);
         let mut set = |key: &str, value: String| {
             cfg.insert_json5(key, &value).map_err(|e| Error::Config(format!("cannot set {key} to {value}: {e}")))
         };
+        if queue_is_default {
+            set(REAL_TIME_QUEUE_KEY, REAL_TIME_QUEUE_BATCHES.to_string())?;
+        }
         if let Some(mode) = &self.mode {
             if !["peer", "client", "router"].contains(&mode.as_str()) {
                 return Err(Error::Config(format!("mode must be peer, client or router, not {mode:?}")));
@@ -82,4 +98,27 @@ pub fn wait_for_signal(timeout: Option<std::time::Duration>) -> Result<bool, Err
             _ = sleep => Ok(false),
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn real_time_queue(cfg: &zenoh::Config) -> String {
+        cfg.get_json(REAL_TIME_QUEUE_KEY).expect("the key exists").trim().to_owned()
+    }
+
+    #[test]
+    fn the_real_time_queue_is_raised_unless_the_file_sets_it() {
+        let cfg = SessionOptions::default().to_config().expect("default options");
+        assert_eq!(real_time_queue(&cfg), REAL_TIME_QUEUE_BATCHES.to_string());
+
+        let dir = std::env::temp_dir().join(format!("teleglove-session-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("queue.json5");
+        std::fs::write(&path, "{ transport: { link: { tx: { queue: { size: { real_time: 4 } } } } } }").expect("write");
+        let cfg = SessionOptions { config: Some(path), ..SessionOptions::default() }.to_config().expect("file");
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(real_time_queue(&cfg), "4", "a value the file sets is kept");
+    }
 }
