@@ -265,8 +265,8 @@ fn timings(out: &str) -> Vec<TimingSummary> {
 
 /// One emulated operator's recording at the glove rate: what a glove and its tracker send (the glove emulator's
 /// inertial glove, its raw IMU samples, which the bridge fuses; smooth random motion of the hand and every finger,
-/// seeded by `glove`). The robot reaches 95.5 % of its poses (the rest are solved as the closest reachable pose,
-/// which costs the IK more: the benchmark pays for that too).
+/// seeded by `glove`). The paper arm reaches about 95 % of the poses; the rest are solved as the closest
+/// reachable pose, which costs the IK more, and the benchmark pays for that too.
 fn recording(glove: usize, ticks: u64) -> Result<Vec<GloveSample>> {
     let cfg = EmulatorConfig {
         seconds: ticks as f64 / RATE_HZ as f64,
