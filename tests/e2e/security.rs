@@ -301,6 +301,40 @@ fn allowed_paths_work_and_roles_stay_in_their_lanes() {
     assert_eq!(tokens, ["teleglove/alive/robot/paper/arm"], "liveliness: only the robot's own token may pass");
 }
 
+#[test]
+fn the_ros2_command_topics_are_the_bridges_alone() {
+    use teleglove_zenoh_bridge::ros2::{Distro, Ros2Topics, RosType, rmw_zenoh_key, ros2dds_key};
+
+    let pki = Pki::new();
+    let (_router, endpoint) = router(&pki);
+    let robot = client(&pki, "robot", &endpoint, None).expect("robot connects");
+    let bridge = client(&pki, "bridge", &endpoint, None).expect("bridge connects");
+    let alice = client(&pki, "operator", &endpoint, None).expect("operator connects");
+
+    // The keys `teleglove bridge --ros2` puts on: both profiles, the default topics and the per-robot ones.
+    let mut keys = Vec::new();
+    for topics in [Ros2Topics::default(), Ros2Topics::under(&["paper", "arm"])] {
+        for (topic, ty) in
+            [(&topics.joint_state, RosType::JointState), (&topics.joint_trajectory, RosType::JointTrajectory)]
+        {
+            for distro in [Distro::Jazzy, Distro::Humble] {
+                keys.push(rmw_zenoh_key(0, topic, ty, distro).expect("rmw_zenoh key"));
+            }
+            keys.push(ros2dds_key("", topic).expect("ros2dds key"));
+        }
+    }
+    let subs: Vec<_> =
+        keys.iter().map(|k| robot.declare_subscriber(k.as_str()).wait().expect("robot subscribes")).collect();
+    std::thread::sleep(SETTLE);
+    for key in &keys {
+        put(&alice, key, "from alice");
+        put(&bridge, key, "from the bridge");
+    }
+    for (key, sub) in keys.iter().zip(&subs) {
+        assert_eq!(payloads(sub), ["from the bridge"], "on {key}");
+    }
+}
+
 /// A forged joint command: a valid FlatBuffers `JointCommand` for the paper arm whose positions are far outside
 /// every limit, so that the robot counts it as a violation if it ever gets it.
 fn forged_command(seq: u64) -> Vec<u8> {
