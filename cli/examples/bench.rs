@@ -74,7 +74,9 @@ use teleglove_zenoh_bridge::{
     controller::PipelineSettings,
     glove::{FrameData, GloveSample, emulated_stream},
     keys::{OperatorHand, Pair, RobotArm},
-    stats::{Latencies, SeqTracker, StageSummary, Stall, StallProbe, StallSummary, StallWindows, set_realtime},
+    stats::{
+        FrameFates, Latencies, SeqTracker, StageSummary, Stall, StallProbe, StallSummary, StallWindows, set_realtime,
+    },
     wire::{self, Body, ControlState, Kind, Message, Side},
     zenoh::{
         self, Wait,
@@ -707,30 +709,11 @@ fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
             out.silences_outside += u64::from(!windows.overlaps(from, to));
             out.longest_silence_ms = out.longest_silence_ms.max((to - from) as f64 / 1e6);
         }
-        // Backwards, so that `next_ns` is when the first command reflecting this frame or a newer one arrived
-        // (one publisher on one link: the commands arrive in order).
-        let mut next_ns = 0;
-        for (k, &tick) in sent.tick_ns.iter().enumerate().rev() {
-            let own = log.reflected_ns.get(k).copied().unwrap_or(0);
-            if own > 0 {
-                next_ns = own;
-            }
-            if next_ns == 0 {
-                // Neither this frame nor any later one reached the robot: its data is lost.
-                out.frames_lost += 1;
-                continue;
-            }
-            if own == 0 {
-                if windows.overlaps(tick, tick + 2_000_000) {
-                    out.superseded_in_stalls += 1;
-                } else {
-                    out.superseded_outside += 1;
-                }
-            }
-            if k as u64 >= WARMUP_TICKS && !windows.overlaps(tick, next_ns) {
-                out.freshness.push(next_ns.saturating_sub(tick));
-            }
-        }
+        let fates = FrameFates::of(&sent.tick_ns, &log.reflected_ns, &windows, WARMUP_TICKS as usize);
+        out.frames_lost += fates.lost;
+        out.superseded_in_stalls += fates.superseded_in_stalls;
+        out.superseded_outside += fates.superseded_outside;
+        out.freshness.extend(&fates.freshness);
         let measured = log.latency.sent_after(after);
         out.all.extend(&measured.all());
         out.outside.extend(&measured.outside(&windows));

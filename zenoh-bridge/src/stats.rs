@@ -415,6 +415,55 @@ impl StallWindows {
     }
 }
 
+/// What became of a glove's frames at its robot, under latest-sample semantics (the capacity benchmark's verdict).
+#[derive(Debug, Clone, Default)]
+pub struct FrameFates {
+    /// Frames that neither a command of their own nor one reflecting a newer frame of the glove followed: their
+    /// data never reached the robot.
+    pub lost: u64,
+    /// Frames no command reflected because a newer frame went into the pipeline before the next control step,
+    /// sent in (or up to 2 ms before) a stall window.
+    pub superseded_in_stalls: u64,
+    /// The same, sent outside stall windows.
+    pub superseded_outside: u64,
+    /// From each frame's sending until the first command reflecting it or a newer frame arrived, for the frames
+    /// from `first_measured` on whose wait does not overlap a stall window, ns.
+    pub freshness: Latencies,
+}
+
+impl FrameFates {
+    /// `sent_ns[k]`: when frame `k` of a glove was sent; `reflected_ns[k]`: when the first command reflecting
+    /// frame `k` arrived at the robot (0 or missing: none did). Commands are taken to arrive in the order they
+    /// were sent (one publisher on one link), so the first command reflecting frame `k` or a newer one is the
+    /// first reflecting the oldest reflected frame from `k` on.
+    pub fn of(sent_ns: &[u64], reflected_ns: &[u64], windows: &StallWindows, first_measured: usize) -> FrameFates {
+        let mut out = FrameFates::default();
+        // Backwards, so that `next_ns` is the arrival of the first command reflecting this frame or a newer one.
+        let mut next_ns = 0;
+        for (k, &sent) in sent_ns.iter().enumerate().rev() {
+            let own = reflected_ns.get(k).copied().unwrap_or(0);
+            if own > 0 {
+                next_ns = own;
+            }
+            if next_ns == 0 {
+                out.lost += 1;
+                continue;
+            }
+            if own == 0 {
+                if windows.overlaps(sent, sent.saturating_add(2_000_000)) {
+                    out.superseded_in_stalls += 1;
+                } else {
+                    out.superseded_outside += 1;
+                }
+            }
+            if k >= first_measured && !windows.overlaps(sent, next_ns) {
+                out.freshness.push(next_ns.saturating_sub(sent));
+            }
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -482,6 +531,29 @@ mod tests {
         // [99, 110] and [199, 202.5] ms of [0, 1000] ms.
         assert!((w.covered(0, 1000 * ms) - 0.0145).abs() < 1e-9, "{}", w.covered(0, 1000 * ms));
         assert!(StallWindows::new(&[]).is_empty() && !StallWindows::new(&[]).overlaps(0, u64::MAX));
+    }
+
+    #[test]
+    fn frame_fates_tell_superseded_from_lost() {
+        let ms = 1_000_000;
+        // Ten frames a millisecond apart; commands arrive 0.2 ms after the frame they reflect. Frame 3 is
+        // superseded by frame 4, frame 6 (sent inside a stall window) by frame 7, and frames 8 and 9 are never
+        // followed by a command.
+        let sent: Vec<u64> = (0..10).map(|k| 100 * ms + k * ms).collect();
+        let mut reflected: Vec<u64> = sent.iter().map(|s| s + ms / 5).collect();
+        for k in [3, 6, 8, 9] {
+            reflected[k] = 0;
+        }
+        reflected.truncate(9);
+        let windows = StallWindows::new(&[Stall { from_ns: 107 * ms, to_ns: 107 * ms + ms / 2 }]);
+        let f = FrameFates::of(&sent, &reflected, &windows, 1);
+        assert_eq!((f.lost, f.superseded_outside, f.superseded_in_stalls), (2, 1, 1));
+        // Measured from frame 1 on, outside the window [106, 109.5] ms: frames 1, 2, 4, 5 (0.2 ms) and 3 (1.2 ms).
+        let p = f.freshness.percentiles();
+        assert_eq!((p.n, p.p50_us, p.max_us), (5, 200.0, 1200.0));
+        // Nothing sent, nothing lost; nothing reflected, everything lost.
+        assert_eq!(FrameFates::of(&[], &[], &windows, 0).lost, 0);
+        assert_eq!(FrameFates::of(&sent, &[], &StallWindows::default(), 0).lost, 10);
     }
 
     #[test]
