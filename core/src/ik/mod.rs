@@ -108,7 +108,7 @@ pub struct SolverConfig {
     pub iters_per_try: u32,
     /// Numeric tries (the seed, then deterministic random restarts).
     pub max_tries: u32,
-    /// Tracking keeps joints this far from their limits when it can, rad.
+    /// The analytic tracking fallback keeps joints this far from their limits when it can, rad.
     pub limit_margin_rad: f64,
     /// How strongly the analytic tracking fallback pushes a joint out of that margin: the fraction of its depth in
     /// the margin it may move per solve (0 turns this push and [`SolverConfig::limit_barrier_rad2`]'s off).
