@@ -117,9 +117,8 @@ pub struct SolverConfig {
     /// along the arm's self-motion (the null space of the Jacobian, so the pose is kept) by the gradient of a
     /// logarithmic barrier: `c·(1/(q − min) − 1/(max − q))` per joint before the projection, each term only within
     /// 1 rad of its limit (and less by its value at 1 rad, so the pull starts from zero), at most 0.01 rad per joint
-    /// and solve. The redundancy keeps away from the limits and their
-    /// corners instead of drifting into one, where the answer would have to hold (ClosestReachable) under
-    /// continuity first. 0 turns it off.
+    /// and solve. The redundancy keeps away from the limits and their corners instead of drifting into one, where
+    /// the answer would have to hold (ClosestReachable) under continuity first. 0 turns it off.
     #[serde(default = "default_limit_barrier")]
     pub limit_barrier_rad2: f64,
     /// A tracking step larger than this (largest joint change, rad) is checked against damped least squares.
