@@ -13,9 +13,8 @@
 //!   any in-limit solution exists, one is returned). See [`analytic`].
 //! - **S-R-S but for the last joint's offset** (the Panda): exact semi-analytic, joint 7 swept over a grid and the
 //!   rest in closed form (`analytic::OffsetWrist`).
-//! - **Tracking** (any chain): damped least squares from the previous answer with a null-space pull away from the
-//!   limits (a logarithmic barrier, so the arm angle keeps out of the limits' corners), continuous by
-//!   construction; the analytic solutions take over only when it fails.
+//! - **Tracking** (any chain): damped least squares from the previous answer with a null-space push away from the
+//!   limits, continuous by construction; the analytic solutions take over only when it fails.
 //! - **Other chains** and **targets out of reach**: Levenberg-Marquardt (Chan's damping λ = k·E) with joint
 //!   clamping and deterministic restarts, verified by forward kinematics; out of reach, the closest pose found is
 //!   returned as [`IkStatus::ClosestReachable`]. See [`numeric`].
@@ -108,19 +107,11 @@ pub struct SolverConfig {
     pub iters_per_try: u32,
     /// Numeric tries (the seed, then deterministic random restarts).
     pub max_tries: u32,
-    /// The analytic tracking fallback keeps joints this far from their limits when it can, rad.
+    /// Tracking keeps joints this far from their limits when it can, rad.
     pub limit_margin_rad: f64,
-    /// How strongly the analytic tracking fallback pushes a joint out of that margin: the fraction of its depth in
-    /// the margin it may move per solve (0 turns this push and [`SolverConfig::limit_barrier_rad2`]'s off).
+    /// How strongly tracking pushes a joint out of that margin: the fraction of its depth in the margin it may
+    /// move per solve (0 turns the push off).
     pub limit_push: f64,
-    /// Strength of tracking's steady pull away from the joint limits, rad²: each tracking solve moves the joints
-    /// along the arm's self-motion (the null space of the Jacobian, so the pose is kept) by the gradient of a
-    /// logarithmic barrier: `c·(1/(q − min) − 1/(max − q))` per joint before the projection, each term only within
-    /// 1 rad of its limit (and less by its value at 1 rad, so the pull starts from zero), at most 0.01 rad per joint
-    /// and solve. The redundancy keeps away from the limits and their corners instead of drifting into one, where
-    /// the answer would have to hold (ClosestReachable) under continuity first. 0 turns it off.
-    #[serde(default = "default_limit_barrier")]
-    pub limit_barrier_rad2: f64,
     /// A tracking step larger than this (largest joint change, rad) is checked against damped least squares.
     pub track_jump_rad: f64,
     /// Tracking never returns a step larger than this (largest joint change, rad): when the only answers that
@@ -136,15 +127,6 @@ pub struct SolverConfig {
 /// The default [`SolverConfig::track_max_jump_rad`], rad: tracking never steps a joint further in one solve (the
 /// side-by-side benchmark's definition of a jump). `ik_bench continuity` (BENCHMARKS.md) measures the choice.
 pub const DEFAULT_TRACK_MAX_JUMP_RAD: f64 = 0.2;
-
-/// The default [`SolverConfig::limit_barrier_rad2`], rad²: fewer holds under `ik_bench continuity` than no pull on
-/// every arm; stronger pulls (0.005) lead the redundancy towards singularities (joints faster than their velocity
-/// limit in `tracking_never_jumps`) or into a hold on the side-by-side bench's iiwa path 8 (BENCHMARKS.md).
-pub const DEFAULT_LIMIT_BARRIER_RAD2: f64 = 0.003;
-
-fn default_limit_barrier() -> f64 {
-    DEFAULT_LIMIT_BARRIER_RAD2
-}
 
 fn default_track_max_jump() -> Option<f64> {
     Some(DEFAULT_TRACK_MAX_JUMP_RAD)
@@ -162,7 +144,6 @@ impl Default for SolverConfig {
             track_jump_rad: 0.05,
             track_max_jump_rad: default_track_max_jump(),
             limit_push: 0.2,
-            limit_barrier_rad2: DEFAULT_LIMIT_BARRIER_RAD2,
         }
     }
 }

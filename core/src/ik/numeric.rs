@@ -124,19 +124,13 @@ pub(crate) fn solve(fast: &FastChain, chain: &Chain, target: &Tf, seed: &[f64], 
 /// The largest null-space joint motion of one tracking step, rad.
 const MAX_NULL_STEP_RAD: f64 = 0.01;
 
-/// How far from a limit tracking's barrier pulls, rad: a joint farther from both its limits is left to the
-/// minimum-norm step. (Without this cut-off the pull moves the redundancy all the time and can lead it towards a
-/// singularity, where following the target needs fast joints: the `tracking_never_jumps` property test catches it.)
-const BARRIER_REACH_RAD: f64 = 1.0;
-
 /// A tracking step: one Levenberg-Marquardt try from `seed` (the previous answer, inside the limits), no restarts,
-/// so the answer moves continuously with the target. The first step also moves the joints along the self-motion,
-/// away from the limits: by the gradient `z` of the logarithmic barrier of [`SolverConfig::limit_barrier_rad2`]
-/// (within [`BARRIER_REACH_RAD`] of a limit), projected onto the null space of the Jacobian (`Δq = Jᵀ·y + z − Jᵀ·(J·Jᵀ + λI)⁻¹·J·z`, so the pose does not
-/// change to first order), at most [`MAX_NULL_STEP_RAD`] in any joint. A joint that a step would take through its
-/// limit is locked there (its column of the Jacobian dropped) and the other joints solve the pose, so that an answer
-/// riding a limit keeps following the target instead of stalling. `converged` when the pose is reached within the
-/// acceptance tolerances.
+/// so the answer moves continuously with the target. The first step also moves the joints within `margin` of a
+/// limit away from it by a fraction `push` of their depth in the margin, projected onto the null space of the
+/// Jacobian (`Δq = Jᵀ·y + z − Jᵀ·(J·Jᵀ + λI)⁻¹·J·z`), so the redundancy drifts away from the limits without
+/// changing the pose to first order. A joint that a step would take through its limit is locked there (its column
+/// of the Jacobian dropped) and the other joints solve the pose, so that an answer riding a limit keeps following
+/// the target instead of stalling. `converged` when the pose is reached within the acceptance tolerances.
 pub(crate) fn track(
     fast: &FastChain,
     chain: &Chain,
@@ -171,8 +165,8 @@ pub(crate) fn track(
     let mut energy = 0.5 * e.norm_squared();
     let mut k = 1.0;
     let mut iterations = 0u32;
-    let barrier = if cfg.limit_push > 0.0 && cfg.limit_barrier_rad2.is_finite() { cfg.limit_barrier_rad2 } else { 0.0 };
-    let mut first = barrier > 0.0;
+    let margin = |i: usize| cfg.limit_margin_rad.min(0.25 * (hi[i] - lo[i]));
+    let mut first = cfg.limit_push > 0.0 && (0..n).any(|i| q[i] - lo[i] < margin(i) || hi[i] - q[i] < margin(i));
     while iterations < max_iters {
         if e.amax() < cfg.numeric_tol && !first {
             break;
@@ -189,25 +183,51 @@ pub(crate) fn track(
         let mut y = chol.solve(&e);
         let mut z = [0.0; MAX_DOF];
         if first {
-            // The barrier's gradient, cut off at `BARRIER_REACH_RAD` from a limit (each joint's distance to its
-            // limits floored at 1 mrad, so a joint at its limit gets a large but finite pull), projected onto the null space: `z_N = z − Jᵀ·A⁻¹·J·z`, scaled
-            // down to at most `MAX_NULL_STEP_RAD` in any joint.
             let mut jz = Vector6::zeros();
+            let mut any = false;
             for i in 0..n {
-                let (below, above) = ((q[i] - lo[i]).max(1e-3), (hi[i] - q[i]).max(1e-3));
-                let reach = 1.0 / BARRIER_REACH_RAD;
-                z[i] = barrier * ((1.0 / below - reach).max(0.0) - (1.0 / above - reach).max(0.0));
-                jz += cols[i] * z[i];
+                let m = margin(i);
+                let below = m - (q[i] - lo[i]);
+                let above = m - (hi[i] - q[i]);
+                z[i] = if below > 0.0 {
+                    cfg.limit_push * below
+                } else if above > 0.0 {
+                    -cfg.limit_push * above
+                } else {
+                    0.0
+                };
+                if z[i] != 0.0 {
+                    any = true;
+                    jz += cols[i] * z[i];
+                }
             }
-            let w = chol.solve(&jz);
-            let mut zn_max = 0.0f64;
-            for i in 0..n {
-                zn_max = zn_max.max((z[i] - cols[i].dot(&w)).abs());
-            }
-            let beta = if zn_max > MAX_NULL_STEP_RAD { MAX_NULL_STEP_RAD / zn_max } else { 1.0 };
-            y -= w * beta;
-            for v in z.iter_mut().take(n) {
-                *v *= beta;
+            if any {
+                // The push projected onto the null space, `z_N = z − Jᵀ·A⁻¹·J·z`, then scaled so that the joint
+                // deepest in its margin moves by its full push (the projection alone can leave it almost still when
+                // the self-motion barely moves it), at most `MAX_NULL_STEP_RAD` in any joint.
+                let w = chol.solve(&jz);
+                let mut deepest = (0.0, 0usize);
+                let mut zn = [0.0; MAX_DOF];
+                let mut zn_max = 0.0f64;
+                for i in 0..n {
+                    zn[i] = z[i] - cols[i].dot(&w);
+                    zn_max = zn_max.max(zn[i].abs());
+                    if z[i].abs() > deepest.0 {
+                        deepest = (z[i].abs(), i);
+                    }
+                }
+                let i = deepest.1;
+                let mut beta = 1.0;
+                if zn[i] * z[i] > 0.0 {
+                    beta = (z[i] / zn[i]).max(1.0);
+                }
+                if zn_max > 0.0 {
+                    beta = beta.min(MAX_NULL_STEP_RAD / zn_max);
+                }
+                y -= w * beta;
+                for v in z.iter_mut().take(n) {
+                    *v *= beta;
+                }
             }
         }
         first = false;

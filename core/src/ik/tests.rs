@@ -317,18 +317,6 @@ fn bench_path(chain: &Chain, robot_index: u64, index: usize) -> Vec<Vec<f64>> {
     for _ in 0..10_000 * chain.dof() {
         rng.next_f64();
     }
-    walk_path(chain, &mut rng, index)
-}
-
-/// The extra tracking paths of `ik_bench continuity` (the same generator and seed): path `index` of robot number
-/// `robot_index`.
-fn continuity_path(chain: &Chain, robot_index: u64, index: usize) -> Vec<Vec<f64>> {
-    walk_path(chain, &mut SplitMix(0xC0_471 + robot_index), index)
-}
-
-/// Path `index` of the bench's generator from `rng`: from a random configuration 0.2 rad inside the limits, 200
-/// steps of a random walk whose per-joint step (≤ 0.01 rad) changes smoothly and reverses 0.05 rad before a limit.
-fn walk_path(chain: &Chain, rng: &mut SplitMix, index: usize) -> Vec<Vec<f64>> {
     let mut out = Vec::new();
     for _ in 0..=index {
         out.clear();
@@ -351,23 +339,6 @@ fn walk_path(chain: &Chain, rng: &mut SplitMix, index: usize) -> Vec<Vec<f64>> {
         }
     }
     out
-}
-
-/// Tracks `path` from its first configuration with `config`: the number of answers that hold (not Converged), and
-/// the largest joint step, rad.
-fn holds_on(chain: &Chain, path: &[Vec<f64>], config: SolverConfig) -> (usize, f64) {
-    let mut solver = Solver::with_config(chain, config);
-    solver.set_previous(Some(&path[0]));
-    let mut prev = path[0].clone();
-    let (mut holds, mut largest) = (0, 0.0f64);
-    for q in path {
-        let sol = solver.solve(&chain.fk(q), Seed::Previous);
-        assert!(chain.within_limits(&sol.q, 0.0));
-        holds += (sol.status != IkStatus::Converged) as usize;
-        largest = largest.max(sol.q.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
-        prev = sol.q;
-    }
-    (holds, largest)
 }
 
 /// Tracks one path of the bench from its first configuration and returns the largest joint step, rad, after
@@ -489,23 +460,5 @@ fn continuity_first_never_steps_further_than_its_bound() {
         }
         assert!(cut > 30, "{name}: most first solves are far ({cut} of 40 were cut)");
         assert!(reached > 20, "{name}: only {reached} of 40 targets reached continuously");
-    }
-}
-
-#[test]
-fn tracking_steers_the_redundancy_out_of_limit_corners() {
-    // Paths of `ik_bench continuity` that held with the nearest arm angle (no limit pull): the answer's self-motion
-    // drifted into a corner of the joint limits (the iiwa's joint 1 at its limit with joint 7 near one, 99 steps
-    // held to the path's end; the Panda 56 steps; the paper arm 10), while the operator's path went on inside the
-    // limits. The barrier's pull along the self-motion keeps the answer out of the corner: it follows every path.
-    for (name, robot_index, index) in [("iiwa14", 0, 233), ("panda", 1, 4), ("paper", 2, 3)] {
-        let chain = chain(name);
-        let path = continuity_path(&chain, robot_index, index);
-        let off = SolverConfig { limit_barrier_rad2: 0.0, ..SolverConfig::default() };
-        let (held, _) = holds_on(&chain, &path, off);
-        assert!(held >= 10, "{name} path {index}: held {held} steps without the pull (the case this test guards)");
-        let (held, largest) = holds_on(&chain, &path, SolverConfig::default());
-        assert_eq!(held, 0, "{name} path {index}: held {held} steps");
-        assert!(largest < 0.2, "{name} path {index}: a {largest:.3} rad step");
     }
 }
