@@ -35,7 +35,6 @@
 
 use std::{fmt::Write as _, path::PathBuf};
 
-use teleglove::model::BendFinger;
 use teleglove_core::{
     finger::Retargeter,
     frame::{FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
@@ -45,6 +44,7 @@ use teleglove_core::{
     pipeline::{Pipeline, PipelineConfig, fit_bend_calibration},
     robot::Robot,
 };
+use teleglove_fmu::model::BendFinger;
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth, csv};
 
 /// The communication step, s.

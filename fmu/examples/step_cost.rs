@@ -11,15 +11,15 @@
 
 use std::hint::black_box;
 
-use teleglove::{
-    CApiInstance,
-    variables::{Causality, Type, table},
-};
 use teleglove_core::{
     frame::{FINGER_NAMES, GloveData, GloveFrame, TrackerPose},
     hand::HandModel,
     pipeline::{Pipeline, PipelineConfig},
     robot::Robot,
+};
+use teleglove_fmu::{
+    CApiInstance,
+    variables::{Causality, Type, table},
 };
 use teleglove_glove_emulator::{Emulator, EmulatorConfig, GloveKind, Scenario};
 

@@ -13,7 +13,7 @@
 //! benchmarks and `cargo xtask fmu` can use the table and the safe instance directly.
 //!
 //! ```
-//! let xml = teleglove::description::model_description_xml();
+//! let xml = teleglove_fmu::description::model_description_xml();
 //! assert!(xml.contains("modelIdentifier=\"teleglove\""));
 //! ```
 

@@ -20,7 +20,7 @@ pub const CARGO_PROFILE: &str = "fmu";
 
 /// The shared library `cargo build --profile fmu -p teleglove-fmu --lib` writes under the target directory.
 pub fn built_library(target_dir: &Path) -> PathBuf {
-    target_dir.join(CARGO_PROFILE).join("libteleglove.so")
+    target_dir.join(CARGO_PROFILE).join("libteleglove_fmu.so")
 }
 
 /// The `*.toml` files of a directory, sorted by name.

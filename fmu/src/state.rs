@@ -9,19 +9,20 @@
 //! | 12..16       | GUID length `g`, `u32`                                           |
 //! | 16..16+g     | the GUID of the FMU that wrote it (ASCII)                        |
 //! | next 8       | payload length `n`, `u64`                                        |
-//! | next n       | payload: bincode 1 of [`crate::instance::Core`]                  |
+//! | next n       | payload: postcard 1 of [`crate::instance::Core`]                 |
 //! | last 8       | FNV-1a 64 checksum of every byte before it                       |
 //!
 //! The payload holds plain values only (no pointers): the state-machine state, time, every variable's value,
-//! counters and the whole pipeline state. bincode stores `f64` as its bit pattern, so a restored instance
-//! continues bit-identically.
+//! counters and the whole pipeline state. postcard (a stable, documented wire format: varint integers,
+//! little-endian IEEE 754 floats) stores `f64` as its bit pattern, so a restored instance continues bit-identically.
+//! Version 2 was bincode 1's encoding (unmaintained, RUSTSEC-2025-0141); version 3 is postcard's.
 
 use crate::instance::Core;
 
 /// The first bytes of every serialised state.
 pub const MAGIC: &[u8; 8] = b"TGLVSTAT";
 /// The version of the format; bumped whenever [`Core`] or the pipeline state changes shape.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// Why bytes are not a state this FMU can restore.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -51,7 +52,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// Encodes a state.
 pub fn encode(core: &Core, guid: &str) -> Result<Vec<u8>, StateError> {
-    let payload = bincode::serialize(core).map_err(|e| StateError::Codec(e.to_string()))?;
+    let payload = postcard::to_allocvec(core).map_err(|e| StateError::Codec(e.to_string()))?;
     let mut out = Vec::with_capacity(payload.len() + guid.len() + 40);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
@@ -97,5 +98,5 @@ pub fn decode(bytes: &[u8], guid: &str) -> Result<Core, StateError> {
     if fnv1a(&bytes[..body_end]) != sum {
         return Err(StateError::BadChecksum);
     }
-    bincode::deserialize(payload).map_err(|e| StateError::Codec(e.to_string()))
+    postcard::from_bytes(payload).map_err(|e| StateError::Codec(e.to_string()))
 }

@@ -1,6 +1,7 @@
 //! The BROAD check: orientation fusion on real IMU recordings with optical ground truth
 //! (`../shared/data/broad/*.csv.gz`, or the directory in `TELEGLOVE_BROAD_DIR`), scored with the dataset's own
-//! metric and compared with the reference figures listed beside the data.
+//! metric and compared with the reference figures listed beside the data. Without the data (a clone alone) each
+//! test says where it looked and passes as skipped.
 
 use std::{
     fs::File,
@@ -40,11 +41,25 @@ struct Trial {
     movement: Vec<bool>,
 }
 
-fn broad_dir() -> PathBuf {
+/// The BROAD directory: `$TELEGLOVE_BROAD_DIR` (which must exist), else `../shared/data/broad` beside the clone when
+/// it exists. `None` (with one line saying where it looked and how to provide the data) skips the BROAD tests: a
+/// clone alone has no `../shared`.
+fn broad_dir() -> Option<PathBuf> {
     if let Some(dir) = std::env::var_os("TELEGLOVE_BROAD_DIR") {
-        return PathBuf::from(dir);
+        let dir = PathBuf::from(dir);
+        assert!(dir.is_dir(), "TELEGLOVE_BROAD_DIR={} is not a directory", dir.display());
+        return Some(dir);
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/broad")
+    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/broad");
+    if beside.is_dir() {
+        return Some(beside);
+    }
+    eprintln!(
+        "SKIPPED: no BROAD data at {} and TELEGLOVE_BROAD_DIR is not set; set it to a directory of the BROAD trials \
+         (`<trial>.csv.gz`) to run this test",
+        beside.display()
+    );
+    None
 }
 
 fn read_trial(path: &Path) -> Trial {
@@ -126,7 +141,7 @@ fn run_madgwick(trial: &Trial) -> Vec<UnitQuaternion<f64>> {
 
 #[test]
 fn fusion_matches_the_reference_vqf_on_broad() {
-    let dir = broad_dir();
+    let Some(dir) = broad_dir() else { return };
     let mut ours = Vec::new();
     eprintln!("BROAD total RMSE, degrees (dir {})", dir.display());
     eprintln!("| trial | ours (VQF 9D) | heading | inclination | ref VQF | our Madgwick | ref Madgwick |");
@@ -156,8 +171,8 @@ fn fusion_matches_the_reference_vqf_on_broad() {
 
 /// Runs trial 21 with time stamps, dropping 10 % of the samples at random (seeded) and, if `gap`, every sample of
 /// one second in the middle. Returns the RMSE over the samples that arrived, and the number of re-synchronisations.
-fn run_with_dropouts(gap: bool) -> ([f64; 3], usize) {
-    let mut trial = read_trial(&broad_dir().join("21_undisturbed_fast_combined.csv.gz"));
+fn run_with_dropouts(dir: &Path, gap: bool) -> ([f64; 3], usize) {
+    let mut trial = read_trial(&dir.join("21_undisturbed_fast_combined.csv.gz"));
     let ts = 1.0 / trial.rate_hz;
     let n = trial.samples.len();
     let hole = if gap { (n / 2)..(n / 2 + (1.0 / ts) as usize) } else { 0..0 };
@@ -185,7 +200,8 @@ fn run_with_dropouts(gap: bool) -> ([f64; 3], usize) {
 /// Dropped samples are bridged by integrating the gyroscope over the real interval: the error does not grow.
 #[test]
 fn fusion_bridges_dropped_samples_on_broad() {
-    let ([total, heading, inclination], resyncs) = run_with_dropouts(false);
+    let Some(dir) = broad_dir() else { return };
+    let ([total, heading, inclination], resyncs) = run_with_dropouts(&dir, false);
     eprintln!("trial 21, 10 % dropped: total {total:.3}°, heading {heading:.3}°, inclination {inclination:.3}°");
     assert_eq!(resyncs, 0);
     assert!(total <= 4.08 + 0.3, "total RMSE {total:.3}° with dropouts");
@@ -197,7 +213,8 @@ fn fusion_bridges_dropped_samples_on_broad() {
 /// start).
 #[test]
 fn fusion_resynchronises_after_a_gap_on_broad() {
-    let ([total, heading, inclination], resyncs) = run_with_dropouts(true);
+    let Some(dir) = broad_dir() else { return };
+    let ([total, heading, inclination], resyncs) = run_with_dropouts(&dir, true);
     eprintln!(
         "trial 21, 10 % dropped and a 1 s gap: total {total:.3}°, heading {heading:.3}°, inclination {inclination:.3}°"
     );

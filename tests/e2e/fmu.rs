@@ -1,13 +1,12 @@
 //! `teleglove.fmu` through an importer independent of fmpy: the `fmi` crate (rust-fmi) loads the packaged FMU,
 //! runs it, and the results are compared bit for bit with the same run through the FMU's safe Rust layer.
 //!
-//! The test builds the FMU library as `cargo xtask fmu` does (`cargo build --profile fmu -p teleglove-fmu --lib`,
-//! which takes the `fmu` profile directory's lock, not the one of the running test) and packages it to `target/e2e-fmu/teleglove.fmu`.
+//! The FMU library is built before the tests (`cargo xtask test` does it and passes `TELEGLOVE_FMU_LIB`); the test
+//! packages it to `target/e2e-fmu/teleglove.fmu`.
 
 use std::{
     ffi::CString,
     path::{Path, PathBuf},
-    process::Command,
     sync::OnceLock,
 };
 
@@ -20,7 +19,7 @@ use fmi::{
     import,
     traits::FmiImport,
 };
-use teleglove::{
+use teleglove_fmu::{
     description,
     instance::{Instance, Status},
     variables::{Type, table},
@@ -31,22 +30,20 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is one level below the root").to_path_buf()
 }
 
-/// Builds and packages the FMU once per test binary.
+/// Packages the FMU once per test binary, from the library `cargo xtask test` built before the tests
+/// (`$TELEGLOVE_FMU_LIB`), or the one `cargo build --profile fmu -p teleglove-fmu --lib` left in the target directory.
 fn fmu() -> &'static Path {
     static FMU: OnceLock<PathBuf> = OnceLock::new();
     FMU.get_or_init(|| {
         let root = root();
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let status = Command::new(cargo)
-            .args(["build", "--profile", teleglove::package::CARGO_PROFILE, "-p", "teleglove-fmu", "--lib"])
-            .current_dir(&root)
-            .status()
-            .expect("cargo runs");
-        assert!(status.success(), "building the FMU library failed");
         let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
+        let lib = crate::nodes::prebuilt(
+            "TELEGLOVE_FMU_LIB",
+            teleglove_fmu::package::built_library(&target),
+            "cargo build --profile fmu -p teleglove-fmu --lib",
+        );
         let out = target.join("e2e-fmu/teleglove.fmu");
-        teleglove::package::write_fmu(&out, &teleglove::package::built_library(&target), &root, &[])
-            .expect("the FMU is packaged");
+        teleglove_fmu::package::write_fmu(&out, &lib, &root, &[]).expect("the FMU is packaged");
         out
     })
 }
@@ -60,7 +57,7 @@ fn real_outputs() -> Vec<u32> {
     table()
         .vars
         .iter()
-        .filter(|v| v.causality == teleglove::variables::Causality::Output && v.ty == Type::Real)
+        .filter(|v| v.causality == teleglove_fmu::variables::Causality::Output && v.ty == Type::Real)
         .map(|v| v.vr)
         .collect()
 }

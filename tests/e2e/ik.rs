@@ -1,8 +1,8 @@
 //! `teleglove ik` through the real binary: a small file of target poses (reachable, out of reach, not finite) in,
 //! joint values, status, residuals and solve times out, checked by our own forward kinematics.
 //!
-//! The binary is built once by `cargo build -p teleglove` into this test's own target directory (cargo does not
-//! export `CARGO_BIN_EXE_*` across packages); `TELEGLOVE_BIN` points the test at another build instead.
+//! The binary is built before the tests (`cargo xtask test` does it), never by them: `TELEGLOVE_BIN`, or the
+//! debug build in the target directory (cargo does not export `CARGO_BIN_EXE_*` across packages).
 
 use std::{
     path::{Path, PathBuf},

@@ -1,8 +1,8 @@
 //! `teleglove` node processes for the ecosystem tests (ROS 2 through the bridge, the secured deployment): the
 //! binary, started with arguments, its stdout collected, stopped by SIGINT and its final JSON line read back.
 //!
-//! The binary (shared by every node test and the `ik` CLI test): built once by `cargo build -p teleglove` into this test's own target
-//! directory, or `$TELEGLOVE_BIN`.
+//! The binary (shared by every node test and the `ik` CLI test) is built before the tests, never by them:
+//! `$TELEGLOVE_BIN`, or the debug build in the target directory ([`teleglove`]).
 
 use std::{
     io::{BufRead, BufReader},
@@ -13,30 +13,29 @@ use std::{
     time::{Duration, Instant},
 };
 
-/// The `teleglove` binary, built on first use (or `$TELEGLOVE_BIN`).
+/// The `teleglove` binary: `$TELEGLOVE_BIN` (`cargo xtask test` builds it before the tests and sets it), or the
+/// debug build in this test's target directory.
 pub fn teleglove() -> &'static PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
-        if let Some(bin) = std::env::var_os("TELEGLOVE_BIN") {
-            return PathBuf::from(bin);
-        }
         let exe = std::env::current_exe().expect("test executable path");
         // target/<profile>/deps/e2e-<hash> -> target/<profile>
         let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").to_path_buf();
-        let target_dir = profile_dir.parent().expect("target").to_path_buf();
-        let profile = profile_dir.file_name().and_then(|n| n.to_str()).unwrap_or("debug").to_owned();
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--quiet", "-p", "teleglove", "--bin", "teleglove"])
-            .env("CARGO_TARGET_DIR", &target_dir)
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
-        if profile == "release" {
-            cmd.arg("--release");
-        }
-        let status = cmd.status().expect("cannot run cargo build");
-        assert!(status.success(), "cargo build -p teleglove failed");
-        profile_dir.join("teleglove")
+        prebuilt("TELEGLOVE_BIN", profile_dir.join("teleglove"), "cargo build -p teleglove --bin teleglove")
     })
+}
+
+/// An artefact the tests run but never build themselves (no test runs cargo): the path in the environment variable
+/// `var`, else `default` when it exists. Panics with what to run when neither is there.
+pub fn prebuilt(var: &str, default: PathBuf, build: &str) -> PathBuf {
+    let path = std::env::var_os(var).map(PathBuf::from).unwrap_or(default);
+    assert!(
+        path.exists(),
+        "{} does not exist: `cargo xtask test` builds it before the tests; to run the tests alone, `{build}` first \
+         (or set {var})",
+        path.display()
+    );
+    path
 }
 
 /// A free loopback TCP port (the OS picks it; the listener is closed at once).

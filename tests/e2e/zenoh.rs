@@ -1,7 +1,7 @@
 //! Multi-process tests of the Zenoh nodes on loopback: every node is a separate `teleglove` process.
 //!
-//! The binary is built once by `cargo build -p teleglove` into this test's own target directory (cargo does not
-//! export `CARGO_BIN_EXE_*` across packages); `TELEGLOVE_BIN` points the tests at another build instead. Every test uses its own OS-assigned loopback ports, multicast
+//! The binary is built before the tests (`cargo xtask test` does it), never by them: `TELEGLOVE_BIN`, or the
+//! debug build in the target directory (cargo does not export `CARGO_BIN_EXE_*` across packages). Every test uses its own OS-assigned loopback ports, multicast
 //! scouting off, bounded waits, and reads each node's final JSON line from its stdout after a SIGINT.
 
 use std::{

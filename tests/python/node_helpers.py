@@ -15,14 +15,21 @@ import zenoh
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
+def prebuilt(var: str, default: pathlib.Path, build: str) -> pathlib.Path:
+    """An artefact the tests run but never build (no test runs cargo): `$var`, else `default` when it exists."""
+    path = pathlib.Path(os.environ[var]) if os.environ.get(var) else default
+    if not path.exists():
+        raise FileNotFoundError(f"{path} does not exist: `cargo xtask test` builds it before the tests; "
+                                f"to run pytest alone, `{build}` first (or set {var})")
+    return path
+
+
+TARGET = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+
+
 def teleglove_binary() -> pathlib.Path:
-    """`$TELEGLOVE_BIN`, or the debug build of `teleglove` (built here if needed, a no-op when it is current)."""
-    if os.environ.get("TELEGLOVE_BIN"):
-        return pathlib.Path(os.environ["TELEGLOVE_BIN"])
-    cargo = os.environ.get("CARGO", "cargo")
-    subprocess.run([cargo, "build", "--quiet", "-p", "teleglove", "--bin", "teleglove"], cwd=ROOT, check=True)
-    target = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    return target / "debug" / "teleglove"
+    """`$TELEGLOVE_BIN` (set by `cargo xtask test`), or the debug build of `teleglove`."""
+    return prebuilt("TELEGLOVE_BIN", TARGET / "debug" / "teleglove", "cargo build -p teleglove --bin teleglove")
 
 
 def free_port() -> int:

@@ -20,6 +20,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from fmu_helpers import FMU, ROOT, TARGET, model_description
+from node_helpers import prebuilt, teleglove_binary
 
 H = 0.01
 SECONDS = 2.0
@@ -29,16 +30,12 @@ GLOVES = ["inertial", "bend", "fingertips"]
 RESULTS = TARGET / "fmu-accuracy"
 
 
-def cargo():
-    return os.environ.get("CARGO", "cargo")
-
-
 @pytest.fixture(scope="module")
 def tools():
-    """The emulator CLI and the reference example, built once."""
-    subprocess.run([cargo(), "build", "-q", "-p", "teleglove", "-p", "teleglove-fmu", "--example", "reference"],
-                   cwd=ROOT, check=True)
-    return TARGET / "debug" / "teleglove", TARGET / "debug" / "examples" / "reference"
+    """The emulator CLI and the reference example, built by `cargo xtask test` before the tests."""
+    reference = prebuilt("TELEGLOVE_REFERENCE", TARGET / "debug" / "examples" / "reference",
+                         "cargo build -p teleglove-fmu --example reference")
+    return teleglove_binary(), reference
 
 
 def read_csv(path):

@@ -1,7 +1,9 @@
 //! Developer tasks, run as `cargo xtask <task>` (the alias lives in `.cargo/config.toml`).
 //!
-//! - `test`: everything CI checks, in order: formatting, clippy, the Rust tests, the FMU, the Python tests.
+//! - `test`: everything CI checks, in order: libclang, formatting, generated files, clippy, the dependency policy
+//!   (`cargo deny`, `cargo machete`), the test artefacts, the Rust tests, the FMU, the Python tests.
 //! - `fmu`: builds `target/dist/teleglove.fmu`.
+//! - `vendor`: checks that `vendor/<crate>/` is the published crate plus its patch (`--update-patches` rewrites them).
 //! - `codegen`: regenerates the committed generated files (modelDescription.xml, FlatBuffers code).
 
 use std::{
@@ -13,8 +15,10 @@ use std::{
 use anyhow::{Context, bail};
 
 mod codegen;
+mod deps;
 mod fmu;
 mod python;
+mod vendor;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -25,8 +29,9 @@ fn main() -> anyhow::Result<()> {
         "test" => test(&root),
         "fmu" => fmu::task(&root, &args[1..]),
         "codegen" => codegen::codegen(&root, &args[1..]),
+        "vendor" => vendor::task(&root, &args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <test>");
+            eprintln!("usage: cargo xtask <test|fmu|codegen|vendor>");
             if task == "help" { Ok(()) } else { bail!("unknown task {task:?}") }
         }
     }
@@ -38,11 +43,57 @@ fn test(root: &Path) -> anyhow::Result<()> {
     run(cargo().args(["fmt", "--all", "--check"]))?;
     codegen::codegen(root, &["--check".into()])?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
-    run(cargo().args(["test", "--workspace"]))?;
+    deps::check(root)?;
+    vendor::check(root)?;
+    let artefacts = Artefacts::build(root)?;
+    run(artefacts.env(cargo().args(["test", "--workspace"])))?;
     fmu::build(root)?;
-    python::test(root)?;
+    python::test(root, &artefacts)?;
     eprintln!("xtask test: all checks passed in {:.0} s", start.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// What the end-to-end tests run, built once before them (no test runs cargo itself): the `teleglove` binary and
+/// the FMU's reference example (debug, as `cargo test` builds), and the FMU library (profile `fmu`).
+#[derive(Debug)]
+pub struct Artefacts {
+    bin: PathBuf,
+    reference: PathBuf,
+    fmu_lib: PathBuf,
+}
+
+impl Artefacts {
+    fn build(root: &Path) -> anyhow::Result<Artefacts> {
+        run(cargo()
+            .args(["build", "-p", "teleglove", "--bin", "teleglove", "-p", "teleglove-fmu"])
+            .args(["--example", "reference"]))?;
+        run(cargo().args([
+            "build",
+            "--profile",
+            teleglove_fmu::package::CARGO_PROFILE,
+            "-p",
+            "teleglove-fmu",
+            "--lib",
+        ]))?;
+        let target = target_dir(root);
+        Ok(Artefacts {
+            bin: target.join("debug/teleglove"),
+            reference: target.join("debug/examples/reference"),
+            fmu_lib: teleglove_fmu::package::built_library(&target),
+        })
+    }
+
+    /// Points a test command at the artefacts (`TELEGLOVE_BIN`, `TELEGLOVE_REFERENCE`, `TELEGLOVE_FMU_LIB`).
+    pub fn env<'c>(&self, cmd: &'c mut Command) -> &'c mut Command {
+        cmd.env("TELEGLOVE_BIN", &self.bin)
+            .env("TELEGLOVE_REFERENCE", &self.reference)
+            .env("TELEGLOVE_FMU_LIB", &self.fmu_lib)
+    }
+}
+
+/// The target directory: `CARGO_TARGET_DIR`, or `target/` at the root.
+pub fn target_dir(root: &Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"))
 }
 
 /// The directory holding the workspace's `Cargo.toml`.

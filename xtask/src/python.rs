@@ -2,10 +2,10 @@
 
 use std::{path::Path, process::Command};
 
-use crate::run;
+use crate::{Artefacts, run};
 
 /// Creates (or reuses) `.venv`, installs `tests/requirements.txt` into it and runs pytest on `tests/python`.
-pub fn test(root: &Path) -> anyhow::Result<()> {
+pub fn test(root: &Path, artefacts: &Artefacts) -> anyhow::Result<()> {
     let tests = root.join("tests/python");
     let has_tests = std::fs::read_dir(&tests)
         .map(|dir| dir.flatten().any(|e| e.file_name().to_string_lossy().starts_with("test_")))
@@ -15,7 +15,7 @@ pub fn test(root: &Path) -> anyhow::Result<()> {
         return Ok(());
     }
     let python = venv(root)?;
-    run(Command::new(&python).args(["-m", "pytest", "-q", "tests/python"]).current_dir(root))
+    run(artefacts.env(Command::new(&python).args(["-m", "pytest", "-q", "tests/python"]).current_dir(root)))
 }
 
 /// The `.venv`'s python, after making the venv and installing the requirements.
