@@ -20,9 +20,9 @@
 //!    poses, staggered) into one bridge process (K pairs, 1 kHz control); the robots are one further session in
 //!    this process that subscribes to every pair's commands (zenoh's receive threads check them). Gloves and
 //!    robots are in this process, on other threads than the bridge's.
-//! 3. The machine: stall probes (one SCHED_FIFO thread per CPU sleeping to 1 ms deadlines, `stats::StallProbe`)
+//! 3. The machine: stall probes (one SCHED_FIFO thread per CPU sleeping to 1 ms deadlines, `instrument::StallProbe`)
 //!    run through both parts, and the glove sender itself records when it woke more than 1 ms late. Each such
-//!    stall, with its drain time after it, is a stall window (`stats::StallWindows`).
+//!    stall, with its drain time after it, is a stall window (`instrument::StallWindows`).
 //!
 //! The gloves' streams are the glove emulator's (`teleglove_glove_emulator`): the inertial glove's raw IMU samples
 //! at 1 kHz, which the bridge fuses, and the tracker's poses at 100 Hz, of an operator moving hand and fingers at
@@ -67,16 +67,18 @@ use std::{
 };
 
 use teleglove_core::frame::TrackerPose;
+use teleglove_demo::{
+    emulated::{FrameData, emulated_stream},
+    instrument::{FrameFates, STALL_THRESHOLD, Stall, StallProbe, StallSummary, StallWindows},
+};
 use teleglove_glove_emulator::{EmulatorConfig, GloveKind, Scenario};
 use teleglove_zenoh_bridge::{
     SessionOptions,
     bridge::{Bridge, BridgeConfig, DEFAULT_REALTIME_PRIORITY, TimingSummary},
     controller::PipelineSettings,
-    glove::{FrameData, GloveSample, emulated_stream},
+    glove::GloveSample,
     keys::{OperatorHand, Pair, RobotArm},
-    stats::{
-        FrameFates, Latencies, SeqTracker, StageSummary, Stall, StallProbe, StallSummary, StallWindows, set_realtime,
-    },
+    stats::{Latencies, SeqTracker, StageSummary, set_realtime},
     wire::{self, Body, ControlState, Kind, Message, Side},
     zenoh::{
         self, Wait,
@@ -345,7 +347,7 @@ fn paced_here(ticks: u64, slots: u32, mut send: impl FnMut(u64, u32) -> Result<(
             let now = Instant::now();
             let wall = wire::now_ns();
             let late = now.saturating_duration_since(due);
-            if late > teleglove_zenoh_bridge::stats::STALL_THRESHOLD {
+            if late > STALL_THRESHOLD {
                 // One stall per episode: the slots that catch up after it extend it until the sender is on time.
                 match out.stalls.last_mut() {
                     Some(last) if behind => last.to_ns = wall,

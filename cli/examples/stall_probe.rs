@@ -4,13 +4,14 @@
 //! cargo run --release -p teleglove --example stall_probe -- 6
 //! ```
 //!
-//! One SCHED_FIFO thread per CPU sleeps to 1 ms deadlines (`stats::StallProbe`) and reports every wake-up more
+//! One SCHED_FIFO thread per CPU sleeps to 1 ms deadlines (`teleglove_demo::instrument::StallProbe`) and reports every wake-up more
 //! than 1 ms late. Run it beside a load to see how this VM treats a busy machine, e.g. with two
 //! `timeout 8 yes > /dev/null &` (ARCHITECTURE.md, "The machine's stalls are load-bound").
 
 use std::time::Duration;
 
-use teleglove_zenoh_bridge::{bridge::DEFAULT_REALTIME_PRIORITY, stats::StallProbe};
+use teleglove_demo::instrument::StallProbe;
+use teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY;
 
 fn main() {
     let seconds: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(6);

@@ -3,12 +3,12 @@
 
 use std::path::PathBuf;
 
-use teleglove_glove_emulator::{GloveKind, Scenario};
-use teleglove_zenoh_bridge::{
-    controller::PipelineSettings,
-    demo::{self, DemoConfig},
-    glove::FrameData,
+use teleglove_demo::{
+    emulated::FrameData,
+    job::{self, DemoConfig},
 };
+use teleglove_glove_emulator::{GloveKind, Scenario};
+use teleglove_zenoh_bridge::controller::PipelineSettings;
 
 use crate::net::NetArgs;
 
@@ -82,7 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out_dir: args.out.clone(),
         realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
     };
-    let summary = demo::run(&session, &cfg)?;
+    let summary = job::run(&session, &cfg)?;
     println!("{summary}");
     if args.json {
         println!("{}", serde_json::to_string(&summary)?);

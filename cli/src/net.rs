@@ -83,7 +83,7 @@ pub struct PublishArgs {
     /// With --publish: what the frames carry: sensors (the glove's own readings), or fingertips or joints (an
     /// ideal fingertip- or joint-measuring glove fed from the emulator's ground truth).
     #[arg(long, default_value = "sensors")]
-    pub data: teleglove_zenoh_bridge::glove::FrameData,
+    pub data: teleglove_demo::emulated::FrameData,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -95,12 +95,12 @@ pub fn publish(
     args: &PublishArgs,
 ) -> anyhow::Result<()> {
     use teleglove_zenoh_bridge::{
-        glove::{GlovePublisher, PublishConfig, emulated_stream},
+        glove::{GlovePublisher, PublishConfig},
         keys::OperatorHand,
         wire::{Calibration, Side},
     };
     let source = OperatorHand::new(&args.operator, &args.hand_name)?;
-    let (samples, _truth) = emulated_stream(config, args.data)?;
+    let (samples, _truth) = teleglove_demo::emulated::emulated_stream(config, args.data)?;
     let session = args.net.open()?;
     let publisher = GlovePublisher::new(
         &session,

@@ -5,7 +5,7 @@ use std::time::Duration;
 use teleglove_core::robot::Robot as RobotModel;
 use teleglove_zenoh_bridge::{
     keys::RobotArm,
-    robot::{Robot, RobotConfig, command_limits},
+    robot::{RobotConfig, SimulatedRobot, command_limits},
     session::wait_for_signal,
 };
 
@@ -46,7 +46,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let session = args.net.open()?;
     let arm = cfg.arm.clone();
-    let robot = Robot::start(&session, cfg)?;
+    let robot = SimulatedRobot::start(&session, cfg)?;
     tracing::info!(%arm, model = %args.model, "simulated robot running");
     wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;
     let stats = robot.stop();

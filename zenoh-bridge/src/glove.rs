@@ -7,13 +7,9 @@
 //! frames share a batch instead of blocking the sender after two (see the bridge's command publisher). The first version used Drop and lost frames whenever the machine was starved of CPU for
 //! more than zenoh's 1 ms `wait_before_drop` (seen in the multi-process tests on a loaded 2-core machine).
 
-use std::{
-    collections::HashMap,
-    time::{Duration, Instant},
-};
+use std::time::{Duration, Instant};
 
-use teleglove_core::frame::{GloveData, GloveFrame, TrackerPose};
-use teleglove_glove_emulator::{Emulator, EmulatorConfig, GroundTruth};
+use teleglove_core::frame::{GloveFrame, TrackerPose};
 use zenoh::{
     Session, Wait,
     qos::{CongestionControl, Priority},
@@ -128,49 +124,4 @@ impl GlovePublisher {
         summary.seconds = start.elapsed().as_secs_f64();
         Ok(summary)
     }
-}
-
-/// What the published glove frames carry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum FrameData {
-    /// The emulated glove's own sensor readings (IMU samples or bend readings).
-    #[default]
-    Sensors,
-    /// A fingertip-tracking glove: the emulated operator's fingertip positions (ground truth).
-    Fingertips,
-    /// A joint-measuring glove: the emulated operator's joint angles (ground truth).
-    Joints,
-}
-
-impl std::str::FromStr for FrameData {
-    type Err = String;
-    fn from_str(s: &str) -> Result<FrameData, String> {
-        match s {
-            "sensors" => Ok(FrameData::Sensors),
-            "fingertips" => Ok(FrameData::Fingertips),
-            "joints" => Ok(FrameData::Joints),
-            _ => Err(format!("unknown frame data {s:?} (sensors, fingertips, joints)")),
-        }
-    }
-}
-
-/// The emulator's stream as glove samples, and its ground truth by sequence number.
-pub fn emulated_stream(
-    cfg: EmulatorConfig,
-    data: FrameData,
-) -> Result<(Vec<GloveSample>, HashMap<u64, GroundTruth>), Error> {
-    let emulator = Emulator::new(cfg).map_err(|e| Error::Config(format!("emulator: {e}")))?;
-    let mut samples = Vec::new();
-    let mut truth = HashMap::new();
-    for s in emulator {
-        let mut frame = s.frame;
-        match data {
-            FrameData::Fingertips => frame.data = GloveData::Fingertips { tips: s.truth.tips },
-            FrameData::Joints => frame.data = GloveData::Joints { angles: s.truth.joints },
-            FrameData::Sensors => {}
-        }
-        truth.insert(frame.seq, s.truth);
-        samples.push(GloveSample { frame, pose: Some(s.pose) });
-    }
-    Ok((samples, truth))
 }

@@ -1,19 +1,18 @@
 //! teleglove's Zenoh nodes: the bridge that runs the copy-control pipeline for every operator/robot pair, the
-//! glove publisher, a simulated robot and an MCAP recorder, plus the demo that runs them all in one process.
+//! glove publisher, a simulated robot and an MCAP recorder (the demo that runs them all in one process is the
+//! `teleglove-demo` crate).
 //!
 //! - [`wire`]: the FlatBuffers wire format (schema `schema/teleglove.fbs`), verified on every receive.
 //! - [`keys`]: the key-expression scheme (`teleglove/<operator>/<hand>/glove`, `teleglove/<robot>/<arm>/command`, ...).
 //! - [`session`]: zenoh's usual options (`-m`, `-e`, `-l`, `-c`) to a session.
 //! - [`bridge`], [`glove`], [`robot`], [`record`]: the nodes. Each takes a [`zenoh::Session`], so that the same
 //!   code runs as a separate process (`teleglove bridge`, ...) or inside the demo on one shared session.
-//! - [`demo`]: everything at once on an embedded peer session, and the summary.
 //!
 //! Nodes use zenoh's blocking API from their own threads (no async runtime of ours in the control path);
 //! subscriber callbacks only verify, convert and hand over to a channel.
 
 pub mod bridge;
 pub mod controller;
-pub mod demo;
 pub mod glove;
 pub mod keys;
 pub mod record;

@@ -71,7 +71,7 @@ struct Shared {
 
 /// A running simulated robot.
 #[derive(Debug)]
-pub struct Robot {
+pub struct SimulatedRobot {
     stop: Arc<AtomicBool>,
     shared: Arc<Mutex<Shared>>,
     thread: Option<JoinHandle<()>>,
@@ -117,9 +117,9 @@ pub fn check_command(limits: &[JointLimits], cmd: &Command, previous: Option<&Co
     None
 }
 
-impl Robot {
+impl SimulatedRobot {
     /// Subscribes to the arm's commands and starts the simulation.
-    pub fn start(session: &Session, cfg: RobotConfig) -> Result<Robot, Error> {
+    pub fn start(session: &Session, cfg: RobotConfig) -> Result<SimulatedRobot, Error> {
         for l in &cfg.limits {
             l.validate().map_err(|e| Error::Config(format!("robot limits: {e}")))?;
         }
@@ -176,7 +176,7 @@ impl Robot {
                 })
                 .map_err(|e| Error::Config(format!("cannot start the robot thread: {e}")))?
         };
-        Ok(Robot { stop, shared, thread: Some(thread) })
+        Ok(SimulatedRobot { stop, shared, thread: Some(thread) })
     }
 
     /// What the robot saw so far.

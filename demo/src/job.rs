@@ -17,18 +17,24 @@ use teleglove_core::{
     pipeline::Pipeline,
 };
 use teleglove_glove_emulator::{EmulatorConfig, GloveKind, GroundTruth, Scenario};
-use zenoh::{Session, Wait};
+use teleglove_zenoh_bridge::zenoh::{Session, Wait};
+
+use teleglove_zenoh_bridge::{
+    bridge::{Bridge, BridgeConfig},
+    controller::PipelineSettings,
+    glove::{GlovePublisher, PublishConfig},
+    keys::{OperatorHand, Pair, RobotArm},
+    record::{RecordSummary, Recorder, RecorderConfig},
+    robot::{RobotConfig, SimulatedRobot, command_limits},
+    stats::{Latencies, Percentiles},
+    wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
+};
 
 use crate::{
     Error,
-    bridge::{Bridge, BridgeConfig},
-    controller::PipelineSettings,
-    glove::{FrameData, GlovePublisher, PublishConfig, emulated_stream},
-    keys::{OperatorHand, Pair, RobotArm},
-    record::{RecordSummary, Recorder, RecorderConfig},
-    robot::{Robot, RobotConfig, command_limits},
-    stats::{Latencies, Percentiles, StallProbe, StallSummary},
-    wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
+    emulated::{FrameData, emulated_stream},
+    instrument::{StallProbe, StallSummary},
+    plot::{self, Series},
 };
 
 /// The demo's settings.
@@ -63,7 +69,7 @@ impl Default for DemoConfig {
             seed: 0,
             pipeline: PipelineSettings::default(),
             out_dir: PathBuf::from("out/demo"),
-            realtime_priority: Some(crate::bridge::DEFAULT_REALTIME_PRIORITY),
+            realtime_priority: Some(teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY),
         }
     }
 }
@@ -154,14 +160,13 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
     };
     let (samples, truth) = emulated_stream(emu_cfg, cfg.data)?;
     let pipeline_cfg = cfg.pipeline.config()?;
-    let reference = Pipeline::new(pipeline_cfg.clone())
-        .map_err(|e| Error::Controller { pair: pair.to_string(), message: e.to_string() })?;
+    let reference = Pipeline::new(pipeline_cfg.clone())?;
     let robot_model = pipeline_cfg.robot.clone();
 
     std::fs::create_dir_all(&cfg.out_dir).map_err(|source| Error::Io { path: cfg.out_dir.clone(), source })?;
     let recording = cfg.out_dir.join("session.mcap");
     let recorder = Recorder::start(session, RecorderConfig::new(&recording))?;
-    let robot = Robot::start(
+    let robot = SimulatedRobot::start(
         session,
         RobotConfig {
             arm: pair.robot.clone(),
@@ -333,70 +338,5 @@ fn write_plot(
         }
     }
     panels.push(("index finger phi (rad)".into(), vec![("robot".into(), robot), ("operator (truth)".into(), human)]));
-    let svg = render_svg(&panels);
-    std::fs::write(path, svg).map_err(|source| Error::Io { path: path.to_path_buf(), source })
-}
-
-type Series = (String, Vec<(f64, f64)>);
-
-fn render_svg(panels: &[(String, Vec<Series>)]) -> String {
-    const W: f64 = 900.0;
-    const PH: f64 = 260.0;
-    const COLORS: [&str; 8] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"];
-    let height = PH * panels.len() as f64 + 20.0;
-    let mut out = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-    );
-    for (pi, (title, series)) in panels.iter().enumerate() {
-        let (x0, y0, w, h) = (60.0, 20.0 + pi as f64 * PH + 20.0, W - 180.0, PH - 60.0);
-        let pts = series.iter().flat_map(|(_, p)| p.iter());
-        let (mut tmin, mut tmax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for &(t, v) in pts {
-            tmin = tmin.min(t);
-            tmax = tmax.max(t);
-            vmin = vmin.min(v);
-            vmax = vmax.max(v);
-        }
-        if tmin >= tmax {
-            tmax = tmin + 1.0;
-        }
-        if vmin >= vmax {
-            vmin -= 0.5;
-            vmax += 0.5;
-        }
-        out += &format!(
-            "<text x=\"{x0}\" y=\"{}\" font-weight=\"bold\">{title}</text>\n<rect x=\"{x0}\" y=\"{y0}\" width=\"{w}\" height=\"{h}\" fill=\"none\" stroke=\"black\"/>\n",
-            y0 - 6.0
-        );
-        out += &format!(
-            "<text x=\"{}\" y=\"{}\">{vmax:.2}</text><text x=\"{}\" y=\"{}\">{vmin:.2}</text><text x=\"{x0}\" y=\"{}\">{tmin:.1} s</text><text x=\"{}\" y=\"{}\">{tmax:.1} s</text>\n",
-            x0 - 50.0,
-            y0 + 10.0,
-            x0 - 50.0,
-            y0 + h,
-            y0 + h + 15.0,
-            x0 + w - 40.0,
-            y0 + h + 15.0
-        );
-        for (si, (name, p)) in series.iter().enumerate() {
-            let color = COLORS[si % COLORS.len()];
-            // At most ~2000 points per line keeps the file small.
-            let stride = (p.len() / 2000).max(1);
-            let line: Vec<String> = p
-                .iter()
-                .step_by(stride)
-                .map(|(t, v)| {
-                    format!("{:.1},{:.1}", x0 + (t - tmin) / (tmax - tmin) * w, y0 + h - (v - vmin) / (vmax - vmin) * h)
-                })
-                .collect();
-            out += &format!(
-                "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.2\" points=\"{}\"/>\n<text x=\"{}\" y=\"{}\" fill=\"{color}\">{name}</text>\n",
-                line.join(" "),
-                x0 + w + 10.0,
-                y0 + 14.0 * (si as f64 + 1.0)
-            );
-        }
-    }
-    out += "</svg>\n";
-    out
+    plot::write_svg(path, &panels)
 }
