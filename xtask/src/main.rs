@@ -1,10 +1,12 @@
 //! Developer tasks, run as `cargo xtask <task>` (the alias lives in `.cargo/config.toml`).
 //!
-//! - `test`: everything CI checks, in order: libclang, formatting, generated files, clippy, the dependency policy
-//!   (`cargo deny`, `cargo machete`), the test artefacts, the Rust tests, the FMU, the Python tests.
+//! - `test`: everything CI checks, in order: libclang, formatting, generated files, the architecture map, clippy,
+//!   the dependency policy (`cargo deny`, `cargo machete`), the test artefacts, the Rust tests, the FMU, the Python
+//!   tests.
 //! - `fmu`: builds `target/dist/teleglove.fmu`.
 //! - `vendor`: checks that `vendor/<crate>/` is the published crate plus its patch (`--update-patches` rewrites them).
 //! - `codegen`: regenerates the committed generated files (modelDescription.xml, FlatBuffers code).
+//! - `docs`: checks that ARCHITECTURE.md stays a map (its length, and that every path it names exists).
 
 use std::{
     path::{Path, PathBuf},
@@ -16,6 +18,7 @@ use anyhow::{Context, bail};
 
 mod codegen;
 mod deps;
+mod docs;
 mod fmu;
 mod python;
 mod vendor;
@@ -30,8 +33,9 @@ fn main() -> anyhow::Result<()> {
         "fmu" => fmu::task(&root, &args[1..]),
         "codegen" => codegen::codegen(&root, &args[1..]),
         "vendor" => vendor::task(&root, &args[1..]),
+        "docs" => docs::check(&root),
         _ => {
-            eprintln!("usage: cargo xtask <test|fmu|codegen|vendor>");
+            eprintln!("usage: cargo xtask <test|fmu|codegen|vendor|docs>");
             if task == "help" { Ok(()) } else { bail!("unknown task {task:?}") }
         }
     }
@@ -42,6 +46,7 @@ fn test(root: &Path) -> anyhow::Result<()> {
     fmu::ensure_libclang()?;
     run(cargo().args(["fmt", "--all", "--check"]))?;
     codegen::codegen(root, &["--check".into()])?;
+    docs::check(root)?;
     run(cargo().args(["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"]))?;
     deps::check(root)?;
     vendor::check(root)?;
