@@ -6,7 +6,7 @@
 //!
 //! One SCHED_FIFO thread per CPU sleeps to 1 ms deadlines (`stats::StallProbe`) and reports every wake-up more
 //! than 1 ms late. Run it beside a load to see how this VM treats a busy machine, e.g. with two
-//! `timeout 8 yes > /dev/null &` (ARCHITECTURE.md, "The machine's stalls are load-bound").
+//! `timeout 8 yes > /dev/null &` (BENCHMARKS.md, "Session 4", "The machine").
 
 use std::time::Duration;
 

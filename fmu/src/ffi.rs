@@ -1,6 +1,7 @@
 //! The FMI 2.0 C ABI: the 34 `fmi2*` functions of a co-simulation FMU, and nothing else.
 //!
-//! This is the only module of the workspace with `unsafe` code. Its contract with the importer is the FMI 2.0
+//! This is the only module of the workspace with hand-written `unsafe` code (flatc's generated FlatBuffers
+//! module and the vendored zenoh-sync carry their own). Its contract with the importer is the FMI 2.0
 //! standard's: an `fmi2Component` passed in is NULL or a pointer returned by `fmi2Instantiate` and not yet given to
 //! `fmi2FreeInstance`; calls on one instance are not concurrent (FMI 2.0 §2.1: "FMI functions of one instance do
 //! not need to be thread safe"); array arguments point to at least `n` elements; strings are NUL-terminated and

@@ -7,7 +7,7 @@
 //! - [`instance`]: the safe instance (state machine, getters and setters, `fmi2DoStep`, FMU state);
 //! - [`state`]: the serialised FMU state format;
 //! - [`package`]: the `.fmu` archive;
-//! - `ffi` (private): the 34 exported `fmi2*` functions, the only `unsafe` code of the workspace.
+//! - `ffi` (private): the 34 exported `fmi2*` functions, the only hand-written `unsafe` code of the workspace.
 //!
 //! The library is built both as a `cdylib` (the FMU binary `teleglove.so`) and as an `rlib`, so that tests,
 //! benchmarks and `cargo xtask fmu` can use the table and the safe instance directly.

@@ -11,6 +11,13 @@
 //! pipeline is calibrated from them (`Pipeline::calibrate`: their mean maps onto the tool of the calibration's reference configuration, which
 //! the arm then moves to smoothly) and the
 //! poses from then on drive the arm.
+//!
+//! A bend glove's calibration is plain parameters (`bend.calibrated` and per finger the stored form of
+//! `teleglove_core::bend::BendPolynomial`: centre, half span and the coefficients of φ), so a calibration fitted by
+//! `teleglove_core::pipeline::fit_bend_calibration` passes through the XML bit for bit. Only φ is a parameter: the
+//! paper's finger method reads only φ, and the per-joint finger mode, which would read the joint polynomials, is not
+//! offered. A calibration file by name (in `resources/`) was not added, so that a simulation user can set everything
+//! from the XML alone.
 
 use std::path::{Path, PathBuf};
 
