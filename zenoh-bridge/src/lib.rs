@@ -9,9 +9,9 @@
 //! - [`demo`]: everything at once on an embedded peer session, and the summary.
 //!
 //! Nodes use zenoh's blocking API from their own threads (no async runtime of ours in the control path).
-//! Subscriber callbacks run on zenoh's receive threads and verify every payload before use; what they do then
-//! differs: the bridge's glove callback runs the pair's control step itself (push, step, encode, command put) and
-//! its pose callback the IK, while the recorder's only hands the payload to its writer thread.
+//! Subscriber callbacks run on zenoh's receive threads, and what they do differs: the bridge's glove callback
+//! verifies the frame and runs the pair's control step itself (push, step, encode, command put) and its pose
+//! callback the IK, while the recorder's only hands the payload to its writer thread, which verifies it.
 
 pub mod bridge;
 pub mod controller;
