@@ -8,8 +8,10 @@
 //! - [`bridge`], [`glove`], [`robot`], [`record`]: the nodes. Each takes a [`zenoh::Session`], so that the same
 //!   code runs as a separate process (`teleglove bridge`, ...) or inside the demo on one shared session.
 //!
-//! Nodes use zenoh's blocking API from their own threads (no async runtime of ours in the control path);
-//! subscriber callbacks only verify, convert and hand over to a channel.
+//! Nodes use zenoh's blocking API from their own threads (no async runtime of ours in the control path).
+//! Subscriber callbacks run on zenoh's receive threads, and what they do differs: the bridge's glove callback
+//! verifies the frame and runs the pair's control step itself (push, step, encode, command put) and its pose
+//! callback the IK, while the recorder's only hands the payload to its writer thread, which verifies it.
 
 pub mod bridge;
 pub mod controller;
