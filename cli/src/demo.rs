@@ -89,6 +89,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     use teleglove_zenoh_bridge::zenoh::Wait;
     session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
+    if summary.commands_rejected > 0 {
+        anyhow::bail!(
+            "the robot rejected {} of its bridge's joint commands (first: {})",
+            summary.commands_rejected,
+            summary.first_rejection.as_deref().unwrap_or("?")
+        );
+    }
     if summary.limit_violations > 0 {
         anyhow::bail!("{} joint commands broke the robot's limits", summary.limit_violations);
     }

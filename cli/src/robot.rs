@@ -58,6 +58,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "bad_messages": stats.bad_messages,
         "missing_commands": stats.missing_commands,
         "first_violation": stats.first_violation,
+        "rejected": stats.rejected,
+        "first_rejection": stats.first_rejection,
+        "sequence": {
+            "duplicates": stats.sequence.duplicates,
+            "reordered": stats.sequence.reordered,
+            "out_of_range": stats.sequence.out_of_range,
+            "resyncs": stats.sequence.resyncs,
+        },
     });
     println!("{summary}");
     use teleglove_zenoh_bridge::zenoh::Wait;

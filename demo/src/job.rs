@@ -98,6 +98,9 @@ pub struct DemoSummary {
     pub latency: Percentiles,
     pub tracking: TrackingError,
     pub limit_violations: u64,
+    /// Commands the robot rejected by its own checks (and did not follow), with the first reason.
+    pub commands_rejected: u64,
+    pub first_rejection: Option<String>,
     /// Glove frames the bridge did not receive, commands the robot did not receive, recorded gaps.
     pub lost_glove_frames: u64,
     pub lost_commands: u64,
@@ -131,6 +134,10 @@ impl std::fmt::Display for DemoSummary {
             t.n, t.phi_p50_deg, t.phi_max_deg, t.hand_p50_mm, t.hand_max_mm
         )?;
         writeln!(f, "  limit violations at the robot: {}", self.limit_violations)?;
+        match &self.first_rejection {
+            Some(why) => writeln!(f, "  commands rejected by the robot: {} (first: {why})", self.commands_rejected)?,
+            None => writeln!(f, "  commands rejected by the robot: {}", self.commands_rejected)?,
+        }
         writeln!(f, "  machine: {}", self.machine)?;
         writeln!(
             f,
@@ -253,6 +260,8 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         latency: latency.percentiles(),
         tracking,
         limit_violations: robot_stats.limit_violations,
+        commands_rejected: robot_stats.rejected,
+        first_rejection: robot_stats.first_rejection.clone(),
         lost_glove_frames: sent.frames.saturating_sub(counters.glove_frames) + counters.glove_gaps,
         lost_commands: counters.commands.saturating_sub(robot_stats.commands),
         recorder_missing: recording_summary.missing,

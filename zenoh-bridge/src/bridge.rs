@@ -52,7 +52,7 @@ use zenoh::{
 use crate::{
     Error,
     keys::Pair,
-    stats::{RateLimited, SeqTracker, StageSummary, StageTimer},
+    stats::{RateLimited, SeqFate, SeqTracker, StageSummary, StageTimer},
     wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Message, StatusReport, Trajectory},
 };
 
@@ -742,8 +742,18 @@ impl PairCore {
         }
         // Steps whose window closed before this frame came do not reflect it.
         self.catch_up(now);
-        let gap = self.glove_seq.observe(frame.seq);
         self.shared.counters.glove_frames += 1;
+        let gap = match self.glove_seq.classify(frame.seq) {
+            SeqFate::InOrder { gap } => gap,
+            SeqFate::Resynchronised => 0,
+            fate => {
+                // A repeat, a late frame or a number out of range: stale or forged, never pushed (the fusion
+                // integrates every sample it is given), and counted apart from the gaps.
+                self.shared.counters.rejected += 1;
+                tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: sequence number {fate:?}");
+                return false;
+            }
+        };
         self.shared.counters.glove_gaps += gap;
         let pushing = Instant::now();
         let pushed = self.controller.push_glove(frame);

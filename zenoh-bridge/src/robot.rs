@@ -25,7 +25,7 @@ use zenoh::{
 use crate::{
     Error,
     keys::RobotArm,
-    stats::{RateLimited, SeqTracker},
+    stats::{RateLimited, SeqCounts, SeqFate, SeqTracker},
     wire::{self, Body, Command, Kind, Message, RobotState},
 };
 
@@ -49,8 +49,14 @@ pub struct RobotConfig {
 pub struct RobotStats {
     /// Commands received (valid payloads).
     pub commands: u64,
-    /// Commands that broke a limit.
+    /// Commands that broke a limit (rejected).
     pub limit_violations: u64,
+    /// Commands rejected by the robot's own checks (limits, step, sequence number), not followed.
+    pub rejected: u64,
+    /// The first rejection's reason.
+    pub first_rejection: Option<String>,
+    /// How the command sequence numbers arrived (duplicates, reordered, out of range, resynchronisations).
+    pub sequence: SeqCounts,
     /// Payloads that failed verification.
     pub bad_messages: u64,
     /// Command sequence numbers missing (commands may be dropped under congestion by design; counted, not hidden).
@@ -67,6 +73,38 @@ pub struct RobotStats {
 struct Shared {
     stats: RobotStats,
     seq: SeqTracker,
+}
+
+impl Shared {
+    /// Takes `cmd` as the target if it passes the robot's own checks (its sequence number, its limits, and the
+    /// step from the last accepted command); otherwise holds the last valid target, counts the rejection and
+    /// says why. The robot does not trust the bridge: it never follows what it flags.
+    fn accept(&mut self, limits: &[JointLimits], cmd: Command) -> Result<(), String> {
+        let previous = match self.seq.classify(cmd.seq) {
+            SeqFate::InOrder { gap } => {
+                self.stats.missing_commands += gap;
+                self.stats.last_command.as_ref()
+            }
+            // A new stream: no step to check against.
+            SeqFate::Resynchronised => None,
+            fate => return Err(self.reject(format!("sequence number {} is {fate:?}", cmd.seq))),
+        };
+        if let Some(why) = check_command(limits, &cmd, previous) {
+            self.stats.limit_violations += 1;
+            self.stats.first_violation.get_or_insert_with(|| why.clone());
+            return Err(self.reject(why));
+        }
+        self.stats.last_command = Some(cmd);
+        self.stats.sequence = SeqCounts::of(&self.seq);
+        Ok(())
+    }
+
+    fn reject(&mut self, why: String) -> String {
+        self.stats.sequence = SeqCounts::of(&self.seq);
+        self.stats.rejected += 1;
+        self.stats.first_rejection.get_or_insert_with(|| why.clone());
+        why
+    }
 }
 
 /// A running simulated robot.
@@ -138,15 +176,11 @@ impl SimulatedRobot {
                     match wire::decode_kind(&payload, Kind::Command) {
                         Ok(Message { body: Body::Command(cmd), .. }) => {
                             s.stats.commands += 1;
-                            let gap = s.seq.observe(cmd.seq);
-                            s.stats.missing_commands += gap;
-                            let previous = if gap == 0 { s.stats.last_command.as_ref() } else { None };
-                            if let Some(why) = check_command(&limits, &cmd, previous) {
-                                s.stats.limit_violations += 1;
-                                log.log(|held| tracing::error!(key = %key, held_back = held, "limit violation: {why}"));
-                                s.stats.first_violation.get_or_insert(why);
+                            if let Err(why) = s.accept(&limits, cmd) {
+                                log.log(
+                                    |held| tracing::error!(key = %key, held_back = held, "command rejected: {why}"),
+                                );
                             }
-                            s.stats.last_command = Some(cmd);
                         }
                         Ok(_) => {}
                         Err(e) => {
@@ -251,4 +285,59 @@ pub fn command_limits(robot: &teleglove_core::robot::Robot) -> Vec<JointLimits> 
         teleglove_core::frame::N_FINGERS * teleglove_core::frame::N_PHALANGES,
     ));
     limits
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::ControlState;
+
+    fn limits() -> Vec<JointLimits> {
+        vec![JointLimits { min: -1.0, max: 1.0, max_vel: 2.0, max_acc: 10.0, max_jerk: 100.0 }; 2]
+    }
+
+    fn command(seq: u64, t: f64, q: [f64; 2]) -> Command {
+        Command {
+            seq,
+            t,
+            positions: q.to_vec(),
+            velocities: vec![0.0; 2],
+            accelerations: vec![0.0; 2],
+            state: ControlState::Tracking,
+            glove_seq: 0,
+            glove_sent_ns: 0,
+        }
+    }
+
+    /// The robot holds the last valid target through every command it flags, and a forged sequence number
+    /// neither counts as a gap nor shifts the real stream.
+    #[test]
+    fn the_robot_never_follows_a_command_it_flags() {
+        let mut s = Shared::default();
+        let cases: [(Command, bool, &str); 8] = [
+            (command(0, 0.000, [0.0, 0.0]), true, ""),
+            (command(1, 0.001, [0.001, 0.0]), true, ""),
+            (command(2, 0.002, [1.5, 0.0]), false, "outside"),
+            (command(3, 0.003, [0.5, 0.0]), false, "mean speed"),
+            (command(129_596_829_103_923_250, 0.004, [0.002, 0.0]), false, "OutOfRange"),
+            (command(4, 0.004, [0.002, f64::NAN]), false, "non-finite"),
+            (command(5, 0.005, [0.002, 0.0]), true, ""),
+            (command(5, 0.006, [0.003, 0.0]), false, "Duplicate"),
+        ];
+        let mut held = None;
+        for (i, (cmd, ok, why)) in cases.into_iter().enumerate() {
+            let q = cmd.positions.clone();
+            match s.accept(&limits(), cmd) {
+                Ok(()) => {
+                    assert!(ok, "case {i} accepted");
+                    held = Some(q);
+                }
+                Err(e) => assert!(!ok && e.contains(why), "case {i}: {e}"),
+            }
+            assert_eq!(s.stats.last_command.as_ref().map(|c| c.positions.clone()), held, "case {i}");
+        }
+        assert_eq!((s.stats.rejected, s.stats.limit_violations, s.stats.missing_commands), (5, 3, 0));
+        assert_eq!(s.stats.sequence, SeqCounts { duplicates: 1, out_of_range: 1, ..SeqCounts::default() });
+        assert!(s.stats.first_rejection.as_deref().is_some_and(|w| w.contains("outside")));
+    }
 }

@@ -4,42 +4,131 @@
 
 use std::time::{Duration, Instant};
 
-/// Counts missing sequence numbers on one stream.
+/// Sequence numbers further ahead of the newest than this are out of range, not a gap: 100 s of a 1 kHz stream.
+pub const MAX_SEQ_GAP: u64 = 100_000;
+/// Consecutive sequence numbers on a new base, out of range of the old one, that make the tracker follow them
+/// (a sender restarted, or came back after a long silence).
+pub const SEQ_RESYNC_AFTER: u64 = 8;
+
+/// What one sequence number was, against the stream so far.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeqFate {
+    /// The next one, or one after a gap of `gap` missing numbers (at most [`MAX_SEQ_GAP`]).
+    InOrder { gap: u64 },
+    /// The newest number again.
+    Duplicate,
+    /// Older than the newest but within [`MAX_SEQ_GAP`] of it: late, or reordered.
+    Reordered,
+    /// Further than [`MAX_SEQ_GAP`] from the newest, either way: a forged or corrupted number, or a restarted
+    /// sender. It does not move the stream; [`SEQ_RESYNC_AFTER`] consecutive ones on a new base do.
+    OutOfRange,
+    /// The last of [`SEQ_RESYNC_AFTER`] consecutive out-of-range numbers: the stream follows the new base.
+    Resynchronised,
+}
+
+/// Counts one stream's sequence numbers as what they are. Sequence numbers are untrusted input: a repeat, a
+/// jump backwards or a jump far ahead is counted as such and never as a gap, and cannot shift how the real
+/// stream that follows is counted.
 #[derive(Debug, Clone, Default)]
 pub struct SeqTracker {
     last: Option<u64>,
+    /// A run of consecutive out-of-range numbers: its newest number and its length.
+    candidate: Option<(u64, u64)>,
     /// The first sequence number seen.
     pub first: Option<u64>,
     /// Messages seen.
     pub received: u64,
-    /// Sequence numbers skipped (sum of the gap sizes).
+    /// Sequence numbers skipped (sum of the in-range gap sizes).
     pub missing: u64,
-    /// Messages whose sequence number was not above the previous one (duplicates, reordering, a restarted sender).
+    /// Repeats of the newest number.
+    pub duplicates: u64,
+    /// Numbers older than the newest, within range.
+    pub reordered: u64,
+    /// Numbers out of range of the stream.
+    pub out_of_range: u64,
+    /// Times the stream followed a new base.
+    pub resyncs: u64,
+    /// Duplicates and reordered numbers together (not above the previous one).
     pub out_of_order: u64,
 }
 
 impl SeqTracker {
-    /// Records `seq`; returns the size of the gap before it (0 when none).
-    pub fn observe(&mut self, seq: u64) -> u64 {
+    /// Records `seq` and says what it was.
+    pub fn classify(&mut self, seq: u64) -> SeqFate {
         self.received += 1;
         self.first.get_or_insert(seq);
-        let gap = match self.last {
-            Some(last) if seq > last => seq - last - 1,
-            Some(_) => {
-                self.out_of_order += 1;
-                0
-            }
-            None => 0,
-        };
-        self.missing += gap;
-        if self.last.is_none_or(|last| seq > last) {
+        let Some(last) = self.last else {
             self.last = Some(seq);
+            return SeqFate::InOrder { gap: 0 };
+        };
+        let fate = if seq > last && seq - last - 1 <= MAX_SEQ_GAP {
+            SeqFate::InOrder { gap: seq - last - 1 }
+        } else if seq == last {
+            SeqFate::Duplicate
+        } else if seq < last && last - seq <= MAX_SEQ_GAP {
+            SeqFate::Reordered
+        } else {
+            let run = match self.candidate {
+                Some((c, n)) if seq == c.wrapping_add(1) => n + 1,
+                _ => 1,
+            };
+            if run >= SEQ_RESYNC_AFTER {
+                SeqFate::Resynchronised
+            } else {
+                self.candidate = Some((seq, run));
+                SeqFate::OutOfRange
+            }
+        };
+        match fate {
+            SeqFate::InOrder { gap } => {
+                self.missing += gap;
+                self.last = Some(seq);
+                self.candidate = None;
+            }
+            SeqFate::Duplicate => {
+                self.duplicates += 1;
+                self.out_of_order += 1;
+            }
+            SeqFate::Reordered => {
+                self.reordered += 1;
+                self.out_of_order += 1;
+            }
+            SeqFate::OutOfRange => self.out_of_range += 1,
+            SeqFate::Resynchronised => {
+                self.resyncs += 1;
+                self.last = Some(seq);
+                self.candidate = None;
+            }
         }
-        gap
+        fate
     }
-    /// The newest sequence number seen.
+
+    /// Records `seq`; returns the size of the gap before it (0 when none, and for anything not in order).
+    pub fn observe(&mut self, seq: u64) -> u64 {
+        match self.classify(seq) {
+            SeqFate::InOrder { gap } => gap,
+            _ => 0,
+        }
+    }
+
+    /// The newest sequence number of the stream.
     pub fn last(&self) -> Option<u64> {
         self.last
+    }
+}
+
+/// A [`SeqTracker`]'s counts of what was not in order.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SeqCounts {
+    pub duplicates: u64,
+    pub reordered: u64,
+    pub out_of_range: u64,
+    pub resyncs: u64,
+}
+
+impl SeqCounts {
+    pub fn of(t: &SeqTracker) -> SeqCounts {
+        SeqCounts { duplicates: t.duplicates, reordered: t.reordered, out_of_range: t.out_of_range, resyncs: t.resyncs }
     }
 }
 
@@ -214,6 +303,44 @@ mod tests {
             assert_eq!(t.observe(seq), gap, "seq {seq}");
         }
         assert_eq!((t.received, t.missing, t.out_of_order, t.last()), (6, 5, 1, Some(9)));
+    }
+
+    /// Forged and corrupted numbers are counted as what they are and do not shift the real stream: the demo once
+    /// printed 129596829103923250 gaps after one forged command.
+    #[test]
+    fn seq_tracker_counts_untrusted_numbers_as_what_they_are() {
+        let forged = 129_596_829_103_923_250;
+        /// Sequence numbers in, missing, [duplicates, reordered, out of range, resyncs, received], newest.
+        type Case<'a> = (&'a [u64], u64, [u64; 5], Option<u64>);
+        let cases: &[Case<'_>] = &[
+            (&[0, 1, 2, forged, 3, 4], 0, [0, 0, 1, 0, 6], Some(4)),
+            (&[10, 11, 11, 9, 12], 0, [1, 1, 0, 0, 5], Some(12)),
+            (&[500_000, 500_001, 3, 500_002], 0, [0, 0, 1, 0, 4], Some(500_002)),
+            (&[5, 5 + MAX_SEQ_GAP + 1], MAX_SEQ_GAP, [0, 0, 0, 0, 2], Some(5 + MAX_SEQ_GAP + 1)),
+            (&[5, 5 + MAX_SEQ_GAP + 2], 0, [0, 0, 1, 0, 2], Some(5)),
+            (&[u64::MAX, 0, 1], 0, [0, 0, 2, 0, 3], Some(u64::MAX)),
+        ];
+        for (seqs, missing, [dup, reo, oor, resync, received], last) in cases {
+            let mut t = SeqTracker::default();
+            for &s in seqs.iter() {
+                t.classify(s);
+            }
+            assert_eq!(
+                (t.missing, t.duplicates, t.reordered, t.out_of_range, t.resyncs, t.received, t.last()),
+                (*missing, *dup, *reo, *oor, *resync, *received, *last),
+                "{seqs:?}"
+            );
+        }
+        // A restarted sender: after SEQ_RESYNC_AFTER consecutive numbers from 0 the stream follows it.
+        let mut t = SeqTracker::default();
+        for s in 1_000_000..1_000_010 {
+            t.observe(s);
+        }
+        let fates: Vec<SeqFate> = (0..SEQ_RESYNC_AFTER + 1).map(|s| t.classify(s)).collect();
+        assert!(fates[..SEQ_RESYNC_AFTER as usize - 1].iter().all(|f| *f == SeqFate::OutOfRange), "{fates:?}");
+        assert_eq!(fates[SEQ_RESYNC_AFTER as usize - 1], SeqFate::Resynchronised);
+        assert_eq!(fates[SEQ_RESYNC_AFTER as usize], SeqFate::InOrder { gap: 0 });
+        assert_eq!((t.resyncs, t.missing, t.last()), (1, 0, Some(SEQ_RESYNC_AFTER)));
     }
 
     #[test]
