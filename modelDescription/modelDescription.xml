@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="762abd86-d352-5e41-541c-94be03a2468d" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="39f9d9ea-ccad-1496-50af-79ee53395d4d" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -652,7 +652,7 @@
     <ScalarVariable name="tracker.orientation[4]" valueReference="166" description="VR tracker: hand orientation in the operator frame, unit quaternion component z (w, x, y, z)." causality="input" variability="continuous">
       <Real declaredType="QuaternionComponent" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="robot" valueReference="0" description="Robot: a preset name (paper, iiwa14, panda) or the name of a file resources/robots/&lt;name&gt;.toml." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="robot" valueReference="0" description="Robot: a preset name (paper, iiwa14, panda) or a robot file *.toml (a relative path is in the FMU&apos;s resources, e.g. robots/paper.toml)." causality="parameter" variability="fixed" initial="exact">
       <String start="paper"/>
     </ScalarVariable>
     <ScalarVariable name="glove.kind" valueReference="1" description="Which glove inputs are used: inertial (glove.imu.*), bend (glove.bend.*) or fingertips (glove.tip.*)." causality="parameter" variability="fixed" initial="exact">

@@ -129,7 +129,7 @@ fn wait_for_parent() {
 
 /// The size of the bridge's joint command for the benchmark's robot (a payload of that size is the pong).
 fn command_size() -> Result<usize> {
-    let n = teleglove_core::robot::Robot::preset(&settings().robot_model)?.joint_names().len()
+    let n = teleglove_zenoh_bridge::load_robot(&settings().robot)?.joint_names().len()
         + teleglove_core::frame::N_FINGERS * teleglove_core::frame::N_PHALANGES;
     Ok(wire::encode(&Message {
         sent_ns: wire::now_ns(),

@@ -17,9 +17,12 @@ pub struct Args {
     /// An operator hand driving a robot arm, as <operator>/<hand>=<robot>/<arm> (repeatable).
     #[arg(long = "pair", default_value = "alice/right=paper/arm")]
     pub pairs: Vec<Pair>,
-    /// The robot model (preset): paper, iiwa14 or panda.
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`).
     #[arg(long, default_value = "paper")]
     pub model: String,
+    #[command(flatten)]
+    pub links: crate::robot_spec::UrdfLinks,
     /// Control rate, Hz (one joint command per period).
     #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
@@ -49,7 +52,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let settings = PipelineSettings {
-        robot_model: args.model.clone(),
+        robot: args.links.source(&args.model)?,
         hand_length_m: args.hand_length,
         control_rate_hz: args.rate,
         input_rate_hz: args.input_rate,

@@ -35,9 +35,12 @@ pub struct Args {
     /// Control rate, Hz.
     #[arg(long, default_value_t = 1000.0)]
     pub control_rate: f64,
-    /// The robot model (preset): paper, iiwa14 or panda.
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`).
     #[arg(long, default_value = "paper")]
     pub model: String,
+    #[command(flatten)]
+    pub links: crate::robot_spec::UrdfLinks,
     /// Seed of the emulator.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -74,7 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rate_hz: args.rate,
         seed: args.seed,
         pipeline: PipelineSettings {
-            robot_model: args.model.clone(),
+            robot: args.links.source(&args.model)?,
             control_rate_hz: args.control_rate,
             input_rate_hz: args.rate,
             ..PipelineSettings::default()

@@ -19,15 +19,17 @@ use anyhow::{Context, bail};
 use teleglove_core::{
     geometry::Pose,
     ik::{Seed, Solver},
-    robot::Robot,
 };
 
 /// Arguments of `teleglove ik`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A preset (`paper`, `iiwa14`, `panda`) or a robot file (TOML).
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`).
     #[arg(long)]
     pub robot: String,
+    #[command(flatten)]
+    pub links: crate::robot_spec::UrdfLinks,
     /// Target poses (CSV with header `x,y,z,qw,qx,qy,qz`; m, unit quaternion).
     #[arg(long)]
     pub poses: PathBuf,
@@ -48,20 +50,10 @@ pub enum SeedArg {
     Previous,
 }
 
-/// Loads a preset by name, or a robot file by path.
-pub fn load_robot(name_or_path: &str) -> anyhow::Result<Robot> {
-    if let Ok(robot) = Robot::preset(name_or_path) {
-        return Ok(robot);
-    }
-    let text = std::fs::read_to_string(name_or_path)
-        .with_context(|| format!("{name_or_path:?} is neither a preset (paper, iiwa14, panda) nor a readable file"))?;
-    Robot::from_toml_str(&text).with_context(|| format!("cannot load the robot file {name_or_path}"))
-}
-
 const HEADER: [&str; 7] = ["x", "y", "z", "qw", "qx", "qy", "qz"];
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let robot = load_robot(&args.robot)?;
+    let robot = args.links.load(&args.robot)?;
     let mut solver = Solver::new(&robot.arm);
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)

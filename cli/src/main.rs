@@ -12,6 +12,7 @@ mod net;
 mod plan;
 mod record;
 mod robot;
+mod robot_spec;
 mod view;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.

@@ -30,7 +30,6 @@ use teleglove_core::glove::BendCalibration;
 use teleglove_core::hand::HandModel;
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
 use teleglove_core::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus, fit_bend_calibration};
-use teleglove_core::robot::Robot;
 
 /// Arguments of `teleglove plan`.
 #[derive(Debug, Clone, clap::Args)]
@@ -38,9 +37,12 @@ pub struct Args {
     /// The glove recording: a sensor CSV file in the emulator's format.
     #[arg(long)]
     pub glove: PathBuf,
-    /// The robot: a preset (paper, iiwa14, panda) or a robot file (TOML).
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`).
     #[arg(long, default_value = "paper")]
     pub robot: String,
+    #[command(flatten)]
+    pub links: crate::robot_spec::UrdfLinks,
     /// The operator's hand file (TOML, as hands/human-default.toml); default: the emulator's human hand.
     #[arg(long)]
     pub hand: Option<PathBuf>,
@@ -126,17 +128,6 @@ fn bend_calibration(args: &Args, hand: &HandModel, bend_recording: bool) -> anyh
     Ok(Some(bend))
 }
 
-/// Loads a robot preset or file.
-pub fn load_robot(spec: &str) -> anyhow::Result<Robot> {
-    let path = Path::new(spec);
-    if path.is_file() {
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        Robot::from_toml_str(&text).with_context(|| format!("robot file {}", path.display()))
-    } else {
-        Robot::preset(spec).with_context(|| format!("--robot {spec:?} is neither a file nor a preset"))
-    }
-}
-
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.control_rate.is_finite() && args.control_rate > 0.0) {
         bail!("--control-rate must be positive, got {}", args.control_rate);
@@ -144,7 +135,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.tail.is_finite() && args.tail >= 0.0) {
         bail!("--tail must be finite and not negative, got {}", args.tail);
     }
-    let robot = load_robot(&args.robot)?;
+    let robot = args.links.load(&args.robot)?;
     let operator_hand = match &args.hand {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -404,6 +395,7 @@ mod tests {
         Args {
             glove: dir.join("sensors.csv"),
             robot: "iiwa14".into(),
+            links: Default::default(),
             hand: None,
             out: dir.join(out),
             plot: None,

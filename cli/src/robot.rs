@@ -2,7 +2,6 @@
 
 use std::time::Duration;
 
-use teleglove_core::robot::Robot as RobotModel;
 use teleglove_zenoh_bridge::{
     keys::RobotArm,
     robot::{RobotConfig, SimulatedRobot, command_limits},
@@ -20,9 +19,12 @@ pub struct Args {
     /// The arm's name in the key space.
     #[arg(long, default_value = "arm")]
     pub arm: String,
-    /// The robot model (preset): paper, iiwa14 or panda. Its limits are what the robot checks.
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`).
     #[arg(long, default_value = "paper")]
     pub model: String,
+    #[command(flatten)]
+    pub links: crate::robot_spec::UrdfLinks,
     /// Simulation rate, Hz.
     #[arg(long, default_value_t = 1000.0)]
     pub sim_rate: f64,
@@ -37,7 +39,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let model = RobotModel::preset(&args.model)?;
+    let model = args.links.load(&args.model)?;
     let cfg = RobotConfig {
         arm: RobotArm::new(&args.name, &args.arm)?,
         limits: command_limits(&model),

@@ -16,9 +16,12 @@ pub struct Args {
     /// A robot arm to show, as <robot>/<arm> (repeatable).
     #[arg(long = "arm", default_value = "paper/arm")]
     pub arms: Vec<RobotArm>,
-    /// The robot model (preset) of every arm: paper, iiwa14 or panda.
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`).
     #[arg(long, default_value = "paper")]
     pub model: String,
+    #[command(flatten)]
+    pub links: crate::robot_spec::UrdfLinks,
     /// The address the Foxglove WebSocket server listens on.
     #[arg(long, default_value = "127.0.0.1")]
     pub host: String,
@@ -38,7 +41,11 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let session = args.net.open()?;
     let cfg = ViewConfig {
-        arms: args.arms.iter().map(|a| (a.clone(), args.model.clone())).collect(),
+        arms: args
+            .arms
+            .iter()
+            .map(|a| Ok((a.clone(), args.links.source(&args.model)?)))
+            .collect::<anyhow::Result<_>>()?,
         host: args.host.clone(),
         port: args.port,
         rate_hz: args.rate,

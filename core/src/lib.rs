@@ -19,4 +19,5 @@ pub mod kinematics;
 pub mod limits;
 pub mod pipeline;
 pub mod robot;
+pub mod robot_source;
 pub mod urdf;

@@ -77,7 +77,7 @@ pub fn index_html() -> String {
          and velocity of every joint of the robot's 7-DOF arm and five-finger hand come out, with the IK status, \
          residuals, reachability and each finger's polar angle phi.</p>\n\
          <h2>How to use it</h2>\n<ol>\n\
-         <li>Choose the robot (<code>robot</code>: a preset or a file <code>resources/robots/&lt;name&gt;.toml</code>) \
+         <li>Choose the robot (<code>robot</code>: a preset, or a robot file such as <code>robots/&lt;name&gt;.toml</code> in the resources) \
          and the glove (<code>glove.kind</code>). Only the inputs of the chosen glove kind are read.</li>\n\
          <li>Set the other parameters if the defaults do not fit: operator hand, calibration, bend polynomials, \
          limits, <code>control_period</code>. Parameters are fixed: set them before \

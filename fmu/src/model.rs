@@ -33,6 +33,7 @@ use teleglove_core::{
     limits::JointLimits,
     pipeline::{Calibration, OperatorBody, Pipeline, PipelineConfig},
     robot::Robot,
+    robot_source::{LoadError, RobotSource},
 };
 
 use crate::variables::{N_ARM, N_BEND_COEFFS};
@@ -170,7 +171,9 @@ pub struct ModelParams {
 /// Why the model cannot be built from the parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
-    #[error("unknown robot {name:?}: neither a preset (paper, iiwa14, panda) nor a file {path:?}")]
+    #[error(
+        "unknown robot {name:?}: neither a preset (paper, iiwa14, panda) nor a robot file `*.toml` (relative to the resources {path:?})"
+    )]
     UnknownRobot { name: String, path: Option<PathBuf> },
     #[error("unknown hand model {name:?}: no file {path:?}")]
     UnknownHand { name: String, path: Option<PathBuf> },
@@ -258,16 +261,23 @@ fn hand_file(p: &ModelParams, name: &str) -> Result<HandModel, ModelError> {
         .map_err(|e| ModelError::Invalid { what: format!("hand file {path:?}"), reason: e.to_string() })
 }
 
+/// The robot by the one rule of `teleglove_core::robot_source` (a preset, a robot file `*.toml` or a URDF); a
+/// relative path is a file in the FMU's `resources/` directory.
 fn robot(p: &ModelParams) -> Result<Robot, ModelError> {
-    // A resource file of that name wins over a preset, so that an FMU can ship its own version of a preset.
-    if let Some(path) = resource_file(p.resources.as_deref(), "robots", &p.robot) {
-        return Robot::from_toml_str(&read(&path)?)
-            .map_err(|e| ModelError::Invalid { what: format!("robot file {path:?}"), reason: e.to_string() });
-    }
-    Robot::preset(&p.robot).map_err(|_| ModelError::UnknownRobot {
-        name: p.robot.clone(),
-        path: p.resources.as_ref().map(|r| r.join("robots").join(format!("{}.toml", p.robot))),
-    })
+    let unknown = || ModelError::UnknownRobot { name: p.robot.clone(), path: p.resources.clone() };
+    let source = RobotSource::parse(&p.robot, None, None).map_err(|e| match e {
+        LoadError::Unknown { .. } => unknown(),
+        e => ModelError::Invalid { what: format!("robot {:?}", p.robot), reason: e.to_string() },
+    })?;
+    let resources = p.resources.clone();
+    let read = move |path: &Path| {
+        let path = match &resources {
+            Some(dir) if path.is_relative() => dir.join(path),
+            _ => path.to_path_buf(),
+        };
+        std::fs::read_to_string(path)
+    };
+    source.load(&read).map_err(|e| ModelError::Invalid { what: format!("robot {:?}", p.robot), reason: e.to_string() })
 }
 
 fn scaled(l: JointLimits, vel: f64, acc: f64) -> JointLimits {

@@ -601,7 +601,7 @@ fn build() -> VariableTable {
     l.robot = b.string_param(
         "robot",
         defaults::ROBOT,
-        "Robot: a preset name (paper, iiwa14, panda) or the name of a file resources/robots/<name>.toml.",
+        "Robot: a preset name (paper, iiwa14, panda) or a robot file *.toml (a relative path is in the FMU's resources, e.g. robots/paper.toml).",
     );
     l.glove_kind = b.string_param(
         "glove.kind",

@@ -5,7 +5,7 @@ use teleglove_core::{
     hand::HandModel,
     limits::JointLimits,
     pipeline::{Pipeline, PipelineConfig},
-    robot::Robot,
+    robot_source::RobotSource,
 };
 
 use crate::{
@@ -60,8 +60,8 @@ impl Controller for PipelineController {
 /// The settings every pair's pipeline is made from.
 #[derive(Debug, Clone)]
 pub struct PipelineSettings {
-    /// Robot preset (`paper`, `iiwa14`, `panda`).
-    pub robot_model: String,
+    /// The robot (a preset, a robot file or a URDF: `teleglove_core::robot_source`).
+    pub robot: RobotSource,
     /// Operator hand length, m.
     pub hand_length_m: f64,
     /// Control rate, Hz.
@@ -75,7 +75,7 @@ pub struct PipelineSettings {
 impl Default for PipelineSettings {
     fn default() -> PipelineSettings {
         PipelineSettings {
-            robot_model: "paper".into(),
+            robot: RobotSource::Preset("paper".into()),
             hand_length_m: 0.19,
             control_rate_hz: 1000.0,
             input_rate_hz: 100.0,
@@ -88,7 +88,7 @@ impl PipelineSettings {
     /// The pipeline configuration these settings describe.
     pub fn config(&self) -> Result<PipelineConfig, Error> {
         let err = |message: String| Error::Controller { pair: String::new(), message };
-        let robot = Robot::preset(&self.robot_model).map_err(|e| err(e.to_string()))?;
+        let robot = crate::load_robot(&self.robot)?;
         let hand = HandModel::human(self.hand_length_m).map_err(|e| err(e.to_string()))?;
         let mut cfg = PipelineConfig::new(robot, hand);
         cfg.control_period_s = 1.0 / self.control_rate_hz;
@@ -115,9 +115,9 @@ mod tests {
     #[test]
     fn robot_limits_match_the_pipeline_rows() {
         for model in ["paper", "iiwa14", "panda"] {
-            let settings = PipelineSettings { robot_model: model.into(), ..PipelineSettings::default() };
+            let settings = PipelineSettings { robot: RobotSource::Preset(model.into()), ..PipelineSettings::default() };
             let pipeline = Pipeline::new(settings.config().unwrap()).unwrap();
-            let robot = Robot::preset(model).unwrap();
+            let robot = teleglove_core::robot::Robot::preset(model).unwrap();
             assert_eq!(crate::robot::command_limits(&robot), pipeline.joint_limits(), "{model}");
             assert_eq!(pipeline.joint_names().len(), pipeline.joint_limits().len());
         }

@@ -56,6 +56,13 @@ pub enum Error {
     Mcap(#[from] mcap::McapError),
     #[error("controller for {pair}: {message}")]
     Controller { pair: String, message: String },
+    #[error(transparent)]
+    Robot(#[from] teleglove_core::robot_source::LoadError),
+}
+
+/// Builds a robot from its source (preset, robot file or URDF), reading files from disk.
+pub fn load_robot(source: &teleglove_core::robot_source::RobotSource) -> Result<teleglove_core::robot::Robot, Error> {
+    Ok(source.load(&|p| std::fs::read_to_string(p))?)
 }
 
 impl From<zenoh::Error> for Error {

@@ -29,7 +29,9 @@ use foxglove::{
     messages::{FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3},
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3 as V3};
-use teleglove_core::{frame::FINGER_NAMES, geometry::Pose, hand::HandModel, kinematics::Chain, robot::Robot};
+use teleglove_core::{
+    frame::FINGER_NAMES, geometry::Pose, hand::HandModel, kinematics::Chain, robot::Robot, robot_source::RobotSource,
+};
 use zenoh::{Session, Wait};
 
 use crate::{
@@ -124,9 +126,9 @@ impl RobotView {
         }
     }
 
-    /// The view of a preset robot driving `arm`, its frames under `<robot>/<arm>/`.
-    pub fn for_arm(model: &str, arm: &RobotArm) -> Result<RobotView, Error> {
-        let robot = Robot::preset(model).map_err(|e| Error::Config(format!("view: {e}")))?;
+    /// The view of the robot `source` driving `arm`, its frames under `<robot>/<arm>/`.
+    pub fn for_arm(source: &RobotSource, arm: &RobotArm) -> Result<RobotView, Error> {
+        let robot = crate::load_robot(source)?;
         Ok(RobotView::new(&robot, format!("{}/{}/", arm.robot, arm.arm)))
     }
 
@@ -259,8 +261,8 @@ impl Decimator {
 /// The view node's settings.
 #[derive(Debug, Clone)]
 pub struct ViewConfig {
-    /// The arms to show, each with its robot model (a preset: paper, iiwa14 or panda).
-    pub arms: Vec<(RobotArm, String)>,
+    /// The arms to show, each with its robot (a preset, a robot file or a URDF).
+    pub arms: Vec<(RobotArm, RobotSource)>,
     /// Where the WebSocket server listens.
     pub host: String,
     /// The port (0: the OS picks one; see [`View::port`]).
@@ -421,7 +423,8 @@ impl McapView {
         let no_metadata = BTreeMap::new();
         if !self.arms.contains_key(arm) {
             let robot_arm: Option<RobotArm> = arm.parse().ok();
-            let view = robot_arm.as_ref().and_then(|a| RobotView::for_arm(&self.model, a).ok());
+            let source = RobotSource::parse(&self.model, None, None).ok();
+            let view = robot_arm.as_ref().zip(source).and_then(|(a, s)| RobotView::for_arm(&s, a).ok());
             let topic = robot_arm.as_ref().map_or_else(|| format!("/{arm}/joint_states"), joint_state_topic);
             let channel = writer.add_channel(js_schema, &topic, "json", &no_metadata)?;
             self.arms.insert(
