@@ -20,7 +20,7 @@ const CARGO_DENY: &str = "cargo-deny@0.22.2";
 /// The cargo-machete release.
 const CARGO_MACHETE: &str = "cargo-machete@0.9.1";
 /// The workspace's own crates, for `cargo machete`.
-const MEMBERS: [&str; 7] = ["core", "fmu", "zenoh-bridge", "glove-emulator", "tests", "cli", "xtask"];
+const MEMBERS: [&str; 8] = ["core", "fmu", "zenoh-bridge", "glove-emulator", "demo", "tests", "cli", "xtask"];
 /// The folder cargo-deny reads for `db-urls = ["https://github.com/rustsec/advisory-db"]`: the URL's hash.
 const DB_FOLDER: &str = "advisory-db-3157b0e258782691";
 
@@ -48,12 +48,13 @@ pub fn check(root: &Path) -> anyhow::Result<()> {
     }
     run(&mut deny)?;
     // Our crates only: the vendored ones are upstream's as published (xtask/src/vendor.rs).
-    run(cargo().arg("machete").args(MEMBERS.iter().map(|m| root.join(m))))
+    // Run as its own binary: `cargo machete <paths>` would hand it `machete` as one more path.
+    run(Command::new("cargo-machete").args(MEMBERS.iter().map(|m| root.join(m))))
 }
 
 /// Installs `cargo <sub>` from crates.io (`cargo install --locked`) unless it answers `--version`.
 fn ensure_tool(sub: &str, package: &str) -> anyhow::Result<()> {
-    let present = cargo().args([sub, "--version"]).output().is_ok_and(|o| o.status.success());
+    let present = Command::new(format!("cargo-{sub}")).arg("--version").output().is_ok_and(|o| o.status.success());
     if present {
         return Ok(());
     }
