@@ -1,15 +1,18 @@
 """TRAC-IK (pytracik) and the Robotics Toolbox's ik_LM on the target files of `ik_bench gen`.
 
-Usage: python baselines.py DIR. Reads DIR/<robot>_{cold,track}.csv and DIR/<robot>_chain.csv, writes
+Usage: python baselines.py DIR [SOLVER...] (IK_BASELINES_WORKLOADS=feasible,...: only those workloads). Reads DIR/<robot>_{cold,track,feasible}.csv and DIR/<robot>_chain.csv, writes
 DIR/<robot>_<workload>_{tracik,rtb_ik_LM}.sol.csv (q1..q7,time_ns; empty q for "no solution"). Judging is done by
 our own FK in `ik_bench judge`, not by the solvers' own success flags.
 
 Settings (the reference notes' protocol): TRAC-IK Speed mode, 5 ms budget, epsilon 1e-5; ik_LM (C++) with
 Chan's damping, ilimit 30, slimit 100, tol 1e-12 (its tol applies to E = 1/2 e'We e), joint limits on.
 Cold: seed = middle of the limits. Tracking: seed = the previous answer (the path's first configuration at the
-start of each of the 20 paths of 200 steps).
+start of each of the 20 paths of 200 steps). Feasible paths (500 paths of 300 rows): the first row of each path
+from the middle of the limits (the solver's own cold answer), then seeded with its own previous answer (the last
+answer found when a row fails).
 """
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -17,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 N_STEPS = 200
+FEASIBLE_STEPS = 300
 # Thread CPU time spent inside the solver calls of the current workload, ns.
 CPU_NS = [0]
 
@@ -67,7 +71,7 @@ def run_tracik(d, robot, targets, workload, lo, hi):
     for i, row in enumerate(targets):
         if workload == "track" and i % N_STEPS == 0:
             seed = row[:7].copy()
-        elif workload == "cold":
+        elif workload == "cold" or (workload == "feasible" and i % FEASIBLE_STEPS == 0):
             seed = mid
         x, y, z, qw, qx, qy, qz = row[7:14]
         c0 = time.thread_time_ns()
@@ -78,7 +82,7 @@ def run_tracik(d, robot, targets, workload, lo, hi):
         if r[0] >= 0:
             q = np.array(r[1:8])
             sols.append((q, dt))
-            if workload == "track":
+            if workload != "cold":
                 seed = q
         else:
             sols.append((None, dt))
@@ -107,7 +111,7 @@ def run_rtb(d, robot, targets, workload, lo, hi):
     for i, row in enumerate(targets):
         if workload == "track" and i % N_STEPS == 0:
             seed = row[:7].copy()
-        elif workload == "cold":
+        elif workload == "cold" or (workload == "feasible" and i % FEASIBLE_STEPS == 0):
             seed = mid
         Tep = target_matrix(row)
         c0 = time.thread_time_ns()
@@ -118,7 +122,7 @@ def run_rtb(d, robot, targets, workload, lo, hi):
         q, success = sol.q, sol.success
         if success:
             sols.append((np.array(q), dt))
-            if workload == "track":
+            if workload != "cold":
                 seed = np.array(q)
         else:
             sols.append((None, dt))
@@ -130,7 +134,8 @@ def main():
     for robot in ["iiwa14", "panda", "paper"]:
         chain = read(d / f"{robot}_chain.csv")
         lo, hi = chain[:7, 16], chain[:7, 17]
-        for workload in ["cold", "track"]:
+        workloads = os.environ.get("IK_BASELINES_WORKLOADS", "cold,track,feasible").split(",")
+        for workload in workloads:
             targets = read(d / f"{robot}_{workload}.csv")
             only = sys.argv[2:] or ["tracik", "rtb_ik_LM"]
             for name, fn in [("tracik", run_tracik), ("rtb_ik_LM", run_rtb)]:

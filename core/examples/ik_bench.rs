@@ -18,6 +18,14 @@
 //!   0.5 and 0.2 rad (the default), every answer judged in order, ClosestReachable ones included: the evidence for
 //!   the default the pipeline uses (BENCHMARKS.md).
 //!
+//! - The feasible-paths workload (`gen` writes `DIR/<robot>_feasible.csv`, `run` solves it, `judge` tables it):
+//!   500 paths per robot of 3 s at 100 Hz (300 rows), each joint a centre plus two slow sinusoids that sweep
+//!   40-100 % of its range and never come within 0.2 rad of a limit (own generator and seed, [`feasible_path`]);
+//!   targets by FK. Every target is reachable and a continuous in-limit path to it exists by construction. Each
+//!   path starts from the solver's own cold answer to its first target (another branch and arm angle than the
+//!   path's), then tracks with `Seed::Previous`; every answer is judged, whatever its status. `ik_bench feasible
+//!   DIR [N]` runs it alone for ours (the first `N` paths).
+//!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
 //!
@@ -168,6 +176,53 @@ fn track_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
     out
 }
 
+/// Rows per path of the feasible-paths workload: 3 s at 100 Hz.
+const FEASIBLE_STEPS: usize = 300;
+/// Paths per robot of the feasible-paths workload.
+const FEASIBLE_PATHS: usize = 500;
+/// The feasible paths keep at least this far from every joint limit, rad.
+const FEASIBLE_MARGIN_RAD: f64 = 0.2;
+/// Row period of the feasible paths, s.
+const FEASIBLE_DT_S: f64 = 0.01;
+
+/// One feasible path: per joint, a centre and two sinusoids (0.05-0.3 Hz, random phases) whose summed amplitude
+/// takes 40-100 % of the room between the centre and the limits less [`FEASIBLE_MARGIN_RAD`]: a smooth sweep of
+/// most of each joint's range that never comes closer to a limit than the margin. 300 rows, 10 ms apart.
+fn feasible_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
+    use std::f64::consts::TAU;
+    struct Joint {
+        centre: f64,
+        amp: [f64; 2],
+        freq: [f64; 2],
+        phase: [f64; 2],
+    }
+    let joints: Vec<Joint> = chain
+        .joints()
+        .iter()
+        .map(|j| {
+            let half = 0.5 * (j.limits.max - j.limits.min) - FEASIBLE_MARGIN_RAD;
+            let total = (0.4 + 0.6 * rng.next()) * half;
+            let centre = j.limits.mid() + (rng.next() * 2.0 - 1.0) * (half - total);
+            let split = 0.3 + 0.4 * rng.next();
+            Joint {
+                centre,
+                amp: [total * split, total * (1.0 - split)],
+                freq: [0.05 + 0.25 * rng.next(), 0.05 + 0.25 * rng.next()],
+                phase: [rng.next() * TAU, rng.next() * TAU],
+            }
+        })
+        .collect();
+    (0..FEASIBLE_STEPS)
+        .map(|k| {
+            let t = k as f64 * FEASIBLE_DT_S;
+            joints
+                .iter()
+                .map(|j| j.centre + (0..2).map(|h| j.amp[h] * (TAU * j.freq[h] * t + j.phase[h]).sin()).sum::<f64>())
+                .collect()
+        })
+        .collect()
+}
+
 /// `ik_bench continuity [N]`: `N` more tracking paths per robot (default 500, other seeds than the bench's), solved
 /// in this process with `track_max_jump_rad` `None`, 0.5 and 0.2 rad (the default), judged on every answer in
 /// order, ClosestReachable ones included (what the pipeline would command): steps where a joint
@@ -229,6 +284,38 @@ fn continuity(n_paths: usize) {
     }
 }
 
+/// Writes the first `n_paths` feasible paths of every robot (the same generator and seed as `gen`'s 500).
+fn write_feasible(dir: &Path, n_paths: usize) {
+    fs::create_dir_all(dir).unwrap();
+    for (ri, name) in ROBOTS.iter().enumerate() {
+        let chain = Robot::preset(name).unwrap().arm;
+        let mut rng = Rng(0xFEA5_1B1E + ri as u64);
+        let mut feasible = vec![header(7)];
+        for _ in 0..n_paths {
+            for q in feasible_path(&chain, &mut rng) {
+                feasible.push(row(&q, &chain.fk(&q)));
+            }
+        }
+        fs::write(dir.join(format!("{name}_feasible.csv")), feasible.join("\n") + "\n").unwrap();
+    }
+}
+
+/// `ik_bench feasible DIR [N]`: the feasible-paths workload alone, ours only (a quick re-measurement): the first
+/// `N` paths per robot (500), solved and judged.
+fn feasible_only(dir: &Path, n_paths: usize) {
+    write_feasible(dir, n_paths);
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
+    for name in ROBOTS {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
+        let chain = Robot::preset(name).unwrap().arm;
+        let feasible = read_rows(&dir.join(format!("{name}_feasible.csv")));
+        solve_feasible_ours(dir, &format!("{name}_feasible_ours"), &mut Solver::new(&chain), &feasible);
+    }
+    judge_feasible(dir);
+}
+
 fn generate(dir: &Path) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
@@ -251,6 +338,7 @@ fn generate(dir: &Path) {
         fs::write(dir.join(format!("{name}.urdf")), urdf(name, &chain)).unwrap();
         fs::write(dir.join(format!("{name}_chain.csv")), chain_table(&chain)).unwrap();
     }
+    write_feasible(dir, FEASIBLE_PATHS);
 }
 
 /// This thread's CPU time, ns (`CLOCK_THREAD_CPUTIME_ID` through the `cpu-time` crate): unlike wall-clock time it
@@ -345,6 +433,36 @@ fn solve_ours(dir: &Path, stem: &str, solver: &mut Solver, rows: &[Vec<f64>], se
     write_solutions(&dir.join(format!("{stem}.sol.csv")), &sols);
 }
 
+/// A status as a number of the solution files' `status` column: 0 converged, 1 closest reachable,
+/// 2 reconfiguring, 3 failed.
+fn status_code(status: IkStatus) -> u8 {
+    match status.as_str() {
+        "converged" => 0,
+        "closest_reachable" => 1,
+        "reconfiguring" => 2,
+        _ => 3,
+    }
+}
+
+/// Our solver over the feasible paths: each path starts from the solver's own cold answer to its first target
+/// (`Seed::Mid`, so the arm starts in whatever branch and arm angle the solver prefers, not the path's own), then
+/// tracks with `Seed::Previous`. Every answer is written with its status (what the pipeline would command).
+fn solve_feasible_ours(dir: &Path, stem: &str, solver: &mut Solver, rows: &[Vec<f64>]) {
+    let mut out = vec!["q1,q2,q3,q4,q5,q6,q7,time_ns,status".to_string()];
+    let cpu0 = thread_cpu_ns();
+    for (i, r) in rows.iter().enumerate() {
+        let seed = if i % FEASIBLE_STEPS == 0 { Seed::Mid } else { Seed::Previous };
+        let target = pose_from_fields(&r[7..]);
+        let t0 = Instant::now();
+        let sol = solver.solve(&target, seed);
+        let dt = t0.elapsed().as_nanos();
+        let qs = sol.q.iter().map(|v| format!("{v:.17e}")).collect::<Vec<_>>().join(",");
+        out.push(format!("{qs},{dt},{}", status_code(sol.status)));
+    }
+    write_cpu(&dir.join(format!("{stem}.cpu")), thread_cpu_ns() - cpu0, rows.len());
+    fs::write(dir.join(format!("{stem}.sol.csv")), out.join("\n") + "\n").unwrap();
+}
+
 fn run(dir: &Path) {
     use k::InverseKinematicsSolver as _;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
@@ -373,6 +491,8 @@ fn run(dir: &Path) {
             &track,
             Seed::Previous,
         );
+        let feasible = read_rows(&dir.join(format!("{name}_feasible.csv")));
+        solve_feasible_ours(dir, &format!("{name}_feasible_ours"), &mut Solver::new(&chain), &feasible);
         if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
             eprintln!("ik_bench run: {name} done (ours only)");
             continue;
@@ -438,6 +558,9 @@ fn judge(dir: &Path) {
         let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
         let mut parts = stem.splitn(3, '_');
         let (robot, workload, solver) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap_or("?"));
+        if workload == "feasible" {
+            continue;
+        }
         let chain = Robot::preset(robot).unwrap().arm;
         let targets = read_rows(&dir.join(format!("{robot}_{workload}.csv")));
         let sols = read_rows(&f);
@@ -506,14 +629,122 @@ fn judge(dir: &Path) {
     }
 }
 
+/// Whether joint values `q` reach the target row `t` (`x, y, z, qw, qx, qy, qz` from index 7) inside the limits
+/// (1e-6 rad slack): position error ≤ `tol` m and rotation angle ≤ `tol` rad, by our own FK.
+fn on_target(chain: &Chain, q: &[f64], t: &[f64], tol: f64) -> bool {
+    if q.len() < 7 || q.iter().any(|v| !v.is_finite()) || !chain.within_limits(q, 1e-6) {
+        return false;
+    }
+    let qc: Vec<f64> = q.iter().enumerate().map(|(j, v)| chain.joint_limits(j).clamp(*v)).collect();
+    let reached = chain.fk(&qc);
+    let target = pose_from_fields(&t[7..]);
+    let dp = (reached.translation.vector - target.translation.vector).norm();
+    let dw = (target.rotation * reached.rotation.inverse()).angle();
+    dp <= tol && dw <= tol
+}
+
+/// The feasible-paths table: per robot and solver, the rows on target at 1e-5 (m and rad), the holds (rows off
+/// target outside a reconfiguration, and the longest run of them in ms), the reconfigurations (runs of rows with
+/// the status `reconfiguring`, ours only) and their longest run, jumps (rows where a joint moves more than 0.2 rad
+/// from the previous answer of the path), and the wall-clock time per call.
+fn judge_feasible(dir: &Path) {
+    let mut files: Vec<_> = fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.to_string_lossy().ends_with(".sol.csv") && p.to_string_lossy().contains("_feasible_"))
+        .collect();
+    files.sort();
+    println!();
+    println!(
+        "| robot | solver | rows | on target @1e-5 | held rows | longest hold | reconfigurations | reconfiguring rows | longest reconfiguration | jumps > 0.2 rad | mean | mean CPU | p99 |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let ms = |rows: usize| format!("{} ms", rows as f64 * FEASIBLE_DT_S * 1e3);
+    for f in files {
+        let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
+        let mut parts = stem.splitn(3, '_');
+        let (robot, _, solver) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap_or("?"));
+        let chain = Robot::preset(robot).unwrap().arm;
+        let targets = read_rows(&dir.join(format!("{robot}_feasible.csv")));
+        let sols = read_rows(&f);
+        if sols.len() != targets.len() {
+            eprintln!("{}: {} rows for {} targets, skipped", f.display(), sols.len(), targets.len());
+            continue;
+        }
+        let (mut ok, mut held, mut longest_hold, mut run_hold) = (0usize, 0usize, 0usize, 0usize);
+        let (mut reconf, mut reconf_rows, mut longest_reconf, mut run_reconf) = (0usize, 0usize, 0usize, 0usize);
+        let mut jumps = 0usize;
+        let mut times = Vec::with_capacity(sols.len());
+        let mut prev: Option<Vec<f64>> = None;
+        for (i, (s, t)) in sols.iter().zip(&targets).enumerate() {
+            if i % FEASIBLE_STEPS == 0 {
+                prev = None;
+                run_hold = 0;
+                run_reconf = 0;
+            }
+            times.push(s[7]);
+            let q = &s[..7];
+            let present = q.iter().all(|v| v.is_finite());
+            let reconfiguring = s.get(8).is_some_and(|c| *c == 2.0);
+            if on_target(&chain, q, t, 1e-5) {
+                ok += 1;
+                run_hold = 0;
+            } else if !reconfiguring {
+                held += 1;
+                run_hold += 1;
+                longest_hold = longest_hold.max(run_hold);
+            }
+            if reconfiguring {
+                reconf += (run_reconf == 0) as usize;
+                reconf_rows += 1;
+                run_reconf += 1;
+                longest_reconf = longest_reconf.max(run_reconf);
+            } else {
+                run_reconf = 0;
+            }
+            if present {
+                if let Some(p) = &prev
+                    && p.iter().zip(q).any(|(a, b)| (a - b).abs() > 0.2)
+                {
+                    jumps += 1;
+                }
+                prev = Some(q.to_vec());
+            }
+        }
+        let n = sols.len();
+        let (mean, _, p99, _) = stats(&mut times);
+        let cpu = fs::read_to_string(dir.join(format!("{stem}.cpu")))
+            .ok()
+            .and_then(|t| t.trim().parse::<f64>().ok())
+            .map_or_else(|| "–".to_string(), fmt_us);
+        let has_status = sols.first().is_some_and(|s| s.len() > 8);
+        println!(
+            "| {robot} | {solver} | {n} | {:.3} % | {held} | {} | {} | {} | {} | {jumps} | {} | {cpu} | {} |",
+            100.0 * ok as f64 / n as f64,
+            ms(longest_hold),
+            if has_status { reconf.to_string() } else { "–".into() },
+            if has_status { reconf_rows.to_string() } else { "–".into() },
+            if has_status { ms(longest_reconf) } else { "–".into() },
+            fmt_us(mean),
+            fmt_us(p99),
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let dir = Path::new(args.get(1).map(String::as_str).unwrap_or("target/ik-bench"));
     match args.first().map(String::as_str) {
         Some("gen") => generate(dir),
         Some("run") => run(dir),
-        Some("judge") => judge(dir),
+        Some("judge") => {
+            judge(dir);
+            judge_feasible(dir);
+        }
+        Some("feasible") => feasible_only(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
-        _ => eprintln!("usage: ik_bench gen|run|judge DIR, or ik_bench continuity [N_PATHS]"),
+        _ => eprintln!(
+            "usage: ik_bench gen|run|judge DIR, ik_bench feasible DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
+        ),
     }
 }
