@@ -17,6 +17,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::redundancy;
 use crate::{
     kinematics::{
         Chain, Tf,
@@ -30,9 +31,6 @@ use std::f64::consts::{PI, TAU};
 /// Below this |sin| of a middle joint (or of the elbow angle from straight) a configuration is near a branch
 /// boundary, where tracking tries the neighbouring branches too.
 const NEAR: f64 = 0.25;
-
-/// Golden-section iterations of a cold solve's choice of ψ in its arc.
-const COLD_GOLDEN_ITERS: u32 = 4;
 
 /// How far (rad) a closed-form joint value may overshoot its limit by rounding and still count as inside (then
 /// it is clamped onto the limit: a pose change of the same order, far below the 1e-9 acceptance).
@@ -442,19 +440,6 @@ impl Analytic {
         q
     }
 
-    /// The smallest normalised distance of any joint to its limits (0 at a limit, 0.5 in the middle).
-    fn margin(&self, q: &[f64; 7]) -> f64 {
-        let mut m = f64::INFINITY;
-        for (v, map) in q.iter().zip(&self.maps) {
-            if map.free {
-                continue;
-            }
-            let range = map.lim.max - map.lim.min;
-            m = m.min((v - map.lim.min).min(map.lim.max - v) / range);
-        }
-        m
-    }
-
     #[cfg(test)]
     fn within(&self, q: &[f64; 7]) -> bool {
         q.iter().zip(&self.maps).all(|(v, m)| v.is_finite() && m.ok(*v))
@@ -474,82 +459,159 @@ impl Analytic {
         true
     }
 
-    /// Solves for the flange-side target `target` (world frame). `cold`: choose branch and ψ farthest from the
-    /// limits; otherwise stay close to `seed`. `None` when no in-limit analytic solution exists.
-    pub fn solve(&self, target: &Tf, seed: &[f64], cold: bool, margin: f64, push: f64) -> Option<AnalyticSolution> {
-        let td = self.pre_inv.mul(target).mul(&self.post_inv);
-        let w = td.transform_point(&self.w7);
-        let x_sw = w - self.s1;
-        if x_sw.norm().is_nan() || x_sw.norm() <= 1e-9 {
-            return None;
-        }
-        if cold {
-            return self.cold(&td.r, &x_sw, seed);
-        }
+    /// Tracking without redundancy resolution (the tests' reference): the answer nearest the seed, kept `margin`
+    /// inside its feasible interval by at most `push` rad. `None` when no in-limit analytic solution exists.
+    #[cfg(test)]
+    pub fn solve(&self, target: &Tf, seed: &[f64], margin: f64, push: f64) -> Option<AnalyticSolution> {
+        let (td, x_sw) = self.normal_target(target)?;
         let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
-        if let Some(sol) = self.track(&elbows, seed, margin, push) {
+        if let Some((sol, _)) = self.track(&elbows, seed, margin, push) {
             return Some(sol);
         }
         self.best(&elbows, seed)
     }
 
-    /// A cold solve: the branches in order of distance from the seed's (the seed's first, then one flipped sign,
-    /// ...), each elbow model built when first needed; the first branch with a non-empty feasible ψ set gives the
-    /// answer, at the ψ of its widest arc farthest from the limits (a short golden-section search). Complete: a
-    /// branch is only passed over when its exact feasible set is empty, or when its arcs are so thin that the
-    /// closed-form joints at them fall outside the limits by rounding.
-    fn cold(&self, rd: &Matrix3<f64>, x_sw: &Vector3<f64>, seed: &[f64]) -> Option<AnalyticSolution> {
-        /// Flip patterns (bit 0 the shoulder, 1 the elbow, 2 the wrist) by the number of flipped signs.
-        const ORDER: [u8; 8] = [0, 1, 4, 2, 5, 3, 6, 7];
-        let ([g2, g4, g6], _, _) = self.seed_branch(seed);
-        let mut elbows: [Option<Option<ElbowModel>>; 2] = [None, None];
+    /// The flange-side target in the normal form's frame and its shoulder-to-wrist vector, or `None` when the
+    /// target is degenerate (the wrist on the shoulder, or not finite).
+    fn normal_target(&self, target: &Tf) -> Option<(Tf, Vector3<f64>)> {
+        let td = self.pre_inv.mul(target).mul(&self.post_inv);
+        let x_sw = td.transform_point(&self.w7) - self.s1;
+        let r = x_sw.norm();
+        if r.is_nan() || r <= 1e-9 {
+            return None;
+        }
+        Some((td, x_sw))
+    }
+
+    /// |sin| of the closed-form singular angles at `q`: the shoulder's and the wrist's middle joints in the
+    /// spherical normal form (0 at a shoulder or wrist singularity).
+    pub fn singular_sins(&self, q: &[f64]) -> [f64; 2] {
+        let th = |i: usize| q[i] + self.maps[i].shift;
+        [th(1).sin().abs(), th(5).sin().abs()]
+    }
+
+    /// Tracking with redundancy resolution: the continuous answer from `seed` (its branch, or a neighbouring one
+    /// near a branch boundary, at the arm angle whose joints are nearest the seed), then the arm angle moved along
+    /// its feasible arc towards the best of `score` by [`redundancy::step_towards_best`] (at most `rate` rad of ψ,
+    /// and each joint by at most its `caps` entry, rad). `None` when the seed's branches have no in-limit answer.
+    pub fn track_redundant(
+        &self,
+        target: &Tf,
+        seed: &[f64],
+        rate: f64,
+        caps: &[f64; 7],
+        score: impl Fn(&[f64; 7]) -> f64,
+    ) -> Option<AnalyticSolution> {
+        let (td, x_sw) = self.normal_target(target)?;
+        let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
+        let (cont, set) = self.track(&elbows, seed, 0.0, 0.0)?;
+        if rate <= 0.0 {
+            return Some(cont);
+        }
+        let sign = |bit: u8| if cont.branch & bit != 0 { -1.0 } else { 1.0 };
+        let el = elbows[if sign(2) > 0.0 { 0 } else { 1 }].as_ref()?;
+        let fns = Self::joints(el, sign(1), sign(4));
         let mut arcs = [(0.0, 0.0); CAP];
-        for flip in ORDER {
-            let f = |g: f64, bit: u8| if flip & bit != 0 { -g } else { g };
-            let (b2, b4, b6) = (f(g2, 1), f(g4, 2), f(g6, 4));
-            let ei = if b4 > 0.0 { 0 } else { 1 };
-            let el = elbows[ei].get_or_insert_with(|| self.elbow(rd, x_sw, b4, true));
-            let Some(el) = el.as_ref() else { continue };
-            let fns = Self::joints(el, b2, b6);
-            let set = self.feasible(&fns);
-            if set.is_empty() {
-                continue;
+        let n = set.arcs(&mut arcs);
+        let (lo, hi, t) = arcs[..n].iter().find_map(|&(lo, hi)| {
+            if hi - lo >= TAU - 1e-12 {
+                return Some((cont.psi - PI + 1e-9, cont.psi + PI - 1e-9, cont.psi));
             }
-            let n = set.arcs(&mut arcs);
-            let arcs = &mut arcs[..n];
-            arcs.sort_unstable_by(|a, b| (b.1 - b.0).total_cmp(&(a.1 - a.0)));
-            for &(lo, hi) in arcs.iter() {
-                let score = |p: f64| {
-                    let mut q = self.eval(el, &fns, p);
-                    if self.fit(&mut q) { self.margin(&q) } else { -1.0 }
-                };
-                let mid = 0.5 * (lo + hi);
-                let (mut psi, mut best) = (mid, score(mid));
-                if hi - lo > 1e-6 {
-                    let (p, v) = golden_max(lo, hi, COLD_GOLDEN_ITERS, score);
-                    if v > best {
-                        (psi, best) = (p, v);
-                    }
+            let t = wrap(cont.psi, 0.5 * (lo + hi));
+            (t >= lo - 1e-12 && t <= hi + 1e-12).then_some((lo, hi, t.clamp(lo, hi)))
+        })?;
+        let f = |p: f64| score(&self.eval(el, &fns, p));
+        let mut next = redundancy::step_towards_best(t, lo, hi, rate, f);
+        for _ in 0..4 {
+            if next == t {
+                return Some(cont);
+            }
+            let mut q = self.eval(el, &fns, next);
+            let moved = self_motion_ratio(&q, &cont.q, caps);
+            if moved <= 1.0 {
+                if !self.fit(&mut q) {
+                    return Some(cont);
                 }
-                let mut q = self.eval(el, &fns, psi);
-                if best >= 0.0 && self.fit(&mut q) {
-                    return Some(AnalyticSolution { q, branch: branch_bits(b2, b4, b6), psi: wrap(psi, 0.0) });
+                return Some(AnalyticSolution { q, branch: cont.branch, psi: wrap(next, 0.0) });
+            }
+            next = t + (next - t) * 0.9 / moved;
+        }
+        Some(cont)
+    }
+
+    /// A cold solve by the objective: over every branch and every arc of its feasible set, the arm angle with the
+    /// largest `score` (a scan of about 48 points per turn of ψ, then a golden-section search around the best
+    /// point). `None` when no in-limit solution exists.
+    pub fn cold_best(&self, target: &Tf, score: impl Fn(&[f64; 7]) -> f64) -> Option<AnalyticSolution> {
+        let (td, x_sw) = self.normal_target(target)?;
+        let mut best: Option<(f64, AnalyticSolution)> = None;
+        let mut arcs = [(0.0, 0.0); CAP];
+        for g4 in [1.0, -1.0] {
+            let Some(el) = self.elbow(&td.r, &x_sw, g4, true) else { continue };
+            for g2 in [1.0, -1.0] {
+                for g6 in [1.0, -1.0] {
+                    let fns = Self::joints(&el, g2, g6);
+                    let set = self.feasible(&fns);
+                    let n = set.arcs(&mut arcs);
+                    for &(lo, hi) in &arcs[..n] {
+                        let value = |p: f64| {
+                            let mut q = self.eval(&el, &fns, p);
+                            if self.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY }
+                        };
+                        let width = hi - lo;
+                        let k = ((width / TAU * 48.0).ceil() as usize).max(3);
+                        let h = width / k as f64;
+                        let (mut p_best, mut v_best) = (f64::NAN, f64::NEG_INFINITY);
+                        for j in 0..k {
+                            let p = lo + (j as f64 + 0.5) * h;
+                            let v = value(p);
+                            if v > v_best {
+                                (p_best, v_best) = (p, v);
+                            }
+                        }
+                        if !v_best.is_finite() {
+                            continue;
+                        }
+                        let (p, v) = golden_max((p_best - h).max(lo), (p_best + h).min(hi), 24, value);
+                        if v > v_best {
+                            (p_best, v_best) = (p, v);
+                        }
+                        if best.as_ref().is_none_or(|(bv, _)| v_best > *bv) {
+                            let mut q = self.eval(&el, &fns, p_best);
+                            if self.fit(&mut q) {
+                                let sol =
+                                    AnalyticSolution { q, branch: branch_bits(g2, g4, g6), psi: wrap(p_best, 0.0) };
+                                best = Some((v_best, sol));
+                            }
+                        }
+                    }
                 }
             }
         }
-        None
+        best.map(|(_, s)| s)
+    }
+
+    /// Over every branch, the in-limit answer nearest the seed (the reconfiguration's goal when the seed's branch
+    /// has ended). `None` when no in-limit solution exists.
+    pub fn nearest(&self, target: &Tf, seed: &[f64]) -> Option<AnalyticSolution> {
+        let (td, x_sw) = self.normal_target(target)?;
+        let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
+        self.best(&elbows, seed)
     }
 
     /// The in-limit solutions for `target` (world frame) with joint 7 at `q7`, every branch: joint 7 is a
     /// tangent-type function of ψ, so `θ₇(ψ) = q7 + shift` is `a·sin ψ + b·cos ψ + c = 0` (two roots per branch,
-    /// the spurious half-turn ones dropped). `visit` gets each and returns true to stop; returns whether it stopped.
-    fn with_last_joint(&self, target: &Tf, q7: f64, seed: &[f64], mut visit: impl FnMut(&[f64; 7]) -> bool) -> bool {
+    /// the spurious half-turn ones dropped). `visit` gets each with its branch bits and arm angle (rad) and returns
+    /// true to stop; returns whether it stopped.
+    fn for_last_joint(
+        &self,
+        target: &Tf,
+        q7: f64,
+        seed: &[f64],
+        mut visit: impl FnMut(&[f64; 7], u8, f64) -> bool,
+    ) -> bool {
         const ORDER: [u8; 8] = [0, 1, 4, 2, 5, 3, 6, 7];
-        let td = self.pre_inv.mul(target).mul(&self.post_inv);
-        let x_sw = td.transform_point(&self.w7) - self.s1;
-        if x_sw.norm().is_nan() || x_sw.norm() <= 1e-9 {
-            return false;
-        }
+        let Some((td, x_sw)) = self.normal_target(target) else { return false };
         let ([g2, g4, g6], _, _) = self.seed_branch(seed);
         let mut elbows: [Option<Option<ElbowModel>>; 2] = [None, None];
         let (sl, cl) = (q7 + self.maps[6].shift).sin_cos();
@@ -560,24 +622,47 @@ impl Analytic {
             let el = elbows[ei].get_or_insert_with(|| self.elbow(&td.r, &x_sw, b4, true));
             let Some(el) = el.as_ref() else { continue };
             let fns = Self::joints(el, b2, b6);
-            let JointFn::Tan { num, den } = fns[5] else { continue };
             let mut roots = [0.0; 8];
-            let mut n = 0;
-            trig_roots(
-                num[0] * cl - den[0] * sl,
-                num[1] * cl - den[1] * sl,
-                num[2] * cl - den[2] * sl,
-                &mut roots,
-                &mut n,
-            );
+            let n = Self::last_joint_roots(&fns, sl, cl, &mut roots);
             for &psi in &roots[..n] {
                 let mut q = self.eval(el, &fns, psi);
-                if (q[6] - q7).abs() < 1e-6 && self.fit(&mut q) && visit(&q) {
+                if (q[6] - q7).abs() < 1e-6 && self.fit(&mut q) && visit(&q, branch_bits(b2, b4, b6), psi) {
                     return true;
                 }
             }
         }
         false
+    }
+
+    /// The arm angles (rad) where joint 7's closed form `atan2(num, den)` has the angle whose sine and cosine are
+    /// `sl`, `cl` (its half-turn twins included; the caller drops them). Returns how many were written.
+    fn last_joint_roots(fns: &[JointFn; 6], sl: f64, cl: f64, roots: &mut [f64; 8]) -> usize {
+        let JointFn::Tan { num, den } = fns[5] else { return 0 };
+        let mut n = 0;
+        trig_roots(num[0] * cl - den[0] * sl, num[1] * cl - den[1] * sl, num[2] * cl - den[2] * sl, roots, &mut n);
+        n
+    }
+
+    /// The joints of branch `branch` for `target` with joint 7 at `q7`: of the (at most two) arm angles that give
+    /// it, the one nearest `psi_ref`. Limits not checked; `None` when the elbow cannot reach or no arm angle gives
+    /// that q7.
+    fn at_last_joint(&self, target: &Tf, q7: f64, branch: u8, psi_ref: f64) -> Option<([f64; 7], f64)> {
+        let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+        let (td, x_sw) = self.normal_target(target)?;
+        let el = self.elbow(&td.r, &x_sw, sign(2), false)?;
+        let fns = Self::joints(&el, sign(1), sign(4));
+        let (sl, cl) = (q7 + self.maps[6].shift).sin_cos();
+        let mut roots = [0.0; 8];
+        let n = Self::last_joint_roots(&fns, sl, cl, &mut roots);
+        let mut best: Option<(f64, [f64; 7], f64)> = None;
+        for &psi in &roots[..n] {
+            let q = self.eval(&el, &fns, psi);
+            let d = wrap(psi - psi_ref, 0.0).abs();
+            if (q[6] - q7).abs() < 1e-6 && best.as_ref().is_none_or(|b| d < b.0) {
+                best = Some((d, q, psi));
+            }
+        }
+        best.map(|(_, q, psi)| (q, psi))
     }
 
     /// The closed-form joints of one branch (see [`crate::ik::IkSolution::branch`]) at one arm angle, limits not
@@ -622,6 +707,7 @@ impl Analytic {
     }
 
     /// Whether `q` is near a shoulder, elbow or wrist singularity (a branch boundary).
+    #[cfg(test)]
     pub fn near_singular(&self, q: &[f64]) -> bool {
         self.seed_branch(q).1.iter().any(|n| *n < NEAR)
     }
@@ -647,7 +733,7 @@ impl Analytic {
         seed: &[f64],
         margin: f64,
         push: f64,
-    ) -> Option<AnalyticSolution> {
+    ) -> Option<(AnalyticSolution, IntervalSet)> {
         let ([g2, g4, g6], near, r_seed) = self.seed_branch(seed);
         let mut weights = [0.0; 7];
         for (w, m) in weights.iter_mut().zip(&self.maps) {
@@ -664,7 +750,7 @@ impl Analytic {
             }
             d
         };
-        let mut best: Option<(f64, AnalyticSolution)> = None;
+        let mut best: Option<(f64, AnalyticSolution, IntervalSet)> = None;
         for flip in 0..8u8 {
             let flips = [flip & 1 != 0, flip & 2 != 0, flip & 4 != 0];
             if flips.iter().zip(&near).any(|(f, n)| *f && *n >= NEAR) {
@@ -710,11 +796,11 @@ impl Analytic {
                 continue;
             }
             let d = dist(&q);
-            if best.as_ref().is_none_or(|(bd, _)| d < *bd) {
-                best = Some((d, AnalyticSolution { q, branch: branch_bits(b2, b4, b6), psi: wrap(psi, 0.0) }));
+            if best.as_ref().is_none_or(|(bd, _, _)| d < *bd) {
+                best = Some((d, AnalyticSolution { q, branch: branch_bits(b2, b4, b6), psi: wrap(psi, 0.0) }, set));
             }
         }
-        best.map(|(_, s)| s)
+        best.map(|(_, s, set)| (s, set))
     }
 
     /// Over every branch, the answer nearest to the seed (in the largest joint step), at each branch's ψ nearest
@@ -798,6 +884,11 @@ fn golden_max(lo: f64, hi: f64, iters: u32, f: impl Fn(f64) -> f64) -> (f64, f64
     if fc > fd { (c, fc) } else { (d, fd) }
 }
 
+/// The largest ratio of a joint's change from `a` to `b` to its cap (above 1: the step is too large).
+fn self_motion_ratio(a: &[f64; 7], b: &[f64; 7], caps: &[f64; 7]) -> f64 {
+    a.iter().zip(b).zip(caps).map(|((x, y), c)| (x - y).abs() / c.max(1e-12)).fold(0.0, f64::max)
+}
+
 fn branch_bits(g2: f64, g4: f64, g6: f64) -> u8 {
     (g2 < 0.0) as u8 | ((g4 < 0.0) as u8) << 1 | ((g6 < 0.0) as u8) << 2
 }
@@ -809,7 +900,7 @@ fn branch_bits(g2: f64, g4: f64, g6: f64) -> u8 {
 /// the same chain without `t₇` (S-R-S, [`Analytic`]) is `Tₐ = F₆·R₇·Rz(θ₇)·E`: the same rotation, and
 /// `Tₐ.p = T.p − R_T·R_Eᵀ·Rz(θ₇)ᵀ·R₇ᵀ·t₇`. So for a fixed q₇, `Tₐ` is known, the S-R-S solution gives every
 /// joint as a function of ψ, and `q₇(ψ) = q₇` picks at most two ψ per branch: exact solutions of the real chain.
-/// q₇ is swept over its range from the seed's value outwards; the answer is complete up to the sweep's spacing
+/// A cold solve sweeps q₇ over a grid of its range (complete up to the grid's spacing; the numeric solver covers
 /// (the numeric solver covers the rest).
 #[derive(Debug, Clone)]
 pub(crate) struct OffsetWrist {
@@ -843,43 +934,153 @@ impl OffsetWrist {
         })
     }
 
-    /// The first in-limit solution for `target` found by sweeping q₇ over a grid of `steps` (a power of two) points
-    /// of its range. `near_seed`: from the seed's q₇ outwards, alternating sides (tracking: the answer nearest the
-    /// seed first); otherwise in bit-reversed order (0, ½, ¼, ¾, …: a wide interval of feasible q₇ is hit after
-    /// a few points wherever it lies). `visit` gets each solution and returns true to accept it.
-    pub fn solve(
+    /// The S-R-S chain's target for the real chain's `target` with joint 7 at `q7` (see [`OffsetWrist`]).
+    fn shifted(&self, target: &Tf, q7: f64) -> Tf {
+        let (s, c) = (q7 + self.offset7).sin_cos();
+        let rz_t = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
+        let shift = target.r * self.r_e.transpose() * rz_t * self.r7.transpose() * self.t7;
+        Tf { r: target.r, p: target.p - shift }
+    }
+
+    /// |sin| of the closed-form singular angles at `q` (those of the chain without joint 7's offset).
+    pub fn singular_sins(&self, q: &[f64]) -> [f64; 2] {
+        self.srs.singular_sins(q)
+    }
+
+    /// Tracking with redundancy resolution, joint 7 the free parameter: the in-limit answer nearest the seed with
+    /// joint 7 kept at the seed's value (every branch and arm angle), then joint 7 moved towards the best of
+    /// `score` by [`redundancy::step_towards_best`] (at most `rate` rad, each joint by at most its `caps` entry,
+    /// rad) in that answer's branch, at the arm angle nearest its own. `None` when no in-limit answer keeps
+    /// joint 7, or the nearest is more than `max_step` rad (largest joint change) from the seed.
+    pub fn track_redundant(
         &self,
         target: &Tf,
         seed: &[f64],
-        steps: usize,
-        near_seed: bool,
-        mut visit: impl FnMut(&[f64; 7]) -> bool,
-    ) -> bool {
-        let steps = steps.max(2).next_power_of_two();
-        let bits = steps.trailing_zeros();
-        let range = self.lim7.max - self.lim7.min;
-        let h = range / steps as f64;
-        let start = self.lim7.clamp(seed[6]);
-        let count = if near_seed { 2 * steps + 1 } else { steps };
-        for k in 0..count {
-            let q7 = if near_seed {
-                // start, +h, −h, +2h, −2h, ...: both sides until the whole range is covered.
-                start + k.div_ceil(2) as f64 * if k % 2 == 1 { h } else { -h }
-            } else {
-                let j = (k as u32).reverse_bits() >> (32 - bits);
-                self.lim7.min + (j as f64 + 0.5) * h
+        rate: f64,
+        caps: &[f64; 7],
+        max_step: f64,
+        score: impl Fn(&[f64; 7]) -> f64,
+    ) -> Option<[f64; 7]> {
+        let q7 = self.lim7.clamp(seed[6]);
+        let step = |q: &[f64; 7]| q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let mut cont: Option<(f64, [f64; 7], u8, f64)> = None;
+        self.srs.for_last_joint(&self.shifted(target, q7), q7, seed, |q, branch, psi| {
+            let d = step(q);
+            if cont.as_ref().is_none_or(|c| d < c.0) {
+                cont = Some((d, *q, branch, psi));
+            }
+            false
+        });
+        let (_, mut q_c, branch, mut psi) = cont?;
+        // Joint 7 held still makes the other joints do all the work: refine it for the smallest weighted joint
+        // step from the seed (parabolic steps, as the S-R-S tracking refines ψ), so the motion stays near the
+        // minimum-norm one.
+        let at = |t: f64| self.srs.at_last_joint(&self.shifted(target, t), t, branch, psi);
+        let dist = |q: &[f64; 7]| {
+            q.iter().zip(seed).zip(caps).map(|((a, b), c)| ((a - b) / c.max(1e-12)).powi(2)).sum::<f64>()
+        };
+        let d_of = |t: f64| at(t).map_or(f64::INFINITY, |(q, _)| dist(&q));
+        let mut x = q7;
+        for h in [0.01, 0.001] {
+            let (fm, f0, fp) = (d_of(x - h), d_of(x), d_of(x + h));
+            let curv = fp - 2.0 * f0 + fm;
+            if curv.is_finite() && curv > 0.0 {
+                x = self.lim7.clamp(x + (h * (fm - fp) / (2.0 * curv)).clamp(-0.1, 0.1));
+            }
+        }
+        if let Some((mut q, p)) = at(x)
+            && dist(&q) < dist(&q_c)
+            && self.srs.fit(&mut q)
+        {
+            (q_c, psi) = (q, p);
+        }
+        if step(&q_c) > max_step {
+            return None;
+        }
+        let q7 = q_c[6];
+        if rate <= 0.0 {
+            return Some(q_c);
+        }
+        let at = |t: f64| self.srs.at_last_joint(&self.shifted(target, t), t, branch, psi);
+        let f = |t: f64| at(t).map_or(f64::NEG_INFINITY, |(q, _)| score(&q));
+        let mut next = redundancy::step_towards_best(q7, self.lim7.min, self.lim7.max, rate, f);
+        for _ in 0..4 {
+            if next == q7 {
+                return Some(q_c);
+            }
+            let Some((mut q, _)) = at(next) else { return Some(q_c) };
+            let moved = self_motion_ratio(&q, &q_c, caps);
+            if moved <= 1.0 {
+                return if self.srs.fit(&mut q) { Some(q) } else { Some(q_c) };
+            }
+            next = q7 + (next - q7) * 0.9 / moved;
+        }
+        Some(q_c)
+    }
+
+    /// A cold solve by the objective: joint 7 over a grid of `steps` points of its range, every branch and arm
+    /// angle, the in-limit answer with the largest `score`, then joint 7 refined by up to 20 steps towards the
+    /// best in that answer's branch. `None` when the grid finds no in-limit solution.
+    pub fn cold_best(&self, target: &Tf, steps: usize, score: impl Fn(&[f64; 7]) -> f64) -> Option<[f64; 7]> {
+        let steps = steps.max(2);
+        let h = (self.lim7.max - self.lim7.min) / steps as f64;
+        let mut best: Option<(f64, [f64; 7], u8, f64)> = None;
+        let mid = [0.0; 7];
+        for k in 0..steps {
+            let q7 = self.lim7.min + (k as f64 + 0.5) * h;
+            self.srs.for_last_joint(&self.shifted(target, q7), q7, &mid, |q, branch, psi| {
+                let v = score(q);
+                if best.as_ref().is_none_or(|b| v > b.0) {
+                    best = Some((v, *q, branch, psi));
+                }
+                false
+            });
+        }
+        let (mut v, mut q, branch, mut psi) = best?;
+        for _ in 0..20 {
+            let at = |t: f64| self.srs.at_last_joint(&self.shifted(target, t), t, branch, psi);
+            let f = |t: f64| {
+                at(t).map_or(
+                    f64::NEG_INFINITY,
+                    |(mut q, _)| if self.srs.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY },
+                )
             };
+            let next = redundancy::step_towards_best(q[6], self.lim7.min, self.lim7.max, 0.5 * h, f);
+            if next == q[6] {
+                break;
+            }
+            let Some((mut qn, pn)) = at(next) else { break };
+            if !self.srs.fit(&mut qn) || score(&qn) <= v {
+                break;
+            }
+            (q, psi, v) = (qn, pn, score(&qn));
+        }
+        Some(q)
+    }
+
+    /// The in-limit answer nearest the seed (largest joint change) on a grid of `steps` values of joint 7, from the
+    /// seed's value outwards, every branch and arm angle; the search stops once joint 7's own change exceeds the
+    /// best step found. `None` when the grid finds no in-limit solution.
+    pub fn nearest(&self, target: &Tf, seed: &[f64], steps: usize) -> Option<[f64; 7]> {
+        let h = (self.lim7.max - self.lim7.min) / steps.max(2) as f64;
+        let start = self.lim7.clamp(seed[6]);
+        let mut best: Option<(f64, [f64; 7])> = None;
+        for k in 0..=2 * steps.max(2) {
+            let q7 = start + k.div_ceil(2) as f64 * if k % 2 == 1 { h } else { -h };
+            if best.as_ref().is_some_and(|b| (q7 - start).abs() > b.0) && k % 2 == 0 {
+                break;
+            }
             if q7 < self.lim7.min || q7 > self.lim7.max {
                 continue;
             }
-            let (s, c) = (q7 + self.offset7).sin_cos();
-            let rz_t = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
-            let shift = target.r * self.r_e.transpose() * rz_t * self.r7.transpose() * self.t7;
-            let ta = Tf { r: target.r, p: target.p - shift };
-            if self.srs.with_last_joint(&ta, q7, seed, &mut visit) {
-                return true;
-            }
+            self.srs.for_last_joint(&self.shifted(target, q7), q7, seed, |q, _, _| {
+                let d = q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                if best.as_ref().is_none_or(|b| d < b.0) {
+                    best = Some((d, *q));
+                }
+                false
+            });
         }
-        false
+        best.map(|(_, q)| q)
     }
 }

@@ -23,15 +23,19 @@
 
 pub mod analytic;
 pub mod numeric;
+pub mod redundancy;
 #[cfg(test)]
 mod tests;
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub use redundancy::{Clearance, RedundancyObjective};
+
 use crate::{
     geometry::Pose,
     kinematics::{Chain, FastChain, MAX_DOF, Tf},
+    limits::JointLimits,
 };
 
 /// Iterations of the damped-least-squares tracking step before the analytic or restarted solve takes over.
@@ -58,16 +62,22 @@ pub enum IkStatus {
     Converged,
     /// The target cannot be reached inside the limits (or was not found); `q` is the closest pose found.
     ClosestReachable,
+    /// The target is reachable, but not continuously from the seed: the seed's branch ended (no in-limit
+    /// continuation of its self-motion reaches the target). `q` is on the way, a bounded joint-space step
+    /// ([`SolverConfig::reconfigure_step_rad`]) from the seed towards the nearest answer on another branch; the
+    /// next solves go on until the arm is there (the pipeline's trajectory generator jerk-limits the motion).
+    Reconfiguring,
     /// The target is not usable (not finite); `q` is the seed.
     Failed,
 }
 
 impl IkStatus {
-    /// A short lowercase name: `converged`, `closest_reachable`, `failed`.
+    /// A short lowercase name: `converged`, `closest_reachable`, `reconfiguring`, `failed`.
     pub fn as_str(self) -> &'static str {
         match self {
             IkStatus::Converged => "converged",
             IkStatus::ClosestReachable => "closest_reachable",
+            IkStatus::Reconfiguring => "reconfiguring",
             IkStatus::Failed => "failed",
         }
     }
@@ -122,6 +132,32 @@ pub struct SolverConfig {
     /// reaches the target is returned, however far (a re-configuration of the arm in one step).
     #[serde(default = "default_track_max_jump")]
     pub track_max_jump_rad: Option<f64>,
+    /// Largest change of the free parameter (an S-R-S chain's arm angle, the offset wrist's joint 7) per tracking
+    /// solve, rad (0 turns the redundancy resolution off: the continuous answer nearest the seed).
+    #[serde(default = "default_redundancy_rate")]
+    pub redundancy_rate_rad: f64,
+    /// Largest self-motion of a joint per tracking solve, as a time at its velocity limit, s (0.002: 20 % of the
+    /// velocity limit at 100 Hz; the feasible-paths benchmark barely changes between 0.001 and 0.02, a gentle
+    /// self-motion keeps the pipeline's jerk-limited trajectory close to the tool's path, and at 1 kHz it still
+    /// comes to rest within 1 s).
+    #[serde(default = "default_self_motion_step")]
+    pub self_motion_step_s: f64,
+    /// Largest joint change per solve while reconfiguring to another branch, rad (0.19: under the 0.2 rad that
+    /// counts as a jump).
+    #[serde(default = "default_reconfigure_step")]
+    pub reconfigure_step_rad: f64,
+}
+
+fn default_redundancy_rate() -> f64 {
+    0.02
+}
+
+fn default_self_motion_step() -> f64 {
+    0.002
+}
+
+fn default_reconfigure_step() -> f64 {
+    0.19
 }
 
 /// The default [`SolverConfig::track_max_jump_rad`], rad: tracking never steps a joint further in one solve (the
@@ -144,6 +180,9 @@ impl Default for SolverConfig {
             track_jump_rad: 0.05,
             track_max_jump_rad: default_track_max_jump(),
             limit_push: 0.2,
+            redundancy_rate_rad: default_redundancy_rate(),
+            self_motion_step_s: default_self_motion_step(),
+            reconfigure_step_rad: default_reconfigure_step(),
         }
     }
 }
@@ -157,6 +196,10 @@ pub struct Solver {
     /// For a chain that is S-R-S but for its last joint's offset (the Panda): the semi-analytic solver.
     offset_wrist: Option<analytic::OffsetWrist>,
     config: SolverConfig,
+    /// The joints' limits.
+    limits: Vec<JointLimits>,
+    /// What the free parameter maximises.
+    objective: RedundancyObjective,
     previous: Option<[f64; MAX_DOF]>,
 }
 
@@ -174,6 +217,8 @@ impl Solver {
             analytic: analytic::Analytic::new(chain),
             offset_wrist: analytic::OffsetWrist::new(chain),
             config,
+            limits: chain.limits(),
+            objective: RedundancyObjective::default(),
             previous: None,
         }
     }
@@ -217,10 +262,19 @@ impl Solver {
         buf
     }
 
-    /// Solves for `target` (the tool pose in the world frame) from `seed`.
-    pub fn solve(&mut self, target: &Pose, seed: Seed<'_>) -> IkSolution {
-        let n = self.chain.dof();
-        let (seed_q, cold) = match seed {
+    /// The redundancy objective the free parameter maximises (see [`redundancy`]).
+    pub fn objective(&self) -> &RedundancyObjective {
+        &self.objective
+    }
+
+    /// Sets the redundancy objective (the pipeline, the FMU or the safety layer's clearance).
+    pub fn set_objective(&mut self, objective: RedundancyObjective) {
+        self.objective = objective;
+    }
+
+    /// The seed's joints (inside the limits) and whether the solve is cold.
+    fn seed_joints(&self, seed: Seed<'_>) -> ([f64; MAX_DOF], bool) {
+        match seed {
             Seed::Mid => (self.mid_array(), true),
             Seed::Previous => match self.previous {
                 Some(p) => (p, false),
@@ -228,12 +282,19 @@ impl Solver {
             },
             Seed::Joints(q) => {
                 let mut buf = self.mid_array();
-                for (i, b) in buf.iter_mut().enumerate().take(n) {
+                for (i, b) in buf.iter_mut().enumerate().take(self.chain.dof()) {
                     *b = self.chain.joint_limits(i).clamp(q.get(i).copied().unwrap_or(f64::NAN));
                 }
                 (buf, false)
             }
-        };
+        }
+    }
+
+    /// Solves for `target` (the tool pose in the world frame) from `seed`: the strategies' candidates, chosen by
+    /// [`Solver::select`].
+    pub fn solve(&mut self, target: &Pose, seed: Seed<'_>) -> IkSolution {
+        let n = self.chain.dof();
+        let (seed_q, cold) = self.seed_joints(seed);
         let Some(target_tf) = usable_target(target) else {
             return IkSolution {
                 q: seed_q[..n].to_vec(),
@@ -245,175 +306,239 @@ impl Solver {
                 iterations: 0,
             };
         };
-        let mut q = seed_q;
-        let mut branch = None;
-        let mut arm_angle = None;
-        let mut iterations = 0;
-        let mut done = false;
-        let mut tracked = false;
-        let mut reserve: Option<(numeric::NumericResult, (f64, f64))> = None;
-        let mut continuous: Option<(numeric::NumericResult, (f64, f64))> = None;
-        // The residuals of `q` when they are already known (an analytic answer left as it is).
-        let mut known: Option<(f64, f64)> = None;
-        let one_try = SolverConfig { max_tries: 1, ..self.config };
-        let step = |q: &[f64]| q.iter().zip(&seed_q[..n]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        // The S-R-S branch and arm angle (rad) of an answer, if the chain has the analytic solver.
-        let describe = |q: &[f64]| self.analytic.as_ref().and_then(|an| an.describe(&target_tf, q)).unzip();
-        if !cold {
-            // Tracking: damped least squares from the previous answer follows the target continuously (also
-            // through singularities) and lets the redundancy drift away from the limits in the null space.
-            let (out, res) =
-                numeric::track(&self.fast, &self.chain, &target_tf, &seed_q[..n], &self.config, TRACK_ITERS);
-            continuous = Some((out, res));
-            if out.converged {
-                // A larger step is kept in reserve: the fallbacks below may only find a larger one.
-                reserve = Some((out, res));
-            }
-            if out.converged && step(&out.q[..n]) <= self.config.track_jump_rad {
-                q[..n].copy_from_slice(&out.q[..n]);
-                iterations = out.iterations;
-                known = Some(res);
-                done = true;
-                tracked = true;
-                (branch, arm_angle) = describe(&q[..n]);
-            }
-        }
-        if !done
-            && let Some(an) = &self.analytic
-            && let Some(sol) =
-                an.solve(&target_tf, &seed_q[..n], cold, self.config.limit_margin_rad, self.config.limit_push)
-        {
-            q[..n].copy_from_slice(&sol.q);
-            branch = Some(sol.branch);
-            arm_angle = Some(sol.psi);
-            let (ep, er) = residuals(&self.fast.fk(&q[..n]), &target_tf);
-            done = ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad;
-            known = Some((ep, er));
-        }
-        if done && !cold && !tracked {
-            // Near a double singularity (a stretched elbow with the wrist over the shoulder axis, say) the analytic
-            // answer nearest the seed can still be a large step. Damped least squares from the seed follows the
-            // continuous solution there; take it when it is a smaller step.
-            let singular = self.analytic.as_ref().is_some_and(|an| an.near_singular(&seed_q[..n]));
-            if step(&q[..n]) > self.config.track_jump_rad || (singular && step(&q[..n]) > 1e-3) {
-                let out = numeric::solve(&self.fast, &self.chain, &target_tf, &seed_q[..n], &one_try);
-                if out.converged && step(&out.q[..n]) < step(&q[..n]) {
-                    known = None;
-                    q[..n].copy_from_slice(&out.q[..n]);
-                    iterations = out.iterations;
-                    (branch, arm_angle) = describe(&q[..n]);
-                }
-            }
-        }
-        if !done {
-            // Numeric: polish an analytic answer, solve a non-S-R-S chain, or find the closest reachable pose.
-            known = None;
-            let start = q;
-            let mut out = numeric::NumericResult { q: start, converged: false, iterations: 0 };
-            if let Some(ow) = &self.offset_wrist {
-                // Semi-analytic: sweep joint 7, solve the rest in closed form; check each answer by FK.
-                ow.solve(&target_tf, &seed_q[..n], OFFSET_WRIST_STEPS, !cold, |c| {
-                    let (ep, er) = residuals(&self.fast.fk(c), &target_tf);
-                    if ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad {
-                        out.q[..n].copy_from_slice(c);
-                        out.converged = true;
-                        known = Some((ep, er));
-                    }
-                    out.converged
-                });
-            }
-            if !out.converged {
-                out = numeric::solve(&self.fast, &self.chain, &target_tf, &start[..n], &self.config);
-            }
-            q[..n].copy_from_slice(&out.q[..n]);
-            iterations = out.iterations;
-            if branch.is_some() && !out.converged {
-                branch = None;
-                arm_angle = None;
-            }
-        }
-        if !tracked && let Some((out, res)) = reserve {
-            // The tracking step was large, but the others found no smaller one (or none at all): keep it.
-            let (ep, er) = known.unwrap_or_else(|| residuals(&self.fast.fk(&q[..n]), &target_tf));
-            let ok = ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad;
-            if !ok || step(&out.q[..n]) <= step(&q[..n]) {
-                q[..n].copy_from_slice(&out.q[..n]);
-                iterations = out.iterations;
-                known = Some(res);
-                (branch, arm_angle) = describe(&q[..n]);
-            } else {
-                known = Some((ep, er));
-            }
-        }
-        if let Some((out, _)) = continuous
-            && !out.converged
-            && step(&q[..n]) > self.config.track_jump_rad
-            && let (ep, er) = known.unwrap_or_else(|| residuals(&self.fast.fk(&q[..n]), &target_tf))
-            && ep <= self.config.accept_pos_m
-            && er <= self.config.accept_rot_rad
-        {
-            // The tracking step stalled (near a singularity, or at a limit) and the others found only a larger
-            // step to the target: Levenberg-Marquardt from where the tracking step got to, which is still near
-            // the seed, may find a nearer one. (Not for unreachable targets: then the analytic search, which is
-            // complete, already found none.)
-            let polished = numeric::solve(&self.fast, &self.chain, &target_tf, &out.q[..n], &one_try);
-            if polished.converged && step(&polished.q[..n]) < step(&q[..n]) {
-                q[..n].copy_from_slice(&polished.q[..n]);
-                iterations += polished.iterations;
-                known = None;
-                (branch, arm_angle) = describe(&q[..n]);
-            }
-        }
-        if let Some((out, res)) = continuous
-            && let Some(max_jump) = self.config.track_max_jump_rad
-            && step(&q[..n]) > max_jump
-        {
-            // Continuity first: the answer would jump, so the closest pose reached continuously from the seed (the
-            // tracking step's answer). When even that is a larger step (damped least squares swinging through
-            // a singularity, or re-configuring towards a far target), only its first `max_jump` of the way:
-            // inside the limits (between two in-limit points), and the next solve goes on from there.
-            q[..n].copy_from_slice(&out.q[..n]);
-            iterations = out.iterations;
-            known = Some(res);
-            (branch, arm_angle) = describe(&q[..n]);
-            let s = step(&q[..n]);
-            if s > max_jump {
-                // A hair short of the bound, so that rounding never puts the step above it.
-                let f = max_jump * (1.0 - 1e-9) / s;
-                for (v, s0) in q.iter_mut().zip(&seed_q).take(n) {
-                    *v = s0 + (*v - s0) * f;
-                }
-                known = None;
-            }
-        }
-        for (i, v) in q.iter_mut().enumerate().take(n) {
+        let (mut cand, mut status) = self.select(&target_tf, &seed_q, cold);
+        let mut clamped = false;
+        for (i, v) in cand.q.iter_mut().enumerate().take(n) {
             let c = self.chain.joint_limits(i).clamp(*v);
-            if c != *v {
-                known = None;
-            }
+            clamped |= c != *v;
             *v = c;
         }
-        let (ep, er) = known.unwrap_or_else(|| residuals(&self.fast.fk(&q[..n]), &target_tf));
-        let status = if ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad {
-            IkStatus::Converged
-        } else {
-            IkStatus::ClosestReachable
-        };
-        if status != IkStatus::Converged {
-            branch = None;
-            arm_angle = None;
+        if clamped {
+            cand.residuals = residuals(&self.fast.fk(&cand.q[..n]), &target_tf);
         }
-        self.previous = Some(q);
+        let (ep, er) = cand.residuals;
+        if status == IkStatus::Converged && !self.reaches(cand.residuals) {
+            status = IkStatus::ClosestReachable;
+        }
+        let (branch, arm_angle) = if status == IkStatus::Converged {
+            self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &cand.q[..n])).unzip()
+        } else {
+            (None, None)
+        };
+        self.previous = Some(cand.q);
         IkSolution {
-            q: q[..n].to_vec(),
+            q: cand.q[..n].to_vec(),
             status,
             pos_residual_m: ep,
             rot_residual_rad: er,
             branch,
             arm_angle,
-            iterations,
+            iterations: cand.iterations,
         }
     }
+
+    /// The selection policy over the strategies' candidates.
+    ///
+    /// Cold ([`Seed::Mid`]): the best answer by the objective over every branch ([`Solver::cold_by_objective`]);
+    /// when there is none, Levenberg-Marquardt with restarts: converged, or the closest pose found.
+    ///
+    /// Tracking, the first that applies (an answer "fits" when it reaches the target within
+    /// [`SolverConfig::track_max_jump_rad`] of the seed):
+    /// 1. the continuous answer with its self-motion step ([`Solver::redundant_track`]), when it fits within
+    ///    [`SolverConfig::track_jump_rad`]: converged;
+    /// 2. of that answer and damped least squares from the seed ([`Solver::numeric_track`]; continuous also
+    ///    through singularities, where the analytic answer nearest the seed can be a large step), the smaller step
+    ///    that fits: converged;
+    /// 3. with no bound, the nearest answer on any branch ([`Solver::nearest_solution`]): converged;
+    /// 4. with a bound, an answer on any branch ([`Solver::reconfiguration_goal`]): converged when it is within the
+    ///    bound; otherwise the seed's branch has ended and the arm moves towards it by at most
+    ///    [`SolverConfig::reconfigure_step_rad`] per solve, [`IkStatus::Reconfiguring`];
+    /// 5. none (out of reach): the continuous closest pose (step 2's), cut to the bound, closest reachable.
+    fn select(&self, target: &Tf, seed: &[f64; MAX_DOF], cold: bool) -> (Candidate, IkStatus) {
+        if cold {
+            if let Some(c) = self.cold_by_objective(target, seed) {
+                return (c, IkStatus::Converged);
+            }
+            let c = self.numeric_closest(target, seed, seed);
+            let status = if self.reaches(c.residuals) { IkStatus::Converged } else { IkStatus::ClosestReachable };
+            return (c, status);
+        }
+        let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
+        let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
+        let redundant = self.redundant_track(target, seed).filter(ok);
+        if let Some(c) = redundant
+            && c.step <= self.config.track_jump_rad
+        {
+            return (c, IkStatus::Converged);
+        }
+        let continuous = self.numeric_track(target, seed);
+        match redundant {
+            Some(c) if !ok(&continuous) || c.step <= continuous.step => return (c, IkStatus::Converged),
+            _ if ok(&continuous) => return (continuous, IkStatus::Converged),
+            _ => {}
+        }
+        if self.config.track_max_jump_rad.is_none() {
+            if let Some(nearest) = self.nearest_solution(target, seed) {
+                return (nearest, IkStatus::Converged);
+            }
+        } else if let Some(goal) = self.reconfiguration_goal(target, seed) {
+            if goal.step <= bound {
+                return (goal, IkStatus::Converged);
+            }
+            return (
+                self.towards(target, seed, &goal, self.config.reconfigure_step_rad.min(bound)),
+                IkStatus::Reconfiguring,
+            );
+        }
+        let closest = if continuous.step <= bound {
+            continuous
+        } else {
+            // A hair short of the bound, so that rounding never puts the step above it.
+            self.towards(target, seed, &continuous, bound * (1.0 - 1e-9))
+        };
+        (closest, IkStatus::ClosestReachable)
+    }
+
+    /// Whether residuals (m, rad) are within the acceptance tolerances.
+    fn reaches(&self, (ep, er): (f64, f64)) -> bool {
+        ep <= self.config.accept_pos_m && er <= self.config.accept_rot_rad
+    }
+
+    /// A candidate from joint values: their residuals to `target` and their step from `seed`.
+    fn candidate(&self, target: &Tf, seed: &[f64; MAX_DOF], q: &[f64], iterations: u32) -> Candidate {
+        let n = self.chain.dof();
+        let mut buf = *seed;
+        buf[..n].copy_from_slice(&q[..n]);
+        let residuals = residuals(&self.fast.fk(&buf[..n]), target);
+        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations }
+    }
+
+    /// The straight joint-space line from `seed` towards `goal`, `max_step` rad (largest joint change) along it:
+    /// inside the limits (between two in-limit points).
+    fn towards(&self, target: &Tf, seed: &[f64; MAX_DOF], goal: &Candidate, max_step: f64) -> Candidate {
+        let n = self.chain.dof();
+        if goal.step <= max_step {
+            return *goal;
+        }
+        let f = max_step / goal.step;
+        let mut q = *seed;
+        for (v, g) in q.iter_mut().zip(&goal.q).take(n) {
+            *v += (g - *v) * f;
+        }
+        self.candidate(target, seed, &q[..n], goal.iterations)
+    }
+
+    /// The objective's value of joint values `q` (rad) of a 7-joint analytic chain.
+    fn score(&self, q: &[f64; 7]) -> f64 {
+        let sins = match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => an.singular_sins(q),
+            (None, Some(ow)) => ow.singular_sins(q),
+            _ => return self.objective.value(q, &self.limits, &[]),
+        };
+        self.objective.value(q, &self.limits, &sins)
+    }
+
+    /// Per joint, the largest self-motion of one solve, rad ([`SolverConfig::self_motion_step_s`] times the
+    /// joint's velocity limit).
+    fn self_motion_caps(&self) -> [f64; 7] {
+        std::array::from_fn(|i| self.limits.get(i).map_or(0.0, |l| l.max_vel * self.config.self_motion_step_s))
+    }
+
+    /// Strategy: the continuous answer from the seed plus one self-motion step towards the objective's best (the
+    /// arm angle of an S-R-S chain, joint 7 of the offset wrist). `None` for other chains, or when the seed's
+    /// branch has no in-limit answer near the seed.
+    fn redundant_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
+        let rate = self.config.redundancy_rate_rad;
+        let caps = self.self_motion_caps();
+        let score = |q: &[f64; 7]| self.score(q);
+        let q = if let Some(an) = &self.analytic {
+            an.track_redundant(target, &seed[..7], rate, &caps, score)?.q
+        } else {
+            let ow = self.offset_wrist.as_ref()?;
+            let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
+            ow.track_redundant(target, &seed[..7], rate, &caps, bound, score)?
+        };
+        Some(self.candidate(target, seed, &q, 0))
+    }
+
+    /// Strategy: damped least squares from the seed (one try, with the null-space push out of the limit margin):
+    /// continuous, also through singularities, and the closest pose reached continuously when the target is out
+    /// of reach.
+    fn numeric_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Candidate {
+        let n = self.chain.dof();
+        let (out, res) = numeric::track(&self.fast, &self.chain, target, &seed[..n], &self.config, TRACK_ITERS);
+        Candidate { q: out.q, residuals: res, step: step(&out.q[..n], &seed[..n]), iterations: out.iterations }
+    }
+
+    /// Strategy (cold): the answer with the best objective over every branch, S-R-S and offset-wrist chains; `None`
+    /// for other chains or when the analytic search finds none.
+    fn cold_by_objective(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
+        let score = |q: &[f64; 7]| self.score(q);
+        let q = if let Some(an) = &self.analytic {
+            an.cold_best(target, score)?.q
+        } else {
+            self.offset_wrist.as_ref()?.cold_best(target, OFFSET_WRIST_STEPS, score)?
+        };
+        let c = self.candidate(target, seed, &q, 0);
+        self.reaches(c.residuals).then_some(c)
+    }
+
+    /// Strategy: where to go when the seed's branch has ended, an answer that reaches the target on any branch:
+    /// S-R-S, the nearest to the seed (a complete search over the branches); the offset wrist, the best by the
+    /// objective (its joint-7 grid has no cheap nearest); other chains, restarted Levenberg-Marquardt from the seed.
+    fn reconfiguration_goal(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
+        if let Some(an) = &self.analytic {
+            let c = self.candidate(target, seed, &an.nearest(target, &seed[..7])?.q, 0);
+            return self.reaches(c.residuals).then_some(c);
+        }
+        if let Some(c) = self.cold_by_objective(target, seed) {
+            return Some(c);
+        }
+        let c = self.numeric_closest(target, seed, seed);
+        self.reaches(c.residuals).then_some(c)
+    }
+
+    /// Strategy: the answer nearest the seed that reaches the target, on any branch (the S-R-S search is complete,
+    /// the offset wrist's is up to its joint-7 grid, other chains use restarted Levenberg-Marquardt).
+    fn nearest_solution(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
+        let q = if let Some(an) = &self.analytic {
+            an.nearest(target, &seed[..7]).map(|s| s.q)
+        } else {
+            self.offset_wrist.as_ref().and_then(|ow| ow.nearest(target, &seed[..7], OFFSET_WRIST_STEPS))
+        };
+        let c = match q {
+            Some(q) => self.candidate(target, seed, &q, 0),
+            None => self.numeric_closest(target, seed, seed),
+        };
+        self.reaches(c.residuals).then_some(c)
+    }
+
+    /// Strategy: Levenberg-Marquardt from `start` with deterministic restarts; the best pose found.
+    fn numeric_closest(&self, target: &Tf, seed: &[f64; MAX_DOF], start: &[f64; MAX_DOF]) -> Candidate {
+        let n = self.chain.dof();
+        let out = numeric::solve(&self.fast, &self.chain, target, &start[..n], &self.config);
+        let mut c = self.candidate(target, seed, &out.q[..n], out.iterations);
+        c.iterations = out.iterations;
+        c
+    }
+}
+
+/// One strategy's answer.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    /// Joint values, rad.
+    q: [f64; MAX_DOF],
+    /// Position (m) and orientation (rad) residuals to the target.
+    residuals: (f64, f64),
+    /// Largest joint change from the seed, rad.
+    step: f64,
+    /// Numeric iterations spent.
+    iterations: u32,
+}
+
+/// The largest joint change between two configurations, rad.
+fn step(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
 /// The target as a transform, or `None` when it is not finite. A non-unit quaternion is normalised.

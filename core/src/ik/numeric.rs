@@ -17,7 +17,6 @@ use crate::kinematics::{Chain, FastChain, MAX_DOF, Tf};
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct NumericResult {
     pub q: [f64; MAX_DOF],
-    pub converged: bool,
     pub iterations: u32,
 }
 
@@ -113,12 +112,10 @@ pub(crate) fn solve(fast: &FastChain, chain: &Chain, target: &Tf, seed: &[f64], 
             best_q = q;
         }
         if e.amax() < cfg.numeric_tol {
-            return NumericResult { q: best_q, converged: true, iterations };
+            return NumericResult { q: best_q, iterations };
         }
     }
-    let tip = fast.fk(&best_q[..n]);
-    let (ep, er) = super::residuals(&tip, target);
-    NumericResult { q: best_q, converged: ep <= cfg.accept_pos_m && er <= cfg.accept_rot_rad, iterations }
+    NumericResult { q: best_q, iterations }
 }
 
 /// The largest null-space joint motion of one tracking step, rad.
@@ -130,7 +127,7 @@ const MAX_NULL_STEP_RAD: f64 = 0.01;
 /// Jacobian (`Δq = Jᵀ·y + z − Jᵀ·(J·Jᵀ + λI)⁻¹·J·z`), so the redundancy drifts away from the limits without
 /// changing the pose to first order. A joint that a step would take through its limit is locked there (its column
 /// of the Jacobian dropped) and the other joints solve the pose, so that an answer riding a limit keeps following
-/// the target instead of stalling. `converged` when the pose is reached within the acceptance tolerances.
+/// the target instead of stalling. Returns the answer and its residuals (m, rad).
 pub(crate) fn track(
     fast: &FastChain,
     chain: &Chain,
@@ -262,5 +259,5 @@ pub(crate) fn track(
         }
     }
     let (ep, er) = super::residuals(&tip, target);
-    (NumericResult { q, converged: ep <= cfg.accept_pos_m && er <= cfg.accept_rot_rad, iterations }, (ep, er))
+    (NumericResult { q, iterations }, (ep, er))
 }

@@ -1,0 +1,225 @@
+//! Redundancy resolution: how a 7-DOF arm uses the degree of freedom the hand pose leaves free.
+//!
+//! Every answer of the solver is a point on the target's self-motion manifold, and this module chooses the point
+//! by one objective ([`RedundancyObjective`]), never by where the previous solve happened to land:
+//! - **S-R-S chains** (the paper's arm, the iiwa): the free parameter is the arm angle ψ within the exact feasible
+//!   arcs of the tracked branch ([`super::analytic`]); a change of ψ moves the elbow and never the tool.
+//! - **The Panda's offset wrist**: the free parameter is joint 7 (the semi-analytic solver's parameter).
+//! - **Other chains**: the numeric tracking step's null-space push away from the joint-limit margin (not the
+//!   objective's gradient yet).
+//!
+//! Each tracking solve first finds the continuous answer (the one nearest the seed), then moves the free parameter
+//! towards the objective's best value by one [`step_towards_best`]: a Newton step on the objective along the
+//! parameter, at most [`SolverConfig::redundancy_rate_rad`](super::SolverConfig::redundancy_rate_rad), only if it
+//! improves the objective, and none below a deadband. So with a still target the parameter converges to the
+//! objective's (local) best on its arc and stops there exactly; a still target's resting configuration depends on
+//! the arc it is reached in, not on the path or the solve rate. Anticipation comes from the joint-limit term: it
+//! falls steeply near a limit, so the best value moves away from an arc's end before the end arrives.
+
+use std::sync::Arc;
+
+use crate::limits::JointLimits;
+
+/// A collision clearance: the distance (m) of a configuration (joint values, rad) from the nearest obstacle; larger
+/// is better. The safety work fills it; any `Fn(&[f64]) -> f64 + Send + Sync` is one.
+pub trait Clearance: Send + Sync {
+    /// The clearance of joint values `q` (rad), m.
+    fn distance_m(&self, q: &[f64]) -> f64;
+}
+
+impl<F: Fn(&[f64]) -> f64 + Send + Sync> Clearance for F {
+    fn distance_m(&self, q: &[f64]) -> f64 {
+        self(q)
+    }
+}
+
+/// Normalised margins below this count as this (the logarithm's floor): 1e-9 of the range.
+const MIN_MARGIN: f64 = 1e-9;
+
+/// |sin| of a singular joint below this counts as this.
+const MIN_SIN: f64 = 1e-6;
+
+/// Clearances above this add nothing more, m: far from every obstacle the other terms decide.
+const CLEARANCE_CAP_M: f64 = 0.2;
+
+/// The objective the free parameter maximises; larger is better. A weighted sum of:
+/// - the joint-limit term, the mean over the joints of `ln(2·m)`, `m` the normalised distance to the nearer limit
+///   (0 at a limit, ½ in the middle; so the term is 0 with every joint centred and falls steeply near a limit);
+/// - the singularity term, the mean of `ln |sin θ|` over the closed-form singular angles (S-R-S: the shoulder's
+///   and the wrist's middle joints in the spherical normal form, 0 at a singularity);
+/// - the clearance term, `min(clearance, 0.2 m)` in m, when a [`Clearance`] is set.
+///
+/// Clone is cheap (the clearance is shared), and the objective is `Send + Sync`, so a [`super::Solver`] holding one
+/// can live in the pipeline and the FMU.
+#[derive(Clone)]
+pub struct RedundancyObjective {
+    /// Weight of the joint-limit term (per unit of mean log margin).
+    pub limits: f64,
+    /// Weight of the singularity term (per unit of mean log |sin|).
+    pub singularity: f64,
+    /// Weight of the clearance term, per m.
+    pub clearance_weight: f64,
+    /// The collision clearance, when the safety layer provides one.
+    pub clearance: Option<Arc<dyn Clearance>>,
+}
+
+impl std::fmt::Debug for RedundancyObjective {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RedundancyObjective")
+            .field("limits", &self.limits)
+            .field("singularity", &self.singularity)
+            .field("clearance_weight", &self.clearance_weight)
+            .field("clearance", &self.clearance.as_ref().map(|_| "set"))
+            .finish()
+    }
+}
+
+impl Default for RedundancyObjective {
+    /// Joint limits first, singularities a quarter as much, no clearance.
+    fn default() -> Self {
+        RedundancyObjective { limits: 1.0, singularity: 0.25, clearance_weight: 10.0, clearance: None }
+    }
+}
+
+impl RedundancyObjective {
+    /// The objective of joint values `q` (rad) with joint limits `limits`; `singular_sin` are the |sin| of the
+    /// chain's closed-form singular angles at `q` (empty when the chain has none). Always finite for finite input.
+    pub fn value(&self, q: &[f64], limits: &[JointLimits], singular_sin: &[f64]) -> f64 {
+        let mut v = 0.0;
+        if self.limits != 0.0 {
+            v += self.limits * limit_term(q, limits);
+        }
+        if self.singularity != 0.0 && !singular_sin.is_empty() {
+            let s: f64 = singular_sin.iter().map(|s| s.abs().clamp(MIN_SIN, 1.0).ln()).sum();
+            v += self.singularity * s / singular_sin.len() as f64;
+        }
+        if let Some(c) = &self.clearance
+            && self.clearance_weight != 0.0
+        {
+            let d = c.distance_m(q);
+            if d.is_finite() {
+                v += self.clearance_weight * d.min(CLEARANCE_CAP_M);
+            } else if d.is_nan() {
+                v -= self.clearance_weight * CLEARANCE_CAP_M;
+            } else {
+                v += self.clearance_weight * CLEARANCE_CAP_M * d.signum();
+            }
+        }
+        if v.is_nan() { f64::NEG_INFINITY } else { v }
+    }
+}
+
+/// The joint-limit term: the mean of `ln(2·m)` over the joints whose range is less than a full turn.
+fn limit_term(q: &[f64], limits: &[JointLimits]) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for (v, l) in q.iter().zip(limits) {
+        let range = l.max - l.min;
+        if range >= std::f64::consts::TAU {
+            continue;
+        }
+        let m = ((v - l.min).min(l.max - v) / range).max(MIN_MARGIN);
+        sum += (2.0 * m).ln();
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { sum / n as f64 }
+}
+
+/// Finite-difference spacing of [`step_towards_best`], rad of the parameter.
+const FD_STEP: f64 = 1e-4;
+
+/// Steps of the parameter below this are not taken, rad: the deadband that makes it stop.
+pub(crate) const DEADBAND: f64 = 1e-10;
+
+/// One move of a free parameter `t` (rad) inside `[lo, hi]` towards the maximum of `f`: a Newton step from
+/// `f(t − h)`, `f(t)`, `f(t + h)` (a one-sided stencil at an end), or a step of `rate` uphill where `f` is not
+/// concave; at most `rate` long, halved until it improves `f` (up to four times), and none below [`DEADBAND`].
+/// Returns the new parameter (`t` itself when no step improves `f`). Converges to a local maximum and stays there.
+pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(f64) -> f64) -> f64 {
+    if rate <= 0.0 || hi - lo < 4.0 * FD_STEP || !t.is_finite() {
+        return t;
+    }
+    let h = FD_STEP;
+    let c = t.clamp(lo + h, hi - h);
+    let (fm, f0, fp) = (f(c - h), f(c), f(c + h));
+    if !(fm.is_finite() && f0.is_finite() && fp.is_finite()) {
+        return t;
+    }
+    let grad = (fp - fm) / (2.0 * h);
+    let curv = (fp - 2.0 * f0 + fm) / (h * h);
+    // The Newton step from the stencil's centre, as a step from t.
+    let mut delta = if curv < 0.0 { c - t - grad / curv } else { rate * grad.signum() };
+    delta = delta.clamp(-rate, rate);
+    let f_t = if c == t { f0 } else { f(t) };
+    for _ in 0..5 {
+        if delta.abs() < DEADBAND {
+            return t;
+        }
+        let next = (t + delta).clamp(lo, hi);
+        if (next - t).abs() >= DEADBAND && f(next) > f_t {
+            return next;
+        }
+        delta *= 0.5;
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_step_lands_on_a_maximum_and_stays() {
+        // f has its maximum at 0.3 inside [−1, 1]; from −0.9 at 0.05 per step, it arrives and then never moves.
+        let f = |t: f64| -(t - 0.3) * (t - 0.3) * (1.0 + 0.5 * t.sin());
+        let mut t = -0.9;
+        let mut steps = 0;
+        while steps < 200 {
+            let next = step_towards_best(t, -1.0, 1.0, 0.05, f);
+            assert!((next - t).abs() <= 0.05 + 1e-15);
+            if next == t {
+                break;
+            }
+            t = next;
+            steps += 1;
+        }
+        assert!((t - 0.3).abs() < 1e-6, "rested at {t}");
+        assert!(steps > 20 && steps < 200, "{steps} steps");
+        assert_eq!(step_towards_best(t, -1.0, 1.0, 0.05, f), t);
+    }
+
+    #[test]
+    fn the_step_stays_inside_its_interval() {
+        // The maximum lies beyond hi: the parameter goes to hi and stays.
+        let f = |t: f64| t;
+        let mut t = 0.0;
+        for _ in 0..100 {
+            t = step_towards_best(t, -1.0, 0.5, 0.05, f);
+            assert!((-1.0..=0.5).contains(&t));
+        }
+        assert!((t - 0.5).abs() < 1e-12, "{t}");
+    }
+
+    #[test]
+    fn the_limit_term_prefers_the_middle_and_is_finite_at_a_limit() {
+        let l = JointLimits { min: -1.0, max: 1.0, max_vel: 1.0, max_acc: 1.0, max_jerk: 1.0 };
+        let o = RedundancyObjective::default();
+        let mid = o.value(&[0.0], &[l], &[]);
+        let near = o.value(&[0.9], &[l], &[]);
+        let at = o.value(&[1.0], &[l], &[]);
+        assert!(mid == 0.0 && near < mid && at < near && at.is_finite());
+    }
+
+    #[test]
+    fn a_clearance_adds_to_the_objective() {
+        let l = JointLimits { min: -1.0, max: 1.0, max_vel: 1.0, max_acc: 1.0, max_jerk: 1.0 };
+        let o = RedundancyObjective {
+            clearance: Some(Arc::new(|q: &[f64]| 0.1 + q[0].abs() * 0.01)),
+            ..RedundancyObjective::default()
+        };
+        assert!(o.value(&[0.5], &[l], &[]) > RedundancyObjective::default().value(&[0.5], &[l], &[]));
+        let nan = RedundancyObjective { clearance: Some(Arc::new(|_: &[f64]| f64::NAN)), ..o.clone() };
+        assert!(nan.value(&[0.5], &[l], &[]).is_finite());
+        let _ = format!("{o:?}");
+    }
+}
