@@ -4,14 +4,15 @@
 //! position in m and orientation as a quaternion (w first; normalised on load).
 //!
 //! Output CSV: a header row `<joint names…>,status,pos_residual_m,rot_residual_rad,solve_ns`, then per target the
-//! joint values (rad), the status (`converged`, `closest_reachable` or `failed`), the position residual (m), the
-//! orientation residual (rad) and the solve time (ns). A target that is not finite gives `failed`, the seed's
-//! joints and infinite residuals; the file goes on.
+//! joint values (rad), the status (`converged`, `closest_reachable`, `reconfiguring` or `failed`), the position
+//! residual (m), the orientation residual (rad) and the solve time (ns). A target that is not finite gives
+//! `failed`, the seed's joints and infinite residuals; the file goes on.
 //!
 //! `--seed mid` solves every row cold from the middle of the limits; `--seed previous` (tracking) solves each row
 //! from the previous row's answer, continuity first: no joint moves more than 0.2 rad from one row to the next
-//! (`ik::DEFAULT_TRACK_MAX_JUMP_RAD`); a row whose answers are all farther gives the closest pose reached
-//! continuously, `closest_reachable` (for a file of unrelated poses, use `mid`).
+//! (`ik::DEFAULT_TRACK_MAX_JUMP_RAD`); a row whose answers are all farther gives `reconfiguring` (a bounded step
+//! towards an answer on another branch, when the tracked branch has ended) or, out of reach, the closest pose
+//! reached continuously, `closest_reachable` (for a file of unrelated poses, use `mid`).
 
 use std::{path::PathBuf, time::Instant};
 

@@ -493,7 +493,10 @@ impl Analytic {
     /// Tracking with redundancy resolution: the continuous answer from `seed` (its branch, or a neighbouring one
     /// near a branch boundary, at the arm angle whose joints are nearest the seed), then the arm angle moved along
     /// its feasible arc towards the best of `score` by [`redundancy::step_towards_best`] (at most `rate` rad of ψ,
-    /// and each joint by at most its `caps` entry, rad). `None` when the seed's branches have no in-limit answer.
+    /// and each joint by at most its `caps` entry, rad). With `rest` (the target has not moved since the last solve)
+    /// the goal is the arc's best by a global search instead, kept in `rest` as (branch, ψ) and reused while the
+    /// target stays: so a still target's resting configuration does not depend on the way there. `None` when the
+    /// seed's branches have no in-limit answer.
     pub fn track_redundant(
         &self,
         target: &Tf,
@@ -501,6 +504,7 @@ impl Analytic {
         rate: f64,
         caps: &[f64; 7],
         score: impl Fn(&[f64; 7]) -> f64,
+        rest: Option<&mut Option<(u8, f64)>>,
     ) -> Option<AnalyticSolution> {
         let (td, x_sw) = self.normal_target(target)?;
         let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
@@ -521,7 +525,25 @@ impl Analytic {
             (t >= lo - 1e-12 && t <= hi + 1e-12).then_some((lo, hi, t.clamp(lo, hi)))
         })?;
         let f = |p: f64| score(&self.eval(el, &fns, p));
-        let mut next = redundancy::step_towards_best(t, lo, hi, rate, f);
+        let mut next = match rest {
+            // A still target: the arc's best found once (a global search), then approached at `rate` and landed
+            // on exactly.
+            Some(goal) => {
+                let best = match *goal {
+                    Some((b, g)) if b == cont.branch && (lo..=hi).contains(&wrap(g, 0.5 * (lo + hi))) => {
+                        wrap(g, 0.5 * (lo + hi))
+                    }
+                    _ => {
+                        let (g, _) = redundancy::arc_best(lo, hi, f);
+                        *goal = Some((cont.branch, wrap(g, 0.0)));
+                        g
+                    }
+                };
+                let best = if hi - lo >= TAU - 1e-9 { wrap(best, t) } else { best };
+                t + (best - t).clamp(-rate, rate)
+            }
+            None => redundancy::step_towards_best(t, lo, hi, rate, f),
+        };
         for _ in 0..4 {
             if next == t {
                 return Some(cont);

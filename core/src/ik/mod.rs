@@ -201,6 +201,10 @@ pub struct Solver {
     /// What the free parameter maximises.
     objective: RedundancyObjective,
     previous: Option<[f64; MAX_DOF]>,
+    /// The previous solve's target (rotation and position), to tell a still target.
+    last_target: Option<[f64; 12]>,
+    /// For a still target: the branch and arm angle (rad) of the objective's best on the tracked arc.
+    rest_goal: Option<(u8, f64)>,
 }
 
 impl Solver {
@@ -220,6 +224,8 @@ impl Solver {
             limits: chain.limits(),
             objective: RedundancyObjective::default(),
             previous: None,
+            last_target: None,
+            rest_goal: None,
         }
     }
 
@@ -306,7 +312,12 @@ impl Solver {
                 iterations: 0,
             };
         };
-        let (mut cand, mut status) = self.select(&target_tf, &seed_q, cold);
+        let key: [f64; 12] = std::array::from_fn(|i| if i < 9 { target_tf.r[i] } else { target_tf.p[i - 9] });
+        let still = self.last_target == Some(key);
+        self.last_target = Some(key);
+        let mut rest_goal = if still { self.rest_goal.take() } else { None };
+        let (mut cand, mut status) = self.select(&target_tf, &seed_q, cold, still.then_some(&mut rest_goal));
+        self.rest_goal = rest_goal;
         let mut clamped = false;
         for (i, v) in cand.q.iter_mut().enumerate().take(n) {
             let c = self.chain.joint_limits(i).clamp(*v);
@@ -354,7 +365,13 @@ impl Solver {
     ///    bound; otherwise the seed's branch has ended and the arm moves towards it by at most
     ///    [`SolverConfig::reconfigure_step_rad`] per solve, [`IkStatus::Reconfiguring`];
     /// 5. none (out of reach): the continuous closest pose (step 2's), cut to the bound, closest reachable.
-    fn select(&self, target: &Tf, seed: &[f64; MAX_DOF], cold: bool) -> (Candidate, IkStatus) {
+    fn select(
+        &self,
+        target: &Tf,
+        seed: &[f64; MAX_DOF],
+        cold: bool,
+        rest: Option<&mut Option<(u8, f64)>>,
+    ) -> (Candidate, IkStatus) {
         if cold {
             if let Some(c) = self.cold_by_objective(target, seed) {
                 return (c, IkStatus::Converged);
@@ -365,7 +382,7 @@ impl Solver {
         }
         let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
         let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
-        let redundant = self.redundant_track(target, seed).filter(ok);
+        let redundant = self.redundant_track(target, seed, rest).filter(ok);
         if let Some(c) = redundant
             && c.step <= self.config.track_jump_rad
         {
@@ -445,14 +462,19 @@ impl Solver {
     }
 
     /// Strategy: the continuous answer from the seed plus one self-motion step towards the objective's best (the
-    /// arm angle of an S-R-S chain, joint 7 of the offset wrist). `None` for other chains, or when the seed's
-    /// branch has no in-limit answer near the seed.
-    fn redundant_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
+    /// arm angle of an S-R-S chain, joint 7 of the offset wrist; for a still target, `rest`, the S-R-S arc's
+    /// global best). `None` for other chains, or when the seed's branch has no in-limit answer near the seed.
+    fn redundant_track(
+        &self,
+        target: &Tf,
+        seed: &[f64; MAX_DOF],
+        rest: Option<&mut Option<(u8, f64)>>,
+    ) -> Option<Candidate> {
         let rate = self.config.redundancy_rate_rad;
         let caps = self.self_motion_caps();
         let score = |q: &[f64; 7]| self.score(q);
         let q = if let Some(an) = &self.analytic {
-            an.track_redundant(target, &seed[..7], rate, &caps, score)?.q
+            an.track_redundant(target, &seed[..7], rate, &caps, score, rest)?.q
         } else {
             let ow = self.offset_wrist.as_ref()?;
             let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);

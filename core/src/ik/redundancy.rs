@@ -33,7 +33,7 @@ impl<F: Fn(&[f64]) -> f64 + Send + Sync> Clearance for F {
     }
 }
 
-/// Normalised margins below this count as this (the logarithm's floor): 1e-9 of the range.
+/// Values of `1 − u²` below this count as this (the logarithm's floor).
 const MIN_MARGIN: f64 = 1e-9;
 
 /// |sin| of a singular joint below this counts as this.
@@ -43,8 +43,9 @@ const MIN_SIN: f64 = 1e-6;
 const CLEARANCE_CAP_M: f64 = 0.2;
 
 /// The objective the free parameter maximises; larger is better. A weighted sum of:
-/// - the joint-limit term, the mean over the joints of `ln(2·m)`, `m` the normalised distance to the nearer limit
-///   (0 at a limit, ½ in the middle; so the term is 0 with every joint centred and falls steeply near a limit);
+/// - the joint-limit term, the mean over the joints of `ln(1 − u²)`, `u` the joint's position from the middle of
+///   its range in half-ranges (−1 and 1 at the limits; so the term is 0 with every joint centred, smooth, and falls
+///   steeply near a limit);
 /// - the singularity term, the mean of `ln |sin θ|` over the closed-form singular angles (S-R-S: the shoulder's
 ///   and the wrist's middle joints in the spherical normal form, 0 at a singularity);
 /// - the clearance term, `min(clearance, 0.2 m)` in m, when a [`Clearance`] is set.
@@ -109,17 +110,18 @@ impl RedundancyObjective {
     }
 }
 
-/// The joint-limit term: the mean of `ln(2·m)` over the joints whose range is less than a full turn.
+/// The joint-limit term: the mean of `ln(1 − u²)` over the joints whose range is less than a full turn, with
+/// `u = (q − mid)/half-range` (a log barrier of both limits: smooth, 0 in the middle, falling steeply near a limit).
 fn limit_term(q: &[f64], limits: &[JointLimits]) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
     for (v, l) in q.iter().zip(limits) {
-        let range = l.max - l.min;
-        if range >= std::f64::consts::TAU {
+        let half = 0.5 * (l.max - l.min);
+        if 2.0 * half >= std::f64::consts::TAU {
             continue;
         }
-        let m = ((v - l.min).min(l.max - v) / range).max(MIN_MARGIN);
-        sum += (2.0 * m).ln();
+        let u = (v - l.mid()) / half;
+        sum += (1.0 - u * u).max(MIN_MARGIN).ln();
         n += 1;
     }
     if n == 0 { 0.0 } else { sum / n as f64 }
@@ -133,7 +135,7 @@ pub(crate) const DEADBAND: f64 = 1e-10;
 
 /// One move of a free parameter `t` (rad) inside `[lo, hi]` towards the maximum of `f`: a Newton step from
 /// `f(t − h)`, `f(t)`, `f(t + h)` (a one-sided stencil at an end), or a step of `rate` uphill where `f` is not
-/// concave; at most `rate` long, halved until it improves `f` (up to four times), and none below [`DEADBAND`].
+/// concave; at most `rate` long, halved until it improves `f` (up to eleven times), and none below [`DEADBAND`].
 /// Returns the new parameter (`t` itself when no step improves `f`). Converges to a local maximum and stays there.
 pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(f64) -> f64) -> f64 {
     if rate <= 0.0 || hi - lo < 4.0 * FD_STEP || !t.is_finite() {
@@ -151,7 +153,7 @@ pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(
     let mut delta = if curv < 0.0 { c - t - grad / curv } else { rate * grad.signum() };
     delta = delta.clamp(-rate, rate);
     let f_t = if c == t { f0 } else { f(t) };
-    for _ in 0..5 {
+    for _ in 0..12 {
         if delta.abs() < DEADBAND {
             return t;
         }
@@ -162,6 +164,44 @@ pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(
         delta *= 0.5;
     }
     t
+}
+
+/// The maximum of `f` on `[lo, hi]` (rad): a scan of about 96 points per turn, then a golden-section search
+/// around the best point. Returns the parameter and its value.
+pub(crate) fn arc_best(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> (f64, f64) {
+    const INV_PHI: f64 = 0.618_033_988_749_895;
+    let width = hi - lo;
+    let k = ((width / std::f64::consts::TAU * 96.0).ceil() as usize).max(3);
+    let h = width / k as f64;
+    let (mut p_best, mut v_best) = (0.5 * (lo + hi), f64::NEG_INFINITY);
+    for j in 0..k {
+        let p = lo + (j as f64 + 0.5) * h;
+        let v = f(p);
+        if v > v_best {
+            (p_best, v_best) = (p, v);
+        }
+    }
+    let (mut a, mut b) = ((p_best - h).max(lo), (p_best + h).min(hi));
+    let mut c = b - INV_PHI * (b - a);
+    let mut d = a + INV_PHI * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..40 {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - INV_PHI * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + INV_PHI * (b - a);
+            fd = f(d);
+        }
+    }
+    let (p, v) = if fc > fd { (c, fc) } else { (d, fd) };
+    if v > v_best { (p, v) } else { (p_best, v_best) }
 }
 
 #[cfg(test)]

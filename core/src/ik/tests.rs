@@ -268,9 +268,21 @@ proptest! {
     })]
 
     #[test]
-    #[ignore = "not met yet with redundancy resolution on the Panda: a 0.040 rad joint-1 step where the limit is \
-                0.022 rad (joint 7 held by the continuation); see BENCHMARKS.md"]
-    fn tracking_never_jumps(preset in 0usize..3, seed in any::<u64>()) {
+    fn tracking_never_jumps(preset in 0usize..2, seed in any::<u64>()) {
+        tracking_never_jumps_on(preset, seed)?;
+    }
+
+    #[test]
+    #[ignore = "not met yet with redundancy resolution on the Panda: joint steps up to 0.023 rad where the limit is \
+                0.022 rad (joint 7's continuation); see BENCHMARKS.md"]
+    fn tracking_never_jumps_on_the_panda(seed in any::<u64>()) {
+        tracking_never_jumps_on(2, seed)?;
+    }
+}
+
+/// The body of `tracking_never_jumps` for one preset.
+fn tracking_never_jumps_on(preset: usize, seed: u64) -> Result<(), TestCaseError> {
+    {
         // The operator's path moves every joint at up to a quarter of its velocity limit; the solver, seeded with
         // its previous answer, must never need more than the full limit between two periods.
         // Paths keep 0.3 rad from the limits (the solver's answer differs from the path by self-motion, which must
@@ -286,9 +298,7 @@ proptest! {
         // The Panda (not S-R-S): its shoulder singularity, joint 2 within about 15° of 0, by the same measure.
         let shoulder = |q: &[f64]| an.is_some() || q[1].sin().abs() >= 0.25;
         let regular = |p: &[Vec<f64>]| {
-            p.iter().all(|q| {
-                an.as_ref().is_none_or(|an| !an.near_singular(q)) && shoulder(q) && sigma_min(q) >= 0.05
-            })
+            p.iter().all(|q| an.as_ref().is_none_or(|an| !an.near_singular(q)) && shoulder(q) && sigma_min(q) >= 0.05)
         };
         let mut path = smooth_path(&mut rng, &chain, 200, &max_step);
         for _ in 0..200 {
@@ -315,13 +325,19 @@ proptest! {
                 let limit = chain.joint_limits(i).max_vel * DT;
                 prop_assert!(
                     (a - b).abs() <= limit,
-                    "joint {} jumped {} rad > {} rad; singular {:?}; q {:?} prev {:?}", i, (a - b).abs(), limit,
-                    an.as_ref().map(|an| an.near_singular(&sol.q)), sol.q, prev
+                    "joint {} jumped {} rad > {} rad; singular {:?}; q {:?} prev {:?}",
+                    i,
+                    (a - b).abs(),
+                    limit,
+                    an.as_ref().map(|an| an.near_singular(&sol.q)),
+                    sol.q,
+                    prev
                 );
             }
             prev = sol.q;
         }
     }
+    Ok(())
 }
 
 /// The tracking paths of `core/examples/ik_bench.rs` (the same generator and seed): path `index` of robot number
@@ -524,8 +540,6 @@ fn at_rest_it_converges_and_stops() {
 }
 
 #[test]
-#[ignore = "not met yet: the paper arm's rests differ by up to 2.2e-4 rad where the objective is flat along ψ (the \
-            Newton step's improvement check stops wherever rounding hides the gain); see BENCHMARKS.md"]
 fn at_rest_the_configuration_does_not_depend_on_the_path() {
     // A still target reached from different arm angles of one arc of one branch, and by a moving target that
     // ends there, comes to rest at one configuration (the objective's best on that arc) within 1e-6 rad.
@@ -563,12 +577,25 @@ fn at_rest_the_configuration_does_not_depend_on_the_path() {
             }
             let end = solver.previous().unwrap().to_vec();
             let approach = rest(&mut solver, &chain, &target, &end, 3000).pop();
-            for r in rests.iter().chain(approach.iter()) {
-                if an.describe(&tf, r).unwrap().0 != branch {
+            let in_arc = |q: &[f64]| {
+                let (b, p) = an.describe(&tf, q).unwrap();
+                let p = p + std::f64::consts::TAU * ((0.5 * (lo + hi) - p) / std::f64::consts::TAU).round();
+                b == branch && p >= lo && p <= hi
+            };
+            for (k, r) in rests.iter().chain(approach.iter()).enumerate() {
+                if !in_arc(r) {
                     continue;
                 }
                 let d = step(r, &rests[0]);
-                assert!(d <= 1e-6, "{name}: rests differ by {d:e} rad ({r:?} vs {:?})", rests[0]);
+                let psi = |q: &[f64]| an.describe(&tf, q).unwrap().1;
+                assert!(
+                    d <= 1e-6,
+                    "{name}: rest {k} differs by {d:e} rad (ψ {} vs {}, arc {lo}..{hi}, objective {} vs {})",
+                    psi(r),
+                    psi(&rests[0]),
+                    solver.score(&r[..].try_into().unwrap()),
+                    solver.score(&rests[0][..].try_into().unwrap())
+                );
                 compared += 1;
             }
         }

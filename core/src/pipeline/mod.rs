@@ -352,8 +352,13 @@ pub struct PipelineStats {
     pub n_poses: u64,
     /// Tracker poses rejected.
     pub n_poses_rejected: u64,
-    /// Accepted poses whose IK gave only the closest reachable configuration (or failed, keeping the target).
+    /// Accepted poses whose IK gave only the closest reachable configuration (or failed, keeping the target), or
+    /// a step of a reconfiguration.
     pub n_unreachable: u64,
+    /// Of those, the poses whose IK was reconfiguring the arm to another branch (the tracked branch had ended; see
+    /// `ik::IkStatus::Reconfiguring`).
+    #[serde(default)]
+    pub n_reconfiguring: u64,
     /// Times an input stream went stale and the robot was stopped.
     pub n_stale_stops: u64,
     /// Rows with status `stale`.
@@ -700,6 +705,9 @@ impl Pipeline {
         if self.unreachable {
             self.stats.n_unreachable += 1;
         }
+        if solution.status == IkStatus::Reconfiguring {
+            self.stats.n_reconfiguring += 1;
+        }
         let q = solution.q;
         // The joint filter (see `JointFilter`): the difference of two noisy poses over 10 ms amplifies the
         // tracker's jitter a hundredfold, and the arm would turn it into motion.
@@ -905,10 +913,19 @@ impl Pipeline {
     }
 }
 
-/// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, and an unreachable
-/// pose gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded.
+/// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
+/// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and the redundancy
+/// resolution's self-motion is gentle (each joint at most 5 % of its velocity limit per 10 ms pose, the free
+/// parameter 0.005 rad per pose): the trajectory generator follows it without lag, so the tool stays on its path.
 pub fn tracking_ik_config() -> SolverConfig {
-    SolverConfig { accept_pos_m: 1e-5, accept_rot_rad: 1e-4, max_tries: 2, ..SolverConfig::default() }
+    SolverConfig {
+        accept_pos_m: 1e-5,
+        accept_rot_rad: 1e-4,
+        max_tries: 2,
+        self_motion_step_s: 0.0005,
+        redundancy_rate_rad: 0.005,
+        ..SolverConfig::default()
+    }
 }
 
 /// What the glove code gave for an inertial or bend frame.
