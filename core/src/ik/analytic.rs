@@ -729,7 +729,6 @@ impl Analytic {
     }
 
     /// Whether `q` is near a shoulder, elbow or wrist singularity (a branch boundary).
-    #[cfg(test)]
     pub fn near_singular(&self, q: &[f64]) -> bool {
         self.seed_branch(q).1.iter().any(|n| *n < NEAR)
     }
@@ -962,6 +961,11 @@ impl OffsetWrist {
         let rz_t = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
         let shift = target.r * self.r_e.transpose() * rz_t * self.r7.transpose() * self.t7;
         Tf { r: target.r, p: target.p - shift }
+    }
+
+    /// Whether `q` is near a shoulder, elbow or wrist singularity of the chain without joint 7's offset.
+    pub fn near_singular(&self, q: &[f64]) -> bool {
+        self.srs.near_singular(q)
     }
 
     /// |sin| of the closed-form singular angles at `q` (those of the chain without joint 7's offset).

@@ -355,11 +355,12 @@ impl Solver {
     ///
     /// Tracking, the first that applies (an answer "fits" when it reaches the target within
     /// [`SolverConfig::track_max_jump_rad`] of the seed):
-    /// 1. the continuous answer with its self-motion step ([`Solver::redundant_track`]), when it fits within
-    ///    [`SolverConfig::track_jump_rad`]: converged;
-    /// 2. of that answer and damped least squares from the seed ([`Solver::numeric_track`]; continuous also
-    ///    through singularities, where the analytic answer nearest the seed can be a large step), the smaller step
-    ///    that fits: converged;
+    /// 1. damped least squares from the seed ([`Solver::numeric_track`]; continuous also through singularities),
+    ///    when it fits within [`SolverConfig::track_jump_rad`], plus one self-motion step from there towards the
+    ///    objective's best ([`Solver::redundant_track`] seeded with it; without the step when that does not fit,
+    ///    or near a singularity): converged;
+    /// 2. of damped least squares and the analytic continuation from the seed with its self-motion step, the
+    ///    smaller step that fits: converged;
     /// 3. with no bound, the nearest answer on any branch ([`Solver::nearest_solution`]): converged;
     /// 4. with a bound, an answer on any branch ([`Solver::reconfiguration_goal`]): converged when it is within the
     ///    bound; otherwise the seed's branch has ended and the arm moves towards it by at most
@@ -382,17 +383,26 @@ impl Solver {
         }
         let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
         let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
-        let redundant = self.redundant_track(target, seed, rest).filter(ok);
-        if let Some(c) = redundant
-            && c.step <= self.config.track_jump_rad
-        {
-            return (c, IkStatus::Converged);
-        }
         let continuous = self.numeric_track(target, seed);
-        match redundant {
-            Some(c) if !ok(&continuous) || c.step <= continuous.step => return (c, IkStatus::Converged),
-            _ if ok(&continuous) => return (continuous, IkStatus::Converged),
-            _ => {}
+        if ok(&continuous) && continuous.step <= self.config.track_jump_rad {
+            // The self-motion step from the continuous answer (its own branch and arm angle, or joint 7); while
+            // the target moves, not near a singularity, where the branch the self-motion would choose can end
+            // while the path crosses over.
+            if (rest.is_some() || !self.near_singular(&continuous.q))
+                && let Some(mut c) = self.redundant_track(target, &continuous.q, rest)
+            {
+                c.step = step(&c.q[..self.chain.dof()], &seed[..self.chain.dof()]);
+                if ok(&c) {
+                    return (c, IkStatus::Converged);
+                }
+            }
+            return (continuous, IkStatus::Converged);
+        }
+        match (self.redundant_track(target, seed, rest).filter(ok), ok(&continuous)) {
+            (Some(c), true) if c.step < continuous.step => return (c, IkStatus::Converged),
+            (_, true) => return (continuous, IkStatus::Converged),
+            (Some(c), false) => return (c, IkStatus::Converged),
+            (None, false) => {}
         }
         if self.config.track_max_jump_rad.is_none() {
             if let Some(nearest) = self.nearest_solution(target, seed) {
@@ -453,6 +463,16 @@ impl Solver {
             _ => return self.objective.value(q, &self.limits, &[]),
         };
         self.objective.value(q, &self.limits, &sins)
+    }
+
+    /// Whether joint values `q` (rad) are near a shoulder, elbow or wrist singularity (a branch boundary) of an
+    /// analytic chain; false for other chains.
+    fn near_singular(&self, q: &[f64; MAX_DOF]) -> bool {
+        match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => an.near_singular(&q[..7]),
+            (None, Some(ow)) => ow.near_singular(&q[..7]),
+            _ => false,
+        }
     }
 
     /// Per joint, the largest self-motion of one solve, rad ([`SolverConfig::self_motion_step_s`] times the

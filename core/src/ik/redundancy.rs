@@ -76,9 +76,10 @@ impl std::fmt::Debug for RedundancyObjective {
 }
 
 impl Default for RedundancyObjective {
-    /// Joint limits first, singularities a quarter as much, no clearance.
+    /// Joint limits first, singularities a tenth as much (the feasible-paths benchmark: 0.1 holds the most rows on
+    /// target of 0, 0.05, 0.1, 0.25 and 1 with the easy paths at 100 % on the paper arm), no clearance.
     fn default() -> Self {
-        RedundancyObjective { limits: 1.0, singularity: 0.25, clearance_weight: 10.0, clearance: None }
+        RedundancyObjective { limits: 1.0, singularity: 0.1, clearance_weight: 10.0, clearance: None }
     }
 }
 
