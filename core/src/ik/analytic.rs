@@ -562,7 +562,7 @@ impl Analytic {
     }
 
     /// A cold solve by the objective: over every branch and every arc of its feasible set, the arm angle with the
-    /// largest `score` (a scan of about 48 points per turn of ψ, then a golden-section search around the best
+    /// largest `score` (a scan of about 16 points per turn of ψ, then a golden-section search around the best
     /// point). `None` when no in-limit solution exists.
     pub fn cold_best(&self, target: &Tf, score: impl Fn(&[f64; 7]) -> f64) -> Option<AnalyticSolution> {
         let (td, x_sw) = self.normal_target(target)?;
@@ -581,7 +581,7 @@ impl Analytic {
                             if self.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY }
                         };
                         let width = hi - lo;
-                        let k = ((width / TAU * 48.0).ceil() as usize).max(3);
+                        let k = ((width / TAU * 16.0).ceil() as usize).max(3);
                         let h = width / k as f64;
                         let (mut p_best, mut v_best) = (f64::NAN, f64::NEG_INFINITY);
                         for j in 0..k {

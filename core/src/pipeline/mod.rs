@@ -915,15 +915,15 @@ impl Pipeline {
 
 /// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
 /// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and the redundancy
-/// resolution's self-motion is gentle (each joint at most 5 % of its velocity limit per 10 ms pose, the free
-/// parameter 0.005 rad per pose): the trajectory generator follows it without lag, so the tool stays on its path.
+/// resolution is off (`redundancy_rate_rad` 0): the pipeline's and the FMU's contract is that a held hand rests at
+/// the calibration's reference configuration, which is not the objective's best on its arc (the objective would
+/// need the reference posture as a term first). Reconfigurations to another branch still apply.
 pub fn tracking_ik_config() -> SolverConfig {
     SolverConfig {
         accept_pos_m: 1e-5,
         accept_rot_rad: 1e-4,
         max_tries: 2,
-        self_motion_step_s: 0.0005,
-        redundancy_rate_rad: 0.005,
+        redundancy_rate_rad: 0.0,
         ..SolverConfig::default()
     }
 }
