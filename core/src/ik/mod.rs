@@ -8,13 +8,18 @@
 //!   feasible-arm-angle intervals of Faria et al. 2018, made exact: for each of the 8 branches (signs of the
 //!   shoulder's middle joint, the elbow and the wrist's middle joint) every joint is a closed-form function of the
 //!   arm angle ψ, its limit crossings are the roots of `a·sin ψ + b·cos ψ + c = 0`, and the feasible ψ set is the
-//!   intersection of the joints' sets. A cold solve goes through the branches from the seed's outwards and stops
-//!   at the first with a non-empty feasible set, at the ψ of its widest arc farthest from the limits (complete: if
-//!   any in-limit solution exists, one is returned). See [`analytic`].
-//! - **S-R-S but for the last joint's offset** (the Panda): exact semi-analytic, joint 7 swept over a grid and the
-//!   rest in closed form (`analytic::OffsetWrist`).
-//! - **Tracking** (any chain): damped least squares from the previous answer with a null-space push away from the
-//!   limits, continuous by construction; the analytic solutions take over only when it fails.
+//!   intersection of the joints' sets. See [`analytic`].
+//! - **S-R-S but for the last joint's offset** (the Panda): exact semi-analytic, joint 7 the free parameter and
+//!   the rest in closed form (`analytic::OffsetWrist`).
+//! - **Redundancy** ([`redundancy`]): the free parameter (ψ on its feasible arc, or joint 7) is chosen by a
+//!   [`RedundancyObjective`] (joint limits, singularities, an optional collision clearance). A cold solve returns
+//!   the best answer by the objective over every branch and arc (complete: if any in-limit solution exists, one is
+//!   returned). Tracking moves the parameter towards the objective's best at a bounded rate and stops there.
+//! - **Tracking**: damped least squares from the previous answer (continuous, also through singularities), then
+//!   one self-motion step; the analytic continuation when that does not fit. When the tracked branch has ended
+//!   (no in-limit continuation reaches the target), the arm moves to an answer on another branch in bounded
+//!   steps, [`IkStatus::Reconfiguring`]. The policy is one function, `Solver::select`, over strategies that each
+//!   return a candidate.
 //! - **Other chains** and **targets out of reach**: Levenberg-Marquardt (Chan's damping λ = k·E) with joint
 //!   clamping and deterministic restarts, verified by forward kinematics; out of reach, the closest pose found is
 //!   returned as [`IkStatus::ClosestReachable`]. See [`numeric`].
@@ -122,14 +127,16 @@ pub struct SolverConfig {
     /// How strongly tracking pushes a joint out of that margin: the fraction of its depth in the margin it may
     /// move per solve (0 turns the push off).
     pub limit_push: f64,
-    /// A tracking step larger than this (largest joint change, rad) is checked against damped least squares.
+    /// A damped-least-squares tracking step up to this (largest joint change, rad) is taken as it is (plus the
+    /// self-motion step); a larger one is compared with the analytic continuation.
     pub track_jump_rad: f64,
     /// Tracking never returns a step larger than this (largest joint change, rad): when the only answers that
-    /// reach the target are farther from the seed (the joint limits end the seed's self-motion, say), it returns
-    /// the closest pose reached continuously from the seed as [`IkStatus::ClosestReachable`] (a larger step of
-    /// that continuous motion is cut to this length); a cold solve ([`Seed::Mid`]) re-configures the arm. The
-    /// default, 0.2 rad ([`DEFAULT_TRACK_MAX_JUMP_RAD`]), is continuity first; `None`: the nearest answer that
-    /// reaches the target is returned, however far (a re-configuration of the arm in one step).
+    /// reach the target are farther from the seed (the joint limits end the seed's self-motion, say), it moves
+    /// towards one of them by at most [`SolverConfig::reconfigure_step_rad`] as [`IkStatus::Reconfiguring`]; out
+    /// of reach, it returns the closest pose reached continuously from the seed as [`IkStatus::ClosestReachable`]
+    /// (a larger step of that continuous motion is cut to this length). The default, 0.2 rad
+    /// ([`DEFAULT_TRACK_MAX_JUMP_RAD`]), is continuity first; `None`: the nearest answer that reaches the target
+    /// is returned, however far (a re-configuration of the arm in one step).
     #[serde(default = "default_track_max_jump")]
     pub track_max_jump_rad: Option<f64>,
     /// Largest change of the free parameter (an S-R-S chain's arm angle, the offset wrist's joint 7) per tracking
@@ -297,7 +304,7 @@ impl Solver {
     }
 
     /// Solves for `target` (the tool pose in the world frame) from `seed`: the strategies' candidates, chosen by
-    /// [`Solver::select`].
+    /// `Solver::select`.
     pub fn solve(&mut self, target: &Pose, seed: Seed<'_>) -> IkSolution {
         let n = self.chain.dof();
         let (seed_q, cold) = self.seed_joints(seed);

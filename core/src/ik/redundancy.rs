@@ -9,7 +9,7 @@
 //!   objective's gradient yet).
 //!
 //! Each tracking solve first finds the continuous answer (the one nearest the seed), then moves the free parameter
-//! towards the objective's best value by one [`step_towards_best`]: a Newton step on the objective along the
+//! towards the objective's best value by one `step_towards_best`: a Newton step on the objective along the
 //! parameter, at most [`SolverConfig::redundancy_rate_rad`](super::SolverConfig::redundancy_rate_rad), only if it
 //! improves the objective, and none below a deadband. So with a still target the parameter converges to the
 //! objective's (local) best on its arc and stops there exactly; a still target's resting configuration depends on
