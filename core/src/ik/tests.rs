@@ -268,15 +268,8 @@ proptest! {
     })]
 
     #[test]
-    fn tracking_never_jumps(preset in 0usize..2, seed in any::<u64>()) {
+    fn tracking_never_jumps(preset in 0usize..3, seed in any::<u64>()) {
         tracking_never_jumps_on(preset, seed)?;
-    }
-
-    #[test]
-    #[ignore = "not met yet with redundancy resolution on the Panda: joint steps up to 0.023 rad where the limit is \
-                0.022 rad (joint 7's continuation); see BENCHMARKS.md"]
-    fn tracking_never_jumps_on_the_panda(seed in any::<u64>()) {
-        tracking_never_jumps_on(2, seed)?;
     }
 }
 
