@@ -8,6 +8,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bend;
+pub mod collision;
 pub mod finger;
 pub mod frame;
 pub mod fusion;

@@ -4,11 +4,13 @@
 //! the FMU and the Zenoh node load the same files. Format: the `[arm]` table is described in
 //! [`crate::kinematics::spec`]; the `[hand]` table holds `model` (the name of a built-in hand, `"robot_default"`)
 //! or inline `[[hand.finger]]` tables in the hand-file format of [`HandModel::from_toml_str`], and
-//! `[hand.limits]`, the limits of every finger flexion joint (rad, rad/s, rad/s², rad/s³).
+//! `[hand.limits]`, the limits of every finger flexion joint (rad, rad/s, rad/s², rad/s³). The optional
+//! `[collision]` section holds the capsules of the links and the hand (see [`crate::collision`]).
 
 use serde::{Deserialize, Serialize};
 
 use crate::{
+    collision::{CollisionError, CollisionModel, CollisionSpec, Scene},
     hand::{HandError, HandModel},
     kinematics::{Chain, ChainError, spec::ArmSpec},
     limits::{JointLimits, LimitsError},
@@ -39,6 +41,10 @@ pub struct Robot {
     pub arm: Chain,
     /// The hand.
     pub hand: RobotHand,
+    /// The collision geometry of the links, the hand and the robot's own fixed body (the `[collision]` section; see
+    /// [`crate::collision`]). Empty for a file without it (and for older serialised robots).
+    #[serde(default)]
+    pub collision: CollisionSpec,
 }
 
 /// Why a robot file cannot be used.
@@ -57,6 +63,8 @@ pub enum RobotError {
     HandLimits(#[from] LimitsError),
     #[error("unknown built-in hand model {0:?} (known: robot_default)")]
     UnknownHand(String),
+    #[error("robot collision geometry: {0}")]
+    Collision(#[from] CollisionError),
 }
 
 #[derive(Debug, Deserialize)]
@@ -65,6 +73,8 @@ struct RobotFile {
     name: String,
     arm: ArmSpec,
     hand: HandSpec,
+    #[serde(default)]
+    collision: CollisionSpec,
 }
 
 #[derive(Debug, Deserialize)]
@@ -103,7 +113,20 @@ impl Robot {
             (Some(name), None) => return Err(RobotError::UnknownHand(name)),
         };
         file.hand.limits.validate()?;
-        Ok(Robot { name: file.name, arm, hand: RobotHand { model, limits: file.hand.limits } })
+        let robot = Robot {
+            name: file.name,
+            arm,
+            hand: RobotHand { model, limits: file.hand.limits },
+            collision: file.collision,
+        };
+        // The geometry must name known bodies and have valid sizes.
+        robot.collision_model(&Scene::empty())?;
+        Ok(robot)
+    }
+
+    /// The robot's collision model (its `[collision]` geometry) with the obstacles of `scene`.
+    pub fn collision_model(&self, scene: &Scene) -> Result<CollisionModel, CollisionError> {
+        CollisionModel::new(&self.arm, &self.collision, scene)
     }
 
     /// The joint names of the arm.

@@ -1,0 +1,512 @@
+//! The collision model of a robot: capsules on its links and hand, its own fixed body, and the scene around it;
+//! the smallest distance between any two checked bodies for joint values `q`.
+//!
+//! # Bodies
+//! A robot with `n` joints has `n + 2` bodies, one per frame of [`Chain::frames`] up to the flange: `base` (fixed),
+//! one per joint, named after the joint (the link the joint turns, in the joint's frame after its rotation, z along
+//! its axis; for the Panda these are franka_description's `link1..link7` frames), and `hand` (the flange frame, the
+//! robot hand's mounting). Shapes are declared per body in the robot file's `[collision]` section:
+//!
+//! ```toml
+//! [collision]
+//! ignore = [["base", "a2"]]          # pairs never checked (besides adjacent bodies), by body name
+//!
+//! [[collision.capsule]]
+//! body = "a1"                          # "base", a joint's name or "hand"
+//! a = [0.0, 0.0, 0.26]                 # core segment in the body's frame, m
+//! b = [0.0, 0.0, 0.36]
+//! radius = 0.101                       # m
+//!
+//! [[collision.sphere]]
+//! body = "hand"
+//! center = [0.0, 0.0, 0.05]
+//! radius = 0.05
+//!
+//! [[collision.box]]                    # boxes only on the fixed base (the humanoid's torso)
+//! body = "base"
+//! center = [0.0, -0.165, -0.29]
+//! half_extents = [0.09, 0.085, 0.21]
+//! rpy = [0.0, 0.0, 0.0]
+//! ```
+//!
+//! A file without the section loads with no shapes (no checks).
+//!
+//! # Checked pairs
+//! - **Self**: every pair of bodies except adjacent ones and the `ignore` list. Two moving bodies are adjacent when
+//!   they are consecutive among the moving bodies that have shapes (a body without shapes, such as the zero-length
+//!   links of a spherical wrist, is skipped, so the paper arm's forearm and hand are adjacent through its wrist);
+//!   the base is adjacent to the first joint's link only. The base's shapes are the robot's own fixed body (the
+//!   humanoid's torso, head, pelvis and other arm; the iiwa's and the Panda's link 0).
+//! - **World**: every moving body against every scene obstacle, except the obstacle's `exclude` list.
+//!
+//! # Distances
+//! Capsule–capsule and capsule–plane in closed form, capsule–box through parry3d-f64 (see [`distance`]). The
+//! smallest of them is [`MinDistance::distance_m`]: negative when two bodies overlap (for a box, at least the
+//! capsule's radius deep), infinite when nothing is checked.
+//!
+//! # How fast a distance can change
+//! Turning joint `i` by `Δqᵢ` moves no point of a body by more than `Rᵢ·|Δqᵢ|`, where `Rᵢ` bounds the distance of
+//! every shape point distal to the joint from the joint's axis ([`CollisionModel::reach_m`], from the link lengths,
+//! independent of `q`). So `|d(q + Δq) − d(q)| ≤ Σ Rᵢ·|Δqᵢ|` ([`CollisionModel::sweep_bound_m`]): for a pair of
+//! links only the joints between them move one relative to the other, and a fixed obstacle sees one moving body.
+//! The pipeline's guard uses this bound to check whole motions, not only sampled rows.
+
+pub mod distance;
+pub mod scene;
+#[cfg(test)]
+mod tests;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use parry3d_f64::shape::Cuboid;
+use serde::{Deserialize, Serialize};
+
+pub use distance::{BoxShape, Capsule};
+pub use scene::{Scene, SceneError};
+
+use crate::kinematics::{Chain, MAX_DOF, Tf};
+
+/// The largest number of bodies (frames) of a model: base, `MAX_DOF` links, hand.
+pub const MAX_BODIES: usize = MAX_DOF + 2;
+
+/// The largest number of shapes on moving bodies.
+pub const MAX_MOVING_SHAPES: usize = 64;
+
+/// The default safety margin: no two checked bodies closer than this, m (MoveIt Servo's scene threshold, pink's
+/// `d_min`).
+pub const DEFAULT_SAFETY_MARGIN_M: f64 = 0.020;
+
+/// A capsule of a robot file, in its body's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CapsuleSpec {
+    /// The body: `base`, a joint's name, or `hand`.
+    pub body: String,
+    /// One end of the core segment, m.
+    pub a: [f64; 3],
+    /// The other end, m.
+    pub b: [f64; 3],
+    /// Radius, m (> 0).
+    pub radius: f64,
+}
+
+/// A sphere of a robot file, in its body's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    /// The body: `base`, a joint's name, or `hand`.
+    pub body: String,
+    /// Centre, m.
+    pub center: [f64; 3],
+    /// Radius, m (> 0).
+    pub radius: f64,
+}
+
+/// A box of a robot file, on the fixed base only.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    /// The body: must be `base`.
+    pub body: String,
+    /// Centre, m.
+    pub center: [f64; 3],
+    /// Half sizes along the box's axes, m (each > 0).
+    pub half_extents: [f64; 3],
+    /// Roll, pitch, yaw (URDF, `Rz·Ry·Rx`), rad.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// The `[collision]` section of a robot file: the robot's own geometry (see the module documentation).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollisionSpec {
+    /// Capsules on bodies.
+    #[serde(default)]
+    pub capsule: Vec<CapsuleSpec>,
+    /// Spheres on bodies.
+    #[serde(default)]
+    pub sphere: Vec<SphereSpec>,
+    /// Boxes on the base.
+    #[serde(default, rename = "box")]
+    pub boxes: Vec<BoxSpec>,
+    /// Pairs of bodies never checked against each other, besides adjacent ones.
+    #[serde(default)]
+    pub ignore: Vec<[String; 2]>,
+}
+
+impl CollisionSpec {
+    /// Whether the robot file declared no shape.
+    pub fn is_empty(&self) -> bool {
+        self.capsule.is_empty() && self.sphere.is_empty() && self.boxes.is_empty()
+    }
+}
+
+/// Why a collision model cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CollisionError {
+    #[error("unknown body {0:?} (expected base, a joint's name, or hand)")]
+    UnknownBody(String),
+    #[error("{what} on body {body}: a value is not finite")]
+    NotFinite { what: &'static str, body: String },
+    #[error("{what} on body {body}: size {value} m must be positive")]
+    NotPositive { what: &'static str, body: String, value: f64 },
+    #[error("a box on body {0}: boxes are allowed only on the fixed base (use capsules on moving links)")]
+    BoxOnMovingBody(String),
+    #[error("{got} shapes on moving bodies, at most {max}")]
+    TooManyShapes { got: usize, max: usize },
+    #[error("scene: {0}")]
+    Scene(#[from] SceneError),
+}
+
+/// A body of the model: a link of the robot (0 = base, 1..=n the joints' links, n + 1 the hand) or a scene obstacle
+/// (its index in the model's obstacle list).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum BodyId {
+    /// A robot body, by frame index.
+    Link(u8),
+    /// A scene obstacle, by index.
+    Obstacle(u16),
+}
+
+/// The closest checked pair for one configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MinDistance {
+    /// The smallest distance, m (negative: overlap; infinite: nothing checked; see the module docs).
+    pub distance_m: f64,
+    /// The two bodies, robot body first; `None` when nothing is checked.
+    pub pair: Option<(BodyId, BodyId)>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct MovingShape {
+    body: u8,
+    local: Capsule,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum FixedGeom {
+    Capsule(Capsule),
+    Box(BoxShape),
+    Plane { normal: Vector3<f64>, offset: f64 },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct FixedShape {
+    owner: BodyId,
+    geom: FixedGeom,
+}
+
+/// A robot's collision model with its scene (see the module documentation). Queries allocate nothing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollisionModel {
+    placements: Vec<Tf>,
+    offsets: Vec<f64>,
+    base: Tf,
+    flange: Tf,
+    moving: Vec<MovingShape>,
+    fixed: Vec<FixedShape>,
+    /// Pairs of moving shapes (indices into `moving`).
+    self_pairs: Vec<(u16, u16)>,
+    /// Moving shape against fixed shape (indices into `moving`, `fixed`).
+    fixed_pairs: Vec<(u16, u16)>,
+    body_names: Vec<String>,
+    obstacle_names: Vec<String>,
+    /// `Rᵢ` per joint, m (see the module documentation).
+    reach_m: Vec<f64>,
+}
+
+fn vec3(v: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+fn all_finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+fn box_shape(center: &[f64; 3], half: &[f64; 3], rpy: &[f64; 3]) -> BoxShape {
+    BoxShape {
+        pose: Isometry3::from_parts(
+            Translation3::from(vec3(center)),
+            UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+        ),
+        cuboid: Cuboid::new(vec3(half)),
+    }
+}
+
+impl CollisionModel {
+    /// Builds the model of `chain` with the robot file's geometry `spec` and the obstacles of `scene`.
+    pub fn new(chain: &Chain, spec: &CollisionSpec, scene: &Scene) -> Result<CollisionModel, CollisionError> {
+        scene.validate()?;
+        let n = chain.dof();
+        let mut body_names = vec!["base".to_string()];
+        body_names.extend(chain.joint_names().iter().map(|s| s.to_string()));
+        body_names.push("hand".to_string());
+        let body_index = |name: &str| -> Result<u8, CollisionError> {
+            body_names
+                .iter()
+                .position(|b| b == name)
+                .map(|i| i as u8)
+                .ok_or_else(|| CollisionError::UnknownBody(name.to_string()))
+        };
+        let base = Tf::from_pose(chain.base());
+        let mut moving = Vec::new();
+        let mut fixed = Vec::new();
+        let mut add_capsule = |what: &'static str, body: &str, a: &[f64; 3], b: &[f64; 3], r: f64| {
+            let idx = body_index(body)?;
+            if !(all_finite(a) && all_finite(b) && r.is_finite()) {
+                return Err(CollisionError::NotFinite { what, body: body.to_string() });
+            }
+            if r <= 0.0 {
+                return Err(CollisionError::NotPositive { what, body: body.to_string(), value: r });
+            }
+            let local = Capsule { a: vec3(a), b: vec3(b), r };
+            if idx == 0 {
+                let world = Capsule { a: base.transform_point(&local.a), b: base.transform_point(&local.b), r };
+                fixed.push(FixedShape { owner: BodyId::Link(0), geom: FixedGeom::Capsule(world) });
+            } else {
+                moving.push(MovingShape { body: idx, local });
+            }
+            Ok(())
+        };
+        for c in &spec.capsule {
+            add_capsule("capsule", &c.body, &c.a, &c.b, c.radius)?;
+        }
+        for s in &spec.sphere {
+            add_capsule("sphere", &s.body, &s.center, &s.center, s.radius)?;
+        }
+        for b in &spec.boxes {
+            if body_index(&b.body)? != 0 {
+                return Err(CollisionError::BoxOnMovingBody(b.body.clone()));
+            }
+            if !(all_finite(&b.center) && all_finite(&b.half_extents) && all_finite(&b.rpy)) {
+                return Err(CollisionError::NotFinite { what: "box", body: b.body.clone() });
+            }
+            if let Some(h) = b.half_extents.iter().find(|h| **h <= 0.0) {
+                return Err(CollisionError::NotPositive { what: "box", body: b.body.clone(), value: *h });
+            }
+            let mut shape = box_shape(&b.center, &b.half_extents, &b.rpy);
+            shape.pose = chain.base() * shape.pose;
+            fixed.push(FixedShape { owner: BodyId::Link(0), geom: FixedGeom::Box(shape) });
+        }
+        if moving.len() > MAX_MOVING_SHAPES {
+            return Err(CollisionError::TooManyShapes { got: moving.len(), max: MAX_MOVING_SHAPES });
+        }
+        // Which bodies have shapes, and so which pairs are adjacent.
+        let has_shape = |b: u8| b == 0 && !fixed.is_empty() || moving.iter().any(|m| m.body == b);
+        let with_shapes: Vec<u8> = (0..(n + 2) as u8).filter(|b| has_shape(*b)).collect();
+        // The base is adjacent to the first link only; moving bodies to the next moving body with shapes.
+        let adjacent = |x: u8, y: u8| {
+            let (lo, hi) = (x.min(y), x.max(y));
+            if lo == 0 {
+                return hi == 1;
+            }
+            with_shapes.windows(2).any(|w| w[0] == lo && w[1] == hi)
+        };
+        let mut ignored = Vec::new();
+        for [x, y] in &spec.ignore {
+            ignored.push((body_index(x)?, body_index(y)?));
+        }
+        let is_ignored = |x: u8, y: u8| ignored.iter().any(|&(a, b)| (a, b) == (x, y) || (a, b) == (y, x));
+        let checked = |x: u8, y: u8| x != y && !adjacent(x, y) && !is_ignored(x, y);
+        let mut self_pairs = Vec::new();
+        for i in 0..moving.len() {
+            for j in i + 1..moving.len() {
+                if checked(moving[i].body, moving[j].body) {
+                    self_pairs.push((i as u16, j as u16));
+                }
+            }
+        }
+        let mut obstacle_names = Vec::new();
+        let mut obstacle_excludes: Vec<Vec<u8>> = Vec::new();
+        let mut add_obstacle = |name: &Option<String>, kind: &str, exclude: &[String], geom: FixedGeom| {
+            let idx = obstacle_names.len();
+            obstacle_names.push(name.clone().unwrap_or_else(|| format!("{kind}{idx}")));
+            let ex = exclude.iter().map(|b| body_index(b)).collect::<Result<Vec<u8>, _>>()?;
+            obstacle_excludes.push(ex);
+            fixed.push(FixedShape { owner: BodyId::Obstacle(idx as u16), geom });
+            Ok::<(), CollisionError>(())
+        };
+        for p in &scene.plane {
+            let normal = vec3(&p.normal);
+            let norm = normal.norm();
+            add_obstacle(&p.name, "plane", &p.exclude, FixedGeom::Plane { normal: normal / norm, offset: p.offset })?;
+        }
+        for b in &scene.boxes {
+            add_obstacle(&b.name, "box", &b.exclude, FixedGeom::Box(box_shape(&b.center, &b.half_extents, &b.rpy)))?;
+        }
+        for s in &scene.sphere {
+            let c = vec3(&s.center);
+            add_obstacle(&s.name, "sphere", &s.exclude, FixedGeom::Capsule(Capsule { a: c, b: c, r: s.radius }))?;
+        }
+        for c in &scene.capsule {
+            let geom = FixedGeom::Capsule(Capsule { a: vec3(&c.a), b: vec3(&c.b), r: c.radius });
+            add_obstacle(&c.name, "capsule", &c.exclude, geom)?;
+        }
+        let mut fixed_pairs = Vec::new();
+        for (i, m) in moving.iter().enumerate() {
+            for (j, f) in fixed.iter().enumerate() {
+                let check = match f.owner {
+                    BodyId::Link(b) => checked(m.body, b),
+                    BodyId::Obstacle(o) => !obstacle_excludes[o as usize].contains(&m.body),
+                };
+                if check {
+                    fixed_pairs.push((i as u16, j as u16));
+                }
+            }
+        }
+        let placements: Vec<Tf> = (0..n).map(|i| chain.tf_joint(i)).collect();
+        let flange = Tf::from_pose(chain.flange());
+        let reach_m = reach(&placements, &flange, &moving, n);
+        Ok(CollisionModel {
+            offsets: chain.joints().iter().map(|j| j.offset).collect(),
+            placements,
+            base,
+            flange,
+            moving,
+            fixed,
+            self_pairs,
+            fixed_pairs,
+            body_names,
+            obstacle_names,
+            reach_m,
+        })
+    }
+
+    /// The number of joints the model expects.
+    pub fn dof(&self) -> usize {
+        self.placements.len()
+    }
+
+    /// The number of checked pairs of shapes.
+    pub fn n_pairs(&self) -> usize {
+        self.self_pairs.len() + self.fixed_pairs.len()
+    }
+
+    /// Whether the model checks nothing (no shape, or no pair).
+    pub fn is_empty(&self) -> bool {
+        self.n_pairs() == 0
+    }
+
+    /// The name of a body: `base`, a joint's name, `hand`, or an obstacle's name.
+    pub fn body_name(&self, id: BodyId) -> &str {
+        match id {
+            BodyId::Link(i) => self.body_names.get(i as usize).map_or("?", |s| s.as_str()),
+            BodyId::Obstacle(i) => self.obstacle_names.get(i as usize).map_or("?", |s| s.as_str()),
+        }
+    }
+
+    /// `Rᵢ` per joint, m: no shape point moves by more than `Rᵢ·|Δqᵢ|` when joint `i` turns by `Δqᵢ` (rad).
+    pub fn reach_m(&self) -> &[f64] {
+        &self.reach_m
+    }
+
+    /// `Σ Rᵢ·|Δqᵢ|`, m: a bound on how much any checked distance changes between `q` and `q + dq` (rad), along
+    /// any path on which every joint stays between its two values.
+    pub fn sweep_bound_m(&self, dq: &[f64]) -> f64 {
+        self.reach_m.iter().zip(dq).map(|(r, d)| r * d.abs()).sum()
+    }
+
+    /// The pairs the model checks, by body names (each pair of shapes once).
+    pub fn checked_pairs(&self) -> Vec<(&str, &str)> {
+        let link = |b: u8| self.body_name(BodyId::Link(b));
+        let mut out: Vec<(&str, &str)> = self
+            .self_pairs
+            .iter()
+            .map(|&(i, j)| (link(self.moving[i as usize].body), link(self.moving[j as usize].body)))
+            .collect();
+        out.extend(
+            self.fixed_pairs
+                .iter()
+                .map(|&(i, j)| (link(self.moving[i as usize].body), self.body_name(self.fixed[j as usize].owner))),
+        );
+        out
+    }
+
+    /// The smallest distance over every checked pair for joint values `q` (rad; missing values count as 0), and the
+    /// pair. A non-finite joint value gives `-∞` (never safe). Allocates nothing.
+    pub fn distances(&self, q: &[f64]) -> MinDistance {
+        let mut frames = [Tf::IDENTITY; MAX_BODIES];
+        if !self.fill_frames(q, &mut frames) {
+            return MinDistance { distance_m: f64::NEG_INFINITY, pair: None };
+        }
+        let mut world = [Capsule::ZERO; MAX_MOVING_SHAPES];
+        for (w, m) in world.iter_mut().zip(&self.moving) {
+            let f = &frames[m.body as usize];
+            *w = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r };
+        }
+        let mut best = MinDistance { distance_m: f64::INFINITY, pair: None };
+        let mut consider = |d: f64, pair: (BodyId, BodyId)| {
+            let d = if d.is_nan() { f64::NEG_INFINITY } else { d };
+            if d < best.distance_m || best.pair.is_none() {
+                best = MinDistance { distance_m: d, pair: Some(pair) };
+            }
+        };
+        for &(i, j) in &self.self_pairs {
+            let d = distance::capsule_capsule(&world[i as usize], &world[j as usize]);
+            let (bi, bj) = (self.moving[i as usize].body, self.moving[j as usize].body);
+            consider(d, (BodyId::Link(bi), BodyId::Link(bj)));
+        }
+        for &(i, j) in &self.fixed_pairs {
+            let c = &world[i as usize];
+            let f = &self.fixed[j as usize];
+            let d = match &f.geom {
+                FixedGeom::Capsule(o) => distance::capsule_capsule(c, o),
+                FixedGeom::Plane { normal, offset } => distance::capsule_plane(c, normal, *offset),
+                FixedGeom::Box(b) => distance::capsule_box(c, b),
+            };
+            consider(d, (BodyId::Link(self.moving[i as usize].body), f.owner));
+        }
+        best
+    }
+
+    /// The smallest distance over every checked pair, m (see [`CollisionModel::distances`]): the collision term of
+    /// an optimiser's objective, `&[f64] -> f64`.
+    pub fn min_distance(&self, q: &[f64]) -> f64 {
+        self.distances(q).distance_m
+    }
+
+    /// The world frames of every body for `q` into `frames` (base, links, flange); `false` if a value is not finite.
+    fn fill_frames(&self, q: &[f64], frames: &mut [Tf; MAX_BODIES]) -> bool {
+        let mut t = self.base;
+        frames[0] = t;
+        for (i, (p, o)) in self.placements.iter().zip(&self.offsets).enumerate() {
+            let qi = q.get(i).copied().unwrap_or(0.0);
+            if !qi.is_finite() {
+                return false;
+            }
+            t = t.mul(p).mul_rz(qi + o);
+            frames[i + 1] = t;
+        }
+        frames[self.placements.len() + 1] = t.mul(&self.flange);
+        true
+    }
+}
+
+/// `Rᵢ` per joint (see the module documentation): the largest distance from joint `i`'s frame origin to a shape
+/// point on a body it moves, along the chain of fixed translations (an upper bound whatever `q`).
+fn reach(placements: &[Tf], flange: &Tf, moving: &[MovingShape], n: usize) -> Vec<f64> {
+    // Extent of each body's shapes from its own origin.
+    let mut extent = vec![f64::NEG_INFINITY; n + 2];
+    for m in moving {
+        let e = m.local.a.norm().max(m.local.b.norm()) + m.local.r;
+        extent[m.body as usize] = extent[m.body as usize].max(e);
+    }
+    // Length of the fixed translation from frame f - 1 to frame f.
+    let step = |f: usize| if f <= n { placements[f - 1].p.norm() } else { flange.p.norm() };
+    (0..n)
+        .map(|i| {
+            let mut along = 0.0;
+            let mut best: f64 = 0.0;
+            for f in i + 1..n + 2 {
+                if f > i + 1 {
+                    along += step(f);
+                }
+                if extent[f].is_finite() {
+                    best = best.max(along + extent[f]);
+                }
+            }
+            best
+        })
+        .collect()
+}
