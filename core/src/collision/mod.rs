@@ -210,6 +210,9 @@ pub struct CollisionModel {
     self_pairs: Vec<(u16, u16)>,
     /// Moving shape against fixed shape (indices into `moving`, `fixed`).
     fixed_pairs: Vec<(u16, u16)>,
+    /// Per pair (self pairs, then fixed pairs): the range `[lo, hi)` of the joints that move one body of the pair
+    /// relative to the other.
+    pair_joints: Vec<(u8, u8)>,
     body_names: Vec<String>,
     obstacle_names: Vec<String>,
     /// `Rᵢ` per joint, m (see the module documentation).
@@ -355,6 +358,16 @@ impl CollisionModel {
                 }
             }
         }
+        // Joint i turns frame i + 1 and everything after it: bodies a < b move relative to each other by joints
+        // a..b, a body b relative to the fixed world by joints 0..b (the hand, frame n + 1, by all n).
+        let mut pair_joints: Vec<(u8, u8)> = self_pairs
+            .iter()
+            .map(|&(i, j)| {
+                let (a, b) = (moving[i as usize].body, moving[j as usize].body);
+                (a.min(b), a.max(b).min(n as u8))
+            })
+            .collect();
+        pair_joints.extend(fixed_pairs.iter().map(|&(i, _)| (0, moving[i as usize].body.min(n as u8))));
         let placements: Vec<Tf> = (0..n).map(|i| chain.tf_joint(i)).collect();
         let flange = Tf::from_pose(chain.flange());
         let reach_m = reach(&placements, &flange, &moving, n);
@@ -367,6 +380,7 @@ impl CollisionModel {
             fixed,
             self_pairs,
             fixed_pairs,
+            pair_joints,
             body_names,
             obstacle_names,
             reach_m,
@@ -426,6 +440,28 @@ impl CollisionModel {
     /// The smallest distance over every checked pair for joint values `q` (rad; missing values count as 0), and the
     /// pair. A non-finite joint value gives `-∞` (never safe). Allocates nothing.
     pub fn distances(&self, q: &[f64]) -> MinDistance {
+        self.evaluate(q, |_, _| {})
+    }
+
+    /// Every checked pair's distance for `q` into `out` (one entry per pair, in the order of
+    /// [`CollisionModel::checked_pairs`]; m), and the smallest. `out` must hold [`CollisionModel::n_pairs`] values;
+    /// a non-finite joint value gives `-∞` everywhere.
+    pub fn pair_distances(&self, q: &[f64], out: &mut [f64]) -> MinDistance {
+        let d = self.evaluate(q, |p, d| out[p] = d);
+        if d.distance_m == f64::NEG_INFINITY && d.pair.is_none() {
+            out.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
+        }
+        d
+    }
+
+    /// Per pair, the range `[lo, hi)` of joint indices that move its two bodies relative to each other: the pair's
+    /// distance changes by at most `Σ_{lo ≤ i < hi} Rᵢ·|Δqᵢ|` (see the module documentation).
+    pub fn pair_joints(&self) -> &[(u8, u8)] {
+        &self.pair_joints
+    }
+
+    /// Evaluates every pair, calling `each(pair index, distance)`, and returns the smallest.
+    fn evaluate(&self, q: &[f64], mut each: impl FnMut(usize, f64)) -> MinDistance {
         let mut frames = [Tf::IDENTITY; MAX_BODIES];
         if !self.fill_frames(q, &mut frames) {
             return MinDistance { distance_m: f64::NEG_INFINITY, pair: None };
@@ -436,18 +472,20 @@ impl CollisionModel {
             *w = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r };
         }
         let mut best = MinDistance { distance_m: f64::INFINITY, pair: None };
-        let mut consider = |d: f64, pair: (BodyId, BodyId)| {
+        let mut consider = |p: usize, d: f64, pair: (BodyId, BodyId)| {
             let d = if d.is_nan() { f64::NEG_INFINITY } else { d };
+            each(p, d);
             if d < best.distance_m || best.pair.is_none() {
                 best = MinDistance { distance_m: d, pair: Some(pair) };
             }
         };
-        for &(i, j) in &self.self_pairs {
+        for (p, &(i, j)) in self.self_pairs.iter().enumerate() {
             let d = distance::capsule_capsule(&world[i as usize], &world[j as usize]);
             let (bi, bj) = (self.moving[i as usize].body, self.moving[j as usize].body);
-            consider(d, (BodyId::Link(bi), BodyId::Link(bj)));
+            consider(p, d, (BodyId::Link(bi), BodyId::Link(bj)));
         }
-        for &(i, j) in &self.fixed_pairs {
+        let n_self = self.self_pairs.len();
+        for (p, &(i, j)) in self.fixed_pairs.iter().enumerate() {
             let c = &world[i as usize];
             let f = &self.fixed[j as usize];
             let d = match &f.geom {
@@ -455,7 +493,7 @@ impl CollisionModel {
                 FixedGeom::Plane { normal, offset } => distance::capsule_plane(c, normal, *offset),
                 FixedGeom::Box(b) => distance::capsule_box(c, b),
             };
-            consider(d, (BodyId::Link(self.moving[i as usize].body), f.owner));
+            consider(n_self + p, d, (BodyId::Link(self.moving[i as usize].body), f.owner));
         }
         best
     }

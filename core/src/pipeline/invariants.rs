@@ -14,7 +14,10 @@
 //! - Velocity against acceleration: exact up to `max_jerk·dt²/4` (a jerk reversal inside the period); allowed
 //!   likewise.
 //! - Time: each step is the period within 1e-9 s.
+//! - Collision (with [`InvariantChecker::with_collision`]): the smallest distance between checked bodies of the
+//!   collision model at each row's arm position is at least the safety margin; none allowed below it.
 
+use crate::collision::CollisionModel;
 use crate::limits::JointLimits;
 
 /// Numerical tolerances of the checks (see the module documentation).
@@ -50,6 +53,8 @@ pub enum Violation {
     Limit { row: u64, joint: usize, quantity: &'static str, value: f64, limit: f64 },
     #[error("row {row}: joint {joint} {quantity} disagrees with its derivative by {error} (allowed {allowed})")]
     Inconsistent { row: u64, joint: usize, quantity: &'static str, error: f64, allowed: f64 },
+    #[error("row {row}: {a} and {b} are {distance_m} m apart, under the safety margin {margin_m} m")]
+    Collision { row: u64, distance_m: f64, a: String, b: String, margin_m: f64 },
 }
 
 /// Checks a stream of trajectory rows against the invariants.
@@ -65,6 +70,10 @@ pub struct InvariantChecker {
     prev_acc: Vec<f64>,
     /// The largest jerk seen relative to its limit, over every joint and row.
     max_jerk_ratio: f64,
+    /// The collision model and the margin (m) of the collision check, if any.
+    collision: Option<(CollisionModel, f64)>,
+    /// The smallest collision distance seen, m.
+    min_distance_m: f64,
 }
 
 impl InvariantChecker {
@@ -80,7 +89,21 @@ impl InvariantChecker {
             prev_vel: Vec::new(),
             prev_acc: Vec::new(),
             max_jerk_ratio: 0.0,
+            collision: None,
+            min_distance_m: f64::INFINITY,
         }
+    }
+
+    /// The same checker that also checks every row's collision distance against `margin_m` (m), with `model`
+    /// evaluated at the row's first `model.dof()` positions (the arm's).
+    pub fn with_collision(mut self, model: CollisionModel, margin_m: f64) -> InvariantChecker {
+        self.collision = Some((model, margin_m));
+        self
+    }
+
+    /// The smallest collision distance seen so far, m (infinite without a collision check).
+    pub fn min_distance_m(&self) -> f64 {
+        self.min_distance_m
     }
 
     /// Rows checked so far.
@@ -125,6 +148,21 @@ impl InvariantChecker {
                     quantity: "acceleration",
                     value: a.abs(),
                     limit: l.max_acc,
+                });
+            }
+        }
+        if let Some((model, margin_m)) = &self.collision {
+            let d = model.distances(&pos[..model.dof().min(n)]);
+            self.min_distance_m = self.min_distance_m.min(d.distance_m);
+            if !(d.distance_m >= *margin_m) {
+                let name =
+                    |i: Option<crate::collision::BodyId>| i.map_or("?".to_string(), |b| model.body_name(b).into());
+                return Err(Violation::Collision {
+                    row,
+                    distance_m: d.distance_m,
+                    a: name(d.pair.map(|p| p.0)),
+                    b: name(d.pair.map(|p| p.1)),
+                    margin_m: *margin_m,
                 });
             }
         }

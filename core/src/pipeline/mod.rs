@@ -29,14 +29,18 @@
 //! jitter. Staleness is measured in control time, from the step at which the last good input was pushed.
 
 pub mod calibration;
+pub mod guard;
 pub mod invariants;
 pub mod trajectory;
 
+#[cfg(test)]
+mod guard_tests;
 #[cfg(test)]
 mod tests;
 
 use serde::{Deserialize, Serialize};
 
+use crate::collision::CollisionModel;
 use crate::finger::{self, FingerError, Retargeter};
 use crate::frame::{ADC_MAX, FINGER_NAMES, GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
 use crate::geometry::{Pose, pose_from_parts};
@@ -50,6 +54,7 @@ pub use calibration::{
     Calibration, CalibrationError, OperatorBody, RobotReference, WORKSPACE_MARGIN, fit_bend_calibration,
     reference_configuration,
 };
+pub use guard::{GuardError, SafetyConfig};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
 /// Names of the three flexion joints of each long finger, proximal first.
@@ -114,6 +119,10 @@ pub struct PipelineConfig {
     /// are rejected as not calibrated. Absent from older serialised configurations (then `None`).
     #[serde(default)]
     pub bend: Option<BendCalibration>,
+    /// The collision guard (see [`guard`]): the scene and the safety margin; `None`: no guard. Absent from older
+    /// serialised configurations (then `None`).
+    #[serde(default)]
+    pub safety: Option<SafetyConfig>,
 }
 
 impl PipelineConfig {
@@ -134,6 +143,7 @@ impl PipelineConfig {
             joint_filter: JointFilter::default(),
             tracking_horizon_s: None,
             bend: None,
+            safety: None,
         }
     }
 
@@ -242,6 +252,8 @@ pub enum PipelineError {
     Hand(#[from] FingerError),
     #[error("glove settings: {0}")]
     Glove(#[from] GloveError),
+    #[error("collision guard: {0}")]
+    Guard(#[from] GuardError),
 }
 
 /// Why an input was rejected. The pipeline goes on with the last good target.
@@ -279,21 +291,25 @@ pub enum RowStatus {
     Unreachable,
     /// An input stream is stale: stopping (or stopped) smoothly, waiting for a good frame.
     Stale,
+    /// The collision guard holds the arm short of the safety margin: the target was shortened to the closest safe
+    /// point, or the arm brakes (see [`guard`]).
+    CollisionGuard,
 }
 
 impl RowStatus {
     /// Every status, in the order of [`RowStatus::code`].
-    pub const ALL: [RowStatus; 6] = [
+    pub const ALL: [RowStatus; 7] = [
         RowStatus::Waiting,
         RowStatus::Tracking,
         RowStatus::Limited,
         RowStatus::Rejected,
         RowStatus::Unreachable,
         RowStatus::Stale,
+        RowStatus::CollisionGuard,
     ];
 
     /// The status as a small integer (the FMU's `status` output, indices of summaries): 0 waiting, 1 tracking,
-    /// 2 limited, 3 rejected, 4 unreachable, 5 stale.
+    /// 2 limited, 3 rejected, 4 unreachable, 5 stale, 6 collision_guard.
     pub fn code(self) -> u8 {
         match self {
             RowStatus::Waiting => 0,
@@ -302,6 +318,7 @@ impl RowStatus {
             RowStatus::Rejected => 3,
             RowStatus::Unreachable => 4,
             RowStatus::Stale => 5,
+            RowStatus::CollisionGuard => 6,
         }
     }
 
@@ -314,6 +331,7 @@ impl RowStatus {
             RowStatus::Rejected => "rejected",
             RowStatus::Unreachable => "unreachable",
             RowStatus::Stale => "stale",
+            RowStatus::CollisionGuard => "collision_guard",
         }
     }
 }
@@ -363,6 +381,15 @@ pub struct PipelineStats {
     pub n_stale_stops: u64,
     /// Rows with status `stale`.
     pub n_stale_rows: u64,
+    /// Arm targets the collision guard shortened (absent from older serialised counters: 0).
+    #[serde(default)]
+    pub n_guarded_targets: u64,
+    /// Times the collision guard's row check made the arm brake.
+    #[serde(default)]
+    pub n_guard_stops: u64,
+    /// Exact collision distance evaluations of the guard.
+    #[serde(default)]
+    pub n_distance_evaluations: u64,
     /// The arm generator's counters.
     pub arm: TrajectoryStats,
     /// The finger generator's counters.
@@ -406,10 +433,39 @@ pub struct Pipeline {
     rejected_since_row: bool,
     unreachable: bool,
     limited: bool,
+    /// The collision guard holds the arm (a shortened target, or braking): rows say `collision_guard`.
+    #[serde(default)]
+    guard_active: bool,
+    /// The guard's row check is braking the arm: new targets wait until it is at rest.
+    #[serde(default)]
+    guard_braking: bool,
     stats: PipelineStats,
     row: TrajectoryRow,
     #[serde(skip)]
     cache: Cache,
+    #[serde(skip)]
+    guard: GuardSlot,
+}
+
+/// The collision guard's working state, rebuilt from the configuration (not serialised).
+#[derive(Debug, Default)]
+struct GuardSlot(Option<Box<guard::Guard>>);
+
+impl Clone for GuardSlot {
+    fn clone(&self) -> GuardSlot {
+        GuardSlot(None)
+    }
+}
+
+/// Builds the guard of a configuration at the arm position `q` (rad), checking that `q` keeps the margin.
+fn build_guard(config: &PipelineConfig, q: &[f64]) -> Result<Option<Box<guard::Guard>>, GuardError> {
+    let Some(safety) = &config.safety else {
+        return Ok(None);
+    };
+    let model = config.robot.collision_model(&safety.scene)?;
+    let mut g = guard::Guard::new(model, safety)?;
+    g.check_start(q)?;
+    Ok(Some(Box::new(g)))
 }
 
 /// Solver objects rebuilt from the configuration (not serialised).
@@ -509,6 +565,7 @@ impl Pipeline {
         Retargeter::new(&config.robot.hand.model)?;
         GloveProcessor::new(config.glove_config())?;
         let n = joint_names.len();
+        let guard = GuardSlot(build_guard(&config, &home)?);
         let mut pipeline = Pipeline {
             calibration,
             joint_names,
@@ -528,6 +585,8 @@ impl Pipeline {
             rejected_since_row: false,
             unreachable: false,
             limited: false,
+            guard_active: false,
+            guard_braking: false,
             stats: PipelineStats::default(),
             row: TrajectoryRow {
                 t: config.start_time_s,
@@ -536,6 +595,7 @@ impl Pipeline {
                 acc: vec![0.0; n],
                 status: RowStatus::Waiting,
             },
+            guard,
             config,
             cache: Cache(None),
         };
@@ -570,7 +630,17 @@ impl Pipeline {
     /// Makes `calibration` the one in use (and the configuration's), and moves towards its reference configuration.
     fn apply_calibration(&mut self, calibration: Calibration) {
         if let Some(q) = calibration.reference_q.as_ref().filter(|q| q.len() == self.ik_q.len()) {
-            let outcome = self.arm.set_target(q);
+            self.guard_mut();
+            let outcome = match self.guard.0.as_deref_mut() {
+                Some(g) => {
+                    let s = g.safe_fraction(&self.arm.state().pos, q);
+                    let from = &self.arm.state().pos;
+                    let target: Vec<f64> = from.iter().zip(q).map(|(a, b)| a + s * (b - a)).collect();
+                    self.guard_active = s < 1.0;
+                    self.arm.set_target(&target)
+                }
+                None => self.arm.set_target(q),
+            };
             self.limited |= outcome.clamped;
             self.ik_q.copy_from_slice(self.arm.target());
             self.ik_vel.iter_mut().for_each(|v| *v = 0.0);
@@ -733,7 +803,7 @@ impl Pipeline {
                 vel[idx] = 0.0;
             }
         }
-        let outcome = self.arm.track(&self.filter_q, &vel, self.tracking_horizon_s());
+        let outcome = self.track_guarded(&vel);
         self.limited |= outcome.clamped;
         self.ik_vel = vel;
         self.ik_q.copy_from_slice(&q);
@@ -758,11 +828,17 @@ impl Pipeline {
             self.filter_fresh = true;
         }
         self.stale = stale_now;
+        self.guard_row();
         self.arm.step();
+        if self.guard_braking && self.arm.plan_kind().is_none() {
+            self.guard_braking = false;
+        }
         self.fingers.step();
         let status = if self.stale {
             self.stats.n_stale_rows += 1;
             RowStatus::Stale
+        } else if self.guard_active {
+            RowStatus::CollisionGuard
         } else if self.unreachable {
             RowStatus::Unreachable
         } else if self.rejected_since_row {
@@ -779,6 +855,109 @@ impl Pipeline {
         self.stats.n_rows += 1;
         self.fill_row(status);
         &self.row
+    }
+
+    /// The guard's mutable state, rebuilt if needed (after a clone or a deserialisation); `None` without a guard.
+    fn guard_mut(&mut self) -> Option<&mut guard::Guard> {
+        if self.config.safety.is_some() && self.guard.0.is_none() {
+            // The configuration was checked when the guard was first built; the arm's position may have moved,
+            // and it kept the margin (the guard's invariant), so building again cannot fail but on a changed file.
+            let q = self.arm.state().pos.clone();
+            self.guard.0 = build_guard(&self.config, &q).ok().flatten();
+        }
+        self.guard.0.as_deref_mut()
+    }
+
+    /// Sends the arm towards the joint filter's target (`filter_q`, `vel`: rad, rad/s), through the guard's target
+    /// check when there is one (see [`guard`]).
+    fn track_guarded(&mut self, vel: &[f64]) -> trajectory::TargetOutcome {
+        let horizon = self.tracking_horizon_s();
+        if self.config.safety.is_none() {
+            return self.arm.track(&self.filter_q, vel, horizon);
+        }
+        if self.guard_braking {
+            // The arm brakes from a row the guard refused: targets wait until it is at rest.
+            return trajectory::TargetOutcome { clamped: false, replanned: false, refused: false };
+        }
+        self.guard_mut();
+        let Some(g) = self.guard.0.as_deref_mut() else {
+            return self.arm.track(&self.filter_q, vel, horizon);
+        };
+        // Where the tracking plan aims: the filtered target plus its lead over the horizon, inside the limits.
+        let mut aim = std::mem::take(&mut g.aim);
+        for (idx, l) in self.arm.limits().iter().enumerate() {
+            aim[idx] = trajectory::clamp_inside(l, self.filter_q[idx] + vel[idx] * horizon);
+        }
+        let from = &self.arm.state().pos;
+        let s = g.safe_fraction(from, &aim);
+        self.stats.n_distance_evaluations = g.n_evaluations;
+        let outcome = if s >= 1.0 {
+            self.guard_active = false;
+            self.arm.track(&self.filter_q, vel, horizon)
+        } else {
+            for (a, f) in aim.iter_mut().zip(from) {
+                *a = f + s * (*a - f);
+            }
+            self.guard_active = true;
+            self.stats.n_guarded_targets += 1;
+            self.arm.track(&aim, &[], horizon)
+        };
+        if let Some(g) = self.guard.0.as_deref_mut() {
+            g.aim = aim;
+        }
+        outcome
+    }
+
+    /// The guard's row check (see [`guard`]): the row the arm's plan gives next is accepted only if the arm can
+    /// still brake from it without breaking the margin; otherwise the arm brakes now.
+    fn guard_row(&mut self) {
+        if self.config.safety.is_none() {
+            return;
+        }
+        self.guard_mut();
+        let Some(g) = self.guard.0.as_deref_mut() else {
+            return;
+        };
+        let (mut pos, mut vel, mut acc) =
+            (std::mem::take(&mut g.next_pos), std::mem::take(&mut g.next_vel), std::mem::take(&mut g.next_acc));
+        self.arm.peek_next(&mut pos, &mut vel, &mut acc);
+        let safe = g.row_is_safe(self.arm.limits(), &pos, &vel, &acc);
+        self.stats.n_distance_evaluations = g.n_evaluations;
+        (g.next_pos, g.next_vel, g.next_acc) = (pos, vel, acc);
+        if !safe {
+            if self.arm.plan_kind() != Some(trajectory::PlanKind::Stop) {
+                self.stats.n_guard_stops += 1;
+            }
+            self.arm.stop();
+            self.guard_braking = true;
+            self.guard_active = true;
+        }
+    }
+
+    /// Sets (or with `None` removes) the collision guard: the scene and the margin (see [`guard`]). The arm's
+    /// current position must keep the margin. Stored in the configuration too. On error nothing changes.
+    pub fn set_collision(&mut self, safety: Option<SafetyConfig>) -> Result<(), GuardError> {
+        let mut config = self.config.clone();
+        config.safety = safety;
+        let g = build_guard(&config, &self.arm.state().pos)?;
+        self.config.safety = config.safety;
+        self.guard.0 = g;
+        self.guard_active = false;
+        self.guard_braking = false;
+        Ok(())
+    }
+
+    /// The collision model of the guard, or `None` without a guard.
+    pub fn collision_model(&mut self) -> Option<&CollisionModel> {
+        self.guard_mut().map(|g| &g.model)
+    }
+
+    /// The smallest collision distance at the last row's arm position, m (an exact evaluation; `None` without a
+    /// guard). The FMU's and the robot node's minimum-distance output.
+    pub fn min_distance_m(&mut self) -> Option<f64> {
+        self.guard_mut();
+        let q = &self.arm.state().pos;
+        self.guard.0.as_deref().map(|g| g.model.min_distance(q))
     }
 
     fn fill_row(&mut self, status: RowStatus) {

@@ -499,6 +499,35 @@ impl TrajectoryGenerator {
         &self.state
     }
 
+    /// The state the next [`TrajectoryGenerator::step`] will return, written into `pos`, `vel`, `acc` (rad, rad/s,
+    /// rad/s²; one entry per joint), without stepping. Allocates nothing once the engine is built.
+    pub fn peek_next(&mut self, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
+        self.ensure_engine();
+        let n = self.limits.len();
+        let Some(plan) = self.plan.as_ref() else {
+            pos[..n].copy_from_slice(&self.state.pos);
+            vel[..n].copy_from_slice(&self.state.vel);
+            acc[..n].copy_from_slice(&self.state.acc);
+            return;
+        };
+        let inner = self.engine.0.as_mut().expect("the engine was just built");
+        let t = (plan.n_steps + 1) as f64 * self.period_s;
+        inner.traj.at_time(
+            t,
+            &mut Some(&mut inner.pos),
+            &mut Some(&mut inner.vel),
+            &mut Some(&mut inner.acc),
+            &mut None,
+            &mut None,
+        );
+        let rest = t >= inner.traj.get_duration() && plan.target_vel.iter().all(|v| *v == 0.0);
+        for idx in 0..n {
+            pos[idx] = inner.pos[idx].clamp(self.limits[idx].min, self.limits[idx].max);
+            vel[idx] = if rest { 0.0 } else { inner.vel[idx] };
+            acc[idx] = if rest { 0.0 } else { inner.acc[idx] };
+        }
+    }
+
     /// Builds Ruckig's objects if needed, and recomputes the current plan's trajectory (after a clone or a
     /// deserialisation).
     fn ensure_engine(&mut self) {

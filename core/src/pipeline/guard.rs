@@ -1,0 +1,257 @@
+//! The collision guard: no commanded row brings two checked bodies of the collision model closer than the safety
+//! margin, whatever the target stream.
+//!
+//! Two layers, both on the distance bound of [`CollisionModel::sweep_bound_m`] (`|d(q + Δq) − d(q)| ≤ Σ Rᵢ·|Δqᵢ|`):
+//!
+//! 1. **Targets** ([`Guard::safe_fraction`]). A new arm target (the IK solution the arm would plan towards,
+//!    including the tracking horizon's lead) is checked along the joint-space segment from the arm's current
+//!    position by conservative advancement: from a point at distance `d`, the next `(d − threshold) / Σ Rᵢ·|Δqᵢ|`
+//!    of the segment cannot come below the threshold, so the whole segment is covered without sampling gaps. The
+//!    arm is sent to the last point of the segment that keeps `safety_margin_m + buffer_m` (at rest there): the
+//!    tool stops short of the boundary and slides along it as the operator's target moves sideways. Row status
+//!    `collision_guard`.
+//! 2. **Rows** (in [`super::Pipeline::step`]). The jerk-limited trajectory between targets is not the straight
+//!    segment (it carries velocity, it meets moving targets, it coasts). So before every period the guard takes
+//!    the row the plan will give and accepts it only if the arm could still brake from it without breaking the
+//!    margin: `d(next) ≥ margin + Σ Rᵢ·bᵢ`, with `bᵢ` a bound of joint i's jerk-limited braking distance from its
+//!    velocity and acceleration ([`braking_distance_bound`]). When the check fails the arm brakes now, from the
+//!    current row, which passed the same check one period earlier: every row of that stop keeps the margin. New
+//!    targets wait until the arm is at rest. So every row keeps the margin by induction from a safe start.
+//!
+//! Exact distance evaluations are saved with the same bound: the last evaluated distance minus the sweep since
+//! then is a lower bound, and a row whose lower bound already passes needs no evaluation.
+//!
+//! What the guard does not do: moving obstacles or people (the scene is fixed), and the geometry is the model's,
+//! not the real robot's (see the robot files for how the capsules were sized).
+
+use serde::{Deserialize, Serialize};
+
+use crate::collision::{CollisionModel, DEFAULT_SAFETY_MARGIN_M, MinDistance, Scene};
+use crate::limits::JointLimits;
+
+/// The default clearance the guard keeps on top of the margin for targets, m: room for the trajectory to brake
+/// before the row check has to stop it.
+pub const DEFAULT_TARGET_BUFFER_M: f64 = 0.005;
+
+/// Conservative advancement stops this close to the threshold, m.
+const ADVANCE_TOLERANCE_M: f64 = 5e-4;
+
+/// Conservative advancement takes at most this many distance evaluations per target.
+const ADVANCE_MAX_STEPS: usize = 24;
+
+/// The collision guard's settings, part of [`super::PipelineConfig`] (absent from older configurations: no guard).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SafetyConfig {
+    /// The obstacles around the robot (its own body is in the robot file).
+    #[serde(default)]
+    pub scene: Scene,
+    /// No two checked bodies closer than this, m (default [`DEFAULT_SAFETY_MARGIN_M`]).
+    #[serde(default = "default_margin")]
+    pub safety_margin_m: f64,
+    /// Extra clearance of guarded targets, m (default [`DEFAULT_TARGET_BUFFER_M`]).
+    #[serde(default = "default_buffer")]
+    pub target_buffer_m: f64,
+}
+
+fn default_margin() -> f64 {
+    DEFAULT_SAFETY_MARGIN_M
+}
+
+fn default_buffer() -> f64 {
+    DEFAULT_TARGET_BUFFER_M
+}
+
+impl SafetyConfig {
+    /// The default margin and buffer with `scene`.
+    pub fn new(scene: Scene) -> SafetyConfig {
+        SafetyConfig { scene, safety_margin_m: DEFAULT_SAFETY_MARGIN_M, target_buffer_m: DEFAULT_TARGET_BUFFER_M }
+    }
+}
+
+/// Why the guard cannot be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GuardError {
+    #[error("safety margin must be finite and not negative, got {0} m")]
+    BadMargin(f64),
+    #[error("target buffer must be finite and not negative, got {0} m")]
+    BadBuffer(f64),
+    #[error("the arm starts {distance_m} m from collision between {a} and {b}, under the margin {margin_m} m")]
+    StartsUnderMargin { distance_m: f64, a: String, b: String, margin_m: f64 },
+    #[error("collision model: {0}")]
+    Model(#[from] crate::collision::CollisionError),
+}
+
+/// An upper bound of the distance a joint travels while braking to rest, jerk-limited, from velocity `v` (rad/s)
+/// and acceleration `a` (rad/s²) with limits `max_acc` and `max_jerk`, rad.
+///
+/// The velocity first grows by at most `a²/(2j)` while the acceleration is brought to zero (time `|a|/j`, covering
+/// at most `v_peak·|a|/j`); from `(v_peak, 0)` the jerk-limited stop covers at most `v²/(2a_max) + v·a_max/(2j)`
+/// (exact when the profile reaches `a_max`; an upper bound by the AM-GM inequality when it does not).
+pub fn braking_distance_bound(l: &JointLimits, v: f64, a: f64) -> f64 {
+    let (amax, j) = (l.max_acc, l.max_jerk);
+    let v_peak = v.abs() + a * a / (2.0 * j);
+    v_peak * a.abs() / j + v_peak * v_peak / (2.0 * amax) + v_peak * amax / (2.0 * j)
+}
+
+/// The guard's working state: the model and the last exact evaluation of every pair (see the module
+/// documentation).
+#[derive(Debug, Clone)]
+pub(crate) struct Guard {
+    pub model: CollisionModel,
+    pub margin_m: f64,
+    pub buffer_m: f64,
+    /// Where every pair was last evaluated, rad, and the distances there, m.
+    last_q: Vec<f64>,
+    pair_d: Vec<f64>,
+    /// Prefix sums over the joints (n + 1 entries each), m: of the sweep since `last_q`, and of a second weight
+    /// (the braking sweep, or the sweep of a target segment).
+    since: Vec<f64>,
+    weight: Vec<f64>,
+    scratch: Vec<f64>,
+    /// Scratch rows (no allocation per period): the next row's position, velocity, acceleration, and a target.
+    pub next_pos: Vec<f64>,
+    pub next_vel: Vec<f64>,
+    pub next_acc: Vec<f64>,
+    pub aim: Vec<f64>,
+    /// Exact evaluations of every pair so far.
+    pub n_evaluations: u64,
+}
+
+/// `out[i + 1] = out[i] + w(i)`, `out[0] = 0`.
+fn prefix(out: &mut [f64], mut w: impl FnMut(usize) -> f64) {
+    out[0] = 0.0;
+    for i in 0..out.len() - 1 {
+        out[i + 1] = out[i] + w(i);
+    }
+}
+
+impl Guard {
+    pub fn new(model: CollisionModel, config: &SafetyConfig) -> Result<Guard, GuardError> {
+        if !(config.safety_margin_m.is_finite() && config.safety_margin_m >= 0.0) {
+            return Err(GuardError::BadMargin(config.safety_margin_m));
+        }
+        if !(config.target_buffer_m.is_finite() && config.target_buffer_m >= 0.0) {
+            return Err(GuardError::BadBuffer(config.target_buffer_m));
+        }
+        let n = model.dof();
+        Ok(Guard {
+            margin_m: config.safety_margin_m,
+            buffer_m: config.target_buffer_m,
+            last_q: vec![0.0; n],
+            pair_d: vec![f64::NEG_INFINITY; model.n_pairs()],
+            since: vec![0.0; n + 1],
+            weight: vec![0.0; n + 1],
+            scratch: vec![0.0; n],
+            next_pos: vec![0.0; n],
+            next_vel: vec![0.0; n],
+            next_acc: vec![0.0; n],
+            aim: vec![0.0; n],
+            n_evaluations: 0,
+            model,
+        })
+    }
+
+    /// An error unless `q` keeps the margin.
+    pub fn check_start(&mut self, q: &[f64]) -> Result<(), GuardError> {
+        let d: MinDistance = self.evaluate(q);
+        if d.distance_m >= self.margin_m {
+            return Ok(());
+        }
+        let name = |i: Option<crate::collision::BodyId>| i.map_or("?".to_string(), |b| self.model.body_name(b).into());
+        Err(GuardError::StartsUnderMargin {
+            distance_m: d.distance_m,
+            a: name(d.pair.map(|p| p.0)),
+            b: name(d.pair.map(|p| p.1)),
+            margin_m: self.margin_m,
+        })
+    }
+
+    /// Evaluates every pair at `q` exactly and remembers it.
+    fn evaluate(&mut self, q: &[f64]) -> MinDistance {
+        let n = self.last_q.len();
+        self.last_q.copy_from_slice(&q[..n]);
+        self.n_evaluations += 1;
+        self.model.pair_distances(q, &mut self.pair_d)
+    }
+
+    /// Fills `since` with the prefix sums of the sweep from the last evaluation to `q`.
+    fn sweep_since(&mut self, q: &[f64]) {
+        let (reach, last) = (self.model.reach_m(), &self.last_q);
+        prefix(&mut self.since, |i| reach[i] * (q[i] - last[i]).abs());
+    }
+
+    /// Whether every pair's lower bound (its last distance less the sweep since) is at least `floor` plus the
+    /// pair's share of `weight` (per unit of `scale`).
+    fn every_pair_keeps(&self, floor: f64, scale: f64) -> bool {
+        self.pair_d.iter().zip(self.model.pair_joints()).all(|(d, &(lo, hi))| {
+            let (lo, hi) = (lo as usize, hi as usize);
+            d - (self.since[hi] - self.since[lo]) >= floor + scale * (self.weight[hi] - self.weight[lo])
+        })
+    }
+
+    /// The row check: whether the arm, at `pos` with `vel`, `acc` (rad, rad/s, rad/s²), could brake without any
+    /// pair coming under the margin.
+    pub fn row_is_safe(&mut self, limits: &[JointLimits], pos: &[f64], vel: &[f64], acc: &[f64]) -> bool {
+        let reach = self.model.reach_m();
+        prefix(&mut self.weight, |i| 1.05 * reach[i] * braking_distance_bound(&limits[i], vel[i], acc[i]) + 1e-7);
+        self.sweep_since(pos);
+        if self.every_pair_keeps(self.margin_m, 1.0) {
+            return true;
+        }
+        self.evaluate(pos);
+        self.since.iter_mut().for_each(|v| *v = 0.0);
+        self.every_pair_keeps(self.margin_m, 1.0)
+    }
+
+    /// The largest `s` in [0, 1] such that the whole joint-space segment from `from` to `from + s·(to − from)`
+    /// (rad) keeps the target threshold: `margin + buffer`, or less near the boundary (the current distance less
+    /// the buffer, never below the margin), so that a target may always move away. Conservative advancement per
+    /// pair (see the module documentation).
+    pub fn safe_fraction(&mut self, from: &[f64], to: &[f64]) -> f64 {
+        let n = self.scratch.len();
+        let reach = self.model.reach_m();
+        prefix(&mut self.weight, |i| reach[i] * (to[i] - from[i]).abs());
+        if !self.weight[n].is_finite() {
+            return 0.0;
+        }
+        let full = self.margin_m + self.buffer_m;
+        self.sweep_since(from);
+        if self.every_pair_keeps(full, 1.0) {
+            return 1.0;
+        }
+        let d_min = self.evaluate(from).distance_m;
+        let threshold = (d_min - self.buffer_m).clamp(self.margin_m, full);
+        let mut s = 0.0;
+        for _ in 0..ADVANCE_MAX_STEPS {
+            // The largest further step no pair can use to come under the threshold, and the smallest gap of a
+            // pair that moves.
+            let mut step = f64::INFINITY;
+            let mut gap = f64::INFINITY;
+            for (d, &(lo, hi)) in self.pair_d.iter().zip(self.model.pair_joints()) {
+                let rate = self.weight[hi as usize] - self.weight[lo as usize];
+                if rate > 0.0 {
+                    step = step.min((d - threshold) / rate);
+                    gap = gap.min(d - threshold);
+                }
+            }
+            if !(step > 0.0) {
+                return s;
+            }
+            if s + step >= 1.0 {
+                return 1.0;
+            }
+            if gap < ADVANCE_TOLERANCE_M {
+                return s;
+            }
+            s += step;
+            let mut probe = std::mem::take(&mut self.scratch);
+            for idx in 0..n {
+                probe[idx] = from[idx] + s * (to[idx] - from[idx]);
+            }
+            self.evaluate(&probe);
+            self.scratch = probe;
+        }
+        s
+    }
+}
