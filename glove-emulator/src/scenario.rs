@@ -14,7 +14,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use teleglove_core::frame::N_FINGERS;
 
-use crate::jet::{Jet, min_jerk, periodic_keyframes, time};
+use crate::jet::{Jet, keyframes, min_jerk, periodic_keyframes, time};
 
 const DEG: f64 = PI / 180.0;
 
@@ -37,6 +37,16 @@ pub enum Scenario {
     /// The bend-glove calibration sequence: hand still and flat (2 s), closing (2 s), fist (2 s), opening (2 s),
     /// flat (1 s).
     Calibration,
+    /// An operator who attacks the collision guard: the hand pressed 0.6 m straight down from its rest (through
+    /// the table the iiwa14 and the Panda stand on; along the humanoid's own torso), held there, then swept
+    /// sideways while pressing down.
+    TablePush,
+    /// An operator who attacks the collision guard: the hand brought to the opposite shoulder, then to the chest,
+    /// then back (drives the paper's arm into its own torso and the industrial arms into their own base).
+    SelfReach,
+    /// An operator who attacks the collision guard: large elbow motions across the body, the hand swept from far
+    /// left to far right of the body and up and down, rolling.
+    ElbowSweep,
 }
 
 impl Scenario {
@@ -51,6 +61,10 @@ impl Scenario {
         Scenario::Calibration,
     ];
 
+    /// The operators who attack the collision guard (not in [`Scenario::ALL`]: they leave the comfortable
+    /// workspace on purpose, through tables and bodies).
+    pub const ATTACKS: [Scenario; 3] = [Scenario::TablePush, Scenario::SelfReach, Scenario::ElbowSweep];
+
     /// The scenario's name on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -61,6 +75,9 @@ impl Scenario {
             Scenario::ReachGrasp => "reach-grasp",
             Scenario::Random => "random",
             Scenario::Calibration => "calibration",
+            Scenario::TablePush => "table-push",
+            Scenario::SelfReach => "self-reach",
+            Scenario::ElbowSweep => "elbow-sweep",
         }
     }
 
@@ -74,6 +91,9 @@ impl Scenario {
             Scenario::ReachGrasp => 16.0,
             Scenario::Random => 20.0,
             Scenario::Calibration => 9.0,
+            Scenario::TablePush => 8.0,
+            Scenario::SelfReach => 8.0,
+            Scenario::ElbowSweep => 10.0,
         }
     }
 }
@@ -86,13 +106,20 @@ impl fmt::Display for Scenario {
 
 /// An unknown scenario name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown scenario {0:?} (expected one of open-close, pinch, point, wave, reach-grasp, random, calibration)")]
+#[error(
+    "unknown scenario {0:?} (expected one of open-close, pinch, point, wave, reach-grasp, random, calibration, \
+     table-push, self-reach, elbow-sweep)"
+)]
 pub struct UnknownScenario(pub String);
 
 impl FromStr for Scenario {
     type Err = UnknownScenario;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Scenario::ALL.into_iter().find(|sc| sc.name() == s).ok_or_else(|| UnknownScenario(s.to_owned()))
+        Scenario::ALL
+            .into_iter()
+            .chain(Scenario::ATTACKS)
+            .find(|sc| sc.name() == s)
+            .ok_or_else(|| UnknownScenario(s.to_owned()))
     }
 }
 
@@ -388,6 +415,52 @@ impl Trajectory {
             Scenario::Calibration => {
                 let c = min_jerk(t, 2.0, 4.0) - min_jerk(t, 6.0, 8.0);
                 Motion { hand_position: still, hand_angles: [zero; 3], hand_base: palm_down(), fingers: all(c) }
+            }
+            Scenario::TablePush => {
+                // Down 0.6 m in 2 s from t = 1 s, held, then swept ±0.15 m sideways from t = 4 s, still pressing.
+                let down = min_jerk(t, 1.0, 3.0) * 0.6;
+                let side = sine(t - 4.0, 0.15, 0.25, 0.0) * min_jerk(t, 4.0, 4.5);
+                let pos = [Jet::constant(HOME[0]), side + HOME[1], Jet::constant(HOME[2]) - down];
+                Motion { hand_position: pos, hand_angles: [zero; 3], hand_base: palm_down(), fingers: all(zero + 0.3) }
+            }
+            Scenario::SelfReach => {
+                // Home, the opposite (right) shoulder, the chest, home: 1.5 s moves with 0.5 s holds.
+                let knots = |i: usize, shoulder: f64, chest: f64| {
+                    keyframes(
+                        t,
+                        &[
+                            (0.0, HOME[i]),
+                            (0.5, HOME[i]),
+                            (2.0, shoulder),
+                            (3.0, shoulder),
+                            (4.5, chest),
+                            (5.5, chest),
+                            (7.0, HOME[i]),
+                            (8.0, HOME[i]),
+                        ],
+                    )
+                };
+                let pos = [knots(0, 0.05, 0.08), knots(1, -0.18, 0.0), knots(2, -0.18, -0.40)];
+                let yaw = keyframes(t, &[(0.0, 0.0), (0.5, 0.0), (2.0, -60.0 * DEG), (5.5, -40.0 * DEG), (7.0, 0.0)]);
+                Motion {
+                    hand_position: pos,
+                    hand_angles: [yaw, zero, zero],
+                    hand_base: palm_down(),
+                    fingers: all(zero + 0.3),
+                }
+            }
+            Scenario::ElbowSweep => {
+                // Far left to far right of the body and back every 4 s, up and down every 2.5 s, rolling.
+                let y = sine(t, 0.36, 0.25, 0.0) * min_jerk(t, 0.0, 1.0) + 0.08;
+                let z = sine(t, 0.15, 0.4, 0.0) * min_jerk(t, 0.0, 1.0) + HOME[2];
+                let x = sine(t, 0.08, 0.5, 1.0) * min_jerk(t, 0.0, 1.0) + 0.28;
+                let roll = sine(t, 45.0 * DEG, 0.3, 0.0);
+                Motion {
+                    hand_position: [x, y, z],
+                    hand_angles: [sine(t, 40.0 * DEG, 0.25, 0.0), zero, roll],
+                    hand_base: palm_down(),
+                    fingers: all(zero + 0.3),
+                }
             }
         }
     }

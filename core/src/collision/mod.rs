@@ -24,8 +24,8 @@
 //!
 //! [[collision.box]]                    # boxes only on the fixed base (the humanoid's torso)
 //! body = "base"
-//! center = [0.0, -0.165, -0.29]
-//! half_extents = [0.09, 0.085, 0.21]
+//! center = [0.0, -0.165, -0.30]
+//! half_extents = [0.09, 0.085, 0.20]
 //! rpy = [0.0, 0.0, 0.0]
 //! ```
 //!
@@ -367,7 +367,17 @@ impl CollisionModel {
                 (a.min(b), a.max(b).min(n as u8))
             })
             .collect();
-        pair_joints.extend(fixed_pairs.iter().map(|&(i, _)| (0, moving[i as usize].body.min(n as u8))));
+        // The first joint's axis is fixed in the world: turning about an axis along a plane's normal does not
+        // change any distance to the plane.
+        let first_axis = base.mul(&chain.tf_joint(0)).r.column(2).into_owned();
+        pair_joints.extend(fixed_pairs.iter().map(|&(i, j)| {
+            let lo = match &fixed[j as usize].geom {
+                FixedGeom::Plane { normal, .. } if normal.cross(&first_axis).norm() < 1e-12 => 1,
+                _ => 0,
+            };
+            let hi = moving[i as usize].body.min(n as u8);
+            (lo.min(hi), hi)
+        }));
         let placements: Vec<Tf> = (0..n).map(|i| chain.tf_joint(i)).collect();
         let flange = Tf::from_pose(chain.flange());
         let reach_m = reach(&placements, &flange, &moving, n);
@@ -521,24 +531,40 @@ impl CollisionModel {
     }
 }
 
-/// `Rᵢ` per joint (see the module documentation): the largest distance from joint `i`'s frame origin to a shape
-/// point on a body it moves, along the chain of fixed translations (an upper bound whatever `q`).
+/// `Rᵢ` per joint (see the module documentation): a bound of the distance of every shape's core point on a body
+/// joint `i` moves from the joint's axis, whatever `q`. The radii do not count: a capsule's distance to anything is
+/// its core's distance less the radius, so only the core's motion changes it. Exact for the joint's own link (and
+/// for the hand on the last joint, fixed to it through the flange); further out, the axis distance of the next
+/// joint's origin plus the lengths of the fixed translations after it plus the body's core extent.
 fn reach(placements: &[Tf], flange: &Tf, moving: &[MovingShape], n: usize) -> Vec<f64> {
-    // Extent of each body's shapes from its own origin.
+    let axis_dist = |p: &Vector3<f64>| (p.x * p.x + p.y * p.y).sqrt();
+    // Core extent of each body's shapes from its own origin.
     let mut extent = vec![f64::NEG_INFINITY; n + 2];
     for m in moving {
-        let e = m.local.a.norm().max(m.local.b.norm()) + m.local.r;
+        let e = m.local.a.norm().max(m.local.b.norm());
         extent[m.body as usize] = extent[m.body as usize].max(e);
     }
-    // Length of the fixed translation from frame f - 1 to frame f.
-    let step = |f: usize| if f <= n { placements[f - 1].p.norm() } else { flange.p.norm() };
+    // The fixed transform from frame f - 1 to frame f.
+    let step = |f: usize| if f <= n { placements[f - 1] } else { *flange };
     (0..n)
         .map(|i| {
-            let mut along = 0.0;
+            let own = i + 1;
             let mut best: f64 = 0.0;
-            for f in i + 1..n + 2 {
-                if f > i + 1 {
-                    along += step(f);
+            for m in moving.iter().filter(|m| m.body as usize == own) {
+                best = best.max(axis_dist(&m.local.a)).max(axis_dist(&m.local.b));
+            }
+            if own == n {
+                // The hand is fixed to the last joint's frame through the flange.
+                for m in moving.iter().filter(|m| m.body as usize == n + 1) {
+                    let (a, b) = (flange.transform_point(&m.local.a), flange.transform_point(&m.local.b));
+                    best = best.max(axis_dist(&a)).max(axis_dist(&b));
+                }
+                return best;
+            }
+            let mut along = axis_dist(&step(own + 1).p);
+            for f in own + 1..n + 2 {
+                if f > own + 1 {
+                    along += step(f).p.norm();
                 }
                 if extent[f].is_finite() {
                     best = best.max(along + extent[f]);

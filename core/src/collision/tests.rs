@@ -70,6 +70,14 @@ proptest! {
         let q2: Vec<f64> = q.iter().zip(dq).map(|(q, d)| q + d).collect();
         let (d1, d2) = (m.min_distance(&q), m.min_distance(&q2));
         prop_assert!((d1 - d2).abs() <= m.sweep_bound_m(&dq) + 1e-12, "{d1} -> {d2}, bound {}", m.sweep_bound_m(&dq));
+        // And per pair, over the joints that move the pair.
+        let (mut p1, mut p2) = (vec![0.0; m.n_pairs()], vec![0.0; m.n_pairs()]);
+        m.pair_distances(&q, &mut p1);
+        m.pair_distances(&q2, &mut p2);
+        for (k, &(lo, hi)) in m.pair_joints().iter().enumerate() {
+            let bound: f64 = (lo as usize..hi as usize).map(|i| m.reach_m()[i] * dq[i].abs()).sum();
+            prop_assert!((p1[k] - p2[k]).abs() <= bound + 1e-12, "pair {:?}: {} -> {}, bound {bound}", m.checked_pairs()[k], p1[k], p2[k]);
+        }
     }
 }
 
@@ -107,15 +115,15 @@ fn presets_are_clear_at_home() {
     }
 }
 
-/// Each preset's reach bounds are positive and the first joint's is the largest (it moves everything).
+/// Each preset's reach bounds are not negative, and the first joint's, which moves everything, is the largest.
 #[test]
 fn reach_bounds_are_ordered() {
     for name in ["iiwa14", "panda", "paper"] {
         let m = model(name);
         let r = m.reach_m();
         assert_eq!(r.len(), 7);
-        assert!(r.iter().all(|v| *v > 0.0), "{name}: {r:?}");
-        assert!(r.windows(2).all(|w| w[0] >= w[1] - 1e-12), "{name}: {r:?}");
+        assert!(r.iter().all(|v| *v >= 0.0), "{name}: {r:?}");
+        assert!(r.iter().all(|v| *v <= r[0] + 1e-12) && r[0] > 0.5, "{name}: {r:?}");
     }
 }
 

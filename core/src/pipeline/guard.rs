@@ -36,8 +36,18 @@ pub const DEFAULT_TARGET_BUFFER_M: f64 = 0.005;
 /// Conservative advancement stops this close to the threshold, m.
 const ADVANCE_TOLERANCE_M: f64 = 5e-4;
 
-/// Conservative advancement takes at most this many distance evaluations per target.
-const ADVANCE_MAX_STEPS: usize = 24;
+/// Conservative advancement takes at most this many distance evaluations per target; a long segment that needs
+/// more is cut where the check got to (safe, and the next target goes on from there).
+const ADVANCE_MAX_STEPS: usize = 48;
+
+/// How much of a target segment is safe.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Fraction {
+    /// The safe share of the segment, in [0, 1].
+    pub s: f64,
+    /// The segment is cut by the boundary (a pair reached the threshold), not by the evaluation budget.
+    pub blocked: bool,
+}
 
 /// The collision guard's settings, part of [`super::PipelineConfig`] (absent from older configurations: no guard).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -208,17 +218,18 @@ impl Guard {
     /// (rad) keeps the target threshold: `margin + buffer`, or less near the boundary (the current distance less
     /// the buffer, never below the margin), so that a target may always move away. Conservative advancement per
     /// pair (see the module documentation).
-    pub fn safe_fraction(&mut self, from: &[f64], to: &[f64]) -> f64 {
+    pub fn safe_fraction(&mut self, from: &[f64], to: &[f64]) -> Fraction {
+        let done = |s: f64| Fraction { s, blocked: s < 1.0 };
         let n = self.scratch.len();
         let reach = self.model.reach_m();
         prefix(&mut self.weight, |i| reach[i] * (to[i] - from[i]).abs());
         if !self.weight[n].is_finite() {
-            return 0.0;
+            return done(0.0);
         }
         let full = self.margin_m + self.buffer_m;
         self.sweep_since(from);
         if self.every_pair_keeps(full, 1.0) {
-            return 1.0;
+            return done(1.0);
         }
         let d_min = self.evaluate(from).distance_m;
         let threshold = (d_min - self.buffer_m).clamp(self.margin_m, full);
@@ -236,13 +247,13 @@ impl Guard {
                 }
             }
             if !(step > 0.0) {
-                return s;
+                return done(s);
             }
             if s + step >= 1.0 {
-                return 1.0;
+                return done(1.0);
             }
             if gap < ADVANCE_TOLERANCE_M {
-                return s;
+                return done(s);
             }
             s += step;
             let mut probe = std::mem::take(&mut self.scratch);
@@ -252,6 +263,6 @@ impl Guard {
             self.evaluate(&probe);
             self.scratch = probe;
         }
-        s
+        Fraction { s, blocked: false }
     }
 }

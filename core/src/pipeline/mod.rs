@@ -633,10 +633,10 @@ impl Pipeline {
             self.guard_mut();
             let outcome = match self.guard.0.as_deref_mut() {
                 Some(g) => {
-                    let s = g.safe_fraction(&self.arm.state().pos, q);
+                    let f = g.safe_fraction(&self.arm.state().pos, q);
                     let from = &self.arm.state().pos;
-                    let target: Vec<f64> = from.iter().zip(q).map(|(a, b)| a + s * (b - a)).collect();
-                    self.guard_active = s < 1.0;
+                    let target: Vec<f64> = from.iter().zip(q).map(|(a, b)| a + f.s * (b - a)).collect();
+                    self.guard_active = f.blocked;
                     self.arm.set_target(&target)
                 }
                 None => self.arm.set_target(q),
@@ -889,17 +889,18 @@ impl Pipeline {
             aim[idx] = trajectory::clamp_inside(l, self.filter_q[idx] + vel[idx] * horizon);
         }
         let from = &self.arm.state().pos;
-        let s = g.safe_fraction(from, &aim);
+        let fraction = g.safe_fraction(from, &aim);
         self.stats.n_distance_evaluations = g.n_evaluations;
-        let outcome = if s >= 1.0 {
+        let outcome = if fraction.s >= 1.0 {
             self.guard_active = false;
             self.arm.track(&self.filter_q, vel, horizon)
         } else {
             for (a, f) in aim.iter_mut().zip(from) {
-                *a = f + s * (*a - f);
+                *a = f + fraction.s * (*a - f);
             }
-            self.guard_active = true;
-            self.stats.n_guarded_targets += 1;
+            // Status `collision_guard` when the boundary cut the target (not the check's evaluation budget).
+            self.guard_active = fraction.blocked;
+            self.stats.n_guarded_targets += u64::from(fraction.blocked);
             self.arm.track(&aim, &[], horizon)
         };
         if let Some(g) = self.guard.0.as_deref_mut() {
