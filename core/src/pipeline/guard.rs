@@ -61,6 +61,65 @@ pub struct SafetyConfig {
     /// Extra clearance of guarded targets, m (default [`DEFAULT_TARGET_BUFFER_M`]).
     #[serde(default = "default_buffer")]
     pub target_buffer_m: f64,
+    /// Where tool targets are kept, in the robot base frame; `None`: [`Workspace::default_for`] the robot (a
+    /// sphere of the arm's reach about its shoulder). Targets outside are clamped onto it (status
+    /// `workspace_limited`).
+    #[serde(default)]
+    pub workspace: Option<Workspace>,
+}
+
+/// A region of the robot base frame that tool targets are kept in, m.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Workspace {
+    /// An axis-aligned box from `min` to `max` (m).
+    Box {
+        /// The smallest corner, m.
+        min: [f64; 3],
+        /// The largest corner, m.
+        max: [f64; 3],
+    },
+    /// A ball of `radius_m` about `center` (m).
+    Sphere {
+        /// The centre, m.
+        center: [f64; 3],
+        /// The radius, m (> 0).
+        radius_m: f64,
+    },
+}
+
+impl Workspace {
+    /// The default of a robot: a ball about its shoulder at configuration `q` (rad) whose radius is the arm's
+    /// reach ([`super::robot_arm_length`]), so that a target beyond the reach is pulled back onto it.
+    pub fn default_for(robot: &crate::robot::Robot, q: &[f64]) -> Workspace {
+        Workspace::Sphere { center: super::robot_shoulder(robot, q), radius_m: super::robot_arm_length(robot) }
+    }
+
+    /// Whether every value is finite and the region not empty.
+    pub fn is_valid(&self) -> bool {
+        match self {
+            Workspace::Box { min, max } => min.iter().zip(max).all(|(a, b)| a.is_finite() && b.is_finite() && a <= b),
+            Workspace::Sphere { center, radius_m } => {
+                center.iter().all(|v| v.is_finite()) && radius_m.is_finite() && *radius_m > 0.0
+            }
+        }
+    }
+
+    /// `p` (m) clamped into the region (the closest point of it), and whether it was outside.
+    pub fn clamp(&self, p: &nalgebra::Vector3<f64>) -> (nalgebra::Vector3<f64>, bool) {
+        match self {
+            Workspace::Box { min, max } => {
+                let q = nalgebra::Vector3::from_fn(|i, _| p[i].clamp(min[i], max[i]));
+                (q, q != *p)
+            }
+            Workspace::Sphere { center, radius_m } => {
+                let c = nalgebra::Vector3::from(*center);
+                let d = p - c;
+                let n = d.norm();
+                if n <= *radius_m { (*p, false) } else { (c + d * (*radius_m / n), true) }
+            }
+        }
+    }
 }
 
 fn default_margin() -> f64 {
@@ -74,7 +133,12 @@ fn default_buffer() -> f64 {
 impl SafetyConfig {
     /// The default margin and buffer with `scene`.
     pub fn new(scene: Scene) -> SafetyConfig {
-        SafetyConfig { scene, safety_margin_m: DEFAULT_SAFETY_MARGIN_M, target_buffer_m: DEFAULT_TARGET_BUFFER_M }
+        SafetyConfig {
+            scene,
+            safety_margin_m: DEFAULT_SAFETY_MARGIN_M,
+            target_buffer_m: DEFAULT_TARGET_BUFFER_M,
+            workspace: None,
+        }
     }
 }
 
@@ -86,6 +150,8 @@ pub enum GuardError {
     BadMargin(f64),
     #[error("target buffer must be finite and not negative, got {0} m")]
     BadBuffer(f64),
+    #[error("workspace {0:?} is not finite or empty")]
+    BadWorkspace(Workspace),
     #[error("the arm starts {distance_m} m from collision between {a} and {b}, under the margin {margin_m} m")]
     StartsUnderMargin { distance_m: f64, a: String, b: String, margin_m: f64 },
     #[error("collision model: {0}")]

@@ -99,3 +99,85 @@ fn table_push_stops_on_the_table() {
         assert!(r.final_distance_m < DEFAULT_SAFETY_MARGIN_M + 0.02, "{robot}: stopped {} m away", r.final_distance_m);
     }
 }
+
+#[test]
+fn self_reach_on_the_humanoid_stops_at_its_body() {
+    // The left hand driven to the right shoulder and into the chest, straight through the torso.
+    let r = run("paper", "base", 5.0, |t| {
+        let right_shoulder = Vector3::new(0.05, -0.18, -0.2);
+        let chest = Vector3::new(0.0, 0.0, -0.4);
+        let p = start() + (right_shoulder - start()) * ramp(t, 0.2, 1.8) + (chest - right_shoulder) * ramp(t, 2.5, 4.0);
+        (p, nominal_orientation())
+    });
+    eprintln!("paper: self-reach {r:?}");
+    assert!(r.min_distance_m >= DEFAULT_SAFETY_MARGIN_M);
+    assert!(r.n_guard_rows > 0 && r.stats.n_guarded_targets > 0);
+    assert!(r.final_distance_m < DEFAULT_SAFETY_MARGIN_M + 0.02, "stopped {} m from the body", r.final_distance_m);
+}
+
+/// A hostile target stream: the hand jumps between random points up to 0.9 m from the shoulder (through the
+/// table, the body, behind the robot) with random orientations, some held, some crossed in one pose.
+fn hostile_waypoints() -> impl Strategy<Value = Vec<([f64; 3], [f64; 3], u8)>> {
+    prop::collection::vec((prop::array::uniform3(-0.9f64..0.9), prop::array::uniform3(-3.2f64..3.2), 1u8..40), 2..6)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+
+    /// No hostile stream of targets ever produces a row under the margin, on any preset (the checker also holds
+    /// the joint limits and the continuity of every row).
+    #[test]
+    fn no_hostile_stream_breaks_the_margin(
+        robot in prop::sample::select(vec!["iiwa14", "panda", "paper"]),
+        waypoints in hostile_waypoints(),
+    ) {
+        let shoulder = Vector3::from(NOMINAL_OPERATOR_SHOULDER);
+        let mut schedule = Vec::new();
+        for (p, rpy, hold) in &waypoints {
+            let rot = UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+            for _ in 0..*hold {
+                schedule.push((shoulder + Vector3::from(*p), rot));
+            }
+        }
+        let n = schedule.len();
+        let r = run(robot, "hand", n as f64 * 0.01, |t| schedule[((t * 100.0).round() as usize).min(n - 1)]);
+        prop_assert!(r.min_distance_m >= DEFAULT_SAFETY_MARGIN_M, "{robot}: {r:?}");
+    }
+}
+
+/// A target outside an explicit workspace box is clamped onto it: the tool ends on the box's face, with status
+/// `workspace_limited`; the default workspace is the ball of the arm's reach about the shoulder.
+#[test]
+fn targets_outside_the_workspace_are_clamped() {
+    let mut config = PipelineConfig::new(Robot::preset("iiwa14").unwrap(), HandModel::human(0.19).unwrap());
+    let default = Pipeline::new(PipelineConfig {
+        safety: Some(SafetyConfig::new(Scene::preset("iiwa14").unwrap())),
+        ..config.clone()
+    })
+    .unwrap();
+    match default.workspace() {
+        Some(super::Workspace::Sphere { center, radius_m }) => {
+            assert!((center[2] - 0.36).abs() < 1e-9 && *radius_m > 0.9 && *radius_m < 1.0, "{center:?} {radius_m}");
+        }
+        other => panic!("default workspace {other:?}"),
+    }
+    let bounds = super::Workspace::Box { min: [0.2, -0.3, 0.2], max: [0.55, 0.3, 0.8] };
+    config.safety =
+        Some(SafetyConfig { workspace: Some(bounds), ..SafetyConfig::new(Scene::preset("iiwa14").unwrap()) });
+    let mut p = Pipeline::new(config).unwrap();
+    let mut statuses = Vec::new();
+    for k in 0..200u64 {
+        let pos = start() + Vector3::new(0.25 * ramp(k as f64 * 0.01, 0.0, 1.0), 0.0, 0.0);
+        let q = nominal_orientation().into_inner();
+        let pose =
+            TrackerPose { seq: k + 1, t: k as f64 * 0.01, position: pos.into(), orientation: [q.w, q.i, q.j, q.k] };
+        p.push_pose(&pose).unwrap();
+        for _ in 0..10 {
+            statuses.push(p.step().status);
+        }
+    }
+    let tool = p.config().robot.arm.fk(&p.row().pos[..7]).translation.vector;
+    assert!(statuses.contains(&RowStatus::WorkspaceLimited));
+    assert!(p.stats().n_workspace_limited > 0);
+    assert!((tool.x - 0.55).abs() < 2e-3, "tool at {tool:?}");
+}

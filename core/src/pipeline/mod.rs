@@ -54,7 +54,7 @@ pub use calibration::{
     Calibration, CalibrationError, OperatorBody, RobotReference, WORKSPACE_MARGIN, fit_bend_calibration,
     reference_configuration,
 };
-pub use guard::{GuardError, SafetyConfig};
+pub use guard::{GuardError, SafetyConfig, Workspace};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
 /// Names of the three flexion joints of each long finger, proximal first.
@@ -294,11 +294,13 @@ pub enum RowStatus {
     /// The collision guard holds the arm short of the safety margin: the target was shortened to the closest safe
     /// point, or the arm brakes (see [`guard`]).
     CollisionGuard,
+    /// The tool target was outside the guard's workspace and was clamped onto it (see [`SafetyConfig::workspace`]).
+    WorkspaceLimited,
 }
 
 impl RowStatus {
     /// Every status, in the order of [`RowStatus::code`].
-    pub const ALL: [RowStatus; 7] = [
+    pub const ALL: [RowStatus; 8] = [
         RowStatus::Waiting,
         RowStatus::Tracking,
         RowStatus::Limited,
@@ -306,10 +308,11 @@ impl RowStatus {
         RowStatus::Unreachable,
         RowStatus::Stale,
         RowStatus::CollisionGuard,
+        RowStatus::WorkspaceLimited,
     ];
 
     /// The status as a small integer (the FMU's `status` output, indices of summaries): 0 waiting, 1 tracking,
-    /// 2 limited, 3 rejected, 4 unreachable, 5 stale, 6 collision_guard.
+    /// 2 limited, 3 rejected, 4 unreachable, 5 stale, 6 collision_guard, 7 workspace_limited.
     pub fn code(self) -> u8 {
         match self {
             RowStatus::Waiting => 0,
@@ -319,6 +322,7 @@ impl RowStatus {
             RowStatus::Unreachable => 4,
             RowStatus::Stale => 5,
             RowStatus::CollisionGuard => 6,
+            RowStatus::WorkspaceLimited => 7,
         }
     }
 
@@ -332,6 +336,7 @@ impl RowStatus {
             RowStatus::Unreachable => "unreachable",
             RowStatus::Stale => "stale",
             RowStatus::CollisionGuard => "collision_guard",
+            RowStatus::WorkspaceLimited => "workspace_limited",
         }
     }
 }
@@ -390,6 +395,9 @@ pub struct PipelineStats {
     /// Exact collision distance evaluations of the guard.
     #[serde(default)]
     pub n_distance_evaluations: u64,
+    /// Tool targets clamped onto the guard's workspace.
+    #[serde(default)]
+    pub n_workspace_limited: u64,
     /// The arm generator's counters.
     pub arm: TrajectoryStats,
     /// The finger generator's counters.
@@ -439,6 +447,12 @@ pub struct Pipeline {
     /// The guard's row check is braking the arm: new targets wait until it is at rest.
     #[serde(default)]
     guard_braking: bool,
+    /// The workspace tool targets are kept in (with a guard), m.
+    #[serde(default)]
+    workspace: Option<Workspace>,
+    /// A tool target was clamped onto the workspace since the previous row.
+    #[serde(default)]
+    workspace_limited: bool,
     stats: PipelineStats,
     row: TrajectoryRow,
     #[serde(skip)]
@@ -455,6 +469,15 @@ impl Clone for GuardSlot {
     fn clone(&self) -> GuardSlot {
         GuardSlot(None)
     }
+}
+
+/// The workspace of a configuration with a guard (its own, or the robot's default about the shoulder at `q`, rad).
+fn workspace_of(config: &PipelineConfig, q: &[f64]) -> Result<Option<Workspace>, GuardError> {
+    let Some(safety) = &config.safety else {
+        return Ok(None);
+    };
+    let w = safety.workspace.unwrap_or_else(|| Workspace::default_for(&config.robot, q));
+    if w.is_valid() { Ok(Some(w)) } else { Err(GuardError::BadWorkspace(w)) }
 }
 
 /// Builds the guard of a configuration at the arm position `q` (rad), checking that `q` keeps the margin.
@@ -566,6 +589,7 @@ impl Pipeline {
         GloveProcessor::new(config.glove_config())?;
         let n = joint_names.len();
         let guard = GuardSlot(build_guard(&config, &home)?);
+        let workspace = workspace_of(&config, &home)?;
         let mut pipeline = Pipeline {
             calibration,
             joint_names,
@@ -587,6 +611,8 @@ impl Pipeline {
             limited: false,
             guard_active: false,
             guard_braking: false,
+            workspace,
+            workspace_limited: false,
             stats: PipelineStats::default(),
             row: TrajectoryRow {
                 t: config.start_time_s,
@@ -760,7 +786,15 @@ impl Pipeline {
                 return Err(e);
             }
         };
-        let target = self.calibration.map(&hand);
+        let mut target = self.calibration.map(&hand);
+        if let Some(w) = &self.workspace {
+            let (p, clamped) = w.clamp(&target.translation.vector);
+            if clamped {
+                target.translation.vector = p;
+                self.workspace_limited = true;
+                self.stats.n_workspace_limited += 1;
+            }
+        }
         let seed = std::mem::take(&mut self.ik_q);
         let solution = self.cache().solver.solve(&target, Seed::Joints(&seed));
         self.ik_q = seed;
@@ -843,6 +877,8 @@ impl Pipeline {
             RowStatus::Unreachable
         } else if self.rejected_since_row {
             RowStatus::Rejected
+        } else if self.workspace_limited {
+            RowStatus::WorkspaceLimited
         } else if self.limited {
             RowStatus::Limited
         } else if self.glove_clock.is_none() && self.pose_clock.is_none() {
@@ -852,6 +888,7 @@ impl Pipeline {
         };
         self.rejected_since_row = false;
         self.limited = false;
+        self.workspace_limited = false;
         self.stats.n_rows += 1;
         self.fill_row(status);
         &self.row
@@ -941,11 +978,17 @@ impl Pipeline {
         let mut config = self.config.clone();
         config.safety = safety;
         let g = build_guard(&config, &self.arm.state().pos)?;
+        self.workspace = workspace_of(&config, &self.home_q)?;
         self.config.safety = config.safety;
         self.guard.0 = g;
         self.guard_active = false;
         self.guard_braking = false;
         Ok(())
+    }
+
+    /// The workspace tool targets are kept in (m, robot base frame), or `None` without a guard: print it.
+    pub fn workspace(&self) -> Option<&Workspace> {
+        self.workspace.as_ref()
     }
 
     /// The collision model of the guard, or `None` without a guard.

@@ -1,0 +1,178 @@
+//! Benchmark of the collision layer, in one run so that the figures compare on the same (noisy) machine:
+//!
+//! - `pair/<query>`: one distance between two capsules (or a capsule and a box or a plane), per query, over 1024
+//!   random pairs (half lengths up to 0.15 m, radii 0.01-0.09 m, centres within ±0.3 m): the closed form, parry's
+//!   GJK on the capsules, parry's segment distance minus the radii, parry's segment-cuboid minus the radius, the
+//!   closed-form plane.
+//! - `model/<robot>`: one whole query of a preset's model with its default scene (forward kinematics of every body
+//!   and every checked pair).
+//! - `period_with_frame/<robot>/guard_{off,on}` and `period_without_frame/<robot>/guard_{off,on}`: the control
+//!   period of `benches/pipeline.rs` (a tracker pose and a glove frame every ten periods, the hand on a 5 cm circle
+//!   in front of the robot) without and with the collision guard (default scene and margin).
+//!
+//! Run with `cargo bench -p teleglove-core --bench collision`.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, criterion_group};
+use nalgebra::{Isometry3, Vector3};
+use teleglove_core::collision::Scene;
+use teleglove_core::collision::distance::{self, BoxShape, Capsule};
+use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
+use teleglove_core::hand::HandModel;
+use teleglove_core::pipeline::calibration::{
+    NOMINAL_HAND_ORIENTATION, NOMINAL_OPERATOR_ARM_M, NOMINAL_OPERATOR_SHOULDER,
+};
+use teleglove_core::pipeline::{Pipeline, PipelineConfig, SafetyConfig};
+use teleglove_core::robot::Robot;
+
+/// 1024 random capsules from a fixed xorshift sequence.
+fn capsules() -> Vec<Capsule> {
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut u = move || {
+        seed ^= seed >> 12;
+        seed ^= seed << 25;
+        seed ^= seed >> 27;
+        (seed.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..1024)
+        .map(|_| {
+            let c = Vector3::new(0.6 * u() - 0.3, 0.6 * u() - 0.3, 0.6 * u() - 0.3);
+            let h = Vector3::new(0.3 * u() - 0.15, 0.3 * u() - 0.15, 0.3 * u() - 0.15);
+            Capsule { a: c - h, b: c + h, r: 0.01 + 0.08 * u() }
+        })
+        .collect()
+}
+
+fn bench_pairs(c: &mut Criterion) {
+    let caps = capsules();
+    let pairs: Vec<(Capsule, Capsule)> = caps.chunks(2).map(|p| (p[0], p[1])).collect();
+    let n = pairs.len() as u32;
+    let per_query = |c: &mut Criterion, name: &str, f: &dyn Fn(&Capsule, &Capsule) -> f64| {
+        c.bench_function(&format!("pair/{name}"), |b| {
+            b.iter_custom(|iters| {
+                let start = Instant::now();
+                for _ in 0..iters {
+                    for (x, y) in &pairs {
+                        black_box(f(black_box(x), black_box(y)));
+                    }
+                }
+                start.elapsed() / n
+            })
+        });
+    };
+    per_query(c, "capsule_capsule_closed_form", &distance::capsule_capsule);
+    per_query(c, "capsule_capsule_parry_gjk", &distance::parry_capsule_capsule);
+    per_query(c, "capsule_capsule_parry_segments", &distance::parry_segments_minus_radii);
+    let cuboid = BoxShape {
+        pose: Isometry3::translation(0.1, 0.0, -0.2),
+        cuboid: parry3d_f64::shape::Cuboid::new(Vector3::new(0.09, 0.085, 0.2)),
+    };
+    per_query(c, "capsule_box_parry", &|x, _| distance::capsule_box(x, &cuboid));
+    per_query(c, "capsule_plane_closed_form", &|x, _| distance::capsule_plane(x, &Vector3::z(), -0.3));
+}
+
+fn bench_models(c: &mut Criterion) {
+    for robot in ["iiwa14", "panda", "paper"] {
+        let r = Robot::preset(robot).unwrap();
+        let model = r.collision_model(&Scene::preset(robot).unwrap()).unwrap();
+        let q = teleglove_core::pipeline::default_home(&r.arm.limits());
+        c.bench_function(&format!("model/{robot}/{}_pairs", model.n_pairs()), |b| {
+            b.iter(|| black_box(model.distances(black_box(&q))))
+        });
+    }
+}
+
+/// The operator's input number `k` (100 Hz), as in `benches/pipeline.rs`.
+fn inputs(k: u64) -> (TrackerPose, GloveFrame) {
+    let t = k as f64 * 0.01;
+    let w = std::f64::consts::TAU * 0.5;
+    let s = NOMINAL_OPERATOR_SHOULDER;
+    let pose = TrackerPose {
+        seq: k + 1,
+        t,
+        position: [
+            s[0] + 0.8 * NOMINAL_OPERATOR_ARM_M,
+            s[1] + 0.05 * (w * t).sin(),
+            s[2] + 0.05 * (w * t).cos() - 0.05,
+        ],
+        orientation: NOMINAL_HAND_ORIENTATION,
+    };
+    let flex = 0.5 + 0.4 * (w * t).sin();
+    let frame =
+        GloveFrame { seq: k + 1, t, data: GloveData::Joints { angles: [[flex, 1.1 * flex, 0.7 * flex]; N_FINGERS] } };
+    (pose, frame)
+}
+
+fn pipeline(robot: &str, guard: bool) -> Pipeline {
+    let mut config = PipelineConfig::new(Robot::preset(robot).unwrap(), HandModel::human(0.19).unwrap());
+    if guard {
+        config.safety = Some(SafetyConfig::new(Scene::preset(robot).unwrap()));
+    }
+    let mut p = Pipeline::new(config).unwrap();
+    for k in 0..200 {
+        let (pose, frame) = inputs(k);
+        p.push_pose(&pose).unwrap();
+        p.push_glove(&frame).unwrap();
+        for _ in 0..10 {
+            p.step();
+        }
+    }
+    p
+}
+
+fn bench_periods(c: &mut Criterion) {
+    for robot in ["iiwa14", "paper", "panda"] {
+        for guard in [false, true] {
+            let name = if guard { "guard_on" } else { "guard_off" };
+            let mut p = pipeline(robot, guard);
+            let mut k = 200;
+            c.bench_function(&format!("period_with_frame/{robot}/{name}"), |b| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let (pose, frame) = inputs(k);
+                        k += 1;
+                        let start = Instant::now();
+                        let _ = p.push_pose(black_box(&pose));
+                        let _ = p.push_glove(black_box(&frame));
+                        black_box(p.step());
+                        total += start.elapsed();
+                        for _ in 0..9 {
+                            black_box(p.step());
+                        }
+                    }
+                    total
+                })
+            });
+            let mut p = pipeline(robot, guard);
+            let mut k = 200;
+            c.bench_function(&format!("period_without_frame/{robot}/{name}"), |b| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let (pose, frame) = inputs(k);
+                        k += 1;
+                        let _ = p.push_pose(black_box(&pose));
+                        let _ = p.push_glove(black_box(&frame));
+                        black_box(p.step());
+                        let start = Instant::now();
+                        for _ in 0..9 {
+                            black_box(p.step());
+                        }
+                        total += start.elapsed() / 9;
+                    }
+                    total
+                })
+            });
+        }
+    }
+}
+
+criterion_group!(benches, bench_pairs, bench_models, bench_periods);
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
