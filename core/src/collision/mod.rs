@@ -562,12 +562,12 @@ fn reach(placements: &[Tf], flange: &Tf, moving: &[MovingShape], n: usize) -> Ve
                 return best;
             }
             let mut along = axis_dist(&step(own + 1).p);
-            for f in own + 1..n + 2 {
+            for (f, e) in extent.iter().enumerate().skip(own + 1) {
                 if f > own + 1 {
                     along += step(f).p.norm();
                 }
-                if extent[f].is_finite() {
-                    best = best.max(along + extent[f]);
+                if e.is_finite() {
+                    best = best.max(along + e);
                 }
             }
             best

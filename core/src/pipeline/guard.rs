@@ -312,7 +312,8 @@ impl Guard {
                     gap = gap.min(d - threshold);
                 }
             }
-            if !(step > 0.0) {
+            // Not positive, or NaN: no safe step.
+            if step.is_nan() || step <= 0.0 {
                 return done(s);
             }
             if s + step >= 1.0 {

@@ -154,7 +154,7 @@ impl InvariantChecker {
         if let Some((model, margin_m)) = &self.collision {
             let d = model.distances(&pos[..model.dof().min(n)]);
             self.min_distance_m = self.min_distance_m.min(d.distance_m);
-            if !(d.distance_m >= *margin_m) {
+            if d.distance_m.is_nan() || d.distance_m < *margin_m {
                 let name =
                     |i: Option<crate::collision::BodyId>| i.map_or("?".to_string(), |b| model.body_name(b).into());
                 return Err(Violation::Collision {
