@@ -11,6 +11,11 @@
 //!   in front of the robot) without and with the collision guard (default scene and margin).
 //!
 //! Run with `cargo bench -p teleglove-core --bench collision`.
+//!
+//! On a machine shared with other builds, criterion's cases run minutes apart and see different loads. With
+//! `COLLISION_BENCH_AB=<n>` the binary instead runs `n` input periods of the guarded and the unguarded pipeline
+//! alternately (the same stream, one period of each in turn, so both see the same load) and prints the median and
+//! the quartiles of the period with a frame and of the periods without, per robot, and the median ratio.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -172,7 +177,69 @@ fn bench_periods(c: &mut Criterion) {
 
 criterion_group!(benches, bench_pairs, bench_models, bench_periods);
 
+/// Times `f` once, in µs.
+fn time_us(f: impl FnOnce()) -> f64 {
+    let start = Instant::now();
+    f();
+    start.elapsed().as_secs_f64() * 1e6
+}
+
+/// The quartiles of `v` (sorted in place).
+fn quartiles(v: &mut [f64]) -> [f64; 3] {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    [at(0.25), at(0.5), at(0.75)]
+}
+
+/// The alternating A/B run (see the module documentation).
+fn ab(n: u64) {
+    for robot in ["iiwa14", "paper", "panda"] {
+        let mut pipes = [pipeline(robot, false), pipeline(robot, true)];
+        let mut with = [Vec::new(), Vec::new()];
+        let mut without = [Vec::new(), Vec::new()];
+        for k in 200..200 + n {
+            let (pose, frame) = inputs(k);
+            for (i, p) in pipes.iter_mut().enumerate() {
+                with[i].push(time_us(|| {
+                    let _ = p.push_pose(black_box(&pose));
+                    let _ = p.push_glove(black_box(&frame));
+                    black_box(p.step());
+                }));
+                without[i].push(
+                    time_us(|| {
+                        for _ in 0..9 {
+                            black_box(p.step());
+                        }
+                    }) / 9.0,
+                );
+            }
+        }
+        let [w_off, w_on] = [quartiles(&mut with[0]), quartiles(&mut with[1])];
+        let [o_off, o_on] = [quartiles(&mut without[0]), quartiles(&mut without[1])];
+        println!(
+            "{robot}: period with frame off {:.1} [{:.1}, {:.1}] µs, on {:.1} [{:.1}, {:.1}] µs, +{:.0} %; \
+             without frame off {:.2} µs, on {:.2} µs; guard: {} distance evaluations, {} guarded targets, {} stops",
+            w_off[1],
+            w_off[0],
+            w_off[2],
+            w_on[1],
+            w_on[0],
+            w_on[2],
+            100.0 * (w_on[1] / w_off[1] - 1.0),
+            o_off[1],
+            o_on[1],
+            pipes[1].stats().n_distance_evaluations,
+            pipes[1].stats().n_guarded_targets,
+            pipes[1].stats().n_guard_stops,
+        );
+    }
+}
+
 fn main() {
+    if let Ok(n) = std::env::var("COLLISION_BENCH_AB") {
+        ab(n.parse().expect("COLLISION_BENCH_AB=<number of input periods>"));
+        return;
+    }
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

@@ -215,8 +215,13 @@ pub struct CollisionModel {
     pair_joints: Vec<(u8, u8)>,
     body_names: Vec<String>,
     obstacle_names: Vec<String>,
-    /// `Rᵢ` per joint, m (see the module documentation).
+    /// `Rᵢ` per joint, m (see the module documentation): the largest of `reach_body` over the bodies.
     reach_m: Vec<f64>,
+    /// `Rᵢ,b` per joint `i` and body `b` (index `i·(n + 2) + b`), m: the bound for the shapes of body `b` alone.
+    reach_body: Vec<f64>,
+    /// Per pair, the body whose motion relative to the other changes the pair's distance (the distal link of a
+    /// self pair, the link of a world pair).
+    pair_body: Vec<u8>,
 }
 
 fn vec3(v: &[f64; 3]) -> Vector3<f64> {
@@ -380,7 +385,11 @@ impl CollisionModel {
         }));
         let placements: Vec<Tf> = (0..n).map(|i| chain.tf_joint(i)).collect();
         let flange = Tf::from_pose(chain.flange());
-        let reach_m = reach(&placements, &flange, &moving, n);
+        let reach_body = reach(&placements, &flange, &moving, n);
+        let reach_m = reach_body.chunks(n + 2).map(|r| r.iter().copied().fold(0.0, f64::max)).collect();
+        let mut pair_body: Vec<u8> =
+            self_pairs.iter().map(|&(i, j)| moving[i as usize].body.max(moving[j as usize].body)).collect();
+        pair_body.extend(fixed_pairs.iter().map(|&(i, _)| moving[i as usize].body));
         Ok(CollisionModel {
             offsets: chain.joints().iter().map(|j| j.offset).collect(),
             placements,
@@ -394,6 +403,8 @@ impl CollisionModel {
             body_names,
             obstacle_names,
             reach_m,
+            reach_body,
+            pair_body,
         })
     }
 
@@ -423,6 +434,23 @@ impl CollisionModel {
     /// `Rᵢ` per joint, m: no shape point moves by more than `Rᵢ·|Δqᵢ|` when joint `i` turns by `Δqᵢ` (rad).
     pub fn reach_m(&self) -> &[f64] {
         &self.reach_m
+    }
+
+    /// `Rᵢ,b` per joint `i` and body `b`, m, at index `i·(n + 2) + b` (bodies: base, the links, the hand): no core
+    /// point of body `b` moves by more than `Rᵢ,b·|Δqᵢ|` when joint `i` turns by `Δqᵢ`.
+    pub fn reach_body_m(&self) -> &[f64] {
+        &self.reach_body
+    }
+
+    /// Per pair (in the order of [`CollisionModel::checked_pairs`]), the body whose reach bounds the change of the
+    /// pair's distance over [`CollisionModel::pair_joints`]: `|Δd| ≤ Σ_{lo ≤ i < hi} Rᵢ,b·|Δqᵢ|`.
+    pub fn pair_bodies(&self) -> &[u8] {
+        &self.pair_body
+    }
+
+    /// The number of bodies (base, links, hand).
+    pub fn n_bodies(&self) -> usize {
+        self.placements.len() + 2
     }
 
     /// `Σ Rᵢ·|Δqᵢ|`, m: a bound on how much any checked distance changes between `q` and `q + dq` (rad), along
@@ -531,46 +559,49 @@ impl CollisionModel {
     }
 }
 
-/// `Rᵢ` per joint (see the module documentation): a bound of the distance of every shape's core point on a body
-/// joint `i` moves from the joint's axis, whatever `q`. The radii do not count: a capsule's distance to anything is
-/// its core's distance less the radius, so only the core's motion changes it. Exact for the joint's own link (and
-/// for the hand on the last joint, fixed to it through the flange); further out, the axis distance of the next
-/// joint's origin plus the lengths of the fixed translations after it plus the body's core extent.
+/// `Rᵢ,b` per joint `i` and body `b` (index `i·(n + 2) + b`; see the module documentation): a bound of the
+/// distance of every core point of body `b` from joint `i`'s axis, whatever `q` (0 for a body the joint does not
+/// move or one without shapes). The radii do not count: a capsule's distance to anything is its core's distance less
+/// the radius, so only the core's motion changes it. Exact for the joint's own link (and for the hand on the last
+/// joint, fixed to it through the flange); further out, the axis distance of the next joint's origin plus the
+/// lengths of the fixed translations after it plus the body's core extent.
 fn reach(placements: &[Tf], flange: &Tf, moving: &[MovingShape], n: usize) -> Vec<f64> {
     let axis_dist = |p: &Vector3<f64>| (p.x * p.x + p.y * p.y).sqrt();
+    let nb = n + 2;
     // Core extent of each body's shapes from its own origin.
-    let mut extent = vec![f64::NEG_INFINITY; n + 2];
+    let mut extent = vec![f64::NEG_INFINITY; nb];
     for m in moving {
         let e = m.local.a.norm().max(m.local.b.norm());
         extent[m.body as usize] = extent[m.body as usize].max(e);
     }
     // The fixed transform from frame f - 1 to frame f.
     let step = |f: usize| if f <= n { placements[f - 1] } else { *flange };
-    (0..n)
-        .map(|i| {
-            let own = i + 1;
-            let mut best: f64 = 0.0;
-            for m in moving.iter().filter(|m| m.body as usize == own) {
-                best = best.max(axis_dist(&m.local.a)).max(axis_dist(&m.local.b));
-            }
-            if own == n {
+    let mut out = vec![0.0f64; n * nb];
+    for i in 0..n {
+        let own = i + 1;
+        let row = &mut out[i * nb..(i + 1) * nb];
+        for m in moving {
+            let b = m.body as usize;
+            if b == own {
+                row[b] = row[b].max(axis_dist(&m.local.a)).max(axis_dist(&m.local.b));
+            } else if b == n + 1 && own == n {
                 // The hand is fixed to the last joint's frame through the flange.
-                for m in moving.iter().filter(|m| m.body as usize == n + 1) {
-                    let (a, b) = (flange.transform_point(&m.local.a), flange.transform_point(&m.local.b));
-                    best = best.max(axis_dist(&a)).max(axis_dist(&b));
-                }
-                return best;
+                let (a, e) = (flange.transform_point(&m.local.a), flange.transform_point(&m.local.b));
+                row[b] = row[b].max(axis_dist(&a)).max(axis_dist(&e));
             }
-            let mut along = axis_dist(&step(own + 1).p);
-            for (f, e) in extent.iter().enumerate().skip(own + 1) {
-                if f > own + 1 {
-                    along += step(f).p.norm();
-                }
-                if e.is_finite() {
-                    best = best.max(along + e);
-                }
+        }
+        if own == n {
+            continue;
+        }
+        let mut along = axis_dist(&step(own + 1).p);
+        for (f, e) in extent.iter().enumerate().skip(own + 1) {
+            if f > own + 1 {
+                along += step(f).p.norm();
             }
-            best
-        })
-        .collect()
+            if e.is_finite() {
+                row[f] = along + e;
+            }
+        }
+    }
+    out
 }

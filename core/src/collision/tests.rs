@@ -74,8 +74,10 @@ proptest! {
         let (mut p1, mut p2) = (vec![0.0; m.n_pairs()], vec![0.0; m.n_pairs()]);
         m.pair_distances(&q, &mut p1);
         m.pair_distances(&q2, &mut p2);
-        for (k, &(lo, hi)) in m.pair_joints().iter().enumerate() {
-            let bound: f64 = (lo as usize..hi as usize).map(|i| m.reach_m()[i] * dq[i].abs()).sum();
+        let nb = m.n_bodies();
+        for (k, (&(lo, hi), &b)) in m.pair_joints().iter().zip(m.pair_bodies()).enumerate() {
+            let bound: f64 =
+                (lo as usize..hi as usize).map(|i| m.reach_body_m()[i * nb + b as usize] * dq[i].abs()).sum();
             prop_assert!((p1[k] - p2[k]).abs() <= bound + 1e-12, "pair {:?}: {} -> {}, bound {bound}", m.checked_pairs()[k], p1[k], p2[k]);
         }
     }

@@ -180,10 +180,12 @@ pub(crate) struct Guard {
     /// Where every pair was last evaluated, rad, and the distances there, m.
     last_q: Vec<f64>,
     pair_d: Vec<f64>,
-    /// Prefix sums over the joints (n + 1 entries each), m: of the sweep since `last_q`, and of a second weight
-    /// (the braking sweep, or the sweep of a target segment).
+    /// Prefix sums over the joints per body (`(n + 1)` entries for each of the `n + 2` bodies), m: of the sweep
+    /// since `last_q`, and of a second weight (the braking sweep, or the sweep of a target segment).
     since: Vec<f64>,
     weight: Vec<f64>,
+    /// Per joint, scratch: the joint's displacement (rad) for the prefix sums.
+    per_joint: Vec<f64>,
     scratch: Vec<f64>,
     /// Scratch rows (no allocation per period): the next row's position, velocity, acceleration, and a target.
     pub next_pos: Vec<f64>,
@@ -194,11 +196,16 @@ pub(crate) struct Guard {
     pub n_evaluations: u64,
 }
 
-/// `out[i + 1] = out[i] + w(i)`, `out[0] = 0`.
-fn prefix(out: &mut [f64], mut w: impl FnMut(usize) -> f64) {
-    out[0] = 0.0;
-    for i in 0..out.len() - 1 {
-        out[i + 1] = out[i] + w(i);
+/// Per body `b`, the prefix sums `out[b·(n + 1) + i + 1] = out[b·(n + 1) + i] + Rᵢ,b·x[i]` (m).
+fn prefix(model: &CollisionModel, x: &[f64], out: &mut [f64]) {
+    let (n, nb) = (model.dof(), model.n_bodies());
+    let reach = model.reach_body_m();
+    for b in 0..nb {
+        let row = &mut out[b * (n + 1)..(b + 1) * (n + 1)];
+        row[0] = 0.0;
+        for i in 0..n {
+            row[i + 1] = row[i] + reach[i * nb + b] * x[i];
+        }
     }
 }
 
@@ -216,8 +223,9 @@ impl Guard {
             buffer_m: config.target_buffer_m,
             last_q: vec![0.0; n],
             pair_d: vec![f64::NEG_INFINITY; model.n_pairs()],
-            since: vec![0.0; n + 1],
-            weight: vec![0.0; n + 1],
+            since: vec![0.0; (n + 1) * model.n_bodies()],
+            weight: vec![0.0; (n + 1) * model.n_bodies()],
+            per_joint: vec![0.0; n],
             scratch: vec![0.0; n],
             next_pos: vec![0.0; n],
             next_vel: vec![0.0; n],
@@ -253,15 +261,19 @@ impl Guard {
 
     /// Fills `since` with the prefix sums of the sweep from the last evaluation to `q`.
     fn sweep_since(&mut self, q: &[f64]) {
-        let (reach, last) = (self.model.reach_m(), &self.last_q);
-        prefix(&mut self.since, |i| reach[i] * (q[i] - last[i]).abs());
+        for ((x, q), p) in self.per_joint.iter_mut().zip(q).zip(&self.last_q) {
+            *x = (q - p).abs();
+        }
+        prefix(&self.model, &self.per_joint, &mut self.since);
     }
 
     /// Whether every pair's lower bound (its last distance less the sweep since) is at least `floor` plus the
     /// pair's share of `weight` (per unit of `scale`).
     fn every_pair_keeps(&self, floor: f64, scale: f64) -> bool {
-        self.pair_d.iter().zip(self.model.pair_joints()).all(|(d, &(lo, hi))| {
-            let (lo, hi) = (lo as usize, hi as usize);
+        let stride = self.model.dof() + 1;
+        let pairs = self.model.pair_joints().iter().zip(self.model.pair_bodies());
+        self.pair_d.iter().zip(pairs).all(|(d, (&(lo, hi), &b))| {
+            let (lo, hi) = (b as usize * stride + lo as usize, b as usize * stride + hi as usize);
             d - (self.since[hi] - self.since[lo]) >= floor + scale * (self.weight[hi] - self.weight[lo])
         })
     }
@@ -269,8 +281,10 @@ impl Guard {
     /// The row check: whether the arm, at `pos` with `vel`, `acc` (rad, rad/s, rad/s²), could brake without any
     /// pair coming under the margin.
     pub fn row_is_safe(&mut self, limits: &[JointLimits], pos: &[f64], vel: &[f64], acc: &[f64]) -> bool {
-        let reach = self.model.reach_m();
-        prefix(&mut self.weight, |i| 1.05 * reach[i] * braking_distance_bound(&limits[i], vel[i], acc[i]) + 1e-7);
+        for (i, x) in self.per_joint.iter_mut().enumerate() {
+            *x = 1.05 * braking_distance_bound(&limits[i], vel[i], acc[i]) + 1e-7;
+        }
+        prefix(&self.model, &self.per_joint, &mut self.weight);
         self.sweep_since(pos);
         if self.every_pair_keeps(self.margin_m, 1.0) {
             return true;
@@ -287,11 +301,13 @@ impl Guard {
     pub fn safe_fraction(&mut self, from: &[f64], to: &[f64]) -> Fraction {
         let done = |s: f64| Fraction { s, blocked: s < 1.0 };
         let n = self.scratch.len();
-        let reach = self.model.reach_m();
-        prefix(&mut self.weight, |i| reach[i] * (to[i] - from[i]).abs());
-        if !self.weight[n].is_finite() {
+        for ((x, a), b) in self.per_joint.iter_mut().zip(from).zip(to) {
+            *x = (b - a).abs();
+        }
+        if !self.per_joint.iter().all(|x| x.is_finite()) {
             return done(0.0);
         }
+        prefix(&self.model, &self.per_joint, &mut self.weight);
         let full = self.margin_m + self.buffer_m;
         self.sweep_since(from);
         if self.every_pair_keeps(full, 1.0) {
@@ -305,8 +321,11 @@ impl Guard {
             // pair that moves.
             let mut step = f64::INFINITY;
             let mut gap = f64::INFINITY;
-            for (d, &(lo, hi)) in self.pair_d.iter().zip(self.model.pair_joints()) {
-                let rate = self.weight[hi as usize] - self.weight[lo as usize];
+            let stride = n + 1;
+            let pairs = self.model.pair_joints().iter().zip(self.model.pair_bodies());
+            for (d, (&(lo, hi), &b)) in self.pair_d.iter().zip(pairs) {
+                let rate =
+                    self.weight[b as usize * stride + hi as usize] - self.weight[b as usize * stride + lo as usize];
                 if rate > 0.0 {
                     step = step.min((d - threshold) / rate);
                     gap = gap.min(d - threshold);
