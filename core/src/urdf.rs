@@ -12,6 +12,9 @@
 //! [`UrdfOptions`]. Continuous joints (and revolute ones whose position limits are omitted) get
 //! `±UrdfOptions::continuous_range_rad`.
 //!
+//! [`collision_from_urdf`] turns the `<collision>` geometry of the links on the way into the collision model's
+//! shapes (see [`crate::collision`]), on the same bodies as the chain's joints.
+//!
 //! [`chain_to_urdf`] writes a chain back as URDF (for viewers such as Foxglove or RViz): loading that text
 //! between `world` and `tool` gives the same forward kinematics.
 
@@ -20,6 +23,7 @@ use std::fmt::Write as _;
 
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
+use crate::collision::{CapsuleSpec, CollisionSpec, SphereSpec};
 use crate::geometry::Pose;
 use crate::kinematics::{Chain, ChainError, Joint};
 use crate::limits::JointLimits;
@@ -124,25 +128,7 @@ fn limits_of(j: &urdf_rs::Joint, continuous: bool, opts: &UrdfOptions) -> Result
 /// joints on the way, mimic joints, bad axes and unusable limits.
 pub fn chain_from_urdf(urdf: &str, base_link: &str, tip_link: &str, opts: &UrdfOptions) -> Result<Chain, UrdfError> {
     let robot = urdf_rs::read_from_string(urdf).map_err(|e| UrdfError::Parse { message: e.to_string() })?;
-    for link in [base_link, tip_link] {
-        if !robot.links.iter().any(|l| l.name == link) {
-            return Err(UrdfError::UnknownLink { link: link.to_owned() });
-        }
-    }
-    let parent_joint: HashMap<&str, &urdf_rs::Joint> =
-        robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
-    let mut path = Vec::new();
-    let mut link = tip_link;
-    while link != base_link {
-        // A tree has at most one joint above each link; more steps than joints would mean a cycle.
-        let joint = parent_joint
-            .get(link)
-            .filter(|_| path.len() < robot.joints.len())
-            .ok_or_else(|| UrdfError::NotConnected { base: base_link.to_owned(), tip: tip_link.to_owned() })?;
-        path.push(*joint);
-        link = joint.parent.link.as_str();
-    }
-    path.reverse();
+    let path = joint_path(&robot, base_link, tip_link)?;
 
     let mut joints = Vec::new();
     // The fixed transform accumulated since the last chain joint's frame (in canonical, z-axis form).
@@ -177,6 +163,132 @@ pub fn chain_from_urdf(urdf: &str, base_link: &str, tip_link: &str, opts: &UrdfO
         pending = Pose::from_parts(Translation3::identity(), align.inverse());
     }
     Ok(Chain::new(joints, pending, Pose::identity(), Pose::identity())?)
+}
+
+/// The joints from `base_link` down to `tip_link`, in order.
+fn joint_path<'a>(
+    robot: &'a urdf_rs::Robot,
+    base_link: &str,
+    tip_link: &str,
+) -> Result<Vec<&'a urdf_rs::Joint>, UrdfError> {
+    for link in [base_link, tip_link] {
+        if !robot.links.iter().any(|l| l.name == link) {
+            return Err(UrdfError::UnknownLink { link: link.to_owned() });
+        }
+    }
+    let parent_joint: HashMap<&str, &urdf_rs::Joint> =
+        robot.joints.iter().map(|j| (j.child.link.as_str(), j)).collect();
+    let mut path = Vec::new();
+    let mut link = tip_link;
+    while link != base_link {
+        // A tree has at most one joint above each link; more steps than joints would mean a cycle.
+        let joint = parent_joint
+            .get(link)
+            .filter(|_| path.len() < robot.joints.len())
+            .ok_or_else(|| UrdfError::NotConnected { base: base_link.to_owned(), tip: tip_link.to_owned() })?;
+        path.push(*joint);
+        link = joint.parent.link.as_str();
+    }
+    path.reverse();
+    Ok(path)
+}
+
+/// The collision shapes of a URDF chain (see [`collision_from_urdf`]) and what could not be converted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfCollision {
+    /// The shapes, on the bodies of the chain [`chain_from_urdf`] gives for the same links: `base` for the base
+    /// link and the links fixed to it, the chain joint's name for its child link and the links fixed after it.
+    pub spec: CollisionSpec,
+    /// `<link>: <mesh file>` for every mesh, which core cannot read (no file access): declare a capsule for it in
+    /// the robot file's `[collision]` section.
+    pub skipped_meshes: Vec<String>,
+}
+
+/// The `<collision>` geometry of every link from `base_link` to `tip_link` as capsules and spheres of the
+/// collision model (m), in the canonical frames of [`chain_from_urdf`]:
+/// - a cylinder becomes the capsule on its axis with its radius and length (conservative: the round ends reach
+///   one radius past the flat ones);
+/// - a capsule (URDF 1.2 / SDF style: `length` of the cylindrical part) and a sphere are exact;
+/// - a box becomes the capsule along its longest axis, of that half length, with the radius of its cross
+///   section's circumcircle (conservative: it contains the box);
+/// - a mesh is skipped and listed (core reads no files).
+///
+/// Fails as [`chain_from_urdf`] does on the path, and on non-finite or non-positive sizes.
+pub fn collision_from_urdf(urdf: &str, base_link: &str, tip_link: &str) -> Result<UrdfCollision, UrdfError> {
+    let robot = urdf_rs::read_from_string(urdf).map_err(|e| UrdfError::Parse { message: e.to_string() })?;
+    let path = joint_path(&robot, base_link, tip_link)?;
+    let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut out = UrdfCollision { spec: CollisionSpec::default(), skipped_meshes: Vec::new() };
+    // The current body, and the pose of the current URDF link's frame in that body's canonical frame.
+    let mut body = "base".to_string();
+    let mut pending = Pose::identity();
+    add_link_shapes(links[base_link], &body, &pending, &mut out)?;
+    for j in path {
+        let origin = pose_of(&j.name, &j.origin)?;
+        match j.joint_type {
+            urdf_rs::JointType::Fixed => pending *= origin,
+            _ => {
+                let axis = Vector3::from(j.axis.xyz.0);
+                let norm = axis.norm();
+                if !norm.is_finite() || norm < 1e-9 {
+                    return Err(UrdfError::BadAxis { joint: j.name.clone(), axis: j.axis.xyz.0 });
+                }
+                body = j.name.clone();
+                pending = Pose::from_parts(Translation3::identity(), align_z_to(&(axis / norm)).inverse());
+            }
+        }
+        if let Some(link) = links.get(j.child.link.as_str()) {
+            add_link_shapes(link, &body, &pending, &mut out)?;
+        }
+    }
+    Ok(out)
+}
+
+/// Adds the shapes of `link`, whose frame is `frame` in `body`'s canonical frame.
+fn add_link_shapes(link: &urdf_rs::Link, body: &str, frame: &Pose, out: &mut UrdfCollision) -> Result<(), UrdfError> {
+    for c in &link.collision {
+        let pose = frame * pose_of(&link.name, &c.origin)?;
+        let point = |v: Vector3<f64>| -> [f64; 3] { (pose * nalgebra::Point3::from(v)).coords.into() };
+        let bad = |field: &'static str| UrdfError::NotFinite { joint: link.name.clone(), field };
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        let capsule = |half: Vector3<f64>, radius: f64| CapsuleSpec {
+            body: body.to_string(),
+            a: point(-half),
+            b: point(half),
+            radius,
+        };
+        match &c.geometry {
+            urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => {
+                if !(ok(*radius) && length.is_finite() && *length >= 0.0) {
+                    return Err(bad("cylinder or capsule size"));
+                }
+                out.spec.capsule.push(capsule(Vector3::new(0.0, 0.0, 0.5 * length), *radius));
+            }
+            urdf_rs::Geometry::Sphere { radius } => {
+                if !ok(*radius) {
+                    return Err(bad("sphere radius"));
+                }
+                out.spec.sphere.push(SphereSpec {
+                    body: body.to_string(),
+                    center: point(Vector3::zeros()),
+                    radius: *radius,
+                });
+            }
+            urdf_rs::Geometry::Box { size } => {
+                let h = Vector3::from(size.0) * 0.5;
+                if !h.iter().all(|v| ok(*v)) {
+                    return Err(bad("box size"));
+                }
+                let long = h.imax();
+                let mut half = Vector3::zeros();
+                half[long] = h[long];
+                let radius = (h.norm_squared() - h[long] * h[long]).sqrt();
+                out.spec.capsule.push(capsule(half, radius));
+            }
+            urdf_rs::Geometry::Mesh { filename, .. } => out.skipped_meshes.push(format!("{}: {filename}", link.name)),
+        }
+    }
+    Ok(())
 }
 
 /// Appends one URDF `<origin>` for `pose`; where the roll-pitch-yaw angles would be near their singularity

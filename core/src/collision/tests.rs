@@ -247,3 +247,59 @@ fn scene_files_parse_and_are_checked() {
         Scene::from_toml_str("[[sphere]]\ncenter = [0.0, 0.0, 0.0]\nradius = 0.1\nexclude = [\"elbow\"]\n").unwrap();
     assert!(matches!(robot.collision_model(&bad_exclude), Err(CollisionError::UnknownBody(_))));
 }
+
+const TWO_LINK_URDF: &str = r#"<?xml version="1.0"?>
+<robot name="two">
+  <link name="base_link">
+    <collision><origin xyz="0 0 0.1"/><geometry><cylinder radius="0.1" length="0.2"/></geometry></collision>
+  </link>
+  <link name="link1">
+    <collision><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.05" length="0.4"/></geometry></collision>
+  </link>
+  <link name="link1b">
+    <collision><geometry><sphere radius="0.04"/></geometry></collision>
+    <collision><geometry><mesh filename="package://two/bracket.stl"/></geometry></collision>
+  </link>
+  <link name="link2">
+    <collision><origin xyz="0 0 0.15"/><geometry><box size="0.1 0.06 0.3"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute">
+    <parent link="base_link"/><child link="link1"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" velocity="1"/>
+  </joint>
+  <joint name="fixed1" type="fixed">
+    <parent link="link1"/><child link="link1b"/><origin xyz="0 0 0.4"/>
+  </joint>
+  <joint name="j2" type="revolute">
+    <parent link="link1b"/><child link="link2"/><origin xyz="0 0 0.02"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" velocity="1"/>
+  </joint>
+</robot>"#;
+
+/// URDF `<collision>` geometry lands on the right bodies in the right place: a plane at z = 0 sees link1's
+/// capsule (the cylinder from 0.3 to 0.7 m above the base, turning about y at 0.3 m) at its computed height.
+#[test]
+fn urdf_collision_geometry_becomes_capsules() {
+    let opts = crate::urdf::UrdfOptions::default();
+    let chain = crate::urdf::chain_from_urdf(TWO_LINK_URDF, "base_link", "link2", &opts).unwrap();
+    let c = crate::urdf::collision_from_urdf(TWO_LINK_URDF, "base_link", "link2").unwrap();
+    assert_eq!(c.skipped_meshes, vec!["link1b: package://two/bracket.stl".to_string()]);
+    let bodies: Vec<&str> = c.spec.capsule.iter().map(|s| s.body.as_str()).collect();
+    assert_eq!(bodies, ["base", "j1", "j2"]);
+    assert_eq!(c.spec.sphere[0].body, "j1");
+    // The box 0.1 × 0.06 × 0.3: along its z, half length 0.15, radius √(0.05² + 0.03²).
+    assert!((c.spec.capsule[2].radius - (0.05f64.powi(2) + 0.03f64.powi(2)).sqrt()).abs() < 1e-12);
+    let only_link1 = CollisionSpec { capsule: vec![c.spec.capsule[1].clone()], ..CollisionSpec::default() };
+    let table = Scene::from_toml_str("[[plane]]\nnormal = [0.0, 0.0, 1.0]\n").unwrap();
+    let m = CollisionModel::new(&chain, &only_link1, &table).unwrap();
+    let r = 0.05;
+    // Upright: the lower end at 0.3 m. Turned a quarter about y: both ends at 0.3 m. Turned half: the far end
+    // at 0.3 - 0.4 = -0.1 m.
+    for (q1, lowest) in [(0.0, 0.3), (std::f64::consts::FRAC_PI_2, 0.3), (std::f64::consts::PI - 1e-9, -0.1)] {
+        let d = m.min_distance(&[q1, 0.0]);
+        assert!((d - (lowest - r)).abs() < 1e-6, "q1 {q1}: {d}");
+    }
+    // The whole model builds, with the sphere on j1 and the box on j2 checked against the base.
+    let full = CollisionModel::new(&chain, &c.spec, &Scene::empty()).unwrap();
+    assert!(full.checked_pairs().contains(&("j2", "base")));
+}
