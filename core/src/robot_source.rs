@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use crate::{
     robot::{PRESETS, Robot, RobotError},
-    urdf::{UrdfError, UrdfOptions, chain_from_urdf},
+    urdf::{UrdfError, UrdfOptions, chain_from_urdf, collision_from_urdf},
 };
 
 /// Where a robot comes from.
@@ -80,7 +80,11 @@ impl RobotSource {
                 let hand_of =
                     Robot::preset("paper").map_err(|source| LoadError::Robot { spec: "paper".into(), source })?;
                 let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("urdf").to_owned();
-                Ok(Robot { name, arm, ..hand_of })
+                // The collision geometry is the URDF's own `<collision>` shapes (meshes skipped), not the paper's.
+                let collision = collision_from_urdf(&text, base_link, tip_link)
+                    .map_err(|source| LoadError::Urdf { path: path.clone(), source })?
+                    .spec;
+                Ok(Robot { name, arm, collision, ..hand_of })
             }
         }
     }
