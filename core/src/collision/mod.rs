@@ -559,6 +559,13 @@ impl CollisionModel {
     }
 }
 
+/// The IK's redundancy objective takes the model as its collision clearance: the smallest distance, m.
+impl crate::ik::Clearance for CollisionModel {
+    fn distance_m(&self, q: &[f64]) -> f64 {
+        self.min_distance(q)
+    }
+}
+
 /// `Rᵢ,b` per joint `i` and body `b` (index `i·(n + 2) + b`; see the module documentation): a bound of the
 /// distance of every core point of body `b` from joint `i`'s axis, whatever `q` (0 for a body the joint does not
 /// move or one without shapes). The radii do not count: a capsule's distance to anything is its core's distance less

@@ -216,3 +216,17 @@ fn a_restored_guarded_pipeline_continues_bit_for_bit() {
         }
     }
 }
+
+/// With a guard, the control loop's IK takes the collision model as its redundancy objective's clearance (the
+/// robot's smallest distance), without one it has none.
+#[test]
+fn the_guard_gives_the_ik_its_clearance_term() {
+    let config = guarded_pipeline("iiwa14").config().clone();
+    let solver = super::tracking_solver(&config);
+    let clearance = solver.objective().clearance.as_ref().expect("a clearance with the guard");
+    let model = Robot::preset("iiwa14").unwrap().collision_model(&Scene::preset("iiwa14").unwrap()).unwrap();
+    let q = [0.0, 2.0, 0.0, -1.2, 0.0, 0.0, 0.0];
+    assert_eq!(clearance.distance_m(&q), model.min_distance(&q));
+    let unguarded = PipelineConfig { safety: None, ..config };
+    assert!(super::tracking_solver(&unguarded).objective().clearance.is_none());
+}

@@ -1027,7 +1027,7 @@ impl Pipeline {
         self.cache.0.get_or_insert_with(|| {
             Box::new(CacheInner {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
-                solver: Solver::with_config(&config.robot.arm, tracking_ik_config()),
+                solver: tracking_solver(config),
                 glove: GloveProcessor::new(config.glove_config()).ok(),
             })
         })
@@ -1134,6 +1134,21 @@ impl Pipeline {
         }
         Ok(targets)
     }
+}
+
+/// The control loop's IK solver: [`tracking_ik_config`], and with a collision guard the collision model as the
+/// clearance term of its redundancy objective (the elbow swings away from obstacles before the guard has to stop
+/// the arm).
+fn tracking_solver(config: &PipelineConfig) -> Solver {
+    let mut solver = Solver::with_config(&config.robot.arm, tracking_ik_config());
+    if let Some(model) = config.safety.as_ref().and_then(|s| config.robot.collision_model(&s.scene).ok()) {
+        let objective = crate::ik::RedundancyObjective {
+            clearance: Some(std::sync::Arc::new(model)),
+            ..solver.objective().clone()
+        };
+        solver.set_objective(objective);
+    }
+    solver
 }
 
 /// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
