@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="39f9d9ea-ccad-1496-50af-79ee53395d4d" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="267491cf-a403-9375-5da4-e853cc35a427" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -859,173 +859,180 @@
     <ScalarVariable name="bend.little.phi[6]" valueReference="229" description="Bend glove: coefficient c_5 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Angle" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[1]" valueReference="230" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="safety.scene" valueReference="5" description="Collision guard (off by default): default (the robot preset&apos;s scene, robots/&lt;name&gt;.scene.toml, with the robot&apos;s own body; no guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is in the FMU&apos;s resources). With a guard no commanded row brings two checked bodies closer than safety.margin." causality="parameter" variability="fixed" initial="exact">
+      <String start="none"/>
+    </ScalarVariable>
+    <ScalarVariable name="safety.margin" valueReference="230" description="Collision guard: the smallest distance allowed between two checked bodies, m." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="Length" start="0.02"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.q[1]" valueReference="231" description="Commanded position of arm joint 1 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[2]" valueReference="231" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[2]" valueReference="232" description="Commanded position of arm joint 2 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[3]" valueReference="232" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[3]" valueReference="233" description="Commanded position of arm joint 3 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[4]" valueReference="233" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[4]" valueReference="234" description="Commanded position of arm joint 4 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[5]" valueReference="234" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[5]" valueReference="235" description="Commanded position of arm joint 5 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[6]" valueReference="235" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[6]" valueReference="236" description="Commanded position of arm joint 6 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.q[7]" valueReference="236" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.q[7]" valueReference="237" description="Commanded position of arm joint 7 (shoulder 1-3, elbow 4, wrist 5-7), rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[1]" valueReference="237" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[1]" valueReference="238" description="Commanded velocity of arm joint 1, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[2]" valueReference="238" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[2]" valueReference="239" description="Commanded velocity of arm joint 2, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[3]" valueReference="239" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[3]" valueReference="240" description="Commanded velocity of arm joint 3, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[4]" valueReference="240" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[4]" valueReference="241" description="Commanded velocity of arm joint 4, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[5]" valueReference="241" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[5]" valueReference="242" description="Commanded velocity of arm joint 5, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[6]" valueReference="242" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[6]" valueReference="243" description="Commanded velocity of arm joint 6, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="arm.qd[7]" valueReference="243" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="arm.qd[7]" valueReference="244" description="Commanded velocity of arm joint 7, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[1]" valueReference="244" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[1]" valueReference="245" description="Commanded flexion of the robot thumb&apos;s CMC joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[2]" valueReference="245" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[2]" valueReference="246" description="Commanded flexion of the robot thumb&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.q[3]" valueReference="246" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.q[3]" valueReference="247" description="Commanded flexion of the robot thumb&apos;s IP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[1]" valueReference="247" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[1]" valueReference="248" description="Commanded flexion velocity of the robot thumb&apos;s CMC joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[2]" valueReference="248" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[2]" valueReference="249" description="Commanded flexion velocity of the robot thumb&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.qd[3]" valueReference="249" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.qd[3]" valueReference="250" description="Commanded flexion velocity of the robot thumb&apos;s IP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[1]" valueReference="250" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[1]" valueReference="251" description="Commanded flexion of the robot index&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[2]" valueReference="251" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[2]" valueReference="252" description="Commanded flexion of the robot index&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.q[3]" valueReference="252" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.q[3]" valueReference="253" description="Commanded flexion of the robot index&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[1]" valueReference="253" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[1]" valueReference="254" description="Commanded flexion velocity of the robot index&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[2]" valueReference="254" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[2]" valueReference="255" description="Commanded flexion velocity of the robot index&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.qd[3]" valueReference="255" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.qd[3]" valueReference="256" description="Commanded flexion velocity of the robot index&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[1]" valueReference="256" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[1]" valueReference="257" description="Commanded flexion of the robot middle&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[2]" valueReference="257" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[2]" valueReference="258" description="Commanded flexion of the robot middle&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.q[3]" valueReference="258" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.q[3]" valueReference="259" description="Commanded flexion of the robot middle&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[1]" valueReference="259" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[1]" valueReference="260" description="Commanded flexion velocity of the robot middle&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[2]" valueReference="260" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[2]" valueReference="261" description="Commanded flexion velocity of the robot middle&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.qd[3]" valueReference="261" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.qd[3]" valueReference="262" description="Commanded flexion velocity of the robot middle&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[1]" valueReference="262" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[1]" valueReference="263" description="Commanded flexion of the robot ring&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[2]" valueReference="263" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[2]" valueReference="264" description="Commanded flexion of the robot ring&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.q[3]" valueReference="264" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.q[3]" valueReference="265" description="Commanded flexion of the robot ring&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[1]" valueReference="265" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[1]" valueReference="266" description="Commanded flexion velocity of the robot ring&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[2]" valueReference="266" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[2]" valueReference="267" description="Commanded flexion velocity of the robot ring&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.qd[3]" valueReference="267" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.qd[3]" valueReference="268" description="Commanded flexion velocity of the robot ring&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[1]" valueReference="268" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[1]" valueReference="269" description="Commanded flexion of the robot little&apos;s MCP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[2]" valueReference="269" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[2]" valueReference="270" description="Commanded flexion of the robot little&apos;s PIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.q[3]" valueReference="270" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.q[3]" valueReference="271" description="Commanded flexion of the robot little&apos;s DIP joint, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[1]" valueReference="271" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[1]" valueReference="272" description="Commanded flexion velocity of the robot little&apos;s MCP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[2]" valueReference="272" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[2]" valueReference="273" description="Commanded flexion velocity of the robot little&apos;s PIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.qd[3]" valueReference="273" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.qd[3]" valueReference="274" description="Commanded flexion velocity of the robot little&apos;s DIP joint, rad/s." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="AngularVelocity"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.thumb.phi" valueReference="274" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.thumb.phi" valueReference="275" description="Polar angle phi = atan2(D_x, D_y) of the robot thumb&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.index.phi" valueReference="275" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.index.phi" valueReference="276" description="Polar angle phi = atan2(D_x, D_y) of the robot index&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.middle.phi" valueReference="276" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.middle.phi" valueReference="277" description="Polar angle phi = atan2(D_x, D_y) of the robot middle&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.ring.phi" valueReference="277" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.ring.phi" valueReference="278" description="Polar angle phi = atan2(D_x, D_y) of the robot ring&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="hand.little.phi" valueReference="278" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="hand.little.phi" valueReference="279" description="Polar angle phi = atan2(D_x, D_y) of the robot little&apos;s tip at its commanded joints (formula 1), which follows the operator&apos;s, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
-    <ScalarVariable name="status" valueReference="5" description="Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, 2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream stopped; stopping smoothly)." causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="status" valueReference="5" description="Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, 2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream stopped; stopping smoothly), 6 = collision_guard (the collision guard holds the arm at the margin&apos;s boundary), 7 = workspace_limited (the hand target was clamped into the guard&apos;s workspace)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
     <ScalarVariable name="reachable" valueReference="17" description="Whether the arm&apos;s joint target reaches the hand target: position residual &lt;= 1 mm and rotation residual &lt;= 0.01 rad." causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="ik.position_residual" valueReference="279" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.position_residual" valueReference="280" description="Distance between the tool position at the arm&apos;s joint target and the hand target, m." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
-    <ScalarVariable name="ik.rotation_residual" valueReference="280" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="ik.rotation_residual" valueReference="281" description="Angle between the tool orientation at the arm&apos;s joint target and the hand target, rad." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Angle"/>
     </ScalarVariable>
     <ScalarVariable name="rejected" valueReference="6" description="Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
+    <ScalarVariable name="safety.min_distance" valueReference="282" description="Collision guard: the smallest distance between two checked bodies (links, hand, body, scene) at the commanded row, m; -1 without a guard (safety.scene = none)." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Length"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="258"/>
-      <Unknown index="259"/>
       <Unknown index="260"/>
       <Unknown index="261"/>
       <Unknown index="262"/>
@@ -1078,10 +1085,11 @@
       <Unknown index="309"/>
       <Unknown index="310"/>
       <Unknown index="311"/>
+      <Unknown index="312"/>
+      <Unknown index="313"/>
+      <Unknown index="314"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="258"/>
-      <Unknown index="259"/>
       <Unknown index="260"/>
       <Unknown index="261"/>
       <Unknown index="262"/>
@@ -1134,6 +1142,9 @@
       <Unknown index="309"/>
       <Unknown index="310"/>
       <Unknown index="311"/>
+      <Unknown index="312"/>
+      <Unknown index="313"/>
+      <Unknown index="314"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

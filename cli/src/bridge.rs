@@ -46,6 +46,10 @@ pub struct Args {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`): no commanded row closer
+    /// than 20 mm between two links, the hand, the robot's body or the table.
+    #[arg(long)]
+    pub guard: bool,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -57,6 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         control_rate_hz: args.rate,
         input_rate_hz: args.input_rate,
         stale_after_s: args.stale_ms / 1e3,
+        guard: args.guard,
     };
     let cfg = BridgeConfig {
         pairs: args.pairs.clone(),

@@ -53,6 +53,10 @@ pub struct Args {
     /// Also print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`): no commanded row closer
+    /// than 20 mm between two links, the hand, the robot's body or the table.
+    #[arg(long)]
+    pub guard: bool,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -80,6 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             robot: args.links.source(&args.model)?,
             control_rate_hz: args.control_rate,
             input_rate_hz: args.rate,
+            guard: args.guard,
             ..PipelineSettings::default()
         },
         out_dir: args.out.clone(),

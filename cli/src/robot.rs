@@ -4,7 +4,7 @@ use std::time::Duration;
 
 use teleglove_zenoh_bridge::{
     keys::RobotArm,
-    robot::{RobotConfig, SimulatedRobot, command_limits},
+    robot::{RobotConfig, SimulatedRobot, command_collision, command_limits},
     session::wait_for_signal,
 };
 
@@ -34,6 +34,10 @@ pub struct Args {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Also reject every command closer than the collision margin, by the robot's own copy of its collision model
+    /// and its preset's scene (as the bridge's `--guard`).
+    #[arg(long)]
+    pub guard: bool,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -45,6 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         limits: command_limits(&model),
         sim_rate_hz: args.sim_rate,
         state_rate_hz: args.state_rate,
+        collision: if args.guard { command_collision(&model) } else { None },
     };
     let session = args.net.open()?;
     let arm = cfg.arm.clone();

@@ -25,7 +25,7 @@ use teleglove_zenoh_bridge::{
     glove::{GlovePublisher, PublishConfig},
     keys::{OperatorHand, Pair, RobotArm},
     record::{RecordSummary, Recorder, RecorderConfig},
-    robot::{RobotConfig, SimulatedRobot, command_limits},
+    robot::{RobotConfig, SimulatedRobot, command_collision, command_limits},
     stats::{Latencies, Percentiles},
     wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
 };
@@ -180,6 +180,7 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
             limits: command_limits(&robot_model),
             sim_rate_hz: 1000.0,
             state_rate_hz: 100.0,
+            collision: if cfg.pipeline.guard { command_collision(&robot_model) } else { None },
         },
     )?;
     let bridge_cfg = BridgeConfig {

@@ -406,6 +406,8 @@ impl Instance {
             stale_timeout: r(l.stale_timeout),
             start_time: self.core.start_time,
             resources: self.resources.clone(),
+            safety_scene: s(l.safety_scene),
+            safety_margin: r(l.safety_margin),
         })
     }
 
@@ -428,6 +430,7 @@ impl Instance {
         v.reals[l.position_residual as usize] = o.position_residual;
         v.reals[l.rotation_residual as usize] = o.rotation_residual;
         v.integers[l.rejected as usize] = o.rejected;
+        v.reals[l.min_distance as usize] = o.min_distance;
     }
 
     /// Checks a Get call: the state, then the value references; returns the table entries.

@@ -24,6 +24,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use teleglove_core::{
     bend::{BendPolynomial, BendPolynomialParts},
+    collision::Scene,
     finger,
     frame::{GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose},
     geometry::{Pose, rotation_distance},
@@ -31,7 +32,7 @@ use teleglove_core::{
     hand::HandModel,
     kinematics::Chain,
     limits::JointLimits,
-    pipeline::{Calibration, OperatorBody, Pipeline, PipelineConfig},
+    pipeline::{Calibration, OperatorBody, Pipeline, PipelineConfig, SafetyConfig},
     robot::Robot,
     robot_source::{LoadError, RobotSource},
 };
@@ -166,6 +167,11 @@ pub struct ModelParams {
     pub start_time: f64,
     /// The FMU's `resources/` directory, when the importer gave one.
     pub resources: Option<PathBuf>,
+    /// The collision guard's scene: `default` (the robot preset's), `none`, or a scene file (relative: in the
+    /// resources).
+    pub safety_scene: String,
+    /// The guard's margin, m.
+    pub safety_margin: f64,
 }
 
 /// Why the model cannot be built from the parameters.
@@ -205,6 +211,8 @@ pub struct Outputs {
     /// rad.
     pub rotation_residual: f64,
     pub rejected: i32,
+    /// The smallest distance between two checked bodies at the commanded row, m; -1 without a guard.
+    pub min_distance: f64,
 }
 
 /// Position residual below which the arm's target counts as reaching the hand target, m.
@@ -280,6 +288,30 @@ fn robot(p: &ModelParams) -> Result<Robot, ModelError> {
     source.load(&read).map_err(|e| ModelError::Invalid { what: format!("robot {:?}", p.robot), reason: e.to_string() })
 }
 
+/// The collision guard the parameters choose (see [`ModelParams::safety_scene`]).
+fn safety(p: &ModelParams, robot: &Robot) -> Result<Option<SafetyConfig>, ModelError> {
+    let invalid = |reason: String| ModelError::Invalid { what: format!("safety.scene {:?}", p.safety_scene), reason };
+    if !(p.safety_margin.is_finite() && p.safety_margin >= 0.0) {
+        return Err(ModelError::Invalid { what: "safety.margin".into(), reason: "not a distance >= 0 m".into() });
+    }
+    let config = match p.safety_scene.as_str() {
+        "none" => return Ok(None),
+        "default" => match teleglove_core::pipeline::guard_of_preset(robot) {
+            Some(config) => config,
+            None => return Ok(None),
+        },
+        file => {
+            let path = match &p.resources {
+                Some(dir) if Path::new(file).is_relative() => dir.join(file),
+                _ => PathBuf::from(file),
+            };
+            let text = std::fs::read_to_string(&path).map_err(|e| invalid(format!("cannot read {path:?}: {e}")))?;
+            SafetyConfig::new(Scene::from_toml_str(&text).map_err(|e| invalid(e.to_string()))?)
+        }
+    };
+    Ok(Some(SafetyConfig { safety_margin_m: p.safety_margin, ..config }))
+}
+
 fn scaled(l: JointLimits, vel: f64, acc: f64) -> JointLimits {
     JointLimits { max_vel: l.max_vel * vel, max_acc: l.max_acc * acc, max_jerk: l.max_jerk * acc, ..l }
 }
@@ -336,6 +368,7 @@ impl Model {
         config.input_period_s = p.input_period;
         config.stale_timeout_s = p.stale_timeout;
         config.start_time_s = p.start_time;
+        config.safety = safety(p, &config.robot)?;
         let pipeline = Pipeline::new(config)
             .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
         let window = match p.calibration {
@@ -450,6 +483,7 @@ impl Model {
             && self.rotation_residual <= REACH_ROTATION_TOL_RAD;
         let stats = self.pipeline.stats();
         o.rejected = i32::try_from(stats.n_glove_rejected + stats.n_poses_rejected).unwrap_or(i32::MAX);
+        o.min_distance = self.pipeline.min_distance_m().unwrap_or(-1.0);
     }
 }
 
@@ -484,6 +518,8 @@ mod tests {
             stale_timeout: 0.1,
             start_time: 0.0,
             resources: None,
+            safety_scene: defaults::SAFETY_SCENE.into(),
+            safety_margin: defaults::SAFETY_MARGIN_M,
         }
     }
 

@@ -308,6 +308,12 @@ pub struct Layout {
     pub rotation_residual: u32,
     /// Integer: number of rejected glove frames and tracker poses so far.
     pub rejected: u32,
+    /// String: the collision scene of the guard: `default`, `none` or a scene file.
+    pub safety_scene: u32,
+    /// Real: the guard's safety margin, m.
+    pub safety_margin: u32,
+    /// Real: the smallest distance between two checked bodies at the commanded row, m (-1 without a guard).
+    pub min_distance: u32,
 }
 
 /// The variable table: every variable in `ModelVariables` order, and the layout.
@@ -361,6 +367,10 @@ impl VariableTable {
 pub mod defaults {
     /// The robot preset.
     pub const ROBOT: &str = "paper";
+    /// The collision scene: none (the guard is opt-in while its braking bound makes it stop-and-go near obstacles).
+    pub const SAFETY_SCENE: &str = "none";
+    /// The collision guard's margin, m.
+    pub const SAFETY_MARGIN_M: f64 = 0.02;
     /// The glove kind.
     pub const GLOVE_KIND: &str = "inertial";
     /// Operator hand length, m.
@@ -767,6 +777,21 @@ fn build() -> VariableTable {
         });
     }
 
+    l.safety_scene = b.string_param(
+        "safety.scene",
+        defaults::SAFETY_SCENE,
+        "Collision guard (off by default): default (the robot preset's scene, robots/<name>.scene.toml, with the robot's own body; no \
+         guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is \
+         in the FMU's resources). With a guard no commanded row brings two checked bodies closer than \
+         safety.margin.",
+    );
+    l.safety_margin = b.real_param(
+        "safety.margin",
+        defaults::SAFETY_MARGIN_M,
+        Some(types::LENGTH),
+        "Collision guard: the smallest distance allowed between two checked bodies, m.",
+    );
+
     // Outputs.
     for j in 0..N_ARM {
         l.arm_q[j] = b.real_output(
@@ -821,7 +846,8 @@ fn build() -> VariableTable {
         "Pipeline status of the last step: 0 = waiting (no input yet, holding the home pose), 1 = tracking, \
          2 = limited (a target was clamped into the joint limits), 3 = rejected (an input was rejected; going on to \
          the last good target), 4 = unreachable (following the closest reachable pose), 5 = stale (an input stream \
-         stopped; stopping smoothly).",
+         stopped; stopping smoothly), 6 = collision_guard (the collision guard holds the arm at the margin's \
+         boundary), 7 = workspace_limited (the hand target was clamped into the guard's workspace).",
     );
     l.reachable = b.push(
         "reachable",
@@ -853,6 +879,12 @@ fn build() -> VariableTable {
         Start::None,
         None,
         "Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range).",
+    );
+    l.min_distance = b.real_output(
+        "safety.min_distance",
+        types::LENGTH,
+        "Collision guard: the smallest distance between two checked bodies (links, hand, body, scene) at the \
+         commanded row, m; -1 without a guard (safety.scene = none).",
     );
 
     let mut by_vr: [Vec<usize>; 4] = Default::default();

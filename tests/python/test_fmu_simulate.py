@@ -55,7 +55,7 @@ def structured(header, data):
     return arr
 
 
-def run_case(tools, scenario, glove, tmp_path, seconds=SECONDS, seed=3, robot="paper", hold=0.0):
+def run_case(tools, scenario, glove, tmp_path, seconds=SECONDS, seed=3, robot="paper", hold=0.0, extra=None):
     """Emulates, runs the reference and simulates the FMU on the same inputs."""
     emulate, reference = tools
     rec = tmp_path / "rec"
@@ -80,9 +80,9 @@ def run_case(tools, scenario, glove, tmp_path, seconds=SECONDS, seed=3, robot="p
         start_time=0.0,
         stop_time=n * H,
         output_interval=H,
-        start_values=json.loads(sv.read_text()),
+        start_values={**json.loads(sv.read_text()), **(extra or {})},
         input=structured(in_header, in_data),
-        output=ref_header[1:] + ["rejected"],
+        output=ref_header[1:] + ["rejected", "safety.min_distance"],
     )
     return base, ref_header, ref_data, result
 
@@ -117,6 +117,7 @@ def accuracy(base, header, result, tmp_path):
 def test_simulate_fmu_equals_the_rust_pipeline(tools, scenario, glove, tmp_path):
     base, header, ref, result = run_case(tools, scenario, glove, tmp_path)
     worst = assert_equal_to_reference(result, header, ref, f"{scenario}/{glove}")
+    assert np.all(result["safety.min_distance"] == -1), "no guard by default"
     # The run is not trivial: the arm moves (every glove kind drives the tracker pose) and the fingers follow.
     assert np.ptp(result["arm.q[1]"]) > 1e-3
     assert np.ptp(result["hand.index.q[1]"]) > 1e-3, "the fingers follow the glove"
@@ -168,3 +169,22 @@ def test_tracking_accuracy_through_the_fmu(tools, robot, scenario, tmp_path):
     elif m["limits_allow"]:
         assert m["tool_position_rms_m"] <= 5e-3, m
         assert m["lag_s"] <= 0.020, m
+
+
+# The collision guard's margin (the FMU's `safety.margin` default), m.
+MARGIN_M = 0.02
+
+
+@pytest.mark.parametrize("robot", ["iiwa14", "panda"])
+def test_table_push_stays_above_the_margin_through_the_fmu(tools, robot, tmp_path):
+    """The safety issue's attack `table-push` (the operator's hand pressed down through the table) through fmpy:
+    with the guard on (`safety.scene = default`: the preset's scene, the table at the base) every commanded row
+    keeps at least the margin from the table and from the robot's own body, and the guard visibly acts (status 6,
+    collision_guard)."""
+    base, header, ref, result = run_case(tools, "table-push", "inertial", tmp_path, seconds=4.0, robot=robot,
+                                         extra={"safety.scene": "default"})
+    distance = result["safety.min_distance"].astype(float)
+    assert np.all(distance >= 0), "the guard is on for a preset with a collision model"
+    assert distance.min() >= MARGIN_M - 1e-9, f"a commanded row came {distance.min() * 1e3:.2f} mm from a body"
+    assert np.any(result["status"] == 6), "the attack reached the boundary and the guard held the arm there"
+    assert distance.min() < MARGIN_M + 0.02, "the tool is held at the boundary, not stuck far from it"

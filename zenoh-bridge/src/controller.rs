@@ -70,6 +70,8 @@ pub struct PipelineSettings {
     pub input_rate_hz: f64,
     /// Stale timeout, s.
     pub stale_after_s: f64,
+    /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`).
+    pub guard: bool,
 }
 
 impl Default for PipelineSettings {
@@ -80,6 +82,7 @@ impl Default for PipelineSettings {
             control_rate_hz: 1000.0,
             input_rate_hz: 100.0,
             stale_after_s: 0.25,
+            guard: false,
         }
     }
 }
@@ -94,6 +97,8 @@ impl PipelineSettings {
         cfg.control_period_s = 1.0 / self.control_rate_hz;
         cfg.input_period_s = 1.0 / self.input_rate_hz;
         cfg.stale_timeout_s = self.stale_after_s;
+        // The collision guard of the robot's preset scene, when asked for (none for a robot without a model).
+        cfg.safety = self.guard.then(|| teleglove_core::pipeline::guard_of_preset(&cfg.robot)).flatten();
         Ok(cfg)
     }
 

@@ -1,7 +1,8 @@
-//! The simulated robot: follows joint commands, publishes its joint state, and counts every command that breaks
-//! its limits.
+//! The simulated robot: follows joint commands, publishes its joint state, and rejects every command that fails its
+//! own checks, holding the last valid target (it never follows what it flags).
 //!
-//! The robot keeps its own copy of its limits (it does not trust the bridge). A command breaks them when it has
+//! The robot keeps its own copy of its limits and, when given, of its collision model (it does not trust the
+//! bridge): a command closer than the margin is rejected. A command breaks the limits when it has
 //! the wrong number of joints, a non-finite value, a position outside `[min, max]`, a velocity above `max_vel`,
 //! or a position step from the previous command that needs more than `max_vel` (all with a small tolerance for
 //! rounding). The simulated joints move towards the newest command no faster than `max_vel`; the robot starts
@@ -16,7 +17,7 @@ use std::{
     time::{Duration, Instant},
 };
 
-use teleglove_core::limits::JointLimits;
+use teleglove_core::{collision::CollisionModel, limits::JointLimits};
 use zenoh::{
     Session, Wait,
     qos::{CongestionControl, Priority},
@@ -42,6 +43,9 @@ pub struct RobotConfig {
     pub sim_rate_hz: f64,
     /// Rate of the published joint state, Hz.
     pub state_rate_hz: f64,
+    /// The robot's own copy of its collision model and the margin every command must keep, m (arm joints first
+    /// in command order); `None`: limits only.
+    pub collision: Option<(Arc<CollisionModel>, f64)>,
 }
 
 /// What the robot saw.
@@ -51,7 +55,11 @@ pub struct RobotStats {
     pub commands: u64,
     /// Commands that broke a limit (rejected).
     pub limit_violations: u64,
-    /// Commands rejected by the robot's own checks (limits, step, sequence number), not followed.
+    /// Commands closer than the collision margin by the robot's own model (rejected).
+    pub collision_violations: u64,
+    /// The smallest collision distance of an accepted command, m (`None` without a model or a command).
+    pub min_distance_m: Option<f64>,
+    /// Commands rejected by the robot's own checks (limits, step, sequence number, collision margin), not followed.
     pub rejected: u64,
     /// The first rejection's reason.
     pub first_rejection: Option<String>,
@@ -79,7 +87,12 @@ impl Shared {
     /// Takes `cmd` as the target if it passes the robot's own checks (its sequence number, its limits, and the
     /// step from the last accepted command); otherwise holds the last valid target, counts the rejection and
     /// says why. The robot does not trust the bridge: it never follows what it flags.
-    fn accept(&mut self, limits: &[JointLimits], cmd: Command) -> Result<(), String> {
+    fn accept(
+        &mut self,
+        limits: &[JointLimits],
+        collision: Option<&(Arc<CollisionModel>, f64)>,
+        cmd: Command,
+    ) -> Result<(), String> {
         let previous = match self.seq.classify(cmd.seq) {
             SeqFate::InOrder { gap } => {
                 self.stats.missing_commands += gap;
@@ -93,6 +106,21 @@ impl Shared {
             self.stats.limit_violations += 1;
             self.stats.first_violation.get_or_insert_with(|| why.clone());
             return Err(self.reject(why));
+        }
+        if let Some((model, margin)) = collision {
+            let arm = &cmd.positions[..model.dof().min(cmd.positions.len())];
+            let d = model.distances(arm);
+            if d.distance_m < *margin {
+                self.stats.collision_violations += 1;
+                let why = format!(
+                    "{:.1} mm between {:?}, under the {:.1} mm margin",
+                    d.distance_m * 1e3,
+                    d.pair,
+                    margin * 1e3
+                );
+                return Err(self.reject(why));
+            }
+            self.stats.min_distance_m = Some(self.stats.min_distance_m.map_or(d.distance_m, |m| m.min(d.distance_m)));
         }
         self.stats.last_command = Some(cmd);
         self.stats.sequence = SeqCounts::of(&self.seq);
@@ -164,6 +192,7 @@ impl SimulatedRobot {
         let shared = Arc::new(Mutex::new(Shared::default()));
         let stop = Arc::new(AtomicBool::new(false));
         let limits = cfg.limits.clone();
+        let collision = cfg.collision.clone();
         let sub = {
             let shared = shared.clone();
             let mut log = RateLimited::new(Duration::from_secs(1));
@@ -176,7 +205,7 @@ impl SimulatedRobot {
                     match wire::decode_kind(&payload, Kind::Command) {
                         Ok(Message { body: Body::Command(cmd), .. }) => {
                             s.stats.commands += 1;
-                            if let Err(why) = s.accept(&limits, cmd) {
+                            if let Err(why) = s.accept(&limits, collision.as_ref(), cmd) {
                                 log.log(
                                     |held| tracing::error!(key = %key, held_back = held, "command rejected: {why}"),
                                 );
@@ -276,6 +305,13 @@ fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publis
     }
 }
 
+/// The robot's own copy of the collision model its pipeline guards with (its preset's scene), and the margin, m.
+pub fn command_collision(robot: &teleglove_core::robot::Robot) -> Option<(Arc<CollisionModel>, f64)> {
+    let safety = teleglove_core::pipeline::guard_of_preset(robot)?;
+    let model = robot.collision_model(&safety.scene).ok()?;
+    Some((Arc::new(model), safety.safety_margin_m))
+}
+
 /// The limits of every joint a command for `robot` carries: the arm's joints, then the 15 finger flexion joints
 /// (thumb CMC, MCP, IP, then MCP, PIP, DIP of each finger), which all share the hand's limits.
 pub fn command_limits(robot: &teleglove_core::robot::Robot) -> Vec<JointLimits> {
@@ -327,7 +363,7 @@ mod tests {
         let mut held = None;
         for (i, (cmd, ok, why)) in cases.into_iter().enumerate() {
             let q = cmd.positions.clone();
-            match s.accept(&limits(), cmd) {
+            match s.accept(&limits(), None, cmd) {
                 Ok(()) => {
                     assert!(ok, "case {i} accepted");
                     held = Some(q);

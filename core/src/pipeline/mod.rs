@@ -1151,6 +1151,16 @@ fn tracking_solver(config: &PipelineConfig) -> Solver {
     solver
 }
 
+/// The collision guard a robot gets by default: its preset's scene (`robots/<name>.scene.toml`) when it is a
+/// preset with a collision model, else none.
+pub fn guard_of_preset(robot: &Robot) -> Option<SafetyConfig> {
+    let c = &robot.collision;
+    if c.capsule.is_empty() && c.sphere.is_empty() && c.boxes.is_empty() {
+        return None;
+    }
+    crate::collision::Scene::preset(&robot.name).ok().map(SafetyConfig::new)
+}
+
 /// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
 /// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and the redundancy
 /// resolution moves the arm angle (or the Panda's joint 7) at most 0.02 rad per pose towards the objective's best:
