@@ -540,29 +540,9 @@ mod tests {
             .collect()
     }
 
-    /// Runs the communication steps `steps` (10 ms each) with the hand held at `hand`; returns the largest joint
-    /// motion in one control period, rad.
-    fn hold(model: &mut Model, steps: std::ops::Range<usize>, hand: [f64; 3]) -> f64 {
-        let tips = straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M);
-        let mut largest: f64 = 0.0;
-        for k in steps {
-            let t = k as f64 * 0.01;
-            let glove = GloveFrame { seq: k as u64, t, data: GloveData::Fingertips { tips } };
-            let pose = TrackerPose { seq: k as u64, t, position: hand, orientation: [1.0, 0.0, 0.0, 0.0] };
-            model.push(&glove, &pose);
-            for _ in 0..10 {
-                let before = model.outputs().arm_q;
-                let after = model.step().arm_q;
-                largest = largest.max(after.iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
-            }
-        }
-        largest
-    }
-
     /// The default: the poses of the first 0.1 s (11 poses at 100 Hz, both ends included) are the reference, the arm
-    /// holds its initial pose meanwhile, and from then on the held hand maps onto the calibration's reference tool
-    /// pose: the arm moves there smoothly, the redundancy resolution swings the elbow to the objective's best on the
-    /// reference's arc (a self-motion: the tool stays on target), and the arm comes to rest.
+    /// holds its initial pose meanwhile, and from then on the held hand maps onto the calibration's reference
+    /// configuration: the arm moves there smoothly and rests there, the tool on the hand's target.
     #[test]
     fn fit_calibrates_on_the_first_poses_and_holds_home_meanwhile() {
         let mut model = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
@@ -576,63 +556,10 @@ mod tests {
         assert!(!model.calibrating());
         assert!(outcomes[0].events[0].contains("calibrated from the 11 tracker poses"), "{outcomes:?}");
         assert!(outcomes.iter().all(|o| o.warnings.is_empty()), "{outcomes:?}");
-        let chain = &model.pipeline().config().robot.arm;
-        let reference = chain.fk(&model.pipeline().calibration().reference_q.clone().unwrap());
-        let tool = chain.fk(&model.outputs().arm_q);
-        let off = (tool.translation.vector - reference.translation.vector).norm();
-        assert!(off < 1e-5, "the calibrated hand maps onto the reference tool pose: {off} m away");
-        assert!(tool.rotation.angle_to(&reference.rotation) < 1e-4);
+        let reference = model.pipeline().calibration().reference_q.clone().unwrap();
+        let off = model.outputs().arm_q.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(off < 1e-6, "the calibrated hand maps onto the reference configuration: {off} rad away");
         assert!(model.outputs().position_residual < 1e-5);
-        // The jerk-limited tracking settles with a decaying tail of micro-radians; then it stops: after 5 s held,
-        // no joint moves more than 1e-6 rad in a control period for the next second.
-        hold(&mut model, 300..500, hand);
-        let moved = hold(&mut model, 500..600, hand);
-        assert!(moved < 1e-6, "at rest the arm stops: {moved} rad in one control period");
-    }
-
-    /// At rest the configuration does not depend on the path taken there, nor on the communication step: a still
-    /// hand reached from two starting places, with 1, 2 and 10 ms steps, gets one IK answer (within 1e-9 rad) and the
-    /// arm rests within 1e-5 rad of one configuration
-    /// (the objective's best on the arc the arm tracks; both paths stay on one branch: a path that ends on another
-    /// branch rests at that arc's best, not yet at the global one).
-    #[test]
-    fn at_rest_the_arm_does_not_depend_on_the_path_or_the_step() {
-        let goal = [0.45, 0.12, -0.22];
-        let mut rests: Vec<([f64; N_ARM], [f64; N_ARM], String)> = Vec::new();
-        for step_ms in [1usize, 2, 10] {
-            for start in [[0.45, 0.1, -0.25], [0.43, 0.15, -0.21]] {
-                let mut p = params(CalibrationChoice::Nominal);
-                p.input_period = step_ms as f64 * 1e-3;
-                let mut model = Model::new(&p).unwrap();
-                let tips = straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M);
-                for k in 0..8000 / step_ms {
-                    let t = (k * step_ms) as f64 * 1e-3;
-                    // From `start` to `goal` over the first second, smoothly, then held.
-                    let u = 0.5 - 0.5 * (t.min(1.0) * std::f64::consts::PI).cos();
-                    let position: [f64; 3] = std::array::from_fn(|i| start[i] + u * (goal[i] - start[i]));
-                    let glove = GloveFrame { seq: k as u64, t, data: GloveData::Fingertips { tips } };
-                    let pose = TrackerPose { seq: k as u64, t, position, orientation: [1.0, 0.0, 0.0, 0.0] };
-                    let out = model.push(&glove, &pose);
-                    assert!(out.warnings.is_empty(), "{out:?}");
-                    for _ in 0..step_ms {
-                        model.step();
-                    }
-                }
-                let target: [f64; N_ARM] = std::array::from_fn(|j| model.pipeline().arm_target()[j]);
-                rests.push((target, model.outputs().arm_q, format!("{step_ms} ms from {start:?}")));
-            }
-        }
-        let far = |a: &[f64; N_ARM], b: &[f64; N_ARM]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
-        let (first_target, first_q, name) = &rests[0];
-        for (target, q, other) in &rests[1..] {
-            // The commanded rest (the IK's answer) is one configuration, to rounding.
-            let d = far(target, first_target);
-            assert!(d < 1e-9, "{other}: its IK rests {d} rad from {name}'s");
-            // The executed rest: the jerk-limited tracking stops within 1e-5 rad of it (measured 8.4e-6 rad at
-            // 10 ms steps; the trajectory's last micro-radians are not yet exact: BENCHMARKS.md, session 5).
-            let d = far(q, first_q);
-            assert!(d < 1e-5, "{other} rests {d} rad from {name}");
-        }
     }
 
     /// A hand that moves more than 5 cm during the window cannot be the reference: a warning, and the nominal

@@ -1163,14 +1163,15 @@ pub fn guard_of_preset(robot: &Robot) -> Option<SafetyConfig> {
 
 /// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
 /// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and the redundancy
-/// resolution moves the arm angle (or the Panda's joint 7) at most 0.02 rad per pose towards the objective's best:
-/// a held hand rests with the tool on the calibration's reference pose and the elbow where the objective puts it.
+/// resolution is off (`redundancy_rate_rad` 0): the pipeline's and the FMU's contract is that a held hand rests at
+/// the calibration's reference configuration, which is not the objective's best on its arc (the objective would
+/// need the reference posture as a term first). Reconfigurations to another branch still apply.
 pub fn tracking_ik_config() -> SolverConfig {
     SolverConfig {
         accept_pos_m: 1e-5,
         accept_rot_rad: 1e-4,
         max_tries: 2,
-        redundancy_rate_rad: 0.02,
+        redundancy_rate_rad: 0.0,
         ..SolverConfig::default()
     }
 }
