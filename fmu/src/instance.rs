@@ -164,6 +164,15 @@ pub struct Instance {
 }
 
 /// Why `fmi2Instantiate` refuses.
+/// Why the parameters do not describe a model (a string parameter outside its set).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("glove.kind {got:?} is not one of {:?}", crate::variables::GLOVE_KINDS)]
+    GloveKind { got: String },
+    #[error("calibration.mode {got:?} is not one of {:?}", crate::variables::CALIBRATION_MODES)]
+    CalibrationMode { got: String },
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InstantiateError {
     #[error("instanceName must not be empty")]
@@ -350,7 +359,7 @@ impl Instance {
         if self.core.model.is_some() {
             return Ok(());
         }
-        let params = self.params().map_err(|m| self.error(m))?;
+        let params = self.params().map_err(|e| self.error(e.to_string()))?;
         let model = Model::new(&params).map_err(|e| self.error(format!("cannot build the model: {e}")))?;
         let outputs = model.outputs().clone();
         self.core.model = Some(model);
@@ -358,14 +367,13 @@ impl Instance {
         Ok(())
     }
 
-    fn params(&self) -> Result<ModelParams, String> {
+    fn params(&self) -> Result<ModelParams, ParamError> {
         let l = &table().layout;
         let v = &self.core.values;
         let r = |vr: u32| v.reals[vr as usize];
         let s = |vr: u32| v.strings[vr as usize].clone();
         let kind = s(l.glove_kind);
-        let glove_kind = GloveKind::parse(&kind)
-            .ok_or_else(|| format!("glove.kind {kind:?} is not one of {:?}", crate::variables::GLOVE_KINDS))?;
+        let glove_kind = GloveKind::parse(&kind).ok_or_else(|| ParamError::GloveKind { got: kind.clone() })?;
         let mode = s(l.calibration_mode);
         let calibration = match mode.as_str() {
             "fit" => CalibrationChoice::Fit { duration_s: r(l.calibration_fit_duration) },
@@ -377,10 +385,7 @@ impl Instance {
                 hand_to_tool: l.calibration_hand_to_tool.map(r),
             }),
             _ => {
-                return Err(format!(
-                    "calibration.mode {mode:?} is not one of {:?}",
-                    crate::variables::CALIBRATION_MODES
-                ));
+                return Err(ParamError::CalibrationMode { got: mode });
             }
         };
         Ok(ModelParams {
@@ -698,7 +703,7 @@ impl Instance {
         }
         let kind = match self.params() {
             Ok(p) => p.glove_kind,
-            Err(m) => return self.error(m),
+            Err(e) => return self.error(e.to_string()),
         };
         let (glove, pose) = self.input_frame(current_time, self.core.frames, kind);
         self.core.frames += 1;

@@ -89,9 +89,9 @@ pub trait Controller: Send {
     /// The control period, s.
     fn period_s(&self) -> f64;
     /// Feeds one glove frame; an error means the frame was refused.
-    fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), String>;
+    fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), teleglove_core::pipeline::Rejected>;
     /// Feeds one tracker pose; an error means the pose was refused.
-    fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), String>;
+    fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), teleglove_core::pipeline::Rejected>;
     /// Asks for a smooth stop (the glove went stale); new input resumes tracking.
     fn stop(&mut self);
     /// Advances one control period and writes its output into `row` (whose vectors are reused).
@@ -234,7 +234,7 @@ impl Bridge {
     /// Declares everything for every pair and starts the clock and outbox threads.
     pub fn start(session: &Session, cfg: BridgeConfig, factory: &ControllerFactory) -> Result<Bridge, Error> {
         if cfg.pairs.is_empty() {
-            return Err(Error::Config("the bridge needs at least one operator/robot pair".into()));
+            return Err(Error::NoPairs);
         }
         let stop = Arc::new(AtomicBool::new(false));
         let clock_thread: Arc<OnceLock<Thread>> = Arc::default();
@@ -252,7 +252,7 @@ impl Bridge {
         let outbox = std::thread::Builder::new()
             .name("bridge outbox".into())
             .spawn(move || outbox_loop(outbox_rx, blocking))
-            .map_err(|e| Error::Config(format!("cannot start the outbox thread: {e}")))?;
+            .map_err(|source| Error::Start { what: "outbox thread", source })?;
         let cores: Vec<_> = pairs.iter().map(|p| (p.core.clone(), lock(&p.core).next_due.clone())).collect();
         let clock = {
             let stop = stop.clone();
@@ -274,7 +274,7 @@ impl Bridge {
                     }
                     clock_loop(&cores, &stop);
                 })
-                .map_err(|e| Error::Config(format!("cannot start the clock thread: {e}")))?
+                .map_err(|source| Error::Start { what: "clock thread", source })?
         };
         let _ = clock_thread.set(clock.thread().clone());
         // The frames that came before the handle was set found no thread to wake: let the clock plan again.

@@ -4,7 +4,7 @@ use teleglove_core::{
     frame::{GloveFrame, TrackerPose},
     hand::HandModel,
     limits::JointLimits,
-    pipeline::{Pipeline, PipelineConfig},
+    pipeline::{Pipeline, PipelineConfig, Rejected},
     robot_source::RobotSource,
 };
 
@@ -41,11 +41,11 @@ impl Controller for PipelineController {
     fn period_s(&self) -> f64 {
         self.pipeline.control_period_s()
     }
-    fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), String> {
-        self.pipeline.push_glove(frame).map_err(|e| e.to_string())
+    fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), Rejected> {
+        self.pipeline.push_glove(frame)
     }
-    fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), String> {
-        self.pipeline.push_pose(pose).map_err(|e| e.to_string())
+    fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), Rejected> {
+        self.pipeline.push_pose(pose)
     }
     fn stop(&mut self) {
         // The pipeline has its own stale timeout (the same value as the bridge's watchdog): when no input comes

@@ -48,8 +48,26 @@ pub enum Error {
     Zenoh(zenoh::Error),
     #[error("invalid name {name:?}: it {reason}")]
     Name { name: String, reason: &'static str },
-    #[error("configuration: {0}")]
-    Config(String),
+    #[error("the bridge needs at least one operator/robot pair")]
+    NoPairs,
+    #[error("the view needs at least one robot arm")]
+    NoArms,
+    #[error("zenoh mode must be peer, client or router, not {mode:?}")]
+    Mode { mode: String },
+    #[error("cannot load zenoh config {path}: {source}")]
+    ConfigFile { path: std::path::PathBuf, source: zenoh::Error },
+    #[error("cannot set zenoh config {key} to {value}: {source}")]
+    ConfigKey { key: String, value: String, source: zenoh::Error },
+    #[error("robot limits: {0}")]
+    Limits(#[from] teleglove_core::limits::LimitsError),
+    #[error("cannot start the {what}: {source}")]
+    Start { what: &'static str, source: std::io::Error },
+    #[error("the {what} panicked")]
+    Panicked { what: &'static str },
+    #[error("Foxglove view: {message}")]
+    Foxglove { message: String },
+    #[error("ROS 2 output of {pair}: {source}")]
+    Ros2 { pair: String, source: crate::ros2::sink::Ros2SinkError },
     #[error("{path}: {source}")]
     Io { path: std::path::PathBuf, source: std::io::Error },
     #[error("mcap: {0}")]

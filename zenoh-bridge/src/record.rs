@@ -109,7 +109,7 @@ impl Recorder {
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || write_loop(writer, schema, rx, path, view))
-            .map_err(|e| Error::Config(format!("cannot start the recorder thread: {e}")))?;
+            .map_err(|source| Error::Start { what: "recorder thread", source })?;
         let callback_tx = tx.clone();
         let subscriber = session
             .declare_subscriber(cfg.key_expr.clone())
@@ -138,7 +138,7 @@ impl Recorder {
         drop(self.tx.take());
         match self.thread.take().map(|t| t.join()) {
             Some(Ok(result)) => result,
-            _ => Err(Error::Config("the recorder thread panicked".into())),
+            _ => Err(Error::Panicked { what: "recorder thread" }),
         }
     }
 }

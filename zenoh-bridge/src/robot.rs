@@ -187,7 +187,7 @@ impl SimulatedRobot {
     /// Subscribes to the arm's commands and starts the simulation.
     pub fn start(session: &Session, cfg: RobotConfig) -> Result<SimulatedRobot, Error> {
         for l in &cfg.limits {
-            l.validate().map_err(|e| Error::Config(format!("robot limits: {e}")))?;
+            l.validate()?;
         }
         let shared = Arc::new(Mutex::new(Shared::default()));
         let stop = Arc::new(AtomicBool::new(false));
@@ -237,7 +237,7 @@ impl SimulatedRobot {
                     let _keep = (sub, token);
                     simulate(&cfg, &shared, &stop, &publisher);
                 })
-                .map_err(|e| Error::Config(format!("cannot start the robot thread: {e}")))?
+                .map_err(|source| Error::Start { what: "robot thread", source })?
         };
         Ok(SimulatedRobot { stop, shared, thread: Some(thread) })
     }

@@ -37,20 +37,25 @@ impl SessionOptions {
     /// other than zenoh's default).
     pub fn to_config(&self) -> Result<zenoh::Config, Error> {
         let mut cfg = match &self.config {
-            Some(path) => zenoh::Config::from_file(path)
-                .map_err(|e| Error::Config(format!("cannot load zenoh config {}: {e}", path.display())))?,
+            Some(path) => {
+                zenoh::Config::from_file(path).map_err(|source| Error::ConfigFile { path: path.clone(), source })?
+            }
             None => zenoh::Config::default(),
         };
         let queue_is_default = cfg.get_json(REAL_TIME_QUEUE_KEY).is_ok_and(|v| v.trim() == ZENOH_REAL_TIME_QUEUE);
         let mut set = |key: &str, value: String| {
-            cfg.insert_json5(key, &value).map_err(|e| Error::Config(format!("cannot set {key} to {value}: {e}")))
+            cfg.insert_json5(key, &value).map_err(|source| Error::ConfigKey {
+                key: key.into(),
+                value: value.clone(),
+                source,
+            })
         };
         if queue_is_default {
             set(REAL_TIME_QUEUE_KEY, REAL_TIME_QUEUE_BATCHES.to_string())?;
         }
         if let Some(mode) = &self.mode {
             if !["peer", "client", "router"].contains(&mode.as_str()) {
-                return Err(Error::Config(format!("mode must be peer, client or router, not {mode:?}")));
+                return Err(Error::Mode { mode: mode.clone() });
             }
             set("mode", format!("{mode:?}"))?;
         }
@@ -82,10 +87,10 @@ pub fn wait_for_signal(timeout: Option<std::time::Duration>) -> Result<bool, Err
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
-        .map_err(|e| Error::Config(format!("cannot start the signal runtime: {e}")))?;
+        .map_err(|source| Error::Start { what: "signal runtime", source })?;
     rt.block_on(async {
         let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-            .map_err(|e| Error::Config(format!("cannot listen for SIGTERM: {e}")))?;
+            .map_err(|source| Error::Start { what: "SIGTERM listener", source })?;
         let sleep = async {
             match timeout {
                 Some(t) => tokio::time::sleep(t).await,

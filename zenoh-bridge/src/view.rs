@@ -291,13 +291,13 @@ impl View {
     /// tokio runtime (the SDK starts its own).
     pub fn start(session: &Session, cfg: ViewConfig) -> Result<View, Error> {
         if cfg.arms.is_empty() {
-            return Err(Error::Config("the view needs at least one robot arm".into()));
+            return Err(Error::NoArms);
         }
         let ctx = foxglove::Context::new();
         let tf = Arc::new(ctx.channel_builder(TF_TOPIC).build::<FrameTransforms>());
         let server =
             ctx.websocket_server().name("teleglove").bind(cfg.host.clone(), cfg.port).start_blocking().map_err(
-                |e| Error::Config(format!("cannot start the Foxglove server on {}:{}: {e}", cfg.host, cfg.port)),
+                |e| Error::Foxglove { message: format!("cannot start the server on {}:{}: {e}", cfg.host, cfg.port) },
             )?;
         let shown = Arc::new(Mutex::new(BTreeMap::new()));
         let mut subscribers = Vec::new();
@@ -308,7 +308,7 @@ impl View {
                 .message_encoding("json")
                 .schema(joint_state_schema())
                 .build_raw()
-                .map_err(|e| Error::Config(format!("view channel: {e}")))?;
+                .map_err(|e| Error::Foxglove { message: format!("view channel: {e}") })?;
             let tf = tf.clone();
             let shown = shown.clone();
             let key = arm.command();

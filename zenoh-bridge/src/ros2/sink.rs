@@ -112,7 +112,7 @@ impl PairSink {
         let topics =
             if shared { Ros2Topics::under(&[&pair.robot.robot, &pair.robot.arm]) } else { Ros2Topics::default() };
         let sink = Ros2Sink::new(session, profile, &topics, joint_names, period_s)
-            .map_err(|e| crate::Error::Config(format!("ROS 2 output of {pair}: {e}")))?;
+            .map_err(|source| crate::Error::Ros2 { pair: pair.to_string(), source })?;
         for key in sink.keys() {
             tracing::info!(%pair, key, "ROS 2 output");
         }
