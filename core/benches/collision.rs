@@ -20,16 +20,14 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::inputs;
 use criterion::{Criterion, criterion_group};
 use nalgebra::{Isometry3, Vector3};
 use teleglove_core::collision::Scene;
 use teleglove_core::collision::distance::{self, BoxShape, Capsule};
-use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
-use teleglove_core::hand::HandModel;
-use teleglove_core::pipeline::calibration::{
-    NOMINAL_HAND_ORIENTATION, NOMINAL_OPERATOR_ARM_M, NOMINAL_OPERATOR_SHOULDER,
-};
-use teleglove_core::pipeline::{Pipeline, PipelineConfig, SafetyConfig};
+use teleglove_core::pipeline::{Pipeline, SafetyConfig};
 use teleglove_core::robot::Robot;
 
 /// 1024 random capsules from a fixed xorshift sequence.
@@ -89,42 +87,12 @@ fn bench_models(c: &mut Criterion) {
     }
 }
 
-/// The operator's input number `k` (100 Hz), as in `benches/pipeline.rs`.
-fn inputs(k: u64) -> (TrackerPose, GloveFrame) {
-    let t = k as f64 * 0.01;
-    let w = std::f64::consts::TAU * 0.5;
-    let s = NOMINAL_OPERATOR_SHOULDER;
-    let pose = TrackerPose {
-        seq: k + 1,
-        t,
-        position: [
-            s[0] + 0.8 * NOMINAL_OPERATOR_ARM_M,
-            s[1] + 0.05 * (w * t).sin(),
-            s[2] + 0.05 * (w * t).cos() - 0.05,
-        ],
-        orientation: NOMINAL_HAND_ORIENTATION,
-    };
-    let flex = 0.5 + 0.4 * (w * t).sin();
-    let frame =
-        GloveFrame { seq: k + 1, t, data: GloveData::Joints { angles: [[flex, 1.1 * flex, 0.7 * flex]; N_FINGERS] } };
-    (pose, frame)
-}
-
 fn pipeline(robot: &str, guard: bool) -> Pipeline {
-    let mut config = PipelineConfig::new(Robot::preset(robot).unwrap(), HandModel::human(0.19).unwrap());
+    let mut config = common::config(robot);
     if guard {
         config.safety = Some(SafetyConfig::new(Scene::preset(robot).unwrap()));
     }
-    let mut p = Pipeline::new(config).unwrap();
-    for k in 0..200 {
-        let (pose, frame) = inputs(k);
-        p.push_pose(&pose).unwrap();
-        p.push_glove(&frame).unwrap();
-        for _ in 0..10 {
-            p.step();
-        }
-    }
-    p
+    common::warmed_up(config)
 }
 
 fn bench_periods(c: &mut Criterion) {

@@ -269,6 +269,14 @@ fn hand_file(p: &ModelParams, name: &str) -> Result<HandModel, ModelError> {
         .map_err(|e| ModelError::Invalid { what: format!("hand file {path:?}"), reason: e.to_string() })
 }
 
+/// `path` as the parameters name it: a relative path is in the FMU's resources (when the importer gave them).
+fn in_resources(p: &ModelParams, path: &Path) -> PathBuf {
+    match &p.resources {
+        Some(dir) if path.is_relative() => dir.join(path),
+        _ => path.to_path_buf(),
+    }
+}
+
 /// The robot by the one rule of `teleglove_core::robot_source` (a preset, a robot file `*.toml` or a URDF); a
 /// relative path is a file in the FMU's `resources/` directory.
 fn robot(p: &ModelParams) -> Result<Robot, ModelError> {
@@ -277,14 +285,7 @@ fn robot(p: &ModelParams) -> Result<Robot, ModelError> {
         LoadError::Unknown { .. } => unknown(),
         e => ModelError::Invalid { what: format!("robot {:?}", p.robot), reason: e.to_string() },
     })?;
-    let resources = p.resources.clone();
-    let read = move |path: &Path| {
-        let path = match &resources {
-            Some(dir) if path.is_relative() => dir.join(path),
-            _ => path.to_path_buf(),
-        };
-        std::fs::read_to_string(path)
-    };
+    let read = |path: &Path| std::fs::read_to_string(in_resources(p, path));
     source.load(&read).map_err(|e| ModelError::Invalid { what: format!("robot {:?}", p.robot), reason: e.to_string() })
 }
 
@@ -301,10 +302,7 @@ fn safety(p: &ModelParams, robot: &Robot) -> Result<Option<SafetyConfig>, ModelE
             None => return Ok(None),
         },
         file => {
-            let path = match &p.resources {
-                Some(dir) if Path::new(file).is_relative() => dir.join(file),
-                _ => PathBuf::from(file),
-            };
+            let path = in_resources(p, Path::new(file));
             let text = std::fs::read_to_string(&path).map_err(|e| invalid(format!("cannot read {path:?}: {e}")))?;
             SafetyConfig::new(Scene::from_toml_str(&text).map_err(|e| invalid(e.to_string()))?)
         }

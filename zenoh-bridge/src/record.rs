@@ -204,7 +204,7 @@ fn write_loop(
             KeyStats {
                 messages: seq.received,
                 missing: seq.missing,
-                out_of_order: seq.out_of_order,
+                out_of_order: seq.out_of_order(),
                 first_seq: seq.first,
                 last_seq: seq.last(),
             },

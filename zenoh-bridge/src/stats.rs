@@ -48,8 +48,6 @@ pub struct SeqTracker {
     pub out_of_range: u64,
     /// Times the stream followed a new base.
     pub resyncs: u64,
-    /// Duplicates and reordered numbers together (not above the previous one).
-    pub out_of_order: u64,
 }
 
 impl SeqTracker {
@@ -87,11 +85,9 @@ impl SeqTracker {
             }
             SeqFate::Duplicate => {
                 self.duplicates += 1;
-                self.out_of_order += 1;
             }
             SeqFate::Reordered => {
                 self.reordered += 1;
-                self.out_of_order += 1;
             }
             SeqFate::OutOfRange => self.out_of_range += 1,
             SeqFate::Resynchronised => {
@@ -109,6 +105,11 @@ impl SeqTracker {
             SeqFate::InOrder { gap } => gap,
             _ => 0,
         }
+    }
+
+    /// Duplicates and reordered numbers together (not above the previous one).
+    pub fn out_of_order(&self) -> u64 {
+        self.duplicates + self.reordered
     }
 
     /// The newest sequence number of the stream.
@@ -302,7 +303,7 @@ mod tests {
         for (seq, gap) in [(0, 0), (1, 0), (4, 2), (3, 0), (5, 0), (9, 3)] {
             assert_eq!(t.observe(seq), gap, "seq {seq}");
         }
-        assert_eq!((t.received, t.missing, t.out_of_order, t.last()), (6, 5, 1, Some(9)));
+        assert_eq!((t.received, t.missing, t.out_of_order(), t.last()), (6, 5, 1, Some(9)));
     }
 
     /// Forged and corrupted numbers are counted as what they are and do not shift the real stream: the demo once

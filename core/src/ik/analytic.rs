@@ -881,7 +881,7 @@ fn nearest_inside(set: &IntervalSet, psi: f64, margin: f64, push: f64) -> Option
 }
 
 /// The maximum of a unimodal-ish function on [lo, hi] by golden-section search (a few evaluations).
-fn golden_max(lo: f64, hi: f64, iters: u32, f: impl Fn(f64) -> f64) -> (f64, f64) {
+pub(crate) fn golden_max(lo: f64, hi: f64, iters: u32, f: impl Fn(f64) -> f64) -> (f64, f64) {
     const INV_PHI: f64 = 0.618_033_988_749_895;
     let (mut a, mut b) = (lo, hi);
     let mut c = b - INV_PHI * (b - a);

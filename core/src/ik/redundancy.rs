@@ -170,7 +170,6 @@ pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(
 /// The maximum of `f` on `[lo, hi]` (rad): a scan of about 96 points per turn, then a golden-section search
 /// around the best point. Returns the parameter and its value.
 pub(crate) fn arc_best(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> (f64, f64) {
-    const INV_PHI: f64 = 0.618_033_988_749_895;
     let width = hi - lo;
     let k = ((width / std::f64::consts::TAU * 96.0).ceil() as usize).max(3);
     let h = width / k as f64;
@@ -182,26 +181,7 @@ pub(crate) fn arc_best(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> (f64, f64) {
             (p_best, v_best) = (p, v);
         }
     }
-    let (mut a, mut b) = ((p_best - h).max(lo), (p_best + h).min(hi));
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..40 {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - INV_PHI * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + INV_PHI * (b - a);
-            fd = f(d);
-        }
-    }
-    let (p, v) = if fc > fd { (c, fc) } else { (d, fd) };
+    let (p, v) = super::analytic::golden_max((p_best - h).max(lo), (p_best + h).min(hi), 40, &f);
     if v > v_best { (p, v) } else { (p_best, v_best) }
 }
 

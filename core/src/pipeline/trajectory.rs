@@ -225,6 +225,32 @@ struct EngineInner {
     stashed_position_limits: (Option<DataArrayOrVec<f64, 0>>, Option<DataArrayOrVec<f64, 0>>),
 }
 
+impl EngineInner {
+    /// Samples the current plan's trajectory at `t` (s from its start) into `pos`, `vel`, `acc`; returns the
+    /// trajectory's duration, s.
+    fn sample(&mut self, t: f64) -> f64 {
+        self.traj.at_time(
+            t,
+            &mut Some(&mut self.pos),
+            &mut Some(&mut self.vel),
+            &mut Some(&mut self.acc),
+            &mut None,
+            &mut None,
+        );
+        self.traj.get_duration()
+    }
+
+    /// Writes the last sample as a state: positions clamped into `limits` (the plan was checked to stay inside
+    /// them; the clamp only removes rounding at the bounds), velocity and acceleration 0 when `rest`.
+    fn write(&self, limits: &[JointLimits], rest: bool, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
+        for (idx, l) in limits.iter().enumerate() {
+            pos[idx] = self.pos[idx].clamp(l.min, l.max);
+            vel[idx] = if rest { 0.0 } else { self.vel[idx] };
+            acc[idx] = if rest { 0.0 } else { self.acc[idx] };
+        }
+    }
+}
+
 impl TrajectoryGenerator {
     /// A generator at rest at `initial` (rad, clamped into the limits), stepped every `period_s` (s).
     pub fn new(
@@ -473,23 +499,10 @@ impl TrajectoryGenerator {
         let inner = self.engine.0.as_mut().expect("the engine was just built");
         plan.n_steps += 1;
         let t = plan.n_steps as f64 * self.period_s;
-        inner.traj.at_time(
-            t,
-            &mut Some(&mut inner.pos),
-            &mut Some(&mut inner.vel),
-            &mut Some(&mut inner.acc),
-            &mut None,
-            &mut None,
-        );
-        let duration = inner.traj.get_duration();
+        let duration = inner.sample(t);
         let finished = t >= duration;
         let at_rest = plan.target_vel.iter().all(|v| *v == 0.0);
-        for idx in 0..self.limits.len() {
-            // The plan was checked to stay inside the limits; the clamp only removes rounding at the bounds.
-            self.state.pos[idx] = inner.pos[idx].clamp(self.limits[idx].min, self.limits[idx].max);
-            self.state.vel[idx] = if finished && at_rest { 0.0 } else { inner.vel[idx] };
-            self.state.acc[idx] = if finished && at_rest { 0.0 } else { inner.acc[idx] };
-        }
+        inner.write(&self.limits, finished && at_rest, &mut self.state.pos, &mut self.state.vel, &mut self.state.acc);
         if finished && at_rest {
             self.plan = None;
         } else if finished && t >= duration + self.coast_s {
@@ -512,20 +525,8 @@ impl TrajectoryGenerator {
         };
         let inner = self.engine.0.as_mut().expect("the engine was just built");
         let t = (plan.n_steps + 1) as f64 * self.period_s;
-        inner.traj.at_time(
-            t,
-            &mut Some(&mut inner.pos),
-            &mut Some(&mut inner.vel),
-            &mut Some(&mut inner.acc),
-            &mut None,
-            &mut None,
-        );
-        let rest = t >= inner.traj.get_duration() && plan.target_vel.iter().all(|v| *v == 0.0);
-        for idx in 0..n {
-            pos[idx] = inner.pos[idx].clamp(self.limits[idx].min, self.limits[idx].max);
-            vel[idx] = if rest { 0.0 } else { inner.vel[idx] };
-            acc[idx] = if rest { 0.0 } else { inner.acc[idx] };
-        }
+        let rest = t >= inner.sample(t) && plan.target_vel.iter().all(|v| *v == 0.0);
+        inner.write(&self.limits, rest, pos, vel, acc);
     }
 
     /// Builds Ruckig's objects if needed, and recomputes the current plan's trajectory (after a clone or a
