@@ -135,7 +135,7 @@ pub struct Core {
 }
 
 impl Core {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Core {
             mode: Instantiated,
             values: Values::start(),
@@ -824,9 +824,13 @@ impl Instance {
             return s;
         }
         match state::decode(bytes, description::guid()) {
-            Ok(core) => {
-                self.core = core;
-                let msg = format!("state restored: {:?} at t = {} s", self.core.mode, self.core.time);
+            Ok(decoded) => {
+                self.core = decoded.core;
+                let from = match decoded.other_build {
+                    Some(g) => format!(" (written by another build of this FMU, GUID {g}; variables matched by name)"),
+                    None => String::new(),
+                };
+                let msg = format!("state restored: {:?} at t = {} s{from}", self.core.mode, self.core.time);
                 self.log(Status::Ok, "logEvents", msg);
                 Status::Ok
             }

@@ -173,3 +173,51 @@ def test_two_threads_give_independent_correct_results():
     for p in (0.0, 1.5):
         assert results[p].tobytes() == expected[p].tobytes(), f"phase {p}"
     assert expected[0.0].tobytes() != expected[1.5].tobytes()
+
+
+FIXTURE = pathlib.Path(__file__).parent / "fixtures" / "fmu-state-v4"
+
+
+def write_fixture():
+    """Writes the fixture of `test_a_state_of_an_earlier_version_loads`: a state after 30 steps of the fingertip run,
+    and the Real outputs it holds. Run it once per format version, from tests/python, with the FMU of that version:
+    `../../.venv/bin/python -c "import test_fmu_state as t; t.write_fixture()"`; never to make the test pass."""
+    s = fingertip_slave("fixture")
+    run(s, 0, 30)
+    state = s.getFMUstate()
+    FIXTURE.parent.mkdir(exist_ok=True)
+    FIXTURE.with_suffix(".bin").write_bytes(bytes(s.serializeFMUstate(state)))
+    names = [v.name for v in model_description().modelVariables if v.causality == "output" and v.type == "Real"]
+    outputs = dict(zip(names, (x.hex() for x in s.getReal(output_vrs()))))
+    FIXTURE.with_suffix(".json").write_text(json.dumps({"steps": 30, "h": H, "outputs": outputs}, indent=1) + "\n")
+    s.freeFMUstate(state)
+    s.freeInstance()
+
+
+def test_a_state_of_an_earlier_version_loads():
+    """A state committed by an earlier version of the FMU (format version 4) restores in this one: the outputs it
+    held come back bit for bit (by name, wherever their value references moved), and the run continues from its
+    time, finite, inside the limits and without a jump. Fails when a state type gains a field without
+    `#[serde(default)]` or the format changes without a reader for version 4."""
+    meta = json.loads(FIXTURE.with_suffix(".json").read_text())
+    s = fingertip_slave("later")
+    restored = s.deSerializeFMUstate(FIXTURE.with_suffix(".bin").read_bytes())
+    s.setFMUstate(restored)
+    s.freeFMUstate(restored)
+    known = {v.name: v for v in model_description().modelVariables}
+    for name, value in meta["outputs"].items():
+        if name in known:
+            assert s.getReal([known[name].valueReference])[0] == float.fromhex(value), name
+    arm = [n for n in known if n.startswith("arm.q[")]
+    assert arm, "the FMU has arm outputs"
+    arm_vrs = [known[n].valueReference for n in arm]
+    before = s.getReal(arm_vrs)
+    for k in range(meta["steps"], meta["steps"] + 20):
+        set_values(s, inputs_at(k * H))
+        s.doStep(k * H, H)
+        now = s.getReal(arm_vrs)
+        assert all(math.isfinite(x) for x in now)
+        assert max(abs(a - b) for a, b in zip(now, before)) < 3.0 * H, "no jump after the restore"
+        before = now
+    assert not s.recorder.errors()
+    s.freeInstance()
