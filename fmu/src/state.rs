@@ -230,7 +230,8 @@ mod tests {
         let bytes = encode(&core(), "g").unwrap();
         let mut future = bytes.clone();
         future[8..12].copy_from_slice(&(VERSION + 1).to_le_bytes());
-        let cases: [(&[u8], fn(&StateError) -> bool); 4] = [
+        type Check = fn(&StateError) -> bool;
+        let cases: [(&[u8], Check); 4] = [
             (&bytes[..10], |e| matches!(e, StateError::Truncated { .. })),
             (b"NOTSTATEAAAAAAAAAAAAAAAA", |e| matches!(e, StateError::BadMagic)),
             (&future, |e| matches!(e, StateError::BadVersion { .. })),
