@@ -39,6 +39,12 @@ pub struct Args {
     /// on rmw_zenoh, domain 0, Jazzy) or ros2dds (a DDS robot behind zenoh-bridge-ros2dds).
     #[arg(long)]
     pub ros2: Option<teleglove_zenoh_bridge::ros2::Ros2Profile>,
+    /// The ROS 2 node name the bridge appears as in the graph (`ros2 node list`; rmw-zenoh profile).
+    #[arg(long, default_value = "teleglove_bridge")]
+    pub ros2_node: String,
+    /// The ROS 2 namespace of that node, `/` or absolute (e.g. `/cell1`).
+    #[arg(long, default_value = "/")]
+    pub ros2_namespace: String,
     /// Real-time (SCHED_FIFO) priority of the bridge's clock thread, 1-99; 0 leaves it to the normal scheduler.
     /// Without the right to it the bridge warns once and runs normally.
     #[arg(long, default_value_t = teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY)]
@@ -68,6 +74,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stale_after: Duration::from_secs_f64(args.stale_ms / 1e3),
         realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
         ros2: args.ros2.clone(),
+        ros2_node: teleglove_zenoh_bridge::ros2::graph::NodeName {
+            name: args.ros2_node.clone(),
+            namespace: args.ros2_namespace.clone(),
+        },
         ..BridgeConfig::default()
     };
     let session = args.net.open()?;

@@ -273,8 +273,8 @@ fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
         .wait()
         .expect("subscriber");
     let names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
-    let mut sink =
-        Ros2Sink::new(&bridge, &Ros2Profile::default(), &Ros2Topics::default(), names.clone(), 0.01).expect("sink");
+    let mut sink = Ros2Sink::new(&bridge, &Ros2Profile::default(), &Ros2Topics::default(), names.clone(), 0.01, None)
+        .expect("sink");
     // The robot's subscriptions must have reached the bridge through the router (a fixed pause was not always
     // enough on the loaded machine while the other multi-process tests ran).
     let settle = std::time::Instant::now();
@@ -315,7 +315,10 @@ fn bridge_process_publishes_the_ros2_profile() {
     use std::collections::BTreeMap;
 
     use teleglove_zenoh_bridge::{
-        ros2::msg::JointState as Js,
+        ros2::{
+            graph::{ParsedToken, parse_token},
+            msg::JointState as Js,
+        },
         wire::{self, Body, Kind},
     };
     use zenoh::Wait;
@@ -367,7 +370,12 @@ fn bridge_process_publishes_the_ros2_profile() {
         a.extend(net());
         Node::spawn(&format!("bridge {profile}"), &a)
     };
-    let rmw = bridge("r1", "rmw-zenoh");
+    let rmw = {
+        let mut a = args(&["bridge", "--pair", "alice/right=r1/arm", "--ros2", "rmw-zenoh"]);
+        a.extend(args(&["--ros2-node", "teleglove_r1", "--ros2-namespace", "/cell1"]));
+        a.extend(net());
+        Node::spawn("bridge rmw-zenoh", &a)
+    };
     let dds = bridge("r2", "ros2dds");
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let mut emulate = args(&[
@@ -402,6 +410,40 @@ fn bridge_process_publishes_the_ros2_profile() {
         .into_result()
         .map(|s| serde_json::from_slice(&s.payload().to_bytes()).expect("JSON"))
         .expect("config");
+    // The ROS 2 graph, as rmw_zenoh's graph cache reads it: the rmw_zenoh bridge is one node with a publisher
+    // token per topic (type and hash included); the ros2dds bridge declares none (its robot's bridge does).
+    let tokens: Vec<ParsedToken> = session
+        .liveliness()
+        .get("@ros2_lv/**")
+        .wait()
+        .expect("liveliness query")
+        .iter()
+        .filter_map(|r| r.into_result().ok())
+        .map(|s| {
+            parse_token(s.key_expr().as_str()).unwrap_or_else(|| panic!("not an rmw_zenoh token: {}", s.key_expr()))
+        })
+        .collect();
+    let nodes: Vec<_> = tokens.iter().filter(|t| t.kind == "NN").collect();
+    assert_eq!(nodes.len(), 1, "{tokens:?}");
+    assert_eq!((nodes[0].node.as_str(), nodes[0].namespace.as_str()), ("teleglove_r1", "/cell1"));
+    let mut published: Vec<(String, String, String)> = tokens
+        .iter()
+        .filter(|t| t.kind == "MP")
+        .map(|t| {
+            assert_eq!((t.node.as_str(), t.domain_id), ("teleglove_r1", 0));
+            let (topic, ty, hash, _qos) = t.topic.clone().expect("a publisher has a topic");
+            (topic, ty, hash)
+        })
+        .collect();
+    published.sort();
+    let expected = |topic: &str, ty: RosType| (topic.to_owned(), ty.dds_name().to_owned(), ty.rihs01().to_owned());
+    assert_eq!(
+        published,
+        [
+            expected("/arm_controller/joint_trajectory", RosType::JointTrajectory),
+            expected("/joint_commands", RosType::JointState)
+        ]
+    );
     let (rmw, dds) = (rmw.interrupt(), dds.interrupt());
     let joints = config["joints"].as_array().expect("joints");
     let names: Vec<String> = joints.iter().map(|j| j["name"].as_str().expect("name").to_owned()).collect();

@@ -117,6 +117,8 @@ pub struct BridgeConfig {
     pub realtime_priority: Option<u8>,
     /// Also publish every joint command as ROS 2 messages (see [`crate::ros2`]).
     pub ros2: Option<crate::ros2::Ros2Profile>,
+    /// The ROS 2 node the bridge appears as in the graph (rmw_zenoh profile).
+    pub ros2_node: crate::ros2::graph::NodeName,
 }
 
 impl Default for BridgeConfig {
@@ -128,6 +130,7 @@ impl Default for BridgeConfig {
             trajectory_rows: 50,
             realtime_priority: Some(DEFAULT_REALTIME_PRIORITY),
             ros2: None,
+            ros2_node: crate::ros2::graph::NodeName::default(),
         }
     }
 }
@@ -241,10 +244,13 @@ impl Bridge {
         let (outbox_tx, outbox_rx) = std::sync::mpsc::channel::<Outgoing>();
         let mut pairs = Vec::new();
         let mut blocking = Vec::new();
+        let ros2_node = crate::ros2::graph::declare_node(session, cfg.ros2.as_ref(), &cfg.ros2_node)
+            .map_err(|source| Error::Ros2 { pair: "(all)".into(), source })?;
         for (index, pair) in cfg.pairs.iter().enumerate() {
             let controller = factory(pair)?;
+            let threads = PairThreads { outbox: outbox_tx.clone(), clock: clock_thread.clone() };
             let (running, publishers) =
-                start_pair(session, &cfg, index, pair.clone(), controller, outbox_tx.clone(), clock_thread.clone())?;
+                start_pair(session, &cfg, index, pair.clone(), controller, threads, ros2_node.as_ref())?;
             pairs.push(running);
             blocking.push(publishers);
         }
@@ -333,15 +339,22 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// What a pair hands its work to: the outbox thread, and the clock thread to wake.
+struct PairThreads {
+    outbox: Sender<Outgoing>,
+    clock: Arc<OnceLock<Thread>>,
+}
+
 fn start_pair(
     session: &Session,
     cfg: &BridgeConfig,
     index: usize,
     pair: Pair,
     controller: Box<dyn Controller>,
-    outbox: Sender<Outgoing>,
-    clock: Arc<OnceLock<Thread>>,
+    threads: PairThreads,
+    ros2_node: Option<&Arc<crate::ros2::Ros2Node>>,
 ) -> Result<(RunningPair, [zenoh::pubsub::Publisher<'static>; 2]), Error> {
+    let PairThreads { outbox, clock } = threads;
     let node = format!("bridge/{pair}");
 
     // Joint commands: only the newest matters to a position-controlled robot, and a late command is worse than
@@ -390,6 +403,7 @@ fn start_pair(
             cfg.pairs.len() > 1,
             controller.joint_names(),
             controller.period_s(),
+            ros2_node,
         )?),
         None => None,
     };

@@ -21,6 +21,7 @@
 
 pub mod attachment;
 pub mod cdr;
+pub mod graph;
 pub mod keys;
 pub mod msg;
 pub mod sink;
@@ -29,6 +30,7 @@ pub mod sink;
 mod tests;
 
 pub use attachment::{ATTACHMENT_LEN, Attachment, Gid};
+pub use graph::{NodeIdentity, Qos, Ros2Node};
 pub use keys::{Distro, RosType, qualify, rmw_zenoh_key, ros2dds_key};
 pub use msg::{
     Duration, Header, JointState, JointTrajectory, JointTrajectoryPoint, Time, encode_joint_state,

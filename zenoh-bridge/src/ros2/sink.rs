@@ -1,11 +1,13 @@
 //! Publishing the ROS 2 profile on a Zenoh session: one Zenoh publisher per ROS 2 topic.
 
+use std::sync::Arc;
+
 use zenoh::{
     Session, Wait,
     qos::{CongestionControl, Priority},
 };
 
-use super::{Ros2Error, Ros2Output, Ros2Profile, Ros2Topics};
+use super::{Ros2Error, Ros2Output, Ros2Profile, Ros2Topics, RosType, graph};
 
 /// Why the ROS 2 sink could not publish.
 #[derive(Debug, thiserror::Error)]
@@ -21,6 +23,8 @@ pub enum Ros2SinkError {
 pub struct Ros2Sink {
     output: Ros2Output,
     publishers: [zenoh::pubsub::Publisher<'static>; 2],
+    /// The node in the ROS 2 graph and its publishers' liveliness tokens (rmw_zenoh only), alive with the sink.
+    _graph: Option<(Arc<graph::Ros2Node>, Vec<zenoh::liveliness::LivelinessToken>)>,
 }
 
 impl std::fmt::Debug for Ros2Sink {
@@ -31,14 +35,16 @@ impl std::fmt::Debug for Ros2Sink {
 }
 
 impl Ros2Sink {
-    /// Declares the two publishers of `profile` on `session` (express, latest value wins, as rmw_zenoh's
-    /// best-effort default); the publishers' GIDs derive from the session's id.
+    /// Declares the two publishers of `profile` on `session` (latest value wins under congestion, as rmw_zenoh
+    /// does for keep-last); the publishers' GIDs derive from the session's id. With `node` (rmw_zenoh), each
+    /// publisher is also declared in the ROS 2 graph as that node's.
     pub fn new(
         session: &Session,
         profile: &Ros2Profile,
         topics: &Ros2Topics,
         joint_names: Vec<String>,
         time_from_start_s: f64,
+        node: Option<&Arc<graph::Ros2Node>>,
     ) -> Result<Self, Ros2SinkError> {
         let zid = session.zid().to_le_bytes();
         let output = Ros2Output::new(profile, topics, joint_names, zid, time_from_start_s)?;
@@ -53,7 +59,22 @@ impl Ros2Sink {
         };
         let [state, traj] = output.publishers().map(|p| p.key().to_owned());
         let publishers = [declare(&state)?, declare(&traj)?];
-        Ok(Self { output, publishers })
+        let graph = match node {
+            Some(node) if profile.needs_attachment() => {
+                let topics =
+                    [(&topics.joint_state, RosType::JointState), (&topics.joint_trajectory, RosType::JointTrajectory)];
+                let mut tokens = Vec::new();
+                for (topic, ty) in topics {
+                    let (key, token) =
+                        node.declare_entity(session, graph::EntityKind::Publisher, topic, ty, graph::Qos::default())?;
+                    tracing::debug!(key, "ROS 2 graph: publisher declared");
+                    tokens.push(token);
+                }
+                Some((node.clone(), tokens))
+            }
+            _ => None,
+        };
+        Ok(Self { output, publishers, _graph: graph })
     }
 
     /// The key expressions published on (JointState, JointTrajectory).
@@ -108,10 +129,11 @@ impl PairSink {
         shared: bool,
         joint_names: Vec<String>,
         period_s: f64,
+        node: Option<&Arc<graph::Ros2Node>>,
     ) -> Result<Self, crate::Error> {
         let topics =
             if shared { Ros2Topics::under(&[&pair.robot.robot, &pair.robot.arm]) } else { Ros2Topics::default() };
-        let sink = Ros2Sink::new(session, profile, &topics, joint_names, period_s)
+        let sink = Ros2Sink::new(session, profile, &topics, joint_names, period_s, node)
             .map_err(|source| crate::Error::Ros2 { pair: pair.to_string(), source })?;
         for key in sink.keys() {
             tracing::info!(%pair, key, "ROS 2 output");
