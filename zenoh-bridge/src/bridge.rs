@@ -192,7 +192,6 @@ impl Timings {
 /// State shared between a pair's subscriber callbacks, the clock thread and the queryables.
 #[derive(Debug, Default)]
 struct Shared {
-    counters: Counters,
     state: ControlState,
     message: String,
     calibration: Option<Calibration>,
@@ -253,7 +252,7 @@ impl Bridge {
             .name("bridge outbox".into())
             .spawn(move || outbox_loop(outbox_rx, blocking))
             .map_err(|source| Error::Start { what: "outbox thread", source })?;
-        let cores: Vec<_> = pairs.iter().map(|p| (p.core.clone(), lock(&p.core).next_due.clone())).collect();
+        let cores: Vec<_> = pairs.iter().map(|p| (p.core.clone(), lock(&p.core).clock.next_due.clone())).collect();
         let clock = {
             let stop = stop.clone();
             let priority = cfg.realtime_priority;
@@ -284,12 +283,12 @@ impl Bridge {
 
     /// The counters of every pair.
     pub fn counters(&self) -> Vec<(Pair, Counters)> {
-        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).shared.counters)).collect()
+        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).tally.counters)).collect()
     }
 
     /// Where every pair's time went so far.
     pub fn timings(&self) -> Vec<(Pair, TimingSummary)> {
-        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).timings.summary())).collect()
+        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).tally.timings.summary())).collect()
     }
 
     /// The current state of every pair.
@@ -394,7 +393,7 @@ fn start_pair(
         None => None,
     };
     let mut core = PairCore::new(node.clone(), controller, cfg, index, command, outbox);
-    core.ros2 = ros2;
+    core.out.ros2 = ros2;
     let core = Arc::new(Mutex::new(core));
 
     let mut subscribers = Vec::new();
@@ -418,7 +417,7 @@ fn start_pair(
                     Ok(Message { sent_ns, body: Body::Glove { frame, .. } }) => {
                         let wake = {
                             let mut c = lock(&core);
-                            c.timings.decode.add(decode_time);
+                            c.tally.timings.decode.add(decode_time);
                             c.on_glove(&frame, sent_ns, arrived)
                         };
                         if wake && let Some(t) = clock.get() {
@@ -429,7 +428,7 @@ fn start_pair(
                     Ok(Message { body: Body::Calibration(c), .. }) => lock(&core).shared.calibration = Some(c),
                     Ok(_) => {}
                     Err(e) => {
-                        lock(&core).shared.counters.bad_messages += 1;
+                        lock(&core).tally.counters.bad_messages += 1;
                         log.log(|held| {
                             tracing::warn!(key = %key_name, len = payload.len(), held_back = held, "dropped a bad message: {e}")
                         });
@@ -446,7 +445,10 @@ fn start_pair(
         session
             .declare_queryable(pair.robot.status())
             .callback(move |query| {
-                let payload = status_payload(&node, &lock(&core).shared);
+                let payload = {
+                    let c = lock(&core);
+                    status_payload(&node, &c.shared, c.tally.counters)
+                };
                 if let Err(e) = query.reply(query.key_expr().clone(), payload).wait() {
                     tracing::debug!("status query reply failed: {e}");
                 }
@@ -479,7 +481,7 @@ fn start_pair(
     Ok((RunningPair { pair, core, declarations: Some(declarations) }, [trajectory, status]))
 }
 
-fn status_payload(node: &str, s: &Shared) -> Vec<u8> {
+fn status_payload(node: &str, s: &Shared, counters: Counters) -> Vec<u8> {
     wire::encode(&Message {
         sent_ns: wire::now_ns(),
         body: Body::Status(StatusReport {
@@ -488,7 +490,7 @@ fn status_payload(node: &str, s: &Shared) -> Vec<u8> {
             node: node.to_owned(),
             state: s.state,
             message: s.message.clone(),
-            counters: s.counters,
+            counters,
         }),
     })
 }
@@ -643,15 +645,40 @@ impl Schedule {
     }
 }
 
-/// One pair: its controller, its schedule, its counters and its command publisher.
+/// One pair: its controller and its status, with when it runs ([`PairClock`]), what it sends ([`PairOutputs`])
+/// and what it counts ([`PairCounters`]).
 struct PairCore {
     node: String,
     controller: Box<dyn Controller>,
     n_joints: usize,
+    /// Reused for every control period's output.
+    row: Row,
+    /// The watchdog's state (the status may say `Fault` on top of it).
+    watched: ControlState,
+    finished: bool,
+    shared: Shared,
+    clock: PairClock,
+    out: PairOutputs,
+    tally: PairCounters,
+}
+
+/// When a pair runs: its step schedule, its watchdog and status deadlines.
+struct PairClock {
+    schedule: Schedule,
     period: Duration,
     stale_after: Duration,
     status_period: Duration,
-    trajectory_rows: usize,
+    last_glove: Instant,
+    last_status: Instant,
+    /// When the clock thread must next run this pair (see [`PairCore::plan`]).
+    next_due: Arc<NextDue>,
+    /// While a frame's own step may run: when the frame arrived.
+    frame_arrived: Option<Instant>,
+}
+
+/// What a pair sends: the joint command (put at once), the trajectory chunks and the status (through the outbox),
+/// and the ROS 2 messages; with the buffers reused for them.
+struct PairOutputs {
     index: usize,
     command: zenoh::pubsub::Publisher<'static>,
     /// The ROS 2 output profile, when on.
@@ -659,156 +686,53 @@ struct PairCore {
     outbox: Option<Sender<Outgoing>>,
     /// Reused for every command.
     fbb: FlatBufferBuilder<'static>,
-    row: Row,
     cmd: Command,
+    trajectory_rows: usize,
     chunk: Trajectory,
     chunk_seq: u64,
+}
+
+/// What a pair counts: the status counters, the glove's sequence numbers and the time of every stage.
+struct PairCounters {
+    counters: Counters,
     glove_seq: SeqTracker,
     /// Sequence number and `sent_ns` of the newest glove frame pushed.
     latest_glove: (u64, u64),
-    schedule: Schedule,
-    last_glove: Instant,
-    last_status: Instant,
-    /// When the clock thread must next run this pair (see [`PairCore::plan`]).
-    next_due: Arc<NextDue>,
-    /// The watchdog's state (the status may say `Fault` on top of it).
-    watched: ControlState,
-    overrun_log: RateLimited,
-    finished: bool,
-    shared: Shared,
     timings: Timings,
-    /// While a frame's own step may run: when the frame arrived.
-    frame_arrived: Option<Instant>,
+    overrun_log: RateLimited,
 }
 
 impl std::fmt::Debug for PairCore {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("PairCore")
             .field("node", &self.node)
-            .field("schedule", &self.schedule)
+            .field("schedule", &self.clock.schedule)
             .field("shared", &self.shared)
+            .field("counters", &self.tally.counters)
             .finish()
     }
 }
 
-impl PairCore {
-    fn new(
-        node: String,
-        controller: Box<dyn Controller>,
-        cfg: &BridgeConfig,
-        index: usize,
-        command: zenoh::pubsub::Publisher<'static>,
-        outbox: Sender<Outgoing>,
-    ) -> PairCore {
-        let period = Duration::from_secs_f64(controller.period_s());
-        let now = Instant::now();
-        PairCore {
-            n_joints: controller.joint_names().len(),
-            node,
-            controller,
-            period,
+impl PairClock {
+    fn new(period: Duration, cfg: &BridgeConfig, now: Instant) -> PairClock {
+        PairClock {
             schedule: Schedule::new(period, now),
+            period,
             stale_after: cfg.stale_after,
             status_period: cfg.status_period,
-            trajectory_rows: cfg.trajectory_rows.max(1),
-            index,
-            command,
-            ros2: None,
-            outbox: Some(outbox),
-            fbb: FlatBufferBuilder::with_capacity(1024),
-            row: Row::default(),
-            cmd: Command::default(),
-            chunk: Trajectory::default(),
-            chunk_seq: 0,
-            glove_seq: SeqTracker::default(),
-            latest_glove: (0, 0),
             last_glove: now,
             last_status: now,
             next_due: Arc::new(NextDue::new(now)),
-            watched: ControlState::Waiting,
-            overrun_log: RateLimited::new(Duration::from_secs(1)),
-            finished: false,
-            shared: Shared { message: "waiting for the glove".into(), ..Shared::default() },
-            timings: Timings::default(),
             frame_arrived: None,
         }
     }
 
-    /// A glove frame arrived at `now`. Returns whether the clock thread must plan again (the frame waits for its
-    /// window to open, or it anchored the schedule).
-    fn on_glove(&mut self, frame: &GloveFrame, sent_ns: u64, now: Instant) -> bool {
-        if self.finished {
-            return false;
-        }
-        // Steps whose window closed before this frame came do not reflect it.
-        self.catch_up(now);
-        self.shared.counters.glove_frames += 1;
-        let gap = match self.glove_seq.classify(frame.seq) {
-            SeqFate::InOrder { gap } => gap,
-            SeqFate::Resynchronised => 0,
-            fate => {
-                // A repeat, a late frame or a number out of range: stale or forged, never pushed (the fusion
-                // integrates every sample it is given), and counted apart from the gaps.
-                self.shared.counters.rejected += 1;
-                tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: sequence number {fate:?}");
-                return false;
-            }
-        };
-        self.shared.counters.glove_gaps += gap;
-        let pushing = Instant::now();
-        let pushed = self.controller.push_glove(frame);
-        self.timings.push.add(pushing.elapsed());
-        if let Err(e) = pushed {
-            self.shared.counters.rejected += 1;
-            tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
-            return false;
-        }
-        self.latest_glove = (frame.seq, sent_ns);
-        self.last_glove = now;
-        let anchoring = !self.schedule.anchored();
-        self.schedule.frame(now);
-        self.watchdog(now);
-        self.frame_arrived = Some(now);
-        self.catch_up(now);
-        self.frame_arrived = None;
-        // The clock may sleep until the old plan: wake it when this pair now needs it earlier (the first frame
-        // starts the deadlines, an early frame waits for its window to open).
-        let before = self.next_due.get();
-        anchoring || self.plan() < before
-    }
-
-    fn on_pose(&mut self, pose: &TrackerPose) {
-        if self.finished {
-            return;
-        }
-        let result = self.controller.push_pose(pose);
-        self.shared.counters.poses += 1;
-        if let Err(e) = result {
-            self.shared.counters.rejected += 1;
-            tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
-        }
-    }
-
-    /// Runs what is due at `now` and returns when it next needs to run.
-    fn tick(&mut self, now: Instant) -> Instant {
-        if self.finished {
-            return now + MAX_SLEEP;
-        }
-        self.catch_up(now);
-        self.watchdog(now);
-        if now.duration_since(self.last_status) >= self.status_period {
-            let message = self.shared.message.clone();
-            self.publish_status(self.watched, message, now);
-        }
-        self.plan()
-    }
-
-    /// When the clock thread must next run this pair; also published in `next_due`.
-    fn plan(&self) -> Instant {
+    /// When the clock thread must next run this pair, given the watchdog's state; also published in `next_due`.
+    fn plan(&self, watched: ControlState) -> Instant {
         let mut next = self.last_status + self.status_period;
         if let Some(at) = self.schedule.next_wake() {
             next = next.min(at);
-            if self.watched == ControlState::Tracking {
+            if watched == ControlState::Tracking {
                 next = next.min(self.last_glove + self.stale_after + Duration::from_micros(1));
             }
         }
@@ -816,72 +740,50 @@ impl PairCore {
         next
     }
 
-    /// Runs what the schedule says is due at `now`.
-    fn catch_up(&mut self, now: Instant) {
-        while let Some(due) = self.schedule.poll(now) {
-            match due {
-                Due::Step => self.step(),
-                Due::Skip { missed, behind } => {
-                    self.shared.counters.missed_periods += missed;
-                    let late_ms = behind.as_secs_f64() * 1e3;
-                    self.overrun_log.log(|held| {
-                        tracing::warn!(node = %self.node, late_ms, missed, held_back = held, "bridge fell behind: steps skipped")
-                    });
-                }
-            }
-        }
-    }
-
-    /// The watchdog: waiting, tracking or stale.
-    fn watchdog(&mut self, now: Instant) {
-        let state = if !self.schedule.anchored() {
+    /// The watchdog's verdict at `now`: waiting, tracking or stale.
+    fn watchdog(&self, now: Instant) -> ControlState {
+        if !self.schedule.anchored() {
             ControlState::Waiting
         } else if now.duration_since(self.last_glove) > self.stale_after {
             ControlState::Stale
         } else {
             ControlState::Tracking
-        };
-        if state == self.watched {
-            return;
         }
-        self.watched = state;
-        let message = match state {
-            ControlState::Stale => {
-                self.controller.stop();
-                self.shared.counters.stale_events += 1;
-                tracing::warn!(node = %self.node, "glove stale for {:?}: smooth stop", self.stale_after);
-                format!("no glove frame for {} ms: smooth stop", self.stale_after.as_millis())
-            }
-            ControlState::Tracking => {
-                tracing::info!(node = %self.node, "tracking the operator");
-                "tracking".to_owned()
-            }
-            other => format!("{other:?}"),
-        };
-        self.publish_status(state, message, now);
+    }
+}
+
+impl PairOutputs {
+    fn new(
+        cfg: &BridgeConfig,
+        index: usize,
+        command: zenoh::pubsub::Publisher<'static>,
+        outbox: Sender<Outgoing>,
+    ) -> PairOutputs {
+        PairOutputs {
+            index,
+            command,
+            ros2: None,
+            outbox: Some(outbox),
+            fbb: FlatBufferBuilder::with_capacity(1024),
+            cmd: Command::default(),
+            trajectory_rows: cfg.trajectory_rows.max(1),
+            chunk: Trajectory::default(),
+            chunk_seq: 0,
+        }
     }
 
-    fn step(&mut self) {
-        let stepping = Instant::now();
-        self.controller.step(&mut self.row);
-        self.timings.step.add(stepping.elapsed());
-        let n = self.n_joints;
-        let row = &self.row;
-        let sane = row.pos.len() == n
-            && row.vel.len() == n
-            && row.acc.len() == n
-            && row.pos.iter().chain(&row.vel).chain(&row.acc).all(|v| v.is_finite())
-            && row.t.is_finite();
-        if !sane {
-            // Never let a malformed or non-finite row reach the robot: hold it back and report a fault.
-            self.shared.counters.rejected += 1;
-            self.shared.state = ControlState::Fault;
-            self.shared.message = "the controller produced a non-finite or malformed row; command withheld".into();
-            return;
-        }
-        let state = self.watched;
+    /// Encodes `row` as command `seq` and puts it (and its ROS 2 messages), timing the encoding and the put.
+    fn put_command(
+        &mut self,
+        node: &str,
+        row: &Row,
+        seq: u64,
+        state: ControlState,
+        latest_glove: (u64, u64),
+        timings: &mut Timings,
+    ) {
         let cmd = &mut self.cmd;
-        cmd.seq = self.shared.counters.commands;
+        cmd.seq = seq;
         cmd.t = row.t;
         for (dst, src) in
             [(&mut cmd.positions, &row.pos), (&mut cmd.velocities, &row.vel), (&mut cmd.accelerations, &row.acc)]
@@ -890,8 +792,8 @@ impl PairCore {
             dst.extend_from_slice(src);
         }
         cmd.state = state;
-        cmd.glove_seq = self.latest_glove.0;
-        cmd.glove_sent_ns = self.latest_glove.1;
+        cmd.glove_seq = latest_glove.0;
+        cmd.glove_sent_ns = latest_glove.1;
         let encoding = Instant::now();
         let msg = Message { sent_ns: wire::now_ns(), body: Body::Command(std::mem::take(cmd)) };
         wire::encode_into(&mut self.fbb, &msg);
@@ -900,23 +802,22 @@ impl PairCore {
         }
         let payload = self.fbb.finished_data().to_vec();
         let putting = Instant::now();
-        self.timings.encode.add(putting - encoding);
+        timings.encode.add(putting - encoding);
         if let Err(e) = self.command.put(payload).wait() {
-            tracing::warn!(node = %self.node, "command put failed: {e}");
+            tracing::warn!(node = %node, "command put failed: {e}");
         }
-        self.timings.put.add(putting.elapsed());
-        if let Some(arrived) = self.frame_arrived.take() {
-            self.timings.frame_to_command.add(arrived.elapsed());
-        }
+        timings.put.add(putting.elapsed());
         if let Some(ros2) = &mut self.ros2 {
-            ros2.publish(&self.row.pos, &self.row.vel, &self.row.acc);
+            ros2.publish(&row.pos, &row.vel, &row.acc);
         }
-        self.shared.counters.commands += 1;
-        self.shared.t = self.row.t;
-        let row = &self.row;
+    }
+
+    /// Appends `row` to the trajectory chunk, sending the chunk when it is full.
+    fn append_row(&mut self, row: &Row, period: Duration) {
+        let n = row.pos.len();
         if self.chunk.positions.is_empty() {
             self.chunk.t0 = row.t;
-            self.chunk.dt = self.period.as_secs_f64();
+            self.chunk.dt = period.as_secs_f64();
             self.chunk.n_joints = n as u32;
         }
         self.chunk.positions.extend_from_slice(&row.pos);
@@ -940,6 +841,191 @@ impl PairCore {
         }
     }
 
+    fn send_status(&self, payload: Vec<u8>) {
+        if let Some(outbox) = &self.outbox {
+            let _ = outbox.send(Outgoing::Status(self.index, payload));
+        }
+    }
+}
+
+impl PairCounters {
+    fn new() -> PairCounters {
+        PairCounters {
+            counters: Counters::default(),
+            glove_seq: SeqTracker::default(),
+            latest_glove: (0, 0),
+            timings: Timings::default(),
+            overrun_log: RateLimited::new(Duration::from_secs(1)),
+        }
+    }
+}
+
+impl PairCore {
+    fn new(
+        node: String,
+        controller: Box<dyn Controller>,
+        cfg: &BridgeConfig,
+        index: usize,
+        command: zenoh::pubsub::Publisher<'static>,
+        outbox: Sender<Outgoing>,
+    ) -> PairCore {
+        let period = Duration::from_secs_f64(controller.period_s());
+        PairCore {
+            n_joints: controller.joint_names().len(),
+            node,
+            controller,
+            row: Row::default(),
+            watched: ControlState::Waiting,
+            finished: false,
+            shared: Shared { message: "waiting for the glove".into(), ..Shared::default() },
+            clock: PairClock::new(period, cfg, Instant::now()),
+            out: PairOutputs::new(cfg, index, command, outbox),
+            tally: PairCounters::new(),
+        }
+    }
+
+    /// A glove frame arrived at `now`. Returns whether the clock thread must plan again (the frame waits for its
+    /// window to open, or it anchored the schedule).
+    fn on_glove(&mut self, frame: &GloveFrame, sent_ns: u64, now: Instant) -> bool {
+        if self.finished {
+            return false;
+        }
+        // Steps whose window closed before this frame came do not reflect it.
+        self.catch_up(now);
+        self.tally.counters.glove_frames += 1;
+        let gap = match self.tally.glove_seq.classify(frame.seq) {
+            SeqFate::InOrder { gap } => gap,
+            SeqFate::Resynchronised => 0,
+            fate => {
+                // A repeat, a late frame or a number out of range: stale or forged, never pushed (the fusion
+                // integrates every sample it is given), and counted apart from the gaps.
+                self.tally.counters.rejected += 1;
+                tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: sequence number {fate:?}");
+                return false;
+            }
+        };
+        self.tally.counters.glove_gaps += gap;
+        let pushing = Instant::now();
+        let pushed = self.controller.push_glove(frame);
+        self.tally.timings.push.add(pushing.elapsed());
+        if let Err(e) = pushed {
+            self.tally.counters.rejected += 1;
+            tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
+            return false;
+        }
+        self.tally.latest_glove = (frame.seq, sent_ns);
+        self.clock.last_glove = now;
+        let anchoring = !self.clock.schedule.anchored();
+        self.clock.schedule.frame(now);
+        self.watchdog(now);
+        self.clock.frame_arrived = Some(now);
+        self.catch_up(now);
+        self.clock.frame_arrived = None;
+        // The clock may sleep until the old plan: wake it when this pair now needs it earlier (the first frame
+        // starts the deadlines, an early frame waits for its window to open).
+        let before = self.clock.next_due.get();
+        anchoring || self.plan() < before
+    }
+
+    fn on_pose(&mut self, pose: &TrackerPose) {
+        if self.finished {
+            return;
+        }
+        let result = self.controller.push_pose(pose);
+        self.tally.counters.poses += 1;
+        if let Err(e) = result {
+            self.tally.counters.rejected += 1;
+            tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
+        }
+    }
+
+    /// Runs what is due at `now` and returns when it next needs to run.
+    fn tick(&mut self, now: Instant) -> Instant {
+        if self.finished {
+            return now + MAX_SLEEP;
+        }
+        self.catch_up(now);
+        self.watchdog(now);
+        if now.duration_since(self.clock.last_status) >= self.clock.status_period {
+            let message = self.shared.message.clone();
+            self.publish_status(self.watched, message, now);
+        }
+        self.plan()
+    }
+
+    /// When the clock thread must next run this pair; also published in `next_due`.
+    fn plan(&self) -> Instant {
+        self.clock.plan(self.watched)
+    }
+
+    /// Runs what the schedule says is due at `now`.
+    fn catch_up(&mut self, now: Instant) {
+        while let Some(due) = self.clock.schedule.poll(now) {
+            match due {
+                Due::Step => self.step(),
+                Due::Skip { missed, behind } => {
+                    self.tally.counters.missed_periods += missed;
+                    let late_ms = behind.as_secs_f64() * 1e3;
+                    let node = &self.node;
+                    self.tally.overrun_log.log(|held| {
+                        tracing::warn!(node = %node, late_ms, missed, held_back = held, "bridge fell behind: steps skipped")
+                    });
+                }
+            }
+        }
+    }
+
+    /// The watchdog: waiting, tracking or stale.
+    fn watchdog(&mut self, now: Instant) {
+        let state = self.clock.watchdog(now);
+        if state == self.watched {
+            return;
+        }
+        self.watched = state;
+        let message = match state {
+            ControlState::Stale => {
+                self.controller.stop();
+                self.tally.counters.stale_events += 1;
+                tracing::warn!(node = %self.node, "glove stale for {:?}: smooth stop", self.clock.stale_after);
+                format!("no glove frame for {} ms: smooth stop", self.clock.stale_after.as_millis())
+            }
+            ControlState::Tracking => {
+                tracing::info!(node = %self.node, "tracking the operator");
+                "tracking".to_owned()
+            }
+            other => format!("{other:?}"),
+        };
+        self.publish_status(state, message, now);
+    }
+
+    fn step(&mut self) {
+        let stepping = Instant::now();
+        self.controller.step(&mut self.row);
+        self.tally.timings.step.add(stepping.elapsed());
+        if !row_is_sane(&self.row, self.n_joints) {
+            // Never let a malformed or non-finite row reach the robot: hold it back and report a fault.
+            self.tally.counters.rejected += 1;
+            self.shared.state = ControlState::Fault;
+            self.shared.message = "the controller produced a non-finite or malformed row; command withheld".into();
+            return;
+        }
+        let tally = &mut self.tally;
+        self.out.put_command(
+            &self.node,
+            &self.row,
+            tally.counters.commands,
+            self.watched,
+            tally.latest_glove,
+            &mut tally.timings,
+        );
+        if let Some(arrived) = self.clock.frame_arrived.take() {
+            tally.timings.frame_to_command.add(arrived.elapsed());
+        }
+        tally.counters.commands += 1;
+        self.shared.t = self.row.t;
+        self.out.append_row(&self.row, self.clock.period);
+    }
+
     fn publish_status(&mut self, state: ControlState, message: String, now: Instant) {
         let s = &mut self.shared;
         if s.state != ControlState::Fault || state != ControlState::Tracking {
@@ -947,11 +1033,9 @@ impl PairCore {
             s.message = message;
         }
         s.status_seq += 1;
-        let payload = status_payload(&self.node, s);
-        self.last_status = now;
-        if let Some(outbox) = &self.outbox {
-            let _ = outbox.send(Outgoing::Status(self.index, payload));
-        }
+        let payload = status_payload(&self.node, s, self.tally.counters);
+        self.clock.last_status = now;
+        self.out.send_status(payload);
     }
 
     /// The last trajectory chunk and the last status; nothing runs after this.
@@ -959,12 +1043,21 @@ impl PairCore {
         if self.finished {
             return;
         }
-        self.flush_chunk();
+        self.out.flush_chunk();
         let message = format!("{} (bridge stopped)", self.shared.message);
         self.publish_status(self.watched, message, Instant::now());
         self.finished = true;
-        self.outbox = None;
+        self.out.outbox = None;
     }
+}
+
+/// Whether a controller's row may reach the robot: `n` joints in every vector and every value finite.
+fn row_is_sane(row: &Row, n: usize) -> bool {
+    row.pos.len() == n
+        && row.vel.len() == n
+        && row.acc.len() == n
+        && row.pos.iter().chain(&row.vel).chain(&row.acc).all(|v| v.is_finite())
+        && row.t.is_finite()
 }
 
 #[cfg(test)]
