@@ -39,6 +39,16 @@ pub struct Args {
     /// on rmw_zenoh, domain 0, Jazzy) or ros2dds (a DDS robot behind zenoh-bridge-ros2dds).
     #[arg(long)]
     pub ros2: Option<teleglove_zenoh_bridge::ros2::Ros2Profile>,
+    /// What the ROS 2 robot's ros2_control runs for the arm and the hand: `trajectory`
+    /// (joint_trajectory_controller: a JointTrajectory horizon of the planned motion per controller, on
+    /// `/arm_controller/joint_trajectory` and `/hand_controller/joint_trajectory`) or `forward`
+    /// (forward_command_controller: Float64MultiArray positions every control period on
+    /// `/forward_position_controller/commands` and `/hand_forward_position_controller/commands`). See `configs/ros2/`.
+    #[arg(long, default_value = "trajectory")]
+    pub ros2_controller: teleglove_zenoh_bridge::ros2::Ros2Controller,
+    /// JointTrajectory messages per second (trajectory controllers), Hz; each holds the next 50 ms every 5 ms.
+    #[arg(long, default_value_t = 100.0)]
+    pub ros2_rate: f64,
     /// The ROS 2 node name the bridge appears as in the graph (`ros2 node list`; rmw-zenoh profile).
     #[arg(long, default_value = "teleglove_bridge")]
     pub ros2_node: String,
@@ -74,9 +84,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stale_after: Duration::from_secs_f64(args.stale_ms / 1e3),
         realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
         ros2: args.ros2.clone(),
-        ros2_node: teleglove_zenoh_bridge::ros2::graph::NodeName {
-            name: args.ros2_node.clone(),
-            namespace: args.ros2_namespace.clone(),
+        ros2_options: teleglove_zenoh_bridge::ros2::Ros2Options {
+            controller: args.ros2_controller,
+            horizon: teleglove_zenoh_bridge::ros2::Horizon {
+                rate_hz: args.ros2_rate,
+                ..teleglove_zenoh_bridge::ros2::Horizon::default()
+            },
+            node: teleglove_zenoh_bridge::ros2::graph::NodeName {
+                name: args.ros2_node.clone(),
+                namespace: args.ros2_namespace.clone(),
+            },
         },
         ..BridgeConfig::default()
     };

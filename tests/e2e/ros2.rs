@@ -9,8 +9,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use teleglove_zenoh_bridge::ros2::{
-    Attachment, Distro, Duration, Header, JointState, JointTrajectory, JointTrajectoryPoint, Ros2Output, Ros2Profile,
-    Ros2Topics, RosType, Time, keys::TYPE_HASHES, rmw_zenoh_key, ros2dds_key,
+    Attachment, Distro, Duration, Header, JointState, JointTrajectory, JointTrajectoryPoint, PlannedPoint,
+    Ros2Controller, Ros2Output, Ros2Profile, Ros2Topics, RosType, Time, keys::TYPE_HASHES, rmw_zenoh_key, ros2dds_key,
 };
 
 const GOLDEN_PATH: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/python/data/ros2_golden.json");
@@ -159,30 +159,65 @@ fn cases() -> Vec<Value> {
     out
 }
 
-/// The samples the bridge would put for one 7-DOF command, in both profiles.
+/// The samples the bridge would put for one command of a 7-DOF arm with two finger joints, in both profiles and
+/// for both controller kinds: the commanded JointState, the arm's and the hand's JointTrajectory horizon (two
+/// points), and their Float64MultiArrays.
 fn samples() -> Vec<Value> {
-    let names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
+    let mut names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
+    names.extend(["index_mcp".to_string(), "index_pip".to_string()]);
     let profiles = [
         ("rmw-zenoh jazzy", Ros2Profile::RmwZenoh { domain_id: 0, distro: Distro::Jazzy }),
         ("rmw-zenoh humble domain 7", Ros2Profile::RmwZenoh { domain_id: 7, distro: Distro::Humble }),
         ("ros2dds /bot1", Ros2Profile::Ros2Dds { namespace: "/bot1".into() }),
     ];
+    let now_ns = 1_765_500_000_000_000_000;
+    let point = |i: usize| PlannedPoint {
+        after_s: 0.005 * i as f64,
+        pos: (0..9).map(|j| 0.1 * j as f64 + 0.01 * i as f64).collect(),
+        vel: vec![0.25; 9],
+        acc: vec![-0.5; 9],
+    };
+    let points = [point(1), point(2)];
     let mut out = vec![];
     for (label, profile) in profiles {
-        let mut o = Ros2Output::new(&profile, &Ros2Topics::default(), names.clone(), [0x5a; 16], 0.01).expect("valid");
-        let pos: Vec<f64> = (0..7).map(|i| 0.1 * f64::from(i)).collect();
-        let vel = vec![0.25; 7];
-        let acc = vec![-0.5; 7];
-        let now_ns = 1_765_500_000_000_000_000;
-        for sample in o.samples(now_ns, &pos, &vel, &acc).expect("valid command") {
-            let attachment = sample.attachment.map(|a| {
-                let parsed = Attachment::from_bytes(&a).expect("own attachment");
-                json!({ "hex": hex(&a), "sequence_number": parsed.sequence_number,
-                        "source_timestamp_ns": parsed.source_timestamp_ns, "gid": hex(&parsed.gid.0) })
-            });
-            out.push(json!({ "label": label, "key": sample.key, "cdr": hex(&sample.payload), "attachment": attachment,
-                             "names": names, "position": pos, "velocity": vel, "acceleration": acc,
-                             "now_ns": now_ns }));
+        for controller in [Ros2Controller::Trajectory, Ros2Controller::Forward] {
+            let topics = Ros2Topics::for_controller(controller);
+            let mut o = Ros2Output::new(&profile, &topics, controller, names.clone(), 7, [0x5a; 16]).expect("valid");
+            let mut put = vec![(
+                "sensor_msgs/msg/JointState",
+                names.clone(),
+                o.commanded_state(now_ns, &points[0].pos, &points[0].vel).expect("valid command"),
+            )];
+            let parts = match controller {
+                Ros2Controller::Trajectory => o.trajectory(now_ns, &points).expect("valid horizon"),
+                Ros2Controller::Forward => o.forward(now_ns, &points[0].pos).expect("valid command"),
+            };
+            let ty = controller.ros_type().ros_name();
+            put.extend(parts.into_iter().zip([names[..7].to_vec(), names[7..].to_vec()]).map(|(p, n)| (ty, n, p)));
+            for (ty, part_names, sample) in put {
+                let attachment = sample.attachment.map(|a| {
+                    let parsed = Attachment::from_bytes(&a).expect("own attachment");
+                    json!({ "hex": hex(&a), "sequence_number": parsed.sequence_number,
+                            "source_timestamp_ns": parsed.source_timestamp_ns, "gid": hex(&parsed.gid.0) })
+                });
+                let range = if part_names.len() == 2 {
+                    7..9
+                } else if part_names.len() == 7 {
+                    0..7
+                } else {
+                    0..9
+                };
+                let planned: Vec<Value> = points
+                    .iter()
+                    .map(|p| {
+                        json!({ "after_s": p.after_s, "position": p.pos[range.clone()],
+                                     "velocity": p.vel[range.clone()], "acceleration": p.acc[range.clone()] })
+                    })
+                    .collect();
+                out.push(json!({ "label": label, "type": ty, "key": sample.key, "cdr": hex(&sample.payload),
+                                 "attachment": attachment, "names": part_names, "points": planned,
+                                 "now_ns": now_ns }));
+            }
         }
     }
     out
@@ -273,8 +308,9 @@ fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
         .wait()
         .expect("subscriber");
     let names: Vec<String> = (1..=7).map(|i| format!("arm_joint_{i}")).collect();
-    let mut sink = Ros2Sink::new(&bridge, &Ros2Profile::default(), &Ros2Topics::default(), names.clone(), 0.01, None)
-        .expect("sink");
+    let (profile, topics, controller) = (Ros2Profile::default(), Ros2Topics::default(), Ros2Controller::Trajectory);
+    let output = Ros2Output::new(&profile, &topics, controller, names.clone(), 7, [9; 16]).expect("output");
+    let mut sink = Ros2Sink::new(&bridge, &profile, &topics, output, None).expect("sink");
     // The robot's subscriptions must have reached the bridge through the router (a fixed pause was not always
     // enough on the loaded machine while the other multi-process tests ran).
     let settle = std::time::Instant::now();
@@ -286,22 +322,34 @@ fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
     // A NaN is refused before anything is published.
     let mut bad = pos;
     bad[3] = f64::NAN;
-    assert!(sink.publish(5, &bad, &[0.0; 7], &[0.0; 7]).is_err());
+    assert!(sink.output().commanded_state(5, &bad, &[0.0; 7]).is_err());
+    // The publishers drop under congestion by design (latest value wins), so on a loaded machine a sample may be
+    // lost: each command is put again until its JointState arrives, and every arrival must be consistent.
+    let base = 1_765_500_000_000_000_000;
+    let mut puts = 0i64;
     for i in 0..3i64 {
-        sink.publish(1_765_500_000_000_000_000 + i, &pos, &[0.0; 7], &[0.0; 7]).expect("publish");
-    }
-    let timeout = std::time::Duration::from_secs(3);
-    for i in 0..3i64 {
-        let s = sub.recv_timeout(timeout).expect("channel").expect("a JointState sample");
+        let received = (0..5).find_map(|_| {
+            puts += 1;
+            let now = base + puts;
+            let mut samples = vec![sink.output().commanded_state(now, &pos, &[0.0; 7]).expect("valid")];
+            let point = PlannedPoint { after_s: 0.005, pos: pos.to_vec(), vel: vec![0.0; 7], acc: vec![0.0; 7] };
+            samples.extend(sink.output().trajectory(now, &[point]).expect("valid"));
+            sink.put(samples).expect("publish");
+            sub.recv_timeout(std::time::Duration::from_secs(1)).expect("channel")
+        });
+        let s = received.unwrap_or_else(|| panic!("command {i}: no JointState arrived in five puts"));
         assert!(s.key_expr().as_str().ends_with(RosType::JointState.rihs01()));
         let a = Attachment::from_bytes(&s.attachment().expect("rmw_zenoh needs an attachment").to_bytes())
             .expect("33-byte attachment");
-        assert_eq!((a.sequence_number, a.source_timestamp_ns), (i + 1, 1_765_500_000_000_000_000 + i));
+        // Sequence numbers count the puts from 1; the source timestamp is the put's own.
+        assert_eq!(a.source_timestamp_ns, base + a.sequence_number);
+        assert!(a.sequence_number <= puts);
         let m = Js::from_cdr(&s.payload().to_bytes()).expect("CDR");
         assert_eq!((m.name.as_slice(), m.position.as_slice()), (names.as_slice(), pos.as_slice()));
-        let t = traj_sub.recv_timeout(timeout).expect("channel").expect("a JointTrajectory sample");
-        let t = JointTrajectory::from_cdr(&t.payload().to_bytes()).expect("CDR");
-        assert_eq!(t.points[0].positions, pos);
+        if let Some(t) = traj_sub.recv_timeout(std::time::Duration::from_secs(1)).expect("channel") {
+            let t = JointTrajectory::from_cdr(&t.payload().to_bytes()).expect("CDR");
+            assert_eq!(t.points[0].positions, pos);
+        }
     }
     assert!(sub.recv_timeout(std::time::Duration::from_millis(300)).expect("channel").is_none(), "NaN was published");
 }
@@ -316,6 +364,7 @@ fn bridge_process_publishes_the_ros2_profile() {
 
     use teleglove_zenoh_bridge::{
         ros2::{
+            Float64MultiArray,
             graph::{ParsedToken, parse_token},
             msg::JointState as Js,
         },
@@ -361,22 +410,28 @@ fn bridge_process_publishes_the_ros2_profile() {
         RosType::JointTrajectory.dds_name(),
         RosType::JointTrajectory.rihs01()
     ));
+    let rmw_hand = collect(format!(
+        "0/hand_controller/joint_trajectory/{}/{}",
+        RosType::JointTrajectory.dds_name(),
+        RosType::JointTrajectory.rihs01()
+    ));
     let dds_state = collect("joint_commands".to_owned());
-    let dds_traj = collect("arm_controller/joint_trajectory".to_owned());
+    let dds_arm = collect("forward_position_controller/commands".to_owned());
+    let dds_hand = collect("hand_forward_position_controller/commands".to_owned());
     let commands = collect("teleglove/r1/arm/command".to_owned());
 
-    let bridge = |robot: &str, profile: &str| {
-        let mut a = args(&["bridge", "--pair", &format!("alice/right={robot}/arm"), "--ros2", profile]);
-        a.extend(net());
-        Node::spawn(&format!("bridge {profile}"), &a)
-    };
     let rmw = {
         let mut a = args(&["bridge", "--pair", "alice/right=r1/arm", "--ros2", "rmw-zenoh"]);
         a.extend(args(&["--ros2-node", "teleglove_r1", "--ros2-namespace", "/cell1"]));
         a.extend(net());
         Node::spawn("bridge rmw-zenoh", &a)
     };
-    let dds = bridge("r2", "ros2dds");
+    let dds = {
+        let mut a =
+            args(&["bridge", "--pair", "alice/right=r2/arm", "--ros2", "ros2dds", "--ros2-controller", "forward"]);
+        a.extend(net());
+        Node::spawn("bridge ros2dds", &a)
+    };
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let mut emulate = args(&[
         "emulate",
@@ -441,7 +496,8 @@ fn bridge_process_publishes_the_ros2_profile() {
         published,
         [
             expected("/arm_controller/joint_trajectory", RosType::JointTrajectory),
-            expected("/joint_commands", RosType::JointState)
+            expected("/hand_controller/joint_trajectory", RosType::JointTrajectory),
+            expected("/joint_commands", RosType::JointState),
         ]
     );
     let (rmw, dds) = (rmw.interrupt(), dds.interrupt());
@@ -479,25 +535,94 @@ fn bridge_process_publishes_the_ros2_profile() {
         }
     }
     assert!(same * 2 >= states.len(), "only {same} of {} JointStates matched a FlatBuffers command", states.len());
-    let trajs: Vec<JointTrajectory> = drain(&rmw_traj.1)
-        .into_iter()
-        .map(|s| JointTrajectory::from_cdr(&s.payload().to_bytes()).expect("CDR"))
-        .collect();
-    assert!(trajs.len() as u64 * 2 >= rmw_sent, "{} of {rmw_sent} JointTrajectories arrived", trajs.len());
-    let period_ns = (1e9 / config["control_rate_hz"].as_f64().expect("rate")).round() as i64;
-    for t in &trajs {
-        assert_eq!(t.joint_names, names);
-        assert_eq!(t.points.len(), 1);
-        let d = t.points[0].time_from_start;
-        assert_eq!(i64::from(d.sec) * 1_000_000_000 + i64::from(d.nanosec), period_ns);
+    // The trajectory controllers: the arm's and the hand's joints apart, each message the next 50 ms of the
+    // planned motion as points every 5 ms, about 100 messages a second, every point inside the limits.
+    let arm_joints = 7;
+    let period_s = 1.0 / config["control_rate_hz"].as_f64().expect("rate");
+    for (got, range) in [(&rmw_traj.1, 0..arm_joints), (&rmw_hand.1, arm_joints..names.len())] {
+        let trajs: Vec<JointTrajectory> =
+            drain(got).into_iter().map(|s| JointTrajectory::from_cdr(&s.payload().to_bytes()).expect("CDR")).collect();
+        let expected_n = rmw_sent as f64 * period_s / 0.01;
+        assert!(
+            trajs.len() as f64 >= 0.5 * expected_n && trajs.len() as f64 <= 1.1 * expected_n + 2.0,
+            "{} of about {expected_n}",
+            trajs.len()
+        );
+        for t in &trajs {
+            assert_eq!(t.joint_names, names[range.clone()]);
+            assert_eq!(t.header.stamp, Time::default());
+            assert_eq!(t.points.len(), 10);
+            for (i, p) in t.points.iter().enumerate() {
+                let d = p.time_from_start;
+                assert_eq!(i64::from(d.sec) * 1_000_000_000 + i64::from(d.nanosec), 5_000_000 * (i as i64 + 1));
+                let lim = &limits[range.clone()];
+                assert!(p.positions.iter().zip(lim).all(|(q, (lo, hi))| q >= lo && q <= hi), "{:?}", p.positions);
+                assert_eq!((p.velocities.len(), p.accelerations.len()), (range.len(), range.len()));
+            }
+        }
     }
 
-    // ros2dds: the same messages on the plain topic keys, without an attachment.
+    // ros2dds with forward controllers: the same JointStates on the plain topic keys, without an attachment, and
+    // a Float64MultiArray of positions per controller every control period.
     let dds_states: Vec<_> = drain(&dds_state.1).into_iter().collect();
     assert!(dds_states.len() as u64 * 2 >= dds_sent, "{} of {dds_sent} arrived", dds_states.len());
     for s in &dds_states {
         assert!(s.attachment().is_none());
         assert_eq!(Js::from_cdr(&s.payload().to_bytes()).expect("CDR").name, names);
     }
-    assert!(drain(&dds_traj.1).into_iter().all(|s| JointTrajectory::from_cdr(&s.payload().to_bytes()).is_ok()));
+    for (got, n) in [(&dds_arm.1, arm_joints), (&dds_hand.1, names.len() - arm_joints)] {
+        let arrays = drain(got);
+        assert!(arrays.len() as u64 * 2 >= dds_sent, "{} of {dds_sent} arrived", arrays.len());
+        for s in arrays {
+            let m = Float64MultiArray::from_cdr(&s.payload().to_bytes()).expect("CDR");
+            assert_eq!(m.data.len(), n);
+        }
+    }
+}
+
+/// The shipped ros2_control files (`configs/ros2/`) name the controllers the bridge publishes to and, per
+/// controller, exactly the joints it sends, in its order; the trajectory file allows the horizon's moving end.
+#[test]
+fn shipped_controller_files_match_what_the_bridge_sends() {
+    use teleglove_core::{
+        hand::HandModel,
+        pipeline::{Pipeline, PipelineConfig},
+        robot::Robot,
+    };
+
+    let hand = HandModel::human(0.19).unwrap();
+    let pipeline =
+        Pipeline::new(PipelineConfig::calibrated(Robot::preset("paper").unwrap(), hand, None, None)).unwrap();
+    let (arm, fingers) = pipeline.joint_names().split_at(pipeline.n_arm_joints());
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/ros2");
+    for controller in [Ros2Controller::Trajectory, Ros2Controller::Forward] {
+        let file = match controller {
+            Ros2Controller::Trajectory => "trajectory_controllers.yaml",
+            Ros2Controller::Forward => "forward_controllers.yaml",
+        };
+        let text = std::fs::read_to_string(format!("{dir}/{file}")).expect("shipped file");
+        let topics = Ros2Topics::for_controller(controller);
+        for (names, topic) in [(arm, &topics.arm), (fingers, &topics.hand)] {
+            // `/<controller>/joint_trajectory` or `/<controller>/commands`.
+            let name = topic.trim_start_matches('/').split('/').next().expect("controller name");
+            let section = text
+                .split(&format!("\n{name}:\n"))
+                .nth(1)
+                .unwrap_or_else(|| panic!("{file}: no section for controller {name}"));
+            let joints = section
+                .lines()
+                .find_map(|l| l.trim().strip_prefix("joints: ["))
+                .unwrap_or_else(|| panic!("{file}: {name} has no joints"))
+                .trim_end_matches(']');
+            let listed: Vec<&str> = joints.split(',').map(str::trim).collect();
+            assert_eq!(listed, names, "{file}: {name}");
+            assert!(
+                text.contains(&format!("    {name}:\n      type: ")),
+                "{file}: {name} not in the controller manager"
+            );
+            if controller == Ros2Controller::Trajectory {
+                assert!(section.contains("allow_nonzero_velocity_at_trajectory_end: true"), "{file}: {name}");
+            }
+        }
+    }
 }

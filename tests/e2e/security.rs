@@ -303,7 +303,7 @@ fn allowed_paths_work_and_roles_stay_in_their_lanes() {
 
 #[test]
 fn the_ros2_command_topics_are_the_bridges_alone() {
-    use teleglove_zenoh_bridge::ros2::{Distro, Ros2Topics, RosType, rmw_zenoh_key, ros2dds_key};
+    use teleglove_zenoh_bridge::ros2::{Distro, Ros2Controller, Ros2Topics, RosType, rmw_zenoh_key, ros2dds_key};
 
     let pki = Pki::new();
     let (_router, endpoint) = router(&pki);
@@ -313,16 +313,21 @@ fn the_ros2_command_topics_are_the_bridges_alone() {
 
     // The keys `teleglove bridge --ros2` puts on: both profiles, the default topics and the per-robot ones.
     let mut keys = Vec::new();
-    for topics in [Ros2Topics::default(), Ros2Topics::under(&["paper", "arm"])] {
-        for (topic, ty) in
-            [(&topics.joint_state, RosType::JointState), (&topics.joint_trajectory, RosType::JointTrajectory)]
-        {
+    let per_controller =
+        [Ros2Controller::Trajectory, Ros2Controller::Forward].map(|c| (c, Ros2Topics::for_controller(c)));
+    for (controller, topics) in
+        per_controller.iter().flat_map(|(c, t)| [(*c, t.clone()), (*c, t.under(&["paper", "arm"]))])
+    {
+        let ty = controller.ros_type();
+        for (topic, ty) in [(&topics.joint_state, RosType::JointState), (&topics.arm, ty), (&topics.hand, ty)] {
             for distro in [Distro::Jazzy, Distro::Humble] {
                 keys.push(rmw_zenoh_key(0, topic, ty, distro).expect("rmw_zenoh key"));
             }
             keys.push(ros2dds_key("", topic).expect("ros2dds key"));
         }
     }
+    keys.sort();
+    keys.dedup();
     let subs: Vec<_> =
         keys.iter().map(|k| robot.declare_subscriber(k.as_str()).wait().expect("robot subscribes")).collect();
     std::thread::sleep(SETTLE);
@@ -330,8 +335,14 @@ fn the_ros2_command_topics_are_the_bridges_alone() {
         put(&alice, key, "from alice");
         put(&bridge, key, "from the bridge");
     }
+    // One wait for all of them (each subscriber drained without its own timeout: there are dozens of keys).
+    std::thread::sleep(WAIT);
     for (key, sub) in keys.iter().zip(&subs) {
-        assert_eq!(payloads(sub), ["from the bridge"], "on {key}");
+        let mut got = vec![];
+        while let Ok(Some(s)) = sub.try_recv() {
+            got.push(s.payload().try_to_string().expect("UTF-8").into_owned());
+        }
+        assert_eq!(got, ["from the bridge"], "on {key}");
     }
 }
 

@@ -124,13 +124,15 @@ def test_keys_carry_domain_topic_type_and_hash():
         assert type_hash == JAZZY.hash_rihs01(k["type"])
 
 
-@pytest.mark.parametrize("sample", GOLDEN["samples"], ids=lambda s: f'{s["label"]}-{s["key"].split("/")[-2]}')
+@pytest.mark.parametrize(
+    "sample", GOLDEN["samples"], ids=lambda s: f'{s["label"]}-{s["type"].split("/")[-1]}-{s["key"].split("/")[1]}'
+)
 def test_bridge_samples(sample):
-    """One 7-DOF command as the bridge puts it: key, rmw_zenoh attachment, and CDR that rosbags decodes."""
+    """One command as the bridge puts it: key, rmw_zenoh attachment, and CDR that rosbags decodes: the commanded
+    JointState of every joint, and per controller (arm, hand) a JointTrajectory horizon or a Float64MultiArray."""
     key = sample["key"]
     raw = bytes.fromhex(sample["cdr"])
-    is_state = "joint_commands" in key
-    typename = "sensor_msgs/msg/JointState" if is_state else "trajectory_msgs/msg/JointTrajectory"
+    typename = sample["type"]
     if sample["label"].startswith("rmw-zenoh"):
         assert key.endswith("TypeHashNotSupported" if "humble" in sample["label"] else JAZZY.hash_rihs01(typename))
         a = bytes.fromhex(sample["attachment"]["hex"])
@@ -141,14 +143,22 @@ def test_bridge_samples(sample):
     else:
         assert key.startswith("bot1/") and sample["attachment"] is None
     msg = JAZZY.deserialize_cdr(raw, typename)
-    if is_state:
+    first = sample["points"][0]
+    if typename == "sensor_msgs/msg/JointState":
         assert list(msg.name) == sample["names"]
-        assert_same_array(msg.position, sample["position"])
-        assert_same_array(msg.velocity, sample["velocity"])
+        assert_same_array(msg.position, first["position"])
+        assert_same_array(msg.velocity, first["velocity"])
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == sample["now_ns"]
-    else:
+    elif typename == "trajectory_msgs/msg/JointTrajectory":
         assert list(msg.joint_names) == sample["names"]
-        (p,) = msg.points
-        assert_same_array(p.positions, sample["position"])
-        assert_same_array(p.accelerations, sample["acceleration"])
-        assert (p.time_from_start.sec, p.time_from_start.nanosec) == (0, 10_000_000)
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (0, 0), "stamp zero: the controller starts now"
+        assert len(msg.points) == len(sample["points"])
+        for p, want in zip(msg.points, sample["points"]):
+            assert_same_array(p.positions, want["position"])
+            assert_same_array(p.velocities, want["velocity"])
+            assert_same_array(p.accelerations, want["acceleration"])
+            assert p.time_from_start.sec * 10**9 + p.time_from_start.nanosec == round(want["after_s"] * 1e9)
+    else:
+        assert typename == "std_msgs/msg/Float64MultiArray"
+        assert list(msg.layout.dim) == [] and msg.layout.data_offset == 0
+        assert_same_array(msg.data, first["position"])

@@ -96,6 +96,15 @@ pub trait Controller: Send {
     fn stop(&mut self);
     /// Advances one control period and writes its output into `row` (whose vectors are reused).
     fn step(&mut self, row: &mut Row);
+    /// How many of the joints (the first ones) are the arm's; the rest are the hand's.
+    fn arm_joints(&self) -> usize {
+        self.joint_names().len()
+    }
+    /// Writes the planned output `ahead` periods from now (1: the next step's, if no input comes) into `row`
+    /// without stepping; false when the controller cannot preview.
+    fn preview(&mut self, _ahead: u64, _row: &mut Row) -> bool {
+        false
+    }
 }
 
 /// Makes the controller of a pair.
@@ -117,8 +126,8 @@ pub struct BridgeConfig {
     pub realtime_priority: Option<u8>,
     /// Also publish every joint command as ROS 2 messages (see [`crate::ros2`]).
     pub ros2: Option<crate::ros2::Ros2Profile>,
-    /// The ROS 2 node the bridge appears as in the graph (rmw_zenoh profile).
-    pub ros2_node: crate::ros2::graph::NodeName,
+    /// What the ROS 2 robot runs and the node the bridge appears as (with `ros2`).
+    pub ros2_options: crate::ros2::Ros2Options,
 }
 
 impl Default for BridgeConfig {
@@ -130,7 +139,7 @@ impl Default for BridgeConfig {
             trajectory_rows: 50,
             realtime_priority: Some(DEFAULT_REALTIME_PRIORITY),
             ros2: None,
-            ros2_node: crate::ros2::graph::NodeName::default(),
+            ros2_options: crate::ros2::Ros2Options::default(),
         }
     }
 }
@@ -243,7 +252,7 @@ impl Bridge {
         let (outbox_tx, outbox_rx) = std::sync::mpsc::channel::<Outgoing>();
         let mut pairs = Vec::new();
         let mut blocking = Vec::new();
-        let ros2_node = crate::ros2::graph::declare_node(session, cfg.ros2.as_ref(), &cfg.ros2_node)
+        let ros2_node = crate::ros2::graph::declare_node(session, cfg.ros2.as_ref(), &cfg.ros2_options.node)
             .map_err(|source| Error::Ros2 { pair: "(all)".into(), source })?;
         for (index, pair) in cfg.pairs.iter().enumerate() {
             let controller = factory(pair)?;
@@ -398,10 +407,10 @@ fn start_pair(
         Some(profile) => Some(crate::ros2::PairSink::new(
             session,
             profile,
+            &cfg.ros2_options,
             &pair,
             cfg.pairs.len() > 1,
-            controller.joint_names(),
-            controller.period_s(),
+            &*controller,
             ros2_node,
         )?),
         None => None,
@@ -786,7 +795,7 @@ impl PairOutputs {
         }
     }
 
-    /// Encodes `row` as command `seq` and puts it (and its ROS 2 messages), timing the encoding and the put.
+    /// Encodes `row` as command `seq` and puts it, timing the encoding and the put.
     fn put_command(
         &mut self,
         node: &str,
@@ -821,9 +830,6 @@ impl PairOutputs {
             tracing::warn!(node = %node, "command put failed: {e}");
         }
         timings.put.add(putting.elapsed());
-        if let Some(ros2) = &mut self.ros2 {
-            ros2.publish(&row.pos, &row.vel, &row.acc);
-        }
     }
 
     /// Appends `row` to the trajectory chunk, sending the chunk when it is full.
@@ -1032,6 +1038,10 @@ impl PairCore {
             tally.latest_glove,
             &mut tally.timings,
         );
+        if let Some(ros2) = &mut self.out.ros2 {
+            let controller = &mut self.controller;
+            ros2.publish(&self.row, &mut |ahead, row| controller.preview(ahead, row));
+        }
         if let Some(arrived) = self.clock.frame_arrived.take() {
             tally.timings.frame_to_command.add(arrived.elapsed());
         }

@@ -55,6 +55,18 @@ impl Controller for PipelineController {
         let row = self.pipeline.step();
         out.set(row.t, &row.pos, &row.vel, &row.acc);
     }
+    fn arm_joints(&self) -> usize {
+        self.pipeline.n_arm_joints()
+    }
+    fn preview(&mut self, ahead: u64, out: &mut Row) -> bool {
+        let n = self.pipeline.joint_names().len();
+        for v in [&mut out.pos, &mut out.vel, &mut out.acc] {
+            v.resize(n, 0.0);
+        }
+        self.pipeline.preview(ahead, &mut out.pos, &mut out.vel, &mut out.acc);
+        out.t += ahead as f64 * self.pipeline.control_period_s();
+        true
+    }
 }
 
 /// The settings every pair's pipeline is made from.

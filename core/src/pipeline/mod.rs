@@ -705,6 +705,15 @@ impl Pipeline {
         self.arm.n_joints()
     }
 
+    /// The planned row `ahead` control periods from now (1: the next [`Pipeline::step`]'s, if no input and no
+    /// guard intervenes), written into `pos`, `vel`, `acc` (rad, rad/s, rad/s²; arm then fingers, each of length
+    /// [`Pipeline::joint_names`]): what a downstream trajectory controller may be sent as a short horizon.
+    pub fn preview(&mut self, ahead: u64, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
+        let n = self.arm.n_joints();
+        self.arm.peek_ahead(ahead, &mut pos[..n], &mut vel[..n], &mut acc[..n]);
+        self.fingers.peek_ahead(ahead, &mut pos[n..], &mut vel[n..], &mut acc[n..]);
+    }
+
     /// The limits of every joint of a row, in the order of [`Pipeline::joint_names`].
     pub fn joint_limits(&self) -> Vec<JointLimits> {
         let mut limits = self.arm.limits().to_vec();

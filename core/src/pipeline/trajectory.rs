@@ -515,6 +515,14 @@ impl TrajectoryGenerator {
     /// The state the next [`TrajectoryGenerator::step`] will return, written into `pos`, `vel`, `acc` (rad, rad/s,
     /// rad/s²; one entry per joint), without stepping. Allocates nothing once the engine is built.
     pub fn peek_next(&mut self, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
+        self.peek_ahead(1, pos, vel, acc);
+    }
+
+    /// The planned state `ahead` control periods from now (1: the next [`TrajectoryGenerator::step`]), written
+    /// into `pos`, `vel`, `acc` (rad, rad/s, rad/s²), without stepping: the current plan sampled ahead, as if no
+    /// new target came. Past the plan's end it holds the plan's final state (a tracking plan's coast and stop are
+    /// not previewed). Allocates nothing once the engine is built.
+    pub fn peek_ahead(&mut self, ahead: u64, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
         self.ensure_engine();
         let n = self.limits.len();
         let Some(plan) = self.plan.as_ref() else {
@@ -524,7 +532,7 @@ impl TrajectoryGenerator {
             return;
         };
         let inner = self.engine.0.as_mut().expect("the engine was just built");
-        let t = (plan.n_steps + 1) as f64 * self.period_s;
+        let t = (plan.n_steps + ahead) as f64 * self.period_s;
         let rest = t >= inner.sample(t) && plan.target_vel.iter().all(|v| *v == 0.0);
         inner.write(&self.limits, rest, pos, vel, acc);
     }
@@ -931,6 +939,47 @@ mod tests {
         assert!(bounded.at_acc_limit < 0.01, "{} of the periods at the acceleration limit", bounded.at_acc_limit);
         assert!(bounded.rms_rad < 1.2 * full.rms_rad, "{} rad RMS against {}", bounded.rms_rad, full.rms_rad);
         assert!(bounded.lag_s <= full.lag_s + 0.005, "lag {} s against {}", bounded.lag_s, full.lag_s);
+    }
+
+    /// The preview `k` periods ahead is the state the generator reaches after `k` steps when no target comes,
+    /// for a point-to-point plan and a tracking plan, inside the plan and past its end.
+    #[test]
+    fn peek_ahead_is_where_the_steps_go() {
+        let limits = Robot::preset("iiwa14").unwrap().arm.limits().to_vec();
+        let n = limits.len();
+        let start = vec![0.1; n];
+        for tracking in [false, true] {
+            let mut g = TrajectoryGenerator::new(1e-3, limits.clone(), Synchronisation::Time, &start).unwrap();
+            let target: Vec<f64> = (0..n).map(|j| 0.1 + 0.2 * (j as f64 + 1.0).sin()).collect();
+            if tracking {
+                g.track(&target, &vec![0.05; n], 0.03);
+            } else {
+                g.set_target(&target);
+            }
+            for _ in 0..7 {
+                g.step();
+            }
+            let (mut pos, mut vel, mut acc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let ahead = [1u64, 5, 50];
+            let previews: Vec<Vec<f64>> = ahead
+                .iter()
+                .map(|&k| {
+                    g.peek_ahead(k, &mut pos, &mut vel, &mut acc);
+                    pos.clone()
+                })
+                .collect();
+            let mut stepped = g.clone();
+            let mut k = 0;
+            for (&want, preview) in ahead.iter().zip(&previews) {
+                while k < want {
+                    stepped.step();
+                    k += 1;
+                }
+                for (a, b) in stepped.state().pos.iter().zip(preview) {
+                    assert!((a - b).abs() < 1e-9, "tracking {tracking}, {want} ahead: {a} against {b}");
+                }
+            }
+        }
     }
 }
 

@@ -15,17 +15,20 @@ pub enum RosType {
     JointState,
     /// `trajectory_msgs/msg/JointTrajectory`.
     JointTrajectory,
+    /// `std_msgs/msg/Float64MultiArray`.
+    Float64MultiArray,
 }
 
 /// RIHS01 type hashes (REP 2016, SHA-256 of the type description) of ROS 2 Jazzy, by ROS type name.
 ///
 /// They hold for Iron and later as long as the `.msg` files do not change; `tests/python/test_ros2.py` recomputes
 /// each one with the `rosbags` package's own implementation.
-pub const TYPE_HASHES: [(&str, &str); 4] = [
+pub const TYPE_HASHES: [(&str, &str); 5] = [
     ("sensor_msgs/msg/JointState", "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"),
     ("trajectory_msgs/msg/JointTrajectory", "RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e"),
     ("std_msgs/msg/Header", "RIHS01_f49fb3ae2cf070f793645ff749683ac6b06203e41c891e17701b1cb597ce6a01"),
     ("builtin_interfaces/msg/Time", "RIHS01_b106235e25a4c5ed35098aa0a61a3ee9c9b18d197f398b0e4206cea9acf9c197"),
+    ("std_msgs/msg/Float64MultiArray", "RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f"),
 ];
 
 /// What rmw_zenoh on Humble, which predates type hashes, writes in the hash chunk of a key.
@@ -37,6 +40,7 @@ impl RosType {
         match self {
             Self::JointState => "sensor_msgs/msg/JointState",
             Self::JointTrajectory => "trajectory_msgs/msg/JointTrajectory",
+            Self::Float64MultiArray => "std_msgs/msg/Float64MultiArray",
         }
     }
 
@@ -45,6 +49,7 @@ impl RosType {
         match self {
             Self::JointState => "sensor_msgs::msg::dds_::JointState_",
             Self::JointTrajectory => "trajectory_msgs::msg::dds_::JointTrajectory_",
+            Self::Float64MultiArray => "std_msgs::msg::dds_::Float64MultiArray_",
         }
     }
 

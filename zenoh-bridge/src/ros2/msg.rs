@@ -2,7 +2,8 @@
 //!
 //! Field order and types follow the `.msg` definitions of ROS 2 Jazzy (unchanged since Humble):
 //! `builtin_interfaces/msg/{Time,Duration}`, `std_msgs/msg/Header`, `sensor_msgs/msg/JointState`,
-//! `trajectory_msgs/msg/{JointTrajectory,JointTrajectoryPoint}`.
+//! `trajectory_msgs/msg/{JointTrajectory,JointTrajectoryPoint}`, `std_msgs/msg/Float64MultiArray` (with
+//! `std_msgs/msg/{MultiArrayLayout,MultiArrayDimension}`).
 
 use super::Ros2Error;
 use super::cdr::{CdrReader, CdrWriter};
@@ -296,6 +297,47 @@ impl JointTrajectory {
         let points = (0..n).map(|_| JointTrajectoryPoint::read(&mut r)).collect::<Result<_, _>>()?;
         r.finish()?;
         Ok(Self { header, joint_names, points })
+    }
+}
+
+/// `std_msgs/msg/Float64MultiArray`: what ros2_control's forward_command_controller takes, one value per joint in
+/// the controller's joint order. teleglove writes an empty layout (a plain vector), as `ros2 topic pub` does.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Float64MultiArray {
+    /// `layout.dim`: (label, size, stride) per dimension.
+    pub dims: Vec<(String, u32, u32)>,
+    /// `layout.data_offset`.
+    pub data_offset: u32,
+    /// The values, rad or m.
+    pub data: Vec<f64>,
+}
+
+impl Float64MultiArray {
+    /// The CDR bytes of the message, encapsulation header included; fails on a non-finite value.
+    pub fn to_cdr(&self) -> Result<Vec<u8>, Ros2Error> {
+        check_values("data", &self.data, self.data.len(), false)?;
+        let mut w = CdrWriter::new();
+        w.len(self.dims.len())?;
+        for (label, size, stride) in &self.dims {
+            w.string(label)?;
+            w.u32(*size);
+            w.u32(*stride);
+        }
+        w.u32(self.data_offset);
+        w.f64s(&self.data)?;
+        Ok(w.finish())
+    }
+
+    /// Decodes a message from CDR bytes (encapsulation header included).
+    pub fn from_cdr(bytes: &[u8]) -> Result<Self, Ros2Error> {
+        let mut r = CdrReader::new(bytes)?;
+        // A dimension takes at least an empty string (4 + 1 bytes) and two u32: 13 bytes.
+        let n = r.len(13)?;
+        let dims = (0..n).map(|_| Ok((r.string()?, r.u32()?, r.u32()?))).collect::<Result<_, Ros2Error>>()?;
+        let data_offset = r.u32()?;
+        let data = r.f64s()?;
+        r.finish()?;
+        Ok(Self { dims, data_offset, data })
     }
 }
 

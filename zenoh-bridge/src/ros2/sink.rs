@@ -7,7 +7,8 @@ use zenoh::{
     qos::{CongestionControl, Priority},
 };
 
-use super::{Ros2Error, Ros2Output, Ros2Profile, Ros2Topics, RosType, graph};
+use super::{Horizon, PlannedPoint, Ros2Controller, Ros2Error, Ros2Output, Ros2Profile, Ros2Topics, RosType, graph};
+use crate::bridge::Row;
 
 /// Why the ROS 2 sink could not publish.
 #[derive(Debug, thiserror::Error)]
@@ -19,52 +20,53 @@ pub enum Ros2SinkError {
     Zenoh(#[source] zenoh::Error),
 }
 
-/// Joint commands of one robot published as ROS 2 `JointState` and `JointTrajectory` messages.
+/// Joint commands of one robot published as the profile's ROS 2 messages: one Zenoh publisher per topic.
 pub struct Ros2Sink {
     output: Ros2Output,
-    publishers: [zenoh::pubsub::Publisher<'static>; 2],
+    publishers: Vec<zenoh::pubsub::Publisher<'static>>,
     /// The node in the ROS 2 graph and its publishers' liveliness tokens (rmw_zenoh only), alive with the sink.
     _graph: Option<(Arc<graph::Ros2Node>, Vec<zenoh::liveliness::LivelinessToken>)>,
 }
 
 impl std::fmt::Debug for Ros2Sink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let keys = self.output.publishers().map(|p| p.key().to_owned());
-        f.debug_struct("Ros2Sink").field("keys", &keys).finish_non_exhaustive()
+        f.debug_struct("Ros2Sink").field("keys", &self.keys()).finish_non_exhaustive()
     }
 }
 
 impl Ros2Sink {
-    /// Declares the two publishers of `profile` on `session` (latest value wins under congestion, as rmw_zenoh
-    /// does for keep-last); the publishers' GIDs derive from the session's id. With `node` (rmw_zenoh), each
-    /// publisher is also declared in the ROS 2 graph as that node's.
+    /// Declares the publishers of `output` on `session` (latest value wins under congestion, as rmw_zenoh does
+    /// for keep-last). With `node` (rmw_zenoh), each publisher is also declared in the ROS 2 graph as that
+    /// node's, on `topics`.
     pub fn new(
         session: &Session,
         profile: &Ros2Profile,
         topics: &Ros2Topics,
-        joint_names: Vec<String>,
-        time_from_start_s: f64,
+        output: Ros2Output,
         node: Option<&Arc<graph::Ros2Node>>,
     ) -> Result<Self, Ros2SinkError> {
-        let zid = session.zid().to_le_bytes();
-        let output = Ros2Output::new(profile, topics, joint_names, zid, time_from_start_s)?;
-        let declare = |key: &str| {
-            session
-                .declare_publisher(key.to_owned())
-                .congestion_control(CongestionControl::Drop)
-                .priority(Priority::RealTime)
-                .express(true)
-                .wait()
-                .map_err(Ros2SinkError::Zenoh)
-        };
-        let [state, traj] = output.publishers().map(|p| p.key().to_owned());
-        let publishers = [declare(&state)?, declare(&traj)?];
+        let publishers = output
+            .publishers()
+            .iter()
+            .map(|p| {
+                session
+                    .declare_publisher(p.key().to_owned())
+                    .congestion_control(CongestionControl::Drop)
+                    .priority(Priority::RealTime)
+                    .express(true)
+                    .wait()
+                    .map_err(Ros2SinkError::Zenoh)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let graph = match node {
             Some(node) if profile.needs_attachment() => {
-                let topics =
-                    [(&topics.joint_state, RosType::JointState), (&topics.joint_trajectory, RosType::JointTrajectory)];
+                let ty = output.controller().ros_type();
+                let mut entities = vec![(&topics.joint_state, RosType::JointState), (&topics.arm, ty)];
+                if output.publishers().len() == 3 {
+                    entities.push((&topics.hand, ty));
+                }
                 let mut tokens = Vec::new();
-                for (topic, ty) in topics {
+                for (topic, ty) in entities {
                     let (key, token) =
                         node.declare_entity(session, graph::EntityKind::Publisher, topic, ty, graph::Qos::default())?;
                     tracing::debug!(key, "ROS 2 graph: publisher declared");
@@ -77,22 +79,29 @@ impl Ros2Sink {
         Ok(Self { output, publishers, _graph: graph })
     }
 
-    /// The key expressions published on (JointState, JointTrajectory).
-    /// Whether both publishers have a matching subscriber (a ROS 2 robot) on the network right now.
+    /// Whether every publisher has a matching subscriber (a ROS 2 robot) on the network right now.
     pub fn matched(&self) -> bool {
         self.publishers.iter().all(|p| p.matching_status().wait().is_ok_and(|m| m.matching()))
     }
 
-    pub fn keys(&self) -> [String; 2] {
-        self.output.publishers().map(|p| p.key().to_owned())
+    /// The key expressions published on: the commanded JointState, the arm's controller, the hand's if any.
+    pub fn keys(&self) -> Vec<String> {
+        self.output.publishers().iter().map(|p| p.key().to_owned()).collect()
     }
 
-    /// Publishes one command at `now_ns` (ns since the Unix epoch): positions (rad), velocities (rad/s) and
-    /// accelerations (rad/s²), one per joint. Nothing is published when a value is not finite or a length is
-    /// wrong.
-    pub fn publish(&mut self, now_ns: i64, pos: &[f64], vel: &[f64], acc: &[f64]) -> Result<(), Ros2SinkError> {
-        let samples = self.output.samples(now_ns, pos, vel, acc)?;
-        for (publisher, sample) in self.publishers.iter().zip(samples) {
+    /// The messages' encoder.
+    pub fn output(&mut self) -> &mut Ros2Output {
+        &mut self.output
+    }
+
+    /// Puts samples made by [`Ros2Sink::output`] on their publishers.
+    pub fn put(&self, samples: Vec<super::Ros2Sample>) -> Result<(), Ros2SinkError> {
+        for sample in samples {
+            let publisher = self
+                .publishers
+                .iter()
+                .find(|p| p.key_expr().as_str() == sample.key)
+                .expect("every sample's key is one of the output's publishers");
             let put = publisher.put(sample.payload);
             match sample.attachment {
                 Some(a) => put.attachment(a.to_vec()).wait(),
@@ -104,10 +113,25 @@ impl Ros2Sink {
     }
 }
 
-/// The ROS 2 output of one bridge pair: a [`Ros2Sink`] and a rate-limited log of its failures, so that a ROS 2
-/// problem never stops the control loop (the FlatBuffers command has already left when this publishes).
+/// What the bridge sends a ROS 2 robot, beyond the profile: the controllers it runs, the trajectory horizon,
+/// and the node it appears as.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Ros2Options {
+    pub controller: Ros2Controller,
+    pub horizon: Horizon,
+    pub node: graph::NodeName,
+}
+
+/// The ROS 2 output of one bridge pair: a [`Ros2Sink`], the schedule of its trajectory messages, and a
+/// rate-limited log of its failures, so that a ROS 2 problem never stops the control loop (the FlatBuffers
+/// command has already left when this publishes).
 pub struct PairSink {
     sink: Ros2Sink,
+    horizon: Horizon,
+    period_s: f64,
+    /// Control periods until the next trajectory message.
+    due_in: u64,
+    preview: Row,
     log: crate::stats::RateLimited,
     failures: u64,
 }
@@ -119,41 +143,94 @@ impl std::fmt::Debug for PairSink {
 }
 
 impl PairSink {
-    /// The sink of `pair` with `joint_names`, its trajectory points due one control period (`period_s`, s) after
-    /// receipt. With one pair the default topics are used; with several (`shared`), each robot's topics are put
-    /// under the namespace `/<robot>/<arm>` (non-name characters replaced by `_`).
+    /// The sink of `pair`, whose `controller` gives the joints (arm first) and the control period. With one pair
+    /// the default topics are used; with several (`shared`), each robot's topics are put under the namespace
+    /// `/<robot>/<arm>` (non-name characters replaced by `_`).
     pub fn new(
         session: &Session,
         profile: &Ros2Profile,
+        options: &Ros2Options,
         pair: &crate::keys::Pair,
         shared: bool,
-        joint_names: Vec<String>,
-        period_s: f64,
+        controller: &dyn crate::bridge::Controller,
         node: Option<&Arc<graph::Ros2Node>>,
     ) -> Result<Self, crate::Error> {
-        let topics =
-            if shared { Ros2Topics::under(&[&pair.robot.robot, &pair.robot.arm]) } else { Ros2Topics::default() };
-        let sink = Ros2Sink::new(session, profile, &topics, joint_names, period_s, node)
-            .map_err(|source| crate::Error::Ros2 { pair: pair.to_string(), source })?;
+        let (joint_names, arm_joints, period_s) =
+            (controller.joint_names(), controller.arm_joints(), controller.period_s());
+        let err = |source| crate::Error::Ros2 { pair: pair.to_string(), source };
+        let topics = Ros2Topics::for_controller(options.controller);
+        let topics = if shared { topics.under(&[&pair.robot.robot, &pair.robot.arm]) } else { topics };
+        let output =
+            Ros2Output::new(profile, &topics, options.controller, joint_names, arm_joints, session.zid().to_le_bytes())
+                .map_err(|e| err(e.into()))?;
+        let sink = Ros2Sink::new(session, profile, &topics, output, node).map_err(err)?;
         for key in sink.keys() {
             tracing::info!(%pair, key, "ROS 2 output");
         }
-        Ok(Self { sink, log: crate::stats::RateLimited::new(std::time::Duration::from_secs(1)), failures: 0 })
+        Ok(Self {
+            sink,
+            horizon: options.horizon,
+            period_s,
+            due_in: 0,
+            preview: Row::default(),
+            log: crate::stats::RateLimited::new(std::time::Duration::from_secs(1)),
+            failures: 0,
+        })
     }
 
-    /// The key expressions published on (JointState, JointTrajectory).
-    pub fn keys(&self) -> [String; 2] {
+    /// The key expressions published on: the commanded JointState, the arm's controller, the hand's if any.
+    pub fn keys(&self) -> Vec<String> {
         self.sink.keys()
     }
 
-    /// Publishes one control period's command (positions rad, velocities rad/s, accelerations rad/s²); a failure
-    /// is counted and logged at most once a second.
-    pub fn publish(&mut self, pos: &[f64], vel: &[f64], acc: &[f64]) {
+    /// Publishes one control period's command `row`; `preview(k, row)` writes the planned row `k` periods
+    /// ahead (false: the controller cannot preview, and the horizon holds `row`). A failure is counted and
+    /// logged at most once a second.
+    pub fn publish(&mut self, row: &Row, preview: &mut dyn FnMut(u64, &mut Row) -> bool) {
         let now_ns = i64::try_from(crate::wire::now_ns()).unwrap_or(i64::MAX);
-        if let Err(e) = self.sink.publish(now_ns, pos, vel, acc) {
+        if let Err(e) = self.publish_at(now_ns, row, preview) {
             self.failures += 1;
             self.log.log(|held| tracing::warn!(held_back = held, "ROS 2 output failed: {e}"));
         }
+    }
+
+    fn publish_at(
+        &mut self,
+        now_ns: i64,
+        row: &Row,
+        preview: &mut dyn FnMut(u64, &mut Row) -> bool,
+    ) -> Result<(), Ros2SinkError> {
+        let state = self.sink.output().commanded_state(now_ns, &row.pos, &row.vel)?;
+        self.sink.put(vec![state])?;
+        match self.sink.output().controller() {
+            Ros2Controller::Forward => {
+                let samples = self.sink.output().forward(now_ns, &row.pos)?;
+                self.sink.put(samples)
+            }
+            Ros2Controller::Trajectory => {
+                if self.due_in > 0 {
+                    self.due_in -= 1;
+                    return Ok(());
+                }
+                self.due_in = ((1.0 / self.horizon.rate_hz / self.period_s).round() as u64).max(1) - 1;
+                let points = self.horizon_points(row, preview);
+                let samples = self.sink.output().trajectory(now_ns, &points)?;
+                self.sink.put(samples)
+            }
+        }
+    }
+
+    /// The horizon's points: the planned rows `step_s`, `2·step_s`, ... ahead of `row`.
+    fn horizon_points(&mut self, row: &Row, preview: &mut dyn FnMut(u64, &mut Row) -> bool) -> Vec<PlannedPoint> {
+        (1..=self.horizon.points)
+            .map(|i| {
+                let after_s = i as f64 * self.horizon.step_s;
+                let ahead = ((after_s / self.period_s).round() as u64).max(1);
+                self.preview.set(row.t, &row.pos, &row.vel, &row.acc);
+                let p = if preview(ahead, &mut self.preview) { &self.preview } else { row };
+                PlannedPoint { after_s, pos: p.pos.clone(), vel: p.vel.clone(), acc: p.acc.clone() }
+            })
+            .collect()
     }
 
     /// How many commands could not be published.

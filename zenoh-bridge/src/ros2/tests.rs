@@ -223,37 +223,73 @@ fn gids_are_distinct_and_stable() {
     assert_ne!(a, Gid::from_parts(&[2; 16], 1));
 }
 
+fn point(after_s: f64, base: f64) -> PlannedPoint {
+    PlannedPoint { after_s, pos: vec![base, base + 0.1, 0.3], vel: vec![0.5, 0.6, 0.7], acc: vec![-1.0, 0.0, 1.0] }
+}
+
 #[test]
 fn output_samples_follow_the_profile() {
-    let joints = names(&["shoulder_1", "elbow"]);
+    let joints = names(&["shoulder_1", "elbow", "index_mcp"]);
+    let trajectory = Ros2Controller::Trajectory;
     let mut out =
-        Ros2Output::new(&Ros2Profile::default(), &Ros2Topics::default(), joints.clone(), [3; 16], 0.01).unwrap();
+        Ros2Output::new(&Ros2Profile::default(), &Ros2Topics::default(), trajectory, joints.clone(), 2, [3; 16])
+            .unwrap();
     for seq in 1..=3i64 {
         let now_ns = 1_700_000_000_123_456_789 + seq;
-        let [state, traj] = out.samples(now_ns, &[0.1, 0.2], &[0.3, 0.4], &[0.5, 0.6]).unwrap();
+        let state = out.commanded_state(now_ns, &[0.1, 0.2, 0.3], &[0.3, 0.4, 0.5]).unwrap();
         assert_eq!(state.key, rmw_zenoh_key(0, "/joint_commands", RosType::JointState, Distro::Jazzy).unwrap());
         let s = JointState::from_cdr(&state.payload).unwrap();
-        assert_eq!((s.name, s.position, s.velocity), (joints.clone(), vec![0.1, 0.2], vec![0.3, 0.4]));
+        assert_eq!((s.name, s.position, s.velocity), (joints.clone(), vec![0.1, 0.2, 0.3], vec![0.3, 0.4, 0.5]));
         assert_eq!(s.header.stamp.as_nanos(), now_ns);
-        let t = JointTrajectory::from_cdr(&traj.payload).unwrap();
-        assert_eq!(t.points[0].accelerations, vec![0.5, 0.6]);
-        assert_eq!(t.points[0].time_from_start, Duration { sec: 0, nanosec: 10_000_000 });
+        let horizon = [point(0.005, 0.1), point(0.010, 0.2)];
+        let [arm, hand] = <[_; 2]>::try_from(out.trajectory(now_ns, &horizon).unwrap()).unwrap();
+        assert_eq!(
+            arm.key,
+            rmw_zenoh_key(0, "/arm_controller/joint_trajectory", RosType::JointTrajectory, Distro::Jazzy).unwrap()
+        );
+        let t = JointTrajectory::from_cdr(&arm.payload).unwrap();
+        assert_eq!(t.joint_names, joints[..2]);
+        assert_eq!(t.header.stamp, Time::default(), "stamp zero: start on receipt");
+        assert_eq!(t.points.len(), 2);
+        assert_eq!(
+            (t.points[1].positions.clone(), t.points[1].accelerations.clone()),
+            (vec![0.2, 0.2 + 0.1], vec![-1.0, 0.0])
+        );
+        assert_eq!(t.points[0].time_from_start, Duration { sec: 0, nanosec: 5_000_000 });
+        let h = JointTrajectory::from_cdr(&hand.payload).unwrap();
+        assert_eq!((h.joint_names.as_slice(), h.points[0].velocities.as_slice()), (&joints[2..], &[0.7][..]));
         let (a, b) = (
             Attachment::from_bytes(&state.attachment.unwrap()).unwrap(),
-            Attachment::from_bytes(&traj.attachment.unwrap()).unwrap(),
+            Attachment::from_bytes(&arm.attachment.unwrap()).unwrap(),
         );
         assert_eq!((a.sequence_number, b.sequence_number), (seq, seq));
         assert_eq!(a.source_timestamp_ns, now_ns);
         assert_ne!(a.gid, b.gid);
     }
-    assert!(out.samples(0, &[0.1], &[0.3, 0.4], &[0.5, 0.6]).is_err());
-    assert!(out.samples(0, &[0.1, f64::NAN], &[0.3, 0.4], &[0.5, 0.6]).is_err());
+    assert!(out.commanded_state(0, &[0.1], &[0.3]).is_err());
+    assert!(out.commanded_state(0, &[0.1, f64::NAN, 0.0], &[0.3, 0.4, 0.0]).is_err());
+    let mut nan = point(0.005, 0.1);
+    nan.vel[1] = f64::NAN;
+    assert!(out.trajectory(0, &[nan]).is_err());
+    assert!(out.trajectory(0, &[point(0.01, 0.1), point(0.005, 0.1)]).is_err(), "times must increase");
 
     let dds = Ros2Profile::Ros2Dds { namespace: "/bot1".into() };
-    let mut out = Ros2Output::new(&dds, &Ros2Topics::default(), joints, [3; 16], 0.01).unwrap();
-    let [state, traj] = out.samples(0, &[0.1, 0.2], &[0.0; 2], &[0.0; 2]).unwrap();
+    let forward = Ros2Controller::Forward;
+    let mut out = Ros2Output::new(&dds, &Ros2Topics::for_controller(forward), forward, joints, 2, [3; 16]).unwrap();
+    let state = out.commanded_state(0, &[0.1, 0.2, 0.3], &[0.0; 3]).unwrap();
     assert_eq!((state.key.as_str(), state.attachment), ("bot1/joint_commands", None));
-    assert_eq!(traj.key, "bot1/arm_controller/joint_trajectory");
+    let [arm, hand] = <[_; 2]>::try_from(out.forward(0, &[0.1, 0.2, 0.3]).unwrap()).unwrap();
+    assert_eq!(arm.key, "bot1/forward_position_controller/commands");
+    assert_eq!(hand.key, "bot1/hand_forward_position_controller/commands");
+    assert_eq!(Float64MultiArray::from_cdr(&arm.payload).unwrap().data, vec![0.1, 0.2]);
+    assert_eq!(Float64MultiArray::from_cdr(&hand.payload).unwrap().data, vec![0.3]);
+}
+
+#[test]
+fn float64_multi_array_round_trips_with_a_layout() {
+    let m = Float64MultiArray { dims: vec![("joints".into(), 7, 7)], data_offset: 0, data: vec![0.5; 7] };
+    assert_eq!(Float64MultiArray::from_cdr(&m.to_cdr().unwrap()).unwrap(), m);
+    assert!(Float64MultiArray { data: vec![f64::INFINITY], ..Default::default() }.to_cdr().is_err());
 }
 
 #[test]
@@ -325,14 +361,15 @@ const CDR_HEADER: [u8; 4] = cdr::CDR_LE_HEADER;
 
 #[test]
 fn topics_under_a_robot_namespace_are_valid_ros2_names() {
-    let t = Ros2Topics::under(&["paper", "arm"]);
+    let t = Ros2Topics::default().under(&["paper", "arm"]);
     assert_eq!(t.joint_state, "/paper/arm/joint_commands");
-    assert_eq!(t.joint_trajectory, "/paper/arm/arm_controller/joint_trajectory");
+    assert_eq!(t.arm, "/paper/arm/arm_controller/joint_trajectory");
+    assert_eq!(t.hand, "/paper/arm/hand_controller/joint_trajectory");
     // Key chunks may hold characters a ROS 2 name may not, or start with a digit.
-    let t = Ros2Topics::under(&["r-2", "7dof.arm"]);
+    let t = Ros2Topics::default().under(&["r-2", "7dof.arm"]);
     assert_eq!(t.joint_state, "/r_2/_7dof_arm/joint_commands");
     let profile = Ros2Profile::default();
-    for topic in [&t.joint_state, &t.joint_trajectory] {
+    for topic in [&t.joint_state, &t.arm, &t.hand] {
         profile.key(topic, RosType::JointState).unwrap_or_else(|e| panic!("{topic}: {e}"));
     }
 }
