@@ -30,6 +30,7 @@
 
 pub mod attachment;
 pub mod cdr;
+pub mod feedback;
 pub mod graph;
 pub mod keys;
 pub mod msg;
