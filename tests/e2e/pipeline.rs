@@ -100,6 +100,47 @@ pub struct Tracking {
     pub rows: u64,
     /// What the noise-free target path asks of the arm (exact IK of every target, see [`path_demand`]).
     pub demand: PathDemand,
+    /// Runs of consecutive poses whose IK held the closest reachable configuration (not reconfiguring).
+    pub holds: Episodes,
+    /// Runs of consecutive poses whose IK reconfigured the arm to another branch.
+    pub reconfigurations: Episodes,
+}
+
+/// Runs of consecutive tracker poses of one kind.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Episodes {
+    /// How many runs.
+    pub count: u64,
+    /// Poses in all runs.
+    pub poses: u64,
+    /// The longest run, from its first pose to the first pose after it, s.
+    pub longest_s: f64,
+    /// When the current run started, s.
+    open_since: Option<f64>,
+}
+
+impl Episodes {
+    /// Counts one pose at time `t` (s), in a run of this kind or not.
+    fn pose(&mut self, t: f64, in_run: bool) {
+        match (in_run, self.open_since) {
+            (true, None) => {
+                self.open_since = Some(t);
+                self.count += 1;
+                self.poses += 1;
+            }
+            (true, Some(_)) => self.poses += 1,
+            (false, Some(t0)) => {
+                self.longest_s = self.longest_s.max(t - t0);
+                self.open_since = None;
+            }
+            (false, None) => {}
+        }
+    }
+
+    /// Closes a run still open at the end (`t`, s).
+    fn close(&mut self, t: f64) {
+        self.pose(t, false);
+    }
 }
 
 /// What a target path asks of the arm: the exact IK of every noise-free target (the calibrated true hand pose of
@@ -216,6 +257,7 @@ pub fn run_scenario_with(
     let (mut n_reachable, mut n_poses) = (0u64, 0u64);
     let (mut finger_err, mut finger_truth_err, mut glove_rejected) = (0.0f64, 0.0f64, 0u64);
     let (mut n_late_rows, mut n_saturated) = (0u64, 0u64);
+    let (mut holds, mut reconfigurations) = (Episodes::default(), Episodes::default());
     let mut next = 0;
     let t_end = samples.last().unwrap().pose.t;
     while p.time_s() < t_end {
@@ -229,7 +271,12 @@ pub fn run_scenario_with(
             if p.push_glove(&frame).is_err() {
                 glove_rejected += 1;
             }
+            let before = p.stats();
             p.push_pose(&s.pose).unwrap();
+            let after = p.stats();
+            let reconfiguring = after.n_reconfiguring > before.n_reconfiguring;
+            holds.pose(s.pose.t, after.n_unreachable > before.n_unreachable && !reconfiguring);
+            reconfigurations.pose(s.pose.t, reconfiguring);
             n_poses += 1;
             n_reachable += u64::from(p.ik_residual()[0] < 1e-4);
             next += 1;
@@ -247,6 +294,8 @@ pub fn run_scenario_with(
         }
         tool_track.push((row.t, tool));
     }
+    holds.close(p.time_s());
+    reconfigurations.close(p.time_s());
     // Finger check: 0.5 s after the last frame the fingers rest on its equal angles (the paper's method).
     for _ in 0..500 {
         let row = p.step();
@@ -307,6 +356,8 @@ pub fn run_scenario_with(
         vel_saturated: n_saturated as f64 / n_late_rows.max(1) as f64,
         rows: checker.n_rows(),
         demand,
+        holds,
+        reconfigurations,
     }
 }
 
@@ -337,12 +388,16 @@ pub const SCENARIOS: [Scenario; 6] =
 pub fn table_row(robot: &str, scenario: Scenario, m: &Tracking) -> String {
     let d = m.demand;
     format!(
-        "| {robot} | {} | {:.2} | {:.0} | {:.2} | {:.1} | {:.1} | {:.1e} | {:.1} | {:.2} / {:.2} / {:.2} | {} |\n",
+        "| {robot} | {} | {:.2} | {:.0} | {:.2} | {:.1} | {} / {:.0} | {} / {:.0} | {:.1} | {:.1e} | {:.1} | {:.2} / {:.2} / {:.2} | {} |\n",
         scenario.name(),
         m.rms_m * 1e3,
         m.lag_s * 1e3,
         m.rms_lag_removed_m * 1e3,
         m.reachable * 100.0,
+        m.holds.count,
+        m.holds.longest_s * 1e3,
+        m.reconfigurations.count,
+        m.reconfigurations.longest_s * 1e3,
         m.vel_saturated * 100.0,
         m.finger_err_rad,
         d.converged * 100.0,
@@ -354,7 +409,7 @@ pub fn table_row(robot: &str, scenario: Scenario, m: &Tracking) -> String {
 }
 
 /// The header of [`table_row`]'s table.
-pub const TABLE_HEADER: &str = "| robot | scenario | RMS mm | lag ms | RMS lag removed mm | reachable % | joint at velocity or acceleration limit % | finger error rad | target path: IK converged % | target path: velocity / acceleration / jerk, share of the limit | limits allow |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+pub const TABLE_HEADER: &str = "| robot | scenario | RMS mm | lag ms | RMS lag removed mm | reachable % | IK holds / longest ms | reconfigurations / longest ms | joint at velocity or acceleration limit % | finger error rad | target path: IK converged % | target path: velocity / acceleration / jerk, share of the limit | limits allow |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 
 /// Every scenario on every preset: the safety invariants hold on every row (checked inside `run_scenario`), the
 /// fingers rest on the paper's equal angles, and where the limits allow the noise-free target path (every target
@@ -386,6 +441,8 @@ fn scenarios_track_the_operator_safely() {
         if qualifies {
             assert!(m.rms_m < 5e-3, "{robot} {scenario:?}: {m:?}");
             assert!(m.lag_s <= 0.020, "{robot} {scenario:?}: {m:?}");
+            // Every target of a qualifying path is reachable: the IK never holds the arm there for long.
+            assert!(m.holds.longest_s <= 0.05, "{robot} {scenario:?}: an IK hold of {} s", m.holds.longest_s);
         }
     }
 }
