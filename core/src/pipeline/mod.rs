@@ -29,6 +29,7 @@
 //! jitter. Staleness is measured in control time, from the step at which the last good input was pushed.
 
 pub mod calibration;
+pub mod engage;
 pub mod guard;
 pub mod invariants;
 pub mod trajectory;
@@ -274,6 +275,8 @@ pub enum Rejected {
     Finger { finger: &'static str, message: String },
     #[error("{0} frames cannot be processed yet (the glove processing for them is not available)")]
     Unsupported(&'static str),
+    #[error("the latched stop is on: input refused until a reset")]
+    Stopped,
 }
 
 /// The status of one output row, most important first when several apply.
@@ -901,6 +904,30 @@ impl Pipeline {
         self.stats.n_rows += 1;
         self.fill_row(status);
         &self.row
+    }
+
+    /// The clutch's hold (see [`engage`]): the arm comes to a smooth stop and holds; the next pose restarts the
+    /// joint filter and is not checked for order against the poses before the hold. The fingers go on.
+    pub fn hold_arm(&mut self) {
+        self.arm.stop();
+        self.ik_q.copy_from_slice(self.arm.target());
+        self.filter_q.copy_from_slice(self.arm.target());
+        self.ik_vel.iter_mut().for_each(|v| *v = 0.0);
+        self.filter_fresh = true;
+        self.pose_clock = None;
+    }
+
+    /// The latched stop (see [`engage`]): the arm and the fingers stop as fast as their limits allow and hold;
+    /// no stream is stale while none is pushed.
+    pub fn halt(&mut self) {
+        self.hold_arm();
+        self.fingers.stop();
+        self.glove_clock = None;
+    }
+
+    /// The fingers' current targets, rad (5 equal angles, or 15 joints in per-joint mode).
+    pub fn finger_targets(&self) -> &[f64] {
+        self.fingers.target()
     }
 
     /// The guard's mutable state, rebuilt if needed (after a clone or a deserialisation); `None` without a guard.
