@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use teleglove_core::pipeline::engage::{AnchorMode, ClutchConfig, FistGesture};
 use teleglove_zenoh_bridge::{
     bridge::{Bridge, BridgeConfig},
     controller::PipelineSettings,
@@ -66,8 +67,26 @@ pub struct Args {
     /// than 20 mm between two links, the hand, the robot's body or the table.
     #[arg(long)]
     pub guard: bool,
+    /// What a re-engage re-anchors: position (the offset between the hand and the tool) or pose (the
+    /// orientation too).
+    #[arg(long, default_value = "position", value_parser = ["position", "pose"])]
+    pub anchor: String,
+    /// Toggle the clutch with a fist held this long, s (for gloves without a button); off by default.
+    #[arg(long)]
+    pub fist_gesture: Option<f64>,
     #[command(flatten)]
     pub net: NetArgs,
+}
+
+/// The clutch these flags describe.
+fn clutch(args: &Args) -> anyhow::Result<ClutchConfig> {
+    let anchor = if args.anchor == "pose" { AnchorMode::Pose } else { AnchorMode::Position };
+    let gesture = match args.fist_gesture {
+        Some(s) if !(s.is_finite() && s > 0.0) => anyhow::bail!("--fist-gesture must be a positive time, s: {s}"),
+        Some(hold_s) => Some(FistGesture { hold_s, ..FistGesture::default() }),
+        None => None,
+    };
+    Ok(ClutchConfig { anchor, gesture })
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -78,6 +97,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         input_rate_hz: args.input_rate,
         stale_after_s: args.stale_ms / 1e3,
         guard: args.guard,
+        clutch: clutch(&args)?,
     };
     let cfg = BridgeConfig {
         pairs: args.pairs.clone(),

@@ -13,6 +13,7 @@ mod plan;
 mod record;
 mod robot;
 mod robot_spec;
+mod stop;
 mod view;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
@@ -46,6 +47,8 @@ enum Command {
     Record(record::Args),
     /// The live Foxglove view: the robots' arm and finger frames and joint states on a Foxglove WebSocket server.
     View(view::Args),
+    /// The latched stop of one robot arm (`--reset` releases it), confirmed by its bridge.
+    Stop(stop::Args),
     /// A plain Zenoh router (for gloves and robots on different sites); Ctrl-C stops it.
     Router(net::RouterArgs),
 }
@@ -68,5 +71,6 @@ fn main() -> anyhow::Result<()> {
         Command::Record(args) => record::run(args),
         Command::Router(args) => net::router(args),
         Command::View(args) => view::run(args),
+        Command::Stop(args) => stop::run(args),
     }
 }

@@ -9,4 +9,5 @@ mod pipeline;
 mod ros2;
 mod security;
 mod urdf;
+mod workflow;
 mod zenoh;

@@ -24,7 +24,7 @@ fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
-fn net(mode: &str, connect: &[u16], listen: &[u16]) -> Vec<String> {
+pub(crate) fn net(mode: &str, connect: &[u16], listen: &[u16]) -> Vec<String> {
     let mut v = args(&["-m", mode, "--no-multicast-scouting"]);
     for p in connect {
         v.extend(["-e".into(), endpoint(*p)]);
@@ -35,7 +35,7 @@ fn net(mode: &str, connect: &[u16], listen: &[u16]) -> Vec<String> {
     v
 }
 
-fn with(mut a: Vec<String>, b: Vec<String>) -> Vec<String> {
+pub(crate) fn with(mut a: Vec<String>, b: Vec<String>) -> Vec<String> {
     a.extend(b);
     a
 }
@@ -62,11 +62,11 @@ fn emulate(operator: &str, hand: &str, seconds: f64, seed: u64, net: Vec<String>
     )
 }
 
-fn robot(name: &str, net: Vec<String>) -> Vec<String> {
+pub(crate) fn robot(name: &str, net: Vec<String>) -> Vec<String> {
     with(args(&["robot", "--name", name, "--arm", "arm"]), net)
 }
 
-fn pair_counters(bridge: &serde_json::Value, pair: &str) -> serde_json::Value {
+pub(crate) fn pair_counters(bridge: &serde_json::Value, pair: &str) -> serde_json::Value {
     bridge["pairs"]
         .as_array()
         .unwrap()
@@ -76,7 +76,7 @@ fn pair_counters(bridge: &serde_json::Value, pair: &str) -> serde_json::Value {
         .clone()
 }
 
-fn client_session(port: u16) -> zenoh::Session {
+pub(crate) fn client_session(port: u16) -> zenoh::Session {
     let opts = teleglove_zenoh_bridge::SessionOptions {
         mode: Some("client".into()),
         connect: vec![endpoint(port)],

@@ -25,6 +25,13 @@
 //! blocking puts (trajectory chunks, status), so that neither a receive thread nor the clock ever waits on a
 //! congested link. Joint commands are put with Drop at once. Each pair's state is one mutex, held for one step.
 //!
+//! Clutch and latched stop (`teleglove_core::pipeline::engage::Clutch`, inside the controller): an `Engage`
+//! message on `teleglove/<operator>/<hand>/engage` engages or disengages the pair (disengaged, the arm holds and
+//! the next engage re-anchors the mapping); a `StopRequest` on `teleglove/<robot>/<arm>/stop` latches the stop
+//! (the arm stops as fast as its limits allow and stays stopped, every glove frame and pose refused and counted,
+//! commands going on to hold it) until a `StopRequest` with `reset` on the same key. The status says which
+//! (`engage`), and every change publishes one.
+//!
 //! Watchdog: when no glove frame came for `stale_after`, the pair goes `Stale`, asks the controller for a smooth
 //! stop, and says so in its status; the next frame resumes tracking. Bad payloads on any subscribed key are
 //! counted (status `bad_messages`), logged at most once a second per key, and dropped.
@@ -43,6 +50,10 @@ use flatbuffers::FlatBufferBuilder;
 use teleglove_core::{
     frame::{GloveFrame, TrackerPose},
     limits::JointLimits,
+    pipeline::{
+        Rejected,
+        engage::{ClutchInput, EngageState},
+    },
 };
 use zenoh::{
     Session, Wait,
@@ -94,6 +105,10 @@ pub trait Controller: Send {
     fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), teleglove_core::pipeline::Rejected>;
     /// Asks for a smooth stop (the glove went stale); new input resumes tracking.
     fn stop(&mut self);
+    /// The operator's clutch or the arm's latched stop; returns the state after it.
+    fn clutch(&mut self, input: ClutchInput) -> EngageState;
+    /// The clutch's state.
+    fn engage_state(&self) -> EngageState;
     /// Advances one control period and writes its output into `row` (whose vectors are reused).
     fn step(&mut self, row: &mut Row);
     /// How many of the joints (the first ones) are the arm's; the rest are the hand's.
@@ -207,6 +222,7 @@ struct Shared {
     state: ControlState,
     message: String,
     calibration: Option<Calibration>,
+    engage: EngageState,
     status_seq: u64,
     t: f64,
 }
@@ -424,6 +440,8 @@ fn start_pair(
         (pair.operator.glove(), Kind::Glove),
         (pair.operator.pose(), Kind::Pose),
         (pair.operator.calibration(), Kind::Calibration),
+        (pair.operator.engage(), Kind::Engage),
+        (pair.robot.stop(), Kind::Stop),
     ] {
         let core = core.clone();
         let clock = clock.clone();
@@ -449,6 +467,15 @@ fn start_pair(
                     }
                     Ok(Message { body: Body::Pose(p), .. }) => lock(&core).on_pose(&p),
                     Ok(Message { body: Body::Calibration(c), .. }) => lock(&core).shared.calibration = Some(c),
+                    Ok(Message { body: Body::Engage(e), .. }) => {
+                        let who = format!("{key_name} (seq {})", e.seq);
+                        lock(&core).on_clutch(ClutchInput::Engage(e.engaged), &who, arrived);
+                    }
+                    Ok(Message { body: Body::Stop(r), .. }) => {
+                        let input = if r.reset { ClutchInput::Reset } else { ClutchInput::Stop };
+                        let who = if r.by.is_empty() { key_name.clone() } else { r.by.clone() };
+                        lock(&core).on_clutch(input, &who, arrived);
+                    }
                     Ok(_) => {}
                     Err(e) => {
                         lock(&core).tally.counters.bad_messages += 1;
@@ -514,6 +541,7 @@ fn status_payload(node: &str, s: &Shared, counters: Counters) -> Vec<u8> {
             state: s.state,
             message: s.message.clone(),
             counters,
+            engage: s.engage,
         }),
     })
 }
@@ -928,11 +956,18 @@ impl PairCore {
         let pushing = Instant::now();
         let pushed = self.controller.push_glove(frame);
         self.tally.timings.push.add(pushing.elapsed());
-        if let Err(e) = pushed {
-            self.tally.counters.rejected += 1;
-            tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
-            return false;
+        match pushed {
+            Ok(()) => {}
+            // Under the latched stop the glove is alive and its frames still pace the steps (which hold the
+            // arm), but the pipeline refuses them.
+            Err(Rejected::Stopped) => self.tally.counters.rejected += 1,
+            Err(e) => {
+                self.tally.counters.rejected += 1;
+                tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
+                return false;
+            }
         }
+        self.sync_engage("glove gesture", now);
         self.tally.latest_glove = (frame.seq, sent_ns);
         self.clock.last_glove = now;
         let anchoring = !self.clock.schedule.anchored();
@@ -957,6 +992,36 @@ impl PairCore {
             self.tally.counters.rejected += 1;
             tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
         }
+    }
+
+    /// A clutch input (engage flag, stop, reset) from `who`, at `now`.
+    fn on_clutch(&mut self, input: ClutchInput, who: &str, now: Instant) {
+        if self.finished {
+            return;
+        }
+        self.controller.clutch(input);
+        self.sync_engage(who, now);
+    }
+
+    /// Publishes a status when the clutch's state changed (by `who`'s input).
+    fn sync_engage(&mut self, who: &str, now: Instant) {
+        let state = self.controller.engage_state();
+        if state == self.shared.engage {
+            return;
+        }
+        self.shared.engage = state;
+        let message = match state {
+            EngageState::Engaged => format!("engaged by {who}: tracking from where the arm stands"),
+            EngageState::Disengaged => format!("disengaged by {who}: the arm holds"),
+            EngageState::Stopped => format!("latched stop by {who}: input refused until a reset"),
+        };
+        match state {
+            EngageState::Stopped => tracing::warn!(node = %self.node, "{message}"),
+            _ => tracing::info!(node = %self.node, "{message}"),
+        }
+        // The message changes on its own: the control state stays what the watchdog says.
+        self.shared.message = message.clone();
+        self.publish_status(self.watched, message, now);
     }
 
     /// Runs what is due at `now` and returns when it next needs to run.

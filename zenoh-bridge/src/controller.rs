@@ -4,7 +4,10 @@ use teleglove_core::{
     frame::{GloveFrame, TrackerPose},
     hand::HandModel,
     limits::JointLimits,
-    pipeline::{Pipeline, PipelineConfig, Rejected},
+    pipeline::{
+        Pipeline, PipelineConfig, Rejected,
+        engage::{Clutch, ClutchConfig, ClutchInput, EngageState},
+    },
     robot_source::RobotSource,
 };
 
@@ -18,12 +21,18 @@ use crate::{
 #[derive(Debug)]
 pub struct PipelineController {
     pipeline: Pipeline,
+    /// The operator's clutch and the arm's latched stop, between the inputs and the pipeline.
+    clutch: Clutch,
 }
 
 impl PipelineController {
     /// Wraps a pipeline.
     pub fn new(pipeline: Pipeline) -> PipelineController {
-        PipelineController { pipeline }
+        PipelineController::with_clutch(pipeline, ClutchConfig::default())
+    }
+    /// Wraps a pipeline behind a clutch with these settings.
+    pub fn with_clutch(pipeline: Pipeline, clutch: ClutchConfig) -> PipelineController {
+        PipelineController { pipeline, clutch: Clutch::new(clutch) }
     }
     /// The pipeline.
     pub fn pipeline(&self) -> &Pipeline {
@@ -42,10 +51,17 @@ impl Controller for PipelineController {
         self.pipeline.control_period_s()
     }
     fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), Rejected> {
-        self.pipeline.push_glove(frame)
+        self.clutch.push_glove(&mut self.pipeline, frame).map(|_| ())
     }
     fn push_pose(&mut self, pose: &TrackerPose) -> Result<(), Rejected> {
-        self.pipeline.push_pose(pose)
+        self.clutch.push_pose(&mut self.pipeline, pose)
+    }
+    fn clutch(&mut self, input: ClutchInput) -> EngageState {
+        self.clutch.input(&mut self.pipeline, input);
+        self.clutch.state()
+    }
+    fn engage_state(&self) -> EngageState {
+        self.clutch.state()
     }
     fn stop(&mut self) {
         // The pipeline has its own stale timeout (the same value as the bridge's watchdog): when no input comes
@@ -84,6 +100,8 @@ pub struct PipelineSettings {
     pub stale_after_s: f64,
     /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`).
     pub guard: bool,
+    /// The clutch: what a re-engage re-anchors, and the fist gesture (none by default).
+    pub clutch: ClutchConfig,
 }
 
 impl Default for PipelineSettings {
@@ -95,6 +113,7 @@ impl Default for PipelineSettings {
             input_rate_hz: 100.0,
             stale_after_s: 0.25,
             guard: false,
+            clutch: ClutchConfig::default(),
         }
     }
 }
@@ -120,7 +139,7 @@ impl PipelineSettings {
             let cfg = self.config()?;
             let pipeline =
                 Pipeline::new(cfg).map_err(|e| Error::Controller { pair: pair.to_string(), message: e.to_string() })?;
-            Ok(Box::new(PipelineController::new(pipeline)) as Box<dyn Controller>)
+            Ok(Box::new(PipelineController::with_clutch(pipeline, self.clutch)) as Box<dyn Controller>)
         }
     }
 }

@@ -7,10 +7,12 @@
 //! | `teleglove/<operator>/<hand>/glove`       | `GloveFrame`      | glove            |
 //! | `teleglove/<operator>/<hand>/pose`        | `TrackerPose`     | tracker / glove  |
 //! | `teleglove/<operator>/<hand>/calibration` | `Calibration`     | operator station |
+//! | `teleglove/<operator>/<hand>/engage`      | `Engage`          | glove / operator station |
 //! | `teleglove/<robot>/<arm>/command`         | `JointCommand`    | bridge           |
 //! | `teleglove/<robot>/<arm>/trajectory`      | `TrajectoryChunk` | bridge           |
 //! | `teleglove/<robot>/<arm>/status`          | `Status`          | bridge (also a queryable) |
 //! | `teleglove/<robot>/<arm>/state`           | `JointState`      | robot            |
+//! | `teleglove/<robot>/<arm>/stop`            | `StopRequest`     | operator, `safety` (`teleglove stop`) |
 //!
 //! Queryables: `teleglove/<robot>/<arm>/status` answers the pair's current `Status` (FlatBuffers) and
 //! `teleglove/<robot>/<arm>/config` answers the pair's configuration as JSON (joint names, limits, rates).
@@ -80,6 +82,10 @@ impl OperatorHand {
     pub fn calibration(&self) -> String {
         self.key("calibration")
     }
+    /// The clutch (engage / disengage).
+    pub fn engage(&self) -> String {
+        self.key("engage")
+    }
     /// The glove's liveliness token.
     pub fn alive(&self) -> String {
         format!("{ROOT}/alive/glove/{}/{}", self.operator, self.hand)
@@ -138,6 +144,10 @@ impl RobotArm {
     /// The robot's measured joint state.
     pub fn state(&self) -> String {
         self.key("state")
+    }
+    /// The arm's latched stop and its reset.
+    pub fn stop(&self) -> String {
+        self.key("stop")
     }
     /// The robot's liveliness token.
     pub fn alive(&self) -> String {

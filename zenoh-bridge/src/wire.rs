@@ -8,6 +8,7 @@
 
 use flatbuffers::{FlatBufferBuilder, WIPOffset};
 use teleglove_core::frame::{GloveData, GloveFrame, ImuSample, N_FINGERS, N_PHALANGES, TrackerPose};
+pub use teleglove_core::pipeline::engage::EngageState;
 
 use crate::generated::teleglove::wire as fb;
 
@@ -135,6 +136,26 @@ pub struct StatusReport {
     pub state: ControlState,
     pub message: String,
     pub counters: Counters,
+    /// The clutch (absent from older statuses: engaged).
+    pub engage: EngageState,
+}
+
+/// The operator's clutch input (level-triggered).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngageInput {
+    pub seq: u64,
+    /// Sender's time stamp, s.
+    pub t: f64,
+    pub engaged: bool,
+}
+
+/// The latched stop of one arm, or (`reset`) its release.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StopRequest {
+    pub seq: u64,
+    pub reset: bool,
+    /// Who asked (free text).
+    pub by: String,
 }
 
 /// The operator's calibration.
@@ -159,6 +180,8 @@ pub enum Body {
     State(RobotState),
     Status(StatusReport),
     Calibration(Calibration),
+    Engage(EngageInput),
+    Stop(StopRequest),
 }
 
 /// What kind of body a message holds.
@@ -171,6 +194,8 @@ pub enum Kind {
     State,
     Status,
     Calibration,
+    Engage,
+    Stop,
 }
 
 impl Kind {
@@ -184,6 +209,8 @@ impl Kind {
             Kind::State => "JointState",
             Kind::Status => "Status",
             Kind::Calibration => "Calibration",
+            Kind::Engage => "Engage",
+            Kind::Stop => "StopRequest",
         }
     }
 }
@@ -199,6 +226,8 @@ impl Body {
             Body::State(_) => Kind::State,
             Body::Status(_) => Kind::Status,
             Body::Calibration(_) => Kind::Calibration,
+            Body::Engage(_) => Kind::Engage,
+            Body::Stop(_) => Kind::Stop,
         }
     }
     /// The sequence number the body carries.
@@ -211,6 +240,8 @@ impl Body {
             Body::State(s) => s.seq,
             Body::Status(s) => s.seq,
             Body::Calibration(c) => c.seq,
+            Body::Engage(e) => e.seq,
+            Body::Stop(s) => s.seq,
         }
     }
 }
@@ -234,6 +265,23 @@ fn v3(v: &[f64; 3]) -> fb::Vec3 {
 
 fn imu(s: &ImuSample) -> fb::Imu {
     fb::Imu::new(&v3(&s.gyr), &v3(&s.acc), &v3(&s.mag))
+}
+
+fn engage_to_fb(s: EngageState) -> fb::EngageState {
+    match s {
+        EngageState::Engaged => fb::EngageState::Engaged,
+        EngageState::Disengaged => fb::EngageState::Disengaged,
+        EngageState::Stopped => fb::EngageState::Stopped,
+    }
+}
+
+/// An unknown value (from a newer schema) reads as stopped: the safe side.
+fn engage_from_fb(s: fb::EngageState) -> EngageState {
+    match s {
+        fb::EngageState::Engaged => EngageState::Engaged,
+        fb::EngageState::Disengaged => EngageState::Disengaged,
+        _ => EngageState::Stopped,
+    }
 }
 
 fn state_to_fb(s: ControlState) -> fb::ControlState {
@@ -342,6 +390,7 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
                 stale_events: c.stale_events,
                 rejected: c.rejected,
                 missed_periods: c.missed_periods,
+                engage: engage_to_fb(s.engage),
             };
             (fb::Body::Status, fb::Status::create(fbb, &args).as_union_value())
         }
@@ -357,6 +406,15 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
             let bend = Some(fbb.create_vector(&polys));
             let args = fb::CalibrationArgs { seq: c.seq, hand_length: c.hand_length, bend };
             (fb::Body::Calibration, fb::Calibration::create(fbb, &args).as_union_value())
+        }
+        Body::Engage(e) => {
+            let args = fb::EngageArgs { seq: e.seq, t: e.t, engaged: e.engaged };
+            (fb::Body::Engage, fb::Engage::create(fbb, &args).as_union_value())
+        }
+        Body::Stop(r) => {
+            let by = Some(fbb.create_string(&r.by));
+            let args = fb::StopRequestArgs { seq: r.seq, reset: r.reset, by };
+            (fb::Body::StopRequest, fb::StopRequest::create(fbb, &args).as_union_value())
         }
     };
     let root = fb::Message::create(
@@ -526,6 +584,7 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                     rejected: s.rejected(),
                     missed_periods: s.missed_periods(),
                 },
+                engage: engage_from_fb(s.engage()),
             })
         }
         fb::Body::Calibration => {
@@ -539,6 +598,14 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                 hand_length: finite_scalar("Calibration.hand_length", c.hand_length())?,
                 bend,
             })
+        }
+        fb::Body::Engage => {
+            let e = msg.body_as_engage().ok_or(WireError::Missing { field: "body" })?;
+            Body::Engage(EngageInput { seq: e.seq(), t: finite_scalar("Engage.t", e.t())?, engaged: e.engaged() })
+        }
+        fb::Body::StopRequest => {
+            let r = msg.body_as_stop_request().ok_or(WireError::Missing { field: "body" })?;
+            Body::Stop(StopRequest { seq: r.seq(), reset: r.reset(), by: r.by().unwrap_or_default().to_owned() })
         }
         _ => return Err(WireError::Missing { field: "body" }),
     };
@@ -726,7 +793,10 @@ mod tests {
                     rejected: 7,
                     missed_periods: 8,
                 },
+                engage: EngageState::Disengaged,
             }),
+            Body::Engage(EngageInput { seq: 7, t: 4.5, engaged: true }),
+            Body::Stop(StopRequest { seq: 8, reset: true, by: "safety".into() }),
             Body::Calibration(Calibration {
                 seq: 6,
                 hand_length: 0.19,

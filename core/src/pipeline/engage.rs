@@ -99,6 +99,14 @@ pub struct ClutchConfig {
     pub gesture: Option<FistGesture>,
 }
 
+/// An input of the clutch: the engage flag, the latched stop, or its reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ClutchInput {
+    Engage(bool),
+    Stop,
+    Reset,
+}
+
 /// What an input did to the clutch; [`Clutch::apply`] does what it asks of the pipeline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Transition {
@@ -305,6 +313,17 @@ impl Clutch {
             Transition::Stopped => pipeline.halt(),
             Transition::None | Transition::Engaged | Transition::Reset | Transition::Refused => {}
         }
+    }
+
+    /// One input ([`Clutch::set_engaged`], [`Clutch::latch_stop`] or [`Clutch::reset`]), applied to `pipeline`.
+    pub fn input(&mut self, pipeline: &mut Pipeline, input: ClutchInput) -> Transition {
+        let t = match input {
+            ClutchInput::Engage(e) => self.set_engaged(e),
+            ClutchInput::Stop => self.latch_stop(),
+            ClutchInput::Reset => self.reset(),
+        };
+        self.apply(pipeline, t);
+        t
     }
 
     /// [`Clutch::set_engaged`], applied to `pipeline`.

@@ -377,12 +377,101 @@ impl<'a> ::flatbuffers::Verifiable for ControlState {
 
 impl ::flatbuffers::SimpleToVerifyInSlice for ControlState {}
 #[deprecated(since = "2.0.0", note = "Use associated constants instead. This will no longer be generated in 2021.")]
-pub const ENUM_MIN_BODY: u8 = 0;
+pub const ENUM_MIN_ENGAGE_STATE: u8 = 0;
 #[deprecated(since = "2.0.0", note = "Use associated constants instead. This will no longer be generated in 2021.")]
-pub const ENUM_MAX_BODY: u8 = 7;
+pub const ENUM_MAX_ENGAGE_STATE: u8 = 2;
 #[deprecated(since = "2.0.0", note = "Use associated constants instead. This will no longer be generated in 2021.")]
 #[allow(non_camel_case_types)]
-pub const ENUM_VALUES_BODY: [Body; 8] = [
+pub const ENUM_VALUES_ENGAGE_STATE: [EngageState; 3] = [
+  EngageState::Engaged,
+  EngageState::Disengaged,
+  EngageState::Stopped,
+];
+
+/// The clutch and the latched stop of a pair (see `Engage` and `StopRequest`).
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
+#[repr(transparent)]
+pub struct EngageState(pub u8);
+#[allow(non_upper_case_globals)]
+impl EngageState {
+  pub const Engaged: Self = Self(0);
+  pub const Disengaged: Self = Self(1);
+  pub const Stopped: Self = Self(2);
+
+  pub const ENUM_MIN: u8 = 0;
+  pub const ENUM_MAX: u8 = 2;
+  pub const ENUM_VALUES: &'static [Self] = &[
+    Self::Engaged,
+    Self::Disengaged,
+    Self::Stopped,
+  ];
+  /// Returns the variant's name or "" if unknown.
+  pub fn variant_name(self) -> Option<&'static str> {
+    match self {
+      Self::Engaged => Some("Engaged"),
+      Self::Disengaged => Some("Disengaged"),
+      Self::Stopped => Some("Stopped"),
+      _ => None,
+    }
+  }
+}
+impl ::core::fmt::Debug for EngageState {
+  fn fmt(&self, f: &mut ::core::fmt::Formatter) -> ::core::fmt::Result {
+    if let Some(name) = self.variant_name() {
+      f.write_str(name)
+    } else {
+      f.write_fmt(format_args!("<UNKNOWN {:?}>", self.0))
+    }
+  }
+}
+impl<'a> ::flatbuffers::Follow<'a> for EngageState {
+  type Inner = Self;
+  #[inline]
+  unsafe fn follow(buf: &'a [u8], loc: usize) -> Self::Inner {
+    let b = unsafe { ::flatbuffers::read_scalar_at::<u8>(buf, loc) };
+    Self(b)
+  }
+}
+
+impl ::flatbuffers::Push for EngageState {
+    type Output = EngageState;
+    #[inline]
+    unsafe fn push(&self, dst: &mut [u8], _written_len: usize) {
+        unsafe { ::flatbuffers::emplace_scalar::<u8>(dst, self.0) };
+    }
+}
+
+impl ::flatbuffers::EndianScalar for EngageState {
+  type Scalar = u8;
+  #[inline]
+  fn to_little_endian(self) -> u8 {
+    self.0.to_le()
+  }
+  #[inline]
+  #[allow(clippy::wrong_self_convention)]
+  fn from_little_endian(v: u8) -> Self {
+    let b = u8::from_le(v);
+    Self(b)
+  }
+}
+
+impl<'a> ::flatbuffers::Verifiable for EngageState {
+  #[inline]
+  fn run_verifier(
+    v: &mut ::flatbuffers::Verifier, pos: usize
+  ) -> Result<(), ::flatbuffers::InvalidFlatbuffer> {
+    u8::run_verifier(v, pos)
+  }
+}
+
+impl ::flatbuffers::SimpleToVerifyInSlice for EngageState {}
+#[deprecated(since = "2.0.0", note = "Use associated constants instead. This will no longer be generated in 2021.")]
+pub const ENUM_MIN_BODY: u8 = 0;
+#[deprecated(since = "2.0.0", note = "Use associated constants instead. This will no longer be generated in 2021.")]
+pub const ENUM_MAX_BODY: u8 = 9;
+#[deprecated(since = "2.0.0", note = "Use associated constants instead. This will no longer be generated in 2021.")]
+#[allow(non_camel_case_types)]
+pub const ENUM_VALUES_BODY: [Body; 10] = [
   Body::NONE,
   Body::GloveFrame,
   Body::TrackerPose,
@@ -391,6 +480,8 @@ pub const ENUM_VALUES_BODY: [Body; 8] = [
   Body::JointState,
   Body::Status,
   Body::Calibration,
+  Body::Engage,
+  Body::StopRequest,
 ];
 
 /// Every kind of message.
@@ -407,9 +498,11 @@ impl Body {
   pub const JointState: Self = Self(5);
   pub const Status: Self = Self(6);
   pub const Calibration: Self = Self(7);
+  pub const Engage: Self = Self(8);
+  pub const StopRequest: Self = Self(9);
 
   pub const ENUM_MIN: u8 = 0;
-  pub const ENUM_MAX: u8 = 7;
+  pub const ENUM_MAX: u8 = 9;
   pub const ENUM_VALUES: &'static [Self] = &[
     Self::NONE,
     Self::GloveFrame,
@@ -419,6 +512,8 @@ impl Body {
     Self::JointState,
     Self::Status,
     Self::Calibration,
+    Self::Engage,
+    Self::StopRequest,
   ];
   /// Returns the variant's name or "" if unknown.
   pub fn variant_name(self) -> Option<&'static str> {
@@ -431,6 +526,8 @@ impl Body {
       Self::JointState => Some("JointState"),
       Self::Status => Some("Status"),
       Self::Calibration => Some("Calibration"),
+      Self::Engage => Some("Engage"),
+      Self::StopRequest => Some("StopRequest"),
       _ => None,
     }
   }
@@ -2431,6 +2528,7 @@ impl<'a> Status<'a> {
   pub const VT_STALE_EVENTS: ::flatbuffers::VOffsetT = 24;
   pub const VT_REJECTED: ::flatbuffers::VOffsetT = 26;
   pub const VT_MISSED_PERIODS: ::flatbuffers::VOffsetT = 28;
+  pub const VT_ENGAGE: ::flatbuffers::VOffsetT = 30;
 
   #[inline]
   pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
@@ -2454,6 +2552,7 @@ impl<'a> Status<'a> {
     builder.add_seq(args.seq);
     if let Some(x) = args.message { builder.add_message(x); }
     if let Some(x) = args.node { builder.add_node(x); }
+    builder.add_engage(args.engage);
     builder.add_state(args.state);
     builder.finish()
   }
@@ -2557,6 +2656,14 @@ impl<'a> Status<'a> {
     // which contains a valid value in this slot
     unsafe { self._tab.get::<u64>(Status::VT_MISSED_PERIODS, Some(0)).unwrap()}
   }
+  /// The clutch: engaged, disengaged or stopped (latched).
+  #[inline]
+  pub fn engage(&self) -> EngageState {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<EngageState>(Status::VT_ENGAGE, Some(EngageState::Engaged)).unwrap()}
+  }
 }
 
 impl ::flatbuffers::Verifiable for Status<'_> {
@@ -2578,6 +2685,7 @@ impl ::flatbuffers::Verifiable for Status<'_> {
      .visit_field::<u64>("stale_events", Self::VT_STALE_EVENTS, false)?
      .visit_field::<u64>("rejected", Self::VT_REJECTED, false)?
      .visit_field::<u64>("missed_periods", Self::VT_MISSED_PERIODS, false)?
+     .visit_field::<EngageState>("engage", Self::VT_ENGAGE, false)?
      .finish();
     Ok(())
   }
@@ -2596,6 +2704,7 @@ pub struct StatusArgs<'a> {
     pub stale_events: u64,
     pub rejected: u64,
     pub missed_periods: u64,
+    pub engage: EngageState,
 }
 impl<'a> Default for StatusArgs<'a> {
   #[inline]
@@ -2614,6 +2723,7 @@ impl<'a> Default for StatusArgs<'a> {
       stale_events: 0,
       rejected: 0,
       missed_periods: 0,
+      engage: EngageState::Engaged,
     }
   }
 }
@@ -2676,6 +2786,10 @@ impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> StatusBuilder<'a, 'b, A> {
     self.fbb_.push_slot::<u64>(Status::VT_MISSED_PERIODS, missed_periods, 0);
   }
   #[inline]
+  pub fn add_engage(&mut self, engage: EngageState) {
+    self.fbb_.push_slot::<EngageState>(Status::VT_ENGAGE, engage, EngageState::Engaged);
+  }
+  #[inline]
   pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> StatusBuilder<'a, 'b, A> {
     let start = _fbb.start_table();
     StatusBuilder {
@@ -2706,6 +2820,7 @@ impl ::core::fmt::Debug for Status<'_> {
       ds.field("stale_events", &self.stale_events());
       ds.field("rejected", &self.rejected());
       ds.field("missed_periods", &self.missed_periods());
+      ds.field("engage", &self.engage());
       ds.finish()
   }
 }
@@ -2939,6 +3054,274 @@ impl ::core::fmt::Debug for Calibration<'_> {
       ds.finish()
   }
 }
+pub enum EngageOffset {}
+#[derive(Copy, Clone, PartialEq)]
+
+/// The operator's clutch: engage (copy the operator) or disengage (the arm holds; move the hand freely). The
+/// bridge re-anchors the mapping at the first pose after an engage. Level-triggered: the same value again changes
+/// nothing. Key: teleglove/<operator>/<hand>/engage.
+pub struct Engage<'a> {
+  pub _tab: ::flatbuffers::Table<'a>,
+}
+
+impl<'a> ::flatbuffers::Follow<'a> for Engage<'a> {
+  type Inner = Engage<'a>;
+  #[inline]
+  unsafe fn follow(buf: &'a [u8], loc: usize) -> Self::Inner {
+    Self { _tab: unsafe { ::flatbuffers::Table::new(buf, loc) } }
+  }
+}
+
+impl<'a> Engage<'a> {
+  pub const VT_SEQ: ::flatbuffers::VOffsetT = 4;
+  pub const VT_T: ::flatbuffers::VOffsetT = 6;
+  pub const VT_ENGAGED: ::flatbuffers::VOffsetT = 8;
+
+  #[inline]
+  pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
+    Engage { _tab: table }
+  }
+  #[allow(unused_mut)]
+  pub fn create<'bldr: 'args, 'args: 'mut_bldr, 'mut_bldr, A: ::flatbuffers::Allocator + 'bldr>(
+    _fbb: &'mut_bldr mut ::flatbuffers::FlatBufferBuilder<'bldr, A>,
+    args: &'args EngageArgs
+  ) -> ::flatbuffers::WIPOffset<Engage<'bldr>> {
+    let mut builder = EngageBuilder::new(_fbb);
+    builder.add_t(args.t);
+    builder.add_seq(args.seq);
+    builder.add_engaged(args.engaged);
+    builder.finish()
+  }
+
+
+  #[inline]
+  pub fn seq(&self) -> u64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<u64>(Engage::VT_SEQ, Some(0)).unwrap()}
+  }
+  /// Sender's time stamp, s.
+  #[inline]
+  pub fn t(&self) -> f64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<f64>(Engage::VT_T, Some(0.0)).unwrap()}
+  }
+  #[inline]
+  pub fn engaged(&self) -> bool {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<bool>(Engage::VT_ENGAGED, Some(false)).unwrap()}
+  }
+}
+
+impl ::flatbuffers::Verifiable for Engage<'_> {
+  #[inline]
+  fn run_verifier(
+    v: &mut ::flatbuffers::Verifier, pos: usize
+  ) -> Result<(), ::flatbuffers::InvalidFlatbuffer> {
+    v.visit_table(pos)?
+     .visit_field::<u64>("seq", Self::VT_SEQ, false)?
+     .visit_field::<f64>("t", Self::VT_T, false)?
+     .visit_field::<bool>("engaged", Self::VT_ENGAGED, false)?
+     .finish();
+    Ok(())
+  }
+}
+pub struct EngageArgs {
+    pub seq: u64,
+    pub t: f64,
+    pub engaged: bool,
+}
+impl<'a> Default for EngageArgs {
+  #[inline]
+  fn default() -> Self {
+    EngageArgs {
+      seq: 0,
+      t: 0.0,
+      engaged: false,
+    }
+  }
+}
+
+pub struct EngageBuilder<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> {
+  fbb_: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>,
+  start_: ::flatbuffers::WIPOffset<::flatbuffers::TableUnfinishedWIPOffset>,
+}
+impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> EngageBuilder<'a, 'b, A> {
+  #[inline]
+  pub fn add_seq(&mut self, seq: u64) {
+    self.fbb_.push_slot::<u64>(Engage::VT_SEQ, seq, 0);
+  }
+  #[inline]
+  pub fn add_t(&mut self, t: f64) {
+    self.fbb_.push_slot::<f64>(Engage::VT_T, t, 0.0);
+  }
+  #[inline]
+  pub fn add_engaged(&mut self, engaged: bool) {
+    self.fbb_.push_slot::<bool>(Engage::VT_ENGAGED, engaged, false);
+  }
+  #[inline]
+  pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> EngageBuilder<'a, 'b, A> {
+    let start = _fbb.start_table();
+    EngageBuilder {
+      fbb_: _fbb,
+      start_: start,
+    }
+  }
+  #[inline]
+  pub fn finish(self) -> ::flatbuffers::WIPOffset<Engage<'a>> {
+    let o = self.fbb_.end_table(self.start_);
+    ::flatbuffers::WIPOffset::new(o.value())
+  }
+}
+
+impl ::core::fmt::Debug for Engage<'_> {
+  fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+    let mut ds = f.debug_struct("Engage");
+      ds.field("seq", &self.seq());
+      ds.field("t", &self.t());
+      ds.field("engaged", &self.engaged());
+      ds.finish()
+  }
+}
+pub enum StopRequestOffset {}
+#[derive(Copy, Clone, PartialEq)]
+
+/// The latched stop of one arm: `reset` false stops the arm as fast as its limits allow and keeps it stopped,
+/// refusing input; `reset` true releases it (the pair is then disengaged until the next engage).
+/// Key: teleglove/<robot>/<arm>/stop.
+pub struct StopRequest<'a> {
+  pub _tab: ::flatbuffers::Table<'a>,
+}
+
+impl<'a> ::flatbuffers::Follow<'a> for StopRequest<'a> {
+  type Inner = StopRequest<'a>;
+  #[inline]
+  unsafe fn follow(buf: &'a [u8], loc: usize) -> Self::Inner {
+    Self { _tab: unsafe { ::flatbuffers::Table::new(buf, loc) } }
+  }
+}
+
+impl<'a> StopRequest<'a> {
+  pub const VT_SEQ: ::flatbuffers::VOffsetT = 4;
+  pub const VT_RESET: ::flatbuffers::VOffsetT = 6;
+  pub const VT_BY: ::flatbuffers::VOffsetT = 8;
+
+  #[inline]
+  pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
+    StopRequest { _tab: table }
+  }
+  #[allow(unused_mut)]
+  pub fn create<'bldr: 'args, 'args: 'mut_bldr, 'mut_bldr, A: ::flatbuffers::Allocator + 'bldr>(
+    _fbb: &'mut_bldr mut ::flatbuffers::FlatBufferBuilder<'bldr, A>,
+    args: &'args StopRequestArgs<'args>
+  ) -> ::flatbuffers::WIPOffset<StopRequest<'bldr>> {
+    let mut builder = StopRequestBuilder::new(_fbb);
+    builder.add_seq(args.seq);
+    if let Some(x) = args.by { builder.add_by(x); }
+    builder.add_reset(args.reset);
+    builder.finish()
+  }
+
+
+  #[inline]
+  pub fn seq(&self) -> u64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<u64>(StopRequest::VT_SEQ, Some(0)).unwrap()}
+  }
+  #[inline]
+  pub fn reset(&self) -> bool {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<bool>(StopRequest::VT_RESET, Some(false)).unwrap()}
+  }
+  /// Who asked (free text for the log and the status).
+  #[inline]
+  pub fn by(&self) -> Option<&'a str> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<::flatbuffers::ForwardsUOffset<&str>>(StopRequest::VT_BY, None)}
+  }
+}
+
+impl ::flatbuffers::Verifiable for StopRequest<'_> {
+  #[inline]
+  fn run_verifier(
+    v: &mut ::flatbuffers::Verifier, pos: usize
+  ) -> Result<(), ::flatbuffers::InvalidFlatbuffer> {
+    v.visit_table(pos)?
+     .visit_field::<u64>("seq", Self::VT_SEQ, false)?
+     .visit_field::<bool>("reset", Self::VT_RESET, false)?
+     .visit_field::<::flatbuffers::ForwardsUOffset<&str>>("by", Self::VT_BY, false)?
+     .finish();
+    Ok(())
+  }
+}
+pub struct StopRequestArgs<'a> {
+    pub seq: u64,
+    pub reset: bool,
+    pub by: Option<::flatbuffers::WIPOffset<&'a str>>,
+}
+impl<'a> Default for StopRequestArgs<'a> {
+  #[inline]
+  fn default() -> Self {
+    StopRequestArgs {
+      seq: 0,
+      reset: false,
+      by: None,
+    }
+  }
+}
+
+pub struct StopRequestBuilder<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> {
+  fbb_: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>,
+  start_: ::flatbuffers::WIPOffset<::flatbuffers::TableUnfinishedWIPOffset>,
+}
+impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> StopRequestBuilder<'a, 'b, A> {
+  #[inline]
+  pub fn add_seq(&mut self, seq: u64) {
+    self.fbb_.push_slot::<u64>(StopRequest::VT_SEQ, seq, 0);
+  }
+  #[inline]
+  pub fn add_reset(&mut self, reset: bool) {
+    self.fbb_.push_slot::<bool>(StopRequest::VT_RESET, reset, false);
+  }
+  #[inline]
+  pub fn add_by(&mut self, by: ::flatbuffers::WIPOffset<&'b  str>) {
+    self.fbb_.push_slot_always::<::flatbuffers::WIPOffset<_>>(StopRequest::VT_BY, by);
+  }
+  #[inline]
+  pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> StopRequestBuilder<'a, 'b, A> {
+    let start = _fbb.start_table();
+    StopRequestBuilder {
+      fbb_: _fbb,
+      start_: start,
+    }
+  }
+  #[inline]
+  pub fn finish(self) -> ::flatbuffers::WIPOffset<StopRequest<'a>> {
+    let o = self.fbb_.end_table(self.start_);
+    ::flatbuffers::WIPOffset::new(o.value())
+  }
+}
+
+impl ::core::fmt::Debug for StopRequest<'_> {
+  fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+    let mut ds = f.debug_struct("StopRequest");
+      ds.field("seq", &self.seq());
+      ds.field("reset", &self.reset());
+      ds.field("by", &self.by());
+      ds.finish()
+  }
+}
 pub enum MessageOffset {}
 #[derive(Copy, Clone, PartialEq)]
 
@@ -3113,6 +3496,36 @@ impl<'a> Message<'a> {
     }
   }
 
+  #[inline]
+  #[allow(non_snake_case)]
+  pub fn body_as_engage(&self) -> Option<Engage<'a>> {
+    if self.body_type() == Body::Engage {
+      self.body().map(|t| {
+       // Safety:
+       // Created from a valid Table for this object
+       // Which contains a valid union in this slot
+       unsafe { Engage::init_from_table(t) }
+     })
+    } else {
+      None
+    }
+  }
+
+  #[inline]
+  #[allow(non_snake_case)]
+  pub fn body_as_stop_request(&self) -> Option<StopRequest<'a>> {
+    if self.body_type() == Body::StopRequest {
+      self.body().map(|t| {
+       // Safety:
+       // Created from a valid Table for this object
+       // Which contains a valid union in this slot
+       unsafe { StopRequest::init_from_table(t) }
+     })
+    } else {
+      None
+    }
+  }
+
 }
 
 impl ::flatbuffers::Verifiable for Message<'_> {
@@ -3132,6 +3545,8 @@ impl ::flatbuffers::Verifiable for Message<'_> {
           Body::JointState => v.verify_union_variant::<::flatbuffers::ForwardsUOffset<JointState>>("Body::JointState", pos),
           Body::Status => v.verify_union_variant::<::flatbuffers::ForwardsUOffset<Status>>("Body::Status", pos),
           Body::Calibration => v.verify_union_variant::<::flatbuffers::ForwardsUOffset<Calibration>>("Body::Calibration", pos),
+          Body::Engage => v.verify_union_variant::<::flatbuffers::ForwardsUOffset<Engage>>("Body::Engage", pos),
+          Body::StopRequest => v.verify_union_variant::<::flatbuffers::ForwardsUOffset<StopRequest>>("Body::StopRequest", pos),
           _ => Ok(()),
         }
      })?
@@ -3244,6 +3659,20 @@ impl ::core::fmt::Debug for Message<'_> {
         },
         Body::Calibration => {
           if let Some(x) = self.body_as_calibration() {
+            ds.field("body", &x)
+          } else {
+            ds.field("body", &"InvalidFlatbuffer: Union discriminant does not match value.")
+          }
+        },
+        Body::Engage => {
+          if let Some(x) = self.body_as_engage() {
+            ds.field("body", &x)
+          } else {
+            ds.field("body", &"InvalidFlatbuffer: Union discriminant does not match value.")
+          }
+        },
+        Body::StopRequest => {
+          if let Some(x) = self.body_as_stop_request() {
             ds.field("body", &x)
           } else {
             ds.field("body", &"InvalidFlatbuffer: Union discriminant does not match value.")

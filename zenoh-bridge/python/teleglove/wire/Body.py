@@ -12,3 +12,5 @@ class Body(object):
     JointState = 5
     Status = 6
     Calibration = 7
+    Engage = 8
+    StopRequest = 9

@@ -127,8 +127,16 @@ class Status(object):
             return self._tab.Get(flatbuffers.number_types.Uint64Flags, o + self._tab.Pos)
         return 0
 
+    # The clutch: engaged, disengaged or stopped (latched).
+    # Status
+    def Engage(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(30))
+        if o != 0:
+            return self._tab.Get(flatbuffers.number_types.Uint8Flags, o + self._tab.Pos)
+        return 0
+
 def StatusStart(builder):
-    builder.StartObject(13)
+    builder.StartObject(14)
 
 def Start(builder):
     StatusStart(builder)
@@ -210,6 +218,12 @@ def StatusAddMissedPeriods(builder, missedPeriods):
 
 def AddMissedPeriods(builder, missedPeriods):
     StatusAddMissedPeriods(builder, missedPeriods)
+
+def StatusAddEngage(builder, engage):
+    builder.PrependUint8Slot(13, engage, 0)
+
+def AddEngage(builder, engage):
+    StatusAddEngage(builder, engage)
 
 def StatusEnd(builder):
     return builder.EndObject()

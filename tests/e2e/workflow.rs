@@ -1,0 +1,183 @@
+//! The operator's workflow through the real binaries: the clutch (engage / disengage on the operator's key) and
+//! the latched stop (`teleglove stop`, `teleglove stop --reset`), watched on the commands the bridge puts.
+
+use std::{
+    sync::{Arc, Mutex},
+    time::{Duration, Instant},
+};
+
+use teleglove_core::robot::Robot;
+use teleglove_zenoh_bridge::{
+    keys::{OperatorHand, RobotArm},
+    wire::{self, Body, EngageInput, EngageState, Kind},
+    zenoh::{self, Wait},
+};
+
+use crate::nodes::{Node, args, free_port};
+use crate::zenoh::{client_session, net, pair_counters, robot, with};
+
+/// One command as the test saw it: when (since the test's start), positions and velocities.
+#[derive(Debug, Clone)]
+struct Seen {
+    at: Duration,
+    pos: Vec<f64>,
+    vel: Vec<f64>,
+}
+
+fn status(session: &zenoh::Session, arm: &RobotArm) -> wire::StatusReport {
+    let replies = session.get(arm.status()).timeout(Duration::from_secs(5)).wait().unwrap();
+    let reply = replies.recv_timeout(Duration::from_secs(5)).unwrap().expect("a status reply");
+    let msg = wire::decode_kind(&reply.result().unwrap().payload().to_bytes(), Kind::Status).unwrap();
+    let Body::Status(s) = msg.body else { unreachable!() };
+    s
+}
+
+fn engage(session: &zenoh::Session, hand: &OperatorHand, seq: u64, engaged: bool) {
+    let payload = wire::encode(&wire::Message {
+        sent_ns: wire::now_ns(),
+        body: Body::Engage(EngageInput { seq, t: seq as f64, engaged }),
+    });
+    session.put(hand.engage(), payload).congestion_control(zenoh::qos::CongestionControl::Block).wait().unwrap();
+}
+
+/// The commands seen in `[from, to)` (test time).
+fn window(seen: &Mutex<Vec<Seen>>, from: Duration, to: Duration) -> Vec<Seen> {
+    seen.lock().unwrap().iter().filter(|s| s.at >= from && s.at < to).cloned().collect()
+}
+
+/// The largest change of the first `n` joints over `rows`, rad.
+fn spread(rows: &[Seen], n: usize) -> f64 {
+    let Some(first) = rows.first() else { return f64::INFINITY };
+    rows.iter().flat_map(|r| r.pos[..n].iter().zip(&first.pos[..n]).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
+}
+
+fn sleep_until(start: Instant, at: Duration) {
+    if let Some(d) = (start + at).checked_duration_since(Instant::now()) {
+        std::thread::sleep(d);
+    }
+}
+
+/// Disengaged, the arm holds while the operator's hand moves on; re-engaged, it continues from where it stands;
+/// `teleglove stop` latches a stop that holds every joint and refuses the glove, and `--reset` releases it into
+/// the disengaged state. The simulated robot sees no command outside the limits throughout.
+#[test]
+fn clutch_and_latched_stop_through_the_binaries() {
+    let port = free_port();
+    let router = Node::spawn("router", &with(args(&["router"]), net("router", &[], &[port])));
+    std::thread::sleep(Duration::from_millis(500));
+    let client = || net("client", &[port], &[]);
+    let pair = "frank/right=clutch/arm";
+    let bridge = Node::spawn("bridge", &with(args(&["bridge", "--pair", pair, "--rt-priority", "0"]), client()));
+    let robot_node = Node::spawn("robot", &robot("clutch", client()));
+    let session = client_session(port);
+    let hand = OperatorHand::new("frank", "right").unwrap();
+    let arm = RobotArm::new("clutch", "arm").unwrap();
+    let start = Instant::now();
+    let seen = Arc::new(Mutex::new(Vec::<Seen>::new()));
+    let _sub = {
+        let seen = seen.clone();
+        session
+            .declare_subscriber(arm.command())
+            .callback(move |sample| {
+                if let Ok(wire::Message { body: Body::Command(c), .. }) =
+                    wire::decode_kind(&sample.payload().to_bytes(), Kind::Command)
+                {
+                    seen.lock().unwrap().push(Seen { at: start.elapsed(), pos: c.positions, vel: c.velocities });
+                }
+            })
+            .wait()
+            .unwrap()
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    let glove = Node::spawn(
+        "glove",
+        &with(
+            args(&[
+                "emulate",
+                "--publish",
+                "--operator",
+                "frank",
+                "--hand",
+                "right",
+                "--data",
+                "fingertips",
+                "--scenario",
+                "reach-grasp",
+                "--seconds",
+                "9",
+                "--seed",
+                "3",
+            ]),
+            client(),
+        ),
+    );
+    let n_arm = Robot::preset("paper").unwrap().arm.joint_names().len();
+    let s = |x: f64| Duration::from_secs_f64(x);
+    // Tracking first.
+    sleep_until(start, s(3.0));
+    assert_eq!(status(&session, &arm).engage, EngageState::Engaged);
+    let tracking = window(&seen, s(2.0), s(3.0));
+    assert!(tracking.len() > 500, "{} commands", tracking.len());
+    assert!(spread(&tracking, n_arm) > 0.01, "the arm follows the reaching hand");
+
+    // Disengaged: the arm comes to rest and holds while the hand reaches on.
+    engage(&session, &hand, 1, false);
+    std::thread::sleep(Duration::from_millis(200));
+    let st = status(&session, &arm);
+    assert_eq!(st.engage, EngageState::Disengaged, "{st:?}");
+    assert!(st.message.contains("disengaged"), "{st:?}");
+    sleep_until(start, s(5.0));
+    let held = window(&seen, s(4.0), s(5.0));
+    assert!(held.len() > 500, "commands go on while disengaged: {}", held.len());
+    assert!(spread(&held, n_arm) < 1e-9, "the arm holds: {} rad", spread(&held, n_arm));
+
+    // Re-engaged: continues from where it stands (the tool moves at the hand's pace, no rush).
+    engage(&session, &hand, 2, true);
+    let engaged_at = start.elapsed();
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(status(&session, &arm).engage, EngageState::Engaged);
+    let chain = Robot::preset("paper").unwrap().arm;
+    let after = window(&seen, engaged_at, engaged_at + s(0.2));
+    let tool = |r: &Seen| chain.fk(&r.pos[..n_arm]).translation.vector;
+    let moved = after.iter().map(|r| (tool(r) - tool(&after[0])).norm()).fold(0.0, f64::max);
+    // The emulated hand reaches at up to about 0.5 m/s: 0.1 m in 200 ms bounds what the mapped hand does.
+    eprintln!("the tool moved {moved:.4} m in the 200 ms after the re-engage");
+    assert!(moved < 0.1, "the tool moved {moved} m in the 200 ms after the re-engage");
+
+    // The latched stop, through `teleglove stop`: confirmed, every joint at rest and held, the glove refused.
+    sleep_until(start, s(6.0));
+    let stop = Node::spawn("stop", &with(args(&["stop", "--arm", "clutch/arm", "--by", "e2e"]), client()));
+    let stop = stop.wait_json(Duration::from_secs(10));
+    assert_eq!(stop["state"], "stopped", "{stop}");
+    eprintln!("teleglove stop: {stop}");
+    let stopped_at = start.elapsed();
+    let rejected_before = status(&session, &arm).counters.rejected;
+    sleep_until(start, stopped_at + s(1.5));
+    let stopped = window(&seen, stopped_at + s(0.5), stopped_at + s(1.5));
+    let n_all = stopped.first().map_or(0, |r| r.pos.len());
+    assert!(stopped.len() > 500, "commands go on to hold the arm: {}", stopped.len());
+    assert!(spread(&stopped, n_all) < 1e-9, "every joint holds: {} rad", spread(&stopped, n_all));
+    assert!(stopped.iter().all(|r| r.vel.iter().all(|v| *v == 0.0)));
+    let st = status(&session, &arm);
+    assert_eq!(st.engage, EngageState::Stopped, "{st:?}");
+    assert!(st.counters.rejected > rejected_before + 50, "glove frames refused: {st:?}");
+    // An engage does not release it.
+    engage(&session, &hand, 3, true);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(status(&session, &arm).engage, EngageState::Stopped);
+
+    // `--reset` on the same key: disengaged (the next engage re-anchors).
+    let reset = Node::spawn("reset", &with(args(&["stop", "--arm", "clutch/arm", "--reset"]), client()));
+    let reset = reset.wait_json(Duration::from_secs(10));
+    assert_eq!(reset["state"], "disengaged", "{reset}");
+    engage(&session, &hand, 4, true);
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(status(&session, &arm).engage, EngageState::Engaged);
+
+    let _ = glove.wait_json(Duration::from_secs(30));
+    let bridge = bridge.interrupt();
+    let robot = robot_node.interrupt();
+    drop(router);
+    assert_eq!(robot["limit_violations"], 0, "{robot}");
+    assert!(pair_counters(&bridge, pair)["commands"].as_u64().unwrap() > 5000, "{bridge}");
+}
