@@ -4,7 +4,7 @@
 #   ./make-certs.sh router.teleglove.example      # the DNS name (or IP) the clients connect to
 #
 # The router's certificate is valid for that name; every client certificate carries its identity as the common
-# name (operator-alice, bridge, robot-paper, recorder), which the router's access control list refers to.
+# name (operator-alice, bridge, robot-paper, recorder, safety), which the router's access control list refers to.
 # Keep certs/ca-key.pem offline: whoever holds it can mint identities.
 set -eu
 ROUTER_NAME="${1:-localhost}"
@@ -28,7 +28,7 @@ case "$ROUTER_NAME" in
   *) SAN="IP:$ROUTER_NAME" ;;
 esac
 issue router "$SAN,DNS:localhost,IP:127.0.0.1" serverAuth,clientAuth
-for node in operator-alice bridge robot-paper recorder; do
+for node in operator-alice bridge robot-paper recorder safety; do
   issue "$node" "DNS:$node" clientAuth
 done
 echo "certificates in $(pwd): ca.pem, router.pem and one <identity>.pem / <identity>-key.pem per node"

@@ -57,7 +57,7 @@ impl Pki {
         let ca = pki.ca("ca", "teleglove test CA");
         let rogue = pki.ca("rogue-ca", "someone else's CA");
         pki.leaf(&ca, "router", "router", &["localhost", "127.0.0.1"]);
-        for id in ["operator-alice", "bridge", "robot-paper", "recorder"] {
+        for id in ["operator-alice", "bridge", "robot-paper", "recorder", "safety"] {
             pki.leaf(&ca, id, id, &[id]);
         }
         pki.leaf(&rogue, "rogue-operator-alice", "operator-alice", &["operator-alice"]);
@@ -299,6 +299,67 @@ fn allowed_paths_work_and_roles_stay_in_their_lanes() {
         .map(|s| s.key_expr().as_str().to_owned())
         .collect();
     assert_eq!(tokens, ["teleglove/alive/robot/paper/arm"], "liveliness: only the robot's own token may pass");
+}
+
+/// The latched stop of an arm: only the operator and the `safety` identity may put it (or its reset); the bridge
+/// and the recorder receive it; the robot, the recorder, the bridge and a client with the safety certificate but
+/// the recorder's login cannot put it. `safety` may read the status (to confirm), and put nothing else.
+#[test]
+fn only_the_operator_and_safety_may_stop_an_arm() {
+    const STOP: &str = "teleglove/paper/arm/stop";
+    let pki = Pki::new();
+    let (_router, endpoint) = router(&pki);
+    let robot = client(&pki, "robot", &endpoint, None).expect("robot connects");
+    let bridge = client(&pki, "bridge", &endpoint, None).expect("bridge connects");
+    let alice = client(&pki, "operator", &endpoint, None).expect("operator connects");
+    let recorder = client(&pki, "recorder", &endpoint, None).expect("recorder connects");
+    let safety = client(&pki, "safety", &endpoint, None).expect("safety connects");
+    let mixed = client(
+        &pki,
+        "safety",
+        &endpoint,
+        Some(Identity { cert: Some("safety"), user: "recorder", password: "recorder-secret" }),
+    )
+    .expect("a valid certificate and a valid login connect");
+    let bridge_stop = bridge.declare_subscriber(STOP).wait().expect("subscribe");
+    let recorder_stop = recorder.declare_subscriber(STOP).wait().expect("subscribe");
+    let robot_command = robot.declare_subscriber(COMMAND).wait().expect("subscribe");
+    let _status = bridge
+        .declare_queryable(STATUS)
+        .callback(|q| {
+            let _ = q.reply(q.key_expr().clone(), "stopped").wait();
+        })
+        .wait()
+        .expect("queryable");
+    std::thread::sleep(SETTLE);
+
+    put(&robot, STOP, "from the robot");
+    put(&recorder, STOP, "from the recorder");
+    put(&bridge, STOP, "from the bridge");
+    put(&mixed, STOP, "from the safety certificate with the recorder's login");
+    put(&safety, COMMAND, "a command from safety");
+    put(&safety, GLOVE, "a glove frame from safety");
+    std::thread::sleep(SETTLE);
+    put(&alice, STOP, "from alice");
+    put(&safety, STOP, "from safety");
+
+    // Two publishers: their order is not given.
+    let sorted = |mut v: Vec<String>| {
+        v.sort();
+        v
+    };
+    assert_eq!(sorted(payloads(&bridge_stop)), ["from alice", "from safety"]);
+    assert_eq!(sorted(payloads(&recorder_stop)), ["from alice", "from safety"]);
+    assert!(payloads(&robot_command).is_empty(), "safety put a command");
+    let replies: Vec<String> = safety
+        .get(STATUS)
+        .wait()
+        .expect("query")
+        .iter()
+        .filter_map(|r| r.into_result().ok())
+        .map(|s| s.payload().try_to_string().expect("UTF-8").into_owned())
+        .collect();
+    assert_eq!(replies, ["stopped"], "safety could not query the bridge's status");
 }
 
 #[test]
