@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="267491cf-a403-9375-5da4-e853cc35a427" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="cdeca23d-88bd-6b73-999c-51d374bd9e74" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -1030,6 +1030,24 @@
     <ScalarVariable name="safety.min_distance" valueReference="282" description="Collision guard: the smallest distance between two checked bodies (links, hand, body, scene) at the commanded row, m; -1 without a guard (safety.scene = none)." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
+    <ScalarVariable name="clutch.engaged" valueReference="18" description="The operator&apos;s clutch: true copies the operator; false disengages (the arm comes to a smooth stop and holds, the hand moves freely). The next true re-anchors the mapping: the robot continues from where it stands (clutch.anchor)." causality="input" variability="discrete">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="stop" valueReference="19" description="The latched stop: true stops the arm and the fingers as fast as their acceleration and jerk limits allow and keeps them stopped, refusing every input, until stop_reset (setting stop back to false does not release it)." causality="input" variability="discrete">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="stop_reset" valueReference="20" description="true (with stop false) releases a latched stop: the clutch is then disengaged until clutch.engaged engages it (set it false and true again, or it engages at the next step when already true)." causality="input" variability="discrete">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="clutch.anchor" valueReference="6" description="What a re-engage re-anchors: position (the offset between the mapped hand and the tool position) or pose (the orientation too)." causality="parameter" variability="fixed" initial="exact">
+      <String start="position"/>
+    </ScalarVariable>
+    <ScalarVariable name="clutch.fist_hold" valueReference="283" description="The glove gesture that toggles the clutch (for gloves without a button): a fist (mean finger flexion &gt;= 1 rad) held this long, s; 0 turns the gesture off." causality="parameter" variability="fixed" initial="exact">
+      <Real declaredType="CalibrationDuration" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="clutch.state" valueReference="7" description="The clutch: 0 = engaged (copying the operator), 1 = disengaged (the arm holds), 2 = stopped (the latched stop: every input refused until stop_reset)." causality="output" variability="discrete" initial="calculated">
+      <Integer/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -1088,6 +1106,7 @@
       <Unknown index="312"/>
       <Unknown index="313"/>
       <Unknown index="314"/>
+      <Unknown index="320"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="260"/>
@@ -1145,6 +1164,7 @@
       <Unknown index="312"/>
       <Unknown index="313"/>
       <Unknown index="314"/>
+      <Unknown index="320"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

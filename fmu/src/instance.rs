@@ -11,7 +11,10 @@ use std::{
 };
 
 use serde::{Deserialize, Serialize};
-use teleglove_core::frame::{GloveData, GloveFrame, ImuSample, N_FINGERS, N_PHALANGES, TrackerPose};
+use teleglove_core::{
+    frame::{GloveData, GloveFrame, ImuSample, N_FINGERS, N_PHALANGES, TrackerPose},
+    pipeline::engage::{AnchorMode, ClutchConfig, ClutchInput, FistGesture},
+};
 
 use crate::{
     description::{self, LOG_CATEGORIES},
@@ -171,6 +174,8 @@ pub enum ParamError {
     GloveKind { got: String },
     #[error("calibration.mode {got:?} is not one of {:?}", crate::variables::CALIBRATION_MODES)]
     CalibrationMode { got: String },
+    #[error("clutch.anchor {got:?} is not one of [\"position\", \"pose\"]")]
+    ClutchAnchor { got: String },
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -364,6 +369,7 @@ impl Instance {
         let outputs = model.outputs().clone();
         self.core.model = Some(model);
         self.write_outputs(&outputs);
+        self.write_clutch_state();
         Ok(())
     }
 
@@ -413,7 +419,36 @@ impl Instance {
             resources: self.resources.clone(),
             safety_scene: s(l.safety_scene),
             safety_margin: r(l.safety_margin),
+            clutch: self.clutch_config()?,
         })
+    }
+
+    /// The clutch's parameters: `clutch.anchor` and `clutch.fist_hold`.
+    fn clutch_config(&self) -> Result<ClutchConfig, ParamError> {
+        let l = &table().layout;
+        let v = &self.core.values;
+        let anchor = match v.strings[l.clutch_anchor as usize].as_str() {
+            "position" => AnchorMode::Position,
+            "pose" => AnchorMode::Pose,
+            other => return Err(ParamError::ClutchAnchor { got: other.to_owned() }),
+        };
+        let hold_s = v.reals[l.clutch_fist_hold as usize];
+        let gesture = (hold_s > 0.0).then(|| FistGesture { hold_s, ..FistGesture::default() });
+        Ok(ClutchConfig { anchor, gesture })
+    }
+
+    /// The clutch inputs of this step, in order: the stop (or else its reset), then the engage flag.
+    fn clutch_inputs(&self) -> Vec<ClutchInput> {
+        let l = &table().layout;
+        let b = |vr: u32| self.core.values.booleans[vr as usize];
+        let mut inputs = Vec::with_capacity(2);
+        if b(l.stop) {
+            inputs.push(ClutchInput::Stop);
+        } else if b(l.stop_reset) {
+            inputs.push(ClutchInput::Reset);
+        }
+        inputs.push(ClutchInput::Engage(b(l.clutch_engaged)));
+        inputs
     }
 
     fn write_outputs(&mut self, o: &Outputs) {
@@ -436,6 +471,13 @@ impl Instance {
         v.reals[l.rotation_residual as usize] = o.rotation_residual;
         v.integers[l.rejected as usize] = o.rejected;
         v.reals[l.min_distance as usize] = o.min_distance;
+    }
+
+    fn write_clutch_state(&mut self) {
+        if let Some(m) = &self.core.model {
+            let state = i32::from(m.clutch_state().code());
+            self.core.values.integers[table().layout.clutch_state as usize] = state;
+        }
     }
 
     /// Checks a Get call: the state, then the value references; returns the table entries.
@@ -709,10 +751,21 @@ impl Instance {
         self.core.frames += 1;
         let period = self.core.values.reals[table().layout.control_period as usize];
         let start = self.core.start_time;
+        let inputs = self.clutch_inputs();
         let Some(model) = self.core.model.as_mut() else {
             return self.error("fmi2DoStep: the model is not built");
         };
-        let pushed = model.push(&glove, &pose);
+        let mut clutch_events = Vec::new();
+        for input in inputs {
+            let before = model.clutch_state();
+            model.clutch(input);
+            if model.clutch_state() != before {
+                clutch_events.push(format!("clutch {} ({input:?})", model.clutch_state().as_str()));
+            }
+        }
+        let mut pushed = model.push(&glove, &pose);
+        clutch_events.append(&mut pushed.events);
+        pushed.events = clutch_events;
         // A tick at exactly the end of the step belongs to this step; the tolerance is far below one period.
         let mut outputs = None;
         while start + (self.core.ticks + 1) as f64 * period <= end + 1e-6 * period {
@@ -722,6 +775,7 @@ impl Instance {
         if let Some(o) = outputs {
             self.write_outputs(&o);
         }
+        self.write_clutch_state();
         self.core.time = end;
         self.core.stepped = true;
         for event in pushed.events {
@@ -841,4 +895,79 @@ impl Instance {
 
 fn cat(name: &str) -> usize {
     LOG_CATEGORIES.iter().position(|(c, _)| *c == name).expect("a known category")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fingertip_instance() -> Instance {
+        let mut inst = Instance::new("clutch", FMI2_COSIMULATION, description::guid(), None, false).unwrap();
+        assert_eq!(inst.setup_experiment(0.0, None), Status::Ok);
+        let l = &table().layout;
+        assert_eq!(
+            inst.set_string(&[l.glove_kind, l.calibration_mode], &[Some("fingertips"), Some("nominal")]),
+            Status::Ok
+        );
+        assert_eq!(inst.enter_initialization_mode(), Status::Ok);
+        assert_eq!(inst.exit_initialization_mode(), Status::Ok);
+        inst
+    }
+
+    /// Steps 10 ms each from step `k0`, the hand moving along the operator's y at 0.2 m/s; returns the arm's
+    /// positions and the clutch state after each step.
+    fn run(inst: &mut Instance, k0: usize, n: usize) -> Vec<([f64; 7], i32)> {
+        let l = &table().layout;
+        (k0..k0 + n)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let p = [0.35, -0.15 + 0.2 * t, -0.3];
+                assert!(inst.set_real(&l.tracker_position, &p) <= Status::Warning);
+                assert!(inst.do_step(t, 0.01) <= Status::Warning, "{:?}", inst.drain_log());
+                let mut q = [0.0; 7];
+                inst.get_real(&l.arm_q, &mut q);
+                let mut state = [0];
+                inst.get_integer(&[l.clutch_state], &mut state);
+                (q, state[0])
+            })
+            .collect()
+    }
+
+    fn spread(rows: &[([f64; 7], i32)]) -> f64 {
+        rows.iter().flat_map(|(q, _)| q.iter().zip(&rows[0].0).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_clutch_and_stop_inputs_hold_the_arm_and_say_so() {
+        let l = &table().layout;
+        let mut inst = fingertip_instance();
+        let moving = run(&mut inst, 0, 100);
+        assert!(moving.iter().all(|(_, s)| *s == 0));
+        assert!(spread(&moving[50..]) > 1e-3, "tracking");
+        // Disengaged: the arm stops within 0.5 s and holds while the hand moves on.
+        inst.set_boolean(&[l.clutch_engaged], &[false]);
+        let held = run(&mut inst, 100, 100);
+        assert!(held.iter().all(|(_, s)| *s == 1));
+        assert!(spread(&held[50..]) < 1e-12, "{}", spread(&held[50..]));
+        // Engaged (the hand 20 cm away from where it was): continues from where it stands; in 200 ms the tool
+        // moves no more than the mapped hand does (4 cm at the calibration's scale), plus 1 mm.
+        inst.set_boolean(&[l.clutch_engaged], &[true]);
+        let resumed = run(&mut inst, 200, 20);
+        assert!(resumed.iter().all(|(_, s)| *s == 0));
+        let model = inst.core.model.as_ref().unwrap();
+        let tool = |q: &[f64; 7]| model.pipeline().config().robot.arm.fk(q).translation.vector;
+        let moved = (tool(&resumed[19].0) - tool(&held[99].0)).norm();
+        let hand = model.pipeline().calibration().scale * 0.2 * 0.2;
+        assert!(moved <= hand + 1e-3, "the tool moved {moved} m, the mapped hand {hand} m");
+        // The stop latches: setting it back to false or engaging does not release it; stop_reset does.
+        inst.set_boolean(&[l.stop], &[true]);
+        let stopped = run(&mut inst, 220, 50);
+        inst.set_boolean(&[l.stop], &[false]);
+        let still = run(&mut inst, 270, 50);
+        assert!(stopped.iter().chain(&still).all(|(_, s)| *s == 2));
+        assert!(spread(&still) < 1e-12);
+        inst.set_boolean(&[l.clutch_engaged, l.stop_reset], &[false, true]);
+        let released = run(&mut inst, 320, 5);
+        assert!(released.iter().all(|(_, s)| *s == 1), "{released:?}");
+    }
 }

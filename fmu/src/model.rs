@@ -32,7 +32,10 @@ use teleglove_core::{
     hand::HandModel,
     kinematics::Chain,
     limits::JointLimits,
-    pipeline::{Calibration, OperatorBody, Pipeline, PipelineConfig, SafetyConfig},
+    pipeline::{
+        Calibration, OperatorBody, Pipeline, PipelineConfig, Rejected, SafetyConfig,
+        engage::{Clutch, ClutchConfig, ClutchInput, EngageState, Transition},
+    },
     robot::Robot,
     robot_source::{LoadError, RobotSource},
 };
@@ -172,6 +175,8 @@ pub struct ModelParams {
     pub safety_scene: String,
     /// The guard's margin, m.
     pub safety_margin: f64,
+    /// The clutch: what a re-engage re-anchors, and the fist gesture.
+    pub clutch: ClutchConfig,
 }
 
 /// Why the model cannot be built from the parameters.
@@ -248,6 +253,10 @@ pub struct Model {
     position_residual: f64,
     rotation_residual: f64,
     outputs: Outputs,
+    /// The operator's clutch and the latched stop, between the inputs and the pipeline (absent from states of
+    /// earlier versions: engaged, no offset).
+    #[serde(default)]
+    clutch: Clutch,
 }
 
 /// The path of a named resource file, `resources/<dir>/<name>.toml`, if it exists.
@@ -380,6 +389,7 @@ impl Model {
             position_residual: 0.0,
             rotation_residual: 0.0,
             outputs: Outputs::default(),
+            clutch: Clutch::new(p.clutch),
         };
         model.fill_outputs();
         Ok(model)
@@ -404,8 +414,12 @@ impl Model {
     /// while it is open). Returns why inputs were rejected, if any, and what happened.
     pub fn push(&mut self, glove: &GloveFrame, pose: &TrackerPose) -> PushOutcome {
         let mut out = PushOutcome::default();
-        if let Err(e) = self.pipeline.push_glove(glove) {
-            out.warnings.push(format!("glove frame rejected: {e}"));
+        match self.clutch.push_glove(&mut self.pipeline, glove) {
+            Ok(Transition::None) => {}
+            Ok(t) => out.events.push(format!("glove gesture: {t:?} (clutch {})", self.clutch.state().as_str())),
+            // Under the latched stop every input is refused: the output clutch.state says so, once.
+            Err(Rejected::Stopped) => {}
+            Err(e) => out.warnings.push(format!("glove frame rejected: {e}")),
         }
         if let Some(window) = &mut self.window {
             let first = window.poses.first().map_or(pose.t, |p| p.t);
@@ -434,14 +448,25 @@ impl Model {
                 )),
             }
         }
-        match self.pipeline.push_pose(pose) {
-            Ok(()) => {
-                self.target = self.pipeline.target_pose(pose);
+        match self.clutch.push_pose(&mut self.pipeline, pose) {
+            Ok(()) if self.clutch.state() == EngageState::Engaged => {
+                self.target = self.pipeline.target_pose(&self.clutch.anchor().apply(pose));
                 self.update_residuals();
             }
+            Ok(()) | Err(Rejected::Stopped) => {}
             Err(e) => out.warnings.push(format!("tracker pose rejected: {e}")),
         }
         out
+    }
+
+    /// A clutch input (the engage flag, the latched stop, its reset); returns what it did.
+    pub fn clutch(&mut self, input: ClutchInput) -> Transition {
+        self.clutch.input(&mut self.pipeline, input)
+    }
+
+    /// The clutch's state.
+    pub fn clutch_state(&self) -> EngageState {
+        self.clutch.state()
     }
 
     /// The distance between the tool at the arm's joint target and the hand target.
@@ -518,6 +543,7 @@ mod tests {
             resources: None,
             safety_scene: defaults::SAFETY_SCENE.into(),
             safety_margin: defaults::SAFETY_MARGIN_M,
+            clutch: ClutchConfig::default(),
         }
     }
 

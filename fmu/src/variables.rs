@@ -314,6 +314,20 @@ pub struct Layout {
     pub safety_margin: u32,
     /// Real: the smallest distance between two checked bodies at the commanded row, m (-1 without a guard).
     pub min_distance: u32,
+    // The clutch and the latched stop (`teleglove_core::pipeline::engage`), last so that older value references
+    // keep their numbers.
+    /// Boolean input: the operator engages (true) or disengages (false).
+    pub clutch_engaged: u32,
+    /// Boolean input: true latches the stop.
+    pub stop: u32,
+    /// Boolean input: true (with `stop` false) releases a latched stop.
+    pub stop_reset: u32,
+    /// String parameter: what a re-engage re-anchors, `position` or `pose`.
+    pub clutch_anchor: u32,
+    /// Real parameter: the fist gesture's hold time, s (0: no gesture).
+    pub clutch_fist_hold: u32,
+    /// Integer output: 0 engaged, 1 disengaged, 2 stopped.
+    pub clutch_state: u32,
 }
 
 /// The variable table: every variable in `ModelVariables` order, and the layout.
@@ -887,6 +901,8 @@ fn build() -> VariableTable {
          commanded row, m; -1 without a guard (safety.scene = none).",
     );
 
+    clutch_variables(&mut b, &mut l);
+
     let mut by_vr: [Vec<usize>; 4] = Default::default();
     for (i, v) in b.vars.iter().enumerate() {
         let list = &mut by_vr[v.ty as usize];
@@ -894,6 +910,69 @@ fn build() -> VariableTable {
         list.push(i);
     }
     VariableTable { vars: b.vars, layout: l, by_vr }
+}
+
+/// The clutch's and the latched stop's inputs, parameters and output (see `teleglove_core::pipeline::engage`).
+fn clutch_variables(b: &mut Builder, l: &mut Layout) {
+    l.clutch_engaged = b.push(
+        "clutch.engaged",
+        Type::Boolean,
+        Causality::Input,
+        Variability::Discrete,
+        None,
+        Start::Boolean(true),
+        None,
+        "The operator's clutch: true copies the operator; false disengages (the arm comes to a smooth stop and \
+         holds, the hand moves freely). The next true re-anchors the mapping: the robot continues from where it \
+         stands (clutch.anchor).",
+    );
+    l.stop = b.push(
+        "stop",
+        Type::Boolean,
+        Causality::Input,
+        Variability::Discrete,
+        None,
+        Start::Boolean(false),
+        None,
+        "The latched stop: true stops the arm and the fingers as fast as their acceleration and jerk limits allow \
+         and keeps them stopped, refusing every input, until stop_reset (setting stop back to false does not \
+         release it).",
+    );
+    l.stop_reset = b.push(
+        "stop_reset",
+        Type::Boolean,
+        Causality::Input,
+        Variability::Discrete,
+        None,
+        Start::Boolean(false),
+        None,
+        "true (with stop false) releases a latched stop: the clutch is then disengaged until clutch.engaged \
+         engages it (set it false and true again, or it engages at the next step when already true).",
+    );
+    l.clutch_anchor = b.string_param(
+        "clutch.anchor",
+        "position",
+        "What a re-engage re-anchors: position (the offset between the mapped hand and the tool position) or pose \
+         (the orientation too).",
+    );
+    l.clutch_fist_hold = b.real_param(
+        "clutch.fist_hold",
+        0.0,
+        Some(types::CALIBRATION_DURATION),
+        "The glove gesture that toggles the clutch (for gloves without a button): a fist (mean finger flexion >= \
+         1 rad) held this long, s; 0 turns the gesture off.",
+    );
+    l.clutch_state = b.push(
+        "clutch.state",
+        Type::Integer,
+        Causality::Output,
+        Variability::Discrete,
+        Some(Initial::Calculated),
+        Start::None,
+        None,
+        "The clutch: 0 = engaged (copying the operator), 1 = disengaged (the arm holds), 2 = stopped (the latched \
+         stop: every input refused until stop_reset).",
+    );
 }
 
 /// Fingertips of the straight default human hand, m, for the start values of `glove.tip.*`.
