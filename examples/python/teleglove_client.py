@@ -14,7 +14,10 @@ Run a bridge, then this example:
 
 Requirements: `pip install eclipse-zenoh==1.10.2 flatbuffers==25.12.19` (both are in tests/requirements.txt).
 Keys (see zenoh-bridge/src/keys.rs): the example publishes on `teleglove/<operator>/<hand>/{glove,pose}` and
-subscribes to `teleglove/<robot>/<arm>/command`. At the end it prints one JSON line: what it sent and received.
+subscribes to `teleglove/<robot>/<arm>/command`. With `--disengage-at S [--engage-at S2]` it also opens the clutch
+on `teleglove/<operator>/<hand>/engage` at S s (the arm holds) and closes it at S2 s (the bridge re-anchors);
+`stop_request` builds the latched stop for `teleglove/<robot>/<arm>/stop`. At the end it prints one JSON line:
+what it sent and received.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import zenoh
 try:
     from teleglove.wire import (
         Body,
+        Engage,
         GloveData,
         GloveFrame,
         Hand,
@@ -40,6 +44,7 @@ try:
         JointsData,
         Message,
         Quat,
+        StopRequest,
         TrackerPose,
         Vec3,
         WireVersion,
@@ -48,6 +53,7 @@ except ImportError:  # Run from a checkout without PYTHONPATH: use the generated
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "zenoh-bridge" / "python"))
     from teleglove.wire import (
         Body,
+        Engage,
         GloveData,
         GloveFrame,
         Hand,
@@ -55,6 +61,7 @@ except ImportError:  # Run from a checkout without PYTHONPATH: use the generated
         JointsData,
         Message,
         Quat,
+        StopRequest,
         TrackerPose,
         Vec3,
         WireVersion,
@@ -109,6 +116,27 @@ def tracker_pose(seq: int, t: float, position: tuple[float, float, float], wxyz:
     return _message(b, Body.Body.TrackerPose, TrackerPose.End(b))
 
 
+def engage(seq: int, t: float, engaged: bool) -> bytes:
+    """The clutch: engaged (copy the operator) or not (the arm holds; the next engage re-anchors)."""
+    b = flatbuffers.Builder(64)
+    Engage.Start(b)
+    Engage.AddSeq(b, seq)
+    Engage.AddT(b, t)
+    Engage.AddEngaged(b, engaged)
+    return _message(b, Body.Body.Engage, Engage.End(b))
+
+
+def stop_request(seq: int, reset: bool, by: str) -> bytes:
+    """The latched stop of an arm (reset=False), or its release (reset=True)."""
+    b = flatbuffers.Builder(64)
+    who = b.CreateString(by)
+    StopRequest.Start(b)
+    StopRequest.AddSeq(b, seq)
+    StopRequest.AddReset(b, reset)
+    StopRequest.AddBy(b, who)
+    return _message(b, Body.Body.StopRequest, StopRequest.End(b))
+
+
 def decode_command(payload: bytes) -> dict | None:
     """A joint command as a dict (positions rad, velocities rad/s), or None when the payload is not one."""
     if not Message.Message.MessageBufferHasIdentifier(payload, 0):
@@ -148,6 +176,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--arm", default="arm")
     p.add_argument("--rate", type=float, default=100.0, help="glove and pose rate, Hz")
     p.add_argument("--seconds", type=float, default=3.0)
+    p.add_argument("--disengage-at", type=float, default=None, help="open the clutch at this time, s")
+    p.add_argument("--engage-at", type=float, default=None, help="close it again at this time, s")
     args = p.parse_args(argv)
 
     conf = zenoh.Config()
@@ -161,15 +191,19 @@ def main(argv: list[str] | None = None) -> dict:
     def on_command(sample: zenoh.Sample) -> None:
         cmd = decode_command(bytes(sample.payload.to_bytes()))
         if cmd is not None:
+            cmd["received_s"] = time.monotonic() - start
             with lock:
                 received.append(cmd)
 
     base = f"teleglove/{args.operator}/{args.hand}"
+    start = time.monotonic()
     with zenoh.open(conf) as session:
         sub = session.declare_subscriber(f"teleglove/{args.robot}/{args.arm}/command", on_command)
         # Glove frames and poses must all arrive: they block rather than drop under congestion.
         glove = session.declare_publisher(f"{base}/glove", congestion_control=zenoh.CongestionControl.BLOCK)
         pose = session.declare_publisher(f"{base}/pose", congestion_control=zenoh.CongestionControl.BLOCK)
+        clutch = session.declare_publisher(f"{base}/engage", congestion_control=zenoh.CongestionControl.BLOCK)
+        clutch_at = [(at, on) for at, on in ((args.disengage_at, False), (args.engage_at, True)) if at is not None]
         time.sleep(0.5)  # Let the declarations reach the bridge.
         n = int(args.seconds * args.rate)
         start = time.monotonic()
@@ -179,6 +213,8 @@ def main(argv: list[str] | None = None) -> dict:
             delay = start + t - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+            while clutch_at and t >= clutch_at[0][0]:
+                clutch.put(engage(len(clutch_at), t, clutch_at.pop(0)[1]))
             angles, position = hand_at(t)
             pose.put(tracker_pose(seq, t, position, PALM_DOWN_WXYZ))
             glove.put(glove_frame(seq, t, angles))
@@ -186,6 +222,7 @@ def main(argv: list[str] | None = None) -> dict:
         sub.undeclare()
         glove.undeclare()
         pose.undeclare()
+        clutch.undeclare()
     with lock:
         commands = list(received)
     last = commands[-1] if commands else None
@@ -198,6 +235,9 @@ def main(argv: list[str] | None = None) -> dict:
         "last": last,
         "max_abs_position": max((abs(v) for c in commands for v in c["positions"]), default=None),
     }
+    if args.disengage_at is not None:
+        # When each command arrived (s after the first frame) and its arm joints (rad): to see the hold.
+        summary["arm"] = [[c["received_s"]] + c["positions"][:7] for c in commands]
     print(json.dumps(summary))
     return summary
 

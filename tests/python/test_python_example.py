@@ -109,3 +109,33 @@ def test_rosbags_decodes_the_bridges_joint_states(run):
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs), "rmw_zenoh sequence numbers must increase"
     # While this subscriber listened it got most of them (latest-value stream, as rmw_zenoh's best effort).
     assert len(seqs) >= 0.5 * (seqs[-1] - seqs[0] + 1), (len(seqs), seqs[0], seqs[-1])
+
+
+def test_the_clutch_from_python_holds_the_arm_and_reengages():
+    """The example opens the clutch at 1 s and closes it at 2 s: the arm holds in between (once stopped), then
+    moves on; the bridge's status says engaged again."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    bridge = spawn(["bridge", "--pair", "alice/right=paper/arm", "-m", "peer", "-l", endpoint,
+                    "--no-multicast-scouting"])
+    try:
+        example = subprocess.run(
+            [sys.executable, str(EXAMPLE), "-e", endpoint, "--seconds", "3", "--disengage-at", "1.0",
+             "--engage-at", "2.0"],
+            capture_output=True, text=True, timeout=60, cwd="/",
+        )
+        assert example.returncode == 0, example.stderr
+        summary = interrupt(bridge)
+    finally:
+        if bridge.poll() is None:
+            bridge.kill()
+    out = json.loads(example.stdout.strip().splitlines()[-1])
+    rows = out["arm"]
+    held = [r[1:] for r in rows if 1.5 <= r[0] < 1.95]
+    after = [r[1:] for r in rows if 2.3 <= r[0] < 2.9]
+    assert len(held) > 200 and len(after) > 200, (len(held), len(after))
+    spread = lambda rs: max(abs(a - b) for r in rs for a, b in zip(r, rs[0]))
+    assert spread(held) < 1e-9, "the arm holds while disengaged"
+    assert spread(after) > 1e-3, "and follows the circling hand again once engaged"
+    pair = next(p for p in summary["pairs"] if p["pair"] == "alice/right=paper/arm")
+    assert pair["counters"]["rejected"] == 0
