@@ -74,6 +74,10 @@ pub struct Args {
     /// Toggle the clutch with a fist held this long, s (for gloves without a button); off by default.
     #[arg(long)]
     pub fist_gesture: Option<f64>,
+    /// A saved operator calibration (`teleglove calibrate`) for every pair: its mapping, hand length and bend
+    /// polynomials (default: the nominal mapping).
+    #[arg(long)]
+    pub calibration: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -90,14 +94,25 @@ fn clutch(args: &Args) -> anyhow::Result<ClutchConfig> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let robot = args.links.source(&args.model)?;
+    let calibration = match &args.calibration {
+        Some(path) => {
+            let loaded = teleglove_zenoh_bridge::load_robot(&robot)?;
+            let saved = crate::calibrate::load(path, &loaded)?;
+            tracing::info!(operator = %saved.operator, "calibration from {}", path.display());
+            Some(saved)
+        }
+        None => None,
+    };
     let settings = PipelineSettings {
-        robot: args.links.source(&args.model)?,
+        robot,
         hand_length_m: args.hand_length,
         control_rate_hz: args.rate,
         input_rate_hz: args.input_rate,
         stale_after_s: args.stale_ms / 1e3,
         guard: args.guard,
         clutch: clutch(&args)?,
+        calibration,
     };
     let cfg = BridgeConfig {
         pairs: args.pairs.clone(),

@@ -57,6 +57,9 @@ pub struct Args {
     /// than 20 mm between two links, the hand, the robot's body or the table.
     #[arg(long)]
     pub guard: bool,
+    /// Put the arm's latched stop this many seconds into the glove stream (shown in the plot and the summary).
+    #[arg(long)]
+    pub stop_at: Option<f64>,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -89,6 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         out_dir: args.out.clone(),
         realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
+        stop_at_s: args.stop_at,
     };
     let summary = job::run(&session, &cfg)?;
     println!("{summary}");

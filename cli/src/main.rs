@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod bridge;
+mod calibrate;
 mod demo;
 mod emulate;
 mod fingers;
@@ -47,6 +48,9 @@ enum Command {
     Record(record::Args),
     /// The live Foxglove view: the robots' arm and finger frames and joint states on a Foxglove WebSocket server.
     View(view::Args),
+    /// Fit one operator's calibration from a calibration recording into a versioned file (for bridge and plan
+    /// --calibration).
+    Calibrate(calibrate::Args),
     /// The latched stop of one robot arm (`--reset` releases it), confirmed by its bridge.
     Stop(stop::Args),
     /// A plain Zenoh router (for gloves and robots on different sites); Ctrl-C stops it.
@@ -72,5 +76,6 @@ fn main() -> anyhow::Result<()> {
         Command::Router(args) => net::router(args),
         Command::View(args) => view::run(args),
         Command::Stop(args) => stop::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
     }
 }

@@ -25,11 +25,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
-use teleglove_core::frame::{GloveData, GloveFrame, N_FINGERS, N_PHALANGES, TrackerPose};
+use teleglove_core::frame::{GloveData, TrackerPose};
 use teleglove_core::glove::BendCalibration;
 use teleglove_core::hand::HandModel;
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
-use teleglove_core::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus, fit_bend_calibration};
+use teleglove_core::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus};
 
 /// Arguments of `teleglove plan`.
 #[derive(Debug, Clone, clap::Args)]
@@ -49,6 +49,9 @@ pub struct Args {
     /// Where to write the trajectory CSV.
     #[arg(long)]
     pub out: PathBuf,
+    /// A saved calibration (`teleglove calibrate`): its mapping and bend polynomials instead of the online fit.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
     /// Also draw the joint positions against time into this PNG file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -112,20 +115,7 @@ fn bend_calibration(args: &Args, hand: &HandModel, bend_recording: bool) -> anyh
             path.display()
         );
     }
-    let truth_path = path.with_file_name(name.replacen("sensors", "truth", 1));
-    let sensors = teleglove_glove_emulator::csv::read_sensors_path(&path)
-        .with_context(|| format!("cannot read the calibration recording {}", path.display()))?;
-    let truth = teleglove_glove_emulator::csv::read_truth_path(&truth_path).with_context(|| {
-        format!("cannot read {} (the joint angles during the calibration recording)", truth_path.display())
-    })?;
-    if sensors.len() != truth.len() {
-        bail!("{} has {} rows but {} has {}", path.display(), sensors.len(), truth_path.display(), truth.len());
-    }
-    let recording: Vec<(GloveFrame, [[f64; N_PHALANGES]; N_FINGERS])> =
-        sensors.into_iter().zip(truth).map(|((frame, _), truth)| (frame, truth.joints)).collect();
-    let bend = fit_bend_calibration(hand, &recording)
-        .with_context(|| format!("cannot fit the bend calibration on {}", path.display()))?;
-    Ok(Some(bend))
+    Ok(Some(crate::calibrate::fit_bend(&path, hand)?))
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -154,19 +144,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 
     let bend_recording = matches!(first.0.data, GloveData::Bend { .. });
-    let bend = bend_calibration(&args, &operator_hand, bend_recording)?;
+    let saved = args.calibration.as_ref().map(|p| crate::calibrate::load(p, &robot)).transpose()?;
+    let bend = match saved.as_ref().and_then(|s| s.bend.clone()) {
+        Some(bend) => Some(bend),
+        None => bend_calibration(&args, &operator_hand, bend_recording)?,
+    };
     if let (Some(bend), Some(path)) = (&bend, &args.save_bend_calibration) {
         std::fs::write(path, serde_json::to_string_pretty(bend)?)
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("bend calibration written to {}", path.display());
     }
-    let mut config = PipelineConfig::calibrated(robot, operator_hand, None, bend);
+    let mut config =
+        PipelineConfig::calibrated(robot, operator_hand, saved.as_ref().map(|s| s.calibration.clone()), bend);
     config.control_period_s = 1.0 / args.control_rate;
     config.start_time_s = t_first;
     config.stale_timeout_s = args.stale_timeout;
     config.finger_mode = if args.fingers == "per-joint" { FingerMode::PerJoint } else { FingerMode::Paper };
     config.input_period_s = median_period(&samples.iter().map(|s| s.0.t).collect::<Vec<_>>()).unwrap_or(0.01);
-    if args.calibrate_s > 0.0 {
+    if args.calibrate_s > 0.0 && saved.is_none() {
         let reference: Vec<TrackerPose> =
             samples.iter().take_while(|s| s.1.t <= t_first + args.calibrate_s).map(|s| s.1).collect();
         config
@@ -406,6 +401,7 @@ mod tests {
             tail: 0.1,
             bend_calibration: None,
             save_bend_calibration: None,
+            calibration: None,
         }
     }
 

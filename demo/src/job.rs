@@ -17,7 +17,7 @@ use teleglove_core::{
     pipeline::Pipeline,
 };
 use teleglove_glove_emulator::{EmulatorConfig, GloveKind, GroundTruth, Scenario};
-use teleglove_zenoh_bridge::zenoh::{Session, Wait};
+use teleglove_zenoh_bridge::zenoh::{Session, Wait, qos::CongestionControl};
 
 use teleglove_zenoh_bridge::{
     bridge::{Bridge, BridgeConfig},
@@ -56,6 +56,8 @@ pub struct DemoConfig {
     pub out_dir: PathBuf,
     /// Real-time priority of the bridge's clock thread (see [`BridgeConfig::realtime_priority`]).
     pub realtime_priority: Option<u8>,
+    /// Put the arm's latched stop this long after the glove stream starts, s (`None`: no stop).
+    pub stop_at_s: Option<f64>,
 }
 
 impl Default for DemoConfig {
@@ -70,6 +72,7 @@ impl Default for DemoConfig {
             pipeline: PipelineSettings::default(),
             out_dir: PathBuf::from("out/demo"),
             realtime_priority: Some(teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY),
+            stop_at_s: None,
         }
     }
 }
@@ -110,6 +113,41 @@ pub struct DemoSummary {
     pub locators: Vec<String>,
     /// How late the machine woke a 1 kHz probe thread during the run (same priority as the bridge's clock).
     pub machine: StallSummary,
+    /// The latched stop (`--stop-at`), when one was put.
+    pub stop: Option<StopReport>,
+}
+
+/// What the latched stop did, from the commands the robot's key carried.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct StopReport {
+    /// Controller time of the first command after the stop was put, s.
+    pub t_s: f64,
+    /// From that command until every joint was at rest, ms (`None`: not at rest by the end).
+    pub to_rest_ms: Option<f64>,
+    /// Commands after the rest, all holding it.
+    pub held_commands: u64,
+    /// The largest joint motion after the rest, rad (0: held).
+    pub moved_after_rest_rad: f64,
+}
+
+impl StopReport {
+    /// The report of a stop put at wall clock `stop_ns` (ns since the epoch), from the commands received.
+    fn of(received: &[(u64, Command)], stop_ns: u64) -> Option<StopReport> {
+        let after: Vec<&Command> = received.iter().filter(|(ns, _)| *ns >= stop_ns).map(|(_, c)| c).collect();
+        let first = after.first()?;
+        let rest = after.iter().position(|c| c.velocities.iter().all(|v| *v == 0.0));
+        let held = rest.map_or(&[][..], |i| &after[i..]);
+        let moved = held
+            .iter()
+            .flat_map(|c| c.positions.iter().zip(&held[0].positions).map(|(a, b)| (a - b).abs()))
+            .fold(0.0, f64::max);
+        Some(StopReport {
+            t_s: first.t,
+            to_rest_ms: rest.map(|i| (after[i].t - first.t) * 1e3),
+            held_commands: held.len() as u64,
+            moved_after_rest_rad: moved,
+        })
+    }
 }
 
 impl std::fmt::Display for DemoSummary {
@@ -139,6 +177,15 @@ impl std::fmt::Display for DemoSummary {
             None => writeln!(f, "  commands rejected by the robot: {}", self.commands_rejected)?,
         }
         writeln!(f, "  machine: {}", self.machine)?;
+        if let Some(s) = &self.stop {
+            let rest =
+                s.to_rest_ms.map_or("not at rest by the end".to_owned(), |ms| format!("at rest after {ms:.0} ms"));
+            writeln!(
+                f,
+                "  latched stop at t = {:.3} s: {rest}, then held for {} commands (moved {:.1e} rad)",
+                s.t_s, s.held_commands, s.moved_after_rest_rad
+            )?;
+        }
         writeln!(
             f,
             "  messages lost: {} glove frames, {} commands, {} gaps in the recording; {} bad messages",
@@ -230,8 +277,10 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         cfg.pipeline.control_rate_hz
     );
     let probe = StallProbe::start(cfg.realtime_priority);
+    let stop_timer = cfg.stop_at_s.map(|at| stop_after(session.clone(), pair.robot.clone(), at));
     let sent = publisher.run(samples, || true)?;
     let machine = probe.stop();
+    let stop_ns = stop_timer.and_then(|h| h.join().ok()).flatten();
     // Let the last commands and trajectory chunks through.
     std::thread::sleep(Duration::from_millis(300));
     let counters = bridge.stop().into_iter().map(|(_, c)| c).next().unwrap_or_default();
@@ -252,7 +301,8 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
     }
     let tracking = tracking_error(&reference, &received, &truth);
     let plot = cfg.out_dir.join("demo.svg");
-    write_plot(&plot, &reference, &received, &truth)?;
+    let stop = stop_ns.and_then(|ns| StopReport::of(&received, ns));
+    write_plot(&plot, &reference, &received, &truth, stop.map(|s| s.t_s))?;
     Ok(DemoSummary {
         glove_frames_sent: sent.frames,
         poses_sent: sent.poses,
@@ -270,6 +320,24 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         plot,
         locators,
         machine,
+        stop,
+    })
+}
+
+/// Puts the arm's latched stop after `at_s` seconds, on a thread; returns when it was put (wall clock, ns).
+fn stop_after(session: Session, arm: RobotArm, at_s: f64) -> std::thread::JoinHandle<Option<u64>> {
+    std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_secs_f64(at_s.max(0.0)));
+        let ns = wire::now_ns();
+        let body = Body::Stop(wire::StopRequest { seq: 0, reset: false, by: "demo --stop-at".into() });
+        let payload = wire::encode(&wire::Message { sent_ns: ns, body });
+        match session.put(arm.stop(), payload).congestion_control(CongestionControl::Block).wait() {
+            Ok(()) => Some(ns),
+            Err(e) => {
+                tracing::warn!("demo: cannot put the latched stop: {e}");
+                None
+            }
+        }
     })
 }
 
@@ -328,16 +396,25 @@ fn write_plot(
     reference: &Pipeline,
     received: &[(u64, Command)],
     truth: &HashMap<u64, GroundTruth>,
+    stop_t: Option<f64>,
 ) -> Result<(), Error> {
     let n_arm = reference.n_arm_joints();
     let names = reference.joint_names();
     let mut panels: Vec<(String, Vec<Series>)> = Vec::new();
-    let arm: Vec<Series> = (0..n_arm)
+    let mut arm: Vec<Series> = (0..n_arm)
         .map(|j| {
             let pts = received.iter().filter_map(|(_, c)| c.positions.get(j).map(|q| (c.t, *q))).collect();
             (names.get(j).cloned().unwrap_or_default(), pts)
         })
         .collect();
+    if let Some(t) = stop_t {
+        // The latched stop as a vertical line across the joints' range.
+        let values = arm.iter().flat_map(|(_, pts)| pts.iter().map(|p| p.1));
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        if lo.is_finite() && hi.is_finite() {
+            arm.push(("latched stop".into(), vec![(t, lo), (t, hi)]));
+        }
+    }
     panels.push(("arm joint commands (rad)".into(), arm));
     let mut robot = Vec::new();
     let mut human = Vec::new();

@@ -181,3 +181,41 @@ fn clutch_and_latched_stop_through_the_binaries() {
     assert_eq!(robot["limit_violations"], 0, "{robot}");
     assert!(pair_counters(&bridge, pair)["commands"].as_u64().unwrap() > 5000, "{bridge}");
 }
+
+/// `teleglove demo --stop-at 2`: the latched stop two seconds into the stream brings every joint to rest within
+/// the stopping time its limits give, holds it to the end, and shows in the plot.
+#[test]
+fn the_demo_shows_a_latched_stop() {
+    let out = std::env::temp_dir().join(format!("teleglove-e2e-demo-stop-{}", std::process::id()));
+    let demo = Node::spawn(
+        "demo",
+        &args(&[
+            "demo",
+            "--seconds",
+            "4",
+            "--stop-at",
+            "2",
+            "--data",
+            "fingertips",
+            "--rt-priority",
+            "0",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+    );
+    let summary = demo.wait_json(Duration::from_secs(60));
+    let stop = &summary["stop"];
+    eprintln!("demo --stop-at: {stop}");
+    let t = stop["t_s"].as_f64().unwrap();
+    assert!((1.8..2.6).contains(&t), "{stop}");
+    let to_rest = stop["to_rest_ms"].as_f64().expect("at rest");
+    assert!(to_rest < 600.0, "{stop}");
+    assert!(stop["held_commands"].as_u64().unwrap() > 1000, "{stop}");
+    assert_eq!(stop["moved_after_rest_rad"].as_f64(), Some(0.0), "{stop}");
+    assert_eq!(summary["limit_violations"], 0);
+    assert!(summary["bridge"]["rejected"].as_u64().unwrap() > 100, "the glove refused after the stop");
+    let svg = std::fs::read_to_string(out.join("demo.svg")).unwrap();
+    assert!(svg.contains("latched stop"), "the plot shows the stop");
+    let _ = std::fs::remove_dir_all(out);
+}

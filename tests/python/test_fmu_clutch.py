@@ -19,7 +19,7 @@ def run(s, k0, n):
     for k in range(k0, k0 + n):
         t = k * H
         set_values(s, {"tracker.position[1]": 0.35, "tracker.position[2]": -0.15 + 0.2 * t, "tracker.position[3]": -0.3})
-        assert s.doStep(t, H) in (0, 1)
+        s.doStep(t, H)  # fmpy raises on an error
         rows.append(s.getReal(arm_vrs()))
         states.append(s.getInteger([vr("clutch.state")])[0])
     return np.array(rows), states

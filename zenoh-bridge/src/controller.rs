@@ -5,7 +5,7 @@ use teleglove_core::{
     hand::HandModel,
     limits::JointLimits,
     pipeline::{
-        Pipeline, PipelineConfig, Rejected,
+        Pipeline, PipelineConfig, Rejected, SavedCalibration,
         engage::{Clutch, ClutchConfig, ClutchInput, EngageState},
     },
     robot_source::RobotSource,
@@ -102,6 +102,8 @@ pub struct PipelineSettings {
     pub guard: bool,
     /// The clutch: what a re-engage re-anchors, and the fist gesture (none by default).
     pub clutch: ClutchConfig,
+    /// A saved operator calibration (mapping and bend polynomials); `None`: the nominal mapping.
+    pub calibration: Option<SavedCalibration>,
 }
 
 impl Default for PipelineSettings {
@@ -114,6 +116,7 @@ impl Default for PipelineSettings {
             stale_after_s: 0.25,
             guard: false,
             clutch: ClutchConfig::default(),
+            calibration: None,
         }
     }
 }
@@ -123,8 +126,18 @@ impl PipelineSettings {
     pub fn config(&self) -> Result<PipelineConfig, Error> {
         let err = |message: String| Error::Controller { pair: String::new(), message };
         let robot = crate::load_robot(&self.robot)?;
-        let hand = HandModel::human(self.hand_length_m).map_err(|e| err(e.to_string()))?;
-        let mut cfg = PipelineConfig::new(robot, hand);
+        let saved = self.calibration.as_ref();
+        if let Some(s) = saved {
+            s.check(&robot).map_err(|e| err(format!("calibration of {}: {e}", s.operator)))?;
+        }
+        let hand_length = saved.map_or(self.hand_length_m, |s| s.hand_length_m);
+        let hand = HandModel::human(hand_length).map_err(|e| err(e.to_string()))?;
+        let mut cfg = PipelineConfig::calibrated(
+            robot,
+            hand,
+            saved.map(|s| s.calibration.clone()),
+            saved.and_then(|s| s.bend.clone()),
+        );
         cfg.control_period_s = 1.0 / self.control_rate_hz;
         cfg.input_period_s = 1.0 / self.input_rate_hz;
         cfg.stale_timeout_s = self.stale_after_s;

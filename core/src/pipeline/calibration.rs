@@ -365,3 +365,124 @@ fn quat(q: [f64; 4]) -> UnitQuaternion<f64> {
 fn wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
+
+/// The version of [`SavedCalibration`]'s format this build writes and reads.
+pub const SAVED_CALIBRATION_VERSION: u32 = 1;
+
+/// One operator's calibration as a file keeps it (`teleglove calibrate` writes it as JSON): the workspace mapping
+/// (shoulders, scale, orientation, reference configuration), the hand length and, for bend gloves, the
+/// polynomials; for one robot, in a versioned format.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedCalibration {
+    /// [`SAVED_CALIBRATION_VERSION`] when written.
+    pub version: u32,
+    /// The operator's name.
+    pub operator: String,
+    /// The robot's name ([`crate::robot::Robot::name`]) the mapping was fitted for.
+    pub robot: String,
+    /// The operator's hand length, m.
+    pub hand_length_m: f64,
+    /// The operator-to-robot mapping.
+    pub calibration: Calibration,
+    /// The bend glove's polynomials, for bend gloves.
+    #[serde(default)]
+    pub bend: Option<BendCalibration>,
+}
+
+/// Why a saved calibration cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SavedCalibrationError {
+    #[error("the calibration file has format version {got}; this build reads version {expected}")]
+    Version { got: u32, expected: u32 },
+    #[error("the calibration file is for robot {file:?}, not {robot:?}: calibrate again for this robot")]
+    OtherRobot { file: String, robot: String },
+    #[error("the calibration file's reference configuration has {got} joints; robot {robot:?} has {expected}")]
+    Joints { robot: String, got: usize, expected: usize },
+    #[error("the calibration file's hand length {0} m is not a hand length")]
+    HandLength(f64),
+    #[error("the calibration file's mapping is invalid: {0}")]
+    Invalid(#[from] CalibrationError),
+}
+
+impl SavedCalibration {
+    /// A file's contents for this operator and robot, at the current version.
+    pub fn new(
+        operator: &str,
+        robot: &crate::robot::Robot,
+        hand_length_m: f64,
+        calibration: Calibration,
+        bend: Option<BendCalibration>,
+    ) -> SavedCalibration {
+        SavedCalibration {
+            version: SAVED_CALIBRATION_VERSION,
+            operator: operator.to_owned(),
+            robot: robot.name.clone(),
+            hand_length_m,
+            calibration,
+            bend,
+        }
+    }
+
+    /// Checks that this file can drive `robot`: its version, its robot's name, its reference configuration's
+    /// length, its hand length and its mapping's values.
+    pub fn check(&self, robot: &crate::robot::Robot) -> Result<(), SavedCalibrationError> {
+        if self.version != SAVED_CALIBRATION_VERSION {
+            return Err(SavedCalibrationError::Version { got: self.version, expected: SAVED_CALIBRATION_VERSION });
+        }
+        if self.robot != robot.name {
+            return Err(SavedCalibrationError::OtherRobot { file: self.robot.clone(), robot: robot.name.clone() });
+        }
+        let expected = robot.arm.dof();
+        if let Some(q) = &self.calibration.reference_q
+            && q.len() != expected
+        {
+            return Err(SavedCalibrationError::Joints { robot: robot.name.clone(), got: q.len(), expected });
+        }
+        if !(self.hand_length_m.is_finite() && self.hand_length_m > 0.0) {
+            return Err(SavedCalibrationError::HandLength(self.hand_length_m));
+        }
+        self.calibration.validate()?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod saved_tests {
+    use super::*;
+    use crate::robot::Robot;
+
+    #[test]
+    fn a_saved_calibration_is_checked_against_the_robot() {
+        let paper = Robot::preset("paper").unwrap();
+        let pipeline = crate::pipeline::Pipeline::new(crate::pipeline::PipelineConfig::new(
+            paper.clone(),
+            HandModel::human(0.19).unwrap(),
+        ))
+        .unwrap();
+        let good = SavedCalibration::new("alice", &paper, 0.19, pipeline.calibration().clone(), None);
+        assert_eq!(good.check(&paper), Ok(()));
+        let json = serde_json::to_string(&good).unwrap();
+        assert_eq!(serde_json::from_str::<SavedCalibration>(&json).unwrap(), good);
+        let mut short = good.clone();
+        short.calibration.reference_q = Some(vec![0.0; 6]);
+        let mut scaled = good.clone();
+        scaled.calibration.scale = -1.0;
+        let cases = [
+            (SavedCalibration { version: 2, ..good.clone() }, SavedCalibrationError::Version { got: 2, expected: 1 }),
+            (
+                SavedCalibration { robot: "panda".into(), ..good.clone() },
+                SavedCalibrationError::OtherRobot { file: "panda".into(), robot: "paper".into() },
+            ),
+            (short, SavedCalibrationError::Joints { robot: "paper".into(), got: 6, expected: 7 }),
+            (SavedCalibration { hand_length_m: 0.0, ..good.clone() }, SavedCalibrationError::HandLength(0.0)),
+            (scaled, SavedCalibrationError::Invalid(CalibrationError::Invalid("scale"))),
+        ];
+        for (file, expected) in cases {
+            assert_eq!(file.check(&paper), Err(expected));
+        }
+        // The same file for another robot of another name.
+        let panda = Robot::preset("panda").unwrap();
+        assert!(matches!(good.check(&panda), Err(SavedCalibrationError::OtherRobot { .. })));
+    }
+}

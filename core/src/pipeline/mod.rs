@@ -52,8 +52,8 @@ use crate::limits::JointLimits;
 use crate::robot::Robot;
 
 pub use calibration::{
-    Calibration, CalibrationError, OperatorBody, RobotReference, WORKSPACE_MARGIN, fit_bend_calibration,
-    reference_configuration,
+    Calibration, CalibrationError, OperatorBody, RobotReference, SAVED_CALIBRATION_VERSION, SavedCalibration,
+    SavedCalibrationError, WORKSPACE_MARGIN, fit_bend_calibration, reference_configuration,
 };
 pub use guard::{GuardError, SafetyConfig, Workspace};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
