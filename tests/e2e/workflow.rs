@@ -219,3 +219,67 @@ fn the_demo_shows_a_latched_stop() {
     assert!(svg.contains("latched stop"), "the plot shows the stop");
     let _ = std::fs::remove_dir_all(out);
 }
+
+/// The saved calibration end to end: `emulate --with-calibration` writes a recording, `calibrate` fits one file
+/// for alice, `plan --calibration` plans with it (and gives the same rows as the online fit it replaces, fitted on
+/// the same poses), a file of another version or for another robot is refused with a clear error, and
+/// `bridge --calibration` starts with it.
+#[test]
+fn a_saved_calibration_drives_plan_and_bridge() {
+    let dir = std::env::temp_dir().join(format!("teleglove-e2e-calibration-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let rec = dir.join("rec");
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_owned();
+    let run = |a: &[String]| {
+        let out = std::process::Command::new(crate::nodes::teleglove()).args(a).output().expect("teleglove runs");
+        (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let emulate =
+        args(&["emulate", "--scenario", "reach-grasp", "--glove", "bend", "--seconds", "2", "--with-calibration"]);
+    let (ok, err) = run(&with(emulate, args(&["--out", &path(&rec)])));
+    assert!(ok, "{err}");
+    let alice = dir.join("alice.json");
+    let (ok, err) =
+        run(&args(&["calibrate", "--recording", &path(&rec), "--operator", "alice", "--out", &path(&alice)]));
+    assert!(ok, "{err}");
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&alice).unwrap()).unwrap();
+    assert_eq!(saved["version"], 1);
+    assert_eq!((saved["operator"].as_str(), saved["robot"].as_str()), (Some("alice"), Some("paper")));
+    assert!(saved["bend"].is_object(), "a bend glove's file holds its polynomials: {saved}");
+
+    let sensors = path(&rec.join("sensors.csv"));
+    let plan = |extra: &[&str], out: &str| {
+        let mut a = args(&["plan", "--glove", &sensors, "--out", &path(&dir.join(out))]);
+        a.extend(args(extra));
+        run(&a)
+    };
+    let (ok, err) = plan(&["--calibration", &path(&alice)], "saved.csv");
+    assert!(ok, "{err}");
+    let (ok, err) = plan(&[], "online.csv");
+    assert!(ok, "{err}");
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    assert_eq!(read("saved.csv"), read("online.csv"), "the file holds exactly what the online fit finds");
+
+    // Another version, another robot: clear errors.
+    let mut other = saved.clone();
+    other["version"] = 2.into();
+    std::fs::write(dir.join("v2.json"), other.to_string()).unwrap();
+    let (ok, err) = plan(&["--calibration", &path(&dir.join("v2.json"))], "x.csv");
+    assert!(!ok && err.contains("format version 2, this build reads version 1"), "{err}");
+    let (ok, err) = plan(&["--calibration", &path(&alice), "--robot", "panda"], "x.csv");
+    assert!(!ok && err.contains("is for robot \"paper\", not \"panda\""), "{err}");
+
+    let port = free_port();
+    let bridge = Node::spawn(
+        "bridge",
+        &with(
+            args(&["bridge", "--calibration", &path(&alice), "--rt-priority", "0", "--seconds", "1"]),
+            net("peer", &[], &[port]),
+        ),
+    );
+    let summary = bridge.wait_json(Duration::from_secs(30));
+    assert_eq!(summary["node"], "bridge", "{summary}");
+    let (ok, err) = run(&args(&["bridge", "--calibration", &path(&dir.join("v2.json")), "--seconds", "1"]));
+    assert!(!ok && err.contains("format version 2"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
