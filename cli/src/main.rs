@@ -12,6 +12,7 @@ mod ik;
 mod net;
 mod plan;
 mod record;
+mod replay;
 mod robot;
 mod robot_spec;
 mod stop;
@@ -51,6 +52,9 @@ enum Command {
     /// Fit one operator's calibration from a calibration recording into a versioned file (for bridge and plan
     /// --calibration).
     Calibrate(calibrate::Args),
+    /// Put a recording's operator inputs (glove frames, poses, calibrations, engage) back on their keys, with the
+    /// original timing (or scaled by --speed).
+    Replay(replay::Args),
     /// The latched stop of one robot arm (`--reset` releases it), confirmed by its bridge.
     Stop(stop::Args),
     /// A plain Zenoh router (for gloves and robots on different sites); Ctrl-C stops it.
@@ -76,6 +80,7 @@ fn main() -> anyhow::Result<()> {
         Command::Router(args) => net::router(args),
         Command::View(args) => view::run(args),
         Command::Stop(args) => stop::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Calibrate(args) => calibrate::run(args),
     }
 }

@@ -283,3 +283,54 @@ fn a_saved_calibration_drives_plan_and_bridge() {
     assert!(!ok && err.contains("format version 2"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Record and replay: the demo's recording, replayed into a fresh bridge, gives that bridge every glove frame and
+/// pose the demo's bridge got, in order (no gap, nothing refused), and it commands the robot from them. The
+/// commands themselves match only up to the bridge's step timing (a frame's step runs on its arrival), which a
+/// replay over the network reproduces to within the scheduler's jitter, not to 1e-9.
+#[test]
+fn a_recorded_demo_replays_into_a_fresh_bridge() {
+    let dir = std::env::temp_dir().join(format!("teleglove-e2e-replay-{}", std::process::id()));
+    let demo = Node::spawn(
+        "demo",
+        &args(&[
+            "demo",
+            "--seconds",
+            "2",
+            "--data",
+            "fingertips",
+            "--rt-priority",
+            "0",
+            "--json",
+            "--out",
+            dir.to_str().unwrap(),
+        ]),
+    );
+    let demo = demo.wait_json(Duration::from_secs(60));
+    let recorded = dir.join("session.mcap");
+    let port = free_port();
+    let bridge = Node::spawn(
+        "bridge",
+        &with(args(&["bridge", "--pair", "alice/right=paper/arm", "--rt-priority", "0"]), net("peer", &[], &[port])),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let replay = Node::spawn(
+        "replay",
+        &with(args(&["replay", recorded.to_str().unwrap(), "--speed", "1"]), net("peer", &[port], &[])),
+    );
+    let replay = replay.wait_json(Duration::from_secs(60));
+    std::thread::sleep(Duration::from_millis(300));
+    let bridge = bridge.interrupt();
+    let c = pair_counters(&bridge, "alice/right=paper/arm");
+    let keys = &replay["keys"];
+    assert_eq!(c["glove_frames"], keys["teleglove/alice/right/glove"], "{c} {replay}");
+    assert_eq!(c["poses"], keys["teleglove/alice/right/pose"], "{c} {replay}");
+    assert_eq!(c["glove_frames"], demo["bridge"]["glove_frames"], "as many frames as the demo's bridge got");
+    assert_eq!(
+        (c["glove_gaps"].as_u64(), c["bad_messages"].as_u64(), c["rejected"].as_u64()),
+        (Some(0), Some(0), Some(0))
+    );
+    assert_eq!(replay["refused"], 0);
+    assert!(c["commands"].as_u64().unwrap() > 1500, "{c}");
+    let _ = std::fs::remove_dir_all(dir);
+}
