@@ -34,7 +34,8 @@ use teleglove_core::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus};
 /// Arguments of `teleglove plan`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
-    /// The glove recording: a sensor CSV file in the emulator's format.
+    /// The glove recording: a sensor CSV file in the emulator's format, or an MCAP recording (`teleglove record`,
+    /// the demo's `session.mcap`: its glove frames paired with its poses).
     #[arg(long)]
     pub glove: PathBuf,
     /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
@@ -133,8 +134,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         None => HandModel::human(teleglove_glove_emulator::DEFAULT_HAND_LENGTH_M)?,
     };
-    let samples = teleglove_glove_emulator::csv::read_sensors_path(&args.glove)
-        .with_context(|| format!("cannot read the glove recording {}", args.glove.display()))?;
+    let samples = if args.glove.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+        crate::replay::samples(&args.glove)?
+    } else {
+        teleglove_glove_emulator::csv::read_sensors_path(&args.glove)
+            .with_context(|| format!("cannot read the glove recording {}", args.glove.display()))?
+    };
     let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
         bail!("{} holds no samples", args.glove.display());
     };

@@ -101,3 +101,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+/// The glove frames of a recording paired with its tracker poses (by sequence number, as the glove publisher
+/// numbers them), in recorded order: what `teleglove plan --glove session.mcap` plans from. The first
+/// operator hand with glove frames in the recording is taken; its sensor time stamps are the frames' own.
+pub fn samples(
+    path: &std::path::Path,
+) -> anyhow::Result<Vec<(teleglove_core::frame::GloveFrame, teleglove_core::frame::TrackerPose)>> {
+    use wire::Body;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut operator: Option<String> = None;
+    let mut frames = Vec::new();
+    let mut poses = std::collections::HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).with_context(|| format!("{} is not an MCAP file", path.display()))? {
+        let m = m.with_context(|| format!("a damaged record in {}", path.display()))?;
+        let Some(prefix) = m.channel.topic.rsplit_once('/').map(|(p, _)| p.to_owned()) else { continue };
+        let Ok(msg) = wire::decode(&m.data) else { continue };
+        match msg.body {
+            Body::Glove { frame, .. } if operator.get_or_insert_with(|| prefix.clone()) == &prefix => {
+                frames.push(frame)
+            }
+            Body::Pose(p) => {
+                poses.entry(prefix).or_insert_with(std::collections::HashMap::new).insert(p.seq, p);
+            }
+            _ => {}
+        }
+    }
+    let Some(operator) = operator else { bail!("{} holds no glove frame", path.display()) };
+    let poses = poses.remove(&operator).unwrap_or_default();
+    Ok(frames.into_iter().filter_map(|f| poses.get(&f.seq).map(|p| (f, *p))).collect())
+}

@@ -293,18 +293,7 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     let dir = std::env::temp_dir().join(format!("teleglove-e2e-replay-{}", std::process::id()));
     let demo = Node::spawn(
         "demo",
-        &args(&[
-            "demo",
-            "--seconds",
-            "2",
-            "--data",
-            "fingertips",
-            "--rt-priority",
-            "0",
-            "--json",
-            "--out",
-            dir.to_str().unwrap(),
-        ]),
+        &args(&["demo", "--seconds", "2", "--rt-priority", "0", "--json", "--out", dir.to_str().unwrap()]),
     );
     let demo = demo.wait_json(Duration::from_secs(60));
     let recorded = dir.join("session.mcap");
@@ -332,5 +321,20 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     );
     assert_eq!(replay["refused"], 0);
     assert!(c["commands"].as_u64().unwrap() > 1500, "{c}");
+
+    // `plan --glove session.mcap` plans from the recording: the same rows as from the emulator's CSV of the same
+    // operator (the demo's defaults: reach-grasp, inertial glove, seed 0, 100 Hz, 2 s), to the last digit.
+    let run = |a: &[String]| {
+        let out = std::process::Command::new(crate::nodes::teleglove()).args(a).output().expect("teleglove runs");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_owned();
+    run(&args(&["emulate", "--scenario", "reach-grasp", "--glove", "inertial", "--seconds", "2", "--out", &p("rec")]));
+    run(&args(&["plan", "--glove", &p("session.mcap"), "--out", &p("from-mcap.csv")]));
+    run(&args(&["plan", "--glove", &p("rec/sensors.csv"), "--out", &p("from-csv.csv")]));
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+    let (mcap_rows, csv_rows) = (read("from-mcap.csv"), read("from-csv.csv"));
+    assert!(mcap_rows.lines().count() > 2000, "{} rows", mcap_rows.lines().count());
+    assert!(mcap_rows == csv_rows, "plan from the recording differs from plan from the CSV");
     let _ = std::fs::remove_dir_all(dir);
 }
