@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod bridge;
+mod calibrate;
 mod demo;
 mod emulate;
 mod fingers;
@@ -11,8 +12,10 @@ mod ik;
 mod net;
 mod plan;
 mod record;
+mod replay;
 mod robot;
 mod robot_spec;
+mod stop;
 mod view;
 
 /// Copy an operator's hands onto a robot: data gloves and a VR tracker in, safe joint trajectories out.
@@ -46,6 +49,14 @@ enum Command {
     Record(record::Args),
     /// The live Foxglove view: the robots' arm and finger frames and joint states on a Foxglove WebSocket server.
     View(view::Args),
+    /// Fit one operator's calibration from a calibration recording into a versioned file (for bridge and plan
+    /// --calibration).
+    Calibrate(calibrate::Args),
+    /// Put a recording's operator inputs (glove frames, poses, calibrations, engage) back on their keys, with the
+    /// original timing (or scaled by --speed).
+    Replay(replay::Args),
+    /// The latched stop of one robot arm (`--reset` releases it), confirmed by its bridge.
+    Stop(stop::Args),
     /// A plain Zenoh router (for gloves and robots on different sites); Ctrl-C stops it.
     Router(net::RouterArgs),
 }
@@ -68,5 +79,8 @@ fn main() -> anyhow::Result<()> {
         Command::Record(args) => record::run(args),
         Command::Router(args) => net::router(args),
         Command::View(args) => view::run(args),
+        Command::Stop(args) => stop::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
     }
 }
