@@ -154,12 +154,17 @@ impl Anchor {
         Anchor { position_m: d.into(), rotation: [q.w, q.i, q.j, q.k] }
     }
 
-    /// `pose` with the offset applied.
+    /// `pose` with the offset applied. Without a rotation offset the orientation is passed on bit for bit (no
+    /// renormalisation), so an engaged clutch that never re-anchored changes nothing.
     pub fn apply(&self, pose: &TrackerPose) -> TrackerPose {
-        let r = quat(self.rotation) * quat(pose.orientation);
-        let q = r.quaternion();
+        let orientation = if self.rotation == [1.0, 0.0, 0.0, 0.0] {
+            pose.orientation
+        } else {
+            let q = (quat(self.rotation) * quat(pose.orientation)).into_inner();
+            [q.w, q.i, q.j, q.k]
+        };
         let p = Vector3::from(pose.position) + Vector3::from(self.position_m);
-        TrackerPose { position: p.into(), orientation: [q.w, q.i, q.j, q.k], ..*pose }
+        TrackerPose { position: p.into(), orientation, ..*pose }
     }
 }
 
