@@ -448,18 +448,22 @@ fn status_code(status: IkStatus) -> u8 {
 /// (`Seed::Mid`, so the arm starts in whatever branch and arm angle the solver prefers, not the path's own), then
 /// tracks with `Seed::Previous`. Every answer is written with its status (what the pipeline would command).
 fn solve_feasible_ours(dir: &Path, stem: &str, solver: &mut Solver, rows: &[Vec<f64>]) {
-    let mut out = vec!["q1,q2,q3,q4,q5,q6,q7,time_ns,status".to_string()];
+    let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
+    let mut sols = Vec::with_capacity(rows.len());
+    // The thread CPU time covers the solves only (the answers are formatted afterwards).
     let cpu0 = thread_cpu_ns();
-    for (i, r) in rows.iter().enumerate() {
+    for (i, target) in targets.iter().enumerate() {
         let seed = if i % FEASIBLE_STEPS == 0 { Seed::Mid } else { Seed::Previous };
-        let target = pose_from_fields(&r[7..]);
         let t0 = Instant::now();
-        let sol = solver.solve(&target, seed);
-        let dt = t0.elapsed().as_nanos();
+        let sol = solver.solve(target, seed);
+        sols.push((sol, t0.elapsed().as_nanos()));
+    }
+    write_cpu(&dir.join(format!("{stem}.cpu")), thread_cpu_ns() - cpu0, rows.len());
+    let mut out = vec!["q1,q2,q3,q4,q5,q6,q7,time_ns,status".to_string()];
+    for (sol, dt) in sols {
         let qs = sol.q.iter().map(|v| format!("{v:.17e}")).collect::<Vec<_>>().join(",");
         out.push(format!("{qs},{dt},{}", status_code(sol.status)));
     }
-    write_cpu(&dir.join(format!("{stem}.cpu")), thread_cpu_ns() - cpu0, rows.len());
     fs::write(dir.join(format!("{stem}.sol.csv")), out.join("\n") + "\n").unwrap();
 }
 

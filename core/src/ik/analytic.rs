@@ -32,9 +32,34 @@ use std::f64::consts::{PI, TAU};
 /// boundary, where tracking tries the neighbouring branches too.
 const NEAR: f64 = 0.25;
 
+/// Below this |sin| (see [`NEAR`]) tracking's fast path leaves the solve to damped least squares and the
+/// neighbouring branches.
+const NEAR_FAST: f64 = 0.02;
+
 /// How far (rad) a closed-form joint value may overshoot its limit by rounding and still count as inside (then
 /// it is clamped onto the limit: a pose change of the same order, far below the 1e-9 acceptance).
 const EDGE_SLACK: f64 = 1e-12;
+
+/// Scan points of a cold solve per turn of ψ (at least 3 per arc).
+const COLD_SCAN_PER_TURN: f64 = 8.0;
+
+/// How many of a cold solve's best scan points are refined.
+const COLD_REFINED: usize = 3;
+
+/// Golden-section iterations of a cold solve's refinement (the bracket shrinks to 0.618^18 ≈ 2e-4 of its width).
+const COLD_GOLDEN_ITERS: u32 = 18;
+
+/// A cold solve's scan point: branch bits, ψ and the bracket (lo, hi) of its refinement, rad.
+type ScanPoint = (u8, f64, f64, f64);
+
+/// Keeps the best entries (by their first field) in `top`, best first.
+fn insert_top<T: Copy>(top: &mut [Option<(f64, T)>], item: (f64, T)) {
+    let Some(pos) = top.iter().position(|t| t.is_none_or(|t| item.0 > t.0)) else { return };
+    for i in (pos + 1..top.len()).rev() {
+        top[i] = top[i - 1];
+    }
+    top[pos] = Some(item);
+}
 
 /// Most intervals an interval set holds.
 const CAP: usize = 24;
@@ -171,6 +196,23 @@ impl JointFn {
             JointFn::Cos { f, g } => g * trig(f, s, c).clamp(-1.0, 1.0).acos(),
         }
     }
+
+    /// θ and dθ/dψ at (sin ψ, cos ψ) (the derivative of a cosine-type joint is capped where it is singular).
+    #[inline]
+    fn theta_d(&self, s: f64, c: f64) -> (f64, f64) {
+        match self {
+            JointFn::Tan { num, den } => {
+                let (n, d) = (trig(num, s, c), trig(den, s, c));
+                let (dn, dd) = (num[0] * c - num[1] * s, den[0] * c - den[1] * s);
+                (n.atan2(d), (dn * d - n * dd) / (n * n + d * d).max(1e-300))
+            }
+            JointFn::Cos { f, g } => {
+                let v = trig(f, s, c).clamp(-1.0, 1.0);
+                let dv = f[0] * c - f[1] * s;
+                (g * v.acos(), -g * dv / (1.0 - v * v).max(1e-24).sqrt())
+            }
+        }
+    }
 }
 
 /// A joint's position in the normal form: `q = wrap(θ − shift)` and its limits.
@@ -178,6 +220,8 @@ impl JointFn {
 struct JointMap {
     shift: f64,
     lim: JointLimits,
+    /// Sine and cosine of the limits in the normal form (`min + shift`, `max + shift`).
+    lim_sc: [(f64, f64); 2],
     /// Whether the range covers the whole circle (then the joint never restricts ψ).
     free: bool,
 }
@@ -200,9 +244,7 @@ impl JointMap {
         }
         let mut roots = [0.0; 8];
         let mut n = 0;
-        for l in [self.lim.min, self.lim.max] {
-            let lambda = l + self.shift;
-            let (sl, cl) = lambda.sin_cos();
+        for (sl, cl) in self.lim_sc {
             match f {
                 JointFn::Tan { num, den } => trig_roots(
                     num[0] * cl - den[0] * sl,
@@ -346,7 +388,8 @@ impl Analytic {
         let g = SrsGeometry::detect(chain)?;
         let maps = std::array::from_fn(|i| {
             let lim = *chain.joint_limits(i);
-            JointMap { shift: g.shift[i], lim, free: lim.max - lim.min >= TAU }
+            let lim_sc = [(lim.min + g.shift[i]).sin_cos(), (lim.max + g.shift[i]).sin_cos()];
+            JointMap { shift: g.shift[i], lim, lim_sc, free: lim.max - lim.min >= TAU }
         });
         Some(Analytic {
             pre_inv: g.pre_inv.into(),
@@ -420,9 +463,14 @@ impl Analytic {
     const JOINT_INDEX: [usize; 6] = [0, 1, 2, 4, 5, 6];
 
     fn feasible(&self, fns: &[JointFn; 6]) -> IntervalSet {
+        self.feasible_of(fns, 0..6)
+    }
+
+    /// The feasible ψ set of the joints `range` of `fns` (0..3 the shoulder's, 3..6 the wrist's).
+    fn feasible_of(&self, fns: &[JointFn; 6], range: std::ops::Range<usize>) -> IntervalSet {
         let mut set = IntervalSet::FULL;
-        for (f, &j) in fns.iter().zip(&Self::JOINT_INDEX) {
-            set = set.intersect(&self.maps[j].feasible(f));
+        for k in range {
+            set = set.intersect(&self.maps[Self::JOINT_INDEX[k]].feasible(&fns[k]));
             if set.is_empty() {
                 break;
             }
@@ -438,6 +486,19 @@ impl Analytic {
             q[j] = self.maps[j].q(f.theta(s, c));
         }
         q
+    }
+
+    /// The joints at arm angle `psi` and their derivatives by ψ (the elbow's is 0).
+    fn eval_d(&self, el: &ElbowModel, fns: &[JointFn; 6], psi: f64) -> ([f64; 7], [f64; 7]) {
+        let (s, c) = psi.sin_cos();
+        let (mut q, mut dq) = ([0.0; 7], [0.0; 7]);
+        q[3] = el.q4;
+        for (f, &j) in fns.iter().zip(&Self::JOINT_INDEX) {
+            let (t, d) = f.theta_d(s, c);
+            q[j] = self.maps[j].q(t);
+            dq[j] = d;
+        }
+        (q, dq)
     }
 
     #[cfg(test)]
@@ -561,52 +622,141 @@ impl Analytic {
         Some(cont)
     }
 
+    /// Tracking's fast path, away from every branch boundary: the seed's own branch at the arm angle whose joints
+    /// are nearest the seed (the seed's shoulder rotation, then one Gauss-Newton step on the joint step weighted by
+    /// `weights`), then one self-motion step of ψ towards the best of `score` (at most `rate` rad of ψ, each joint at
+    /// most its `caps` entry, rad). No feasible set is computed: the answer is checked against the limits instead.
+    /// Also returns whether the seed is near a branch boundary (then no self-motion step is taken). `None` very
+    /// near a shoulder, elbow or wrist singularity, when the elbow cannot reach, when the answer is outside
+    /// the limits, or when ψ is within a finite-difference step of an end of its arc (the caller's slower path
+    /// knows the arc then).
+    pub fn track_fast(
+        &self,
+        target: &Tf,
+        seed: &[f64],
+        weights: &[f64; 7],
+        rate: f64,
+        caps: &[f64; 7],
+        score: impl Fn(&[f64; 7]) -> f64,
+    ) -> Option<(AnalyticSolution, bool)> {
+        let ([g2, g4, g6], near, r_seed) = self.seed_branch(seed);
+        if near.iter().any(|n| *n < NEAR_FAST) {
+            return None;
+        }
+        // Near a branch boundary no self-motion: the branch it would choose can end while the path crosses over.
+        let boundary = near.iter().any(|n| *n < NEAR);
+        let rate = if boundary { 0.0 } else { rate };
+        let (td, x_sw) = self.normal_target(target)?;
+        let el = self.elbow(&td.r, &x_sw, g4, true)?;
+        let fns = Self::joints(&el, g2, g6);
+        let mut psi = frob(&r_seed, &el.a_s).atan2(frob(&r_seed, &el.b_s));
+        let (q, dq) = self.eval_d(&el, &fns, psi);
+        let (mut num, mut den) = (0.0, 0.0);
+        for j in 0..7 {
+            num += weights[j] * (q[j] - seed[j]) * dq[j];
+            den += weights[j] * dq[j] * dq[j];
+        }
+        if den > 0.0 && num.is_finite() {
+            psi -= (num / den).clamp(-0.1, 0.1);
+        }
+        let f = |p: f64| {
+            let mut q = self.eval(&el, &fns, p);
+            if self.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY }
+        };
+        let mut q = self.eval(&el, &fns, psi);
+        let inside = self.fit(&mut q);
+        // The self-motion step without the arc, when ψ is not within a finite-difference step of its ends.
+        let mut next = if inside { redundancy::step_towards_best_local(psi, rate, f) } else { None };
+        if next.is_none() {
+            // At (or past) an end of the arc: the arc, ψ moved onto it, and the step inside it.
+            let set = self.feasible(&fns);
+            psi = nearest_inside(&set, psi, 0.0, 0.0)?;
+            q = self.eval(&el, &fns, psi);
+            if !self.fit(&mut q) {
+                return None;
+            }
+            let (lo, hi) = arc_of(&set, psi)?;
+            let t = wrap(psi, 0.5 * (lo + hi)).clamp(lo, hi);
+            next = Some(psi + (redundancy::step_towards_best(t, lo, hi, rate, f) - t));
+        }
+        let branch = branch_bits(g2, g4, g6);
+        let cont = AnalyticSolution { q, branch, psi: wrap(psi, 0.0) };
+        let mut next = next.unwrap_or(psi);
+        for _ in 0..4 {
+            if next == psi {
+                return Some((cont, boundary));
+            }
+            let mut q = self.eval(&el, &fns, next);
+            let moved = self_motion_ratio(&q, &cont.q, caps);
+            if moved <= 1.0 {
+                if !self.fit(&mut q) {
+                    return Some((cont, boundary));
+                }
+                return Some((AnalyticSolution { q, branch, psi: wrap(next, 0.0) }, boundary));
+            }
+            next = psi + (next - psi) * 0.9 / moved;
+        }
+        Some((cont, boundary))
+    }
+
     /// A cold solve by the objective: over every branch and every arc of its feasible set, the arm angle with the
-    /// largest `score` (a scan of about 16 points per turn of ψ, then a golden-section search around the best
-    /// point). `None` when no in-limit solution exists.
+    /// largest `score`. Every arc is scanned coarsely (about 8 points per turn of ψ, at least 3 per arc), and only
+    /// the [`COLD_REFINED`] best points are refined by a golden-section search within a scan step of them. `None`
+    /// when no in-limit solution exists.
     pub fn cold_best(&self, target: &Tf, score: impl Fn(&[f64; 7]) -> f64) -> Option<AnalyticSolution> {
         let (td, x_sw) = self.normal_target(target)?;
-        let mut best: Option<(f64, AnalyticSolution)> = None;
+        let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
+        // The best scan points: (value, branch, ψ, bracket lo, bracket hi), best first.
+        let mut top: [Option<(f64, ScanPoint)>; COLD_REFINED] = [None; COLD_REFINED];
         let mut arcs = [(0.0, 0.0); CAP];
-        for g4 in [1.0, -1.0] {
-            let Some(el) = self.elbow(&td.r, &x_sw, g4, true) else { continue };
-            for g2 in [1.0, -1.0] {
-                for g6 in [1.0, -1.0] {
-                    let fns = Self::joints(&el, g2, g6);
-                    let set = self.feasible(&fns);
-                    let n = set.arcs(&mut arcs);
-                    for &(lo, hi) in &arcs[..n] {
-                        let value = |p: f64| {
-                            let mut q = self.eval(&el, &fns, p);
-                            if self.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY }
-                        };
-                        let width = hi - lo;
-                        let k = ((width / TAU * 16.0).ceil() as usize).max(3);
-                        let h = width / k as f64;
-                        let (mut p_best, mut v_best) = (f64::NAN, f64::NEG_INFINITY);
-                        for j in 0..k {
-                            let p = lo + (j as f64 + 0.5) * h;
-                            let v = value(p);
-                            if v > v_best {
-                                (p_best, v_best) = (p, v);
-                            }
-                        }
-                        if !v_best.is_finite() {
-                            continue;
-                        }
-                        let (p, v) = golden_max((p_best - h).max(lo), (p_best + h).min(hi), 24, value);
-                        if v > v_best {
-                            (p_best, v_best) = (p, v);
-                        }
-                        if best.as_ref().is_none_or(|(bv, _)| v_best > *bv) {
-                            let mut q = self.eval(&el, &fns, p_best);
-                            if self.fit(&mut q) {
-                                let sol =
-                                    AnalyticSolution { q, branch: branch_bits(g2, g4, g6), psi: wrap(p_best, 0.0) };
-                                best = Some((v_best, sol));
-                            }
-                        }
+        // The shoulder's joints depend on the elbow and the shoulder's sign only, the wrist's on the elbow and the
+        // wrist's sign: their feasible sets per (elbow, sign), [side][elbow][sign], intersected per branch.
+        let mut half = [[[IntervalSet::EMPTY; 2]; 2]; 2];
+        for (e, el) in elbows.iter().enumerate() {
+            let Some(el) = el.as_ref() else { continue };
+            for (k, g) in [1.0, -1.0].into_iter().enumerate() {
+                let fns = Self::joints(el, g, g);
+                half[0][e][k] = self.feasible_of(&fns, 0..3);
+                half[1][e][k] = self.feasible_of(&fns, 3..6);
+            }
+        }
+        for branch in 0..8u8 {
+            let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+            let e = (branch >> 1 & 1) as usize;
+            let Some(el) = elbows[e].as_ref() else { continue };
+            let fns = Self::joints(el, sign(1), sign(4));
+            let set = half[0][e][(branch & 1) as usize].intersect(&half[1][e][(branch >> 2 & 1) as usize]);
+            let n = set.arcs(&mut arcs);
+            for &(lo, hi) in &arcs[..n] {
+                let width = hi - lo;
+                let k = ((width / TAU * COLD_SCAN_PER_TURN).ceil() as usize).max(3);
+                let h = width / k as f64;
+                for j in 0..k {
+                    let p = lo + (j as f64 + 0.5) * h;
+                    let mut q = self.eval(el, &fns, p);
+                    if !self.fit(&mut q) {
+                        continue;
                     }
+                    let v = score(&q);
+                    insert_top(&mut top, (v, (branch, p, (p - h).max(lo), (p + h).min(hi))));
+                }
+            }
+        }
+        let mut best: Option<(f64, AnalyticSolution)> = None;
+        for &(v0, (branch, p0, lo, hi)) in top.iter().flatten() {
+            let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+            let Some(el) = elbows[(branch >> 1 & 1) as usize].as_ref() else { continue };
+            let fns = Self::joints(el, sign(1), sign(4));
+            let value = |p: f64| {
+                let mut q = self.eval(el, &fns, p);
+                if self.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY }
+            };
+            let (p, v) = golden_max(lo, hi, COLD_GOLDEN_ITERS, value);
+            let (p, v) = if v > v0 { (p, v) } else { (p0, v0) };
+            if best.as_ref().is_none_or(|(bv, _)| v > *bv) {
+                let mut q = self.eval(el, &fns, p);
+                if self.fit(&mut q) {
+                    best = Some((v, AnalyticSolution { q, branch, psi: wrap(p, 0.0) }));
                 }
             }
         }
@@ -878,6 +1028,19 @@ fn nearest_inside(set: &IntervalSet, psi: f64, margin: f64, push: f64) -> Option
         }
     }
     best.map(|(_, p)| p)
+}
+
+/// The arc `(lo, hi)` of an interval set that holds `psi` (on the circle; `hi − lo` is 2π for the full circle).
+fn arc_of(set: &IntervalSet, psi: f64) -> Option<(f64, f64)> {
+    let mut arcs = [(0.0, 0.0); CAP];
+    let n = set.arcs(&mut arcs);
+    arcs[..n].iter().find_map(|&(lo, hi)| {
+        if hi - lo >= TAU - 1e-12 {
+            return Some((psi - PI + 1e-9, psi + PI - 1e-9));
+        }
+        let t = wrap(psi, 0.5 * (lo + hi));
+        (t >= lo - 1e-12 && t <= hi + 1e-12).then_some((lo, hi))
+    })
 }
 
 /// The maximum of a unimodal-ish function on [lo, hi] by golden-section search (a few evaluations).

@@ -212,6 +212,8 @@ pub struct Solver {
     last_target: Option<[f64; 12]>,
     /// For a still target: the branch and arm angle (rad) of the objective's best on the tracked arc.
     rest_goal: Option<(u8, f64)>,
+    /// Whether the previous solve was a step of a reconfiguration (the next one tries the goal first).
+    reconfiguring: bool,
 }
 
 impl Solver {
@@ -233,6 +235,7 @@ impl Solver {
             previous: None,
             last_target: None,
             rest_goal: None,
+            reconfiguring: false,
         }
     }
 
@@ -323,7 +326,10 @@ impl Solver {
         let still = self.last_target == Some(key);
         self.last_target = Some(key);
         let mut rest_goal = if still { self.rest_goal.take() } else { None };
-        let (mut cand, mut status) = self.select(&target_tf, &seed_q, cold, still.then_some(&mut rest_goal));
+        let reconfiguring = self.reconfiguring && !cold;
+        let (mut cand, mut status) =
+            self.select(&target_tf, &seed_q, cold, reconfiguring, still.then_some(&mut rest_goal));
+        self.reconfiguring = status == IkStatus::Reconfiguring;
         self.rest_goal = rest_goal;
         let mut clamped = false;
         for (i, v) in cand.q.iter_mut().enumerate().take(n) {
@@ -339,7 +345,7 @@ impl Solver {
             status = IkStatus::ClosestReachable;
         }
         let (branch, arm_angle) = if status == IkStatus::Converged {
-            self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &cand.q[..n])).unzip()
+            cand.srs.or_else(|| self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &cand.q[..n]))).unzip()
         } else {
             (None, None)
         };
@@ -378,6 +384,7 @@ impl Solver {
         target: &Tf,
         seed: &[f64; MAX_DOF],
         cold: bool,
+        reconfiguring: bool,
         rest: Option<&mut Option<(u8, f64)>>,
     ) -> (Candidate, IkStatus) {
         if cold {
@@ -390,6 +397,28 @@ impl Solver {
         }
         let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
         let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
+        if rest.is_none()
+            && !reconfiguring
+            && let Some((c, boundary)) = self.fast_track(target, seed)
+            && self.reaches(c.residuals)
+            && c.step <= if boundary { self.config.track_jump_rad.min(bound) } else { bound }
+        {
+            return (c, IkStatus::Converged);
+        }
+        if reconfiguring
+            && self.config.track_max_jump_rad.is_some()
+            && let Some(goal) = self.reconfiguration_goal(target, seed)
+        {
+            // On the way to another branch: the goal first (the continuous strategies from an off-target seed
+            // cost the most and can only reach what the complete search finds).
+            if goal.step <= bound {
+                return (goal, IkStatus::Converged);
+            }
+            return (
+                self.towards(target, seed, &goal, self.config.reconfigure_step_rad.min(bound)),
+                IkStatus::Reconfiguring,
+            );
+        }
         let continuous = self.numeric_track(target, seed);
         if ok(&continuous) && continuous.step <= self.config.track_jump_rad {
             // The self-motion step from the continuous answer (its own branch and arm angle, or joint 7); while
@@ -444,7 +473,7 @@ impl Solver {
         let mut buf = *seed;
         buf[..n].copy_from_slice(&q[..n]);
         let residuals = residuals(&self.fast.fk(&buf[..n]), target);
-        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations }
+        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations, srs: None }
     }
 
     /// The straight joint-space line from `seed` towards `goal`, `max_step` rad (largest joint change) along it:
@@ -510,13 +539,33 @@ impl Solver {
         Some(self.candidate(target, seed, &q, 0))
     }
 
+    /// Strategy (S-R-S, tracking a moving target away from branch boundaries): the closed form in the seed's branch
+    /// at the arm angle nearest the seed, plus one self-motion step ([`analytic::Analytic::track_fast`]).
+    /// Also returns whether the seed is near a branch boundary.
+    fn fast_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<(Candidate, bool)> {
+        let an = self.analytic.as_ref()?;
+        let weights: [f64; 7] = std::array::from_fn(|i| 1.0 / (self.limits[i].max_vel * self.limits[i].max_vel));
+        let caps = self.self_motion_caps();
+        let (sol, boundary) =
+            an.track_fast(target, &seed[..7], &weights, self.config.redundancy_rate_rad, &caps, |q| self.score(q))?;
+        let mut c = self.candidate(target, seed, &sol.q, 0);
+        c.srs = Some((sol.branch, sol.psi));
+        Some((c, boundary))
+    }
+
     /// Strategy: damped least squares from the seed (one try, with the null-space push out of the limit margin):
     /// continuous, also through singularities, and the closest pose reached continuously when the target is out
     /// of reach.
     fn numeric_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Candidate {
         let n = self.chain.dof();
         let (out, res) = numeric::track(&self.fast, &self.chain, target, &seed[..n], &self.config, TRACK_ITERS);
-        Candidate { q: out.q, residuals: res, step: step(&out.q[..n], &seed[..n]), iterations: out.iterations }
+        Candidate {
+            q: out.q,
+            residuals: res,
+            step: step(&out.q[..n], &seed[..n]),
+            iterations: out.iterations,
+            srs: None,
+        }
     }
 
     /// Strategy (cold): the answer with the best objective over every branch, S-R-S and offset-wrist chains; `None`
@@ -583,6 +632,8 @@ struct Candidate {
     step: f64,
     /// Numeric iterations spent.
     iterations: u32,
+    /// The S-R-S branch and arm angle (rad) when the strategy knows them (else the solve describes the answer).
+    srs: Option<(u8, f64)>,
 }
 
 /// The largest joint change between two configurations, rad.

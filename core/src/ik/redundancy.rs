@@ -92,8 +92,9 @@ impl RedundancyObjective {
             v += self.limits * limit_term(q, limits);
         }
         if self.singularity != 0.0 && !singular_sin.is_empty() {
-            let s: f64 = singular_sin.iter().map(|s| s.abs().clamp(MIN_SIN, 1.0).ln()).sum();
-            v += self.singularity * s / singular_sin.len() as f64;
+            // One logarithm of the product (the factors are at least MIN_SIN each: no underflow).
+            let p: f64 = singular_sin.iter().map(|s| s.abs().clamp(MIN_SIN, 1.0)).product();
+            v += self.singularity * p.ln() / singular_sin.len() as f64;
         }
         if let Some(c) = &self.clearance
             && self.clearance_weight != 0.0
@@ -114,7 +115,9 @@ impl RedundancyObjective {
 /// The joint-limit term: the mean of `ln(1 − u²)` over the joints whose range is less than a full turn, with
 /// `u = (q − mid)/half-range` (a log barrier of both limits: smooth, 0 in the middle, falling steeply near a limit).
 fn limit_term(q: &[f64], limits: &[JointLimits]) -> f64 {
-    let mut sum = 0.0;
+    // One logarithm of the product of the margins (each at least MIN_MARGIN, so at most 16 joints never
+    // underflow), instead of one per joint.
+    let mut prod = 1.0;
     let mut n = 0usize;
     for (v, l) in q.iter().zip(limits) {
         let half = 0.5 * (l.max - l.min);
@@ -122,10 +125,10 @@ fn limit_term(q: &[f64], limits: &[JointLimits]) -> f64 {
             continue;
         }
         let u = (v - l.mid()) / half;
-        sum += (1.0 - u * u).max(MIN_MARGIN).ln();
+        prod *= (1.0 - u * u).max(MIN_MARGIN);
         n += 1;
     }
-    if n == 0 { 0.0 } else { sum / n as f64 }
+    if n == 0 { 0.0 } else { prod.ln() / n as f64 }
 }
 
 /// Finite-difference spacing of [`step_towards_best`], rad of the parameter.
@@ -142,11 +145,25 @@ pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(
     if rate <= 0.0 || hi - lo < 4.0 * FD_STEP || !t.is_finite() {
         return t;
     }
+    newton_step(t, t.clamp(lo + FD_STEP, hi - FD_STEP), lo, hi, rate, f).unwrap_or(t)
+}
+
+/// [`step_towards_best`] without an interval: the stencil is centred on `t`, and `None` when one of its values is
+/// not finite (`t` is within [`FD_STEP`] of the end of where `f` is defined).
+pub(crate) fn step_towards_best_local(t: f64, rate: f64, f: impl Fn(f64) -> f64) -> Option<f64> {
+    if rate <= 0.0 || !t.is_finite() {
+        return Some(t);
+    }
+    newton_step(t, t, f64::NEG_INFINITY, f64::INFINITY, rate, f)
+}
+
+/// The Newton step of [`step_towards_best`] from the stencil centred on `c`; `None` when a stencil value is not
+/// finite.
+fn newton_step(t: f64, c: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(f64) -> f64) -> Option<f64> {
     let h = FD_STEP;
-    let c = t.clamp(lo + h, hi - h);
     let (fm, f0, fp) = (f(c - h), f(c), f(c + h));
     if !(fm.is_finite() && f0.is_finite() && fp.is_finite()) {
-        return t;
+        return None;
     }
     let grad = (fp - fm) / (2.0 * h);
     let curv = (fp - 2.0 * f0 + fm) / (h * h);
@@ -156,15 +173,15 @@ pub(crate) fn step_towards_best(t: f64, lo: f64, hi: f64, rate: f64, f: impl Fn(
     let f_t = if c == t { f0 } else { f(t) };
     for _ in 0..12 {
         if delta.abs() < DEADBAND {
-            return t;
+            return Some(t);
         }
         let next = (t + delta).clamp(lo, hi);
         if (next - t).abs() >= DEADBAND && f(next) > f_t {
-            return next;
+            return Some(next);
         }
         delta *= 0.5;
     }
-    t
+    Some(t)
 }
 
 /// The maximum of `f` on `[lo, hi]` (rad): a scan of about 96 points per turn, then a golden-section search
