@@ -1,6 +1,6 @@
 """TRAC-IK (pytracik) and the Robotics Toolbox's ik_LM on the target files of `ik_bench gen`.
 
-Usage: python baselines.py DIR [SOLVER...] (IK_BASELINES_WORKLOADS=feasible,...: only those workloads). Reads DIR/<robot>_{cold,track,feasible}.csv and DIR/<robot>_chain.csv, writes
+Usage: python baselines.py DIR [SOLVER...] (IK_BASELINES_WORKLOADS=feasible,...: only those workloads). Reads DIR/<robot>_{cold,track,feasible,hard}.csv and DIR/<robot>_chain.csv, writes
 DIR/<robot>_<workload>_{tracik,rtb_ik_LM}.sol.csv (q1..q7,time_ns; empty q for "no solution"). Judging is done by
 our own FK in `ik_bench judge`, not by the solvers' own success flags.
 
@@ -71,7 +71,7 @@ def run_tracik(d, robot, targets, workload, lo, hi):
     for i, row in enumerate(targets):
         if workload == "track" and i % N_STEPS == 0:
             seed = row[:7].copy()
-        elif workload == "cold" or (workload == "feasible" and i % FEASIBLE_STEPS == 0):
+        elif workload == "cold" or (workload in ("feasible", "hard") and i % FEASIBLE_STEPS == 0):
             seed = mid
         x, y, z, qw, qx, qy, qz = row[7:14]
         c0 = time.thread_time_ns()
@@ -111,7 +111,7 @@ def run_rtb(d, robot, targets, workload, lo, hi):
     for i, row in enumerate(targets):
         if workload == "track" and i % N_STEPS == 0:
             seed = row[:7].copy()
-        elif workload == "cold" or (workload == "feasible" and i % FEASIBLE_STEPS == 0):
+        elif workload == "cold" or (workload in ("feasible", "hard") and i % FEASIBLE_STEPS == 0):
             seed = mid
         Tep = target_matrix(row)
         c0 = time.thread_time_ns()
@@ -134,7 +134,7 @@ def main():
     for robot in ["iiwa14", "panda", "paper"]:
         chain = read(d / f"{robot}_chain.csv")
         lo, hi = chain[:7, 16], chain[:7, 17]
-        workloads = os.environ.get("IK_BASELINES_WORKLOADS", "cold,track,feasible").split(",")
+        workloads = os.environ.get("IK_BASELINES_WORKLOADS", "cold,track,feasible,hard").split(",")
         for workload in workloads:
             targets = read(d / f"{robot}_{workload}.csv")
             only = sys.argv[2:] or ["tracik", "rtb_ik_LM"]

@@ -180,15 +180,41 @@ fn track_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
 const FEASIBLE_STEPS: usize = 300;
 /// Paths per robot of the feasible-paths workload.
 const FEASIBLE_PATHS: usize = 500;
-/// The feasible paths keep at least this far from every joint limit, rad.
-const FEASIBLE_MARGIN_RAD: f64 = 0.2;
 /// Row period of the feasible paths, s.
 const FEASIBLE_DT_S: f64 = 0.01;
 
-/// One feasible path: per joint, a centre and two sinusoids (0.05-0.3 Hz, random phases) whose summed amplitude
-/// takes 40-100 % of the room between the centre and the limits less [`FEASIBLE_MARGIN_RAD`]: a smooth sweep of
-/// most of each joint's range that never comes closer to a limit than the margin. 300 rows, 10 ms apart.
-fn feasible_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
+/// A generator of feasible paths (see [`feasible_path`]).
+struct Variant {
+    /// The workload's name in the file names (`DIR/<robot>_<name>.csv`; no underscore).
+    name: &'static str,
+    /// The paths keep at least this far from every joint limit, rad.
+    margin_rad: f64,
+    /// The sinusoids' frequencies are drawn from this range, Hz.
+    freq_hz: (f64, f64),
+    /// Whether the middle joints (2, 4, 6: the shoulder's, the elbow's and the wrist's singular angles) are centred
+    /// near 0, so that the paths cross the singularities (those whose range holds 0 with 0.5 rad to spare on both
+    /// sides: every one on the iiwa14 and the paper arm, joint 2 only on the Panda).
+    through_singularities: bool,
+    /// The generator's seed (plus the robot's index).
+    seed: u64,
+}
+
+/// The feasible-paths workload: margin 0.2 rad, 0.05-0.3 Hz.
+const FEASIBLE: Variant =
+    Variant { name: "feasible", margin_rad: 0.2, freq_hz: (0.05, 0.3), through_singularities: false, seed: 0xFEA5_1B1E };
+
+/// Its harder variant: margin 0.1 rad, 0.1-0.6 Hz (twice as fast), the middle joints swept through 0 (shoulder,
+/// elbow and wrist singularities crossed), other seeds.
+const HARD: Variant =
+    Variant { name: "hard", margin_rad: 0.1, freq_hz: (0.1, 0.6), through_singularities: true, seed: 0x4A2D_0000 };
+
+const VARIANTS: [&Variant; 2] = [&FEASIBLE, &HARD];
+
+/// One feasible path: per joint, a centre and two sinusoids (random frequencies in the variant's range, random
+/// phases) whose summed amplitude takes 40-100 % of the room between the centre and the limits less the variant's
+/// margin: a smooth sweep of most of each joint's range that never comes closer to a limit than the margin. 300
+/// rows, 10 ms apart.
+fn feasible_path(chain: &Chain, rng: &mut Rng, v: &Variant) -> Vec<Vec<f64>> {
     use std::f64::consts::TAU;
     struct Joint {
         centre: f64,
@@ -196,18 +222,34 @@ fn feasible_path(chain: &Chain, rng: &mut Rng) -> Vec<Vec<f64>> {
         freq: [f64; 2],
         phase: [f64; 2],
     }
+    let (f0, f1) = v.freq_hz;
     let joints: Vec<Joint> = chain
         .joints()
         .iter()
-        .map(|j| {
-            let half = 0.5 * (j.limits.max - j.limits.min) - FEASIBLE_MARGIN_RAD;
+        .enumerate()
+        .map(|(i, j)| {
+            let half = 0.5 * (j.limits.max - j.limits.min) - v.margin_rad;
             let total = (0.4 + 0.6 * rng.next()) * half;
-            let centre = j.limits.mid() + (rng.next() * 2.0 - 1.0) * (half - total);
+            let mut centre = j.limits.mid() + (rng.next() * 2.0 - 1.0) * (half - total);
+            // The room on both sides of 0 within the margin.
+            let room = (j.limits.max - v.margin_rad).min(-j.limits.min - v.margin_rad);
+            if v.through_singularities && i % 2 == 1 && room > 0.5 {
+                // Centred near 0 and wide enough to cross it.
+                centre = (rng.next() * 2.0 - 1.0) * 0.2 * room;
+                let total = (0.5 + 0.5 * rng.next()) * (room - centre.abs());
+                let split = 0.3 + 0.4 * rng.next();
+                return Joint {
+                    centre,
+                    amp: [total * split, total * (1.0 - split)],
+                    freq: [f0 + (f1 - f0) * rng.next(), f0 + (f1 - f0) * rng.next()],
+                    phase: [rng.next() * TAU, rng.next() * TAU],
+                };
+            }
             let split = 0.3 + 0.4 * rng.next();
             Joint {
                 centre,
                 amp: [total * split, total * (1.0 - split)],
-                freq: [0.05 + 0.25 * rng.next(), 0.05 + 0.25 * rng.next()],
+                freq: [f0 + (f1 - f0) * rng.next(), f0 + (f1 - f0) * rng.next()],
                 phase: [rng.next() * TAU, rng.next() * TAU],
             }
         })
@@ -284,34 +326,37 @@ fn continuity(n_paths: usize) {
     }
 }
 
-/// Writes the first `n_paths` feasible paths of every robot (the same generator and seed as `gen`'s 500).
-fn write_feasible(dir: &Path, n_paths: usize) {
+/// Writes the first `n_paths` paths of a variant for every robot (the same generator and seed as `gen`'s 500).
+fn write_feasible(dir: &Path, n_paths: usize, v: &Variant) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
         let chain = Robot::preset(name).unwrap().arm;
-        let mut rng = Rng(0xFEA5_1B1E + ri as u64);
+        let mut rng = Rng(v.seed + ri as u64);
         let mut feasible = vec![header(7)];
         for _ in 0..n_paths {
-            for q in feasible_path(&chain, &mut rng) {
+            for q in feasible_path(&chain, &mut rng, v) {
+                assert!(chain.within_limits(&q, 0.0), "a generated path leaves the limits");
                 feasible.push(row(&q, &chain.fk(&q)));
             }
         }
-        fs::write(dir.join(format!("{name}_feasible.csv")), feasible.join("\n") + "\n").unwrap();
+        fs::write(dir.join(format!("{name}_{}.csv", v.name)), feasible.join("\n") + "\n").unwrap();
     }
 }
 
-/// `ik_bench feasible DIR [N]`: the feasible-paths workload alone, ours only (a quick re-measurement): the first
-/// `N` paths per robot (500), solved and judged.
+/// `ik_bench feasible DIR [N]`: the feasible-paths workload and its harder variant alone, ours only (a quick
+/// re-measurement): the first `N` paths per robot (500), solved and judged.
 fn feasible_only(dir: &Path, n_paths: usize) {
-    write_feasible(dir, n_paths);
     let only = std::env::var("IK_BENCH_ROBOT").ok();
-    for name in ROBOTS {
-        if only.as_deref().is_some_and(|o| o != name) {
-            continue;
+    for v in VARIANTS {
+        write_feasible(dir, n_paths, v);
+        for name in ROBOTS {
+            if only.as_deref().is_some_and(|o| o != name) {
+                continue;
+            }
+            let chain = Robot::preset(name).unwrap().arm;
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            solve_feasible_ours(dir, &format!("{name}_{}_ours", v.name), &mut Solver::new(&chain), &rows);
         }
-        let chain = Robot::preset(name).unwrap().arm;
-        let feasible = read_rows(&dir.join(format!("{name}_feasible.csv")));
-        solve_feasible_ours(dir, &format!("{name}_feasible_ours"), &mut Solver::new(&chain), &feasible);
     }
     judge_feasible(dir);
 }
@@ -338,7 +383,9 @@ fn generate(dir: &Path) {
         fs::write(dir.join(format!("{name}.urdf")), urdf(name, &chain)).unwrap();
         fs::write(dir.join(format!("{name}_chain.csv")), chain_table(&chain)).unwrap();
     }
-    write_feasible(dir, FEASIBLE_PATHS);
+    for v in VARIANTS {
+        write_feasible(dir, FEASIBLE_PATHS, v);
+    }
 }
 
 /// This thread's CPU time, ns (`CLOCK_THREAD_CPUTIME_ID` through the `cpu-time` crate): unlike wall-clock time it
@@ -452,8 +499,14 @@ fn solve_feasible_ours(dir: &Path, stem: &str, solver: &mut Solver, rows: &[Vec<
     let mut sols = Vec::with_capacity(rows.len());
     // The thread CPU time covers the solves only (the answers are formatted afterwards).
     let cpu0 = thread_cpu_ns();
+    // A diagnostic: `IK_BENCH_START=path` starts each path from its own first configuration instead.
+    let from_path = std::env::var("IK_BENCH_START").is_ok_and(|s| s == "path");
     for (i, target) in targets.iter().enumerate() {
-        let seed = if i % FEASIBLE_STEPS == 0 { Seed::Mid } else { Seed::Previous };
+        let seed = match (i % FEASIBLE_STEPS == 0, from_path) {
+            (true, true) => Seed::Joints(&rows[i][..7]),
+            (true, false) => Seed::Mid,
+            (false, _) => Seed::Previous,
+        };
         let t0 = Instant::now();
         let sol = solver.solve(target, seed);
         sols.push((sol, t0.elapsed().as_nanos()));
@@ -495,8 +548,10 @@ fn run(dir: &Path) {
             &track,
             Seed::Previous,
         );
-        let feasible = read_rows(&dir.join(format!("{name}_feasible.csv")));
-        solve_feasible_ours(dir, &format!("{name}_feasible_ours"), &mut Solver::new(&chain), &feasible);
+        for v in VARIANTS {
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            solve_feasible_ours(dir, &format!("{name}_{}_ours", v.name), &mut Solver::new(&chain), &rows);
+        }
         if std::env::var_os("IK_BENCH_ONLY_OURS").is_some() {
             eprintln!("ik_bench run: {name} done (ours only)");
             continue;
@@ -562,7 +617,7 @@ fn judge(dir: &Path) {
         let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
         let mut parts = stem.splitn(3, '_');
         let (robot, workload, solver) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap_or("?"));
-        if workload == "feasible" {
+        if VARIANTS.iter().any(|v| v.name == workload) {
             continue;
         }
         let chain = Robot::preset(robot).unwrap().arm;
@@ -655,21 +710,24 @@ fn judge_feasible(dir: &Path) {
     let mut files: Vec<_> = fs::read_dir(dir)
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.to_string_lossy().ends_with(".sol.csv") && p.to_string_lossy().contains("_feasible_"))
+        .filter(|p| {
+            let name = p.to_string_lossy();
+            name.ends_with(".sol.csv") && VARIANTS.iter().any(|v| name.contains(&format!("_{}_", v.name)))
+        })
         .collect();
     files.sort();
     println!();
     println!(
-        "| robot | solver | rows | on target @1e-5 | held rows | longest hold | reconfigurations | reconfiguring rows | longest reconfiguration | jumps > 0.2 rad | mean | mean CPU | p99 |"
+        "| robot | workload | solver | rows | on target @1e-5 | held rows | longest hold | reconfigurations | reconfiguring rows | longest reconfiguration | jumps > 0.2 rad | mean | mean CPU | p99 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let ms = |rows: usize| format!("{} ms", rows as f64 * FEASIBLE_DT_S * 1e3);
     for f in files {
         let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
         let mut parts = stem.splitn(3, '_');
-        let (robot, _, solver) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap_or("?"));
+        let (robot, workload, solver) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap_or("?"));
         let chain = Robot::preset(robot).unwrap().arm;
-        let targets = read_rows(&dir.join(format!("{robot}_feasible.csv")));
+        let targets = read_rows(&dir.join(format!("{robot}_{workload}.csv")));
         let sols = read_rows(&f);
         if sols.len() != targets.len() {
             eprintln!("{}: {} rows for {} targets, skipped", f.display(), sols.len(), targets.len());
@@ -723,7 +781,7 @@ fn judge_feasible(dir: &Path) {
             .map_or_else(|| "–".to_string(), fmt_us);
         let has_status = sols.first().is_some_and(|s| s.len() > 8);
         println!(
-            "| {robot} | {solver} | {n} | {:.3} % | {held} | {} | {} | {} | {} | {jumps} | {} | {cpu} | {} |",
+            "| {robot} | {workload} | {solver} | {n} | {:.3} % | {held} | {} | {} | {} | {} | {jumps} | {} | {cpu} | {} |",
             100.0 * ok as f64 / n as f64,
             ms(longest_hold),
             if has_status { reconf.to_string() } else { "–".into() },
