@@ -200,8 +200,13 @@ struct Variant {
 }
 
 /// The feasible-paths workload: margin 0.2 rad, 0.05-0.3 Hz.
-const FEASIBLE: Variant =
-    Variant { name: "feasible", margin_rad: 0.2, freq_hz: (0.05, 0.3), through_singularities: false, seed: 0xFEA5_1B1E };
+const FEASIBLE: Variant = Variant {
+    name: "feasible",
+    margin_rad: 0.2,
+    freq_hz: (0.05, 0.3),
+    through_singularities: false,
+    seed: 0xFEA5_1B1E,
+};
 
 /// Its harder variant: margin 0.1 rad, 0.1-0.6 Hz (twice as fast), the middle joints swept through 0 (shoulder,
 /// elbow and wrist singularities crossed), other seeds.

@@ -46,8 +46,8 @@ const COLD_SCAN_PER_TURN: f64 = 8.0;
 /// How many of a cold solve's best scan points are refined.
 const COLD_REFINED: usize = 3;
 
-/// Golden-section iterations of a cold solve's refinement (the bracket shrinks to 0.618^18 ≈ 2e-4 of its width).
-const COLD_GOLDEN_ITERS: u32 = 18;
+/// Iterations of a cold solve's refinement ([`parabolic_max`]).
+const COLD_REFINE_ITERS: u32 = 10;
 
 /// A cold solve's scan point: branch bits, ψ and the bracket (lo, hi) of its refinement, rad.
 type ScanPoint = (u8, f64, f64, f64);
@@ -751,7 +751,7 @@ impl Analytic {
                 let mut q = self.eval(el, &fns, p);
                 if self.fit(&mut q) { score(&q) } else { f64::NEG_INFINITY }
             };
-            let (p, v) = golden_max(lo, hi, COLD_GOLDEN_ITERS, value);
+            let (p, v) = parabolic_max(lo, p0, hi, v0, COLD_REFINE_ITERS, value);
             let (p, v) = if v > v0 { (p, v) } else { (p0, v0) };
             if best.as_ref().is_none_or(|(bv, _)| v > *bv) {
                 let mut q = self.eval(el, &fns, p);
@@ -1041,6 +1041,48 @@ fn arc_of(set: &IntervalSet, psi: f64) -> Option<(f64, f64)> {
         let t = wrap(psi, 0.5 * (lo + hi));
         (t >= lo - 1e-12 && t <= hi + 1e-12).then_some((lo, hi))
     })
+}
+
+/// The maximum of `f` on `[a, c]` from an inner point `b` with `f(b) = fb`, by successive parabolic interpolation
+/// through the best three points (a golden-section step where the parabola's vertex is not usable), `iters`
+/// evaluations; converges superlinearly on a smooth maximum. Returns the best point found and its value.
+pub(crate) fn parabolic_max(a: f64, b: f64, c: f64, fb: f64, iters: u32, f: impl Fn(f64) -> f64) -> (f64, f64) {
+    const GOLD: f64 = 0.381_966_011_250_105;
+    let (mut a, mut b, mut c) = (a, b, c);
+    let (mut fa, mut fb, mut fc) = (f(a), fb, f(c));
+    if fa > fb {
+        (b, fb) = (a, fa);
+    }
+    if fc > fb {
+        (b, fb) = (c, fc);
+    }
+    for _ in 0..iters {
+        if c - a < 1e-9 {
+            break;
+        }
+        let (p, q) = ((b - a) * (fb - fc), (b - c) * (fb - fa));
+        let den = p - q;
+        let mut x = if den.abs() > 1e-300 { b - 0.5 * ((b - a) * p - (b - c) * q) / den } else { f64::NAN };
+        let tiny = 1e-7 * (c - a);
+        if !(x > a + tiny && x < c - tiny) || (x - b).abs() < tiny {
+            // Not usable: a golden step into the larger part.
+            x = if b - a > c - b { b - GOLD * (b - a) } else { b + GOLD * (c - b) };
+        }
+        let fx = f(x);
+        if fx > fb {
+            if x < b {
+                (c, fc) = (b, fb);
+            } else {
+                (a, fa) = (b, fb);
+            }
+            (b, fb) = (x, fx);
+        } else if x < b {
+            (a, fa) = (x, fx);
+        } else {
+            (c, fc) = (x, fx);
+        }
+    }
+    (b, fb)
 }
 
 /// The maximum of a unimodal-ish function on [lo, hi] by golden-section search (a few evaluations).
