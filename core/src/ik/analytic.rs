@@ -61,6 +61,9 @@ fn insert_top<T: Copy>(top: &mut [Option<(f64, T)>], item: (f64, T)) {
     top[pos] = Some(item);
 }
 
+/// Scan points per turn of ψ of the search for the answer nearest a seed (a reconfiguration's goal).
+const NEAREST_SCAN_PER_TURN: f64 = 16.0;
+
 /// Most intervals an interval set holds.
 const CAP: usize = 24;
 
@@ -763,8 +766,8 @@ impl Analytic {
         best.map(|(_, s)| s)
     }
 
-    /// Over every branch, the in-limit answer nearest the seed (the reconfiguration's goal when the seed's branch
-    /// has ended). `None` when no in-limit solution exists.
+    /// Over every branch, the in-limit answer nearest the seed in the largest joint change (the reconfiguration's
+    /// goal when the seed's branch has ended). `None` when no in-limit solution exists.
     pub fn nearest(&self, target: &Tf, seed: &[f64]) -> Option<AnalyticSolution> {
         let (td, x_sw) = self.normal_target(target)?;
         let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
@@ -974,20 +977,61 @@ impl Analytic {
         best.map(|(_, s, set)| (s, set))
     }
 
-    /// Over every branch, the answer nearest to the seed (in the largest joint step), at each branch's ψ nearest
-    /// the seed's shoulder rotation: the fallback of tracking when the seed's branch has no answer.
+    /// Over every branch, the answer nearest to the seed in the largest joint step: per branch, the
+    /// arm angle nearest the seed's shoulder rotation, or a better one from a scan of the feasible arcs refined by
+    /// parabolic steps. The fallback of tracking when the seed's branch has no answer, and the reconfiguration's
+    /// goal.
     fn best(&self, elbows: &[Option<ElbowModel>; 2], seed: &[f64]) -> Option<AnalyticSolution> {
         let r_seed = self.seed_branch(seed).2;
         let mut best: Option<(f64, AnalyticSolution)> = None;
-        for (ei, el) in elbows.iter().enumerate() {
-            let Some(el) = el else { continue };
+        // The elbow's change does not depend on ψ: a lower bound of a branch's distance. The nearer elbow first,
+        // and no search of a branch that cannot beat the best found.
+        let elbow_step = |e: usize| elbows[e].as_ref().map_or(f64::INFINITY, |el| (el.q4 - seed[3]).abs());
+        let order = if elbow_step(1) < elbow_step(0) { [1, 0] } else { [0, 1] };
+        for ei in order {
+            let Some(el) = elbows[ei].as_ref() else { continue };
             let g4 = if ei == 0 { 1.0 } else { -1.0 };
             for g2 in [1.0, -1.0] {
                 for g6 in [1.0, -1.0] {
+                    if best.as_ref().is_some_and(|b| -b.0 <= elbow_step(ei)) {
+                        continue;
+                    }
                     let fns = Self::joints(el, g2, g6);
                     let set = self.feasible(&fns);
                     let psi_star = frob(&r_seed, &el.a_s).atan2(frob(&r_seed, &el.b_s));
-                    let Some(psi) = nearest_inside(&set, psi_star, 0.0, 0.0) else { continue };
+                    let Some(mut psi) = nearest_inside(&set, psi_star, 0.0, 0.0) else { continue };
+                    let neg_dist = |p: f64| {
+                        let mut q = self.eval(el, &fns, p);
+                        if !self.fit(&mut q) {
+                            return f64::NEG_INFINITY;
+                        }
+                        -q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+                    };
+                    {
+                        // The arm angle of the smallest largest joint change on the branch's arcs: a scan, then a
+                        // refinement around its best point.
+                        let mut arcs = [(0.0, 0.0); CAP];
+                        let n = set.arcs(&mut arcs);
+                        let (mut bp, mut bv, mut bh) = (psi, neg_dist(psi), 0.0);
+                        for &(lo, hi) in &arcs[..n] {
+                            let k = (((hi - lo) / TAU * NEAREST_SCAN_PER_TURN).ceil() as usize).max(3);
+                            let h = (hi - lo) / k as f64;
+                            for j in 0..k {
+                                let p = lo + (j as f64 + 0.5) * h;
+                                let v = neg_dist(p);
+                                if v > bv {
+                                    (bp, bv, bh) = (p, v, h);
+                                }
+                            }
+                        }
+                        if bh > 0.0 {
+                            let (p, v) = parabolic_max(bp - bh, bp, bp + bh, bv, 10, neg_dist);
+                            if v >= bv {
+                                bp = p;
+                            }
+                        }
+                        psi = bp;
+                    }
                     let mut q = self.eval(el, &fns, psi);
                     if !self.fit(&mut q) {
                         continue;

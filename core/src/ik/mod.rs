@@ -582,11 +582,13 @@ impl Solver {
     }
 
     /// Strategy: where to go when the seed's branch has ended, an answer that reaches the target on any branch:
-    /// S-R-S, the nearest to the seed (a complete search over the branches); the offset wrist, the best by the
-    /// objective (its joint-7 grid has no cheap nearest); other chains, restarted Levenberg-Marquardt from the seed.
+    /// S-R-S, the nearest to the seed in the largest joint change (a complete search over the branches and their
+    /// arcs); the offset wrist, the best by the objective (its joint-7 grid has no cheap nearest); other chains, restarted Levenberg-Marquardt from the seed.
     fn reconfiguration_goal(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
         if let Some(an) = &self.analytic {
-            let c = self.candidate(target, seed, &an.nearest(target, &seed[..7])?.q, 0);
+            let sol = an.nearest(target, &seed[..7])?;
+            let mut c = self.candidate(target, seed, &sol.q, 0);
+            c.srs = Some((sol.branch, sol.psi));
             return self.reaches(c.residuals).then_some(c);
         }
         if let Some(c) = self.cold_by_objective(target, seed) {
