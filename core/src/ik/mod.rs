@@ -424,7 +424,9 @@ impl Solver {
             // The self-motion step from the continuous answer (its own branch and arm angle, or joint 7); while
             // the target moves, not near a singularity, where the branch the self-motion would choose can end
             // while the path crosses over.
-            if (rest.is_some() || !self.near_singular(&continuous.q))
+            // With the redundancy resolution off there is no step to take.
+            if self.config.redundancy_rate_rad > 0.0
+                && (rest.is_some() || !self.near_singular(&continuous.q))
                 && let Some(mut c) = self.redundant_track(target, &continuous.q, rest)
             {
                 c.step = step(&c.q[..self.chain.dof()], &seed[..self.chain.dof()]);
