@@ -406,11 +406,13 @@ impl Solver {
             return (c, IkStatus::Converged);
         }
         if reconfiguring
+            && self.analytic.is_some()
             && self.config.track_max_jump_rad.is_some()
             && let Some(goal) = self.reconfiguration_goal(target, seed)
         {
-            // On the way to another branch: the goal first (the continuous strategies from an off-target seed
-            // cost the most and can only reach what the complete search finds).
+            // S-R-S on the way to another branch: the goal first (the continuous strategies from an off-target seed
+            // cost the most and can only reach what the complete search finds; the offset wrist's grid search is
+            // not complete, so it keeps the order below).
             if goal.step <= bound {
                 return (goal, IkStatus::Converged);
             }
