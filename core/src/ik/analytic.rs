@@ -865,6 +865,31 @@ impl Analytic {
         arcs[..n].to_vec()
     }
 
+    /// The previous rule for a reconfiguration's goal (the tests' reference): over every branch, the answer at the
+    /// arm angle nearest the seed's shoulder rotation (moved into the feasible set), the nearest of those.
+    #[cfg(test)]
+    pub fn nearest_by_rotation(&self, target: &Tf, seed: &[f64]) -> Option<[f64; 7]> {
+        let (td, x_sw) = self.normal_target(target)?;
+        let r_seed = self.seed_branch(seed).2;
+        let mut best: Option<(f64, [f64; 7])> = None;
+        for branch in 0..8u8 {
+            let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+            let Some(el) = self.elbow(&td.r, &x_sw, sign(2), true) else { continue };
+            let fns = Self::joints(&el, sign(1), sign(4));
+            let psi_star = frob(&r_seed, &el.a_s).atan2(frob(&r_seed, &el.b_s));
+            let Some(psi) = nearest_inside(&self.feasible(&fns), psi_star, 0.0, 0.0) else { continue };
+            let mut q = self.eval(&el, &fns, psi);
+            if !self.fit(&mut q) {
+                continue;
+            }
+            let d = q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            if best.is_none_or(|b| d < b.0) {
+                best = Some((d, q));
+            }
+        }
+        best.map(|(_, q)| q)
+    }
+
     /// Whether joint values are inside the limits.
     #[cfg(test)]
     pub fn within_limits(&self, q: &[f64; 7]) -> bool {

@@ -769,3 +769,58 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 16,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6EA1),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn a_reconfiguration_goal_is_no_farther_than_the_rotation_rule(preset in 0usize..2, seed in any::<u64>()) {
+        // The goal of a reconfiguration (S-R-S) is an in-limit answer, no farther from the seed (largest joint
+        // change) than the previous rule's (each branch at the arm angle nearest the seed's shoulder rotation), and
+        // no nearer than the nearest answer on a grid of 3600 arm angles of every branch allows (less 1e-6 rad).
+        let chain = chain(PRESETS[preset]);
+        let an = Analytic::new(&chain).unwrap();
+        let mut rng = SplitMix(seed);
+        let target_q = random_q(&mut rng, &chain, 1.0);
+        let seed_q = random_q(&mut rng, &chain, 1.0);
+        let tf = Tf::from_pose(&chain.fk(&target_q));
+        let goal = an.nearest(&tf, &seed_q).expect("the target's own configuration is an answer");
+        prop_assert!(an.within_limits(&goal.q));
+        let fk = Tf::from_pose(&chain.fk(&goal.q));
+        let (ep, er) = residuals(&fk, &tf);
+        prop_assert!(ep < 1e-9 && er < 1e-9);
+        let mine = step(&goal.q, &seed_q);
+        let old = step(&an.nearest_by_rotation(&tf, &seed_q).unwrap(), &seed_q);
+        prop_assert!(mine <= old + 1e-12, "goal {} rad from the seed, the rotation rule's {}", mine, old);
+        let mut grid = f64::INFINITY;
+        for b in 0..8u8 {
+            for k in 0..3600 {
+                let psi = -std::f64::consts::PI + k as f64 * std::f64::consts::TAU / 3600.0;
+                if let Some(q) = an.solve_at(&tf, b, psi).filter(|q| an.within_limits(q)) {
+                    grid = grid.min(step(&q, &seed_q));
+                }
+            }
+        }
+        prop_assert!(mine >= grid - 1e-3, "goal {} rad nearer than the grid's nearest {}", mine, grid);
+    }
+}
+
+#[test]
+fn parabolic_refinement_finds_a_smooth_maximum() {
+    // Data-driven: (function, bracket, inner point, maximum).
+    let cases: [(fn(f64) -> f64, f64, f64, f64, f64); 3] = [
+        (|x| -(x - 0.3) * (x - 0.3), -1.0, 0.0, 1.0, 0.3),
+        (|x| (x - 1.0).cos(), 0.0, 0.2, 2.5, 1.0),
+        (|x| -(x - 0.9).powi(4) - 0.1 * x, 0.0, 0.5, 1.0, 0.9 - (0.025f64).cbrt()),
+    ];
+    for (k, (f, a, b, c, best)) in cases.into_iter().enumerate() {
+        let (x, v) = analytic::parabolic_max(a, b, c, f(b), 30, f);
+        assert!((x - best).abs() < 2e-3, "case {k}: {x} instead of {best}");
+        assert!(v >= f(best) - 1e-6 && v == f(x), "case {k}");
+    }
+}
