@@ -813,7 +813,8 @@ proptest! {
 #[test]
 fn parabolic_refinement_finds_a_smooth_maximum() {
     // Data-driven: (function, bracket, inner point, maximum).
-    let cases: [(fn(f64) -> f64, f64, f64, f64, f64); 3] = [
+    type Case = (fn(f64) -> f64, f64, f64, f64, f64);
+    let cases: [Case; 3] = [
         (|x| -(x - 0.3) * (x - 0.3), -1.0, 0.0, 1.0, 0.3),
         (|x| (x - 1.0).cos(), 0.0, 0.2, 2.5, 1.0),
         (|x| -(x - 0.9).powi(4) - 0.1 * x, 0.0, 0.5, 1.0, 0.9 - (0.025f64).cbrt()),
