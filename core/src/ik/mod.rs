@@ -15,8 +15,10 @@
 //!   [`RedundancyObjective`] (joint limits, singularities, an optional collision clearance). A cold solve returns
 //!   the best answer by the objective over every branch and arc (complete: if any in-limit solution exists, one is
 //!   returned). Tracking moves the parameter towards the objective's best at a bounded rate and stops there.
-//! - **Tracking**: damped least squares from the previous answer (continuous, also through singularities), then
-//!   one self-motion step; the analytic continuation when that does not fit. When the tracked branch has ended
+//! - **Tracking**: on S-R-S chains away from a singularity, the closed form in the previous answer's branch at its
+//!   arm angle plus one self-motion step (`analytic::Analytic::track_fast`, a few µs); otherwise damped least
+//!   squares from the previous answer (continuous, also through singularities), then one self-motion step; the
+//!   analytic continuation when that does not fit. When the tracked branch has ended
 //!   (no in-limit continuation reaches the target), the arm moves to an answer on another branch in bounded
 //!   steps, [`IkStatus::Reconfiguring`]. The policy is one function, `Solver::select`, over strategies that each
 //!   return a candidate.
@@ -368,6 +370,10 @@ impl Solver {
     ///
     /// Tracking, the first that applies (an answer "fits" when it reaches the target within
     /// [`SolverConfig::track_max_jump_rad`] of the seed):
+    /// 0. S-R-S, a moving target, not in a reconfiguration: the closed form in the seed's branch plus one
+    ///    self-motion step ([`Solver::fast_track`]), when it fits (near a branch boundary, within
+    ///    [`SolverConfig::track_jump_rad`]): converged; in a reconfiguration (the previous solve was one), step 4
+    ///    first;
     /// 1. damped least squares from the seed ([`Solver::numeric_track`]; continuous also through singularities),
     ///    when it fits within [`SolverConfig::track_jump_rad`], plus one self-motion step from there towards the
     ///    objective's best ([`Solver::redundant_track`] seeded with it; without the step when that does not fit,
