@@ -370,7 +370,9 @@ impl Solver {
     ///
     /// Tracking, the first that applies (an answer "fits" when it reaches the target within
     /// [`SolverConfig::track_max_jump_rad`] of the seed):
-    /// 0. S-R-S, a moving target, not in a reconfiguration: the closed form in the seed's branch plus one
+    /// 0. S-R-S, a moving target, the redundancy resolution on (the control loop, with it off, keeps damped least
+    ///    squares: its e2e lag figures were measured so), not in a reconfiguration: the closed form in the seed's
+    ///    branch plus one
     ///    self-motion step ([`Solver::fast_track`]), when it fits (near a branch boundary, within
     ///    [`SolverConfig::track_jump_rad`]): converged; in a reconfiguration (the previous solve was one), step 4
     ///    first;
@@ -405,6 +407,7 @@ impl Solver {
         let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
         if rest.is_none()
             && !reconfiguring
+            && self.config.redundancy_rate_rad > 0.0
             && let Some((c, boundary)) = self.fast_track(target, seed)
             && self.reaches(c.residuals)
             && c.step <= if boundary { self.config.track_jump_rad.min(bound) } else { bound }
