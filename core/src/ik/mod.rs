@@ -15,8 +15,10 @@
 //!   [`RedundancyObjective`] (joint limits, singularities, an optional collision clearance). A cold solve returns
 //!   the best answer by the objective over every branch and arc (complete: if any in-limit solution exists, one is
 //!   returned). Tracking moves the parameter towards the objective's best at a bounded rate and stops there.
-//! - **Tracking**: damped least squares from the previous answer (continuous, also through singularities), then
-//!   one self-motion step; the analytic continuation when that does not fit. When the tracked branch has ended
+//! - **Tracking**: on S-R-S chains away from a singularity, the closed form in the previous answer's branch at its
+//!   arm angle plus one self-motion step (`analytic::Analytic::track_fast`, a few µs); otherwise damped least
+//!   squares from the previous answer (continuous, also through singularities), then one self-motion step; the
+//!   analytic continuation when that does not fit. When the tracked branch has ended
 //!   (no in-limit continuation reaches the target), the arm moves to an answer on another branch in bounded
 //!   steps, [`IkStatus::Reconfiguring`]. The policy is one function, `Solver::select`, over strategies that each
 //!   return a candidate.
@@ -212,6 +214,8 @@ pub struct Solver {
     last_target: Option<[f64; 12]>,
     /// For a still target: the branch and arm angle (rad) of the objective's best on the tracked arc.
     rest_goal: Option<(u8, f64)>,
+    /// Whether the previous solve was a step of a reconfiguration (the next one tries the goal first).
+    reconfiguring: bool,
 }
 
 impl Solver {
@@ -233,6 +237,7 @@ impl Solver {
             previous: None,
             last_target: None,
             rest_goal: None,
+            reconfiguring: false,
         }
     }
 
@@ -323,7 +328,10 @@ impl Solver {
         let still = self.last_target == Some(key);
         self.last_target = Some(key);
         let mut rest_goal = if still { self.rest_goal.take() } else { None };
-        let (mut cand, mut status) = self.select(&target_tf, &seed_q, cold, still.then_some(&mut rest_goal));
+        let reconfiguring = self.reconfiguring && !cold;
+        let (mut cand, mut status) =
+            self.select(&target_tf, &seed_q, cold, reconfiguring, still.then_some(&mut rest_goal));
+        self.reconfiguring = status == IkStatus::Reconfiguring;
         self.rest_goal = rest_goal;
         let mut clamped = false;
         for (i, v) in cand.q.iter_mut().enumerate().take(n) {
@@ -339,7 +347,7 @@ impl Solver {
             status = IkStatus::ClosestReachable;
         }
         let (branch, arm_angle) = if status == IkStatus::Converged {
-            self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &cand.q[..n])).unzip()
+            cand.srs.or_else(|| self.analytic.as_ref().and_then(|an| an.describe(&target_tf, &cand.q[..n]))).unzip()
         } else {
             (None, None)
         };
@@ -362,6 +370,12 @@ impl Solver {
     ///
     /// Tracking, the first that applies (an answer "fits" when it reaches the target within
     /// [`SolverConfig::track_max_jump_rad`] of the seed):
+    /// 0. S-R-S, a moving target, the redundancy resolution on (the control loop, with it off, keeps damped least
+    ///    squares: its e2e lag figures were measured so), not in a reconfiguration: the closed form in the seed's
+    ///    branch plus one
+    ///    self-motion step ([`Solver::fast_track`]), when it fits (near a branch boundary, within
+    ///    [`SolverConfig::track_jump_rad`]): converged; in a reconfiguration (the previous solve was one), step 4
+    ///    first;
     /// 1. damped least squares from the seed ([`Solver::numeric_track`]; continuous also through singularities),
     ///    when it fits within [`SolverConfig::track_jump_rad`], plus one self-motion step from there towards the
     ///    objective's best ([`Solver::redundant_track`] seeded with it; without the step when that does not fit,
@@ -378,6 +392,7 @@ impl Solver {
         target: &Tf,
         seed: &[f64; MAX_DOF],
         cold: bool,
+        reconfiguring: bool,
         rest: Option<&mut Option<(u8, f64)>>,
     ) -> (Candidate, IkStatus) {
         if cold {
@@ -390,12 +405,39 @@ impl Solver {
         }
         let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
         let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
+        if rest.is_none()
+            && !reconfiguring
+            && self.config.redundancy_rate_rad > 0.0
+            && let Some((c, boundary)) = self.fast_track(target, seed)
+            && self.reaches(c.residuals)
+            && c.step <= if boundary { self.config.track_jump_rad.min(bound) } else { bound }
+        {
+            return (c, IkStatus::Converged);
+        }
+        if reconfiguring
+            && self.analytic.is_some()
+            && self.config.track_max_jump_rad.is_some()
+            && let Some(goal) = self.reconfiguration_goal(target, seed)
+        {
+            // S-R-S on the way to another branch: the goal first (the continuous strategies from an off-target seed
+            // cost the most and can only reach what the complete search finds; the offset wrist's grid search is
+            // not complete, so it keeps the order below).
+            if goal.step <= bound {
+                return (goal, IkStatus::Converged);
+            }
+            return (
+                self.towards(target, seed, &goal, self.config.reconfigure_step_rad.min(bound)),
+                IkStatus::Reconfiguring,
+            );
+        }
         let continuous = self.numeric_track(target, seed);
         if ok(&continuous) && continuous.step <= self.config.track_jump_rad {
             // The self-motion step from the continuous answer (its own branch and arm angle, or joint 7); while
             // the target moves, not near a singularity, where the branch the self-motion would choose can end
             // while the path crosses over.
-            if (rest.is_some() || !self.near_singular(&continuous.q))
+            // With the redundancy resolution off there is no step to take.
+            if self.config.redundancy_rate_rad > 0.0
+                && (rest.is_some() || !self.near_singular(&continuous.q))
                 && let Some(mut c) = self.redundant_track(target, &continuous.q, rest)
             {
                 c.step = step(&c.q[..self.chain.dof()], &seed[..self.chain.dof()]);
@@ -444,7 +486,7 @@ impl Solver {
         let mut buf = *seed;
         buf[..n].copy_from_slice(&q[..n]);
         let residuals = residuals(&self.fast.fk(&buf[..n]), target);
-        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations }
+        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations, srs: None }
     }
 
     /// The straight joint-space line from `seed` towards `goal`, `max_step` rad (largest joint change) along it:
@@ -510,13 +552,33 @@ impl Solver {
         Some(self.candidate(target, seed, &q, 0))
     }
 
+    /// Strategy (S-R-S, tracking a moving target away from branch boundaries): the closed form in the seed's branch
+    /// at the arm angle nearest the seed, plus one self-motion step ([`analytic::Analytic::track_fast`]).
+    /// Also returns whether the seed is near a branch boundary.
+    fn fast_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<(Candidate, bool)> {
+        let an = self.analytic.as_ref()?;
+        let weights: [f64; 7] = std::array::from_fn(|i| 1.0 / (self.limits[i].max_vel * self.limits[i].max_vel));
+        let caps = self.self_motion_caps();
+        let (sol, boundary) =
+            an.track_fast(target, &seed[..7], &weights, self.config.redundancy_rate_rad, &caps, |q| self.score(q))?;
+        let mut c = self.candidate(target, seed, &sol.q, 0);
+        c.srs = Some((sol.branch, sol.psi));
+        Some((c, boundary))
+    }
+
     /// Strategy: damped least squares from the seed (one try, with the null-space push out of the limit margin):
     /// continuous, also through singularities, and the closest pose reached continuously when the target is out
     /// of reach.
     fn numeric_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Candidate {
         let n = self.chain.dof();
         let (out, res) = numeric::track(&self.fast, &self.chain, target, &seed[..n], &self.config, TRACK_ITERS);
-        Candidate { q: out.q, residuals: res, step: step(&out.q[..n], &seed[..n]), iterations: out.iterations }
+        Candidate {
+            q: out.q,
+            residuals: res,
+            step: step(&out.q[..n], &seed[..n]),
+            iterations: out.iterations,
+            srs: None,
+        }
     }
 
     /// Strategy (cold): the answer with the best objective over every branch, S-R-S and offset-wrist chains; `None`
@@ -533,11 +595,13 @@ impl Solver {
     }
 
     /// Strategy: where to go when the seed's branch has ended, an answer that reaches the target on any branch:
-    /// S-R-S, the nearest to the seed (a complete search over the branches); the offset wrist, the best by the
-    /// objective (its joint-7 grid has no cheap nearest); other chains, restarted Levenberg-Marquardt from the seed.
+    /// S-R-S, the nearest to the seed in the largest joint change (a complete search over the branches and their
+    /// arcs); the offset wrist, the best by the objective (its joint-7 grid has no cheap nearest); other chains, restarted Levenberg-Marquardt from the seed.
     fn reconfiguration_goal(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
         if let Some(an) = &self.analytic {
-            let c = self.candidate(target, seed, &an.nearest(target, &seed[..7])?.q, 0);
+            let sol = an.nearest(target, &seed[..7])?;
+            let mut c = self.candidate(target, seed, &sol.q, 0);
+            c.srs = Some((sol.branch, sol.psi));
             return self.reaches(c.residuals).then_some(c);
         }
         if let Some(c) = self.cold_by_objective(target, seed) {
@@ -583,6 +647,8 @@ struct Candidate {
     step: f64,
     /// Numeric iterations spent.
     iterations: u32,
+    /// The S-R-S branch and arm angle (rad) when the strategy knows them (else the solve describes the answer).
+    srs: Option<(u8, f64)>,
 }
 
 /// The largest joint change between two configurations, rad.
