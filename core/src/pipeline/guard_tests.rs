@@ -182,14 +182,11 @@ fn targets_outside_the_workspace_are_clamped() {
     assert!((tool.x - 0.55).abs() < 2e-3, "tool at {tool:?}");
 }
 
-/// A guarded pipeline restored from its serialised state mid-attack continues bit for bit (the guard's working
-/// state is rebuilt, and its decisions do not depend on it: a lower bound passes only where the exact check does).
-///
-/// Fails today, and not because of the guard: a `TrajectoryGenerator` restored while it follows a stopping plan
-/// (`stop()`) does not continue bit for bit (reproduced without the pipeline: track, step, stop, step, serialise,
-/// restore, step), and the guard stops the arm often. The trajectory module's restore of stop plans needs fixing.
+/// A guarded pipeline restored from its serialised state mid-attack (while the guard brakes the arm) continues bit
+/// for bit: the guard's working state is rebuilt, and its decisions do not depend on it (a lower bound passes only
+/// where the exact check does); the trajectory's stop plans are recomputed exactly (Ruckig starts every calculation
+/// from blank profiles, see `trajectory::compute`).
 #[test]
-#[ignore = "a TrajectoryGenerator restored during a stop plan diverges (trajectory.rs); see the doc comment"]
 fn a_restored_guarded_pipeline_continues_bit_for_bit() {
     let mut p = guarded_pipeline("panda");
     let pose = |k: u64| {

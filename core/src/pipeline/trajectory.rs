@@ -705,6 +705,12 @@ fn compute(inner: &mut EngineInner, limits: &[JointLimits], sync: Synchronisatio
         (PlanKind::Reach, Synchronisation::Time) => Synchronization::Time,
         _ => Synchronization::None,
     };
+    // Ruckig reuses what the trajectory object held for some of a profile's fields (a velocity-interface stop
+    // read a previous plan's brake segments): start every calculation from blank profiles, so that a plan depends
+    // on its request only and a restored generator recomputes exactly the plan the original followed.
+    for section in inner.scratch.profiles.iter_mut() {
+        section.iter_mut().for_each(|p| *p = Profile::default());
+    }
     match inner.otg.calculate(input, &mut inner.scratch) {
         Ok(RuckigResult::Working) => {}
         _ => return false,
