@@ -27,6 +27,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::collision::{CollisionModel, DEFAULT_SAFETY_MARGIN_M, MinDistance, Scene};
+use super::trajectory::TrajectoryGenerator;
 use crate::limits::JointLimits;
 
 /// The default clearance the guard keeps on top of the margin for targets, m: room for the trajectory to brake
@@ -170,6 +171,10 @@ pub fn braking_distance_bound(l: &JointLimits, v: f64, a: f64) -> f64 {
     v_peak * a.abs() / j + v_peak * v_peak / (2.0 * amax) + v_peak * amax / (2.0 * j)
 }
 
+/// The longest plan the guard verifies row by row, control periods (longer ones are not verified: their rows must
+/// pass the braking bound).
+const VERIFY_MAX_ROWS: usize = 1500;
+
 /// The guard's working state: the model and the last exact evaluation of every pair (see the module
 /// documentation).
 #[derive(Debug, Clone)]
@@ -194,6 +199,9 @@ pub(crate) struct Guard {
     pub aim: Vec<f64>,
     /// Exact evaluations of every pair so far.
     pub n_evaluations: u64,
+    /// Scratch generators (built on first use): a candidate plan, and a copy of one stepped ahead to verify it.
+    pub probe: Option<TrajectoryGenerator>,
+    sim: Option<TrajectoryGenerator>,
 }
 
 /// Per body `b`, the prefix sums `out[b·(n + 1) + i + 1] = out[b·(n + 1) + i] + Rᵢ,b·x[i]` (m).
@@ -232,6 +240,8 @@ impl Guard {
             next_acc: vec![0.0; n],
             aim: vec![0.0; n],
             n_evaluations: 0,
+            probe: None,
+            sim: None,
             model,
         })
     }
@@ -292,6 +302,39 @@ impl Guard {
         self.evaluate(pos);
         self.since.iter_mut().for_each(|v| *v = 0.0);
         self.every_pair_keeps(self.margin_m, 1.0)
+    }
+
+    /// Whether the arm at `q` (rad) keeps the margin: by the lower bound of the last exact evaluation, else
+    /// exactly.
+    fn keeps_margin(&mut self, q: &[f64]) -> bool {
+        self.sweep_since(q);
+        self.every_pair_keeps(self.margin_m, 0.0) || self.evaluate(q).distance_m >= self.margin_m
+    }
+
+    /// Whether every row `arm` gives from now until it comes to rest keeps the margin: the rest of its plan, any
+    /// coasting at the plan's end velocity and the stop after it, stepped on a copy of the generator (so exactly
+    /// the rows the arm will give if no new target comes), each checked by the lower bound of the last exact
+    /// evaluation, else exactly. A plan longer than [`VERIFY_MAX_ROWS`] rows counts as not verified.
+    pub fn plan_is_safe(&mut self, arm: &TrajectoryGenerator) -> bool {
+        let mut sim = self.sim.take().unwrap_or_else(|| arm.clone());
+        sim.copy_from(arm);
+        let mut q = std::mem::take(&mut self.scratch);
+        let n = q.len();
+        let mut safe = false;
+        for _ in 0..VERIFY_MAX_ROWS {
+            if sim.plan_kind().is_none() {
+                // At rest: every later row repeats the last one, which was checked.
+                safe = true;
+                break;
+            }
+            q.copy_from_slice(&sim.step().pos[..n]);
+            if !self.keeps_margin(&q) {
+                break;
+            }
+        }
+        self.scratch = q;
+        self.sim = Some(sim);
+        safe
     }
 
     /// The largest `s` in [0, 1] such that the whole joint-space segment from `from` to `from + s·(to − from)`

@@ -395,6 +395,10 @@ pub struct PipelineStats {
     /// Times the collision guard's row check made the arm brake.
     #[serde(default)]
     pub n_guard_stops: u64,
+    /// New arm plans the collision guard refused (neither verified to keep the margin until rest nor inside the
+    /// braking bound); the arm went on with its previous plan.
+    #[serde(default)]
+    pub n_guard_refusals: u64,
     /// Exact collision distance evaluations of the guard.
     #[serde(default)]
     pub n_distance_evaluations: u64,
@@ -447,9 +451,13 @@ pub struct Pipeline {
     /// The collision guard holds the arm (a shortened target, or braking): rows say `collision_guard`.
     #[serde(default)]
     guard_active: bool,
-    /// The guard's row check is braking the arm: new targets wait until it is at rest.
+    /// The guard's row check is braking the arm (status `collision_guard` until it is at rest).
     #[serde(default)]
     guard_braking: bool,
+    /// The arm's current plan was verified to keep the margin on every row until it rests (see [`guard`]): the row
+    /// check has nothing to do until the next plan.
+    #[serde(default)]
+    plan_verified: bool,
     /// The workspace tool targets are kept in (with a guard), m.
     #[serde(default)]
     workspace: Option<Workspace>,
@@ -614,6 +622,7 @@ impl Pipeline {
             limited: false,
             guard_active: false,
             guard_braking: false,
+            plan_verified: false,
             workspace,
             workspace_limited: false,
             stats: PipelineStats::default(),
@@ -659,17 +668,15 @@ impl Pipeline {
     /// Makes `calibration` the one in use (and the configuration's), and moves towards its reference configuration.
     fn apply_calibration(&mut self, calibration: Calibration) {
         if let Some(q) = calibration.reference_q.as_ref().filter(|q| q.len() == self.ik_q.len()) {
-            self.guard_mut();
-            let outcome = match self.guard.0.as_deref_mut() {
-                Some(g) => {
-                    let f = g.safe_fraction(&self.arm.state().pos, q);
-                    let from = &self.arm.state().pos;
-                    let target: Vec<f64> = from.iter().zip(q).map(|(a, b)| a + f.s * (b - a)).collect();
+            let from = self.arm.state().pos.clone();
+            let target: Vec<f64> = match self.guard_mut().map(|g| g.safe_fraction(&from, q)) {
+                Some(f) => {
                     self.guard_active = f.blocked;
-                    self.arm.set_target(&target)
+                    from.iter().zip(q).map(|(a, b)| a + f.s * (b - a)).collect()
                 }
-                None => self.arm.set_target(q),
+                None => q.clone(),
             };
+            let (outcome, _) = self.plan_guarded(|arm| arm.set_target(&target));
             self.limited |= outcome.clamped;
             self.ik_q.copy_from_slice(self.arm.target());
             self.ik_vel.iter_mut().for_each(|v| *v = 0.0);
@@ -868,8 +875,16 @@ impl Pipeline {
             self.stats.n_stale_stops += 1;
         }
         if stale_now {
-            // Stopping again each period is free once stopped; it keeps the robot still until a good frame.
-            self.arm.stop();
+            // Stopping again each period is free once stopped; it keeps the robot still until a good frame. A
+            // verified plan is only left for a stop that keeps the margin too.
+            if self.plan_verified && self.arm.plan_kind() == Some(trajectory::PlanKind::Reach) {
+                self.plan_guarded(|arm| {
+                    let replanned = arm.stop();
+                    trajectory::TargetOutcome { clamped: false, replanned, refused: !replanned }
+                });
+            } else {
+                self.arm.stop();
+            }
             self.fingers.stop();
             self.filter_fresh = true;
         }
@@ -942,16 +957,9 @@ impl Pipeline {
     }
 
     /// Sends the arm towards the joint filter's target (`filter_q`, `vel`: rad, rad/s), through the guard's target
-    /// check when there is one (see [`guard`]).
+    /// check and plan check when there is a guard (see [`guard`]).
     fn track_guarded(&mut self, vel: &[f64]) -> trajectory::TargetOutcome {
         let horizon = self.tracking_horizon_s();
-        if self.config.safety.is_none() {
-            return self.arm.track(&self.filter_q, vel, horizon);
-        }
-        if self.guard_braking {
-            // The arm brakes from a row the guard refused: targets wait until it is at rest.
-            return trajectory::TargetOutcome { clamped: false, replanned: false, refused: false };
-        }
         self.guard_mut();
         let Some(g) = self.guard.0.as_deref_mut() else {
             return self.arm.track(&self.filter_q, vel, horizon);
@@ -964,9 +972,16 @@ impl Pipeline {
         let from = &self.arm.state().pos;
         let fraction = g.safe_fraction(from, &aim);
         self.stats.n_distance_evaluations = g.n_evaluations;
-        let outcome = if fraction.s >= 1.0 {
+        let (outcome, accepted) = if fraction.s >= 1.0 {
             self.guard_active = false;
-            self.arm.track(&self.filter_q, vel, horizon)
+            let filter_q = std::mem::take(&mut self.filter_q);
+            let mut tried = self.plan_guarded(|arm| arm.track(&filter_q, vel, horizon));
+            self.filter_q = filter_q;
+            if !tried.1 {
+                // Too fast for the boundary ahead: slow down to rest at the aim (the next pose goes on from there).
+                tried = self.plan_guarded(|arm| arm.track(&aim, &[], horizon));
+            }
+            tried
         } else {
             for (a, f) in aim.iter_mut().zip(from) {
                 *a = f + fraction.s * (*a - f);
@@ -974,18 +989,64 @@ impl Pipeline {
             // Status `collision_guard` when the boundary cut the target (not the check's evaluation budget).
             self.guard_active = fraction.blocked;
             self.stats.n_guarded_targets += u64::from(fraction.blocked);
-            self.arm.track(&aim, &[], horizon)
+            self.plan_guarded(|arm| arm.track(&aim, &[], horizon))
         };
+        if !accepted {
+            self.guard_active = true;
+            self.stats.n_guard_refusals += 1;
+        }
         if let Some(g) = self.guard.0.as_deref_mut() {
             g.aim = aim;
         }
         outcome
     }
 
-    /// The guard's row check (see [`guard`]): the row the arm's plan gives next is accepted only if the arm can
-    /// still brake from it without breaking the margin; otherwise the arm brakes now.
+    /// Puts a new arm plan, made by `make` on a copy of the arm, through the guard (see [`guard`]): it replaces
+    /// the arm's plan only if its next row passes the braking bound, or every row it gives until the arm rests
+    /// keeps the margin (then it is verified, and the row check rests until the next plan); otherwise the arm goes
+    /// on with its plan. Returns what `make` did and whether the plan was taken. Without a guard `make` runs on
+    /// the arm itself.
+    fn plan_guarded(
+        &mut self,
+        make: impl FnOnce(&mut TrajectoryGenerator) -> trajectory::TargetOutcome,
+    ) -> (trajectory::TargetOutcome, bool) {
+        self.guard_mut();
+        let Some(g) = self.guard.0.as_deref_mut() else {
+            return (make(&mut self.arm), true);
+        };
+        let mut probe = g.probe.take().unwrap_or_else(|| self.arm.clone());
+        probe.copy_from(&self.arm);
+        let outcome = make(&mut probe);
+        // A plan that did not change needs no check (the other fields of the generator may have).
+        let accepted = !outcome.replanned || {
+            let (mut pos, mut vel, mut acc) =
+                (std::mem::take(&mut g.next_pos), std::mem::take(&mut g.next_vel), std::mem::take(&mut g.next_acc));
+            probe.peek_next(&mut pos, &mut vel, &mut acc);
+            let by_bound = g.row_is_safe(probe.limits(), &pos, &vel, &acc);
+            (g.next_pos, g.next_vel, g.next_acc) = (pos, vel, acc);
+            if by_bound {
+                self.plan_verified = false;
+                true
+            } else if g.plan_is_safe(&probe) {
+                self.plan_verified = true;
+                true
+            } else {
+                false
+            }
+        };
+        if accepted {
+            std::mem::swap(&mut self.arm, &mut probe);
+        }
+        g.probe = Some(probe);
+        self.stats.n_distance_evaluations = g.n_evaluations;
+        (outcome, accepted)
+    }
+
+    /// The guard's row check (see [`guard`]): unless the arm's plan is verified, the row it gives next is accepted
+    /// only if the arm can still brake from it without breaking the margin, or the plan turns out to keep the
+    /// margin until rest; otherwise the arm brakes now.
     fn guard_row(&mut self) {
-        if self.config.safety.is_none() {
+        if self.plan_verified {
             return;
         }
         self.guard_mut();
@@ -995,14 +1056,19 @@ impl Pipeline {
         let (mut pos, mut vel, mut acc) =
             (std::mem::take(&mut g.next_pos), std::mem::take(&mut g.next_vel), std::mem::take(&mut g.next_acc));
         self.arm.peek_next(&mut pos, &mut vel, &mut acc);
-        let safe = g.row_is_safe(self.arm.limits(), &pos, &vel, &acc);
-        self.stats.n_distance_evaluations = g.n_evaluations;
+        let by_bound = g.row_is_safe(self.arm.limits(), &pos, &vel, &acc);
         (g.next_pos, g.next_vel, g.next_acc) = (pos, vel, acc);
-        if !safe {
+        let verified = !by_bound && g.plan_is_safe(&self.arm);
+        self.stats.n_distance_evaluations = g.n_evaluations;
+        if verified {
+            self.plan_verified = true;
+        } else if !by_bound {
             if self.arm.plan_kind() != Some(trajectory::PlanKind::Stop) {
                 self.stats.n_guard_stops += 1;
             }
+            // The current row passed the braking bound one period ago: every row of this stop keeps the margin.
             self.arm.stop();
+            self.plan_verified = true;
             self.guard_braking = true;
             self.guard_active = true;
         }
@@ -1019,6 +1085,7 @@ impl Pipeline {
         self.guard.0 = g;
         self.guard_active = false;
         self.guard_braking = false;
+        self.plan_verified = false;
         Ok(())
     }
 

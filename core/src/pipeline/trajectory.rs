@@ -209,7 +209,7 @@ impl Clone for Engine {
     }
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct EngineInner {
     otg: Ruckig<0, ThrowErrorHandler>,
     input: InputParameter<0>,
@@ -338,6 +338,13 @@ impl TrajectoryGenerator {
     /// What the plan being followed does, or `None` at rest.
     pub fn plan_kind(&self) -> Option<PlanKind> {
         self.plan.as_ref().map(|p| p.kind)
+    }
+
+    /// Makes this generator an exact copy of `other`, including the planner's working objects (no recomputation
+    /// of the current plan): a scratch copy to try a plan on, or to step ahead without moving `other`.
+    pub fn copy_from(&mut self, other: &TrajectoryGenerator) {
+        self.clone_from(other);
+        self.engine = Engine(other.engine.0.clone());
     }
 
     /// Counters since the generator was made.
