@@ -117,6 +117,11 @@ pub enum CalibrationError {
     NotStill(f64),
     #[error("calibration value {0} is not finite or not positive")]
     Invalid(&'static str),
+    #[error(
+        "the reference configuration is {distance_m} m from collision, closer than the guard's {clearance_m} m \
+         (margin and buffer): the arm could never rest there"
+    )]
+    ReferenceInCollision { distance_m: f64, clearance_m: f64 },
 }
 
 impl Calibration {

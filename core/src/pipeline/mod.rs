@@ -128,8 +128,11 @@ pub struct PipelineConfig {
 
 impl PipelineConfig {
     /// The defaults: 1 kHz control, 100 Hz inputs, 0.1 s stale timeout, the paper's finger method, nominal
-    /// calibration at the default home configuration, start time 0.
+    /// calibration at the default home configuration, start time 0, and the collision guard of the robot's preset
+    /// ([`guard_of_preset`]: its scene and the 20 mm margin; none for a robot without a collision model). Opt out
+    /// with `safety: None`.
     pub fn new(robot: Robot, operator_hand: HandModel) -> PipelineConfig {
+        let safety = guard_of_preset(&robot);
         PipelineConfig {
             robot,
             operator_hand,
@@ -144,7 +147,7 @@ impl PipelineConfig {
             joint_filter: JointFilter::default(),
             tracking_horizon_s: None,
             bend: None,
-            safety: None,
+            safety,
         }
     }
 
@@ -661,8 +664,19 @@ impl Pipeline {
     pub fn calibrate(&mut self, reference: &[TrackerPose]) -> Result<(), CalibrationError> {
         let robot = robot_reference(&self.config.robot, &self.home_q);
         let calibration = Calibration::fit(reference, &self.config.operator, &robot)?;
+        self.check_reference(&calibration)?;
         self.apply_calibration(calibration);
         Ok(())
+    }
+
+    /// With a guard, an error unless the calibration's reference configuration keeps the guard's margin and
+    /// buffer (the arm rests there when the hand is held at the reference).
+    fn check_reference(&mut self, calibration: &Calibration) -> Result<(), CalibrationError> {
+        let (Some(q), Some(g)) = (calibration.reference_q.as_ref(), self.guard_mut()) else {
+            return Ok(());
+        };
+        let (distance_m, clearance_m) = (g.model.min_distance(q), g.margin_m + g.buffer_m);
+        if distance_m >= clearance_m { Ok(()) } else { Err(CalibrationError::ReferenceInCollision { distance_m, clearance_m }) }
     }
 
     /// Makes `calibration` the one in use (and the configuration's), and moves towards its reference configuration.
@@ -700,6 +714,7 @@ impl Pipeline {
         if calibration.reference_q.as_ref().is_some_and(|q| q.len() != self.ik_q.len()) {
             return Err(CalibrationError::Invalid("reference_q length"));
         }
+        self.check_reference(&calibration)?;
         self.apply_calibration(calibration);
         Ok(())
     }

@@ -244,7 +244,7 @@ mod pipeline {
     use crate::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
     use crate::hand::HandModel;
     use crate::pipeline::invariants::{InvariantChecker, Tolerance};
-    use crate::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus};
+    use crate::pipeline::{CalibrationError, FingerMode, Pipeline, PipelineConfig, RowStatus};
     use crate::robot::Robot;
 
     pub(super) fn config(preset: &str) -> PipelineConfig {
@@ -401,20 +401,30 @@ mod pipeline {
             for _ in 0..50 {
                 step_checked(&mut p, &mut c);
             }
-            // The operator rests the hand lower and to the right of the nominal reference, palm turned.
-            let reference: Vec<TrackerPose> = (0..20)
-                .map(|k| TrackerPose {
-                    seq: k + 1,
-                    t: k as f64 * 0.01,
-                    position: [0.3, 0.1, -0.35],
-                    orientation: [0.9238795325112867, 0.0, 0.0, 0.3826834323650898],
-                })
-                .collect();
-            p.calibrate(&reference).unwrap();
+            // The operator rests the hand lower and to the side of the nominal reference, palm turned.
+            let at = |position: [f64; 3]| -> Vec<TrackerPose> {
+                (0..20)
+                    .map(|k| TrackerPose {
+                        seq: k + 1,
+                        t: k as f64 * 0.01,
+                        position,
+                        orientation: [0.9238795325112867, 0.0, 0.0, 0.3826834323650898],
+                    })
+                    .collect()
+            };
+            if preset == "paper" {
+                // A hand held 10 cm further in drives the humanoid's forearm into its torso: the guard refuses
+                // that reference, and nothing changes.
+                let err = p.calibrate(&at([0.3, 0.1, -0.35])).unwrap_err();
+                assert!(matches!(err, CalibrationError::ReferenceInCollision { .. }), "{err}");
+                assert_eq!(p.calibration(), &nominal);
+            }
+            let reference = at([0.35, 0.2, -0.3]);
+            p.calibrate(&reference).unwrap_or_else(|e| panic!("{preset}: {e}"));
             let cal = p.calibration().clone();
             assert_ne!(cal, nominal, "{preset}");
             assert_eq!(p.config().calibration.as_ref(), Some(&cal), "{preset}");
-            let rebuilt = Pipeline::new(p.config().clone()).unwrap();
+            let rebuilt = Pipeline::new(p.config().clone()).unwrap_or_else(|e| panic!("{preset}: {e}"));
             assert_eq!(rebuilt.calibration(), &cal, "{preset}");
             let q_ref = cal.reference_q.clone().unwrap();
             let n_arm = p.n_arm_joints();
@@ -708,7 +718,9 @@ mod pipeline {
                 assert_eq!(p.step(), restored.step());
             }
         }
-        assert_eq!(p.stats(), restored.stats());
+        // The restored guard rebuilds its cache of distances, so it evaluates more often; nothing else differs.
+        let without_evaluations = |p: &Pipeline| super::super::PipelineStats { n_distance_evaluations: 0, ..p.stats() };
+        assert_eq!(without_evaluations(&p), without_evaluations(&restored));
     }
 
     /// One input of a random stream.
