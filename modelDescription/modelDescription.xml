@@ -859,8 +859,8 @@
     <ScalarVariable name="bend.little.phi[6]" valueReference="229" description="Bend glove: coefficient c_5 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Angle" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="safety.scene" valueReference="5" description="Collision guard (off by default): default (the robot preset&apos;s scene, robots/&lt;name&gt;.scene.toml, with the robot&apos;s own body; no guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is in the FMU&apos;s resources). With a guard no commanded row brings two checked bodies closer than safety.margin." causality="parameter" variability="fixed" initial="exact">
-      <String start="none"/>
+    <ScalarVariable name="safety.scene" valueReference="5" description="Collision guard (on by default): default (the robot preset&apos;s scene, robots/&lt;name&gt;.scene.toml, with the robot&apos;s own body; no guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is in the FMU&apos;s resources). With a guard no commanded row brings two checked bodies closer than safety.margin." causality="parameter" variability="fixed" initial="exact">
+      <String start="default"/>
     </ScalarVariable>
     <ScalarVariable name="safety.margin" valueReference="230" description="Collision guard: the smallest distance allowed between two checked bodies, m." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Length" start="0.02"/>

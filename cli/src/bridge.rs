@@ -63,10 +63,8 @@ pub struct Args {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`): no commanded row closer
-    /// than 20 mm between two links, the hand, the robot's body or the table.
-    #[arg(long)]
-    pub guard: bool,
+    #[command(flatten)]
+    pub guard: crate::guard_args::GuardArgs,
     /// What a re-engage re-anchors: position (the offset between the hand and the tool) or pose (the
     /// orientation too).
     #[arg(long, default_value = "position", value_parser = ["position", "pose"])]
@@ -110,7 +108,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         control_rate_hz: args.rate,
         input_rate_hz: args.input_rate,
         stale_after_s: args.stale_ms / 1e3,
-        guard: args.guard,
+        guard: !args.guard.no_guard,
+        scene: args.guard.scene()?,
         clutch: clutch(&args)?,
         calibration,
     };

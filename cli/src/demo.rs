@@ -53,10 +53,8 @@ pub struct Args {
     /// Also print the summary as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`): no commanded row closer
-    /// than 20 mm between two links, the hand, the robot's body or the table.
-    #[arg(long)]
-    pub guard: bool,
+    #[command(flatten)]
+    pub guard: crate::guard_args::GuardArgs,
     /// Put the arm's latched stop this many seconds into the glove stream (shown in the plot and the summary).
     #[arg(long)]
     pub stop_at: Option<f64>,
@@ -87,7 +85,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             robot: args.links.source(&args.model)?,
             control_rate_hz: args.control_rate,
             input_rate_hz: args.rate,
-            guard: args.guard,
+            guard: !args.guard.no_guard,
+            scene: args.guard.scene()?,
             ..PipelineSettings::default()
         },
         out_dir: args.out.clone(),
@@ -110,6 +109,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if summary.limit_violations > 0 {
         anyhow::bail!("{} joint commands broke the robot's limits", summary.limit_violations);
+    }
+    if summary.executed_breaches > 0 {
+        anyhow::bail!(
+            "the simulated robot's executed motion breached its limits or the collision margin {} times (first: {})",
+            summary.executed_breaches,
+            summary.first_breach.as_deref().unwrap_or("?")
+        );
     }
     Ok(())
 }

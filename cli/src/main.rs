@@ -8,6 +8,7 @@ mod demo;
 mod emulate;
 mod fingers;
 mod fuse;
+mod guard_args;
 mod ik;
 mod net;
 mod plan;

@@ -81,6 +81,8 @@ pub struct Args {
     /// Also write the bend calibration in use to this JSON file (reusable with --bend-calibration).
     #[arg(long)]
     pub save_bend_calibration: Option<PathBuf>,
+    #[command(flatten)]
+    pub guard: crate::guard_args::GuardArgs,
 }
 
 /// The bend calibration for a recording: from `--bend-calibration`, or `calibration-sensors.csv` beside a bend
@@ -159,8 +161,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
         println!("bend calibration written to {}", path.display());
     }
+    let safety = args.guard.safety(&robot)?;
     let mut config =
         PipelineConfig::calibrated(robot, operator_hand, saved.as_ref().map(|s| s.calibration.clone()), bend);
+    config.safety = safety;
     config.control_period_s = 1.0 / args.control_rate;
     config.start_time_s = t_first;
     config.stale_timeout_s = args.stale_timeout;
@@ -184,6 +188,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     out.write_record(&header)?;
 
     let mut checker = InvariantChecker::new(pipeline.joint_limits(), pipeline.control_period_s(), Tolerance::default());
+    // With a guard, every row is also checked against the collision margin, and the workspace is printed.
+    let margin = pipeline.config().safety.as_ref().map(|s| s.safety_margin_m);
+    if let (Some(model), Some(margin)) = (pipeline.collision_model().cloned(), margin) {
+        println!(
+            "collision guard: margin {margin} m, {} checked pairs, workspace {:?}",
+            model.n_pairs(),
+            pipeline.workspace()
+        );
+        checker = checker.with_collision(model, margin);
+    }
     let n_rows = ((t_last - t_first + args.tail) * args.control_rate).ceil() as u64;
     let progress = indicatif::ProgressBar::new(n_rows);
     progress.set_style(
@@ -407,6 +421,7 @@ mod tests {
             bend_calibration: None,
             save_bend_calibration: None,
             calibration: None,
+            guard: crate::guard_args::GuardArgs { no_guard: false, scene: None },
         }
     }
 

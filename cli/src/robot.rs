@@ -4,7 +4,7 @@ use std::time::Duration;
 
 use teleglove_zenoh_bridge::{
     keys::RobotArm,
-    robot::{RobotConfig, SimulatedRobot, command_collision, command_limits},
+    robot::{RobotConfig, SimulatedRobot, command_collision_in, command_limits},
     session::wait_for_signal,
 };
 
@@ -34,10 +34,10 @@ pub struct Args {
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Also reject every command closer than the collision margin, by the robot's own copy of its collision model
-    /// and its preset's scene (as the bridge's `--guard`).
-    #[arg(long)]
-    pub guard: bool,
+    /// The robot also rejects every command closer than the collision margin, by its own copy of its collision
+    /// model and scene (`--no-guard`: it checks limits and steps only).
+    #[command(flatten)]
+    pub guard: crate::guard_args::GuardArgs,
     #[command(flatten)]
     pub net: NetArgs,
 }
@@ -49,7 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         limits: command_limits(&model),
         sim_rate_hz: args.sim_rate,
         state_rate_hz: args.state_rate,
-        collision: if args.guard { command_collision(&model) } else { None },
+        collision: if args.guard.no_guard { None } else { command_collision_in(&model, args.guard.scene()?.as_ref()) },
     };
     let session = args.net.open()?;
     let arm = cfg.arm.clone();

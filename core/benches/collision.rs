@@ -88,10 +88,9 @@ fn bench_models(c: &mut Criterion) {
 }
 
 fn pipeline(robot: &str, guard: bool) -> Pipeline {
+    // The default configuration has the preset's guard; the unguarded one opts out.
     let mut config = common::config(robot);
-    if guard {
-        config.safety = Some(SafetyConfig::new(Scene::preset(robot).unwrap()));
-    }
+    config.safety = guard.then(|| SafetyConfig::new(Scene::preset(robot).unwrap()));
     common::warmed_up(config)
 }
 
@@ -186,7 +185,7 @@ fn ab(n: u64) {
         let [o_off, o_on] = [quartiles(&mut without[0]), quartiles(&mut without[1])];
         println!(
             "{robot}: period with frame off {:.1} [{:.1}, {:.1}] µs, on {:.1} [{:.1}, {:.1}] µs, +{:.0} %; \
-             without frame off {:.2} µs, on {:.2} µs; guard: {} distance evaluations, {} guarded targets, {} stops",
+             without frame off {:.2} µs, on {:.2} µs; guard: {} distance evaluations, {} guarded targets, {} stops, {} refused plans",
             w_off[1],
             w_off[0],
             w_off[2],
@@ -199,6 +198,7 @@ fn ab(n: u64) {
             pipes[1].stats().n_distance_evaluations,
             pipes[1].stats().n_guarded_targets,
             pipes[1].stats().n_guard_stops,
+            pipes[1].stats().n_guard_refusals,
         );
     }
 }

@@ -25,7 +25,7 @@ use teleglove_zenoh_bridge::{
     glove::{GlovePublisher, PublishConfig},
     keys::{OperatorHand, Pair, RobotArm},
     record::{RecordSummary, Recorder, RecorderConfig},
-    robot::{RobotConfig, SimulatedRobot, command_collision, command_limits},
+    robot::{RobotConfig, SimulatedRobot, command_collision_in, command_limits},
     stats::{Latencies, Percentiles},
     wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
 };
@@ -104,6 +104,13 @@ pub struct DemoSummary {
     /// Commands the robot rejected by its own checks (and did not follow), with the first reason.
     pub commands_rejected: u64,
     pub first_rejection: Option<String>,
+    /// The monitor of the simulated robot's executed motion: breaches of the limits or of the collision margin
+    /// (by the robot's own model), the first one, and the smallest collision distance of the executed motion and
+    /// of the accepted commands, m (`None` without a guard).
+    pub executed_breaches: u64,
+    pub first_breach: Option<String>,
+    pub executed_min_distance_m: Option<f64>,
+    pub command_min_distance_m: Option<f64>,
     /// Glove frames the bridge did not receive, commands the robot did not receive, recorded gaps.
     pub lost_glove_frames: u64,
     pub lost_commands: u64,
@@ -176,6 +183,16 @@ impl std::fmt::Display for DemoSummary {
             Some(why) => writeln!(f, "  commands rejected by the robot: {} (first: {why})", self.commands_rejected)?,
             None => writeln!(f, "  commands rejected by the robot: {}", self.commands_rejected)?,
         }
+        let mm = |d: Option<f64>| d.map_or("no collision model".to_string(), |d| format!("{:.1} mm", d * 1e3));
+        writeln!(
+            f,
+            "  executed motion: {} breaches of the limits or the collision margin{}; smallest collision distance {} \
+             (commands {})",
+            self.executed_breaches,
+            self.first_breach.as_ref().map_or(String::new(), |why| format!(" (first: {why})")),
+            mm(self.executed_min_distance_m),
+            mm(self.command_min_distance_m)
+        )?;
         writeln!(f, "  machine: {}", self.machine)?;
         if let Some(s) = &self.stop {
             let rest =
@@ -227,7 +244,11 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
             limits: command_limits(&robot_model),
             sim_rate_hz: 1000.0,
             state_rate_hz: 100.0,
-            collision: if cfg.pipeline.guard { command_collision(&robot_model) } else { None },
+            collision: if cfg.pipeline.guard {
+                command_collision_in(&robot_model, cfg.pipeline.scene.as_ref())
+            } else {
+                None
+            },
         },
     )?;
     let bridge_cfg = BridgeConfig {
@@ -313,6 +334,10 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         limit_violations: robot_stats.limit_violations,
         commands_rejected: robot_stats.rejected,
         first_rejection: robot_stats.first_rejection.clone(),
+        executed_breaches: robot_stats.executed_breaches,
+        first_breach: robot_stats.first_breach.clone(),
+        executed_min_distance_m: robot_stats.executed_min_distance_m,
+        command_min_distance_m: robot_stats.min_distance_m,
         lost_glove_frames: sent.frames.saturating_sub(counters.glove_frames) + counters.glove_gaps,
         lost_commands: counters.commands.saturating_sub(robot_stats.commands),
         recorder_missing: recording_summary.missing,

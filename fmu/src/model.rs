@@ -616,6 +616,51 @@ mod tests {
     }
 
     /// The bend glove needs its polynomials: without them the model is not built, with a message saying what to set.
+    /// `safety.scene`: "default" (the default) guards with the preset's scene, "none" opts out (min_distance -1),
+    /// a scene file (absolute, or relative to the resources) replaces the preset's scene: a sphere right at the
+    /// paper arm's tool shows in min_distance, and a file that does not parse is refused with its name.
+    #[test]
+    fn the_scene_parameter_takes_default_none_or_a_file() {
+        let mut p = params(CalibrationChoice::Nominal);
+        assert_eq!(p.safety_scene, "default");
+        let mut model = Model::new(&p).unwrap();
+        model.step();
+        let guarded = model.outputs().min_distance;
+        assert!(guarded >= defaults::SAFETY_MARGIN_M, "{guarded}");
+
+        p.safety_scene = "none".into();
+        let mut model = Model::new(&p).unwrap();
+        model.step();
+        assert_eq!(model.outputs().min_distance, -1.0);
+
+        let dir = std::env::temp_dir().join(format!("teleglove-fmu-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let robot = teleglove_core::robot::Robot::preset("paper").unwrap();
+        let mut home = Model::new(&params(CalibrationChoice::Nominal)).unwrap();
+        home.step();
+        let tool = robot.arm.fk(&home.outputs().arm_q).translation.vector;
+        // A ball of 5 cm whose surface is 0.2 m from the tool: the smallest distance is at most that.
+        let ball = format!(
+            "[[sphere]]\nname = \"lamp\"\ncenter = [{}, {}, {}]\nradius = 0.05\n",
+            tool.x,
+            tool.y,
+            tool.z + 0.25
+        );
+        std::fs::write(dir.join("lamp.toml"), ball).unwrap();
+        p.resources = Some(dir.clone());
+        p.safety_scene = "lamp.toml".into();
+        let mut model = Model::new(&p).unwrap();
+        model.step();
+        let d = model.outputs().min_distance;
+        assert!(d >= defaults::SAFETY_MARGIN_M && d <= 0.2 + 1e-9, "{d}");
+
+        std::fs::write(dir.join("bad.toml"), "[[sphere]]\nradius = -1\n").unwrap();
+        p.safety_scene = "bad.toml".into();
+        let e = Model::new(&p).unwrap_err();
+        assert!(e.to_string().contains("bad.toml"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn bend_glove_without_a_calibration_is_refused() {
         let mut p = params(CalibrationChoice::Nominal);

@@ -381,8 +381,8 @@ impl VariableTable {
 pub mod defaults {
     /// The robot preset.
     pub const ROBOT: &str = "paper";
-    /// The collision scene: none (the guard is opt-in while its braking bound makes it stop-and-go near obstacles).
-    pub const SAFETY_SCENE: &str = "none";
+    /// The collision scene: the robot preset's (the guard is on by default; "none" opts out).
+    pub const SAFETY_SCENE: &str = "default";
     /// The collision guard's margin, m.
     pub const SAFETY_MARGIN_M: f64 = 0.02;
     /// The glove kind.
@@ -794,7 +794,7 @@ fn build() -> VariableTable {
     l.safety_scene = b.string_param(
         "safety.scene",
         defaults::SAFETY_SCENE,
-        "Collision guard (off by default): default (the robot preset's scene, robots/<name>.scene.toml, with the robot's own body; no \
+        "Collision guard (on by default): default (the robot preset's scene, robots/<name>.scene.toml, with the robot's own body; no \
          guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is \
          in the FMU's resources). With a guard no commanded row brings two checked bodies closer than \
          safety.margin.",

@@ -373,7 +373,9 @@ pub const QUALIFYING: &[(&str, &str)] = &[
     ("iiwa14", "open-close"),
     ("iiwa14", "pinch"),
     ("iiwa14", "point"),
-    ("iiwa14", "random"),
+    // iiwa14/random dropped out when the collision guard became the default: the calibration's reference
+    // configuration now keeps 45 mm from the table where it can (`calibration::REFERENCE_ROOM_M`), and the random
+    // path from that posture needs 1.6 times the acceleration share (7.9 the jerk share) the limits allow.
     ("panda", "open-close"),
     ("panda", "pinch"),
     ("panda", "point"),

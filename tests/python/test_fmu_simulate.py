@@ -117,7 +117,7 @@ def accuracy(base, header, result, tmp_path):
 def test_simulate_fmu_equals_the_rust_pipeline(tools, scenario, glove, tmp_path):
     base, header, ref, result = run_case(tools, scenario, glove, tmp_path)
     worst = assert_equal_to_reference(result, header, ref, f"{scenario}/{glove}")
-    assert np.all(result["safety.min_distance"] == -1), "no guard by default"
+    assert np.all(result["safety.min_distance"] >= MARGIN_M - 1e-9), "the guard is on by default"
     # The run is not trivial: the arm moves (every glove kind drives the tracker pose) and the fingers follow.
     assert np.ptp(result["arm.q[1]"]) > 1e-3
     assert np.ptp(result["hand.index.q[1]"]) > 1e-3, "the fingers follow the glove"

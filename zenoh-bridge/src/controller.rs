@@ -98,12 +98,15 @@ pub struct PipelineSettings {
     pub input_rate_hz: f64,
     /// Stale timeout, s.
     pub stale_after_s: f64,
-    /// Run the collision guard with the robot preset's scene (`robots/<name>.scene.toml`).
+    /// Run the collision guard (the default): no commanded row closer than its margin (20 mm) between two bodies
+    /// of the robot's collision model and its scene.
     pub guard: bool,
     /// The clutch: what a re-engage re-anchors, and the fist gesture (none by default).
     pub clutch: ClutchConfig,
     /// A saved operator calibration (mapping and bend polynomials); `None`: the nominal mapping.
     pub calibration: Option<SavedCalibration>,
+    /// The guard's obstacles (robot base frame); `None`: the robot preset's scene (`robots/<name>.scene.toml`).
+    pub scene: Option<teleglove_core::collision::Scene>,
 }
 
 impl Default for PipelineSettings {
@@ -114,7 +117,8 @@ impl Default for PipelineSettings {
             control_rate_hz: 1000.0,
             input_rate_hz: 100.0,
             stale_after_s: 0.25,
-            guard: false,
+            guard: true,
+            scene: None,
             clutch: ClutchConfig::default(),
             calibration: None,
         }
@@ -141,8 +145,13 @@ impl PipelineSettings {
         cfg.control_period_s = 1.0 / self.control_rate_hz;
         cfg.input_period_s = 1.0 / self.input_rate_hz;
         cfg.stale_timeout_s = self.stale_after_s;
-        // The collision guard of the robot's preset scene, when asked for (none for a robot without a model).
-        cfg.safety = self.guard.then(|| teleglove_core::pipeline::guard_of_preset(&cfg.robot)).flatten();
+        // The collision guard: of the given scene, else of the robot's preset scene (none for a robot without a
+        // collision model); none when opted out.
+        cfg.safety = match (&self.guard, &self.scene) {
+            (false, _) => None,
+            (true, Some(scene)) => Some(teleglove_core::pipeline::SafetyConfig::new(scene.clone())),
+            (true, None) => teleglove_core::pipeline::guard_of_preset(&cfg.robot),
+        };
         Ok(cfg)
     }
 

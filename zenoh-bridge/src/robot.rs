@@ -73,6 +73,13 @@ pub struct RobotStats {
     pub last_command: Option<Command>,
     /// Simulated positions, rad.
     pub positions: Vec<f64>,
+    /// The monitor of the executed motion (the simulated joints, every simulation step): steps whose positions or
+    /// velocities left the limits, or whose arm came closer than the collision margin by the robot's own model.
+    pub executed_breaches: u64,
+    /// The first breach of the executed motion, for the report.
+    pub first_breach: Option<String>,
+    /// The smallest collision distance of the executed motion, m (`None` without a model or a motion).
+    pub executed_min_distance_m: Option<f64>,
     /// First violation seen, for the report.
     pub first_violation: Option<String>,
 }
@@ -257,6 +264,41 @@ impl SimulatedRobot {
     }
 }
 
+/// What the monitor found at one simulation step.
+struct Monitored {
+    /// The arm's collision distance, m (with a model).
+    distance_m: Option<f64>,
+    /// Why the step breaches the limits or the margin.
+    why: Option<String>,
+}
+
+/// Checks one step of the executed motion (positions `p`, rad; velocities `vel`, rad/s) against the joint limits
+/// and, with a model, the collision margin: an independent check of what the robot does, not of what it was told.
+fn monitor(cfg: &RobotConfig, p: &[f64], vel: &[f64]) -> Monitored {
+    let mut why = None;
+    for (j, l) in cfg.limits.iter().enumerate() {
+        let (q, v) = (p[j], vel[j]);
+        if !(q.is_finite() && q >= l.min && q <= l.max && v.abs() <= l.max_vel * (1.0 + 1e-9)) {
+            why.get_or_insert_with(|| format!("joint {j} executed at {q} rad, {v} rad/s, outside its limits"));
+        }
+    }
+    let distance_m = cfg.collision.as_ref().map(|(model, margin)| {
+        let d = model.distances(&p[..model.dof().min(p.len())]);
+        if d.distance_m < *margin {
+            why.get_or_insert_with(|| {
+                format!(
+                    "executed {:.1} mm between {:?}, under the {:.1} mm margin",
+                    d.distance_m * 1e3,
+                    d.pair,
+                    margin * 1e3
+                )
+            });
+        }
+        d.distance_m
+    });
+    Monitored { distance_m, why }
+}
+
 fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publisher: &zenoh::pubsub::Publisher<'_>) {
     let dt = 1.0 / cfg.sim_rate_hz.max(1.0);
     let state_every = ((cfg.sim_rate_hz / cfg.state_rate_hz.max(0.1)).round() as u64).max(1);
@@ -284,7 +326,18 @@ fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publis
             p[j] = l.clamp(p[j] + step);
             vel[j] = step / dt;
         }
-        lock(shared).stats.positions = p.clone();
+        let breach = monitor(cfg, p, &vel);
+        {
+            let mut s = lock(shared);
+            s.stats.positions.clone_from(p);
+            if let Some(d) = breach.distance_m {
+                s.stats.executed_min_distance_m = Some(s.stats.executed_min_distance_m.map_or(d, |m| m.min(d)));
+            }
+            if let Some(why) = breach.why {
+                s.stats.executed_breaches += 1;
+                s.stats.first_breach.get_or_insert(why);
+            }
+        }
         if k.is_multiple_of(state_every) {
             let msg = Message {
                 sent_ns: wire::now_ns(),
@@ -307,7 +360,18 @@ fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publis
 
 /// The robot's own copy of the collision model its pipeline guards with (its preset's scene), and the margin, m.
 pub fn command_collision(robot: &teleglove_core::robot::Robot) -> Option<(Arc<CollisionModel>, f64)> {
-    let safety = teleglove_core::pipeline::guard_of_preset(robot)?;
+    command_collision_in(robot, None)
+}
+
+/// As [`command_collision`], with the obstacles of `scene` (robot base frame) instead of the preset's scene.
+pub fn command_collision_in(
+    robot: &teleglove_core::robot::Robot,
+    scene: Option<&teleglove_core::collision::Scene>,
+) -> Option<(Arc<CollisionModel>, f64)> {
+    let safety = match scene {
+        Some(scene) => teleglove_core::pipeline::SafetyConfig::new(scene.clone()),
+        None => teleglove_core::pipeline::guard_of_preset(robot)?,
+    };
     let model = robot.collision_model(&safety.scene).ok()?;
     Some((Arc::new(model), safety.safety_margin_m))
 }

@@ -79,6 +79,10 @@ pub struct RobotReference<'a> {
     pub arm_m: f64,
     /// Where the search for the reference configuration starts (the home configuration), rad.
     pub seed_q: &'a [f64],
+    /// With a collision guard: its collision model, and the clearance the reference configuration must keep
+    /// (the guard's margin and target buffer), m; the search keeps [`REFERENCE_ROOM_M`] more where it can (see
+    /// [`reference_configuration_clear_of`]).
+    pub clearance: Option<(&'a crate::collision::CollisionModel, f64)>,
 }
 
 /// The operator-to-robot calibration (see the module documentation for the formula).
@@ -174,7 +178,11 @@ impl Calibration {
         let scale = WORKSPACE_MARGIN * robot.arm_m / operator.arm_m;
         let eyes = UnitQuaternion::identity();
         let tool_position = Vector3::from(robot.shoulder) + eyes * (scale * op_arm);
-        let (q_ref, miss) = reference_configuration(robot.arm, &tool_position, robot.seed_q);
+        // With a guard, the search keeps [`REFERENCE_ROOM_M`] beyond its clearance where it can (measured on the
+        // emulated scenarios: a reference searched again only when it broke the clearance left the Panda's random
+        // hand at the table, 27 mm RMS; with the room 2.1 mm).
+        let room = robot.clearance.map(|(model, clearance_m)| (model, clearance_m + REFERENCE_ROOM_M));
+        let (q_ref, miss, _) = descend(robot.arm, &tool_position, robot.seed_q, room);
         if miss > REFERENCE_TOLERANCE_M {
             return Err(CalibrationError::ReferenceOutOfReach(miss));
         }
@@ -262,11 +270,38 @@ const MANIPULABILITY_WEIGHT: f64 = 0.15;
 /// search finds postures on other branches, which measured worse on the emulated scenarios). Deterministic. Returns the configuration and its tool's distance to `position`
 /// (m; more than [`REFERENCE_TOLERANCE_M`] when the position is out of reach).
 pub fn reference_configuration(chain: &Chain, position: &Vector3<f64>, seed: &[f64]) -> (Vec<f64>, f64) {
-    let (q, miss, _) = descend(chain, position, seed);
+    let (q, miss, _) = descend(chain, position, seed, None);
     (q, miss)
 }
 
-fn descend(chain: &Chain, position: &Vector3<f64>, seed: &[f64]) -> (Vec<f64>, f64, f64) {
+/// Weight of the clearance term in the reference configuration's cost (see [`reference_configuration_clear_of`]).
+const CLEARANCE_WEIGHT: f64 = 100.0;
+
+/// How much further than the guard's clearance a reference configuration keeps from collision where it can, m:
+/// room to move the hand about the reference without the guard engaging.
+pub const REFERENCE_ROOM_M: f64 = 0.02;
+
+/// [`reference_configuration`] for an arm with a collision guard: the cost also holds
+/// `100 · ((c − d(q)) / c)²` while the collision distance `d(q)` (m, of `model`) is under the clearance `c`
+/// (m), so that the elbow and the hand turn away from the robot's body and the table where the tool position
+/// leaves room. Returns the configuration and its tool's distance to `position` (m).
+pub fn reference_configuration_clear_of(
+    chain: &Chain,
+    position: &Vector3<f64>,
+    seed: &[f64],
+    model: &crate::collision::CollisionModel,
+    clearance_m: f64,
+) -> (Vec<f64>, f64) {
+    let (q, miss, _) = descend(chain, position, seed, Some((model, clearance_m)));
+    (q, miss)
+}
+
+fn descend(
+    chain: &Chain,
+    position: &Vector3<f64>,
+    seed: &[f64],
+    clearance: Option<(&crate::collision::CollisionModel, f64)>,
+) -> (Vec<f64>, f64, f64) {
     let limits = chain.limits();
     let n = limits.len();
     let mut q: Vec<f64> = (0..n).map(|i| limits[i].clamp(seed.get(i).copied().unwrap_or(f64::NAN))).collect();
@@ -289,7 +324,11 @@ fn descend(chain: &Chain, position: &Vector3<f64>, seed: &[f64]) -> (Vec<f64>, f
             .sum();
         let j = chain.jacobian(q);
         let det = (&j * j.transpose()).determinant();
-        margin - MANIPULABILITY_WEIGHT * det.max(1e-300).ln()
+        let crowded = clearance.map_or(0.0, |(model, c)| {
+            let short = (c - model.min_distance(q)).max(0.0) / c;
+            CLEARANCE_WEIGHT * short * short
+        });
+        margin - MANIPULABILITY_WEIGHT * det.max(1e-300).ln() + crowded
     };
     let miss = |q: &[f64]| (position - chain.fk(q).translation.vector).norm();
     let mut gain = 0.1;

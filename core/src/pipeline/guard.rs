@@ -10,13 +10,23 @@
 //!    arm is sent to the last point of the segment that keeps `safety_margin_m + buffer_m` (at rest there): the
 //!    tool stops short of the boundary and slides along it as the operator's target moves sideways. Row status
 //!    `collision_guard`.
-//! 2. **Rows** (in [`super::Pipeline::step`]). The jerk-limited trajectory between targets is not the straight
-//!    segment (it carries velocity, it meets moving targets, it coasts). So before every period the guard takes
-//!    the row the plan will give and accepts it only if the arm could still brake from it without breaking the
-//!    margin: `d(next) ≥ margin + Σ Rᵢ·bᵢ`, with `bᵢ` a bound of joint i's jerk-limited braking distance from its
-//!    velocity and acceleration ([`braking_distance_bound`]). When the check fails the arm brakes now, from the
-//!    current row, which passed the same check one period earlier: every row of that stop keeps the margin. New
-//!    targets wait until the arm is at rest. So every row keeps the margin by induction from a safe start.
+//! 2. **Plans and rows** (in [`super::Pipeline::step`] and wherever the arm gets a new plan). The jerk-limited
+//!    trajectory between targets is not the straight segment (it carries velocity, it meets moving targets, it
+//!    coasts), so every plan is checked before the arm takes it, in two ways:
+//!    - the braking bound: its next row passes if the arm could brake from it without breaking the margin,
+//!      `d(next) ≥ margin + Σ Rᵢ·bᵢ`, with `bᵢ` a bound of joint i's jerk-limited braking distance from its
+//!      velocity and acceleration ([`braking_distance_bound`]); cheap, and enough away from obstacles;
+//!    - else the plan itself ([`Guard::plan_is_safe`]): a copy of the trajectory generator is stepped ahead
+//!      through the rest of the plan, its coasting and the stop after it (exactly the rows the arm gives if no new
+//!      target comes), and every row is checked. Such a plan is *verified*: the rows that follow need no check.
+//!
+//!    A plan that passes neither is refused and the arm goes on with the one it has (which passed). So near an
+//!    obstacle the arm follows plans that come to rest at the target layer's safe point: it slows down smoothly and
+//!    comes to rest on the boundary, instead of braking at full deceleration whenever the bound (conservative at
+//!    speed: it held the paper arm 48 mm from its torso) fails. Every period whose plan is not verified checks its
+//!    next row by the bound (or verifies the plan then); when both fail, the arm brakes from the current row,
+//!    which passed the bound one period earlier: every row of that stop keeps the margin. So every row keeps the
+//!    margin by induction from a safe start.
 //!
 //! Exact distance evaluations are saved with the same bound: the last evaluated distance minus the sweep since
 //! then is a lower bound, and a row whose lower bound already passes needs no evaluation.
@@ -26,8 +36,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::collision::{CollisionModel, DEFAULT_SAFETY_MARGIN_M, MinDistance, Scene};
 use super::trajectory::TrajectoryGenerator;
+use crate::collision::{CollisionModel, DEFAULT_SAFETY_MARGIN_M, MinDistance, Scene};
 use crate::limits::JointLimits;
 
 /// The default clearance the guard keeps on top of the margin for targets, m: room for the trajectory to brake
@@ -335,6 +345,38 @@ impl Guard {
         self.scratch = q;
         self.sim = Some(sim);
         safe
+    }
+
+    /// A target that slides along the boundary instead of into it: `to` (rad) less the part of its step from
+    /// `from` (rad) that approaches the closest pair (along the joint-space gradient of the smallest distance at
+    /// `from`, by central differences of 1e-5 rad), written into `out`. `false` (and `out` untouched) when the step
+    /// does not approach it or the gradient vanishes.
+    pub fn tangent_target(&mut self, from: &[f64], to: &[f64], out: &mut [f64]) -> bool {
+        const H: f64 = 1e-5;
+        let n = self.scratch.len();
+        let mut probe = std::mem::take(&mut self.scratch);
+        probe.copy_from_slice(&from[..n]);
+        let mut grad = std::mem::take(&mut self.per_joint);
+        for i in 0..n {
+            probe[i] = from[i] + H;
+            let up = self.model.min_distance(&probe);
+            probe[i] = from[i] - H;
+            let down = self.model.min_distance(&probe);
+            probe[i] = from[i];
+            grad[i] = (up - down) / (2.0 * H);
+        }
+        self.n_evaluations += 2 * n as u64;
+        self.scratch = probe;
+        let dot: f64 = (0..n).map(|i| (to[i] - from[i]) * grad[i]).sum();
+        let norm2: f64 = grad.iter().map(|g| g * g).sum();
+        let slides = dot.is_finite() && dot < 0.0 && norm2 > 1e-12;
+        if slides {
+            for i in 0..n {
+                out[i] = to[i] - grad[i] * dot / norm2;
+            }
+        }
+        self.per_joint = grad;
+        slides
     }
 
     /// The largest `s` in [0, 1] such that the whole joint-space segment from `from` to `from + s·(to − from)`

@@ -20,9 +20,14 @@ struct Run {
     /// The collision distance at the last row, m, over the pairs with a body named `focus` (the obstacle or link
     /// the scenario drives into).
     final_distance_m: f64,
+    /// The smallest collision distance at the last row over every pair, m.
+    final_min_m: f64,
     /// Rows with status `collision_guard`.
     n_guard_rows: usize,
     stats: super::PipelineStats,
+    /// The tool's position at the start and at the last row, m (robot base frame).
+    start_tool: [f64; 3],
+    final_tool: [f64; 3],
 }
 
 fn guarded_pipeline(robot: &str) -> Pipeline {
@@ -47,6 +52,8 @@ fn run(robot: &str, focus: &str, seconds: f64, hand: impl Fn(f64) -> (Vector3<f6
         .with_collision(model.clone(), DEFAULT_SAFETY_MARGIN_M);
     let row = p.row().clone();
     checker.check(row.t, &row.pos, &row.vel, &row.acc).unwrap();
+    let tool = |p: &Pipeline| p.config().robot.arm.fk(&p.row().pos[..7]).translation.vector.into();
+    let start_tool = tool(&p);
     let n_poses = (seconds * 100.0).round() as u64;
     let mut n_guard_rows = 0;
     for k in 0..n_poses {
@@ -72,7 +79,15 @@ fn run(robot: &str, focus: &str, seconds: f64, hand: impl Fn(f64) -> (Vector3<f6
         .filter(|((a, b), _)| *a == focus || *b == focus)
         .map(|(_, d)| *d)
         .fold(f64::INFINITY, f64::min);
-    Run { min_distance_m: checker.min_distance_m(), final_distance_m, n_guard_rows, stats: p.stats() }
+    Run {
+        min_distance_m: checker.min_distance_m(),
+        final_distance_m,
+        final_min_m: pair_d.iter().copied().fold(f64::INFINITY, f64::min),
+        n_guard_rows,
+        stats: p.stats(),
+        start_tool,
+        final_tool: tool(&p),
+    }
 }
 
 fn nominal_orientation() -> UnitQuaternion<f64> {
@@ -226,4 +241,50 @@ fn the_guard_gives_the_ik_its_clearance_term() {
     assert_eq!(clearance.distance_m(&q), model.min_distance(&q));
     let unguarded = PipelineConfig { safety: None, ..config };
     assert!(super::tracking_solver(&unguarded).objective().clearance.is_none());
+}
+
+/// The hand pressed through the table, then swept sideways along it: the tool comes to rest on the boundary
+/// (within a few mm of the margin and buffer, not held far above it), and on the iiwa it then slides along the table
+/// after the hand (the guard's target less its approach to the table). Not yet on the Panda: its tool stays where it
+/// came to rest (its IK targets under the table have no sideways joint motion left once the approach is removed).
+/// The guard's hard stops are printed (the iiwa brakes a few times on the way down, from plans its braking bound
+/// passed earlier).
+#[test]
+fn the_tool_slides_along_the_table() {
+    for robot in ["iiwa14", "panda"] {
+        let press = |t: f64| start() - Vector3::new(0.0, 0.0, 0.8 * ramp(t, 0.3, 1.5));
+        let sweep = move |t: f64| press(t) + Vector3::new(0.0, 0.25 * ramp(t, 2.0, 4.0), 0.0);
+        let r = run(robot, "table", 4.5, move |t| (sweep(t), nominal_orientation()));
+        eprintln!(
+            "{robot}: slide: {} stops, {} refused plans, tool {:?} -> {:?}, {} m from the table",
+            r.stats.n_guard_stops, r.stats.n_guard_refusals, r.start_tool, r.final_tool, r.final_distance_m
+        );
+        assert!(r.min_distance_m >= DEFAULT_SAFETY_MARGIN_M, "{robot}");
+        let clearance = DEFAULT_SAFETY_MARGIN_M + super::guard::DEFAULT_TARGET_BUFFER_M;
+        assert!(r.final_distance_m < clearance + 0.003, "{robot}: rests {} m from the table", r.final_distance_m);
+        if robot == "iiwa14" {
+            // The tool followed the hand sideways (the calibration scales the operator's 0.25 m).
+            assert!(r.final_tool[1] - r.start_tool[1] > 0.1, "{robot}: the tool did not slide: {r:?}");
+        }
+    }
+}
+
+/// A tracker stream driven straight through the body: the hand moves at a steady 0.5 m/s along a line from in
+/// front of the robot, through its base (the iiwa's and the Panda's first links, the humanoid's torso) and out
+/// behind it. No row comes under the margin, and the tool ends on the boundary of the body it was driven into.
+#[test]
+fn a_stream_straight_through_the_body_stops_at_it() {
+    for robot in ["iiwa14", "panda", "paper"] {
+        let from = start();
+        let through = Vector3::from(NOMINAL_OPERATOR_SHOULDER) + Vector3::new(-0.6, -0.15, -0.3);
+        let length = (through - from).norm();
+        let r = run(robot, "hand", 0.5 + length / 0.5 + 1.0, |t| {
+            let s = ((t - 0.5) * 0.5 / length).clamp(0.0, 1.0);
+            (from + (through - from) * s, nominal_orientation())
+        });
+        eprintln!("{robot}: straight through {r:?}");
+        assert!(r.min_distance_m >= DEFAULT_SAFETY_MARGIN_M, "{robot}");
+        assert!(r.n_guard_rows > 0, "{robot}: the guard never engaged");
+        assert!(r.final_min_m < DEFAULT_SAFETY_MARGIN_M + 0.01, "{robot}: rests {} m from its body", r.final_min_m);
+    }
 }

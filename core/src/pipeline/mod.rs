@@ -178,7 +178,11 @@ impl PipelineConfig {
     /// [`PipelineConfig::home_q`] starts at the calibration's reference configuration.
     pub fn fit_calibration(&mut self, reference: &[TrackerPose]) -> Result<&Calibration, CalibrationError> {
         let home = self.home();
-        let robot = robot_reference(&self.robot, &home);
+        let clearance = reference_clearance(self);
+        let robot = RobotReference {
+            clearance: clearance.as_ref().map(|(m, c)| (m, *c)),
+            ..robot_reference(&self.robot, &home)
+        };
         Ok(self.calibration.insert(Calibration::fit(reference, &self.operator, &robot)?))
     }
 
@@ -662,7 +666,11 @@ impl Pipeline {
     /// the reference configuration becomes its target (jerk-limited, inside the limits) until a tracker pose
     /// arrives, and the next pose's IK starts from it. On error nothing changes.
     pub fn calibrate(&mut self, reference: &[TrackerPose]) -> Result<(), CalibrationError> {
-        let robot = robot_reference(&self.config.robot, &self.home_q);
+        let clearance = reference_clearance(&self.config);
+        let robot = RobotReference {
+            clearance: clearance.as_ref().map(|(m, c)| (m, *c)),
+            ..robot_reference(&self.config.robot, &self.home_q)
+        };
         let calibration = Calibration::fit(reference, &self.config.operator, &robot)?;
         self.check_reference(&calibration)?;
         self.apply_calibration(calibration);
@@ -676,7 +684,11 @@ impl Pipeline {
             return Ok(());
         };
         let (distance_m, clearance_m) = (g.model.min_distance(q), g.margin_m + g.buffer_m);
-        if distance_m >= clearance_m { Ok(()) } else { Err(CalibrationError::ReferenceInCollision { distance_m, clearance_m }) }
+        if distance_m >= clearance_m {
+            Ok(())
+        } else {
+            Err(CalibrationError::ReferenceInCollision { distance_m, clearance_m })
+        }
     }
 
     /// Makes `calibration` the one in use (and the configuration's), and moves towards its reference configuration.
@@ -994,17 +1006,34 @@ impl Pipeline {
             self.filter_q = filter_q;
             if !tried.1 {
                 // Too fast for the boundary ahead: slow down to rest at the aim (the next pose goes on from there).
-                tried = self.plan_guarded(|arm| arm.track(&aim, &[], horizon));
+                tried = self.plan_guarded_by(|arm| arm.track(&aim, &[], horizon), false);
             }
             tried
         } else {
+            // At the boundary, the step's part along it may go on: the target less its approach to the closest
+            // pair, as far as that keeps the threshold, when that goes further than the cut target.
+            let mut fraction = fraction;
+            let mut slide = std::mem::take(&mut g.next_pos);
+            if fraction.blocked && g.tangent_target(from, &aim, &mut slide) {
+                let along = g.safe_fraction(from, &slide);
+                let length =
+                    |x: &[f64], s: f64| s * x.iter().zip(from).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                if length(&slide, along.s) > length(&aim, fraction.s) {
+                    aim.copy_from_slice(&slide);
+                    fraction = along;
+                    fraction.blocked = true;
+                }
+            }
+            g.next_pos = slide;
+            self.stats.n_distance_evaluations = g.n_evaluations;
             for (a, f) in aim.iter_mut().zip(from) {
                 *a = f + fraction.s * (*a - f);
             }
-            // Status `collision_guard` when the boundary cut the target (not the check's evaluation budget).
+            // Status `collision_guard` when the boundary cut the target (not the check's evaluation budget). Near
+            // the boundary every plan is verified, so that the arm never has to brake from it later.
             self.guard_active = fraction.blocked;
             self.stats.n_guarded_targets += u64::from(fraction.blocked);
-            self.plan_guarded(|arm| arm.track(&aim, &[], horizon))
+            self.plan_guarded_by(|arm| arm.track(&aim, &[], horizon), !fraction.blocked)
         };
         if !accepted {
             self.guard_active = true;
@@ -1025,6 +1054,16 @@ impl Pipeline {
         &mut self,
         make: impl FnOnce(&mut TrajectoryGenerator) -> trajectory::TargetOutcome,
     ) -> (trajectory::TargetOutcome, bool) {
+        self.plan_guarded_by(make, true)
+    }
+
+    /// [`Pipeline::plan_guarded`]; with `by_bound` false the plan must be verified (the braking bound alone does
+    /// not do: near the boundary, where a plan the bound passes may still have to brake later).
+    fn plan_guarded_by(
+        &mut self,
+        make: impl FnOnce(&mut TrajectoryGenerator) -> trajectory::TargetOutcome,
+        by_bound: bool,
+    ) -> (trajectory::TargetOutcome, bool) {
         self.guard_mut();
         let Some(g) = self.guard.0.as_deref_mut() else {
             return (make(&mut self.arm), true);
@@ -1037,7 +1076,7 @@ impl Pipeline {
             let (mut pos, mut vel, mut acc) =
                 (std::mem::take(&mut g.next_pos), std::mem::take(&mut g.next_vel), std::mem::take(&mut g.next_acc));
             probe.peek_next(&mut pos, &mut vel, &mut acc);
-            let by_bound = g.row_is_safe(probe.limits(), &pos, &vel, &acc);
+            let by_bound = by_bound && g.row_is_safe(probe.limits(), &pos, &vel, &acc);
             (g.next_pos, g.next_vel, g.next_acc) = (pos, vel, acc);
             if by_bound {
                 self.plan_verified = false;
@@ -1077,7 +1116,22 @@ impl Pipeline {
         self.stats.n_distance_evaluations = g.n_evaluations;
         if verified {
             self.plan_verified = true;
-        } else if !by_bound {
+            return;
+        }
+        if by_bound {
+            return;
+        }
+        // Slow down to rest at the plan's target instead (a plan to a rest target rather than through it), if that
+        // keeps the margin; else brake.
+        let mut target = std::mem::take(&mut g.aim);
+        target.copy_from_slice(self.arm.target());
+        let (outcome, taken) = self.plan_guarded(|arm| arm.set_target(&target));
+        if let Some(g) = self.guard.0.as_deref_mut() {
+            g.aim = target;
+        }
+        if outcome.replanned && taken {
+            self.guard_active = true;
+        } else {
             if self.arm.plan_kind() != Some(trajectory::PlanKind::Stop) {
                 self.stats.n_guard_stops += 1;
             }
@@ -1341,7 +1395,21 @@ fn check_order(seq: u64, t: f64, last: &StreamClock) -> Result<(), Rejected> {
 /// The robot's reference for the calibration, the search for its reference configuration starting at `q` (rad):
 /// its arm, its shoulder and its arm length.
 pub fn robot_reference<'a>(robot: &'a Robot, q: &'a [f64]) -> RobotReference<'a> {
-    RobotReference { arm: &robot.arm, shoulder: robot_shoulder(robot, q), arm_m: robot_arm_length(robot), seed_q: q }
+    RobotReference {
+        arm: &robot.arm,
+        shoulder: robot_shoulder(robot, q),
+        arm_m: robot_arm_length(robot),
+        seed_q: q,
+        clearance: None,
+    }
+}
+
+/// The collision model of a configuration's guard (`None` without one) and the clearance its calibration's
+/// reference configuration must keep (margin and target buffer), m.
+fn reference_clearance(config: &PipelineConfig) -> Option<(CollisionModel, f64)> {
+    let safety = config.safety.as_ref()?;
+    let model = config.robot.collision_model(&safety.scene).ok()?;
+    Some((model, safety.safety_margin_m + safety.target_buffer_m))
 }
 
 /// The robot arm's length, m: the largest distance from the shoulder to the tool over 4096 configurations spread

@@ -412,13 +412,6 @@ mod pipeline {
                     })
                     .collect()
             };
-            if preset == "paper" {
-                // A hand held 10 cm further in drives the humanoid's forearm into its torso: the guard refuses
-                // that reference, and nothing changes.
-                let err = p.calibrate(&at([0.3, 0.1, -0.35])).unwrap_err();
-                assert!(matches!(err, CalibrationError::ReferenceInCollision { .. }), "{err}");
-                assert_eq!(p.calibration(), &nominal);
-            }
             let reference = at([0.35, 0.2, -0.3]);
             p.calibrate(&reference).unwrap_or_else(|e| panic!("{preset}: {e}"));
             let cal = p.calibration().clone();
@@ -444,6 +437,20 @@ mod pipeline {
             assert!((tool.translation.vector - target.translation.vector).norm() < 1e-5, "{preset}");
             assert!(tool.rotation.angle_to(&target.rotation) < 1e-6, "{preset}");
         }
+    }
+
+    /// With the guard (the default), a calibration whose reference configuration is inside the guard's clearance
+    /// (the iiwa's arm pitched down through its table) is refused, and nothing changes.
+    #[test]
+    fn a_reference_configuration_in_collision_is_refused() {
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        let before = p.calibration().clone();
+        let q_bad = vec![0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert!(p.collision_model().unwrap().min_distance(&q_bad) < 0.0, "the test's configuration is in the table");
+        let bad = crate::pipeline::Calibration { reference_q: Some(q_bad), ..before.clone() };
+        let err = p.set_calibration(bad).unwrap_err();
+        assert!(matches!(err, CalibrationError::ReferenceInCollision { .. }), "{err}");
+        assert_eq!(p.calibration(), &before);
     }
 
     #[test]
