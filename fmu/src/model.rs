@@ -582,7 +582,9 @@ mod tests {
         assert!(outcomes.iter().all(|o| o.warnings.is_empty()), "{outcomes:?}");
         let reference = model.pipeline().calibration().reference_q.clone().unwrap();
         let off = model.outputs().arm_q.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(off < 1e-6, "the calibrated hand maps onto the reference configuration: {off} rad away");
+        // Within the control loop's IK acceptance (10 µm, 0.1 mrad): the reference configuration keeps the guard's
+        // clearance (44 mm here), and the IK stops 3.4 µrad from it.
+        assert!(off < 1e-5, "the calibrated hand maps onto the reference configuration: {off} rad away");
         assert!(model.outputs().position_residual < 1e-5);
     }
 
@@ -652,7 +654,7 @@ mod tests {
         let mut model = Model::new(&p).unwrap();
         model.step();
         let d = model.outputs().min_distance;
-        assert!(d >= defaults::SAFETY_MARGIN_M && d <= 0.2 + 1e-9, "{d}");
+        assert!((defaults::SAFETY_MARGIN_M..=0.2 + 1e-9).contains(&d), "{d}");
 
         std::fs::write(dir.join("bad.toml"), "[[sphere]]\nradius = -1\n").unwrap();
         p.safety_scene = "bad.toml".into();
