@@ -440,4 +440,36 @@ mod tests {
         assert_eq!(s.stats.sequence, SeqCounts { duplicates: 1, out_of_range: 1, ..SeqCounts::default() });
         assert!(s.stats.first_rejection.as_deref().is_some_and(|w| w.contains("outside")));
     }
+
+    /// The monitor of the executed motion: a simulated step inside the limits and clear of collision passes with
+    /// its distance; one with the iiwa's arm pitched down through its table breaches the margin; one past a joint
+    /// limit breaches the limits.
+    #[test]
+    fn the_monitor_flags_executed_breaches() {
+        let robot = teleglove_core::robot::Robot::preset("iiwa14").unwrap();
+        let cfg = RobotConfig {
+            arm: RobotArm::new("r", "arm").unwrap(),
+            limits: command_limits(&robot),
+            sim_rate_hz: 1000.0,
+            state_rate_hz: 100.0,
+            collision: command_collision(&robot),
+        };
+        let n = cfg.limits.len();
+        let mut q = vec![0.0; n];
+        q[1] = 0.5;
+        q[3] = -1.2;
+        let still = vec![0.0; n];
+        let ok = monitor(&cfg, &q, &still);
+        assert!(ok.why.is_none(), "{:?}", ok.why);
+        assert!(ok.distance_m.is_some_and(|d| d > 0.02));
+        q[1] = 2.0;
+        q[3] = 0.0;
+        let low = monitor(&cfg, &q, &still);
+        assert!(low.why.as_deref().is_some_and(|w| w.contains("margin")), "{:?}", low.why);
+        q[1] = 0.5;
+        q[3] = -1.2;
+        q[0] = 3.5;
+        let past = monitor(&cfg, &q, &still);
+        assert!(past.why.as_deref().is_some_and(|w| w.contains("joint 0")), "{:?}", past.why);
+    }
 }
