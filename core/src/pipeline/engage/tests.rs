@@ -151,8 +151,11 @@ fn glove(seq: u64, t: f64, flex: f64) -> GloveFrame {
     GloveFrame { seq, t, data: GloveData::Joints { angles: [[flex, flex, flex]; N_FINGERS] } }
 }
 
+/// The paper arm without the collision guard: these tests measure the clutch alone (with the guard, the raw
+/// re-engage's rush 20 cm down is held at the humanoid's body, which is the guard's job, not the clutch's).
 fn pipeline() -> Pipeline {
-    Pipeline::new(PipelineConfig::new(Robot::preset("paper").unwrap(), HandModel::human(0.19).unwrap())).unwrap()
+    let config = PipelineConfig::new(Robot::preset("paper").unwrap(), HandModel::human(0.19).unwrap());
+    Pipeline::new(PipelineConfig { safety: None, ..config }).unwrap()
 }
 
 fn nominal_calibration() -> Calibration {
