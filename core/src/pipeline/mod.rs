@@ -128,8 +128,11 @@ pub struct PipelineConfig {
 
 impl PipelineConfig {
     /// The defaults: 1 kHz control, 100 Hz inputs, 0.1 s stale timeout, the paper's finger method, nominal
-    /// calibration at the default home configuration, start time 0.
+    /// calibration at the default home configuration, start time 0, and the collision guard of the robot's preset
+    /// ([`guard_of_preset`]: its scene and the 20 mm margin; none for a robot without a collision model). Opt out
+    /// with `safety: None`.
     pub fn new(robot: Robot, operator_hand: HandModel) -> PipelineConfig {
+        let safety = guard_of_preset(&robot);
         PipelineConfig {
             robot,
             operator_hand,
@@ -144,7 +147,7 @@ impl PipelineConfig {
             joint_filter: JointFilter::default(),
             tracking_horizon_s: None,
             bend: None,
-            safety: None,
+            safety,
         }
     }
 
@@ -175,7 +178,11 @@ impl PipelineConfig {
     /// [`PipelineConfig::home_q`] starts at the calibration's reference configuration.
     pub fn fit_calibration(&mut self, reference: &[TrackerPose]) -> Result<&Calibration, CalibrationError> {
         let home = self.home();
-        let robot = robot_reference(&self.robot, &home);
+        let clearance = reference_clearance(self);
+        let robot = RobotReference {
+            clearance: clearance.as_ref().map(|(m, c)| (m, *c)),
+            ..robot_reference(&self.robot, &home)
+        };
         Ok(self.calibration.insert(Calibration::fit(reference, &self.operator, &robot)?))
     }
 
@@ -395,6 +402,10 @@ pub struct PipelineStats {
     /// Times the collision guard's row check made the arm brake.
     #[serde(default)]
     pub n_guard_stops: u64,
+    /// New arm plans the collision guard refused (neither verified to keep the margin until rest nor inside the
+    /// braking bound); the arm went on with its previous plan.
+    #[serde(default)]
+    pub n_guard_refusals: u64,
     /// Exact collision distance evaluations of the guard.
     #[serde(default)]
     pub n_distance_evaluations: u64,
@@ -447,9 +458,13 @@ pub struct Pipeline {
     /// The collision guard holds the arm (a shortened target, or braking): rows say `collision_guard`.
     #[serde(default)]
     guard_active: bool,
-    /// The guard's row check is braking the arm: new targets wait until it is at rest.
+    /// The guard's row check is braking the arm (status `collision_guard` until it is at rest).
     #[serde(default)]
     guard_braking: bool,
+    /// The arm's current plan was verified to keep the margin on every row until it rests (see [`guard`]): the row
+    /// check has nothing to do until the next plan.
+    #[serde(default)]
+    plan_verified: bool,
     /// The workspace tool targets are kept in (with a guard), m.
     #[serde(default)]
     workspace: Option<Workspace>,
@@ -614,6 +629,7 @@ impl Pipeline {
             limited: false,
             guard_active: false,
             guard_braking: false,
+            plan_verified: false,
             workspace,
             workspace_limited: false,
             stats: PipelineStats::default(),
@@ -650,26 +666,43 @@ impl Pipeline {
     /// the reference configuration becomes its target (jerk-limited, inside the limits) until a tracker pose
     /// arrives, and the next pose's IK starts from it. On error nothing changes.
     pub fn calibrate(&mut self, reference: &[TrackerPose]) -> Result<(), CalibrationError> {
-        let robot = robot_reference(&self.config.robot, &self.home_q);
+        let clearance = reference_clearance(&self.config);
+        let robot = RobotReference {
+            clearance: clearance.as_ref().map(|(m, c)| (m, *c)),
+            ..robot_reference(&self.config.robot, &self.home_q)
+        };
         let calibration = Calibration::fit(reference, &self.config.operator, &robot)?;
+        self.check_reference(&calibration)?;
         self.apply_calibration(calibration);
         Ok(())
+    }
+
+    /// With a guard, an error unless the calibration's reference configuration keeps the guard's margin and
+    /// buffer (the arm rests there when the hand is held at the reference).
+    fn check_reference(&mut self, calibration: &Calibration) -> Result<(), CalibrationError> {
+        let (Some(q), Some(g)) = (calibration.reference_q.as_ref(), self.guard_mut()) else {
+            return Ok(());
+        };
+        let (distance_m, clearance_m) = (g.model.min_distance(q), g.margin_m + g.buffer_m);
+        if distance_m >= clearance_m {
+            Ok(())
+        } else {
+            Err(CalibrationError::ReferenceInCollision { distance_m, clearance_m })
+        }
     }
 
     /// Makes `calibration` the one in use (and the configuration's), and moves towards its reference configuration.
     fn apply_calibration(&mut self, calibration: Calibration) {
         if let Some(q) = calibration.reference_q.as_ref().filter(|q| q.len() == self.ik_q.len()) {
-            self.guard_mut();
-            let outcome = match self.guard.0.as_deref_mut() {
-                Some(g) => {
-                    let f = g.safe_fraction(&self.arm.state().pos, q);
-                    let from = &self.arm.state().pos;
-                    let target: Vec<f64> = from.iter().zip(q).map(|(a, b)| a + f.s * (b - a)).collect();
+            let from = self.arm.state().pos.clone();
+            let target: Vec<f64> = match self.guard_mut().map(|g| g.safe_fraction(&from, q)) {
+                Some(f) => {
                     self.guard_active = f.blocked;
-                    self.arm.set_target(&target)
+                    from.iter().zip(q).map(|(a, b)| a + f.s * (b - a)).collect()
                 }
-                None => self.arm.set_target(q),
+                None => q.clone(),
             };
+            let (outcome, _) = self.plan_guarded(|arm| arm.set_target(&target));
             self.limited |= outcome.clamped;
             self.ik_q.copy_from_slice(self.arm.target());
             self.ik_vel.iter_mut().for_each(|v| *v = 0.0);
@@ -693,6 +726,7 @@ impl Pipeline {
         if calibration.reference_q.as_ref().is_some_and(|q| q.len() != self.ik_q.len()) {
             return Err(CalibrationError::Invalid("reference_q length"));
         }
+        self.check_reference(&calibration)?;
         self.apply_calibration(calibration);
         Ok(())
     }
@@ -868,8 +902,16 @@ impl Pipeline {
             self.stats.n_stale_stops += 1;
         }
         if stale_now {
-            // Stopping again each period is free once stopped; it keeps the robot still until a good frame.
-            self.arm.stop();
+            // Stopping again each period is free once stopped; it keeps the robot still until a good frame. A
+            // verified plan is only left for a stop that keeps the margin too.
+            if self.plan_verified && self.arm.plan_kind() == Some(trajectory::PlanKind::Reach) {
+                self.plan_guarded(|arm| {
+                    let replanned = arm.stop();
+                    trajectory::TargetOutcome { clamped: false, replanned, refused: !replanned }
+                });
+            } else {
+                self.arm.stop();
+            }
             self.fingers.stop();
             self.filter_fresh = true;
         }
@@ -942,16 +984,9 @@ impl Pipeline {
     }
 
     /// Sends the arm towards the joint filter's target (`filter_q`, `vel`: rad, rad/s), through the guard's target
-    /// check when there is one (see [`guard`]).
+    /// check and plan check when there is a guard (see [`guard`]).
     fn track_guarded(&mut self, vel: &[f64]) -> trajectory::TargetOutcome {
         let horizon = self.tracking_horizon_s();
-        if self.config.safety.is_none() {
-            return self.arm.track(&self.filter_q, vel, horizon);
-        }
-        if self.guard_braking {
-            // The arm brakes from a row the guard refused: targets wait until it is at rest.
-            return trajectory::TargetOutcome { clamped: false, replanned: false, refused: false };
-        }
         self.guard_mut();
         let Some(g) = self.guard.0.as_deref_mut() else {
             return self.arm.track(&self.filter_q, vel, horizon);
@@ -964,28 +999,108 @@ impl Pipeline {
         let from = &self.arm.state().pos;
         let fraction = g.safe_fraction(from, &aim);
         self.stats.n_distance_evaluations = g.n_evaluations;
-        let outcome = if fraction.s >= 1.0 {
+        let (outcome, accepted) = if fraction.s >= 1.0 {
             self.guard_active = false;
-            self.arm.track(&self.filter_q, vel, horizon)
+            let filter_q = std::mem::take(&mut self.filter_q);
+            let mut tried = self.plan_guarded(|arm| arm.track(&filter_q, vel, horizon));
+            self.filter_q = filter_q;
+            if !tried.1 {
+                // Too fast for the boundary ahead: slow down to rest at the aim (the next pose goes on from there).
+                tried = self.plan_guarded_by(|arm| arm.track(&aim, &[], horizon), false);
+            }
+            tried
         } else {
+            // At the boundary, the step's part along it may go on: the target less its approach to the closest
+            // pair, as far as that keeps the threshold, when that goes further than the cut target.
+            let mut fraction = fraction;
+            let mut slide = std::mem::take(&mut g.next_pos);
+            if fraction.blocked && g.tangent_target(from, &aim, &mut slide) {
+                let along = g.safe_fraction(from, &slide);
+                let length =
+                    |x: &[f64], s: f64| s * x.iter().zip(from).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                if length(&slide, along.s) > length(&aim, fraction.s) {
+                    aim.copy_from_slice(&slide);
+                    fraction = along;
+                    fraction.blocked = true;
+                }
+            }
+            g.next_pos = slide;
+            self.stats.n_distance_evaluations = g.n_evaluations;
             for (a, f) in aim.iter_mut().zip(from) {
                 *a = f + fraction.s * (*a - f);
             }
-            // Status `collision_guard` when the boundary cut the target (not the check's evaluation budget).
+            // Status `collision_guard` when the boundary cut the target (not the check's evaluation budget). Near
+            // the boundary every plan is verified, so that the arm never has to brake from it later.
             self.guard_active = fraction.blocked;
             self.stats.n_guarded_targets += u64::from(fraction.blocked);
-            self.arm.track(&aim, &[], horizon)
+            self.plan_guarded_by(|arm| arm.track(&aim, &[], horizon), !fraction.blocked)
         };
+        if !accepted {
+            self.guard_active = true;
+            self.stats.n_guard_refusals += 1;
+        }
         if let Some(g) = self.guard.0.as_deref_mut() {
             g.aim = aim;
         }
         outcome
     }
 
-    /// The guard's row check (see [`guard`]): the row the arm's plan gives next is accepted only if the arm can
-    /// still brake from it without breaking the margin; otherwise the arm brakes now.
+    /// Puts a new arm plan, made by `make` on a copy of the arm, through the guard (see [`guard`]): it replaces
+    /// the arm's plan only if its next row passes the braking bound, or every row it gives until the arm rests
+    /// keeps the margin (then it is verified, and the row check rests until the next plan); otherwise the arm goes
+    /// on with its plan. Returns what `make` did and whether the plan was taken. Without a guard `make` runs on
+    /// the arm itself.
+    fn plan_guarded(
+        &mut self,
+        make: impl FnOnce(&mut TrajectoryGenerator) -> trajectory::TargetOutcome,
+    ) -> (trajectory::TargetOutcome, bool) {
+        self.plan_guarded_by(make, true)
+    }
+
+    /// [`Pipeline::plan_guarded`]; with `by_bound` false the plan must be verified (the braking bound alone does
+    /// not do: near the boundary, where a plan the bound passes may still have to brake later).
+    fn plan_guarded_by(
+        &mut self,
+        make: impl FnOnce(&mut TrajectoryGenerator) -> trajectory::TargetOutcome,
+        by_bound: bool,
+    ) -> (trajectory::TargetOutcome, bool) {
+        self.guard_mut();
+        let Some(g) = self.guard.0.as_deref_mut() else {
+            return (make(&mut self.arm), true);
+        };
+        let mut probe = g.probe.take().unwrap_or_else(|| self.arm.clone());
+        probe.copy_from(&self.arm);
+        let outcome = make(&mut probe);
+        // A plan that did not change needs no check (the other fields of the generator may have).
+        let accepted = !outcome.replanned || {
+            let (mut pos, mut vel, mut acc) =
+                (std::mem::take(&mut g.next_pos), std::mem::take(&mut g.next_vel), std::mem::take(&mut g.next_acc));
+            probe.peek_next(&mut pos, &mut vel, &mut acc);
+            let by_bound = by_bound && g.row_is_safe(probe.limits(), &pos, &vel, &acc);
+            (g.next_pos, g.next_vel, g.next_acc) = (pos, vel, acc);
+            if by_bound {
+                self.plan_verified = false;
+                true
+            } else if g.plan_is_safe(&probe) {
+                self.plan_verified = true;
+                true
+            } else {
+                false
+            }
+        };
+        if accepted {
+            std::mem::swap(&mut self.arm, &mut probe);
+        }
+        g.probe = Some(probe);
+        self.stats.n_distance_evaluations = g.n_evaluations;
+        (outcome, accepted)
+    }
+
+    /// The guard's row check (see [`guard`]): unless the arm's plan is verified, the row it gives next is accepted
+    /// only if the arm can still brake from it without breaking the margin, or the plan turns out to keep the
+    /// margin until rest; otherwise the arm brakes now.
     fn guard_row(&mut self) {
-        if self.config.safety.is_none() {
+        if self.plan_verified {
             return;
         }
         self.guard_mut();
@@ -995,14 +1110,34 @@ impl Pipeline {
         let (mut pos, mut vel, mut acc) =
             (std::mem::take(&mut g.next_pos), std::mem::take(&mut g.next_vel), std::mem::take(&mut g.next_acc));
         self.arm.peek_next(&mut pos, &mut vel, &mut acc);
-        let safe = g.row_is_safe(self.arm.limits(), &pos, &vel, &acc);
-        self.stats.n_distance_evaluations = g.n_evaluations;
+        let by_bound = g.row_is_safe(self.arm.limits(), &pos, &vel, &acc);
         (g.next_pos, g.next_vel, g.next_acc) = (pos, vel, acc);
-        if !safe {
+        let verified = !by_bound && g.plan_is_safe(&self.arm);
+        self.stats.n_distance_evaluations = g.n_evaluations;
+        if verified {
+            self.plan_verified = true;
+            return;
+        }
+        if by_bound {
+            return;
+        }
+        // Slow down to rest at the plan's target instead (a plan to a rest target rather than through it), if that
+        // keeps the margin; else brake.
+        let mut target = std::mem::take(&mut g.aim);
+        target.copy_from_slice(self.arm.target());
+        let (outcome, taken) = self.plan_guarded(|arm| arm.set_target(&target));
+        if let Some(g) = self.guard.0.as_deref_mut() {
+            g.aim = target;
+        }
+        if outcome.replanned && taken {
+            self.guard_active = true;
+        } else {
             if self.arm.plan_kind() != Some(trajectory::PlanKind::Stop) {
                 self.stats.n_guard_stops += 1;
             }
+            // The current row passed the braking bound one period ago: every row of this stop keeps the margin.
             self.arm.stop();
+            self.plan_verified = true;
             self.guard_braking = true;
             self.guard_active = true;
         }
@@ -1019,6 +1154,7 @@ impl Pipeline {
         self.guard.0 = g;
         self.guard_active = false;
         self.guard_braking = false;
+        self.plan_verified = false;
         Ok(())
     }
 
@@ -1259,7 +1395,21 @@ fn check_order(seq: u64, t: f64, last: &StreamClock) -> Result<(), Rejected> {
 /// The robot's reference for the calibration, the search for its reference configuration starting at `q` (rad):
 /// its arm, its shoulder and its arm length.
 pub fn robot_reference<'a>(robot: &'a Robot, q: &'a [f64]) -> RobotReference<'a> {
-    RobotReference { arm: &robot.arm, shoulder: robot_shoulder(robot, q), arm_m: robot_arm_length(robot), seed_q: q }
+    RobotReference {
+        arm: &robot.arm,
+        shoulder: robot_shoulder(robot, q),
+        arm_m: robot_arm_length(robot),
+        seed_q: q,
+        clearance: None,
+    }
+}
+
+/// The collision model of a configuration's guard (`None` without one) and the clearance its calibration's
+/// reference configuration must keep (margin and target buffer), m.
+fn reference_clearance(config: &PipelineConfig) -> Option<(CollisionModel, f64)> {
+    let safety = config.safety.as_ref()?;
+    let model = config.robot.collision_model(&safety.scene).ok()?;
+    Some((model, safety.safety_margin_m + safety.target_buffer_m))
 }
 
 /// The robot arm's length, m: the largest distance from the shoulder to the tool over 4096 configurations spread

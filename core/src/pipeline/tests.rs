@@ -244,7 +244,7 @@ mod pipeline {
     use crate::frame::{GloveData, GloveFrame, N_FINGERS, TrackerPose};
     use crate::hand::HandModel;
     use crate::pipeline::invariants::{InvariantChecker, Tolerance};
-    use crate::pipeline::{FingerMode, Pipeline, PipelineConfig, RowStatus};
+    use crate::pipeline::{CalibrationError, FingerMode, Pipeline, PipelineConfig, RowStatus};
     use crate::robot::Robot;
 
     pub(super) fn config(preset: &str) -> PipelineConfig {
@@ -401,20 +401,23 @@ mod pipeline {
             for _ in 0..50 {
                 step_checked(&mut p, &mut c);
             }
-            // The operator rests the hand lower and to the right of the nominal reference, palm turned.
-            let reference: Vec<TrackerPose> = (0..20)
-                .map(|k| TrackerPose {
-                    seq: k + 1,
-                    t: k as f64 * 0.01,
-                    position: [0.3, 0.1, -0.35],
-                    orientation: [0.9238795325112867, 0.0, 0.0, 0.3826834323650898],
-                })
-                .collect();
-            p.calibrate(&reference).unwrap();
+            // The operator rests the hand lower and to the side of the nominal reference, palm turned.
+            let at = |position: [f64; 3]| -> Vec<TrackerPose> {
+                (0..20)
+                    .map(|k| TrackerPose {
+                        seq: k + 1,
+                        t: k as f64 * 0.01,
+                        position,
+                        orientation: [0.9238795325112867, 0.0, 0.0, 0.3826834323650898],
+                    })
+                    .collect()
+            };
+            let reference = at([0.35, 0.2, -0.3]);
+            p.calibrate(&reference).unwrap_or_else(|e| panic!("{preset}: {e}"));
             let cal = p.calibration().clone();
             assert_ne!(cal, nominal, "{preset}");
             assert_eq!(p.config().calibration.as_ref(), Some(&cal), "{preset}");
-            let rebuilt = Pipeline::new(p.config().clone()).unwrap();
+            let rebuilt = Pipeline::new(p.config().clone()).unwrap_or_else(|e| panic!("{preset}: {e}"));
             assert_eq!(rebuilt.calibration(), &cal, "{preset}");
             let q_ref = cal.reference_q.clone().unwrap();
             let n_arm = p.n_arm_joints();
@@ -434,6 +437,20 @@ mod pipeline {
             assert!((tool.translation.vector - target.translation.vector).norm() < 1e-5, "{preset}");
             assert!(tool.rotation.angle_to(&target.rotation) < 1e-6, "{preset}");
         }
+    }
+
+    /// With the guard (the default), a calibration whose reference configuration is inside the guard's clearance
+    /// (the iiwa's arm pitched down through its table) is refused, and nothing changes.
+    #[test]
+    fn a_reference_configuration_in_collision_is_refused() {
+        let mut p = Pipeline::new(config("iiwa14")).unwrap();
+        let before = p.calibration().clone();
+        let q_bad = vec![0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert!(p.collision_model().unwrap().min_distance(&q_bad) < 0.0, "the test's configuration is in the table");
+        let bad = crate::pipeline::Calibration { reference_q: Some(q_bad), ..before.clone() };
+        let err = p.set_calibration(bad).unwrap_err();
+        assert!(matches!(err, CalibrationError::ReferenceInCollision { .. }), "{err}");
+        assert_eq!(p.calibration(), &before);
     }
 
     #[test]
@@ -708,7 +725,9 @@ mod pipeline {
                 assert_eq!(p.step(), restored.step());
             }
         }
-        assert_eq!(p.stats(), restored.stats());
+        // The restored guard rebuilds its cache of distances, so it evaluates more often; nothing else differs.
+        let without_evaluations = |p: &Pipeline| super::super::PipelineStats { n_distance_evaluations: 0, ..p.stats() };
+        assert_eq!(without_evaluations(&p), without_evaluations(&restored));
     }
 
     /// One input of a random stream.
