@@ -143,3 +143,12 @@ impl Drop for Node {
         }
     }
 }
+
+/// The multi-process tests run one at a time: each starts several node processes (a bridge stepping at 1 kHz among
+/// them), and on a 2-core machine two such tests at once starve each other's bridges of CPU, so frames and
+/// commands pile up and their timing assertions fail. A test holds the guard for its whole run.
+pub fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    // A test that failed while holding it poisons it; the next one still runs alone.
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}

@@ -360,6 +360,7 @@ fn sink_publishes_what_an_rmw_zenoh_subscriber_expects() {
 /// the FlatBuffers command of the same step, with the joint names the bridge announces and inside its limits.
 #[test]
 fn bridge_process_publishes_the_ros2_profile() {
+    let _serial = crate::nodes::one_at_a_time();
     use std::collections::BTreeMap;
 
     use teleglove_zenoh_bridge::{
@@ -551,7 +552,8 @@ fn bridge_process_publishes_the_ros2_profile() {
         for t in &trajs {
             assert_eq!(t.joint_names, names[range.clone()]);
             assert_eq!(t.header.stamp, Time::default());
-            assert_eq!(t.points.len(), 10);
+            // Ten points, or fewer where the collision guard has not cleared the plan that far.
+            assert!((1..=10).contains(&t.points.len()), "{} points", t.points.len());
             for (i, p) in t.points.iter().enumerate() {
                 let d = p.time_from_start;
                 assert_eq!(i64::from(d.sec) * 1_000_000_000 + i64::from(d.nanosec), 5_000_000 * (i as i64 + 1));

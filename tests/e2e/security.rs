@@ -435,6 +435,7 @@ fn forged_command(seq: u64) -> Vec<u8> {
 /// certificate cannot even connect.
 #[test]
 fn real_nodes_only_the_bridge_commands_the_robot() {
+    let _serial = crate::nodes::one_at_a_time();
     use crate::nodes::{Node, args, free_port};
 
     let pki = Pki::new();

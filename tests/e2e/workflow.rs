@@ -62,6 +62,7 @@ fn sleep_until(start: Instant, at: Duration) {
 /// the disengaged state. The simulated robot sees no command outside the limits throughout.
 #[test]
 fn clutch_and_latched_stop_through_the_binaries() {
+    let _serial = crate::nodes::one_at_a_time();
     let port = free_port();
     let router = Node::spawn("router", &with(args(&["router"]), net("router", &[], &[port])));
     std::thread::sleep(Duration::from_millis(500));
@@ -186,6 +187,7 @@ fn clutch_and_latched_stop_through_the_binaries() {
 /// the stopping time its limits give, holds it to the end, and shows in the plot.
 #[test]
 fn the_demo_shows_a_latched_stop() {
+    let _serial = crate::nodes::one_at_a_time();
     let out = std::env::temp_dir().join(format!("teleglove-e2e-demo-stop-{}", std::process::id()));
     let demo = Node::spawn(
         "demo",
@@ -226,6 +228,7 @@ fn the_demo_shows_a_latched_stop() {
 /// `bridge --calibration` starts with it.
 #[test]
 fn a_saved_calibration_drives_plan_and_bridge() {
+    let _serial = crate::nodes::one_at_a_time();
     let dir = std::env::temp_dir().join(format!("teleglove-e2e-calibration-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let rec = dir.join("rec");
@@ -290,6 +293,7 @@ fn a_saved_calibration_drives_plan_and_bridge() {
 /// replay over the network reproduces to within the scheduler's jitter, not to 1e-9.
 #[test]
 fn a_recorded_demo_replays_into_a_fresh_bridge() {
+    let _serial = crate::nodes::one_at_a_time();
     let dir = std::env::temp_dir().join(format!("teleglove-e2e-replay-{}", std::process::id()));
     let demo = Node::spawn(
         "demo",

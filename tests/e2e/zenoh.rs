@@ -103,6 +103,7 @@ fn check_pair(bridge: &serde_json::Value, robot: &serde_json::Value, emulator: &
 
 #[test]
 fn two_operators_two_robots_through_a_router() {
+    let _serial = crate::nodes::one_at_a_time();
     let port = free_port();
     let router = Node::spawn("router", &with(args(&["router"]), net("router", &[], &[port])));
     std::thread::sleep(Duration::from_millis(500));
@@ -149,6 +150,7 @@ fn two_operators_two_robots_through_a_router() {
 
 #[test]
 fn peer_to_peer_without_multicast_scouting() {
+    let _serial = crate::nodes::one_at_a_time();
     let port = free_port();
     let bridge =
         Node::spawn("bridge", &with(args(&["bridge", "--pair", "carol/right=p2p/arm"]), net("peer", &[], &[port])));
@@ -165,6 +167,7 @@ fn peer_to_peer_without_multicast_scouting() {
 
 #[test]
 fn nodes_survive_a_router_restart() {
+    let _serial = crate::nodes::one_at_a_time();
     let port = free_port();
     let spawn_router = || Node::spawn("router", &with(args(&["router"]), net("router", &[], &[port])));
     let mut router = spawn_router();
@@ -213,6 +216,7 @@ fn nodes_survive_a_router_restart() {
 
 #[test]
 fn bad_payloads_are_counted_and_dropped_while_serving() {
+    let _serial = crate::nodes::one_at_a_time();
     let port = free_port();
     let router = Node::spawn("router", &with(args(&["router"]), net("router", &[], &[port])));
     std::thread::sleep(Duration::from_millis(500));

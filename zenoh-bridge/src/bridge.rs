@@ -116,9 +116,10 @@ pub trait Controller: Send {
         self.joint_names().len()
     }
     /// Writes the planned output `ahead` periods from now (1: the next step's, if no input comes) into `row`
-    /// without stepping; false when the controller cannot preview.
-    fn preview(&mut self, _ahead: u64, _row: &mut Row) -> bool {
-        false
+    /// without stepping, and says whether it keeps the controller's collision margin; `None` when the controller
+    /// cannot preview.
+    fn preview(&mut self, _ahead: u64, _row: &mut Row) -> Option<bool> {
+        None
     }
 }
 

@@ -74,14 +74,14 @@ impl Controller for PipelineController {
     fn arm_joints(&self) -> usize {
         self.pipeline.n_arm_joints()
     }
-    fn preview(&mut self, ahead: u64, out: &mut Row) -> bool {
+    fn preview(&mut self, ahead: u64, out: &mut Row) -> Option<bool> {
         let n = self.pipeline.joint_names().len();
         for v in [&mut out.pos, &mut out.vel, &mut out.acc] {
             v.resize(n, 0.0);
         }
-        self.pipeline.preview(ahead, &mut out.pos, &mut out.vel, &mut out.acc);
+        let keeps_margin = self.pipeline.preview(ahead, &mut out.pos, &mut out.vel, &mut out.acc);
         out.t += ahead as f64 * self.pipeline.control_period_s();
-        true
+        Some(keeps_margin)
     }
 }
 

@@ -316,7 +316,7 @@ impl Guard {
 
     /// Whether the arm at `q` (rad) keeps the margin: by the lower bound of the last exact evaluation, else
     /// exactly.
-    fn keeps_margin(&mut self, q: &[f64]) -> bool {
+    pub(crate) fn keeps_margin(&mut self, q: &[f64]) -> bool {
         self.sweep_since(q);
         self.every_pair_keeps(self.margin_m, 0.0) || self.evaluate(q).distance_m >= self.margin_m
     }

@@ -745,10 +745,18 @@ impl Pipeline {
     /// The planned row `ahead` control periods from now (1: the next [`Pipeline::step`]'s, if no input and no
     /// guard intervenes), written into `pos`, `vel`, `acc` (rad, rad/s, rad/s²; arm then fingers, each of length
     /// [`Pipeline::joint_names`]): what a downstream trajectory controller may be sent as a short horizon.
-    pub fn preview(&mut self, ahead: u64, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) {
+    ///
+    /// Returns whether that row keeps the collision guard's margin: always without a guard, and when the current
+    /// plan was verified to the end (see [`guard`]); otherwise the row is checked (by the last exact evaluation's
+    /// bound, else exactly). Rows after one that does not keep it must not be sent.
+    pub fn preview(&mut self, ahead: u64, pos: &mut [f64], vel: &mut [f64], acc: &mut [f64]) -> bool {
         let n = self.arm.n_joints();
         self.arm.peek_ahead(ahead, &mut pos[..n], &mut vel[..n], &mut acc[..n]);
         self.fingers.peek_ahead(ahead, &mut pos[n..], &mut vel[n..], &mut acc[n..]);
+        if self.config.safety.is_none() || self.plan_verified {
+            return true;
+        }
+        self.guard_mut().is_none_or(|g| g.keeps_margin(&pos[..n]))
     }
 
     /// The limits of every joint of a row, in the order of [`Pipeline::joint_names`].

@@ -184,9 +184,9 @@ impl PairSink {
     }
 
     /// Publishes one control period's command `row`; `preview(k, row)` writes the planned row `k` periods
-    /// ahead (false: the controller cannot preview, and the horizon holds `row`). A failure is counted and
-    /// logged at most once a second.
-    pub fn publish(&mut self, row: &Row, preview: &mut dyn FnMut(u64, &mut Row) -> bool) {
+    /// ahead and says whether it keeps the collision margin (`None`: the controller cannot preview, and the
+    /// horizon holds `row`). A failure is counted and logged at most once a second.
+    pub fn publish(&mut self, row: &Row, preview: &mut dyn FnMut(u64, &mut Row) -> Option<bool>) {
         let now_ns = i64::try_from(crate::wire::now_ns()).unwrap_or(i64::MAX);
         if let Err(e) = self.publish_at(now_ns, row, preview) {
             self.failures += 1;
@@ -198,7 +198,7 @@ impl PairSink {
         &mut self,
         now_ns: i64,
         row: &Row,
-        preview: &mut dyn FnMut(u64, &mut Row) -> bool,
+        preview: &mut dyn FnMut(u64, &mut Row) -> Option<bool>,
     ) -> Result<(), Ros2SinkError> {
         let state = self.sink.output().commanded_state(now_ns, &row.pos, &row.vel)?;
         self.sink.put(vec![state])?;
@@ -220,17 +220,38 @@ impl PairSink {
         }
     }
 
-    /// The horizon's points: the planned rows `step_s`, `2·step_s`, ... ahead of `row`.
-    fn horizon_points(&mut self, row: &Row, preview: &mut dyn FnMut(u64, &mut Row) -> bool) -> Vec<PlannedPoint> {
-        (1..=self.horizon.points)
-            .map(|i| {
-                let after_s = i as f64 * self.horizon.step_s;
-                let ahead = ((after_s / self.period_s).round() as u64).max(1);
-                self.preview.set(row.t, &row.pos, &row.vel, &row.acc);
-                let p = if preview(ahead, &mut self.preview) { &self.preview } else { row };
-                PlannedPoint { after_s, pos: p.pos.clone(), vel: p.vel.clone(), acc: p.acc.clone() }
-            })
-            .collect()
+    /// The horizon's points: the planned rows `step_s`, `2·step_s`, ... ahead of `row`, up to the first that does
+    /// not keep the collision margin (the robot's controller holds the last point it was sent, so the horizon
+    /// ends where the guard has not cleared the plan). At least one point: the next planned row, or `row` itself
+    /// (which the guard checked) at rest.
+    fn horizon_points(
+        &mut self,
+        row: &Row,
+        preview: &mut dyn FnMut(u64, &mut Row) -> Option<bool>,
+    ) -> Vec<PlannedPoint> {
+        let mut points = Vec::with_capacity(self.horizon.points);
+        for i in 1..=self.horizon.points {
+            let after_s = i as f64 * self.horizon.step_s;
+            let ahead = ((after_s / self.period_s).round() as u64).max(1);
+            self.preview.set(row.t, &row.pos, &row.vel, &row.acc);
+            let p = match preview(ahead, &mut self.preview) {
+                Some(true) => &self.preview,
+                Some(false) => break,
+                None => row,
+            };
+            points.push(PlannedPoint { after_s, pos: p.pos.clone(), vel: p.vel.clone(), acc: p.acc.clone() });
+        }
+        if points.is_empty() {
+            let n = row.pos.len();
+            let at_rest = PlannedPoint {
+                after_s: self.horizon.step_s,
+                pos: row.pos.clone(),
+                vel: vec![0.0; n],
+                acc: vec![0.0; n],
+            };
+            points.push(at_rest);
+        }
+        points
     }
 
     /// How many commands could not be published.
