@@ -135,13 +135,17 @@ def test_simulate_fmu_equals_the_rust_pipeline(tools, scenario, glove, tmp_path)
 # (every pose reachable, no arm joint at 99 % of its velocity or acceleration limit) must hold on them, so that
 # the goal below is asserted on them and not skipped.
 WITHIN_LIMITS = {("paper", "open-close"), ("paper", "pinch"), ("iiwa14", "open-close"), ("iiwa14", "pinch"),
-                 ("iiwa14", "point"), ("iiwa14", "random")}
+                 ("iiwa14", "point")}
 # Runs the limits allow where the FMU's online fit (`calibration.mode = fit`: the arm holds the nominal
 # calibration's reference configuration during the 0.1 s window, then moves to the fitted one while the hand
 # already moves) leaves the arm catching up after the first second: iiwa14/random measured 8.3 mm RMS (2 ms lag)
 # through the FMU against 3.8 mm in the pipeline's test, which starts at the fitted reference configuration; the
 # error falls from 21 mm (1-1.5 s) to 12 mm (1.5-2 s) and 2-4 mm after 2.5 s. The 5 mm goal is not met through the
-# FMU there (reported in BENCHMARKS.md, "Tracking accuracy through the FMU").
+# FMU there (reported in BENCHMARKS.md, "Tracking accuracy through the FMU"). Since the collision guard is on by
+# default (session 6) the calibration's reference configuration keeps 45 mm from the table, and from there the
+# random path needs 1.58 times the acceleration share the pipeline's test allows (it left `QUALIFYING` and
+# `WITHIN_LIMITS`); through the FMU it measured 12.7 mm RMS and 22 ms of lag. The bound below guards that figure
+# against getting worse; it is not the goal.
 CATCHING_UP = {("iiwa14", "random")}
 
 
@@ -163,9 +167,10 @@ def test_tracking_accuracy_through_the_fmu(tools, robot, scenario, tmp_path):
     if (robot, scenario) in WITHIN_LIMITS:
         assert m["limits_allow"], f"{robot}/{scenario}: the limits should allow tracking: {m}"
     if (robot, scenario) in CATCHING_UP:
-        # Not the goal: a guard on the shortfall that BENCHMARKS.md reports (measured 8.3 mm, 2 ms).
-        assert m["tool_position_rms_m"] <= 10e-3, m
-        assert m["lag_s"] <= 0.020, m
+        # Not the goal: a guard on the shortfall that BENCHMARKS.md reports (measured 12.7 mm, 22 ms with the
+        # guard on; 8.3 mm, 2 ms before).
+        assert m["tool_position_rms_m"] <= 15e-3, m
+        assert m["lag_s"] <= 0.030, m
     elif m["limits_allow"]:
         assert m["tool_position_rms_m"] <= 5e-3, m
         assert m["lag_s"] <= 0.020, m
