@@ -185,7 +185,7 @@ fn samples() -> Vec<Value> {
             let mut o = Ros2Output::new(&profile, &topics, controller, names.clone(), 7, [0x5a; 16]).expect("valid");
             let mut put = vec![(
                 "sensor_msgs/msg/JointState",
-                names.clone(),
+                0..9,
                 o.commanded_state(now_ns, &points[0].pos, &points[0].vel).expect("valid command"),
             )];
             let parts = match controller {
@@ -193,20 +193,14 @@ fn samples() -> Vec<Value> {
                 Ros2Controller::Forward => o.forward(now_ns, &points[0].pos).expect("valid command"),
             };
             let ty = controller.ros_type().ros_name();
-            put.extend(parts.into_iter().zip([names[..7].to_vec(), names[7..].to_vec()]).map(|(p, n)| (ty, n, p)));
-            for (ty, part_names, sample) in put {
+            put.extend(parts.into_iter().zip([0..7, 7..9]).map(|(p, range)| (ty, range, p)));
+            for (ty, range, sample) in put {
+                let part_names = &names[range.clone()];
                 let attachment = sample.attachment.map(|a| {
                     let parsed = Attachment::from_bytes(&a).expect("own attachment");
                     json!({ "hex": hex(&a), "sequence_number": parsed.sequence_number,
                             "source_timestamp_ns": parsed.source_timestamp_ns, "gid": hex(&parsed.gid.0) })
                 });
-                let range = if part_names.len() == 2 {
-                    7..9
-                } else if part_names.len() == 7 {
-                    0..7
-                } else {
-                    0..9
-                };
                 let planned: Vec<Value> = points
                     .iter()
                     .map(|p| {

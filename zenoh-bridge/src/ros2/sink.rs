@@ -7,7 +7,7 @@ use zenoh::{
     qos::{CongestionControl, Priority},
 };
 
-use super::{Horizon, PlannedPoint, Ros2Controller, Ros2Error, Ros2Output, Ros2Profile, Ros2Topics, RosType, graph};
+use super::{Horizon, PlannedPoint, Ros2Controller, Ros2Error, Ros2Output, Ros2Profile, Ros2Topics, graph};
 use crate::bridge::Row;
 
 /// Why the ROS 2 sink could not publish.
@@ -60,15 +60,11 @@ impl Ros2Sink {
             .collect::<Result<Vec<_>, _>>()?;
         let graph = match node {
             Some(node) if profile.needs_attachment() => {
-                let ty = output.controller().ros_type();
-                let mut entities = vec![(&topics.joint_state, RosType::JointState), (&topics.arm, ty)];
-                if output.publishers().len() == 3 {
-                    entities.push((&topics.hand, ty));
-                }
                 let mut tokens = Vec::new();
-                for (topic, ty) in entities {
-                    let (key, token) =
-                        node.declare_entity(session, graph::EntityKind::Publisher, topic, ty, graph::Qos::default())?;
+                // The output's publishers come in the order of the topics: JointState, the arm's, the hand's.
+                for (p, topic) in output.publishers().iter().zip([&topics.joint_state, &topics.arm, &topics.hand]) {
+                    let (kind, qos) = (graph::EntityKind::Publisher, graph::Qos::default());
+                    let (key, token) = node.declare_entity(session, kind, topic, p.ros_type(), qos)?;
                     tracing::debug!(key, "ROS 2 graph: publisher declared");
                     tokens.push(token);
                 }
