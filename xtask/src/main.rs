@@ -60,6 +60,10 @@ fn test(root: &Path) -> anyhow::Result<()> {
 
 /// What the end-to-end tests run, built once before them (no test runs cargo itself): the `teleglove` binary and
 /// the FMU's reference example (debug, as `cargo test` builds), and the FMU library (profile `fmu`).
+///
+/// The debug build selects the whole workspace, as `cargo test --workspace` does, so that both resolve the same
+/// features: built for two packages only, a dozen shared dependencies (flate2, rand, base64, ...) got other features
+/// and Zenoh and everything above them were compiled and stored twice.
 #[derive(Debug)]
 pub struct Artefacts {
     bin: PathBuf,
@@ -69,9 +73,7 @@ pub struct Artefacts {
 
 impl Artefacts {
     fn build(root: &Path) -> anyhow::Result<Artefacts> {
-        run(cargo()
-            .args(["build", "-p", "teleglove", "--bin", "teleglove", "-p", "teleglove-fmu"])
-            .args(["--example", "reference"]))?;
+        run(cargo().args(["build", "--workspace", "--bin", "teleglove", "--example", "reference"]))?;
         run(cargo().args([
             "build",
             "--profile",
