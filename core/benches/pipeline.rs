@@ -16,7 +16,8 @@
 //! the function `period_with_frame` (never inlined); under
 //! `valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*period_with_frame*'` the count divided by `n`
 //! is the instructions of one period with a frame, and without the toggle the difference of two `n` over their
-//! difference is the instructions of one input period (ten control periods).
+//! difference is the instructions of one input period (ten control periods). `PIPELINE_BENCH_GUARD=off` runs that
+//! driver without the collision guard (the default configuration has the preset's guard on).
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -44,7 +45,11 @@ fn period_with_frame(p: &mut Pipeline, pose: &TrackerPose, frame: &GloveFrame) {
 fn count(spec: &str) {
     let (robot, n) = spec.split_once(':').expect("PIPELINE_BENCH_COUNT=<robot>:<n>");
     let n: u64 = n.parse().expect("a number of input periods");
-    let mut p = pipeline(robot);
+    let mut config = common::config(robot);
+    if std::env::var("PIPELINE_BENCH_GUARD").is_ok_and(|v| v == "off") {
+        config.safety = None;
+    }
+    let mut p = common::warmed_up(config);
     for k in 200..200 + n {
         let (pose, frame) = inputs(k);
         period_with_frame(&mut p, &pose, &frame);
