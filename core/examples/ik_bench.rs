@@ -366,6 +366,85 @@ fn feasible_only(dir: &Path, n_paths: usize) {
     judge_feasible(dir);
 }
 
+/// `ik_bench diagnose DIR [N]`: the feasible-paths workload and its harder variant (the first `N` paths per robot,
+/// the same rows as `feasible`), solved as there, and every reconfiguration's first row diagnosed
+/// ([`Solver::diagnose_end`]: why the previous answer could not follow, by a dense search near it and the path's
+/// own configurations of the last 10 rows). Prints per robot and cause the reconfigurations and their rows.
+fn diagnose(dir: &Path, n_paths: usize) {
+    use teleglove_core::ik::diagnosis::EndCause;
+    const WINDOW: usize = 10;
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
+    let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
+    print!("| robot | workload | reconfigurations (rows) |");
+    for c in EndCause::ALL {
+        print!(" {} |", c.as_str());
+    }
+    println!();
+    println!("|---|---|---|{}", "---|".repeat(EndCause::ALL.len()));
+    for v in VARIANTS {
+        write_feasible(dir, n_paths, v);
+        for name in ROBOTS {
+            if only.as_deref().is_some_and(|o| o != name) {
+                continue;
+            }
+            let chain = Robot::preset(name).unwrap().arm;
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
+            let mut solver = Solver::new(&chain);
+            let mut counts: BTreeMap<EndCause, (usize, usize)> = BTreeMap::new();
+            let (mut episodes, mut ep_rows) = (0usize, 0usize);
+            let mut current: Option<EndCause> = None;
+            let mut prev: Option<(Vec<f64>, IkStatus)> = None;
+            for (i, target) in targets.iter().enumerate() {
+                let k = i % FEASIBLE_STEPS;
+                if k == 0 {
+                    prev = None;
+                    current = None;
+                }
+                let sol = solver.solve(target, if k == 0 { Seed::Mid } else { Seed::Previous });
+                if sol.status == IkStatus::Reconfiguring {
+                    if current.is_none() {
+                        let cause = match &prev {
+                            Some((q, IkStatus::Converged)) => {
+                                let path: Vec<&[f64]> = rows[i - k.min(WINDOW)..=i].iter().map(|r| &r[..7]).collect();
+                                let d = solver.diagnose_end(&targets[i - 1], target, q, &path, 0.2);
+                                if verbose {
+                                    eprintln!(
+                                        "{name} {} path {} row {k}: {:?} (branch {:?}, path {:?}, steps {:.3}/{:.3})",
+                                        v.name,
+                                        i / FEASIBLE_STEPS,
+                                        d.cause,
+                                        d.branch,
+                                        d.path_branch,
+                                        d.same_branch_step,
+                                        d.any_branch_step
+                                    );
+                                }
+                                d.cause
+                            }
+                            _ => EndCause::Other,
+                        };
+                        current = Some(cause);
+                        episodes += 1;
+                        counts.entry(cause).or_default().0 += 1;
+                    }
+                    ep_rows += 1;
+                    counts.entry(current.unwrap()).or_default().1 += 1;
+                } else {
+                    current = None;
+                }
+                prev = Some((sol.q, sol.status));
+            }
+            print!("| {name} | {} | {episodes} ({ep_rows}) |", v.name);
+            for c in EndCause::ALL {
+                let (e, r) = counts.get(&c).copied().unwrap_or_default();
+                print!(" {e} ({r}) |");
+            }
+            println!();
+        }
+    }
+}
+
 fn generate(dir: &Path) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
@@ -809,6 +888,7 @@ fn main() {
             judge_feasible(dir);
         }
         Some("feasible") => feasible_only(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
+        Some("diagnose") => diagnose(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
         _ => eprintln!(
             "usage: ik_bench gen|run|judge DIR, ik_bench feasible DIR [N_PATHS], or ik_bench continuity [N_PATHS]"

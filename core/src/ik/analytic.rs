@@ -890,6 +890,62 @@ impl Analytic {
         best.map(|(_, q)| q)
     }
 
+    /// Diagnosis (`ik_bench diagnose`): per branch, the smallest largest joint change (rad) from `seed` of an
+    /// in-limit answer to `target`, by a dense scan of the branch's feasible arcs (`per_turn` points per turn of
+    /// ψ, at least 16 per arc) refined around its best point; infinite for a branch without an answer.
+    pub fn branch_steps(&self, target: &Tf, seed: &[f64], per_turn: f64) -> [f64; 8] {
+        let mut out = [f64::INFINITY; 8];
+        let Some((td, x_sw)) = self.normal_target(target) else { return out };
+        for (branch, o) in out.iter_mut().enumerate() {
+            let branch = branch as u8;
+            let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+            let Some(el) = self.elbow(&td.r, &x_sw, sign(2), true) else { continue };
+            let fns = Self::joints(&el, sign(1), sign(4));
+            let set = self.feasible(&fns);
+            let neg_dist = |p: f64| {
+                let mut q = self.eval(&el, &fns, p);
+                if !self.fit(&mut q) {
+                    return f64::NEG_INFINITY;
+                }
+                -q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+            };
+            let mut arcs = [(0.0, 0.0); CAP];
+            let n = set.arcs(&mut arcs);
+            for &(lo, hi) in &arcs[..n] {
+                let k = (((hi - lo) / TAU * per_turn).ceil() as usize).max(16);
+                let h = (hi - lo) / k as f64;
+                let (mut bp, mut bv) = (lo, neg_dist(lo));
+                for j in 0..=k {
+                    let p = lo + j as f64 * h;
+                    let v = neg_dist(p);
+                    if v > bv {
+                        (bp, bv) = (p, v);
+                    }
+                }
+                let (_, v) = golden_max((bp - h).max(lo), (bp + h).min(hi), 40, neg_dist);
+                *o = o.min(-v.max(bv));
+            }
+        }
+        out
+    }
+
+    /// Diagnosis: the arc `(lo, hi)` (rad) of branch `branch`'s feasible set for `target` that holds `psi`, and
+    /// the number of arcs of that set; `None` when `psi` is in none.
+    pub fn arc_holding(&self, target: &Tf, branch: u8, psi: f64) -> Option<((f64, f64), usize)> {
+        let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+        let (td, x_sw) = self.normal_target(target)?;
+        let el = self.elbow(&td.r, &x_sw, sign(2), true)?;
+        let set = self.feasible(&Self::joints(&el, sign(1), sign(4)));
+        let mut arcs = [(0.0, 0.0); CAP];
+        let n = set.arcs(&mut arcs);
+        // A small tolerance: the answer riding an arc's end sits on it.
+        let hit = arcs[..n].iter().find(|&&(lo, hi)| {
+            let t = wrap(psi, 0.5 * (lo + hi));
+            hi - lo >= TAU - 1e-12 || (t >= lo - 1e-6 && t <= hi + 1e-6)
+        })?;
+        Some((*hit, n))
+    }
+
     /// Whether joint values are inside the limits.
     #[cfg(test)]
     pub fn within_limits(&self, q: &[f64; 7]) -> bool {
@@ -904,6 +960,12 @@ impl Analytic {
         let el = self.elbow(&td.r, &x_sw, g4, false)?;
         let psi = frob(&r, &el.a_s).atan2(frob(&r, &el.b_s));
         Some((branch_bits(g2, g4, g6), psi))
+    }
+
+    /// The branch bits of joint values `q` (from the joints alone, see [`crate::ik::IkSolution::branch`]).
+    pub fn branch_of(&self, q: &[f64]) -> u8 {
+        let ([g2, g4, g6], _, _) = self.seed_branch(q);
+        branch_bits(g2, g4, g6)
     }
 
     /// Whether `q` is near a shoulder, elbow or wrist singularity (a branch boundary).
@@ -1356,6 +1418,56 @@ impl OffsetWrist {
             (q, psi, v) = (qn, pn, score(&qn));
         }
         Some(q)
+    }
+
+    /// Diagnosis (`ik_bench diagnose`): per branch (of the chain without joint 7's offset), the smallest largest
+    /// joint change (rad) from `seed` of an in-limit answer to `target` with joint 7 within `window` rad of the
+    /// seed's, on a grid of `steps` values of joint 7; infinite for a branch without one.
+    pub fn branch_steps(&self, target: &Tf, seed: &[f64], window: f64, steps: usize) -> [f64; 8] {
+        let mut out = [f64::INFINITY; 8];
+        let q0 = self.lim7.clamp(seed[6]);
+        for k in 0..=steps.max(2) {
+            let q7 = q0 - window + 2.0 * window * k as f64 / steps.max(2) as f64;
+            if q7 < self.lim7.min || q7 > self.lim7.max {
+                continue;
+            }
+            self.srs.for_last_joint(&self.shifted(target, q7), q7, seed, |q, branch, _| {
+                let d = q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                let o = &mut out[branch as usize];
+                *o = o.min(d);
+                false
+            });
+        }
+        out
+    }
+
+    /// Diagnosis: whether two in-limit answers `a`, `b` to `target` in branch `branch` are on one connected piece of
+    /// the branch's self-motion (joint 7 moved from `a`'s value to `b`'s in `steps` steps, the arm angle followed
+    /// continuously, every point inside the limits, ending at `b`).
+    pub fn connected(&self, target: &Tf, branch: u8, a: &[f64; 7], b: &[f64; 7], steps: usize) -> bool {
+        let Some((_, mut psi)) = self.describe(target, a) else { return false };
+        let mut last = *a;
+        for k in 1..=steps.max(1) {
+            let q7 = a[6] + (b[6] - a[6]) * k as f64 / steps.max(1) as f64;
+            let Some((mut q, p)) = self.srs.at_last_joint(&self.shifted(target, q7), q7, branch, psi) else {
+                return false;
+            };
+            if !self.srs.fit(&mut q) || q.iter().zip(&last).any(|(x, y)| (x - y).abs() > 0.5) {
+                return false;
+            }
+            (psi, last) = (p, q);
+        }
+        last.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3)
+    }
+
+    /// The branch bits of joint values `q` (those of the chain without joint 7's offset).
+    pub fn branch_of(&self, q: &[f64]) -> u8 {
+        self.srs.branch_of(q)
+    }
+
+    /// Diagnosis: the branch bits (of the chain without joint 7's offset) of joint values `q` reaching `target`.
+    pub fn describe(&self, target: &Tf, q: &[f64]) -> Option<(u8, f64)> {
+        self.srs.describe(&self.shifted(target, q[6]), q)
     }
 
     /// The in-limit answer nearest the seed (largest joint change) on a grid of `steps` values of joint 7, from the

@@ -29,6 +29,7 @@
 //! No input makes it panic or return NaN: a non-finite target gives [`IkStatus::Failed`] and the seed.
 
 pub mod analytic;
+pub mod diagnosis;
 pub mod numeric;
 pub mod redundancy;
 #[cfg(test)]

@@ -825,3 +825,78 @@ fn parabolic_refinement_finds_a_smooth_maximum() {
         assert!(v >= f(best) - 1e-6 && v == f(x), "case {k}");
     }
 }
+
+/// The control loop's rest (issue 15, the FMU's `arm.q` at constant inputs): a pipeline with the FMU's defaults
+/// (fitted calibration from the first 0.1 s of poses, the preset's collision guard, 1 kHz control) held at one
+/// tracker pose, poses every `h_s` seconds; the arm's position after `seconds`, and its largest joint change over
+/// the last 0.1 s, rad.
+fn pipeline_rest(preset: &str, position: [f64; 3], h_s: f64, seconds: f64) -> (Vec<f64>, f64) {
+    use crate::{
+        frame::TrackerPose,
+        hand::HandModel,
+        pipeline::{Pipeline, PipelineConfig, calibration::NOMINAL_HAND_ORIENTATION},
+    };
+    let config = PipelineConfig::new(Robot::preset(preset).unwrap(), HandModel::human(0.19).unwrap());
+    let mut p = Pipeline::new(config).unwrap();
+    let pose = |k: u64| TrackerPose { seq: k, t: k as f64 * h_s, position, orientation: NOMINAL_HAND_ORIENTATION };
+    let window = (0.1 / h_s).round() as u64 + 1;
+    let reference: Vec<TrackerPose> = (0..window).map(pose).collect();
+    for _ in 0..window {
+        for _ in 0..(h_s / 1e-3).round() as usize {
+            p.step();
+        }
+    }
+    p.calibrate(&reference).unwrap();
+    let ticks = (h_s / 1e-3).round() as usize;
+    let n = (seconds / h_s).round() as u64;
+    let tail = (0.1 / h_s).round() as u64;
+    let (mut moved, mut last) = (0.0f64, None::<Vec<f64>>);
+    for k in window..window + n {
+        p.push_pose(&pose(k)).unwrap();
+        for _ in 0..ticks {
+            p.step();
+        }
+        let q = p.row().pos[..7].to_vec();
+        if k + tail >= window + n
+            && let Some(l) = &last
+        {
+            moved = moved.max(step(&q, l));
+        }
+        last = Some(q);
+    }
+    (last.unwrap(), moved)
+}
+
+#[test]
+fn the_control_loop_rests_where_it_rests_whatever_the_input_rate() {
+    // Constant inputs with poses every 1, 2 and 10 ms: one rest configuration within the issue's 1e-6 rad (measured:
+    // bit for bit; the rest is the fitted calibration's reference configuration, and before the calibration's mean
+    // was exact for identical poses the 101, 51 and 11 copies of one pose gave means a few ulps apart and rests up to
+    // 2.3e-2 rad apart), reached and kept (no joint moves more than 1e-9 rad over the last 0.1 s of 4 s).
+    for preset in PRESETS {
+        for position in [[0.45, 0.1, -0.3], [0.35, 0.15, -0.3]] {
+            let rests: Vec<(f64, Vec<f64>, f64)> = [1e-3, 2e-3, 1e-2]
+                .iter()
+                .map(|&h| {
+                    let (q, moved) = pipeline_rest(preset, position, h, 4.0);
+                    (h, q, moved)
+                })
+                .collect();
+            for (h, q, moved) in &rests {
+                eprintln!(
+                    "{preset} {position:?} h = {h} s: moved {moved:e} rad, {:e} rad from h = 1 ms",
+                    step(q, &rests[0].1)
+                );
+            }
+            for (h, q, moved) in &rests {
+                assert!(*moved <= 1e-9, "{preset} {position:?}: still moving {moved:e} rad at h = {h} s");
+                let d = step(q, &rests[0].1);
+                assert!(
+                    d <= 1e-6,
+                    "{preset} {position:?}: h = {h} s rests {d:e} rad from h = 1 ms: {q:?} vs {:?}",
+                    rests[0].1
+                );
+            }
+        }
+    }
+}

@@ -158,7 +158,11 @@ impl Calibration {
             return Err(CalibrationError::Invalid("shoulder"));
         }
         let n = poses.len() as f64;
-        let mean_p = poses.iter().fold(Vector3::zeros(), |acc, p| acc + p.translation.vector) / n;
+        // The mean as the first pose plus the mean offset from it: exactly the pose when every pose is the same (a
+        // sum of n copies divided by n is not, and the reference configuration's search below is sensitive to the
+        // last bits: the FMU held still with 1, 2 or 10 ms steps rested up to 2e-2 rad apart, issue 15).
+        let p0 = poses[0].translation.vector;
+        let mean_p = p0 + poses.iter().fold(Vector3::zeros(), |acc, p| acc + (p.translation.vector - p0)) / n;
         let spread = poses.iter().map(|p| (p.translation.vector - mean_p).norm()).fold(0.0, f64::max);
         if spread > 0.05 {
             return Err(CalibrationError::NotStill(spread));
@@ -167,9 +171,9 @@ impl Calibration {
         let q0 = poses[0].rotation.into_inner();
         let sum = poses.iter().fold(Quaternion::new(0.0, 0.0, 0.0, 0.0), |acc, p| {
             let q = p.rotation.into_inner();
-            if q.dot(&q0) < 0.0 { acc - q } else { acc + q }
+            if q.dot(&q0) < 0.0 { acc - q - q0 } else { acc + q - q0 }
         });
-        let mean_q = UnitQuaternion::from_quaternion(sum);
+        let mean_q = UnitQuaternion::from_quaternion(q0 + sum / n);
 
         let op_arm = mean_p - Vector3::from(operator.shoulder);
         if op_arm.norm() < 0.05 {
