@@ -900,3 +900,28 @@ fn the_control_loop_rests_where_it_rests_whatever_the_input_rate() {
         }
     }
 }
+
+#[test]
+fn the_diagnosis_finds_an_open_continuation_and_none_within_a_zero_bound() {
+    use super::diagnosis::EndCause;
+    // From an answer q0 to the target of q1 = q0 + 0.01 rad per joint: the dense search finds an answer in q0's own
+    // branch no farther than q1 (up to the Panda's joint-7 grid), so the arc is open (c); with a bound of 0 no
+    // answer fits (the target moved), so the diagnosis must not say the arc was open.
+    for name in PRESETS {
+        let chain = chain(name);
+        let solver = Solver::new(&chain);
+        let mut rng = SplitMix(77);
+        for _ in 0..10 {
+            let q0 = random_q(&mut rng, &chain, 0.8);
+            let q1: Vec<f64> = q0.iter().map(|v| v + 0.01).collect();
+            let (t0, t1) = (chain.fk(&q0), chain.fk(&q1));
+            let path: [&[f64]; 2] = [&q0, &q1];
+            let d = solver.diagnose_end(&t0, &t1, &q0, &path, 0.2);
+            assert_eq!(d.cause, EndCause::ArcStillOpen, "{name}: {d:?} from {q0:?}");
+            assert!(d.same_branch_step <= 0.02, "{name}: {d:?}");
+            assert!(d.any_branch_step <= d.same_branch_step, "{name}: {d:?}");
+            let d0 = solver.diagnose_end(&t0, &t1, &q0, &path, 0.0);
+            assert_ne!(d0.cause, EndCause::ArcStillOpen, "{name}: {d0:?}");
+        }
+    }
+}
