@@ -26,6 +26,11 @@
 //!   path's), then tracks with `Seed::Previous`; every answer is judged, whatever its status. `ik_bench feasible
 //!   DIR [N]` runs it alone for ours (the first `N` paths).
 //!
+//! - `ik_bench diagnose DIR [N]`: the same feasible rows solved the same way, and every reconfiguration's first row
+//!   diagnosed (`Solver::diagnose_end`): an arc left open, a crossing at the answer, the path crossing a
+//!   singularity, or the tracked arc closed (the path in another branch, on another arc, or the same arc split).
+//!   A table of reconfigurations and rows per cause; `IK_BENCH_VERBOSE=1` prints each one on stderr.
+//!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
 //!
