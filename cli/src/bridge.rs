@@ -56,6 +56,19 @@ pub struct Args {
     /// The ROS 2 namespace of that node, `/` or absolute (e.g. `/cell1`).
     #[arg(long, default_value = "/")]
     pub ros2_namespace: String,
+    /// Close the loop on the robot's measured `sensor_msgs/msg/JointState` (default topic `/joint_states`; under
+    /// `/<robot>/<arm>` with several pairs): the bridge commands nothing until the first one, starts its pipeline
+    /// from it (where the arm stands), and latches the arm's stop when the measurement and the command part
+    /// (`--ros2-max-divergence`) or the measurements stop (`--ros2-max-silence-ms`). The message must name every
+    /// joint the bridge commands (`teleglove/<robot>/<arm>/config` lists them).
+    #[arg(long, num_args = 0..=1, default_missing_value = "/joint_states")]
+    pub ros2_joint_states: Option<String>,
+    /// The closed loop's divergence bound: the largest |commanded − measured| of any joint, rad.
+    #[arg(long, default_value_t = teleglove_zenoh_bridge::ros2::feedback::Watchdog::default().max_divergence_rad)]
+    pub ros2_max_divergence: f64,
+    /// The closed loop's silence bound: the longest time without a measured joint state, ms.
+    #[arg(long, default_value_t = teleglove_zenoh_bridge::ros2::feedback::Watchdog::default().max_silence_s * 1e3)]
+    pub ros2_max_silence_ms: f64,
     /// Real-time (SCHED_FIFO) priority of the bridge's clock thread, 1-99; 0 leaves it to the normal scheduler.
     /// Without the right to it the bridge warns once and runs normally.
     #[arg(long, default_value_t = teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY)]
@@ -92,6 +105,16 @@ fn clutch(args: &Args) -> anyhow::Result<ClutchConfig> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.ros2_joint_states.is_some() && args.ros2.is_none() {
+        anyhow::bail!("--ros2-joint-states needs --ros2 rmw-zenoh or --ros2 ros2dds");
+    }
+    for (flag, v) in
+        [("--ros2-max-divergence", args.ros2_max_divergence), ("--ros2-max-silence-ms", args.ros2_max_silence_ms)]
+    {
+        if !(v.is_finite() && v > 0.0) {
+            anyhow::bail!("{flag} must be positive: {v}");
+        }
+    }
     let robot = args.links.source(&args.model)?;
     let calibration = match &args.calibration {
         Some(path) => {
@@ -127,6 +150,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             node: teleglove_zenoh_bridge::ros2::graph::NodeName {
                 name: args.ros2_node.clone(),
                 namespace: args.ros2_namespace.clone(),
+            },
+            joint_states: args.ros2_joint_states.clone(),
+            watchdog: teleglove_zenoh_bridge::ros2::feedback::Watchdog {
+                max_divergence_rad: args.ros2_max_divergence,
+                max_silence_s: args.ros2_max_silence_ms / 1e3,
             },
         },
         ..BridgeConfig::default()

@@ -38,18 +38,80 @@ pub struct Args {
     /// model and scene (`--no-guard`: it checks limits and steps only).
     #[command(flatten)]
     pub guard: crate::guard_args::GuardArgs,
+    /// Also publish the joint state as ROS 2 `sensor_msgs/msg/JointState` on `--ros2-joint-states` at the state
+    /// rate, as a ros2_control joint_state_broadcaster does: rmw-zenoh (domain 0, Jazzy; the robot appears as node
+    /// `teleglove_robot`) or ros2dds. A bridge with `--ros2-joint-states` closes its loop on it.
+    #[arg(long)]
+    pub ros2: Option<teleglove_zenoh_bridge::ros2::Ros2Profile>,
+    /// The ROS 2 topic of the joint state (with `--ros2`).
+    #[arg(long, default_value = "/joint_states")]
+    pub ros2_joint_states: String,
+    /// Where the arm stands before its first command, rad: the arm's joints (comma-separated, in order), then
+    /// optionally every finger joint; missing finger joints are 0. Default: where the first command puts it.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub start: Option<Vec<f64>>,
     #[command(flatten)]
     pub net: NetArgs,
 }
 
+/// The joints of a command for `model`, in command order: the arm's, then `<finger>_<joint>` of every finger, as
+/// the bridge's pipeline names them.
+fn joint_names(model: &teleglove_core::robot::Robot) -> Vec<String> {
+    use teleglove_core::{
+        frame::FINGER_NAMES,
+        pipeline::{FINGER_JOINTS, THUMB_JOINTS},
+    };
+    let mut names: Vec<String> = model.arm.joint_names().iter().map(|s| s.to_string()).collect();
+    for (i, finger) in FINGER_NAMES.iter().enumerate() {
+        let joints = if i == 0 { THUMB_JOINTS } else { FINGER_JOINTS };
+        names.extend(joints.iter().map(|j| format!("{finger}_{j}")));
+    }
+    names
+}
+
+/// The start posture of `--start`, checked against the limits: every joint given or 0, inside its range.
+fn start_posture(
+    start: &[f64],
+    limits: &[teleglove_core::limits::JointLimits],
+    n_arm: usize,
+) -> anyhow::Result<Vec<f64>> {
+    if start.len() != n_arm && start.len() != limits.len() {
+        anyhow::bail!(
+            "--start has {} values: give the arm's {n_arm} joints, or all {} joints",
+            start.len(),
+            limits.len()
+        );
+    }
+    let mut q = start.to_vec();
+    q.resize(limits.len(), 0.0);
+    for (j, (v, l)) in q.iter().zip(limits).enumerate() {
+        if !(v.is_finite() && l.contains(*v)) {
+            anyhow::bail!("--start: joint {j} at {v} rad is outside [{}, {}]", l.min, l.max);
+        }
+    }
+    Ok(q)
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let model = args.links.load(&args.model)?;
+    let limits = command_limits(&model);
+    let start = match &args.start {
+        Some(q) => Some(start_posture(q, &limits, model.arm.limits().len())?),
+        None => None,
+    };
+    let ros2 = args.ros2.clone().map(|profile| {
+        let mut opts = teleglove_zenoh_bridge::ros2::robot::StateOptions::new(profile, joint_names(&model));
+        opts.topic.clone_from(&args.ros2_joint_states);
+        opts
+    });
     let cfg = RobotConfig {
         arm: RobotArm::new(&args.name, &args.arm)?,
-        limits: command_limits(&model),
+        limits,
         sim_rate_hz: args.sim_rate,
         state_rate_hz: args.state_rate,
         collision: if args.guard.no_guard { None } else { command_collision_in(&model, args.guard.scene()?.as_ref()) },
+        start,
+        ros2,
     };
     let session = args.net.open()?;
     let arm = cfg.arm.clone();

@@ -249,6 +249,8 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
             } else {
                 None
             },
+            start: None,
+            ros2: None,
         },
     )?;
     let bridge_cfg = BridgeConfig {

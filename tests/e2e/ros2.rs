@@ -217,6 +217,47 @@ fn samples() -> Vec<Value> {
     out
 }
 
+/// The graph tokens of a bridge node (its publishers and its joint-state subscription) and of the simulated robot,
+/// each with the GID rmw_zenoh derives from it (XXH3-128 of the token); test_ros2.py recomputes every GID with the
+/// xxHash project's own C library.
+fn graph_tokens() -> Vec<Value> {
+    use teleglove_zenoh_bridge::ros2::{
+        Gid,
+        graph::{EntityKind, NodeIdentity, Qos},
+    };
+    let zid = "8b20917502ee955ac4476e0266340d5c".to_owned();
+    let bridge = NodeIdentity::new(0, zid.clone(), "teleglove_bridge", "/cell1").expect("node");
+    let robot = NodeIdentity::new(3, zid, "teleglove_robot", "/").expect("node");
+    let mut tokens = vec![bridge.node_token(), robot.node_token()];
+    let entities = [
+        (&bridge, 1, EntityKind::Publisher, "/joint_commands", RosType::JointState, Distro::Jazzy, Qos::PUBLISHER),
+        (
+            &bridge,
+            2,
+            EntityKind::Publisher,
+            "/arm_controller/joint_trajectory",
+            RosType::JointTrajectory,
+            Distro::Jazzy,
+            Qos::PUBLISHER,
+        ),
+        (
+            &bridge,
+            3,
+            EntityKind::Publisher,
+            "/forward_position_controller/commands",
+            RosType::Float64MultiArray,
+            Distro::Humble,
+            Qos::PUBLISHER,
+        ),
+        (&bridge, 4, EntityKind::Subscription, "joint_states", RosType::JointState, Distro::Jazzy, Qos::SUBSCRIPTION),
+        (&robot, 1, EntityKind::Publisher, "/joint_states", RosType::JointState, Distro::Jazzy, Qos::default()),
+    ];
+    for (node, id, kind, topic, ty, distro, qos) in entities {
+        tokens.push(node.topic_token(id, kind, topic, ty, distro, qos).expect("token"));
+    }
+    tokens.into_iter().map(|t| json!({ "token": t, "gid": hex(&Gid::of_token(&t).0) })).collect()
+}
+
 fn render() -> String {
     let hashes: serde_json::Map<String, Value> = TYPE_HASHES.iter().map(|(t, h)| (t.to_string(), json!(h))).collect();
     let keys = json!([
@@ -231,6 +272,7 @@ fn render() -> String {
         "generated_by": "tests/e2e/ros2.rs (UPDATE_EXPECT=1 cargo test -p teleglove-tests --test e2e ros2)",
         "type_hashes": hashes,
         "keys": keys,
+        "graph": graph_tokens(),
         "cases": cases(),
         "samples": samples(),
     });
@@ -462,17 +504,23 @@ fn bridge_process_publishes_the_ros2_profile() {
         .expect("config");
     // The ROS 2 graph, as rmw_zenoh's graph cache reads it: the rmw_zenoh bridge is one node with a publisher
     // token per topic (type and hash included); the ros2dds bridge declares none (its robot's bridge does).
-    let tokens: Vec<ParsedToken> = session
+    let token_keys: Vec<String> = session
         .liveliness()
         .get("@ros2_lv/**")
         .wait()
         .expect("liveliness query")
         .iter()
         .filter_map(|r| r.into_result().ok())
-        .map(|s| {
-            parse_token(s.key_expr().as_str()).unwrap_or_else(|| panic!("not an rmw_zenoh token: {}", s.key_expr()))
-        })
+        .map(|s| s.key_expr().as_str().to_owned())
         .collect();
+    let tokens: Vec<ParsedToken> =
+        token_keys.iter().map(|k| parse_token(k).unwrap_or_else(|| panic!("not an rmw_zenoh token: {k}"))).collect();
+    // rmw_zenoh knows a publisher by the GID of its token: the JointState's attachments carry it.
+    let commands_gid = token_keys
+        .iter()
+        .find(|k| k.contains("/MP/") && k.contains("/%joint_commands/"))
+        .map(|k| teleglove_zenoh_bridge::ros2::Gid::of_token(k))
+        .expect("a /joint_commands publisher token");
     let nodes: Vec<_> = tokens.iter().filter(|t| t.kind == "NN").collect();
     assert_eq!(nodes.len(), 1, "{tokens:?}");
     assert_eq!((nodes[0].node.as_str(), nodes[0].namespace.as_str()), ("teleglove_r1", "/cell1"));
@@ -514,6 +562,7 @@ fn bridge_process_publishes_the_ros2_profile() {
     let mut states = BTreeMap::new();
     for s in drain(&rmw_state.1).into_iter() {
         let a = Attachment::from_bytes(&s.attachment().expect("rmw_zenoh attachment").to_bytes()).expect("33 bytes");
+        assert_eq!(a.gid, commands_gid, "the attachment's GID is not the token's");
         let m = Js::from_cdr(&s.payload().to_bytes()).expect("JointState CDR");
         assert_eq!(m.name, names);
         assert!(m.position.iter().zip(&limits).all(|(q, (lo, hi))| q >= lo && q <= hi), "{:?}", m.position);
@@ -620,5 +669,293 @@ fn shipped_controller_files_match_what_the_bridge_sends() {
                 assert!(section.contains("allow_nonzero_velocity_at_trajectory_end: true"), "{file}: {name}");
             }
         }
+    }
+}
+
+/// A router in this process on a free loopback port, the node arguments that reach it, and a client session.
+fn loop_network() -> (zenoh::Session, Vec<String>, zenoh::Session) {
+    use zenoh::Wait;
+    let endpoint = format!("tcp/127.0.0.1:{}", crate::nodes::free_port());
+    let router = zenoh::Config::from_json5(&format!(
+        r#"{{ mode: "router", listen: {{ endpoints: ["{endpoint}"] }}, scouting: {{ multicast: {{ enabled: false }} }} }}"#
+    ))
+    .expect("config");
+    let router = zenoh::open(router).wait().expect("router");
+    let mut test = zenoh::Config::default();
+    test.insert_json5("mode", r#""client""#).expect("mode");
+    test.insert_json5("connect/endpoints", &format!("[{endpoint:?}]")).expect("endpoint");
+    test.insert_json5("scouting/multicast/enabled", "false").expect("scouting");
+    let session = zenoh::open(test).wait().expect("client");
+    (router, crate::nodes::args(&["-m", "client", "--no-multicast-scouting", "-e", &endpoint]), session)
+}
+
+/// The bridge's status for `robot` (a query of `teleglove/<robot>/arm/status`).
+fn status_of(session: &zenoh::Session, robot: &str) -> teleglove_zenoh_bridge::wire::StatusReport {
+    use teleglove_zenoh_bridge::wire::{self, Body, Kind};
+    use zenoh::Wait;
+    let reply = session
+        .get(format!("teleglove/{robot}/arm/status"))
+        .wait()
+        .expect("query")
+        .recv_timeout(std::time::Duration::from_secs(5))
+        .expect("channel")
+        .expect("a status reply")
+        .into_result()
+        .expect("a status");
+    match wire::decode_kind(&reply.payload().to_bytes(), Kind::Status).expect("status").body {
+        Body::Status(s) => s,
+        _ => unreachable!("decode_kind checks the kind"),
+    }
+}
+
+/// The joint commands the bridge puts for `robot`, collected by a callback: (seq, positions, velocities).
+type Commands = std::sync::Arc<std::sync::Mutex<Vec<(u64, Vec<f64>, Vec<f64>)>>>;
+
+fn collect_commands(session: &zenoh::Session, robot: &str) -> (zenoh::pubsub::Subscriber<()>, Commands) {
+    use teleglove_zenoh_bridge::wire::{self, Body, Kind};
+    use zenoh::Wait;
+    let got: Commands = Default::default();
+    let sink = got.clone();
+    let sub = session
+        .declare_subscriber(format!("teleglove/{robot}/arm/command"))
+        .callback(move |s| {
+            if let Ok(Body::Command(c)) = wire::decode_kind(&s.payload().to_bytes(), Kind::Command).map(|m| m.body) {
+                sink.lock().expect("commands").push((c.seq, c.positions, c.velocities));
+            }
+        })
+        .wait()
+        .expect("subscriber");
+    (sub, got)
+}
+
+fn emulate_glove(net: &[String], seconds: &str) -> crate::nodes::Node {
+    let mut a = crate::nodes::args(&[
+        "emulate",
+        "--publish",
+        "--operator",
+        "alice",
+        "--hand",
+        "right",
+        "--data",
+        "fingertips",
+        "--scenario",
+        "open-close",
+        "--seconds",
+        seconds,
+        "--seed",
+        "5",
+    ]);
+    a.extend(net.iter().cloned());
+    crate::nodes::Node::spawn("glove", &a)
+}
+
+/// The paper arm away from its reference configuration (0, 0.5, 0, 1.2, 0, 0.6, 0 rad), every finger joint at
+/// 0.3 rad: where the simulated robot stands before the bridge starts.
+const START: [f64; 7] = [0.25, 0.75, -0.2, 1.0, 0.15, 0.4, 0.1];
+const START_FINGERS: f64 = 0.3;
+
+/// The closed loop through the real processes (rmw_zenoh): `teleglove robot --ros2 rmw-zenoh --start ...` stands
+/// at a non-reference pose and publishes its JointState on `/joint_states`; `teleglove bridge
+/// --ros2-joint-states` commands nothing while it waits for it (even with the glove running), then its first
+/// command is where the robot stands, and it follows the glove with the watchdog quiet. The graph shows the
+/// bridge's subscription (`MS`) and the robot's publisher (`MP`) of `/joint_states`.
+#[test]
+fn the_bridge_starts_where_the_ros2_robot_stands() {
+    let _serial = crate::nodes::one_at_a_time();
+    use teleglove_zenoh_bridge::{
+        ros2::{RosType, graph::parse_token, msg::JointState as Js},
+        wire::{ControlState, EngageState},
+    };
+    use zenoh::Wait;
+
+    use crate::nodes::{Node, args};
+
+    let (_router, net, session) = loop_network();
+    let (_cmd_sub, commands) = collect_commands(&session, "r1");
+    let states = session
+        .declare_subscriber(format!(
+            "0/joint_states/{}/{}",
+            RosType::JointState.dds_name(),
+            RosType::JointState.rihs01()
+        ))
+        .wait()
+        .expect("subscriber");
+    let bridge = {
+        let mut a = args(&["bridge", "--pair", "alice/right=r1/arm", "--ros2", "rmw-zenoh", "--ros2-joint-states"]);
+        a.extend(net.iter().cloned());
+        Node::spawn("bridge", &a)
+    };
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let glove = emulate_glove(&net, "4");
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    // The glove runs, the robot is not there yet: nothing is commanded, and the status says why.
+    let waiting = status_of(&session, "r1");
+    assert_eq!(waiting.state, ControlState::Waiting, "{waiting:?}");
+    assert_eq!(waiting.message, "waiting for the robot's joint states on /joint_states");
+    assert!(commands.lock().expect("commands").is_empty(), "a command left before the robot's state came");
+
+    let start: Vec<String> = START.iter().map(|q| q.to_string()).collect();
+    let robot = {
+        let mut a = args(&["robot", "--name", "r1", "--ros2", "rmw-zenoh", "--state-rate", "200"]);
+        a.extend(["--start".to_string(), start.join(",")]);
+        a.extend(net.iter().cloned());
+        Node::spawn("robot", &a)
+    };
+    let glove = glove.wait_json(std::time::Duration::from_secs(30));
+    assert!(glove["frames"].as_u64().unwrap_or(0) > 100, "{glove}");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let following = status_of(&session, "r1");
+    let tokens: Vec<_> = session
+        .liveliness()
+        .get("@ros2_lv/**")
+        .wait()
+        .expect("liveliness query")
+        .iter()
+        .filter_map(|r| r.into_result().ok())
+        .filter_map(|s| parse_token(s.key_expr().as_str()))
+        .collect();
+    let bridge = bridge.interrupt();
+    let robot = robot.interrupt();
+
+    assert_ne!(following.state, ControlState::Fault, "{following:?}");
+    assert_eq!(following.engage, EngageState::Engaged, "{following:?}");
+    let commands = std::mem::take(&mut *commands.lock().expect("commands"));
+    assert!(commands.len() > 500, "{} commands; bridge {bridge}", commands.len());
+    // Continuity: the first command is where the robot stood, every joint (the arm exactly, the fingers at their
+    // measured angle), at rest.
+    let (seq, first, vel) = &commands[0];
+    assert!(*seq <= 2, "the first command seen is command {seq}");
+    for (j, q) in first.iter().enumerate() {
+        let want = START.get(j).copied().unwrap_or(START_FINGERS);
+        assert!((q - want).abs() < 0.01, "joint {j}: first command {q} rad, the robot stood at {want} rad");
+    }
+    assert!(vel.iter().all(|v| v.abs() < 0.05), "the first command moves: {vel:?}");
+    // Then it follows the glove: the fingers close and open.
+    let finger_travel = commands.iter().map(|(_, q, _)| (q[10] - START_FINGERS).abs()).fold(0.0, f64::max);
+    assert!(finger_travel > 0.3, "the fingers moved only {finger_travel} rad");
+    assert_eq!(robot["limit_violations"].as_u64(), Some(0), "{robot}");
+    // The robot's ROS 2 JointStates: every joint named, the start posture before the first command.
+    let first_state = states.recv_timeout(std::time::Duration::from_secs(1)).expect("channel").expect("a JointState");
+    let m = Js::from_cdr(&first_state.payload().to_bytes()).expect("JointState CDR");
+    assert_eq!(m.name.len(), first.len());
+    assert!(first_state.attachment().is_some(), "rmw_zenoh needs the attachment");
+    // The ROS 2 graph: the bridge subscribes to /joint_states, the robot publishes it.
+    let on_states = |kind: &str| {
+        tokens
+            .iter()
+            .filter(|t| t.kind == kind && t.topic.as_ref().is_some_and(|(topic, ..)| topic == "/joint_states"))
+            .map(|t| t.node.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(on_states("MS"), ["teleglove_bridge"], "{tokens:?}");
+    assert_eq!(on_states("MP"), ["teleglove_robot"], "{tokens:?}");
+}
+
+/// A robot played by this test (ros2dds keys, 200 Hz JointState following the FlatBuffers commands from a
+/// non-reference start): one freezes (keeps publishing where it stopped) and one falls silent, a second after
+/// their first command. Each bridge latches the arm's stop and its status says why, with the bound it broke.
+#[test]
+fn the_watchdog_stops_the_arm_when_the_ros2_robot_freezes_or_falls_silent() {
+    let _serial = crate::nodes::one_at_a_time();
+    use std::sync::{
+        Arc,
+        atomic::{AtomicBool, Ordering},
+    };
+
+    use teleglove_zenoh_bridge::{
+        ros2::{JointState as Js, msg::Header, ros2dds_key},
+        wire::{ControlState, EngageState},
+    };
+    use zenoh::Wait;
+
+    use crate::nodes::{Node, args};
+
+    let (_router, net, session) = loop_network();
+    let names: Vec<String> = {
+        let hand = teleglove_core::hand::HandModel::human(0.19).expect("hand");
+        let robot = teleglove_core::robot::Robot::preset("paper").expect("preset");
+        let p = teleglove_core::pipeline::Pipeline::new(teleglove_core::pipeline::PipelineConfig::new(robot, hand))
+            .expect("pipeline");
+        p.joint_names().to_vec()
+    };
+    let done = Arc::new(AtomicBool::new(false));
+    let mut players = Vec::new();
+    let mut command_logs = Vec::new();
+    for (robot, freeze) in [("r2", true), ("r3", false)] {
+        let (sub, commands) = collect_commands(&session, robot);
+        command_logs.push((robot, sub, commands.clone()));
+        let publisher = session
+            .declare_publisher(ros2dds_key("", &format!("/{robot}/joint_states")).expect("key"))
+            .wait()
+            .expect("publisher");
+        let (names, done) = (names.clone(), done.clone());
+        players.push(std::thread::spawn(move || {
+            let mut q: Vec<f64> = (0..names.len()).map(|j| START.get(j).copied().unwrap_or(START_FINGERS)).collect();
+            let mut first_command: Option<std::time::Instant> = None;
+            while !done.load(Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+                let latest = commands.lock().expect("commands").last().map(|c| c.1.clone());
+                let broken = first_command.is_some_and(|t| t.elapsed() > std::time::Duration::from_secs(1));
+                if let Some(cmd) = latest {
+                    first_command.get_or_insert_with(std::time::Instant::now);
+                    if !broken {
+                        q = cmd;
+                    }
+                }
+                if broken && !freeze {
+                    continue;
+                }
+                let m = Js { header: Header::default(), name: names.clone(), position: q.clone(), ..Js::default() };
+                publisher.put(m.to_cdr().expect("CDR")).wait().expect("put");
+            }
+        }));
+    }
+    let bridges: Vec<Node> = ["r2", "r3"]
+        .iter()
+        .map(|robot| {
+            let mut a = args(&["bridge", "--pair", &format!("alice/right={robot}/arm"), "--ros2", "ros2dds"]);
+            a.extend(args(&["--ros2-joint-states", &format!("/{robot}/joint_states"), "--rt-priority", "0"]));
+            a.extend(net.iter().cloned());
+            Node::spawn(robot, &a)
+        })
+        .collect();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let glove = emulate_glove(&net, "3").wait_json(std::time::Duration::from_secs(30));
+    assert!(glove["frames"].as_u64().unwrap_or(0) > 100, "{glove}");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let statuses: Vec<_> = ["r2", "r3"].iter().map(|r| status_of(&session, r)).collect();
+    done.store(true, Ordering::Relaxed);
+    for p in players {
+        p.join().expect("player");
+    }
+    for b in bridges {
+        b.interrupt();
+    }
+    let frozen = &statuses[0];
+    assert_eq!((frozen.state, frozen.engage), (ControlState::Fault, EngageState::Stopped), "{frozen:?}");
+    assert!(
+        frozen.message.starts_with("ROS 2 watchdog: ")
+            && frozen.message.contains(" rad from its command on /r2/joint_states (bound 0.2 rad): latched stop"),
+        "{}",
+        frozen.message
+    );
+    let silent = &statuses[1];
+    assert_eq!((silent.state, silent.engage), (ControlState::Fault, EngageState::Stopped), "{silent:?}");
+    assert!(
+        silent.message.starts_with("ROS 2 watchdog: no joint state on /r3/joint_states for ")
+            && silent.message.ends_with(" ms (bound 250 ms): latched stop"),
+        "{}",
+        silent.message
+    );
+    // Each arm was stopped: its last commands hold still.
+    for (robot, _sub, commands) in &command_logs {
+        let commands = commands.lock().expect("commands");
+        assert!(commands.len() > 500, "{robot}: {} commands", commands.len());
+        let (first, last) = (&commands[0].1, &commands[commands.len() - 1]);
+        for (j, q) in first.iter().enumerate() {
+            let want = START.get(j).copied().unwrap_or(START_FINGERS);
+            assert!((q - want).abs() < 0.01, "{robot} joint {j}: first command {q}, the robot stood at {want}");
+        }
+        assert!(last.2.iter().all(|v| v.abs() < 1e-6), "{robot}: still moving after the stop: {:?}", last.2);
     }
 }

@@ -407,6 +407,69 @@ fn the_ros2_command_topics_are_the_bridges_alone() {
     }
 }
 
+/// The ROS 2 closed loop and graph through the secure router: the robot's measured `sensor_msgs/msg/JointState`
+/// (rmw_zenoh's and ros2dds's keys) reaches the bridge from the robot alone, and the bridge's rmw_zenoh graph tokens
+/// (`@ros2_lv/...`, node and subscription) pass the router to every identity that watches the graph.
+#[test]
+fn the_ros2_graph_and_joint_states_pass_the_router() {
+    use teleglove_zenoh_bridge::ros2::{
+        Distro, RosType,
+        graph::{EntityKind, NodeIdentity, Qos, parse_token},
+        rmw_zenoh_key, ros2dds_key,
+    };
+
+    let pki = Pki::new();
+    let (_router, endpoint) = router(&pki);
+    let robot = client(&pki, "robot", &endpoint, None).expect("robot connects");
+    let bridge = client(&pki, "bridge", &endpoint, None).expect("bridge connects");
+    let alice = client(&pki, "operator", &endpoint, None).expect("operator connects");
+
+    let keys = [
+        rmw_zenoh_key(0, "/joint_states", RosType::JointState, Distro::Jazzy).expect("rmw_zenoh key"),
+        rmw_zenoh_key(0, "/paper/arm/joint_states", RosType::JointState, Distro::Humble).expect("rmw_zenoh key"),
+        ros2dds_key("", "/joint_states").expect("ros2dds key"),
+    ];
+    let subs: Vec<_> =
+        keys.iter().map(|k| bridge.declare_subscriber(k.as_str()).wait().expect("bridge subscribes")).collect();
+    let node = NodeIdentity::new(0, bridge.zid().to_string(), "teleglove_bridge", "/").expect("node");
+    let subscription = node
+        .topic_token(
+            1,
+            EntityKind::Subscription,
+            "/joint_states",
+            RosType::JointState,
+            Distro::Jazzy,
+            Qos::SUBSCRIPTION,
+        )
+        .expect("token");
+    let _node_token = bridge.liveliness().declare_token(node.node_token()).wait().expect("node token");
+    let _sub_token = bridge.liveliness().declare_token(subscription.as_str()).wait().expect("subscription token");
+    std::thread::sleep(SETTLE);
+    for key in &keys {
+        put(&alice, key, "forged by alice");
+        put(&robot, key, "measured by the robot");
+    }
+    for (key, sub) in keys.iter().zip(&subs) {
+        assert_eq!(payloads(sub), ["measured by the robot"], "on {key}");
+    }
+    // The graph as the operator's station (or a ROS 2 tool) sees it through the router.
+    let mut seen: Vec<String> = alice
+        .liveliness()
+        .get("@ros2_lv/0/**")
+        .wait()
+        .expect("liveliness query")
+        .iter()
+        .filter_map(|r| r.into_result().ok())
+        .map(|s| s.key_expr().as_str().to_owned())
+        .collect();
+    seen.sort();
+    let mut want = vec![node.node_token(), subscription.clone()];
+    want.sort();
+    assert_eq!(seen, want, "the bridge's graph tokens did not pass the router");
+    let parsed = parse_token(&subscription).expect("an rmw_zenoh token");
+    assert_eq!((parsed.kind.as_str(), parsed.topic.map(|t| t.0)), ("MS", Some("/joint_states".to_owned())));
+}
+
 /// A forged joint command: a valid FlatBuffers `JointCommand` for the paper arm whose positions are far outside
 /// every limit, so that the robot counts it as a violation if it ever gets it.
 fn forged_command(seq: u64) -> Vec<u8> {

@@ -3,9 +3,12 @@
 `data/ros2_golden.json` is rendered by `tests/e2e/ros2.rs` from teleglove's own encoder (a drift test keeps it
 current). Here every case is decoded with rosbags and compared field by field, re-encoded with rosbags and compared
 byte for byte; the Jazzy type hashes in our keys are recomputed with rosbags' RIHS01 implementation; the rmw_zenoh
-attachments are parsed by their documented layout.
+attachments are parsed by their documented layout; the graph tokens' GIDs are recomputed as rmw_zenoh computes them
+(`liveliness_utils.cpp`: XXH3-128 of the token, low then high 64 bits) with the xxHash project's C library.
 """
 
+import ctypes
+import ctypes.util
 import json
 import struct
 from pathlib import Path
@@ -162,3 +165,46 @@ def test_bridge_samples(sample):
         assert typename == "std_msgs/msg/Float64MultiArray"
         assert list(msg.layout.dim) == [] and msg.layout.data_offset == 0
         assert_same_array(msg.data, first["position"])
+
+
+class _Xxh128(ctypes.Structure):
+    _fields_ = [("low64", ctypes.c_uint64), ("high64", ctypes.c_uint64)]
+
+
+def _libxxhash():
+    """The xxHash project's own C library (Debian's libxxhash0), or None where it is not installed."""
+    for name in (ctypes.util.find_library("xxhash"), "libxxhash.so.0"):
+        if not name:
+            continue
+        try:
+            lib = ctypes.CDLL(name)
+        except OSError:
+            continue
+        lib.XXH3_128bits.restype = _Xxh128
+        lib.XXH3_128bits.argtypes = [ctypes.c_char_p, ctypes.c_size_t]
+        return lib
+    return None
+
+
+def test_graph_tokens_parse_as_rmw_zenoh_reads_them():
+    # rmw_zenoh's Entity::make(keyexpr): 13 non-empty parts for a topic entity, 9 for a node; the QoS part has six
+    # ':'-separated fields (history,depth / deadline s,ns / lifespan s,ns / liveliness,lease s,ns).
+    assert len(GOLDEN["graph"]) >= 7
+    for entry in GOLDEN["graph"]:
+        parts = entry["token"].split("/")
+        assert parts[0] == "@ros2_lv" and all(parts), entry
+        assert parts[5] in {"NN", "MP", "MS"}
+        assert len(parts) == (9 if parts[5] == "NN" else 13), entry
+        if parts[5] != "NN":
+            qos = parts[12].split(":")
+            assert len(qos) == 6 and len(qos[2].split(",")) == 2 and len(qos[5].split(",")) == 3, qos
+
+
+@pytest.mark.skipif(_libxxhash() is None, reason="libxxhash (the xxHash C library) is not installed")
+def test_gids_are_xxh3_of_the_token():
+    lib = _libxxhash()
+    for entry in GOLDEN["graph"]:
+        token = entry["token"].encode()
+        h = lib.XXH3_128bits(token, len(token))
+        gid = struct.pack("<QQ", h.low64, h.high64).hex()
+        assert gid == entry["gid"], entry["token"]

@@ -35,6 +35,13 @@
 //! Watchdog: when no glove frame came for `stale_after`, the pair goes `Stale`, asks the controller for a smooth
 //! stop, and says so in its status; the next frame resumes tracking. Bad payloads on any subscribed key are
 //! counted (status `bad_messages`), logged at most once a second per key, and dropped.
+//!
+//! Closed loop (ROS 2, `ros2_options.joint_states`): the pair subscribes to the robot's measured
+//! `sensor_msgs/msg/JointState` and commands nothing (glove frames refused and counted, the schedule unanchored)
+//! until the first usable one, from which its controller starts at rest ([`Controller::start_at`]). Every command
+//! is then judged against the newest measurement ([`crate::ros2::feedback::ClosedLoop`]); a divergence or a
+//! silence beyond the bounds latches the arm's stop (the clutch's stop path) and the status turns `Fault` with
+//! the reason until a reset re-arms the watchdog.
 
 use std::{
     sync::{
@@ -120,6 +127,12 @@ pub trait Controller: Send {
     /// cannot preview.
     fn preview(&mut self, _ahead: u64, _row: &mut Row) -> Option<bool> {
         None
+    }
+    /// Restarts the controller at rest at the robot's measured positions (rad, every joint in command order),
+    /// before its first step: the closed loop's start ([`crate::ros2::feedback::ClosedLoop`]). An error says why it
+    /// cannot (then the bridge commands nothing).
+    fn start_at(&mut self, _measured: &[f64]) -> Result<(), String> {
+        Err("this controller cannot start from a measured configuration".into())
     }
 }
 
@@ -256,6 +269,8 @@ struct Declarations {
     _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
     _queryables: Vec<zenoh::query::Queryable<()>>,
     _token: zenoh::liveliness::LivelinessToken,
+    /// The ROS 2 graph's token of the measured-joint-state subscription (rmw_zenoh), if any.
+    _ros2_token: Option<zenoh::liveliness::LivelinessToken>,
 }
 
 impl Bridge {
@@ -522,14 +537,90 @@ fn start_pair(
             })
             .wait()?
     };
+    let ros2_token = match (&cfg.ros2, &cfg.ros2_options.joint_states) {
+        (Some(profile), Some(topic)) => {
+            let (subscriber, token) = subscribe_joint_states(session, cfg, profile, topic, &pair, &core, ros2_node)?;
+            subscribers.push(subscriber);
+            token
+        }
+        _ => None,
+    };
     let token = session.liveliness().declare_token(pair.robot.bridge_alive()).wait()?;
-    lock(&core).publish_status(ControlState::Waiting, "waiting for the glove".into(), Instant::now());
+    let waiting = match &lock(&core).feedback {
+        Some(fb) => format!("waiting for the robot's joint states on {}", fb.topic()),
+        None => "waiting for the glove".into(),
+    };
+    lock(&core).publish_status(ControlState::Waiting, waiting, Instant::now());
     let declarations = Declarations {
         _subscribers: subscribers,
         _queryables: vec![status_queryable, config_queryable],
         _token: token,
+        _ros2_token: ros2_token,
     };
     Ok((RunningPair { pair, core, declarations: Some(declarations) }, [trajectory, status]))
+}
+
+/// The closed loop of `pair` on the robot's measured `sensor_msgs/msg/JointState` on `topic` (under `/<robot>/<arm>`
+/// when the bridge has several pairs, as its outputs are): the subscriber, and with rmw_zenoh the subscription's
+/// `MS` token in the ROS 2 graph. Until the first usable message the pair commands nothing.
+fn subscribe_joint_states(
+    session: &Session,
+    cfg: &BridgeConfig,
+    profile: &crate::ros2::Ros2Profile,
+    topic: &str,
+    pair: &Pair,
+    core: &Arc<Mutex<PairCore>>,
+    ros2_node: Option<&Arc<crate::ros2::Ros2Node>>,
+) -> Result<(zenoh::pubsub::Subscriber<()>, Option<zenoh::liveliness::LivelinessToken>), Error> {
+    use crate::ros2::{RosType, graph};
+    let err = |source: crate::ros2::Ros2SinkError| Error::Ros2 { pair: pair.to_string(), source };
+    let topic = if cfg.pairs.len() > 1 {
+        let ns = crate::ros2::namespace_of(&[&pair.robot.robot, &pair.robot.arm]);
+        format!("{ns}/{}", topic.trim_start_matches('/'))
+    } else {
+        topic.to_owned()
+    };
+    let key = crate::ros2::subscription_key(profile, &topic, RosType::JointState).map_err(|e| err(e.into()))?;
+    {
+        let mut c = lock(core);
+        let names = c.controller.joint_names();
+        c.feedback = Some(crate::ros2::feedback::ClosedLoop::new(&topic, names, cfg.ros2_options.watchdog));
+        c.withheld = Some(format!("waiting for the robot's joint states on {topic}"));
+    }
+    let token = match ros2_node {
+        Some(node) if profile.needs_attachment() => {
+            let entity = node
+                .declare_entity(
+                    session,
+                    graph::EntityKind::Subscription,
+                    &topic,
+                    RosType::JointState,
+                    graph::Qos::SUBSCRIPTION,
+                )
+                .map_err(err)?;
+            tracing::debug!(key = entity.key, "ROS 2 graph: subscription declared");
+            Some(entity.token)
+        }
+        _ => None,
+    };
+    tracing::info!(%pair, key, "closed loop on the robot's joint states");
+    let core = core.clone();
+    let mut log = RateLimited::new(Duration::from_secs(1));
+    let subscriber = session
+        .declare_subscriber(key.clone())
+        .callback_mut(move |sample| {
+            let arrived = Instant::now();
+            let payload = sample.payload().to_bytes();
+            let result = crate::ros2::JointState::from_cdr(&payload)
+                .map_err(|e| e.to_string())
+                .and_then(|msg| lock(&core).on_joint_state(&msg, arrived));
+            if let Err(e) = result {
+                lock(&core).tally.counters.bad_messages += 1;
+                log.log(|held| tracing::warn!(key = %key, held_back = held, "unusable joint state: {e}"));
+            }
+        })
+        .wait()?;
+    Ok((subscriber, token))
 }
 
 fn status_payload(node: &str, s: &Shared, counters: Counters) -> Vec<u8> {
@@ -712,6 +803,15 @@ struct PairCore {
     clock: PairClock,
     out: PairOutputs,
     tally: PairCounters,
+    /// The closed loop on the robot's measured ROS 2 joint states, when on (see [`PairCore::on_joint_state`]).
+    feedback: Option<crate::ros2::feedback::ClosedLoop>,
+    /// Why no command may go out yet (the closed loop waits for its first measurement, or could not start
+    /// from it): glove frames are refused and the schedule stays unanchored.
+    withheld: Option<String>,
+    /// The closed loop's watchdog tripped: why (the status says so until a reset re-arms it).
+    loop_fault: Option<String>,
+    /// The closed loop's clock origin.
+    epoch: Instant,
 }
 
 /// When a pair runs: its step schedule, its watchdog and status deadlines.
@@ -930,7 +1030,60 @@ impl PairCore {
             clock: PairClock::new(period, cfg, Instant::now()),
             out: PairOutputs::new(cfg, index, command, outbox),
             tally: PairCounters::new(),
+            feedback: None,
+            withheld: None,
+            loop_fault: None,
+            epoch: Instant::now(),
         }
+    }
+
+    /// Seconds since the pair was made (the closed loop's clock).
+    fn secs(&self, now: Instant) -> f64 {
+        now.saturating_duration_since(self.epoch).as_secs_f64()
+    }
+
+    /// The robot's measured joint state arrived at `now`. The first usable one starts the pipeline from where
+    /// the arm stands and lets commands go out; later ones feed the watchdog.
+    fn on_joint_state(&mut self, msg: &crate::ros2::JointState, now: Instant) -> Result<(), String> {
+        if self.finished {
+            return Ok(());
+        }
+        let now_s = self.secs(now);
+        let Some(fb) = &mut self.feedback else { return Ok(()) };
+        let topic = fb.topic().to_owned();
+        let start = fb.on_state(msg, now_s).map_err(|e| e.to_string())?;
+        let Some(start) = start else { return Ok(()) };
+        let message = match self.controller.start_at(&start) {
+            Ok(()) => {
+                self.withheld = None;
+                tracing::info!(node = %self.node, topic, "the robot's joint states came: starting from where the arm stands");
+                format!("starting from the robot's joint states on {topic}; waiting for the glove")
+            }
+            Err(e) => {
+                let why = format!("cannot start from the robot's joint states on {topic}: {e}; no command sent");
+                tracing::error!(node = %self.node, "{why}");
+                self.withheld = Some(why.clone());
+                self.loop_fault = Some(why.clone());
+                why
+            }
+        };
+        self.publish_status(self.watched, message, now);
+        Ok(())
+    }
+
+    /// The closed loop's watchdog on the row about to be commanded: a broken loop latches the arm's stop (the
+    /// clutch's stop path: the arm stops as fast as its limits allow and holds) and says why.
+    fn judge_loop(&mut self) {
+        let now = Instant::now();
+        let now_s = self.secs(now);
+        let Some(fb) = &mut self.feedback else { return };
+        let Some(verdict) = fb.check(&self.row.pos, now_s) else { return };
+        let why = fb.describe(&verdict, &self.controller.joint_names());
+        tracing::error!(node = %self.node, "{why}");
+        self.controller.clutch(ClutchInput::Stop);
+        self.shared.engage = self.controller.engage_state();
+        self.loop_fault = Some(why.clone());
+        self.publish_status(ControlState::Fault, why, now);
     }
 
     /// A glove frame arrived at `now`. Returns whether the clock thread must plan again (the frame waits for its
@@ -942,6 +1095,11 @@ impl PairCore {
         // Steps whose window closed before this frame came do not reflect it.
         self.catch_up(now);
         self.tally.counters.glove_frames += 1;
+        if self.withheld.is_some() {
+            // The closed loop has not started: no step may run, so nothing anchors the schedule either.
+            self.tally.counters.rejected += 1;
+            return false;
+        }
         let gap = match self.tally.glove_seq.classify(frame.seq) {
             SeqFate::InOrder { gap } => gap,
             SeqFate::Resynchronised => 0,
@@ -1001,6 +1159,17 @@ impl PairCore {
             return;
         }
         self.controller.clutch(input);
+        if input == ClutchInput::Reset
+            && self.controller.engage_state() != EngageState::Stopped
+            && self.withheld.is_none()
+            && let Some(fb) = &mut self.feedback
+            && fb.rearm()
+        {
+            // The watchdog watches again: a loop still broken trips again at the next step.
+            self.loop_fault = None;
+            self.shared.state = self.watched;
+            tracing::info!(node = %self.node, "ROS 2 watchdog re-armed by {who}");
+        }
         self.sync_engage(who, now);
     }
 
@@ -1095,6 +1264,7 @@ impl PairCore {
             self.shared.message = "the controller produced a non-finite or malformed row; command withheld".into();
             return;
         }
+        self.judge_loop();
         let tally = &mut self.tally;
         self.out.put_command(
             &self.node,
@@ -1118,7 +1288,11 @@ impl PairCore {
 
     fn publish_status(&mut self, state: ControlState, message: String, now: Instant) {
         let s = &mut self.shared;
-        if s.state != ControlState::Fault || state != ControlState::Tracking {
+        if let Some(why) = &self.loop_fault {
+            // A broken closed loop stays the status's word until a reset re-arms the watchdog.
+            s.state = ControlState::Fault;
+            s.message = why.clone();
+        } else if s.state != ControlState::Fault || state != ControlState::Tracking {
             s.state = state;
             s.message = message;
         }

@@ -74,6 +74,26 @@ impl Controller for PipelineController {
     fn arm_joints(&self) -> usize {
         self.pipeline.n_arm_joints()
     }
+    fn start_at(&mut self, measured: &[f64]) -> Result<(), String> {
+        let (n, n_arm) = (self.pipeline.joint_names().len(), self.pipeline.n_arm_joints());
+        if measured.len() != n {
+            return Err(format!("{} measured positions for {n} joints", measured.len()));
+        }
+        // The arm starts at rest where it stands; with the nominal calibration the mapping is anchored there too
+        // (it maps the operator's reference pose onto the tool at this configuration).
+        let mut cfg = self.pipeline.config().clone();
+        cfg.home_q = Some(measured[..n_arm].to_vec());
+        let mut pipeline = Pipeline::new(cfg).map_err(|e| e.to_string())?;
+        // The paper's finger model moves a finger's three joints together: each finger starts at their mean.
+        let hand = &measured[n_arm..];
+        let per_dof = hand.len() / pipeline.finger_targets().len().max(1);
+        let fingers: Vec<f64> = hand.chunks(per_dof.max(1)).map(|c| c.iter().sum::<f64>() / c.len() as f64).collect();
+        if !pipeline.start_fingers_at(&fingers) {
+            return Err(format!("the measured finger angles {fingers:?} cannot start the hand"));
+        }
+        self.pipeline = pipeline;
+        Ok(())
+    }
     fn preview(&mut self, ahead: u64, out: &mut Row) -> Option<bool> {
         let n = self.pipeline.joint_names().len();
         for v in [&mut out.pos, &mut out.vel, &mut out.acc] {

@@ -46,6 +46,11 @@ pub struct RobotConfig {
     /// The robot's own copy of its collision model and the margin every command must keep, m (arm joints first
     /// in command order); `None`: limits only.
     pub collision: Option<(Arc<CollisionModel>, f64)>,
+    /// Where the arm stands before the first command (rad, command order), publishing its state from the start;
+    /// `None`: it starts where its first command puts it.
+    pub start: Option<Vec<f64>>,
+    /// Also publish the joint state as ROS 2 `sensor_msgs/msg/JointState` ([`crate::ros2::robot`]).
+    pub ros2: Option<crate::ros2::robot::StateOptions>,
 }
 
 /// What the robot saw.
@@ -235,6 +240,13 @@ impl SimulatedRobot {
             .express(true)
             .wait()?;
         let token = session.liveliness().declare_token(cfg.arm.alive()).wait()?;
+        let mut ros2 = match &cfg.ros2 {
+            Some(opts) => Some(
+                crate::ros2::robot::StatePublisher::declare(session, opts)
+                    .map_err(|source| Error::Ros2 { pair: cfg.arm.to_string(), source })?,
+            ),
+            None => None,
+        };
         let thread = {
             let shared = shared.clone();
             let stop = stop.clone();
@@ -242,7 +254,7 @@ impl SimulatedRobot {
                 .name(format!("robot {}", cfg.arm))
                 .spawn(move || {
                     let _keep = (sub, token);
-                    simulate(&cfg, &shared, &stop, &publisher);
+                    simulate(&cfg, &shared, &stop, &publisher, ros2.as_mut());
                 })
                 .map_err(|source| Error::Start { what: "robot thread", source })?
         };
@@ -299,11 +311,17 @@ fn monitor(cfg: &RobotConfig, p: &[f64], vel: &[f64]) -> Monitored {
     Monitored { distance_m, why }
 }
 
-fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publisher: &zenoh::pubsub::Publisher<'_>) {
+fn simulate(
+    cfg: &RobotConfig,
+    shared: &Mutex<Shared>,
+    stop: &AtomicBool,
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    mut ros2: Option<&mut crate::ros2::robot::StatePublisher>,
+) {
     let dt = 1.0 / cfg.sim_rate_hz.max(1.0);
     let state_every = ((cfg.sim_rate_hz / cfg.state_rate_hz.max(0.1)).round() as u64).max(1);
     let n = cfg.limits.len();
-    let mut pos: Option<Vec<f64>> = None;
+    let mut pos: Option<Vec<f64>> = cfg.start.clone().filter(|q| q.len() == n);
     let mut vel = vec![0.0; n];
     let start = Instant::now();
     let mut k: u64 = 0;
@@ -317,7 +335,8 @@ fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publis
             let target = s.stats.last_command.as_ref().filter(|c| c.positions.len() == n).map(|c| c.positions.clone());
             (target, s.stats.commands, s.stats.limit_violations)
         };
-        let Some(target) = target else { continue };
+        // With a start posture the arm holds it until the first command.
+        let Some(target) = target.or_else(|| pos.clone()) else { continue };
         let p = pos.get_or_insert_with(|| target.clone());
         for j in 0..n {
             let l = &cfg.limits[j];
@@ -353,6 +372,11 @@ fn simulate(cfg: &RobotConfig, shared: &Mutex<Shared>, stop: &AtomicBool, publis
             seq += 1;
             if let Err(e) = publisher.put(wire::encode(&msg)).wait() {
                 tracing::debug!("state put failed: {e}");
+            }
+            if let Some(r) = ros2.as_deref_mut()
+                && let Err(e) = r.publish(i64::try_from(wire::now_ns()).unwrap_or(i64::MAX), p, &vel)
+            {
+                tracing::debug!("ROS 2 joint state put failed: {e}");
             }
         }
     }
@@ -453,6 +477,8 @@ mod tests {
             sim_rate_hz: 1000.0,
             state_rate_hz: 100.0,
             collision: command_collision(&robot),
+            start: None,
+            ros2: None,
         };
         let n = cfg.limits.len();
         let mut q = vec![0.0; n];

@@ -975,6 +975,25 @@ impl Pipeline {
         self.glove_clock = None;
     }
 
+    /// Puts the fingers at rest at `q` (rad: one angle per finger, or 15 joints in per-joint mode; clamped into
+    /// the limits) before the first step, so that a pipeline starts where a measured hand stands (the arm's start
+    /// is [`PipelineConfig::home_q`]). Returns false, changing nothing, after the first step or for a wrong length
+    /// or a non-finite value.
+    pub fn start_fingers_at(&mut self, q: &[f64]) -> bool {
+        if self.n_steps > 0 || q.len() != self.fingers.n_joints() || q.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        let (dt, limits) = (self.config.control_period_s, self.fingers.limits().to_vec());
+        match TrajectoryGenerator::new(dt, limits, Synchronisation::Independent, q) {
+            Ok(fingers) => {
+                self.fingers = fingers;
+                self.fill_row(self.row.status);
+                true
+            }
+            Err(_) => false,
+        }
+    }
+
     /// The fingers' current targets, rad (5 equal angles, or 15 joints in per-joint mode).
     pub fn finger_targets(&self) -> &[f64] {
         self.fingers.target()

@@ -17,7 +17,8 @@ pub struct Gid(pub [u8; 16]);
 
 impl Gid {
     /// A GID derived from the Zenoh session id's bytes and a per-session entity number: the same inputs give the
-    /// same GID, different publishers of one session get different ones.
+    /// same GID, different publishers of one session get different ones. For profiles without liveliness tokens
+    /// (ros2dds); rmw_zenoh's entities use [`Gid::of_token`].
     pub fn from_parts(session_id: &[u8], entity_id: u64) -> Self {
         let mut out = [0u8; 16];
         for (half, chunk) in out.chunks_exact_mut(8).enumerate() {
@@ -26,6 +27,14 @@ impl Gid {
             chunk.copy_from_slice(&h.finish().to_le_bytes());
         }
         Self(out)
+    }
+
+    /// The GID rmw_zenoh gives the entity whose liveliness token is `token` (`liveliness_utils.cpp`,
+    /// `Entity::Entity`): the XXH3 128-bit hash (seed 0) of the token's key expression, its low 64 bits then its
+    /// high 64 bits, each little-endian (the `memcpy` of `simplified_XXH128_hash_t.low64` and `.high64` on a
+    /// little-endian machine).
+    pub fn of_token(token: &str) -> Self {
+        Self(xxhash_rust::xxh3::xxh3_128(token.as_bytes()).to_le_bytes())
     }
 }
 
@@ -62,5 +71,29 @@ impl Attachment {
             source_timestamp_ns: i64_at(8),
             gid: Gid(bytes[17..].try_into().expect("16 bytes")),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gids_are_rmw_zenohs_xxh3_of_the_token() {
+        // Worked out with the xxHash project's own C library (libxxhash 0.8.1, `XXH3_128bits`, through Python's
+        // ctypes): the empty input (xxHash's documented XXH3-128 of nothing, 99aa06d3014798d8 6001c324468d497f) and
+        // a publisher token of rmw_zenoh's shape, 184 bytes (the 129-240 byte branch of the algorithm).
+        let cases = [
+            ("", "7f498d4624c30160d8984701d306aa99"),
+            (
+                "@ros2_lv/0/8b20917502ee955ac4476e0266340d5c/0/10/MP/%/%/talker/%chatter/std_msgs::msg::dds_::String_/\
+                 RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18/::,7:,:,:,,",
+                "eb85fa883b7846dc448a4501890ad062",
+            ),
+        ];
+        for (token, want) in cases {
+            let got: String = Gid::of_token(token).0.iter().map(|b| format!("{b:02x}")).collect();
+            assert_eq!(got, want, "{token}");
+        }
     }
 }

@@ -1,7 +1,10 @@
 //! The robot's measured joint states, for a closed loop: a ROS 2 `sensor_msgs/msg/JointState` mapped by name onto
 //! the pipeline's joints, and a watchdog that says when command and measurement part or the measurements stop.
 //!
-//! Both are pure (no Zenoh): the bridge feeds them the decoded messages and its clock.
+//! All pure (no Zenoh): the bridge feeds them the decoded messages and its clock. [`ClosedLoop`] puts them together
+//! for one pair: it waits for the first measurement (the bridge commands nothing before it and starts its pipeline
+//! from it), then judges every command, and trips once when the loop breaks (the bridge then latches the arm's
+//! stop and says why in its status).
 
 use super::msg::JointState;
 
@@ -94,9 +97,9 @@ pub struct Watchdog {
 }
 
 impl Default for Watchdog {
-    /// 0.2 rad, 0.1 s.
+    /// 0.2 rad, 0.25 s (the glove's stale timeout; 25 periods of a 100 Hz joint_state_broadcaster).
     fn default() -> Self {
-        Self { max_divergence_rad: 0.2, max_silence_s: 0.1 }
+        Self { max_divergence_rad: 0.2, max_silence_s: 0.25 }
     }
 }
 
@@ -143,6 +146,110 @@ impl Watchdog {
     }
 }
 
+/// Where the closed loop of one pair stands.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoopPhase {
+    /// No usable measurement yet: the bridge commands nothing.
+    Waiting,
+    /// Started from the first measurement; every command is judged.
+    Following,
+    /// The loop broke (the verdict says how); the arm's stop is latched.
+    Tripped(Verdict),
+}
+
+/// The closed loop of one bridge pair on the robot's measured joint states.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop {
+    topic: String,
+    feed: JointStateFeed,
+    watchdog: Watchdog,
+    phase: LoopPhase,
+}
+
+impl ClosedLoop {
+    /// The loop on the measured JointState of `topic` (for messages) for `joints` (the bridge's joint names, in
+    /// command order), judged by `watchdog`.
+    pub fn new(topic: &str, joints: Vec<String>, watchdog: Watchdog) -> Self {
+        Self { topic: topic.to_owned(), feed: JointStateFeed::new(joints), watchdog, phase: LoopPhase::Waiting }
+    }
+
+    /// The measured topic.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// The watchdog's bounds.
+    pub fn watchdog(&self) -> Watchdog {
+        self.watchdog
+    }
+
+    /// Where the loop stands.
+    pub fn phase(&self) -> &LoopPhase {
+        &self.phase
+    }
+
+    /// The measurement feed (latest positions, refused messages).
+    pub fn feed(&self) -> &JointStateFeed {
+        &self.feed
+    }
+
+    /// Takes a measured JointState received at `now_s` (s). The first usable one starts the loop: it returns the
+    /// measured positions (rad, in the bridge's joint order) to start the pipeline from.
+    pub fn on_state(&mut self, msg: &JointState, now_s: f64) -> Result<Option<Vec<f64>>, FeedbackError> {
+        self.feed.update(msg, now_s)?;
+        if self.phase != LoopPhase::Waiting {
+            return Ok(None);
+        }
+        self.phase = LoopPhase::Following;
+        Ok(self.feed.latest(now_s).map(|(q, _)| q.to_vec()))
+    }
+
+    /// Judges the commanded positions (rad) at `now_s` (s); returns the verdict the first time the loop breaks
+    /// (later calls return `None`: the loop stays tripped).
+    pub fn check(&mut self, commanded: &[f64], now_s: f64) -> Option<Verdict> {
+        if self.phase != LoopPhase::Following {
+            return None;
+        }
+        let verdict = self.watchdog.judge(commanded, &self.feed, now_s);
+        if !verdict.must_stop() {
+            return None;
+        }
+        self.phase = LoopPhase::Tripped(verdict.clone());
+        Some(verdict)
+    }
+
+    /// After a reset of the latched stop: a tripped loop is judged again (a loop still broken trips again at the
+    /// next command). Returns whether it was tripped.
+    pub fn rearm(&mut self) -> bool {
+        let tripped = matches!(self.phase, LoopPhase::Tripped(_));
+        if tripped {
+            self.phase = LoopPhase::Following;
+        }
+        tripped
+    }
+
+    /// What the status says of `verdict`, with the bound it broke; `names` are the bridge's joint names.
+    pub fn describe(&self, verdict: &Verdict, names: &[String]) -> String {
+        let w = self.watchdog;
+        match verdict {
+            Verdict::Diverged { joint, error_rad } => format!(
+                "ROS 2 watchdog: {} measured {error_rad:.3} rad from its command on {} (bound {} rad): latched stop",
+                names.get(*joint).map_or("a joint", String::as_str),
+                self.topic,
+                w.max_divergence_rad
+            ),
+            Verdict::Silent { age_s } => format!(
+                "ROS 2 watchdog: no joint state on {} for {:.0} ms (bound {:.0} ms): latched stop",
+                self.topic,
+                age_s * 1e3,
+                w.max_silence_s * 1e3
+            ),
+            Verdict::Waiting => format!("waiting for the robot's joint states on {}", self.topic),
+            Verdict::Following => format!("following the robot's joint states on {}", self.topic),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -184,12 +291,37 @@ mod tests {
         let cases = [
             ([0.1, 0.45], 0.05, Verdict::Following),
             ([0.0, 0.8], 0.05, Verdict::Diverged { joint: 1, error_rad: 0.30000000000000004 }),
-            ([0.0, 0.5], 0.2, Verdict::Silent { age_s: 0.2 }),
+            ([0.0, 0.5], 0.3, Verdict::Silent { age_s: 0.3 }),
         ];
         for (commanded, now, want) in cases {
             let got = w.judge(&commanded, &feed, now);
             assert_eq!(got.must_stop(), want.must_stop(), "{got:?}");
             assert_eq!(got, want);
         }
+    }
+
+    #[test]
+    fn the_loop_starts_on_the_first_measurement_and_trips_once() {
+        let names: Vec<String> = vec!["a".into(), "b".into()];
+        let mut l = ClosedLoop::new("/joint_states", names.clone(), Watchdog::default());
+        assert_eq!(l.check(&[0.0, 0.0], 0.0), None, "nothing is judged before the first measurement");
+        assert_eq!(l.phase(), &LoopPhase::Waiting);
+        assert!(l.on_state(&state(&["a"], &[0.3]), 0.0).is_err(), "an unusable message does not start the loop");
+        assert_eq!(l.phase(), &LoopPhase::Waiting);
+        let start = l.on_state(&state(&["b", "a"], &[-0.7, 0.3]), 0.01).unwrap();
+        assert_eq!(start, Some(vec![0.3, -0.7]), "the start is the measurement, in the bridge's order");
+        assert_eq!(l.on_state(&state(&["a", "b"], &[0.31, -0.7]), 0.02).unwrap(), None, "started once");
+        assert_eq!(l.check(&[0.31, -0.6], 0.03), None);
+        let tripped = l.check(&[0.31, -0.2], 0.04).expect("0.5 rad apart");
+        assert_eq!(tripped, Verdict::Diverged { joint: 1, error_rad: 0.49999999999999994 });
+        assert!(l.describe(&tripped, &names).contains("b measured 0.500 rad from its command on /joint_states"));
+        assert_eq!(l.check(&[0.31, -0.2], 0.05), None, "tripped once");
+        assert!(matches!(l.phase(), LoopPhase::Tripped(Verdict::Diverged { .. })));
+        // Silence trips a loop that follows.
+        let mut quiet = ClosedLoop::new("/js", names.clone(), Watchdog { max_divergence_rad: 0.2, max_silence_s: 0.1 });
+        quiet.on_state(&state(&["a", "b"], &[0.0, 0.0]), 1.0).unwrap();
+        assert_eq!(quiet.check(&[0.0, 0.0], 1.09), None, "90 ms is inside the bound");
+        let silent = quiet.check(&[0.0, 0.0], 1.15).expect("silent");
+        assert!(quiet.describe(&silent, &names).contains("no joint state on /js for 150 ms (bound 100 ms)"));
     }
 }

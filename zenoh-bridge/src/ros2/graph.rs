@@ -10,8 +10,11 @@
 //!
 //! Names are mangled (`/` becomes `%`, so the root namespace and the default enclave `/` are `%`). A node's own
 //! token carries its node id as entity id. The QoS part is `<reliability>:<durability>:<history>,<depth>:` then
-//! deadline, lifespan and liveliness, each value left empty where it equals rmw's default profile (reliable,
-//! volatile, keep-last 10, no deadline, lifespan or lease).
+//! deadline, lifespan and liveliness, each value left empty where it equals rmw_zenoh's default profile (`qos.cpp`:
+//! reliable, volatile, keep-last with depth 42, infinite deadline, lifespan and lease).
+//!
+//! Every entity's GID (the one in the attachment of its samples) is the XXH3 hash of its token
+//! ([`super::Gid::of_token`]).
 //!
 //! The tokens only make teleglove visible: data flows without them.
 
@@ -59,7 +62,8 @@ pub enum Reliability {
 }
 
 /// The QoS a token announces: volatile, keep-last with a depth, no deadline, lifespan or lease (teleglove sets
-/// nothing else).
+/// nothing else). On the wire, a reliable keep-last publisher is a Zenoh publisher with `CongestionControl::Drop`,
+/// as rmw_zenoh declares it (`rmw_publisher_data.cpp`); `Block` is only for keep-all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {
     pub reliability: Reliability,
@@ -68,15 +72,22 @@ pub struct Qos {
 }
 
 impl Default for Qos {
-    /// rmw's default profile: reliable, volatile, keep-last 10.
+    /// rmw_zenoh's default profile (`qos.cpp`): reliable, volatile, keep-last 42.
     fn default() -> Self {
-        Self { reliability: Reliability::Reliable, depth: 10 }
+        Self { reliability: Reliability::Reliable, depth: 42 }
     }
 }
 
 impl Qos {
-    /// The QoS part of a token, e.g. `::,:,:,:,,` for rmw's default profile or `2::,1:,:,:,,` for best-effort,
-    /// keep-last 1.
+    /// What teleglove's publishers announce: reliable, keep-last 1 (the newest command wins).
+    pub const PUBLISHER: Qos = Qos { reliability: Reliability::Reliable, depth: 1 };
+    /// What the measured-joint-state subscription announces: best-effort, keep-last 1 (as a sensor stream).
+    pub const SUBSCRIPTION: Qos = Qos { reliability: Reliability::BestEffort, depth: 1 };
+}
+
+impl Qos {
+    /// The QoS part of a token, e.g. `::,:,:,:,,` for rmw_zenoh's default profile, `::,10:,:,:,,` for rmw's
+    /// (keep-last 10) or `2::,1:,:,:,,` for best-effort, keep-last 1.
     pub fn keyexpr(&self) -> String {
         let d = Qos::default();
         let reliability = match self.reliability {
@@ -269,7 +280,7 @@ impl Ros2Node {
     }
 
     /// Declares a publisher or subscription of this node on `topic` carrying `ty` with `qos`; the token lives as
-    /// long as the returned value.
+    /// long as the returned value, with its key and the entity's GID.
     pub fn declare_entity(
         &self,
         session: &Session,
@@ -277,12 +288,21 @@ impl Ros2Node {
         topic: &str,
         ty: RosType,
         qos: Qos,
-    ) -> Result<(String, LivelinessToken), super::Ros2SinkError> {
+    ) -> Result<DeclaredEntity, super::Ros2SinkError> {
         let id = self.next_entity.fetch_add(1, Ordering::Relaxed);
         let key = self.identity.topic_token(id, kind, topic, ty, self.distro, qos)?;
         let token = session.liveliness().declare_token(key.clone()).wait().map_err(super::Ros2SinkError::Zenoh)?;
-        Ok((key, token))
+        Ok(DeclaredEntity { gid: super::Gid::of_token(&key), key, token })
     }
+}
+
+/// A publisher or subscription in the graph: its token (alive with this value), the token's key and the GID
+/// rmw_zenoh derives from it.
+#[derive(Debug)]
+pub struct DeclaredEntity {
+    pub key: String,
+    pub gid: super::Gid,
+    pub token: LivelinessToken,
 }
 
 #[cfg(test)]

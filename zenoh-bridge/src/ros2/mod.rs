@@ -6,7 +6,9 @@
 //!   written by hand in plain CDR ([`cdr`]); no ROS install needed.
 //! - What ros2_control accepts ([`Ros2Controller`]): a short horizon of the planned trajectory per
 //!   joint_trajectory_controller (arm and hand apart), or positions per forward_command_controller.
-//! - [`graph`]: the liveliness tokens that put the bridge's node and publishers in the ROS 2 graph.
+//! - [`graph`]: the liveliness tokens that put the bridge's node, publishers and subscription in the ROS 2 graph.
+//! - [`feedback`]: the closed loop on the robot's measured `sensor_msgs/msg/JointState` (start where the arm
+//!   stands, divergence and silence watchdog); [`robot`]: the simulated robot's own JointState publisher.
 //! - [`keys`]: the key expressions of the two profiles, [`Ros2Profile::RmwZenoh`] (ROS 2 nodes running rmw_zenoh:
 //!   domain, topic, DDS type name and Jazzy RIHS01 type hash in the key, plus the 33-byte [`attachment`]) and
 //!   [`Ros2Profile::Ros2Dds`] (DDS nodes behind zenoh-plugin-ros2dds / zenoh-bridge-ros2dds: plain topic keys).
@@ -34,6 +36,7 @@ pub mod feedback;
 pub mod graph;
 pub mod keys;
 pub mod msg;
+pub mod robot;
 pub mod sink;
 
 #[cfg(test)]
@@ -184,6 +187,16 @@ impl Ros2Publisher {
         self.ty
     }
 
+    /// The GID its attachments carry.
+    pub fn gid(&self) -> Gid {
+        self.gid
+    }
+
+    /// Gives the publisher the GID of its graph entity (rmw_zenoh: [`Gid::of_token`] of its liveliness token).
+    pub fn set_gid(&mut self, gid: Gid) {
+        self.gid = gid;
+    }
+
     /// Wraps a CDR payload into a sample, with the next attachment (sequence number from 1, `now_ns` as source
     /// timestamp in ns since the Unix epoch) when the profile needs one.
     pub fn sample(&mut self, payload: Vec<u8>, now_ns: i64) -> Ros2Sample {
@@ -274,22 +287,42 @@ impl Ros2Topics {
     /// token: characters other than ASCII letters, digits and `_` become `_`, and a token starting with a digit
     /// gets a leading `_`. `Ros2Topics::default().under(&["paper", "arm"])` gives `/paper/arm/joint_commands`.
     pub fn under(&self, chunks: &[&str]) -> Self {
-        let mut ns = String::new();
-        for chunk in chunks {
-            let mut token: String =
-                chunk.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
-            if token.is_empty() || token.starts_with(|c: char| c.is_ascii_digit()) {
-                token.insert(0, '_');
-            }
-            ns.push('/');
-            ns.push_str(&token);
-        }
+        let ns = namespace_of(chunks);
         Self {
             joint_state: format!("{ns}{}", self.joint_state),
             arm: format!("{ns}{}", self.arm),
             hand: format!("{ns}{}", self.hand),
         }
     }
+}
+
+/// The ROS 2 namespace made of `chunks` (e.g. robot and arm names), as [`Ros2Topics::under`] makes it:
+/// `namespace_of(&["paper", "arm"])` is `/paper/arm`.
+pub fn namespace_of(chunks: &[&str]) -> String {
+    let mut ns = String::new();
+    for chunk in chunks {
+        let mut token: String =
+            chunk.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+        if token.is_empty() || token.starts_with(|c: char| c.is_ascii_digit()) {
+            token.insert(0, '_');
+        }
+        ns.push('/');
+        ns.push_str(&token);
+    }
+    ns
+}
+
+/// The key expression a subscriber of `topic` carrying `ty` listens on in `profile`: rmw_zenoh's key with any
+/// type hash (a Humble robot writes `TypeHashNotSupported`, a Jazzy one the RIHS01 hash), or ros2dds's plain key.
+pub fn subscription_key(profile: &Ros2Profile, topic: &str, ty: RosType) -> Result<String, Ros2Error> {
+    let key = profile.key(topic, ty)?;
+    Ok(match profile {
+        Ros2Profile::RmwZenoh { .. } => match key.rsplit_once('/') {
+            Some((head, _hash)) => format!("{head}/*"),
+            None => key,
+        },
+        Ros2Profile::Ros2Dds { .. } => key,
+    })
 }
 
 /// How much of the planned trajectory a trajectory controller is sent, and how often.
@@ -378,6 +411,11 @@ impl Ros2Output {
     /// The publishers: the commanded JointState, the arm's controller, the hand's controller if any.
     pub fn publishers(&self) -> Vec<&Ros2Publisher> {
         [Some(&self.joint_state), Some(&self.arm), self.hand.as_ref()].into_iter().flatten().collect()
+    }
+
+    /// The publishers, as [`Ros2Output::publishers`], to give them their graph GIDs.
+    pub fn publishers_mut(&mut self) -> Vec<&mut Ros2Publisher> {
+        [Some(&mut self.joint_state), Some(&mut self.arm), self.hand.as_mut()].into_iter().flatten().collect()
     }
 
     fn check(&self, field: &'static str, values: &[f64]) -> Result<(), Ros2Error> {

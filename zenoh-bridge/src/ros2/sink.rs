@@ -58,15 +58,20 @@ impl Ros2Sink {
                     .map_err(Ros2SinkError::Zenoh)
             })
             .collect::<Result<Vec<_>, _>>()?;
+        let mut output = output;
         let graph = match node {
             Some(node) if profile.needs_attachment() => {
                 let mut tokens = Vec::new();
                 // The output's publishers come in the order of the topics: JointState, the arm's, the hand's.
-                for (p, topic) in output.publishers().iter().zip([&topics.joint_state, &topics.arm, &topics.hand]) {
-                    let (kind, qos) = (graph::EntityKind::Publisher, graph::Qos::default());
-                    let (key, token) = node.declare_entity(session, kind, topic, p.ros_type(), qos)?;
-                    tracing::debug!(key, "ROS 2 graph: publisher declared");
-                    tokens.push(token);
+                for (p, topic) in
+                    output.publishers_mut().into_iter().zip([&topics.joint_state, &topics.arm, &topics.hand])
+                {
+                    let kind = graph::EntityKind::Publisher;
+                    let entity = node.declare_entity(session, kind, topic, p.ros_type(), graph::Qos::PUBLISHER)?;
+                    tracing::debug!(key = entity.key, "ROS 2 graph: publisher declared");
+                    // rmw_zenoh's subscribers know a publisher by the GID of its token.
+                    p.set_gid(entity.gid);
+                    tokens.push(entity.token);
                 }
                 Some((node.clone(), tokens))
             }
@@ -110,12 +115,17 @@ impl Ros2Sink {
 }
 
 /// What the bridge sends a ROS 2 robot, beyond the profile: the controllers it runs, the trajectory horizon,
-/// and the node it appears as.
+/// the node it appears as, and the closed loop on the robot's measured joint states.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Ros2Options {
     pub controller: Ros2Controller,
     pub horizon: Horizon,
     pub node: graph::NodeName,
+    /// The robot's measured `sensor_msgs/msg/JointState` topic (e.g. `/joint_states`): the bridge waits for it,
+    /// starts from it and watches it ([`super::feedback::ClosedLoop`]); `None`: open loop.
+    pub joint_states: Option<String>,
+    /// The closed loop's bounds.
+    pub watchdog: super::feedback::Watchdog,
 }
 
 /// The ROS 2 output of one bridge pair: a [`Ros2Sink`], the schedule of its trajectory messages, and a
