@@ -693,15 +693,21 @@ fn loop_network() -> (zenoh::Session, Vec<String>, zenoh::Session) {
 fn status_of(session: &zenoh::Session, robot: &str) -> teleglove_zenoh_bridge::wire::StatusReport {
     use teleglove_zenoh_bridge::wire::{self, Body, Kind};
     use zenoh::Wait;
-    let reply = session
-        .get(format!("teleglove/{robot}/arm/status"))
-        .wait()
-        .expect("query")
-        .recv_timeout(std::time::Duration::from_secs(5))
-        .expect("channel")
-        .expect("a status reply")
-        .into_result()
-        .expect("a status");
+    // A bridge process that is still starting on the loaded machine answers nothing yet: ask again for a while.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    let reply = loop {
+        let got = session
+            .get(format!("teleglove/{robot}/arm/status"))
+            .wait()
+            .expect("query")
+            .recv_timeout(std::time::Duration::from_secs(5))
+            .expect("channel");
+        match got {
+            Some(r) => break r.into_result().expect("a status"),
+            None if std::time::Instant::now() < deadline => std::thread::sleep(std::time::Duration::from_millis(200)),
+            None => panic!("no status reply from {robot}'s bridge"),
+        }
+    };
     match wire::decode_kind(&reply.payload().to_bytes(), Kind::Status).expect("status").body {
         Body::Status(s) => s,
         _ => unreachable!("decode_kind checks the kind"),
@@ -772,16 +778,29 @@ fn the_bridge_starts_where_the_ros2_robot_stands() {
 
     let (_router, net, session) = loop_network();
     let (_cmd_sub, commands) = collect_commands(&session, "r1");
-    let states = session
-        .declare_subscriber(format!(
-            "0/joint_states/{}/{}",
-            RosType::JointState.dds_name(),
-            RosType::JointState.rihs01()
-        ))
-        .wait()
-        .expect("subscriber");
+    // The robot's first ROS 2 JointState, kept by a callback (a bounded channel left undrained would block the
+    // session's receive thread, and with it every reply).
+    let first_state: std::sync::Arc<std::sync::Mutex<Option<zenoh::sample::Sample>>> = Default::default();
+    let _states = {
+        let keep = first_state.clone();
+        session
+            .declare_subscriber(format!(
+                "0/joint_states/{}/{}",
+                RosType::JointState.dds_name(),
+                RosType::JointState.rihs01()
+            ))
+            .callback(move |s| {
+                keep.lock().expect("state").get_or_insert(s);
+            })
+            .wait()
+            .expect("subscriber")
+    };
     let bridge = {
         let mut a = args(&["bridge", "--pair", "alice/right=r1/arm", "--ros2", "rmw-zenoh", "--ros2-joint-states"]);
+        // Wide bounds: this test is about the start, and on the loaded 2-core test machine the robot process
+        // stalls for up to half a second (its state then lags the commands by a second's motion at 2 rad/s); the
+        // watchdog's own test below trips it on purpose.
+        a.extend(args(&["--ros2-max-divergence", "2.0", "--ros2-max-silence-ms", "3000"]));
         a.extend(net.iter().cloned());
         Node::spawn("bridge", &a)
     };
@@ -794,7 +813,8 @@ fn the_bridge_starts_where_the_ros2_robot_stands() {
     assert_eq!(waiting.message, "waiting for the robot's joint states on /joint_states");
     assert!(commands.lock().expect("commands").is_empty(), "a command left before the robot's state came");
 
-    let start: Vec<String> = START.iter().map(|q| q.to_string()).collect();
+    let start: Vec<String> =
+        START.iter().copied().chain(std::iter::repeat_n(START_FINGERS, 15)).map(|q| q.to_string()).collect();
     let robot = {
         let mut a = args(&["robot", "--name", "r1", "--ros2", "rmw-zenoh", "--state-rate", "200"]);
         a.extend(["--start".to_string(), start.join(",")]);
@@ -835,7 +855,7 @@ fn the_bridge_starts_where_the_ros2_robot_stands() {
     assert!(finger_travel > 0.3, "the fingers moved only {finger_travel} rad");
     assert_eq!(robot["limit_violations"].as_u64(), Some(0), "{robot}");
     // The robot's ROS 2 JointStates: every joint named, the start posture before the first command.
-    let first_state = states.recv_timeout(std::time::Duration::from_secs(1)).expect("channel").expect("a JointState");
+    let first_state = first_state.lock().expect("state").take().expect("a JointState from the robot");
     let m = Js::from_cdr(&first_state.payload().to_bytes()).expect("JointState CDR");
     assert_eq!(m.name.len(), first.len());
     assert!(first_state.attachment().is_some(), "rmw_zenoh needs the attachment");
@@ -910,11 +930,14 @@ fn the_watchdog_stops_the_arm_when_the_ros2_robot_freezes_or_falls_silent() {
             }
         }));
     }
-    let bridges: Vec<Node> = ["r2", "r3"]
+    // One bound each, the other wide, so that each robot trips the one it breaks even when the loaded machine
+    // stalls a process (a silent robot's last state also falls behind the commands, and a stall is a silence).
+    let bridges: Vec<Node> = [("r2", "0.2", "3000"), ("r3", "3.0", "250")]
         .iter()
-        .map(|robot| {
+        .map(|(robot, divergence, silence)| {
             let mut a = args(&["bridge", "--pair", &format!("alice/right={robot}/arm"), "--ros2", "ros2dds"]);
             a.extend(args(&["--ros2-joint-states", &format!("/{robot}/joint_states"), "--rt-priority", "0"]));
+            a.extend(args(&["--ros2-max-divergence", divergence, "--ros2-max-silence-ms", silence]));
             a.extend(net.iter().cloned());
             Node::spawn(robot, &a)
         })
