@@ -201,6 +201,26 @@ mod tests {
         }
     }
 
+    /// The closed loop's start: a controller started at a measured configuration (away from its reference)
+    /// commands it at rest on its first step, every joint; a wrong length changes nothing.
+    #[test]
+    fn a_controller_starts_where_the_arm_stands() {
+        let factory = PipelineSettings::default().factory();
+        let pair: Pair = "a/b=c/d".parse().unwrap();
+        let mut c = factory(&pair).unwrap();
+        let n = c.joint_names().len();
+        let mut measured = vec![0.3; n];
+        measured[..7].copy_from_slice(&[0.25, 0.75, -0.2, 1.0, 0.15, 0.4, 0.1]);
+        assert!(c.start_at(&measured[..n - 1]).is_err());
+        c.start_at(&measured).unwrap();
+        let mut row = Row::default();
+        c.step(&mut row);
+        for (j, (q, want)) in row.pos.iter().zip(&measured).enumerate() {
+            assert!((q - want).abs() < 1e-9, "joint {j}: {q} rad, measured {want} rad");
+        }
+        assert!(row.vel.iter().all(|v| *v == 0.0), "{:?}", row.vel);
+    }
+
     #[test]
     fn the_pipeline_controller_steps_and_stays_inside_limits() {
         let factory = PipelineSettings::default().factory();
