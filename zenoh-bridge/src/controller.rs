@@ -74,6 +74,26 @@ impl Controller for PipelineController {
     fn arm_joints(&self) -> usize {
         self.pipeline.n_arm_joints()
     }
+    fn start_at(&mut self, measured: &[f64]) -> Result<(), String> {
+        let (n, n_arm) = (self.pipeline.joint_names().len(), self.pipeline.n_arm_joints());
+        if measured.len() != n {
+            return Err(format!("{} measured positions for {n} joints", measured.len()));
+        }
+        // The arm starts at rest where it stands; with the nominal calibration the mapping is anchored there too
+        // (it maps the operator's reference pose onto the tool at this configuration).
+        let mut cfg = self.pipeline.config().clone();
+        cfg.home_q = Some(measured[..n_arm].to_vec());
+        let mut pipeline = Pipeline::new(cfg).map_err(|e| e.to_string())?;
+        // The paper's finger model moves a finger's three joints together: each finger starts at their mean.
+        let hand = &measured[n_arm..];
+        let per_dof = hand.len() / pipeline.finger_targets().len().max(1);
+        let fingers: Vec<f64> = hand.chunks(per_dof.max(1)).map(|c| c.iter().sum::<f64>() / c.len() as f64).collect();
+        if !pipeline.start_fingers_at(&fingers) {
+            return Err(format!("the measured finger angles {fingers:?} cannot start the hand"));
+        }
+        self.pipeline = pipeline;
+        Ok(())
+    }
     fn preview(&mut self, ahead: u64, out: &mut Row) -> Option<bool> {
         let n = self.pipeline.joint_names().len();
         for v in [&mut out.pos, &mut out.vel, &mut out.acc] {
@@ -179,6 +199,26 @@ mod tests {
             assert_eq!(crate::robot::command_limits(&robot), pipeline.joint_limits(), "{model}");
             assert_eq!(pipeline.joint_names().len(), pipeline.joint_limits().len());
         }
+    }
+
+    /// The closed loop's start: a controller started at a measured configuration (away from its reference)
+    /// commands it at rest on its first step, every joint; a wrong length changes nothing.
+    #[test]
+    fn a_controller_starts_where_the_arm_stands() {
+        let factory = PipelineSettings::default().factory();
+        let pair: Pair = "a/b=c/d".parse().unwrap();
+        let mut c = factory(&pair).unwrap();
+        let n = c.joint_names().len();
+        let mut measured = vec![0.3; n];
+        measured[..7].copy_from_slice(&[0.25, 0.75, -0.2, 1.0, 0.15, 0.4, 0.1]);
+        assert!(c.start_at(&measured[..n - 1]).is_err());
+        c.start_at(&measured).unwrap();
+        let mut row = Row::default();
+        c.step(&mut row);
+        for (j, (q, want)) in row.pos.iter().zip(&measured).enumerate() {
+            assert!((q - want).abs() < 1e-9, "joint {j}: {q} rad, measured {want} rad");
+        }
+        assert!(row.vel.iter().all(|v| *v == 0.0), "{:?}", row.vel);
     }
 
     #[test]
