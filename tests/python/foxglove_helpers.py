@@ -39,3 +39,35 @@ def check_tree(transforms, root: str = "world") -> dict[str, str]:
             assert frame in parent, f"{frame} does not lead to {root}"
             frame = parent[frame]
     return parent
+
+
+def moving_shapes(robot_file) -> int:
+    """How many capsules and spheres the robot file's `[collision]` section puts on moving bodies (not the base)."""
+    import tomllib
+
+    with open(robot_file, "rb") as f:
+        collision = tomllib.load(f).get("collision", {})
+    shapes = collision.get("capsule", []) + collision.get("sphere", [])
+    return sum(1 for s in shapes if s["body"] != "base")
+
+
+def check_scene(update, n_links: int) -> float:
+    """Checks one `foxglove.SceneUpdate` of a robot's collision scene: `n_links` link entities (a capsule: one
+    cylinder and two spheres, or a sphere), all in the world frame, the distance text; returns its distance, m."""
+    kinds = {}
+    distance = None
+    for e in update.entities:
+        meta = {m.key: m.value for m in e.metadata}
+        kinds.setdefault(meta["kind"], []).append(e)
+        assert e.frame_id == "world", e.id
+        if meta["kind"] == "link":
+            assert (len(e.cylinders), len(e.spheres)) in ((1, 2), (0, 1)), e.id
+            for s in e.spheres:
+                assert s.size.x > 0 and math.isfinite(s.pose.position.x), e.id
+        if meta["kind"] == "distance":
+            distance = float(meta["distance_m"])
+            assert e.texts[0].text.startswith("d = "), e.texts[0].text
+    assert len(kinds["link"]) == n_links, (len(kinds["link"]), n_links)
+    assert len(kinds["distance"]) == 1
+    assert distance is not None and math.isfinite(distance)
+    return distance

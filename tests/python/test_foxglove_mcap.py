@@ -1,5 +1,6 @@
 """A recording opens in Foxglove with the robot to see: the recorder's MCAP file holds, beside the raw FlatBuffers
-channels, `foxglove.FrameTransforms` (protobuf) on `/tf` and joint states (JSON) on `/<robot>/<arm>/joint_states`.
+channels, `foxglove.FrameTransforms` (protobuf) on `/tf`, joint states (JSON) on `/<robot>/<arm>/joint_states` and
+the collision scene (`foxglove.SceneUpdate`, protobuf) on `/<robot>/<arm>/collision`.
 
 Real `record`, `bridge` and `emulate --publish` processes on loopback; the file is read back with the `mcap`
 package, the transforms decoded with protobuf from the schema stored in the file itself, and each joint state
@@ -11,7 +12,7 @@ import sys
 import time
 
 import pytest
-from foxglove_helpers import check_tree, message_class, z_angle
+from foxglove_helpers import check_scene, check_tree, message_class, moving_shapes, z_angle
 from mcap.reader import make_reader
 from node_helpers import ROOT, free_port, interrupt, spawn
 
@@ -112,3 +113,20 @@ def test_transforms_decode_by_their_own_schema_and_follow_the_commands(recording
             assert abs(z_angle(frames[f"paper/arm/{name}_1"].rotation) + js["position"][7 + 3 * k]) < 1e-9
     # Commands are a latest-value stream: the recorder may miss some under load, not most.
     assert matched >= 0.5 * len(states), (matched, len(states))
+
+
+def test_the_collision_scene_is_recorded_beside_the_frames(recording):
+    path, _ = recording
+    summary, messages = read_all(path)
+    schemas = {s.id: s for s in summary.schemas.values()}
+    channel = next(c for c in summary.channels.values() if c.topic == "/paper/arm/collision")
+    schema = schemas[channel.schema_id]
+    assert (channel.message_encoding, schema.name, schema.encoding) == ("protobuf", "foxglove.SceneUpdate", "protobuf")
+    SceneUpdate = message_class("foxglove.SceneUpdate", schema.data)
+    updates = [(m.log_time, SceneUpdate.FromString(m.data)) for _, c, m in messages if c.topic == channel.topic]
+    tf_times = [m.log_time for _, c, m in messages if c.topic == "/tf"]
+    # One scene per shown command: the same decimation and log times as the frames.
+    assert [t for t, _ in updates] == tf_times and updates
+    n_links = moving_shapes(ROOT / "robots" / "paper.toml")
+    distances = [check_scene(u, n_links) for _, u in updates]
+    assert min(distances) >= 0.020 - 1e-9, min(distances)

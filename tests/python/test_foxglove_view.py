@@ -1,7 +1,8 @@
 """The live Foxglove view (`teleglove view`) as the Foxglove app sees it: a WebSocket client (the `websockets`
 package, subprotocol foxglove.sdk.v1) connects to the real view process while real `router`, `bridge` and
 `emulate --publish` processes run the robot; it subscribes to the advertised channels and decodes what arrives:
-`foxglove.FrameTransforms` by the protobuf schema the server advertises, joint states as JSON.
+`foxglove.FrameTransforms` and the collision scene (`foxglove.SceneUpdate`) by the protobuf schemas the server
+advertises, joint states as JSON.
 """
 
 import base64
@@ -10,8 +11,8 @@ import struct
 import time
 
 import pytest
-from foxglove_helpers import check_tree, message_class, z_angle
-from node_helpers import free_port, interrupt, spawn
+from foxglove_helpers import check_scene, check_tree, message_class, moving_shapes, z_angle
+from node_helpers import ROOT, free_port, interrupt, spawn
 from websockets.sync.client import connect
 
 RATE_HZ = 50.0
@@ -52,10 +53,10 @@ def session():
             assert ws.subprotocol == "foxglove.sdk.v1"
             info = recv_json(ws, "serverInfo")
             channels = {}
-            while {"/tf", "/paper/arm/joint_states"} - set(channels):
+            while {"/tf", "/paper/arm/joint_states", "/paper/arm/collision"} - set(channels):
                 for c in recv_json(ws, "advertise")["channels"]:
                     channels[c["topic"]] = c
-            subs = {1: "/tf", 2: "/paper/arm/joint_states"}
+            subs = {1: "/tf", 2: "/paper/arm/joint_states", 3: "/paper/arm/collision"}
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": sid, "channelId": channels[topic]["id"]} for sid, topic in subs.items()]}))
             time.sleep(0.5)
@@ -138,3 +139,21 @@ def test_joint_states_match_the_frames(session):
                 assert abs(angle + q[7 + 3 * i + k]) < 1e-9, (finger, k, angle, q[7 + 3 * i + k])
         # Both carry the command's send time: the WebSocket message's log time and the JSON timestamp.
         assert js["timestamp"]["sec"] * 10**9 + js["timestamp"]["nsec"] == log_time
+
+
+def test_the_collision_scene_is_drawn(session):
+    _, channels, received, _, _ = session
+    scene = channels["/paper/arm/collision"]
+    assert (scene["encoding"], scene["schemaName"], scene["schemaEncoding"]) == ("protobuf", "foxglove.SceneUpdate",
+                                                                              "protobuf")
+    SceneUpdate = message_class("foxglove.SceneUpdate", base64.b64decode(scene["schema"]))
+    updates = [SceneUpdate.FromString(data) for _, data in received["/paper/arm/collision"]]
+    assert len(updates) >= 0.5 * len(received["/tf"]) > 0, (len(updates), len(received["/tf"]))
+    n_links = moving_shapes(ROOT / "robots" / "paper.toml")
+    assert n_links >= 3  # upper arm, forearm, hand
+    distances = [check_scene(u, n_links) for u in updates]
+    # The humanoid's own body (torso, head, pelvis, other arm) is drawn too.
+    bodies = [e for e in updates[0].entities if any(m.value == "body" for m in e.metadata)]
+    assert len(bodies) >= 3
+    # The bridge's guard keeps the margin (20 mm) on every command shown.
+    assert min(distances) >= 0.020 - 1e-9, min(distances)

@@ -20,6 +20,7 @@ pub mod keys;
 pub mod record;
 pub mod robot;
 pub mod ros2;
+pub mod scene;
 pub mod session;
 pub mod stats;
 pub mod view;

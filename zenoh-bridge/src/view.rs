@@ -228,7 +228,7 @@ pub fn joint_state_schema() -> Schema {
 }
 
 /// Encodes a message of the SDK's well-known types (protobuf).
-fn encode(msg: &FrameTransforms) -> Vec<u8> {
+pub(crate) fn encode<M: Encode>(msg: &M) -> Vec<u8> {
     let mut buf = Vec::with_capacity(msg.encoded_len().unwrap_or(4096));
     // Writing into a Vec cannot run out of space.
     msg.encode(&mut buf).expect("protobuf into a Vec");
@@ -303,6 +303,7 @@ impl View {
         let mut subscribers = Vec::new();
         for (arm, model) in &cfg.arms {
             let view = RobotView::for_arm(model, arm)?;
+            let scene = crate::scene::live_channel(&ctx, model, arm)?;
             let joints = ctx
                 .channel_builder(joint_state_topic(arm))
                 .message_encoding("json")
@@ -332,6 +333,11 @@ impl View {
                                 &view.joint_state(sent_ns, &cmd),
                                 foxglove::PartialMetadata { log_time: Some(sent_ns) },
                             );
+                            if let Some((scene, channel)) = &scene
+                                && let Ok(update) = scene.update(sent_ns, &cmd.positions)
+                            {
+                                channel.log_with_time(&update, sent_ns);
+                            }
                             *shown.lock().unwrap_or_else(|e| e.into_inner()).entry(key.clone()).or_insert(0) += 1;
                         }
                         Err(e) => log.log(|held| tracing::warn!(%key, held_back = held, "view: {e}")),
@@ -376,6 +382,7 @@ pub struct McapView {
     rate_hz: f64,
     schemas: Option<(u16, u16)>,
     tf_channel: Option<u16>,
+    scene_schema: Option<u16>,
     arms: BTreeMap<String, McapArm>,
     /// Commands that could not be shown (wrong joint count for the model, bad key).
     pub skipped: u64,
@@ -387,12 +394,22 @@ struct McapArm {
     channel: u16,
     decimator: Decimator,
     sequence: u32,
+    /// The collision scene and its channel (`/<robot>/<arm>/collision`), for a robot with a collision model.
+    scene: Option<(crate::scene::CollisionView, u16)>,
 }
 
 impl McapView {
     /// Shows every arm as robot `model` (a preset), at most `rate_hz` times a second.
     pub fn new(model: impl Into<String>, rate_hz: f64) -> McapView {
-        McapView { model: model.into(), rate_hz, schemas: None, tf_channel: None, arms: BTreeMap::new(), skipped: 0 }
+        McapView {
+            model: model.into(),
+            rate_hz,
+            schemas: None,
+            tf_channel: None,
+            scene_schema: None,
+            arms: BTreeMap::new(),
+            skipped: 0,
+        }
     }
 
     /// Writes the Foxglove messages derived from one recorded message (only commands give any).
@@ -427,9 +444,10 @@ impl McapView {
             let view = robot_arm.as_ref().zip(source).and_then(|(a, s)| RobotView::for_arm(&s, a).ok());
             let topic = robot_arm.as_ref().map_or_else(|| format!("/{arm}/joint_states"), joint_state_topic);
             let channel = writer.add_channel(js_schema, &topic, "json", &no_metadata)?;
+            let scene = crate::scene::mcap_channel(writer, &mut self.scene_schema, &self.model, robot_arm.as_ref())?;
             self.arms.insert(
                 arm.to_owned(),
-                McapArm { view, channel, decimator: Decimator::new(self.rate_hz), sequence: 0 },
+                McapArm { view, channel, decimator: Decimator::new(self.rate_hz), sequence: 0, scene },
             );
         }
         let tf_channel = match self.tf_channel {
@@ -463,6 +481,11 @@ impl McapView {
         };
         writer.write_to_known_channel(&header(tf_channel, entry.sequence), &encode(&transforms))?;
         writer.write_to_known_channel(&header(entry.channel, entry.sequence), &view.joint_state(msg.sent_ns, cmd))?;
+        if let Some((scene, channel)) = &entry.scene
+            && let Ok(update) = scene.update(msg.sent_ns, &cmd.positions)
+        {
+            writer.write_to_known_channel(&header(*channel, entry.sequence), &encode(&update))?;
+        }
         entry.sequence = entry.sequence.wrapping_add(1);
         Ok(())
     }

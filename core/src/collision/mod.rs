@@ -178,6 +178,28 @@ pub struct MinDistance {
     pub pair: Option<(BodyId, BodyId)>,
 }
 
+/// A shape of the model in the world frame (see [`CollisionModel::world_shapes`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorldShape {
+    /// The body it belongs to: a robot body, or a scene obstacle.
+    pub owner: BodyId,
+    /// Whether it moves with the joints (a link's or the hand's shape).
+    pub moving: bool,
+    /// The geometry, world frame, m.
+    pub geom: WorldGeom,
+}
+
+/// The geometry of a [`WorldShape`], world frame, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WorldGeom {
+    /// A capsule (a sphere when `a = b`).
+    Capsule(Capsule),
+    /// A box: its centre and orientation, and its half sizes along its own axes, m.
+    Box { pose: Isometry3<f64>, half_extents: Vector3<f64> },
+    /// The plane `normal·x = offset` (unit normal pointing to the allowed side, m).
+    Plane { normal: Vector3<f64>, offset: f64 },
+}
+
 #[derive(Debug, Clone, PartialEq)]
 struct MovingShape {
     body: u8,
@@ -534,6 +556,32 @@ impl CollisionModel {
             consider(n_self + p, d, (BodyId::Link(self.moving[i as usize].body), f.owner));
         }
         best
+    }
+
+    /// Every shape of the model in the world frame (the chain's root, where its base is placed) for joint values `q`
+    /// (rad; missing values count as 0), for display: the moving bodies' capsules (spheres have `a = b`), then the
+    /// fixed ones (the robot's own body, then the scene's obstacles), in declaration order. `None` if a value of `q`
+    /// is not finite. Allocates (not for the control loop).
+    pub fn world_shapes(&self, q: &[f64]) -> Option<Vec<WorldShape>> {
+        let mut frames = [Tf::IDENTITY; MAX_BODIES];
+        if !self.fill_frames(q, &mut frames) {
+            return None;
+        }
+        let mut out = Vec::with_capacity(self.moving.len() + self.fixed.len());
+        for m in &self.moving {
+            let f = &frames[m.body as usize];
+            let c = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r };
+            out.push(WorldShape { owner: BodyId::Link(m.body), moving: true, geom: WorldGeom::Capsule(c) });
+        }
+        for f in &self.fixed {
+            let geom = match &f.geom {
+                FixedGeom::Capsule(c) => WorldGeom::Capsule(*c),
+                FixedGeom::Box(b) => WorldGeom::Box { pose: b.pose, half_extents: b.cuboid.half_extents },
+                FixedGeom::Plane { normal, offset } => WorldGeom::Plane { normal: *normal, offset: *offset },
+            };
+            out.push(WorldShape { owner: f.owner, moving: false, geom });
+        }
+        Some(out)
     }
 
     /// The smallest distance over every checked pair, m (see [`CollisionModel::distances`]): the collision term of
