@@ -93,6 +93,41 @@ impl FromStr for GloveKind {
     }
 }
 
+/// Which of the operator's hands wears the glove and the tracker.
+///
+/// The scenarios are written for a left hand. A right hand plays their mirror image through the operator's sagittal
+/// plane (operator y → −y): the hand position's y and the yaw and roll angles change sign, the hand frame is
+/// mirrored as [`HandModel::mirrored`] mirrors the hand (so its orientation `R` becomes `S·R·H`, `S = diag(1, −1, 1)`,
+/// `H = diag(1, 1, −1)`: palm down with the fingers forward is the same orientation for both hands), the finger
+/// flexions stay as they are (a spread changes sign: it turns towards the mirrored model's finger normal, which is the
+/// mirror image's opposite), and the skeleton is built from [`EmulatorConfig::hand`] mirrored. The left hand's
+/// recordings do not change.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Side {
+    /// The left hand (the paper's, and every scenario as written).
+    #[default]
+    Left,
+    /// The right hand: the mirror image of the left.
+    Right,
+}
+
+impl Side {
+    /// The side's name on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+}
+
+impl fmt::Display for Side {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// The VR tracker's jitter: white noise on the reported hand pose.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrackerNoise {
@@ -140,6 +175,9 @@ pub struct EmulatorConfig {
     pub dropout_rate: f64,
     /// The operator's hand (a left hand, as `HandModel::human`); the scenarios are written for a left hand.
     pub hand: HandModel,
+    /// Which hand plays the scenario: the left as written, or the right in mirror image (see [`Side`]; the skeleton
+    /// then uses `hand` mirrored).
+    pub side: Side,
     /// The IMUs' error model.
     pub imu_noise: ImuNoise,
     /// The flex sensors' error model.
@@ -188,6 +226,7 @@ impl Default for EmulatorConfig {
             magnetic_disturbance: None,
             dropout_rate: 0.0,
             hand: HandModel::human(DEFAULT_HAND_LENGTH_M).expect("the default hand length is valid"),
+            side: Side::Left,
             imu_noise: ImuNoise::default(),
             bend_noise: BendNoise::default(),
             tracker_noise: TrackerNoise::default(),
@@ -202,6 +241,14 @@ impl EmulatorConfig {
     /// The default configuration for a scenario and glove, with the scenario's natural duration.
     pub fn new(scenario: Scenario, glove: GloveKind, seed: u64) -> Self {
         Self { scenario, glove, seconds: scenario.default_seconds(), seed, ..Default::default() }
+    }
+
+    /// The model of the hand that plays the scenario: [`EmulatorConfig::hand`], mirrored for the right hand.
+    pub fn operator_hand(&self) -> HandModel {
+        match self.side {
+            Side::Left => self.hand,
+            Side::Right => self.hand.mirrored(),
+        }
     }
 
     /// The same recording without any sensor error: perfect IMUs, ideal flex sensors, a perfect tracker.
@@ -348,7 +395,7 @@ impl Emulator {
             })
             .collect();
         Ok(Self {
-            skeleton: Skeleton::from_hand(&config.hand),
+            skeleton: Skeleton::from_hand(&config.operator_hand()),
             trajectory,
             imus,
             flex,
@@ -405,7 +452,10 @@ impl Emulator {
     }
 
     fn motion_and_pose(&self, t: f64) -> (scenario::Motion, skeleton::SkeletonPose) {
-        let motion = self.trajectory.motion(t);
+        let motion = match self.config.side {
+            Side::Left => self.trajectory.motion(t),
+            Side::Right => self.trajectory.motion(t).mirrored(),
+        };
         let [yaw, pitch, roll] = motion.hand_angles;
         let hand = Body::translating(UnitQuaternion::identity(), motion.hand_position)
             .joint(&Vector3::z_axis(), yaw)

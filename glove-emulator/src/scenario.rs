@@ -173,6 +173,24 @@ pub struct Motion {
 }
 
 impl Motion {
+    /// The same motion played by the other hand: mirrored through the operator's sagittal plane (see
+    /// [`crate::Side`]). Mirroring twice gives the motion back.
+    pub fn mirrored(&self) -> Motion {
+        let [x, y, z] = self.hand_position;
+        let [yaw, pitch, roll] = self.hand_angles;
+        let s = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+        let h = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+        let base = s * self.hand_base.to_rotation_matrix().into_inner() * h;
+        Motion {
+            hand_position: [x, -y, z],
+            hand_angles: [-yaw, pitch, -roll],
+            hand_base: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(base)),
+            // The mirrored hand model's finger normals are the mirror images' opposites (`HandModel::mirrored`), so
+            // the same physical spread (towards the thumb) has the opposite sign.
+            fingers: self.fingers.map(|f| FingerMotion { spread: -f.spread, ..f }),
+        }
+    }
+
     /// The hand's orientation in the operator frame: `Rz(yaw) · Ry(pitch) · Rx(roll) · base`.
     pub fn hand_orientation(&self) -> UnitQuaternion<f64> {
         let [yaw, pitch, roll] = self.hand_angles;
