@@ -212,7 +212,12 @@ pub(crate) struct Guard {
     /// Scratch generators (built on first use): a candidate plan, and a copy of one stepped ahead to verify it.
     pub probe: Option<TrajectoryGenerator>,
     sim: Option<TrajectoryGenerator>,
+    /// Scratch for the sliding target: every pair's distance at its start, m.
+    slide_d: Vec<f64>,
 }
+
+/// Pairs this close to the target threshold (m) hold their joints in a sliding target (see [`Guard::free_target`]).
+const SLIDE_ACTIVE_BAND_M: f64 = 0.01;
 
 /// Per body `b`, the prefix sums `out[b·(n + 1) + i + 1] = out[b·(n + 1) + i] + Rᵢ,b·x[i]` (m).
 fn prefix(model: &CollisionModel, x: &[f64], out: &mut [f64]) {
@@ -252,6 +257,7 @@ impl Guard {
             n_evaluations: 0,
             probe: None,
             sim: None,
+            slide_d: vec![0.0; model.n_pairs()],
             model,
         })
     }
@@ -377,6 +383,30 @@ impl Guard {
         }
         self.per_joint = grad;
         slides
+    }
+
+    /// A second sliding candidate, for when [`Guard::tangent_target`]'s is stuck too: `to` (rad) with the step of
+    /// every joint that moves a pair near the boundary (within [`SLIDE_ACTIVE_BAND_M`] of the target threshold at
+    /// `from`) removed, into `out`. Its sweep bound leaves those pairs alone, so the conservative advancement does
+    /// not hold it at the boundary: the joints that cannot approach it go on (for a table, the first joint, about
+    /// the table's normal). `false` when no joint is left to move.
+    pub fn free_target(&mut self, from: &[f64], to: &[f64], out: &mut [f64]) -> bool {
+        let n = self.scratch.len();
+        let active_below = self.margin_m + self.buffer_m + SLIDE_ACTIVE_BAND_M;
+        self.model.pair_distances(&from[..n], &mut self.slide_d);
+        self.n_evaluations += 1;
+        let mut moves = [false; crate::kinematics::MAX_DOF];
+        for (d, &(lo, hi)) in self.slide_d.iter().zip(self.model.pair_joints()) {
+            if *d < active_below || d.is_nan() {
+                moves[lo as usize..hi as usize].iter_mut().for_each(|m| *m = true);
+            }
+        }
+        let mut any = false;
+        for i in 0..n {
+            out[i] = if moves[i] { from[i] } else { to[i] };
+            any |= !moves[i] && (to[i] - from[i]).abs() > 1e-12;
+        }
+        any
     }
 
     /// The largest `s` in [0, 1] such that the whole joint-space segment from `from` to `from + s·(to − from)`

@@ -244,14 +244,14 @@ fn the_guard_gives_the_ik_its_clearance_term() {
 }
 
 /// The hand pressed through the table, then swept sideways along it: the tool comes to rest on the boundary
-/// (within a few mm of the margin and buffer, not held far above it), and on the iiwa it then slides along the table
-/// after the hand (the guard's target less its approach to the table). Not yet on the Panda: its tool stays where it
-/// came to rest (its IK targets under the table have no sideways joint motion left once the approach is removed).
-/// The guard's hard stops are printed (the iiwa brakes a few times on the way down, from plans its braking bound
-/// passed earlier).
+/// (within a few mm of the margin and buffer, not held far above it), then slides along the table after the hand
+/// (the guard's target less its approach to the closest pair, or, when that is stuck too, only the joints that move
+/// no pair near the boundary: the Panda's first joint). Measured: the tool slides 0.41 m (iiwa14) and 0.34 m
+/// (Panda) sideways; the iiwa brakes hard 8 times on the way down (from plans its braking bound passed earlier),
+/// the Panda never. The bounds hold those figures against regression.
 #[test]
 fn the_tool_slides_along_the_table() {
-    for robot in ["iiwa14", "panda"] {
+    for (robot, max_stops) in [("iiwa14", 8), ("panda", 0)] {
         let press = |t: f64| start() - Vector3::new(0.0, 0.0, 0.8 * ramp(t, 0.3, 1.5));
         let sweep = move |t: f64| press(t) + Vector3::new(0.0, 0.25 * ramp(t, 2.0, 4.0), 0.0);
         let r = run(robot, "table", 4.5, move |t| (sweep(t), nominal_orientation()));
@@ -262,10 +262,9 @@ fn the_tool_slides_along_the_table() {
         assert!(r.min_distance_m >= DEFAULT_SAFETY_MARGIN_M, "{robot}");
         let clearance = DEFAULT_SAFETY_MARGIN_M + super::guard::DEFAULT_TARGET_BUFFER_M;
         assert!(r.final_distance_m < clearance + 0.003, "{robot}: rests {} m from the table", r.final_distance_m);
-        if robot == "iiwa14" {
-            // The tool followed the hand sideways (the calibration scales the operator's 0.25 m).
-            assert!(r.final_tool[1] - r.start_tool[1] > 0.1, "{robot}: the tool did not slide: {r:?}");
-        }
+        // The tool followed the hand sideways (the calibration scales the operator's 0.25 m).
+        assert!(r.final_tool[1] - r.start_tool[1] > 0.25, "{robot}: the tool did not slide: {r:?}");
+        assert!(r.stats.n_guard_stops <= max_stops, "{robot}: {} hard brakes", r.stats.n_guard_stops);
     }
 }
 

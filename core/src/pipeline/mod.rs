@@ -1022,16 +1022,30 @@ impl Pipeline {
             // pair, as far as that keeps the threshold, when that goes further than the cut target.
             let mut fraction = fraction;
             let mut slide = std::mem::take(&mut g.next_pos);
+            let length = |x: &[f64], s: f64| s * x.iter().zip(from).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+            // The second candidate (only the joints that move no pair near the boundary) starts from the target
+            // before any slide replaces it.
+            let mut free = std::mem::take(&mut g.next_vel);
+            let mut free_ok = false;
             if fraction.blocked && g.tangent_target(from, &aim, &mut slide) {
+                free_ok = g.free_target(from, &aim, &mut free);
                 let along = g.safe_fraction(from, &slide);
-                let length =
-                    |x: &[f64], s: f64| s * x.iter().zip(from).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
                 if length(&slide, along.s) > length(&aim, fraction.s) {
                     aim.copy_from_slice(&slide);
                     fraction = along;
                     fraction.blocked = true;
                 }
             }
+            // Only when the target and its slide are both stuck at the boundary (the Panda over the table).
+            if free_ok && length(&aim, fraction.s) < 1e-6 {
+                let along = g.safe_fraction(from, &free);
+                if length(&free, along.s) > length(&aim, fraction.s) {
+                    aim.copy_from_slice(&free);
+                    fraction = along;
+                    fraction.blocked = true;
+                }
+            }
+            g.next_vel = free;
             g.next_pos = slide;
             self.stats.n_distance_evaluations = g.n_evaluations;
             for (a, f) in aim.iter_mut().zip(from) {
