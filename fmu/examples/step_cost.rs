@@ -7,7 +7,8 @@
 //! ```
 //!
 //! The per-step cost is the difference of the instruction counts of `N` and `0` steps, divided by `N` (the setup,
-//! the emulator recording included, cancels out).
+//! the emulator recording included, cancels out). `STEP_COST_GUARD=off` runs both without the collision guard (the
+//! default configuration and the FMU's default `safety.scene` have it on).
 
 use std::hint::black_box;
 
@@ -44,10 +45,14 @@ fn main() {
     let samples: Vec<([[f64; 3]; 5], TrackerPose)> =
         Emulator::new(config).expect("valid configuration").map(|s| (s.truth.tips, s.pose)).collect();
     assert!(n <= samples.len());
+    let guard = std::env::var("STEP_COST_GUARD").map_or(true, |v| v != "off");
     match mode {
         "direct" => {
             let mut config = PipelineConfig::new(Robot::preset("paper").unwrap(), HandModel::human(0.19).unwrap());
             config.control_period_s = H;
+            if !guard {
+                config.safety = None;
+            }
             let mut pipeline = Pipeline::new(config).unwrap();
             for (k, (tips, pose)) in samples.iter().take(n).enumerate() {
                 let t = k as f64 * H;
@@ -75,6 +80,9 @@ fn main() {
             inst.set_string(&[vr("glove.kind")], &["fingertips"]);
             inst.set_string(&[vr("calibration.mode")], &["nominal"]);
             inst.set_real(&[vr("control_period")], &[H]);
+            if !guard {
+                inst.set_string(&[vr("safety.scene")], &["none"]);
+            }
             inst.enter_initialization_mode();
             inst.exit_initialization_mode();
             let mut values = vec![0.0; input_vrs.len()];
