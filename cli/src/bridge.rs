@@ -73,6 +73,11 @@ pub struct Args {
     /// Without the right to it the bridge warns once and runs normally.
     #[arg(long, default_value_t = teleglove_zenoh_bridge::bridge::DEFAULT_REALTIME_PRIORITY)]
     pub rt_priority: u8,
+    /// Step by the inputs' sensor time stamps, not the wall clock (as `teleglove plan` does): a replay then gives
+    /// the commands `plan --glove` gives over the same recording. Each command comes one input period after the
+    /// frame it first reflects.
+    #[arg(long)]
+    pub lockstep: bool,
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -140,6 +145,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         pairs: args.pairs.clone(),
         stale_after: Duration::from_secs_f64(args.stale_ms / 1e3),
         realtime_priority: (args.rt_priority > 0).then_some(args.rt_priority),
+        lockstep: args.lockstep,
         ros2: args.ros2.clone(),
         ros2_options: teleglove_zenoh_bridge::ros2::Ros2Options {
             controller: args.ros2_controller,
@@ -167,11 +173,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;
     let timings = bridge.timings();
+    let latencies = bridge.latencies();
     let counters = bridge.stop();
     let pairs: Vec<_> = counters
         .iter()
         .zip(&timings)
-        .map(|((p, c), (_, t))| serde_json::json!({ "pair": p.to_string(), "counters": c, "timings_us": t }))
+        .zip(&latencies)
+        .map(|(((p, c), (_, t)), (_, l))| {
+            serde_json::json!({ "pair": p.to_string(), "counters": c, "timings_us": t, "latency": l })
+        })
         .collect();
     println!("{}", serde_json::json!({ "node": "bridge", "pairs": pairs }));
     use teleglove_zenoh_bridge::zenoh::Wait;

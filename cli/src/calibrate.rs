@@ -83,24 +83,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// A calibration file for `robot`: read, parsed, and checked (version first, so that a file of another version
-/// says so rather than failing to parse).
+/// says so rather than failing to parse), by the core's one loader (`SavedCalibration::from_json`, which the FMU's
+/// `calibration.file` uses too).
 pub fn load(path: &Path, robot: &Robot) -> anyhow::Result<SavedCalibration> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{} is not a calibration file (JSON)", path.display()))?;
-    let version = value.get("version").and_then(serde_json::Value::as_u64);
-    if version != Some(u64::from(teleglove_core::pipeline::SAVED_CALIBRATION_VERSION)) {
-        bail!(
-            "{}: calibration file format version {}, this build reads version {}: calibrate again",
-            path.display(),
-            version.map_or("missing".to_owned(), |v| v.to_string()),
-            teleglove_core::pipeline::SAVED_CALIBRATION_VERSION
-        );
-    }
-    let saved: SavedCalibration =
-        serde_json::from_value(value).with_context(|| format!("{} is not a calibration file", path.display()))?;
-    saved.check(robot).with_context(|| format!("{}", path.display()))?;
-    Ok(saved)
+    SavedCalibration::from_json(&text, robot).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 /// The bend polynomials fitted on a calibration recording (`*sensors*.csv`, with the joint angles in the truth

@@ -27,7 +27,7 @@ use teleglove_zenoh_bridge::{
     record::{RecordSummary, Recorder, RecorderConfig},
     robot::{RobotConfig, SimulatedRobot, command_collision_in, command_limits},
     stats::{Latencies, Percentiles},
-    wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Side},
+    wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, LatencyReport, Side},
 };
 
 use crate::{
@@ -99,6 +99,9 @@ pub struct DemoSummary {
     pub commands_received: u64,
     /// From a glove frame's publication to the first command reflecting it, received on the robot's key.
     pub latency: Percentiles,
+    /// The bridge's latency per stage (its status's `latency`): glove sent -> received -> fused -> planned ->
+    /// command put -> robot received, each cumulative, p50 and p99 over the bridge's window.
+    pub stages: LatencyReport,
     pub tracking: TrackingError,
     pub limit_violations: u64,
     /// Commands the robot rejected by its own checks (and did not follow), with the first reason.
@@ -172,6 +175,15 @@ impl std::fmt::Display for DemoSummary {
             b.commands, self.commands_received, b.missed_periods
         )?;
         writeln!(f, "  glove-to-command latency: {}", self.latency)?;
+        let l = &self.stages;
+        writeln!(f, "  latency per stage, cumulative from glove sent (bridge window: {} frames):", l.window)?;
+        for (name, stage) in l.stages() {
+            writeln!(f, "    {:<15} {stage}", name.replace('_', " "))?;
+        }
+        writeln!(f, "    {:<15} {} (arrival to command put, every frame)", "in the bridge", l.in_bridge)?;
+        if l.untrusted_sent > 0 {
+            writeln!(f, "    {} frames with an implausible sent time left out of the stages", l.untrusted_sent)?;
+        }
         let t = &self.tracking;
         writeln!(
             f,
@@ -306,6 +318,7 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
     let stop_ns = stop_timer.and_then(|h| h.join().ok()).flatten();
     // Let the last commands and trajectory chunks through.
     std::thread::sleep(Duration::from_millis(300));
+    let stages = bridge.latencies().into_iter().map(|(_, l)| l).next().unwrap_or_default();
     let counters = bridge.stop().into_iter().map(|(_, c)| c).next().unwrap_or_default();
     std::thread::sleep(Duration::from_millis(100));
     let robot_stats = robot.stop();
@@ -332,6 +345,7 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         bridge: counters,
         commands_received: robot_stats.commands,
         latency: latency.percentiles(),
+        stages,
         tracking,
         limit_violations: robot_stats.limit_violations,
         commands_rejected: robot_stats.rejected,

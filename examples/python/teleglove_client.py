@@ -16,8 +16,9 @@ Requirements: `pip install eclipse-zenoh==1.10.2 flatbuffers==25.12.19` (both ar
 Keys (see zenoh-bridge/src/keys.rs): the example publishes on `teleglove/<operator>/<hand>/{glove,pose}` and
 subscribes to `teleglove/<robot>/<arm>/command`. With `--disengage-at S [--engage-at S2]` it also opens the clutch
 on `teleglove/<operator>/<hand>/engage` at S s (the arm holds) and closes it at S2 s (the bridge re-anchors);
-`stop_request` builds the latched stop for `teleglove/<robot>/<arm>/stop`. At the end it prints one JSON line:
-what it sent and received.
+`stop_request` builds the latched stop for `teleglove/<robot>/<arm>/stop`. At the end it asks the bridge for the
+pair's status (`teleglove/<robot>/<arm>/status`: the clutch and the latency per stage, glove sent -> received ->
+fused -> planned -> command put -> robot received, µs) and prints one JSON line: what it sent and received.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ try:
         JointsData,
         Message,
         Quat,
+        Status,
         StopRequest,
         TrackerPose,
         Vec3,
@@ -61,6 +63,7 @@ except ImportError:  # Run from a checkout without PYTHONPATH: use the generated
         JointsData,
         Message,
         Quat,
+        Status,
         StopRequest,
         TrackerPose,
         Vec3,
@@ -156,6 +159,44 @@ def decode_command(payload: bytes) -> dict | None:
     }
 
 
+ENGAGE_STATES = ["engaged", "disengaged", "stopped"]
+#: The latency stages of a status, in order (each cumulative from the glove's sent time).
+LATENCY_STAGES = ["received", "fused", "planned", "command_put", "robot_received"]
+
+
+def decode_status(payload: bytes) -> dict | None:
+    """A bridge pair's status as a dict: the clutch (`engage`), the counters it is asked about and the latency
+    per stage (`latency[stage] = {n, p50_us, p99_us}`), or None when the payload is not a status."""
+    if not Message.Message.MessageBufferHasIdentifier(payload, 0):
+        return None
+    msg = Message.Message.GetRootAs(payload, 0)
+    if msg.BodyType() != Body.Body.Status:
+        return None
+    st = Status.Status()
+    st.Init(msg.Body().Bytes, msg.Body().Pos)
+    code = st.Engage()
+    out = {
+        "engage": ENGAGE_STATES[code] if code < len(ENGAGE_STATES) else "stopped",
+        "glove_frames": st.GloveFrames(),
+        "commands": st.Commands(),
+        "latency": None,
+    }
+    lat = st.Latency()
+    if lat is not None:
+        stage = lambda s: None if s is None else {"n": s.N(), "p50_us": s.P50Us(), "p99_us": s.P99Us()}  # noqa: E731
+        out["latency"] = {
+            "window": lat.Window(),
+            "received": stage(lat.Received()),
+            "fused": stage(lat.Fused()),
+            "planned": stage(lat.Planned()),
+            "command_put": stage(lat.CommandPut()),
+            "robot_received": stage(lat.RobotReceived()),
+            "in_bridge": stage(lat.InBridge()),
+            "untrusted_sent": lat.UntrustedSent(),
+        }
+    return out
+
+
 def hand_at(t: float) -> tuple[list[float], tuple[float, float, float]]:
     """Finger joint angles (rad) and hand position (m) at time t (s): the hand opens and closes once every 2 s
     while it circles (5 cm radius) in front of the shoulder."""
@@ -219,6 +260,11 @@ def main(argv: list[str] | None = None) -> dict:
             pose.put(tracker_pose(seq, t, position, PALM_DOWN_WXYZ))
             glove.put(glove_frame(seq, t, angles))
         time.sleep(0.5)  # The last commands.
+        status = None
+        for reply in session.get(f"teleglove/{args.robot}/{args.arm}/status", timeout=5.0):
+            if reply.ok is not None:
+                status = decode_status(bytes(reply.ok.payload.to_bytes()))
+                break
         sub.undeclare()
         glove.undeclare()
         pose.undeclare()
@@ -234,6 +280,7 @@ def main(argv: list[str] | None = None) -> dict:
         "distinct_seqs": len({c["seq"] for c in commands}),
         "last": last,
         "max_abs_position": max((abs(v) for c in commands for v in c["positions"]), default=None),
+        "status": status,
     }
     if args.disengage_at is not None:
         # When each command arrived (s after the first frame) and its arm joints (rad): to see the hold.

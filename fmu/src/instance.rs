@@ -401,6 +401,7 @@ impl Instance {
             operator_hand_file: s(l.operator_hand_file),
             robot_hand_file: s(l.robot_hand_file),
             calibration,
+            calibration_file: s(l.calibration_file),
             operator_shoulder: l.calibration_operator_shoulder.map(r),
             operator_arm_length: r(l.calibration_operator_arm_length),
             bend: v.booleans[l.bend_calibrated as usize].then(|| {

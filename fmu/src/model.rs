@@ -16,8 +16,13 @@
 //! `teleglove_core::bend::BendPolynomial`: centre, half span and the coefficients of φ), so a calibration fitted by
 //! `teleglove_core::pipeline::fit_bend_calibration` passes through the XML bit for bit. Only φ is a parameter: the
 //! paper's finger method reads only φ, and the per-joint finger mode, which would read the joint polynomials, is not
-//! offered. A calibration file by name (in `resources/`) was not added, so that a simulation user can set everything
-//! from the XML alone.
+//! offered.
+//!
+//! A saved operator calibration (`calibration.file`: a path, a `file:` URI or the JSON itself, as `teleglove
+//! calibrate` writes it) replaces all of that: it is read by the core's one loader
+//! (`teleglove_core::pipeline::SavedCalibration::from_json`, the one `bridge --calibration` uses), checked against
+//! the robot, and gives the mapping, the reference configuration the arm starts at, the hand length and the bend
+//! polynomials; there is no calibration window.
 
 use std::path::{Path, PathBuf};
 
@@ -33,7 +38,7 @@ use teleglove_core::{
     kinematics::Chain,
     limits::JointLimits,
     pipeline::{
-        Calibration, OperatorBody, Pipeline, PipelineConfig, Rejected, SafetyConfig,
+        Calibration, OperatorBody, Pipeline, PipelineConfig, Rejected, SafetyConfig, SavedCalibration,
         engage::{Clutch, ClutchConfig, ClutchInput, EngageState, Transition},
     },
     robot::Robot,
@@ -150,6 +155,9 @@ pub struct ModelParams {
     pub operator_hand_file: String,
     pub robot_hand_file: String,
     pub calibration: CalibrationChoice,
+    /// A saved operator calibration (the `calibration.file` parameter): a path (relative: in the resources), a
+    /// `file:` URI or the JSON itself; empty: `calibration` decides. When set it replaces `calibration`.
+    pub calibration_file: String,
     /// The operator's shoulder of the gloved arm in the operator frame, m.
     pub operator_shoulder: [f64; 3],
     /// The operator's arm length, m.
@@ -319,6 +327,33 @@ fn safety(p: &ModelParams, robot: &Robot) -> Result<Option<SafetyConfig>, ModelE
     Ok(Some(SafetyConfig { safety_margin_m: p.safety_margin, ..config }))
 }
 
+/// The saved calibration `calibration.file` names (or holds), checked for `robot` by the core's one loader (the
+/// one `bridge --calibration` uses); `None` when the parameter is empty.
+fn saved_calibration(p: &ModelParams, robot: &Robot) -> Result<Option<SavedCalibration>, ModelError> {
+    let spec = p.calibration_file.trim();
+    if spec.is_empty() {
+        return Ok(None);
+    }
+    let (text, source) = if spec.starts_with('{') {
+        (spec.to_owned(), "the inline JSON".to_owned())
+    } else {
+        let path = if spec.starts_with("file:") {
+            crate::uri::file_uri_to_path(spec).ok_or_else(|| ModelError::Invalid {
+                what: "calibration.file".into(),
+                reason: format!("{spec:?} is not a local file: URI"),
+            })?
+        } else {
+            in_resources(p, Path::new(spec))
+        };
+        let text =
+            read(&path).map_err(|e| ModelError::Invalid { what: "calibration.file".into(), reason: e.to_string() })?;
+        (text, format!("{path:?}"))
+    };
+    SavedCalibration::from_json(&text, robot)
+        .map(Some)
+        .map_err(|e| ModelError::Invalid { what: format!("calibration.file ({source})"), reason: e.to_string() })
+}
+
 fn scaled(l: JointLimits, vel: f64, acc: f64) -> JointLimits {
     JointLimits { max_vel: l.max_vel * vel, max_acc: l.max_acc * acc, max_jerk: l.max_jerk * acc, ..l }
 }
@@ -343,13 +378,15 @@ impl Model {
                 .map_err(|e| ModelError::Invalid { what: "scaled arm limits".into(), reason: e.to_string() })?;
             robot.hand.limits = scaled(robot.hand.limits, v, a);
         }
+        let saved = saved_calibration(p, &robot)?;
         let operator_hand = if p.operator_hand_file.is_empty() {
-            HandModel::human(p.operator_hand_length)
+            HandModel::human(saved.as_ref().map_or(p.operator_hand_length, |s| s.hand_length_m))
                 .map_err(|e| ModelError::Invalid { what: "hand.operator.length".into(), reason: e.to_string() })?
         } else {
             hand_file(p, &p.operator_hand_file)?
         };
         let calibration = match &p.calibration {
+            _ if saved.is_some() => saved.as_ref().map(|s| s.calibration.clone()),
             CalibrationChoice::Explicit(c) => Some(Calibration {
                 eyes_rotation: c.eyes_rotation,
                 operator_shoulder: p.operator_shoulder,
@@ -360,7 +397,10 @@ impl Model {
             }),
             CalibrationChoice::Fit { .. } | CalibrationChoice::Nominal => None,
         };
-        let bend = p.bend.as_ref().map(bend_calibration).transpose()?;
+        let bend = match p.bend.as_ref().map(bend_calibration).transpose()? {
+            None => saved.as_ref().and_then(|s| s.bend.clone()),
+            own => own,
+        };
         if p.glove_kind == GloveKind::Bend && bend.is_none() {
             return Err(ModelError::Invalid {
                 what: "glove.kind = bend".into(),
@@ -379,6 +419,7 @@ impl Model {
         let pipeline = Pipeline::new(config)
             .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
         let window = match p.calibration {
+            _ if saved.is_some() => None,
             CalibrationChoice::Fit { duration_s } => Some(CalibrationWindow { duration_s, poses: Vec::new() }),
             _ => None,
         };
@@ -430,6 +471,11 @@ impl Model {
             let window = self.window.take().expect("the window is open");
             match self.pipeline.calibrate(&window.poses) {
                 Ok(()) => {
+                    // Calibrating sends the arm to the new reference; a disengaged (or stopped) arm holds instead,
+                    // and the next engage re-anchors from where it stands.
+                    if self.clutch.state() != EngageState::Engaged {
+                        self.pipeline.hold_arm();
+                    }
                     let c = self.pipeline.calibration();
                     out.events.push(format!(
                         "calibrated from the {} tracker poses of the first {} s: workspace scale {:.4}, robot \
@@ -531,6 +577,7 @@ mod tests {
             operator_hand_file: String::new(),
             robot_hand_file: String::new(),
             calibration,
+            calibration_file: String::new(),
             operator_shoulder: defaults::OPERATOR_SHOULDER_M,
             operator_arm_length: defaults::OPERATOR_ARM_M,
             bend: None,
@@ -548,6 +595,30 @@ mod tests {
     }
 
     /// Runs the communication steps `steps` (10 ms each) with the hand at `position(k)`; returns the outcomes.
+    /// A calibration window that closes while the clutch is open calibrates but leaves the arm where it holds;
+    /// the engage then continues from there (re-anchored), and nothing moves towards the reference.
+    #[test]
+    fn a_window_closing_while_disengaged_calibrates_and_holds() {
+        let mut model = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
+        let home = model.outputs().arm_q;
+        let hand = [0.45, 0.1, -0.25];
+        run(&mut model, 0..5, |_| hand);
+        assert_eq!(model.clutch(ClutchInput::Engage(false)), Transition::Disengaged);
+        let outcomes = run(&mut model, 5..100, |_| hand);
+        assert!(!model.calibrating());
+        assert!(outcomes.iter().any(|o| o.events.iter().any(|e| e.contains("calibrated from"))), "{outcomes:?}");
+        assert_eq!(model.outputs().arm_q, home, "disengaged, the arm holds through the calibration");
+        assert_eq!(model.clutch(ClutchInput::Engage(true)), Transition::Engaged);
+        run(&mut model, 100..150, |_| hand);
+        let moved = model.outputs().arm_q.iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(moved < 1e-6, "re-engaged with the hand held still, the arm stays where it stood: {moved} rad");
+        // Engaged through the window (the default), the arm moves to the reference.
+        let mut engaged = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
+        run(&mut engaged, 0..150, |_| hand);
+        let moved = engaged.outputs().arm_q.iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(moved > 1e-2, "engaged, the arm goes to its reference: {moved} rad");
+    }
+
     fn run(model: &mut Model, steps: std::ops::Range<usize>, position: impl Fn(usize) -> [f64; 3]) -> Vec<PushOutcome> {
         let tips = straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M);
         steps

@@ -255,6 +255,9 @@ pub struct Layout {
     pub robot_hand_file: u32,
     /// String: how the calibration is found: `fit`, `nominal` or `explicit` ([`CALIBRATION_MODES`]).
     pub calibration_mode: u32,
+    /// String: a saved operator calibration (`teleglove calibrate`): a path (relative: in the resources), a
+    /// `file:` URI, or the file's JSON itself; empty: `calibration_mode` decides.
+    pub calibration_file: u32,
     /// Real: how long the operator holds still at the start for `fit`, s.
     pub calibration_fit_duration: u32,
     /// Real: the operator's arm length, shoulder to palm centre outstretched, m (for `fit` and `nominal`).
@@ -658,6 +661,17 @@ fn build() -> VariableTable {
          the limits, which the arm moves to smoothly), nominal (the same for an outstretched arm, palm down; no \
          wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as \
          given).",
+    );
+    l.calibration_file = b.string_param(
+        "calibration.file",
+        "",
+        "A saved operator calibration, as teleglove calibrate writes it (and bridge --calibration reads it): \
+         a file path (relative: in the FMU's resources), a file: URI, or the file's JSON text itself \
+         (starting with {). It gives the workspace mapping, the reference configuration the arm starts at, \
+         the hand length (unless hand.operator.file is set) and, for a bend glove, the polynomials (unless \
+         bend.calibrated is set), and calibration.mode is then not used. A file of another format version or \
+         for another robot is an error at fmi2ExitInitializationMode. Empty (the default): calibration.mode \
+         decides (fit: the online fit).",
     );
     l.calibration_fit_duration = b.real_param(
         "calibration.fit_duration",

@@ -51,6 +51,46 @@ fn spread(rows: &[Seen], n: usize) -> f64 {
     rows.iter().flat_map(|r| r.pos[..n].iter().zip(&first.pos[..n]).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
 }
 
+/// The latency stages of a live bridge's status: present, finite, each cumulative stage at least the one before
+/// it (p50 and p99), over the same frames; with a robot, its receive time is the last stage.
+fn check_latency(l: &wire::LatencyReport, robot: bool) {
+    eprintln!("latency per stage: {l}");
+    assert_eq!(l.untrusted_sent, 0, "one machine, one clock: {l:?}");
+    assert!(l.window > 100, "{l:?}");
+    let stages = l.stages();
+    let n = stages[0].1.n;
+    assert!(n > 50, "{l:?}");
+    let mut previous = (0.0, 0.0);
+    for (name, s) in if robot { &stages[..] } else { &stages[..4] } {
+        assert_eq!(s.n, n, "{name}: every stage over the same frames: {l:?}");
+        assert!(s.p50_us.is_finite() && s.p99_us.is_finite() && s.p50_us <= s.p99_us, "{name}: {l:?}");
+        assert!(s.p50_us >= previous.0 && s.p99_us >= previous.1, "{name} before the previous stage: {l:?}");
+        previous = (s.p50_us, s.p99_us);
+    }
+    // The network alone takes some time, and the whole way stays under a second on one machine.
+    assert!(l.received.p50_us > 0.0 && previous.1 < 1e6, "{l:?}");
+    assert_eq!(l.robot_received.n > 0, robot, "{l:?}");
+}
+
+/// A latency report as the demo's JSON summary writes it.
+fn latency_from_json(v: &serde_json::Value) -> wire::LatencyReport {
+    let stage = |name: &str| {
+        let s = &v[name];
+        let f = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{name}.{k} in {v}"));
+        wire::StageLatency { n: f("n") as u32, p50_us: f("p50_us"), p99_us: f("p99_us") }
+    };
+    wire::LatencyReport {
+        window: v["window"].as_u64().unwrap() as u32,
+        received: stage("received"),
+        fused: stage("fused"),
+        planned: stage("planned"),
+        command_put: stage("command_put"),
+        robot_received: stage("robot_received"),
+        in_bridge: stage("in_bridge"),
+        untrusted_sent: v["untrusted_sent"].as_u64().unwrap(),
+    }
+}
+
 fn sleep_until(start: Instant, at: Duration) {
     if let Some(d) = (start + at).checked_duration_since(Instant::now()) {
         std::thread::sleep(d);
@@ -120,6 +160,7 @@ fn clutch_and_latched_stop_through_the_binaries() {
     let tracking = window(&seen, s(2.0), s(3.0));
     assert!(tracking.len() > 500, "{} commands", tracking.len());
     assert!(spread(&tracking, n_arm) > 0.01, "the arm follows the reaching hand");
+    check_latency(&status(&session, &arm).latency, true);
 
     // Disengaged: the arm comes to rest and holds while the hand reaches on.
     engage(&session, &hand, 1, false);
@@ -219,6 +260,9 @@ fn the_demo_shows_a_latched_stop() {
     assert!(summary["bridge"]["rejected"].as_u64().unwrap() > 100, "the glove refused after the stop");
     let svg = std::fs::read_to_string(out.join("demo.svg")).unwrap();
     assert!(svg.contains("latched stop"), "the plot shows the stop");
+    // The summary's latency per stage, from the bridge's window (the frames before the stop).
+    let stages: wire::LatencyReport = latency_from_json(&summary["stages"]);
+    check_latency(&stages, true);
     let _ = std::fs::remove_dir_all(out);
 }
 
@@ -287,10 +331,13 @@ fn a_saved_calibration_drives_plan_and_bridge() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Record and replay: the demo's recording, replayed into a fresh bridge, gives that bridge every glove frame and
-/// pose the demo's bridge got, in order (no gap, nothing refused), and it commands the robot from them. The
-/// commands themselves match only up to the bridge's step timing (a frame's step runs on its arrival), which a
-/// replay over the network reproduces to within the scheduler's jitter, not to 1e-9.
+/// Record and replay: the demo's recording, replayed into a fresh bridge in lockstep (stepping by the frames'
+/// sensor time, not the wall clock), gives that bridge every glove frame and pose the demo's bridge got, in order
+/// (no gap, nothing refused), and its commands, row by row from the trajectory it publishes, are the rows
+/// `plan --glove session.mcap` writes from the same recording (to 1e-9; in fact to the bit). The replayed frames
+/// carry the demo's original `sent_ns`, seconds old: the status flags every one of them and gives no latency from
+/// them. `plan --glove session.mcap` also gives, to the last digit, the rows of `plan` over the emulator's CSV of
+/// the same operator.
 #[test]
 fn a_recorded_demo_replays_into_a_fresh_bridge() {
     let _serial = crate::nodes::one_at_a_time();
@@ -302,10 +349,34 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     let demo = demo.wait_json(Duration::from_secs(60));
     let recorded = dir.join("session.mcap");
     let port = free_port();
+    let pair = "alice/right=paper/arm";
     let bridge = Node::spawn(
         "bridge",
-        &with(args(&["bridge", "--pair", "alice/right=paper/arm", "--rt-priority", "0"]), net("peer", &[], &[port])),
+        &with(args(&["bridge", "--pair", pair, "--rt-priority", "0", "--lockstep"]), net("peer", &[], &[port])),
     );
+    let session = client_session_peer(port);
+    let arm = RobotArm::new("paper", "arm").unwrap();
+    let rows: Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)>>> = Arc::default();
+    let _sub = {
+        let rows = rows.clone();
+        session
+            .declare_subscriber(arm.trajectory())
+            .callback(move |sample| {
+                if let Ok(wire::Message { body: Body::Trajectory(c), .. }) =
+                    wire::decode_kind(&sample.payload().to_bytes(), Kind::Trajectory)
+                {
+                    let n = c.n_joints as usize;
+                    let mut rows = rows.lock().unwrap();
+                    for r in 0..c.positions.len() / n {
+                        let at = |v: &[f64]| v[r * n..(r + 1) * n].to_vec();
+                        let t = c.t0 + r as f64 * c.dt;
+                        rows.push((t, at(&c.positions), at(&c.velocities), at(&c.accelerations)));
+                    }
+                }
+            })
+            .wait()
+            .unwrap()
+    };
     std::thread::sleep(Duration::from_millis(500));
     let replay = Node::spawn(
         "replay",
@@ -313,8 +384,10 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     );
     let replay = replay.wait_json(Duration::from_secs(60));
     std::thread::sleep(Duration::from_millis(300));
+    let st = status(&session, &arm);
     let bridge = bridge.interrupt();
-    let c = pair_counters(&bridge, "alice/right=paper/arm");
+    std::thread::sleep(Duration::from_millis(300));
+    let c = pair_counters(&bridge, pair);
     let keys = &replay["keys"];
     assert_eq!(c["glove_frames"], keys["teleglove/alice/right/glove"], "{c} {replay}");
     assert_eq!(c["poses"], keys["teleglove/alice/right/pose"], "{c} {replay}");
@@ -324,15 +397,47 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
         (Some(0), Some(0), Some(0))
     );
     assert_eq!(replay["refused"], 0);
-    assert!(c["commands"].as_u64().unwrap() > 1500, "{c}");
+    // Replayed: every frame's sent time is the demo's, not a latency on this clock.
+    eprintln!("replay latency: {}", st.latency);
+    let frames = c["glove_frames"].as_u64().unwrap();
+    assert_eq!(st.latency.untrusted_sent, frames, "{:?}", st.latency);
+    assert_eq!((st.latency.received.n, st.latency.robot_received.n), (0, 0), "{:?}", st.latency);
+    assert!(st.latency.in_bridge.n > 0 && st.latency.in_bridge.p50_us.is_finite(), "{:?}", st.latency);
 
-    // `plan --glove session.mcap` plans from the recording: the same rows as from the emulator's CSV of the same
-    // operator (the demo's defaults: reach-grasp, inertial glove, seed 0, 100 Hz, 2 s), to the last digit.
     let run = |a: &[String]| {
         let out = std::process::Command::new(crate::nodes::teleglove()).args(a).output().expect("teleglove runs");
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     };
     let p = |f: &str| dir.join(f).to_str().unwrap().to_owned();
+    // The same pipeline as the bridge's: the nominal mapping (no online fit) and the bridge's stale timeout.
+    run(&args(&[
+        "plan",
+        "--glove",
+        &p("session.mcap"),
+        "--calibrate-s",
+        "0",
+        "--stale-timeout",
+        "0.25",
+        "--out",
+        &p("lockstep-plan.csv"),
+    ]));
+    let planned = read_plan(&dir.join("lockstep-plan.csv"));
+    let rows = std::mem::take(&mut *rows.lock().unwrap());
+    assert!(rows.len() + 1 >= (frames as usize - 1) * 10, "{} rows for {frames} frames", rows.len());
+    let mut worst = 0.0f64;
+    for (k, (t, pos, vel, acc)) in rows.iter().enumerate() {
+        // The bridge's first row is plan's row 1 (plan's row 0 is the initial state).
+        let (pt, ppos, pvel, pacc) = &planned[k + 1];
+        assert_eq!(t, pt, "row {k}: the same control time");
+        for (a, b) in [(pos, ppos), (vel, pvel), (acc, pacc)] {
+            worst = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(worst, f64::max);
+        }
+    }
+    eprintln!("lockstep replay against plan: {} rows, largest difference {worst:e}", rows.len());
+    assert!(worst <= 1e-9, "the replayed commands differ from plan's by {worst}");
+
+    // `plan --glove session.mcap` plans from the recording: the same rows as from the emulator's CSV of the same
+    // operator (the demo's defaults: reach-grasp, inertial glove, seed 0, 100 Hz, 2 s), to the last digit.
     run(&args(&["emulate", "--scenario", "reach-grasp", "--glove", "inertial", "--seconds", "2", "--out", &p("rec")]));
     run(&args(&["plan", "--glove", &p("session.mcap"), "--out", &p("from-mcap.csv")]));
     run(&args(&["plan", "--glove", &p("rec/sensors.csv"), "--out", &p("from-csv.csv")]));
@@ -341,4 +446,30 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     assert!(mcap_rows.lines().count() > 2000, "{} rows", mcap_rows.lines().count());
     assert!(mcap_rows == csv_rows, "plan from the recording differs from plan from the CSV");
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The rows of a `teleglove plan` CSV: time, then every joint's position, velocity and acceleration.
+#[allow(clippy::type_complexity)]
+fn read_plan(path: &std::path::Path) -> Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let cells: Vec<&str> = line.split(',').collect();
+            let v: Vec<f64> = cells[1..cells.len() - 1].iter().map(|c| c.parse().unwrap()).collect();
+            let pick = |k: usize| v.iter().skip(k).step_by(3).copied().collect::<Vec<f64>>();
+            (cells[0].parse().unwrap(), pick(0), pick(1), pick(2))
+        })
+        .collect()
+}
+
+/// A peer session connecting to `port` (the bridge listens there as a peer).
+fn client_session_peer(port: u16) -> zenoh::Session {
+    let opts = teleglove_zenoh_bridge::SessionOptions {
+        mode: Some("peer".into()),
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        no_multicast_scouting: true,
+        ..Default::default()
+    };
+    opts.open().unwrap()
 }

@@ -2,11 +2,13 @@
 package, subprotocol foxglove.sdk.v1) connects to the real view process while real `router`, `bridge` and
 `emulate --publish` processes run the robot; it subscribes to the advertised channels and decodes what arrives:
 `foxglove.FrameTransforms` and the collision scene (`foxglove.SceneUpdate`) by the protobuf schemas the server
-advertises, joint states as JSON.
+advertises, joint states and the bridge pair's status (the clutch, the latency per stage) as JSON. After the glove
+stream `teleglove stop` latches the arm's stop, which the status channel shows.
 """
 
 import base64
 import json
+import math
 import struct
 import time
 
@@ -53,10 +55,10 @@ def session():
             assert ws.subprotocol == "foxglove.sdk.v1"
             info = recv_json(ws, "serverInfo")
             channels = {}
-            while {"/tf", "/paper/arm/joint_states", "/paper/arm/collision"} - set(channels):
+            while {"/tf", "/paper/arm/joint_states", "/paper/arm/collision", "/paper/arm/status"} - set(channels):
                 for c in recv_json(ws, "advertise")["channels"]:
                     channels[c["topic"]] = c
-            subs = {1: "/tf", 2: "/paper/arm/joint_states", 3: "/paper/arm/collision"}
+            subs = {1: "/tf", 2: "/paper/arm/joint_states", 3: "/paper/arm/collision", 4: "/paper/arm/status"}
             ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                 {"id": sid, "channelId": channels[topic]["id"]} for sid, topic in subs.items()]}))
             time.sleep(0.5)
@@ -67,6 +69,10 @@ def session():
             end = None
             while True:
                 if end is None and glove.poll() is not None:
+                    # The latched stop, confirmed by the bridge, then a moment for its status to reach the view.
+                    stop = spawn(["stop", "--arm", "paper/arm", *client])
+                    procs.append(stop)
+                    assert stop.wait(timeout=30) == 0
                     end = time.time() + 1.0
                 if end is not None and time.time() > end:
                     break
@@ -117,6 +123,36 @@ def test_frames_stream_as_the_robot_moves(session):
     angles = [z_angle(next(t for t in m.transforms if t.child_frame_id == "paper/arm/index_1").rotation)
               for m in tfs]
     assert max(angles) - min(angles) > 0.2, (min(angles), max(angles))
+
+
+def test_the_status_channel_shows_the_clutch_and_the_latency(session):
+    _, channels, received, bridge, view = session
+    st = channels["/paper/arm/status"]
+    assert (st["encoding"], st["schemaName"], st["schemaEncoding"]) == ("json", "teleglove.Status", "jsonschema")
+    statuses = [(t, json.loads(d)) for t, d in received["/paper/arm/status"]]
+    assert view["shown"]["teleglove/paper/arm/status"] >= len(statuses) > 0
+    engage = [s["engage"] for _, s in statuses]
+    # Engaged while the glove streamed (the status comes every second and on every change), then the stop.
+    assert "engaged" in engage and engage[-1] == "stopped", engage
+    first_stop = engage.index("stopped")
+    assert all(e == "stopped" for e in engage[first_stop:]), engage
+    assert all(s["stopped"] == (s["engage"] == "stopped") and s["engaged"] == (s["engage"] == "engaged")
+               for _, s in statuses)
+    # The latency per stage, as the Plot panel reads it: latency.<stage>.p50_us, cumulative from the glove's sent
+    # time (no robot runs here, so nothing reports its receive time).
+    tracking = [s for _, s in statuses if s["engage"] == "engaged" and s["latency"]["received"]["n"] > 0]
+    assert tracking, statuses
+    for s in tracking:
+        lat = s["latency"]
+        previous = 0.0
+        for stage in ("received", "fused", "planned", "command_put"):
+            p50 = lat[stage]["p50_us"]
+            assert math.isfinite(p50) and p50 >= previous, (stage, lat)
+            previous = p50
+        assert lat["robot_received"]["n"] == 0 and lat["untrusted_sent"] == 0, lat
+    # Each message's log time is the status's send time, as in its JSON timestamp.
+    for log_time, s in statuses:
+        assert s["timestamp"]["sec"] * 10**9 + s["timestamp"]["nsec"] == log_time
 
 
 def test_joint_states_match_the_frames(session):

@@ -122,7 +122,23 @@ def test_mcap_embeds_the_committed_binary_schema(recording):
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None, "the file was not finalised (no summary section)"
-        schemas = list(summary.schemas.values())
-        assert [s.name for s in schemas] == ["teleglove.wire.Message"]
-        assert schemas[0].data == bfbs
-        assert summary.statistics.message_count >= N_MESSAGES
+        schemas = {s.name: s for s in summary.schemas.values()}
+        # The raw channels' FlatBuffers schema, and the JSON schema of the derived input-stamp channel.
+        assert sorted(schemas) == ["teleglove.InputStamp", "teleglove.wire.Message"]
+        assert schemas["teleglove.wire.Message"].data == bfbs
+        assert schemas["teleglove.InputStamp"].encoding == "jsonschema"
+        assert summary.statistics.message_count >= 2 * N_MESSAGES
+
+
+def test_mcap_carries_the_sensor_time_stamps_as_their_own_field(recording):
+    path, _ = recording
+    stamps = []
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=["/pytest/left/input_stamps"]):
+            assert channel.message_encoding == "json"
+            stamp = json.loads(message.data)
+            assert (stamp["sent_ns"], stamp["received_ns"]) == (message.publish_time, message.log_time)
+            stamps.append(stamp)
+    assert len(stamps) == N_MESSAGES and {s["input"] for s in stamps} == {"glove"}
+    # The glove frames' own time stamps (seq * 1 ms here), exactly as the frames carry them.
+    assert all(s["sensor_t_s"] == s["seq"] * 1e-3 for s in stamps)

@@ -91,6 +91,26 @@ def test_the_example_receives_commands_inside_the_limits(run):
     assert out["max_abs_position"] > 0.1
 
 
+def test_the_example_reads_the_latency_per_stage_from_the_status(run):
+    out, bridge, _, _ = run
+    status = out["status"]
+    assert status is not None and status["engage"] == "engaged", status
+    lat = status["latency"]
+    stages = ["received", "fused", "planned", "command_put"]
+    # The example's frames carry its own wall clock, the bridge's clock on this machine: every frame is trusted.
+    assert lat["untrusted_sent"] == 0 and 0 < lat["window"] <= status["glove_frames"], lat
+    previous = 0.0
+    for name in stages:
+        s = lat[name]
+        assert s["n"] == lat["window"], (name, lat)
+        assert math.isfinite(s["p50_us"]) and math.isfinite(s["p99_us"]), (name, s)
+        assert previous <= s["p50_us"] <= s["p99_us"], (name, previous, lat)
+        previous = s["p50_us"]
+    # No robot runs in this test: nothing reported its receive times.
+    assert lat["robot_received"]["n"] == 0, lat
+    assert lat["in_bridge"]["p50_us"] <= lat["command_put"]["p50_us"], lat
+
+
 def test_rosbags_decodes_the_bridges_joint_states(run):
     _, bridge, config, states = run
     names = [j["name"] for j in config["joints"]]

@@ -32,6 +32,21 @@
 //! commands going on to hold it) until a `StopRequest` with `reset` on the same key. The status says which
 //! (`engage`), and every change publishes one.
 //!
+//! Latency per stage (the status's `latency`, over the last [`crate::stats::LATENCY_WINDOW`] frames): for every
+//! glove frame that reaches a command the bridge notes its `sent_ns`, its arrival (wall clock) and, by the
+//! monotonic clock from there, when it was pushed (fused), when the first step reflecting it ran (planned) and
+//! when that command was handed to zenoh; the robot's state adds when that command arrived there
+//! (`JointState.glove_received_ns`). A `sent_ns` that is no plausible time on this clock (a replay's original
+//! times, another machine's clock) is counted (`untrusted_sent`) and left out of every stage that starts from it.
+//!
+//! Lockstep (`BridgeConfig::lockstep`, `teleglove bridge --lockstep`): the steps follow the inputs' sensor time
+//! instead of the wall clock, as `teleglove plan` does offline, so that a replay gives the same commands as `plan`
+//! over the same recording, to the bit. The glove frame and the tracker pose of one sequence number wait for each
+//! other; when both are there, every step whose row comes before the sample's time stamp runs (a sample stamped
+//! `t` reflects in the first row at or after `t`, within 1 ns), then the frame and the pose are pushed. No step runs
+//! without a sample (the rows after the last one wait for the next), so a command comes one input period after
+//! the sample it first reflects; the latency stages say so.
+//!
 //! Watchdog: when no glove frame came for `stale_after`, the pair goes `Stale`, asks the controller for a smooth
 //! stop, and says so in its status; the next frame resumes tracking. Bad payloads on any subscribed key are
 //! counted (status `bad_messages`), logged at most once a second per key, and dropped.
@@ -70,8 +85,11 @@ use zenoh::{
 use crate::{
     Error,
     keys::Pair,
-    stats::{RateLimited, SeqFate, SeqTracker, StageSummary, StageTimer},
-    wire::{self, Body, Calibration, Command, ControlState, Counters, Kind, Message, StatusReport, Trajectory},
+    stats::{FrameStages, LatencyWindow, RateLimited, SeqFate, SeqTracker, StageSummary, StageTimer},
+    wire::{
+        self, Body, Calibration, Command, ControlState, Counters, Kind, LatencyReport, Message, StatusReport,
+        Trajectory,
+    },
 };
 
 /// One control period's output of a controller.
@@ -122,6 +140,10 @@ pub trait Controller: Send {
     fn arm_joints(&self) -> usize {
         self.joint_names().len()
     }
+    /// The controller's clock: the time of its last row, s (`None`: it has none; then lockstep cannot run).
+    fn time_s(&self) -> Option<f64> {
+        None
+    }
     /// Writes the planned output `ahead` periods from now (1: the next step's, if no input comes) into `row`
     /// without stepping, and says whether it keeps the controller's collision margin; `None` when the controller
     /// cannot preview.
@@ -157,6 +179,9 @@ pub struct BridgeConfig {
     pub ros2: Option<crate::ros2::Ros2Profile>,
     /// What the ROS 2 robot runs and the node the bridge appears as (with `ros2`).
     pub ros2_options: crate::ros2::Ros2Options,
+    /// Step by the inputs' sensor time instead of the wall clock (see the module documentation): deterministic,
+    /// for replays compared with `teleglove plan`.
+    pub lockstep: bool,
 }
 
 impl Default for BridgeConfig {
@@ -169,6 +194,7 @@ impl Default for BridgeConfig {
             realtime_priority: Some(DEFAULT_REALTIME_PRIORITY),
             ros2: None,
             ros2_options: crate::ros2::Ros2Options::default(),
+            lockstep: false,
         }
     }
 }
@@ -338,6 +364,11 @@ impl Bridge {
         self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).tally.timings.summary())).collect()
     }
 
+    /// The latency per stage of every pair, over its window (as its status carries it).
+    pub fn latencies(&self) -> Vec<(Pair, LatencyReport)> {
+        self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).tally.latency.summary())).collect()
+    }
+
     /// The current state of every pair.
     pub fn states(&self) -> Vec<(Pair, ControlState)> {
         self.pairs.iter().map(|p| (p.pair.clone(), lock(&p.core).shared.state)).collect()
@@ -458,6 +489,8 @@ fn start_pair(
         (pair.operator.calibration(), Kind::Calibration),
         (pair.operator.engage(), Kind::Engage),
         (pair.robot.stop(), Kind::Stop),
+        // The robot's state reports when the commands reached it (the last latency stage).
+        (pair.robot.state(), Kind::State),
     ] {
         let core = core.clone();
         let clock = clock.clone();
@@ -467,6 +500,7 @@ fn start_pair(
             .declare_subscriber(key)
             .callback_mut(move |sample| {
                 let arrived = Instant::now();
+                let arrived_ns = wire::now_ns();
                 let payload = sample.payload().to_bytes();
                 let decoded = wire::decode_kind(&payload, kind);
                 let decode_time = arrived.elapsed();
@@ -475,13 +509,19 @@ fn start_pair(
                         let wake = {
                             let mut c = lock(&core);
                             c.tally.timings.decode.add(decode_time);
-                            c.on_glove(&frame, sent_ns, arrived)
+                            c.on_glove(&frame, sent_ns, (arrived, arrived_ns))
                         };
                         if wake && let Some(t) = clock.get() {
                             t.unpark();
                         }
                     }
                     Ok(Message { body: Body::Pose(p), .. }) => lock(&core).on_pose(&p),
+                    Ok(Message { body: Body::State(state), .. }) => {
+                        let latency = &mut lock(&core).tally.latency;
+                        for (seq, ns) in state.glove_received {
+                            latency.robot_received(seq, ns);
+                        }
+                    }
                     Ok(Message { body: Body::Calibration(c), .. }) => lock(&core).shared.calibration = Some(c),
                     Ok(Message { body: Body::Engage(e), .. }) => {
                         let who = format!("{key_name} (seq {})", e.seq);
@@ -513,7 +553,7 @@ fn start_pair(
             .callback(move |query| {
                 let payload = {
                     let c = lock(&core);
-                    status_payload(&node, &c.shared, c.tally.counters)
+                    status_payload(&node, &c.shared, c.tally.counters, c.tally.latency.summary())
                 };
                 if let Err(e) = query.reply(query.key_expr().clone(), payload).wait() {
                     tracing::debug!("status query reply failed: {e}");
@@ -623,7 +663,7 @@ fn subscribe_joint_states(
     Ok((subscriber, token))
 }
 
-fn status_payload(node: &str, s: &Shared, counters: Counters) -> Vec<u8> {
+fn status_payload(node: &str, s: &Shared, counters: Counters, latency: LatencyReport) -> Vec<u8> {
     wire::encode(&Message {
         sent_ns: wire::now_ns(),
         body: Body::Status(StatusReport {
@@ -634,6 +674,7 @@ fn status_payload(node: &str, s: &Shared, counters: Counters) -> Vec<u8> {
             message: s.message.clone(),
             counters,
             engage: s.engage,
+            latency,
         }),
     })
 }
@@ -719,12 +760,22 @@ struct Schedule {
     anchored: bool,
     /// When the frame that the next step is the first to reflect arrived (a frame pushed, not yet stepped).
     pending: Option<Instant>,
+    /// Lockstep: the frames anchor the schedule, but no step is ever due by the clock.
+    manual: bool,
 }
 
 impl Schedule {
     fn new(period: Duration, now: Instant) -> Schedule {
         let period = period.max(Duration::from_nanos(2));
-        Schedule { period, period_ns: period.as_nanos() as u64, t0: now, k: 0, anchored: false, pending: None }
+        Schedule {
+            period,
+            period_ns: period.as_nanos() as u64,
+            t0: now,
+            k: 0,
+            anchored: false,
+            pending: None,
+            manual: false,
+        }
     }
 
     fn anchored(&self) -> bool {
@@ -751,7 +802,7 @@ impl Schedule {
     /// What is due at `now`; call until `None`. A step is due when its window has closed, or when a pushed
     /// frame waits and its window is open.
     fn poll(&mut self, now: Instant) -> Option<Due> {
-        if !self.anchored {
+        if !self.anchored || self.manual {
             return None;
         }
         let (due, start, end) = self.window();
@@ -781,7 +832,7 @@ impl Schedule {
 
     /// When [`Schedule::poll`] next has something to do (without a new frame).
     fn next_wake(&self) -> Option<Instant> {
-        self.anchored.then(|| {
+        (self.anchored && !self.manual).then(|| {
             let (_, start, end) = self.window();
             if self.pending.is_some() { start } else { end }
         })
@@ -812,7 +863,19 @@ struct PairCore {
     loop_fault: Option<String>,
     /// The closed loop's clock origin.
     epoch: Instant,
+    /// Lockstep: the frame and the pose waiting for each other (`None`: the wall-clock schedule).
+    lockstep: Option<Lockstep>,
 }
+
+/// Lockstep's one sample in the making: a glove frame (with its `sent_ns` and arrival) and a tracker pose.
+#[derive(Debug, Default)]
+struct Lockstep {
+    glove: Option<(GloveFrame, u64, (Instant, u64))>,
+    pose: Option<TrackerPose>,
+}
+
+/// Lockstep runs at most this many steps for one sample (a forged time stamp far ahead must not stall the pair).
+const MAX_LOCKSTEP_STEPS: u32 = 10_000;
 
 /// When a pair runs: its step schedule, its watchdog and status deadlines.
 struct PairClock {
@@ -851,6 +914,10 @@ struct PairCounters {
     /// Sequence number and `sent_ns` of the newest glove frame pushed.
     latest_glove: (u64, u64),
     timings: Timings,
+    /// The newest pushed frame no step has reflected yet: its stages so far, and its arrival.
+    pending_stages: Option<(FrameStages, Instant)>,
+    /// The latency per stage of the last frames.
+    latency: LatencyWindow,
     overrun_log: RateLimited,
 }
 
@@ -1004,6 +1071,8 @@ impl PairCounters {
             glove_seq: SeqTracker::default(),
             latest_glove: (0, 0),
             timings: Timings::default(),
+            pending_stages: None,
+            latency: LatencyWindow::default(),
             overrun_log: RateLimited::new(Duration::from_secs(1)),
         }
     }
@@ -1019,6 +1088,8 @@ impl PairCore {
         outbox: Sender<Outgoing>,
     ) -> PairCore {
         let period = Duration::from_secs_f64(controller.period_s());
+        let mut clock = PairClock::new(period, cfg, Instant::now());
+        clock.schedule.manual = cfg.lockstep;
         PairCore {
             n_joints: controller.joint_names().len(),
             node,
@@ -1027,13 +1098,14 @@ impl PairCore {
             watched: ControlState::Waiting,
             finished: false,
             shared: Shared { message: "waiting for the glove".into(), ..Shared::default() },
-            clock: PairClock::new(period, cfg, Instant::now()),
+            clock,
             out: PairOutputs::new(cfg, index, command, outbox),
             tally: PairCounters::new(),
             feedback: None,
             withheld: None,
             loop_fault: None,
             epoch: Instant::now(),
+            lockstep: cfg.lockstep.then(Lockstep::default),
         }
     }
 
@@ -1088,7 +1160,8 @@ impl PairCore {
 
     /// A glove frame arrived at `now`. Returns whether the clock thread must plan again (the frame waits for its
     /// window to open, or it anchored the schedule).
-    fn on_glove(&mut self, frame: &GloveFrame, sent_ns: u64, now: Instant) -> bool {
+    fn on_glove(&mut self, frame: &GloveFrame, sent_ns: u64, arrival: (Instant, u64)) -> bool {
+        let (now, received_ns) = arrival;
         if self.finished {
             return false;
         }
@@ -1112,11 +1185,23 @@ impl PairCore {
             }
         };
         self.tally.counters.glove_gaps += gap;
+        if let Some(ls) = &mut self.lockstep {
+            ls.glove = Some((frame.clone(), sent_ns, arrival));
+            self.clock.last_glove = now;
+            self.lockstep_run();
+            self.watchdog(now);
+            return false;
+        }
         let pushing = Instant::now();
         let pushed = self.controller.push_glove(frame);
         self.tally.timings.push.add(pushing.elapsed());
         match pushed {
-            Ok(()) => {}
+            Ok(()) => {
+                let fused_after_ns = now.elapsed().as_nanos() as u64;
+                let stages = FrameStages { seq: frame.seq, sent_ns, received_ns, fused_after_ns, ..Default::default() };
+                // A frame superseded before any step reflects it has no command of its own.
+                self.tally.pending_stages = Some((stages, now));
+            }
             // Under the latched stop the glove is alive and its frames still pace the steps (which hold the
             // arm), but the pipeline refuses them.
             Err(Rejected::Stopped) => self.tally.counters.rejected += 1,
@@ -1145,12 +1230,70 @@ impl PairCore {
         if self.finished {
             return;
         }
+        if let Some(ls) = &mut self.lockstep {
+            self.tally.counters.poses += 1;
+            ls.pose = Some(*pose);
+            self.lockstep_run();
+            return;
+        }
         let result = self.controller.push_pose(pose);
         self.tally.counters.poses += 1;
         if let Err(e) = result {
             self.tally.counters.rejected += 1;
             tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
         }
+    }
+
+    /// Lockstep: when the frame and the pose of one sequence number are both there, the steps before their time
+    /// stamp, then the pushes (see the module documentation).
+    fn lockstep_run(&mut self) {
+        let Some(ls) = &mut self.lockstep else { return };
+        let (Some((frame, ..)), Some(pose)) = (&ls.glove, &ls.pose) else { return };
+        if frame.seq != pose.seq {
+            // The older one has no partner (lost, or refused): it waits no longer.
+            if frame.seq < pose.seq {
+                ls.glove = None;
+            } else {
+                ls.pose = None;
+            }
+            return;
+        }
+        let (Some((frame, sent_ns, (arrived, received_ns))), Some(pose)) = (ls.glove.take(), ls.pose.take()) else {
+            return;
+        };
+        let period = self.controller.period_s();
+        let mut steps = 0;
+        // `teleglove plan`'s rule: before the step to the row at `time + period`, every sample stamped up to it
+        // (within 1 ns) is pushed.
+        while let Some(t) = self.controller.time_s()
+            && t + period + 1e-9 < frame.t
+            && steps < MAX_LOCKSTEP_STEPS
+        {
+            self.step();
+            steps += 1;
+        }
+        let pushing = Instant::now();
+        let pushed = self.controller.push_glove(&frame);
+        self.tally.timings.push.add(pushing.elapsed());
+        match pushed {
+            Ok(()) => {
+                let fused_after_ns = arrived.elapsed().as_nanos() as u64;
+                let stages = FrameStages { seq: frame.seq, sent_ns, received_ns, fused_after_ns, ..Default::default() };
+                self.tally.pending_stages = Some((stages, arrived));
+            }
+            Err(e) => {
+                self.tally.counters.rejected += 1;
+                tracing::debug!(node = %self.node, seq = frame.seq, "glove frame refused: {e}");
+            }
+        }
+        if let Err(e) = self.controller.push_pose(&pose) {
+            self.tally.counters.rejected += 1;
+            tracing::debug!(node = %self.node, seq = pose.seq, "pose refused: {e}");
+        }
+        self.sync_engage("glove gesture", arrived);
+        self.tally.latest_glove = (frame.seq, sent_ns);
+        // Anchors the (manual) schedule: the watchdog then says tracking.
+        self.clock.schedule.frame(arrived);
     }
 
     /// A clutch input (engage flag, stop, reset) from `who`, at `now`.
@@ -1257,6 +1400,10 @@ impl PairCore {
         let stepping = Instant::now();
         self.controller.step(&mut self.row);
         self.tally.timings.step.add(stepping.elapsed());
+        let mut stages = self.tally.pending_stages.take();
+        if let Some((s, arrived)) = &mut stages {
+            s.planned_after_ns = arrived.elapsed().as_nanos() as u64;
+        }
         if !row_is_sane(&self.row, self.n_joints) {
             // Never let a malformed or non-finite row reach the robot: hold it back and report a fault.
             self.tally.counters.rejected += 1;
@@ -1274,6 +1421,10 @@ impl PairCore {
             tally.latest_glove,
             &mut tally.timings,
         );
+        if let Some((mut s, arrived)) = stages {
+            s.put_after_ns = arrived.elapsed().as_nanos() as u64;
+            tally.latency.frame(s);
+        }
         if let Some(ros2) = &mut self.out.ros2 {
             let controller = &mut self.controller;
             ros2.publish(&self.row, &mut |ahead, row| controller.preview(ahead, row));
@@ -1297,7 +1448,7 @@ impl PairCore {
             s.message = message;
         }
         s.status_seq += 1;
-        let payload = status_payload(&self.node, s, self.tally.counters);
+        let payload = status_payload(&self.node, s, self.tally.counters, self.tally.latency.summary());
         self.clock.last_status = now;
         self.out.send_status(payload);
     }

@@ -94,6 +94,9 @@ impl Controller for PipelineController {
         self.pipeline = pipeline;
         Ok(())
     }
+    fn time_s(&self) -> Option<f64> {
+        Some(self.pipeline.time_s())
+    }
     fn preview(&mut self, ahead: u64, out: &mut Row) -> Option<bool> {
         let n = self.pipeline.joint_names().len();
         for v in [&mut out.pos, &mut out.vel, &mut out.acc] {

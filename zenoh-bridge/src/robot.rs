@@ -93,6 +93,26 @@ pub struct RobotStats {
 struct Shared {
     stats: RobotStats,
     seq: SeqTracker,
+    /// The glove frames whose first command arrived since the last published state (`glove_seq`, wall clock ns),
+    /// for the bridge's last latency stage; and the newest `glove_seq` seen.
+    glove_received: Vec<(u64, u64)>,
+    last_glove_seq: Option<u64>,
+}
+
+/// Glove frames a state message reports at most (the newest are kept).
+const MAX_GLOVE_REPORTS: usize = 64;
+
+impl Shared {
+    /// A command reflecting glove frame `glove_seq` arrived at `now_ns`: the first one for that frame is noted.
+    fn note_arrival(&mut self, glove_seq: u64, now_ns: u64) {
+        if self.last_glove_seq != Some(glove_seq) {
+            self.last_glove_seq = Some(glove_seq);
+            if self.glove_received.len() == MAX_GLOVE_REPORTS {
+                self.glove_received.remove(0);
+            }
+            self.glove_received.push((glove_seq, now_ns));
+        }
+    }
 }
 
 impl Shared {
@@ -212,11 +232,13 @@ impl SimulatedRobot {
             session
                 .declare_subscriber(cfg.arm.command())
                 .callback_mut(move |sample| {
+                    let arrived_ns = wire::now_ns();
                     let payload = sample.payload().to_bytes();
                     let mut s = lock(&shared);
                     match wire::decode_kind(&payload, Kind::Command) {
                         Ok(Message { body: Body::Command(cmd), .. }) => {
                             s.stats.commands += 1;
+                            s.note_arrival(cmd.glove_seq, arrived_ns);
                             if let Err(why) = s.accept(&limits, collision.as_ref(), cmd) {
                                 log.log(
                                     |held| tracing::error!(key = %key, held_back = held, "command rejected: {why}"),
@@ -358,6 +380,7 @@ fn simulate(
             }
         }
         if k.is_multiple_of(state_every) {
+            let glove_received = std::mem::take(&mut lock(shared).glove_received);
             let msg = Message {
                 sent_ns: wire::now_ns(),
                 body: Body::State(RobotState {
@@ -367,6 +390,7 @@ fn simulate(
                     velocities: vel.clone(),
                     commands,
                     limit_violations: violations,
+                    glove_received,
                 }),
             };
             seq += 1;

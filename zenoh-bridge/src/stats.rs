@@ -247,6 +247,140 @@ impl StageTimer {
     }
 }
 
+/// A `sent_ns` more than this before the frame's arrival is no plausible latency on one clock, ns: a replayed
+/// recording's original publication time, or a clock that is not the bridge's. (The watchdog gives up on a glove
+/// after 250 ms; a frame 1 s late is not a latency worth a percentile.)
+pub const MAX_PLAUSIBLE_LATENCY_NS: u64 = 1_000_000_000;
+
+/// When one glove frame reached each stage on its way through a bridge pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameStages {
+    /// The frame's sequence number (what the commands' `glove_seq` and the robot's report carry).
+    pub seq: u64,
+    /// The glove message's `sent_ns` (the glove's wall clock, ns since the Unix epoch).
+    pub sent_ns: u64,
+    /// The bridge's wall clock when the frame arrived, ns since the Unix epoch.
+    pub received_ns: u64,
+    /// From the arrival until the frame was pushed into the pipeline, until the step that first reflects it ran,
+    /// and until that step's command was handed to zenoh, ns (monotonic clock, so in this order).
+    pub fused_after_ns: u64,
+    pub planned_after_ns: u64,
+    pub put_after_ns: u64,
+    /// The robot's wall clock when the first command reflecting the frame arrived, ns since the Unix epoch.
+    pub robot_received_ns: Option<u64>,
+}
+
+impl FrameStages {
+    /// Whether `sent_ns` is a plausible time on the bridge's clock: not after the arrival, and less than
+    /// [`MAX_PLAUSIBLE_LATENCY_NS`] before it.
+    pub fn trusted(&self) -> bool {
+        self.sent_ns > 0
+            && self.sent_ns <= self.received_ns
+            && self.received_ns - self.sent_ns <= MAX_PLAUSIBLE_LATENCY_NS
+    }
+
+    /// The cumulative stages from `sent_ns`, ns: received, fused, planned, command put, robot received (`None`
+    /// when the robot did not report the frame, or reported a time before the bridge's put). Only meaningful for
+    /// a [`trusted`](FrameStages::trusted) frame.
+    fn cumulative(&self) -> [Option<u64>; 5] {
+        let network = self.received_ns - self.sent_ns;
+        let put = network + self.put_after_ns;
+        [
+            Some(network),
+            Some(network + self.fused_after_ns),
+            Some(network + self.planned_after_ns),
+            Some(put),
+            self.robot_received_ns.and_then(|r| r.checked_sub(self.sent_ns)).filter(|r| *r >= put),
+        ]
+    }
+}
+
+/// The latency per stage of a bridge pair's last frames: a ring of [`FrameStages`], joined with the robot's
+/// reports, summarised as p50 and p99 per stage.
+#[derive(Debug, Clone)]
+pub struct LatencyWindow {
+    frames: std::collections::VecDeque<FrameStages>,
+    capacity: usize,
+    untrusted: u64,
+}
+
+/// Frames a [`LatencyWindow`] keeps by default: 10 s of a 100 Hz glove, 1 s at 1 kHz.
+pub const LATENCY_WINDOW: usize = 1000;
+
+impl Default for LatencyWindow {
+    fn default() -> LatencyWindow {
+        LatencyWindow::new(LATENCY_WINDOW)
+    }
+}
+
+impl LatencyWindow {
+    /// A window of the last `capacity` frames.
+    pub fn new(capacity: usize) -> LatencyWindow {
+        LatencyWindow {
+            frames: std::collections::VecDeque::with_capacity(capacity),
+            capacity: capacity.max(1),
+            untrusted: 0,
+        }
+    }
+
+    /// Adds a frame that reached its command.
+    pub fn frame(&mut self, f: FrameStages) {
+        if !f.trusted() {
+            self.untrusted += 1;
+        }
+        if self.frames.len() == self.capacity {
+            self.frames.pop_front();
+        }
+        self.frames.push_back(f);
+    }
+
+    /// The robot received the first command reflecting glove frame `seq` at `received_ns` (its wall clock).
+    /// Frames no longer in the window, or never in it, are ignored; a frame keeps its first report.
+    pub fn robot_received(&mut self, seq: u64, received_ns: u64) {
+        if let Some(f) = self.frames.iter_mut().rev().find(|f| f.seq == seq)
+            && f.robot_received_ns.is_none()
+        {
+            f.robot_received_ns = Some(received_ns);
+        }
+    }
+
+    /// p50 and p99 of every stage. The cumulative stages are taken over the same frames, so each percentile is at
+    /// least the previous stage's: the trusted frames the robot reported when it reported any, else every
+    /// trusted frame.
+    pub fn summary(&self) -> crate::wire::LatencyReport {
+        let trusted: Vec<[Option<u64>; 5]> =
+            self.frames.iter().filter(|f| f.trusted()).map(FrameStages::cumulative).collect();
+        let reported: Vec<&[Option<u64>; 5]> = trusted.iter().filter(|c| c[4].is_some()).collect();
+        let set: Vec<&[Option<u64>; 5]> = if reported.is_empty() { trusted.iter().collect() } else { reported };
+        let stage = |i: usize| stage_latency(set.iter().filter_map(|c| c[i]).collect());
+        crate::wire::LatencyReport {
+            window: self.frames.len() as u32,
+            received: stage(0),
+            fused: stage(1),
+            planned: stage(2),
+            command_put: stage(3),
+            robot_received: stage(4),
+            in_bridge: stage_latency(self.frames.iter().map(|f| f.put_after_ns).collect()),
+            untrusted_sent: self.untrusted,
+        }
+    }
+}
+
+/// Nearest-rank p50 and p99 of `samples` (ns), µs.
+fn stage_latency(mut samples: Vec<u64>) -> crate::wire::StageLatency {
+    if samples.is_empty() {
+        return crate::wire::StageLatency::default();
+    }
+    let n = samples.len();
+    let mut at = |q: f64| {
+        let idx = ((q * n as f64).ceil() as usize).clamp(1, n) - 1;
+        *samples.select_nth_unstable(idx).1 as f64 / 1e3
+    };
+    let p99_us = at(0.99);
+    let p50_us = at(0.5);
+    crate::wire::StageLatency { n: n as u32, p50_us, p99_us }
+}
+
 /// Logs at most once per interval; counts what it held back and reports it with the next line.
 #[derive(Debug)]
 pub struct RateLimited {
@@ -365,6 +499,97 @@ mod tests {
         assert_eq!((s.n, s.p50_us, s.p99_us), (101, 51.0, 100.0));
         assert!((s.mean_us - (5_000.0 + 1e6) / 101.0).abs() < 1e-6, "{s:?}");
         assert_eq!(StageTimer::default().summary(), StageSummary::default());
+    }
+
+    /// A frame that took `network`, then `push`, `step`, `put` and `to_robot` µs for each stage.
+    fn frame(seq: u64, sent_ns: u64, us: [u64; 5]) -> FrameStages {
+        let [network, push, step, put, to_robot] = us.map(|u| u * 1000);
+        let received_ns = sent_ns + network;
+        FrameStages {
+            seq,
+            sent_ns,
+            received_ns,
+            fused_after_ns: push,
+            planned_after_ns: push + step,
+            put_after_ns: push + step + put,
+            robot_received_ns: Some(received_ns + push + step + put + to_robot),
+        }
+    }
+
+    #[test]
+    fn latency_stages_are_cumulative_and_ordered() {
+        let t0 = 1_765_000_000_000_000_000;
+        let mut w = LatencyWindow::new(100);
+        // 100 frames, each stage's time varying with the frame (a seeded xorshift), the robot reporting all.
+        let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut rnd = |lo: u64, hi: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            lo + x % (hi - lo)
+        };
+        let mut per_frame = Vec::new();
+        for seq in 0..100 {
+            let us = [rnd(50, 300), rnd(5, 80), rnd(10, 200), rnd(1, 30), rnd(40, 500)];
+            let mut f = frame(seq, t0 + seq * 10_000_000, us);
+            let robot = f.robot_received_ns.take().unwrap();
+            w.frame(f);
+            w.robot_received(seq, robot);
+            per_frame.push(us);
+        }
+        let s = w.summary();
+        assert_eq!((s.window, s.untrusted_sent), (100, 0));
+        // Each stage against the nearest-rank percentiles of its own cumulative sums.
+        let mut sums: Vec<Vec<u64>> = vec![Vec::new(); 5];
+        for us in &per_frame {
+            let mut acc = 0;
+            for (k, u) in us.iter().enumerate() {
+                acc += u;
+                sums[k].push(acc);
+            }
+        }
+        for (k, (name, stage)) in s.stages().iter().enumerate() {
+            let mut v = sums[k].clone();
+            v.sort_unstable();
+            assert_eq!((stage.n, stage.p50_us, stage.p99_us), (100, v[49] as f64, v[98] as f64), "{name}");
+        }
+        for pair in s.stages().windows(2) {
+            let ((a, x), (b, y)) = (pair[0], pair[1]);
+            assert!(y.p50_us >= x.p50_us && y.p99_us >= x.p99_us, "{b} before {a}: {s:?}");
+        }
+    }
+
+    #[test]
+    fn implausible_sent_times_and_unreported_frames_are_said_so() {
+        let t0 = 1_765_000_000_000_000_000;
+        let mut w = LatencyWindow::new(10);
+        // A replayed frame: sent an hour before it arrived; one from a clock ahead; one never sent.
+        let mut replayed = frame(0, t0, [100, 10, 10, 10, 100]);
+        replayed.received_ns += 3_600_000_000_000;
+        let mut ahead = frame(1, t0, [100, 10, 10, 10, 100]);
+        ahead.received_ns = t0 - 1;
+        let unset = FrameStages { seq: 2, sent_ns: 0, ..frame(2, t0, [100, 10, 10, 10, 100]) };
+        for f in [replayed, ahead, unset] {
+            w.frame(f);
+        }
+        let s = w.summary();
+        assert_eq!((s.window, s.untrusted_sent, s.received.n, s.robot_received.n, s.in_bridge.n), (3, 3, 0, 0, 3));
+        assert_eq!(s.in_bridge.p50_us, 30.0, "the bridge's own part is still measured");
+        // Without robot reports the stages cover every trusted frame and the robot's stage is empty.
+        let mut w = LatencyWindow::new(4);
+        for seq in 0..6 {
+            let mut f = frame(seq, t0 + seq, [100 + seq, 10, 10, 10, 100]);
+            f.robot_received_ns = None;
+            w.frame(f);
+        }
+        w.robot_received(0, t0 + 1_000_000);
+        let s = w.summary();
+        assert_eq!((s.window, s.received.n, s.robot_received.n), (4, 4, 0), "the ring keeps the last 4");
+        assert_eq!((s.received.p50_us, s.received.p99_us), (103.0, 105.0));
+        // Once the robot reports a frame, every stage is over the reported frames.
+        w.robot_received(5, t0 + 5 + 500_000);
+        let s = w.summary();
+        assert_eq!((s.received.n, s.robot_received.n, s.robot_received.p50_us), (1, 1, 500.0));
     }
 
     #[test]

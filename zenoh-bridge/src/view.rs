@@ -11,8 +11,15 @@
 //!   (protobuf) on [`TF_TOPIC`] and joint states (JSON, schema [`JOINT_STATE_SCHEMA`]) on
 //!   `/<robot>/<arm>/joint_states`, on a Foxglove WebSocket server (Foxglove: "Open connection",
 //!   `ws://<host>:<port>`).
+//! - The bridge pair's status (JSON, schema [`STATUS_SCHEMA`]) on `/<robot>/<arm>/status`, every status the
+//!   bridge publishes: the clutch (`engage`: engaged, disengaged or stopped, with `engaged` and `stopped` as
+//!   booleans for a Plot or an Indicator panel), the control state, the counters and the latency per stage
+//!   (`latency.<stage>.p50_us` and `.p99_us` plot the glove frames' way through the bridge).
 //! - [`McapView`]: the same channels in an MCAP file beside the raw FlatBuffers ones; the recorder calls it for
-//!   every message it writes.
+//!   every message it writes. It adds the operator inputs' time stamps as a field of their own: for every glove
+//!   frame and tracker pose, a JSON message (schema [`INPUT_STAMP_SCHEMA`]) on `/<operator>/<hand>/input_stamps`
+//!   with the sensor time stamp (`sensor_t_s`) beside the publication and receive times, so a reader or a replay
+//!   has them without decoding the FlatBuffers.
 //!
 //! The hand frame is the arm's tool frame (the pipeline maps the operator's hand onto the tool). A finger's base
 //! frame has x along its flexion direction, y along the straightened finger and z = x × y (the finger plane's
@@ -64,6 +71,78 @@ pub const JOINT_STATE_SCHEMA: &str = r#"{
   },
   "required": ["timestamp", "seq", "t", "name", "position", "velocity"]
 }"#;
+
+/// The name of the status schema.
+pub const STATUS_SCHEMA_NAME: &str = "teleglove.Status";
+/// The JSON schema of a bridge pair's status message (`/<robot>/<arm>/status`).
+pub const STATUS_SCHEMA: &str = r#"{
+  "title": "teleglove.Status",
+  "description": "A teleglove bridge pair's status: the clutch, the control state, counters and the latency per stage.",
+  "type": "object",
+  "properties": {
+    "timestamp": { "type": "object", "properties": { "sec": { "type": "integer" }, "nsec": { "type": "integer" } } },
+    "seq": { "type": "integer" },
+    "node": { "type": "string" },
+    "state": { "type": "string", "description": "waiting, tracking, stale or fault." },
+    "engage": { "type": "string", "description": "engaged, disengaged or stopped (the latched stop)." },
+    "engaged": { "type": "boolean" },
+    "stopped": { "type": "boolean" },
+    "message": { "type": "string" },
+    "counters": { "type": "object" },
+    "latency": {
+      "type": "object",
+      "description": "Cumulative from the glove's sent time, µs: received, fused, planned, command_put, robot_received, each {n, p50_us, p99_us}; in_bridge (arrival to command put); window; untrusted_sent (frames with an implausible sent time, left out)."
+    }
+  },
+  "required": ["timestamp", "seq", "state", "engage", "latency"]
+}"#;
+
+/// The name of the input-stamp schema.
+pub const INPUT_STAMP_SCHEMA_NAME: &str = "teleglove.InputStamp";
+/// The JSON schema of the operator inputs' time stamps in recordings (`/<operator>/<hand>/input_stamps`).
+pub const INPUT_STAMP_SCHEMA: &str = r#"{
+  "title": "teleglove.InputStamp",
+  "description": "The time stamps of one recorded operator input (a glove frame or a tracker pose).",
+  "type": "object",
+  "properties": {
+    "timestamp": { "type": "object", "properties": { "sec": { "type": "integer" }, "nsec": { "type": "integer" } } },
+    "input": { "type": "string", "description": "glove or pose." },
+    "seq": { "type": "integer", "description": "The input's sequence number." },
+    "sensor_t_s": { "type": "number", "description": "The sensor's time stamp (the message's t), s." },
+    "sent_ns": { "type": "integer", "description": "The sender's wall clock at publication, ns since the Unix epoch." },
+    "received_ns": { "type": "integer", "description": "The recorder's wall clock at reception, ns since the Unix epoch." }
+  },
+  "required": ["timestamp", "input", "seq", "sensor_t_s", "sent_ns", "received_ns"]
+}"#;
+
+/// The status topic of an arm.
+pub fn status_topic(arm: &RobotArm) -> String {
+    format!("/{}/{}/status", arm.robot, arm.arm)
+}
+
+/// The schema of the status topics.
+pub fn status_schema() -> Schema {
+    Schema::new(STATUS_SCHEMA_NAME, "jsonschema", STATUS_SCHEMA.as_bytes())
+}
+
+/// The JSON status message of `s` at `t_ns` (schema [`STATUS_SCHEMA`]).
+pub fn status_json(t_ns: u64, s: &wire::StatusReport) -> Vec<u8> {
+    let ts = timestamp(t_ns);
+    serde_json::json!({
+        "timestamp": { "sec": ts.sec(), "nsec": ts.nsec() },
+        "seq": s.seq,
+        "node": s.node,
+        "state": format!("{:?}", s.state).to_lowercase(),
+        "engage": s.engage.as_str(),
+        "engaged": s.engage == wire::EngageState::Engaged,
+        "stopped": s.engage == wire::EngageState::Stopped,
+        "message": s.message,
+        "counters": s.counters,
+        "latency": s.latency,
+    })
+    .to_string()
+    .into_bytes()
+}
 
 /// Why a command cannot be shown.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -346,6 +425,9 @@ impl View {
                 .wait()?;
             subscribers.push(sub);
         }
+        for (arm, _) in &cfg.arms {
+            subscribers.push(status_subscriber(session, &ctx, arm, shown.clone())?);
+        }
         Ok(View { _context: ctx, server: Some(server), subscribers, shown })
     }
 
@@ -373,6 +455,33 @@ impl View {
     }
 }
 
+/// Logs every status of `arm`'s bridge pair on its status channel (counted in `shown` under the status key).
+fn status_subscriber(
+    session: &Session,
+    ctx: &Arc<foxglove::Context>,
+    arm: &RobotArm,
+    shown: Arc<Mutex<BTreeMap<String, u64>>>,
+) -> Result<zenoh::pubsub::Subscriber<()>, Error> {
+    let channel = ctx
+        .channel_builder(status_topic(arm))
+        .message_encoding("json")
+        .schema(status_schema())
+        .build_raw()
+        .map_err(|e| Error::Foxglove { message: format!("view channel: {e}") })?;
+    let key = arm.status();
+    Ok(session
+        .declare_subscriber(key.clone())
+        .callback(move |sample| {
+            if let Ok(wire::Message { sent_ns, body: Body::Status(s) }) =
+                wire::decode_kind(&sample.payload().to_bytes(), wire::Kind::Status)
+            {
+                channel.log_with_meta(&status_json(sent_ns, &s), foxglove::PartialMetadata { log_time: Some(sent_ns) });
+                *shown.lock().unwrap_or_else(|e| e.into_inner()).entry(key.clone()).or_insert(0) += 1;
+            }
+        })
+        .wait()?)
+}
+
 /// The Foxglove channels of a recording: for every command key, `foxglove.FrameTransforms` on [`TF_TOPIC`] and
 /// the joint states on `/<robot>/<arm>/joint_states`, decimated to `rate_hz` by controller time, written into the
 /// recorder's MCAP file beside the raw FlatBuffers channels.
@@ -384,6 +493,10 @@ pub struct McapView {
     tf_channel: Option<u16>,
     scene_schema: Option<u16>,
     arms: BTreeMap<String, McapArm>,
+    /// The status schema and each arm's status channel with its sequence counter.
+    status: Option<(u16, BTreeMap<String, (u16, u32)>)>,
+    /// The input-stamp schema and each operator hand's channel with its sequence counter.
+    stamps: Option<(u16, BTreeMap<String, (u16, u32)>)>,
     /// Commands that could not be shown (wrong joint count for the model, bad key).
     pub skipped: u64,
 }
@@ -408,11 +521,94 @@ impl McapView {
             tf_channel: None,
             scene_schema: None,
             arms: BTreeMap::new(),
+            status: None,
+            stamps: None,
             skipped: 0,
         }
     }
 
-    /// Writes the Foxglove messages derived from one recorded message (only commands give any).
+    /// Writes the status of a bridge pair (a message on `teleglove/<robot>/<arm>/status`) on its status channel.
+    fn on_status<W: Write + Seek>(
+        &mut self,
+        writer: &mut mcap::Writer<W>,
+        key: &str,
+        msg: &wire::Message,
+        log_time: u64,
+    ) -> Result<(), mcap::McapError> {
+        let Body::Status(s) = &msg.body else { return Ok(()) };
+        let Some(arm) = key.strip_suffix("/status").and_then(|k| k.strip_prefix("teleglove/")) else {
+            return Ok(());
+        };
+        if self.status.is_none() {
+            let schema = status_schema();
+            self.status = Some((writer.add_schema(&schema.name, &schema.encoding, &schema.data)?, BTreeMap::new()));
+        }
+        let (schema, channels) = self.status.as_mut().expect("set above");
+        if !channels.contains_key(arm) {
+            let topic = arm.parse().map_or_else(|_| format!("/{arm}/status"), |a: RobotArm| status_topic(&a));
+            channels.insert(arm.to_owned(), (writer.add_channel(*schema, &topic, "json", &BTreeMap::new())?, 0));
+        }
+        let (channel, sequence) = channels.get_mut(arm).expect("inserted above");
+        let header = mcap::records::MessageHeader {
+            channel_id: *channel,
+            sequence: *sequence,
+            log_time,
+            publish_time: msg.sent_ns,
+        };
+        writer.write_to_known_channel(&header, &status_json(msg.sent_ns, s))?;
+        *sequence = sequence.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Writes the time stamps of an operator input (a message on `teleglove/<operator>/<hand>/{glove,pose}`) on
+    /// its hand's input-stamp channel.
+    fn on_input<W: Write + Seek>(
+        &mut self,
+        writer: &mut mcap::Writer<W>,
+        key: &str,
+        msg: &wire::Message,
+        log_time: u64,
+    ) -> Result<(), mcap::McapError> {
+        let (input, seq, t) = match &msg.body {
+            Body::Glove { frame, .. } => ("glove", frame.seq, frame.t),
+            Body::Pose(p) => ("pose", p.seq, p.t),
+            _ => return Ok(()),
+        };
+        let Some(hand) = key.strip_prefix("teleglove/").and_then(|k| k.rsplit_once('/')).map(|(h, _)| h) else {
+            return Ok(());
+        };
+        if self.stamps.is_none() {
+            let id = writer.add_schema(INPUT_STAMP_SCHEMA_NAME, "jsonschema", INPUT_STAMP_SCHEMA.as_bytes())?;
+            self.stamps = Some((id, BTreeMap::new()));
+        }
+        let (schema, channels) = self.stamps.as_mut().expect("set above");
+        if !channels.contains_key(hand) {
+            let topic = format!("/{hand}/input_stamps");
+            channels.insert(hand.to_owned(), (writer.add_channel(*schema, &topic, "json", &BTreeMap::new())?, 0));
+        }
+        let (channel, sequence) = channels.get_mut(hand).expect("inserted above");
+        let ts = timestamp(msg.sent_ns);
+        let json = serde_json::json!({
+            "timestamp": { "sec": ts.sec(), "nsec": ts.nsec() },
+            "input": input,
+            "seq": seq,
+            "sensor_t_s": t,
+            "sent_ns": msg.sent_ns,
+            "received_ns": log_time,
+        });
+        let header = mcap::records::MessageHeader {
+            channel_id: *channel,
+            sequence: *sequence,
+            log_time,
+            publish_time: msg.sent_ns,
+        };
+        writer.write_to_known_channel(&header, json.to_string().as_bytes())?;
+        *sequence = sequence.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Writes the Foxglove messages derived from one recorded message (commands, bridge statuses and operator
+    /// inputs give some).
     pub fn on_message<W: Write + Seek>(
         &mut self,
         writer: &mut mcap::Writer<W>,
@@ -420,6 +616,11 @@ impl McapView {
         msg: &wire::Message,
         log_time: u64,
     ) -> Result<(), mcap::McapError> {
+        match msg.body {
+            Body::Status(_) => return self.on_status(writer, key, msg, log_time),
+            Body::Glove { .. } | Body::Pose(_) => return self.on_input(writer, key, msg, log_time),
+            _ => {}
+        }
         let Body::Command(cmd) = &msg.body else { return Ok(()) };
         let Some(arm) = key.strip_suffix("/command").and_then(|k| k.strip_prefix("teleglove/")) else {
             return Ok(());

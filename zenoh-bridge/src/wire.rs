@@ -111,6 +111,9 @@ pub struct RobotState {
     pub commands: u64,
     /// Commands that broke a limit.
     pub limit_violations: u64,
+    /// The glove frames whose first command arrived since the previous state: (`glove_seq`, the robot's wall clock
+    /// at that arrival, ns since the Unix epoch).
+    pub glove_received: Vec<(u64, u64)>,
 }
 
 /// The counters of a bridge pair.
@@ -126,6 +129,72 @@ pub struct Counters {
     pub missed_periods: u64,
 }
 
+/// One latency stage over a window, µs (nearest-rank percentiles of `n` frames; all 0 when `n` is 0).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct StageLatency {
+    pub n: u32,
+    pub p50_us: f64,
+    pub p99_us: f64,
+}
+
+impl std::fmt::Display for StageLatency {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.n == 0 {
+            return write!(f, "-");
+        }
+        write!(f, "p50 {:.0} µs, p99 {:.0} µs", self.p50_us, self.p99_us)
+    }
+}
+
+/// Where a bridge pair's glove frames spent their time, each stage cumulative from the glove's `sent_ns` (see the
+/// schema's `Latency` table).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct LatencyReport {
+    /// Frames in the window.
+    pub window: u32,
+    /// Sent -> received by the bridge.
+    pub received: StageLatency,
+    /// -> pushed into the pipeline (fused).
+    pub fused: StageLatency,
+    /// -> the step that first reflects it ran (planned).
+    pub planned: StageLatency,
+    /// -> its command handed to zenoh.
+    pub command_put: StageLatency,
+    /// -> the robot received that command.
+    pub robot_received: StageLatency,
+    /// Arrival -> command put, every frame of the window.
+    pub in_bridge: StageLatency,
+    /// Frames whose `sent_ns` was no plausible time on the bridge's clock (replayed, or another clock).
+    pub untrusted_sent: u64,
+}
+
+impl LatencyReport {
+    /// The cumulative stages in order, with their names.
+    pub fn stages(&self) -> [(&'static str, StageLatency); 5] {
+        [
+            ("received", self.received),
+            ("fused", self.fused),
+            ("planned", self.planned),
+            ("command_put", self.command_put),
+            ("robot_received", self.robot_received),
+        ]
+    }
+}
+
+impl std::fmt::Display for LatencyReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "from glove sent ({} frames):", self.received.n)?;
+        for (name, s) in self.stages() {
+            write!(f, " {name} {s};")?;
+        }
+        write!(f, " in the bridge {}", self.in_bridge)?;
+        if self.untrusted_sent > 0 {
+            write!(f, "; {} frames with an implausible sent time (replayed?) left out", self.untrusted_sent)?;
+        }
+        Ok(())
+    }
+}
+
 /// A node's health report.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StatusReport {
@@ -138,6 +207,8 @@ pub struct StatusReport {
     pub counters: Counters,
     /// The clutch (absent from older statuses: engaged).
     pub engage: EngageState,
+    /// Latency per stage (absent from older statuses: empty).
+    pub latency: LatencyReport,
 }
 
 /// The operator's clutch input (level-triggered).
@@ -362,6 +433,9 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
         Body::State(s) => {
             let positions = Some(fbb.create_vector(&s.positions));
             let velocities = Some(fbb.create_vector(&s.velocities));
+            let (seqs, received): (Vec<u64>, Vec<u64>) = s.glove_received.iter().copied().unzip();
+            let glove_seqs = Some(fbb.create_vector(&seqs));
+            let glove_received_ns = Some(fbb.create_vector(&received));
             let args = fb::JointStateArgs {
                 seq: s.seq,
                 t: s.t,
@@ -369,12 +443,15 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
                 velocities,
                 commands: s.commands,
                 limit_violations: s.limit_violations,
+                glove_seqs,
+                glove_received_ns,
             };
             (fb::Body::JointState, fb::JointState::create(fbb, &args).as_union_value())
         }
         Body::Status(s) => {
             let node = Some(fbb.create_string(&s.node));
             let message = Some(fbb.create_string(&s.message));
+            let latency = Some(latency_table(fbb, &s.latency));
             let c = &s.counters;
             let args = fb::StatusArgs {
                 seq: s.seq,
@@ -391,6 +468,7 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
                 rejected: c.rejected,
                 missed_periods: c.missed_periods,
                 engage: engage_to_fb(s.engage),
+                latency,
             };
             (fb::Body::Status, fb::Status::create(fbb, &args).as_union_value())
         }
@@ -564,6 +642,7 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                 positions,
                 commands: s.commands(),
                 limit_violations: s.limit_violations(),
+                glove_received: glove_received(&s)?,
             })
         }
         fb::Body::Status => {
@@ -585,6 +664,7 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                     missed_periods: s.missed_periods(),
                 },
                 engage: engage_from_fb(s.engage()),
+                latency: s.latency().map(latency_from).transpose()?.unwrap_or_default(),
             })
         }
         fb::Body::Calibration => {
@@ -610,6 +690,54 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
         _ => return Err(WireError::Missing { field: "body" }),
     };
     Ok(Message { sent_ns: msg.sent_ns(), body })
+}
+
+fn stage_to_fb(s: &StageLatency) -> fb::StageLatency {
+    fb::StageLatency::new(s.n, s.p50_us, s.p99_us)
+}
+
+fn latency_table<'b>(fbb: &mut FlatBufferBuilder<'b>, l: &LatencyReport) -> WIPOffset<fb::Latency<'b>> {
+    let stages =
+        [l.received, l.fused, l.planned, l.command_put, l.robot_received, l.in_bridge].map(|s| stage_to_fb(&s));
+    let [received, fused, planned, command_put, robot_received, in_bridge] = &stages;
+    fb::Latency::create(
+        fbb,
+        &fb::LatencyArgs {
+            window: l.window,
+            received: Some(received),
+            fused: Some(fused),
+            planned: Some(planned),
+            command_put: Some(command_put),
+            robot_received: Some(robot_received),
+            in_bridge: Some(in_bridge),
+            untrusted_sent: l.untrusted_sent,
+        },
+    )
+}
+
+fn stage_from(field: &'static str, s: Option<&fb::StageLatency>) -> Result<StageLatency, WireError> {
+    let Some(s) = s else { return Ok(StageLatency::default()) };
+    Ok(StageLatency { n: s.n(), p50_us: finite_scalar(field, s.p50_us())?, p99_us: finite_scalar(field, s.p99_us())? })
+}
+
+fn latency_from(l: fb::Latency<'_>) -> Result<LatencyReport, WireError> {
+    Ok(LatencyReport {
+        window: l.window(),
+        received: stage_from("Latency.received", l.received())?,
+        fused: stage_from("Latency.fused", l.fused())?,
+        planned: stage_from("Latency.planned", l.planned())?,
+        command_put: stage_from("Latency.command_put", l.command_put())?,
+        robot_received: stage_from("Latency.robot_received", l.robot_received())?,
+        in_bridge: stage_from("Latency.in_bridge", l.in_bridge())?,
+        untrusted_sent: l.untrusted_sent(),
+    })
+}
+
+fn glove_received(s: &fb::JointState<'_>) -> Result<Vec<(u64, u64)>, WireError> {
+    let seqs = s.glove_seqs().map(|v| v.iter().collect::<Vec<u64>>()).unwrap_or_default();
+    let received = s.glove_received_ns().map(|v| v.iter().collect::<Vec<u64>>()).unwrap_or_default();
+    length("JointState.glove_received_ns", received.len(), seqs.len())?;
+    Ok(seqs.into_iter().zip(received).collect())
 }
 
 /// Verifies and converts a payload that must hold a body of `kind`.
@@ -776,6 +904,7 @@ mod tests {
                 velocities: vec![0.0],
                 commands: 10,
                 limit_violations: 0,
+                glove_received: vec![(7, 1_765_000_000_000_000_123), (8, 1_765_000_000_001_000_456)],
             }),
             Body::Status(StatusReport {
                 seq: 5,
@@ -794,6 +923,16 @@ mod tests {
                     missed_periods: 8,
                 },
                 engage: EngageState::Disengaged,
+                latency: LatencyReport {
+                    window: 100,
+                    received: StageLatency { n: 90, p50_us: 120.0, p99_us: 400.5 },
+                    fused: StageLatency { n: 90, p50_us: 180.0, p99_us: 500.0 },
+                    planned: StageLatency { n: 90, p50_us: 210.0, p99_us: 600.0 },
+                    command_put: StageLatency { n: 90, p50_us: 230.0, p99_us: 650.0 },
+                    robot_received: StageLatency { n: 90, p50_us: 330.0, p99_us: 900.0 },
+                    in_bridge: StageLatency { n: 100, p50_us: 110.0, p99_us: 250.0 },
+                    untrusted_sent: 10,
+                },
             }),
             Body::Engage(EngageInput { seq: 7, t: 4.5, engaged: true }),
             Body::Stop(StopRequest { seq: 8, reset: true, by: "safety".into() }),

@@ -441,8 +441,12 @@ pub struct SavedCalibration {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SavedCalibrationError {
-    #[error("the calibration file has format version {got}; this build reads version {expected}")]
-    Version { got: u32, expected: u32 },
+    #[error("calibration file format version {got}, this build reads version {expected}: calibrate again")]
+    Version { got: u64, expected: u32 },
+    #[error("the calibration file has no format version: not a calibration file of teleglove calibrate")]
+    NoVersion,
+    #[error("not a calibration file: {0}")]
+    Parse(String),
     #[error("the calibration file is for robot {file:?}, not {robot:?}: calibrate again for this robot")]
     OtherRobot { file: String, robot: String },
     #[error("the calibration file's reference configuration has {got} joints; robot {robot:?} has {expected}")]
@@ -472,11 +476,33 @@ impl SavedCalibration {
         }
     }
 
+    /// A file's contents (JSON, as `teleglove calibrate` writes it) for `robot`: its version first (a file of
+    /// another version is refused before its fields are read), then its fields, then [`SavedCalibration::check`].
+    /// The one loader of the CLI (`bridge --calibration`, `plan --calibration`) and the FMU (`calibration.file`).
+    pub fn from_json(text: &str, robot: &crate::robot::Robot) -> Result<SavedCalibration, SavedCalibrationError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| SavedCalibrationError::Parse(e.to_string()))?;
+        match value.get("version").and_then(serde_json::Value::as_u64) {
+            None => return Err(SavedCalibrationError::NoVersion),
+            Some(got) if got != u64::from(SAVED_CALIBRATION_VERSION) => {
+                return Err(SavedCalibrationError::Version { got, expected: SAVED_CALIBRATION_VERSION });
+            }
+            Some(_) => {}
+        }
+        let saved: SavedCalibration =
+            serde_json::from_value(value).map_err(|e| SavedCalibrationError::Parse(e.to_string()))?;
+        saved.check(robot)?;
+        Ok(saved)
+    }
+
     /// Checks that this file can drive `robot`: its version, its robot's name, its reference configuration's
     /// length, its hand length and its mapping's values.
     pub fn check(&self, robot: &crate::robot::Robot) -> Result<(), SavedCalibrationError> {
         if self.version != SAVED_CALIBRATION_VERSION {
-            return Err(SavedCalibrationError::Version { got: self.version, expected: SAVED_CALIBRATION_VERSION });
+            return Err(SavedCalibrationError::Version {
+                got: u64::from(self.version),
+                expected: SAVED_CALIBRATION_VERSION,
+            });
         }
         if self.robot != robot.name {
             return Err(SavedCalibrationError::OtherRobot { file: self.robot.clone(), robot: robot.name.clone() });
@@ -532,5 +558,35 @@ mod saved_tests {
         // The same file for another robot of another name.
         let panda = Robot::preset("panda").unwrap();
         assert!(matches!(good.check(&panda), Err(SavedCalibrationError::OtherRobot { .. })));
+    }
+
+    #[test]
+    fn the_json_loader_checks_the_version_first_then_the_fields_then_the_robot() {
+        let paper = Robot::preset("paper").unwrap();
+        let pipeline = crate::pipeline::Pipeline::new(crate::pipeline::PipelineConfig::new(
+            paper.clone(),
+            HandModel::human(0.19).unwrap(),
+        ))
+        .unwrap();
+        let good = SavedCalibration::new("alice", &paper, 0.19, pipeline.calibration().clone(), None);
+        let json = serde_json::to_string(&good).unwrap();
+        assert_eq!(SavedCalibration::from_json(&json, &paper), Ok(good.clone()));
+        // A version 2 file may hold anything else: it is refused for its version, not for its fields.
+        let v2 = r#"{"version": 2, "mapping": "something new"}"#;
+        assert_eq!(
+            SavedCalibration::from_json(v2, &paper),
+            Err(SavedCalibrationError::Version { got: 2, expected: SAVED_CALIBRATION_VERSION })
+        );
+        let cases: [(&str, fn(&SavedCalibrationError) -> bool); 3] = [
+            (r#"{"operator": "alice"}"#, |e| *e == SavedCalibrationError::NoVersion),
+            ("not json", |e| matches!(e, SavedCalibrationError::Parse(_))),
+            (r#"{"version": 1, "operator": "alice"}"#, |e| matches!(e, SavedCalibrationError::Parse(_))),
+        ];
+        for (text, expected) in cases {
+            let e = SavedCalibration::from_json(text, &paper).unwrap_err();
+            assert!(expected(&e), "{text}: {e}");
+        }
+        let panda = Robot::preset("panda").unwrap();
+        assert!(matches!(SavedCalibration::from_json(&json, &panda), Err(SavedCalibrationError::OtherRobot { .. })));
     }
 }

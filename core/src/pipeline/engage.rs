@@ -4,10 +4,12 @@
 //! States ([`EngageState`]):
 //! - `Engaged`: the pipeline copies the operator (the start state, so a stream without clutch inputs behaves as
 //!   before).
-//! - `Disengaged` (the clutch is open): the arm comes to a smooth, jerk-limited stop ([`Pipeline::hold_arm`]) and
-//!   holds; tracker poses are taken but not used, so the operator may move the hand freely. The fingers keep
-//!   following the glove (they have no offset to re-anchor, and the fist gesture is read from them), and the
-//!   glove's sensor fusion keeps running.
+//! - `Disengaged` (the clutch is open): the arm and the fingers come to a smooth, jerk-limited stop
+//!   ([`Pipeline::hold_arm`], [`Pipeline::hold_fingers`]) and hold; tracker poses are taken but not used, so the
+//!   operator may move the hand freely, and glove frames are read ([`Pipeline::read_glove`]: the sensor fusion
+//!   keeps running and the fist gesture is read from them) but move no finger, so the fist that disengages does
+//!   not close the robot's hand. A re-engage lets the fingers follow the glove again from where they stand (they
+//!   have no offset to re-anchor).
 //! - `Stopped` (latched): the arm and the fingers stop as fast as their acceleration and jerk limits allow
 //!   ([`Pipeline::halt`]) and stay stopped; every input is refused ([`Rejected::Stopped`]) until [`Clutch::reset`],
 //!   which leaves the clutch `Disengaged`: the next engage input engages, re-anchored.
@@ -311,10 +313,14 @@ impl Clutch {
         }
     }
 
-    /// Does to `pipeline` what `transition` asks: hold the arm on a disengage, halt everything on a stop.
+    /// Does to `pipeline` what `transition` asks: hold the arm and the fingers on a disengage, halt everything on a
+    /// stop.
     pub fn apply(&self, pipeline: &mut Pipeline, transition: Transition) {
         match transition {
-            Transition::Disengaged => pipeline.hold_arm(),
+            Transition::Disengaged => {
+                pipeline.hold_arm();
+                pipeline.hold_fingers();
+            }
             Transition::Stopped => pipeline.halt(),
             Transition::None | Transition::Engaged | Transition::Reset | Transition::Refused => {}
         }
@@ -354,17 +360,24 @@ impl Clutch {
         }
     }
 
-    /// A glove frame through the clutch into `pipeline` (refused while stopped), then the fist gesture on the
-    /// fingers' new targets. Returns the gesture's transition, applied.
+    /// A glove frame through the clutch into `pipeline` (refused while stopped; read but moving no finger while
+    /// disengaged), then the fist gesture on the finger targets the frame gives. Returns the gesture's
+    /// transition, applied.
     pub fn push_glove(&mut self, pipeline: &mut Pipeline, frame: &GloveFrame) -> Result<Transition, Rejected> {
-        if self.state == EngageState::Stopped {
-            return Err(Rejected::Stopped);
-        }
-        pipeline.push_glove(frame)?;
+        let targets = match self.state {
+            EngageState::Stopped => return Err(Rejected::Stopped),
+            EngageState::Disengaged => pipeline.read_glove(frame)?,
+            EngageState::Engaged if self.config.gesture.is_none() => {
+                return pipeline.push_glove(frame).map(|()| Transition::None);
+            }
+            EngageState::Engaged => {
+                pipeline.push_glove(frame)?;
+                pipeline.finger_targets().to_vec()
+            }
+        };
         if self.config.gesture.is_none() {
             return Ok(Transition::None);
         }
-        let targets = pipeline.finger_targets();
         let flexion = targets.iter().sum::<f64>() / targets.len().max(1) as f64;
         let t = self.gesture(frame.t, flexion);
         self.apply(pipeline, t);

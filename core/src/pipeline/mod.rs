@@ -811,14 +811,27 @@ impl Pipeline {
 
     /// Takes a glove frame: new finger targets. A bad frame is rejected, counted and reported in the next row.
     pub fn push_glove(&mut self, frame: &GloveFrame) -> Result<(), Rejected> {
+        self.take_glove(frame, true).map(|_| ())
+    }
+
+    /// Takes a glove frame as [`Pipeline::push_glove`] does (checked, fused, counted, keeping the glove alive) but
+    /// leaves the fingers where they are going: the clutch's hold (see [`engage`]). Returns the finger targets the
+    /// frame gives (rad, as [`Pipeline::finger_targets`]), for the fist gesture.
+    pub fn read_glove(&mut self, frame: &GloveFrame) -> Result<Vec<f64>, Rejected> {
+        self.take_glove(frame, false)
+    }
+
+    fn take_glove(&mut self, frame: &GloveFrame, apply: bool) -> Result<Vec<f64>, Rejected> {
         let res = self.glove_targets(frame);
         match res {
             Ok(targets) => {
-                let outcome = self.fingers.set_target(&targets);
-                self.limited |= outcome.clamped;
+                if apply {
+                    let outcome = self.fingers.set_target(&targets);
+                    self.limited |= outcome.clamped;
+                }
                 self.glove_clock = Some(StreamClock { seq: frame.seq, t: frame.t, step: self.n_steps });
                 self.stats.n_glove_frames += 1;
-                Ok(())
+                Ok(targets)
             }
             Err(e) => {
                 self.stats.n_glove_rejected += 1;
@@ -965,6 +978,12 @@ impl Pipeline {
         self.ik_vel.iter_mut().for_each(|v| *v = 0.0);
         self.filter_fresh = true;
         self.pose_clock = None;
+    }
+
+    /// The clutch's hold of the hand (see [`engage`]): the fingers come to a smooth stop; glove frames pushed with
+    /// [`Pipeline::read_glove`] then leave them there.
+    pub fn hold_fingers(&mut self) {
+        self.fingers.stop();
     }
 
     /// The latched stop (see [`engage`]): the arm and the fingers stop as fast as their limits allow and hold;

@@ -1045,6 +1045,166 @@ impl<'a> Imu {
 
 }
 
+/// One latency stage over the status window, µs: nearest-rank percentiles of `n` frames (all 0 when n is 0).
+// struct StageLatency, aligned to 8
+#[repr(transparent)]
+#[derive(Clone, Copy, PartialEq)]
+pub struct StageLatency(pub [u8; 24]);
+impl Default for StageLatency { 
+  fn default() -> Self { 
+    Self([0; 24])
+  }
+}
+impl ::core::fmt::Debug for StageLatency {
+  fn fmt(&self, f: &mut ::core::fmt::Formatter) -> ::core::fmt::Result {
+    f.debug_struct("StageLatency")
+      .field("n", &self.n())
+      .field("p50_us", &self.p50_us())
+      .field("p99_us", &self.p99_us())
+      .finish()
+  }
+}
+
+impl ::flatbuffers::SimpleToVerifyInSlice for StageLatency {}
+impl<'a> ::flatbuffers::Follow<'a> for StageLatency {
+  type Inner = &'a StageLatency;
+  #[inline]
+  unsafe fn follow(buf: &'a [u8], loc: usize) -> Self::Inner {
+    unsafe { <&'a StageLatency>::follow(buf, loc) }
+  }
+}
+impl<'a> ::flatbuffers::Follow<'a> for &'a StageLatency {
+  type Inner = &'a StageLatency;
+  #[inline]
+  unsafe fn follow(buf: &'a [u8], loc: usize) -> Self::Inner {
+    unsafe { ::flatbuffers::follow_cast_ref::<StageLatency>(buf, loc) }
+  }
+}
+impl<'b> ::flatbuffers::Push for StageLatency {
+    type Output = StageLatency;
+    #[inline]
+    unsafe fn push(&self, dst: &mut [u8], _written_len: usize) {
+        let src = unsafe { ::core::slice::from_raw_parts(self as *const StageLatency as *const u8, <Self as ::flatbuffers::Push>::size()) };
+        dst.copy_from_slice(src);
+    }
+    #[inline]
+    fn alignment() -> ::flatbuffers::PushAlignment {
+        ::flatbuffers::PushAlignment::new(8)
+    }
+}
+
+impl<'a> ::flatbuffers::Verifiable for StageLatency {
+  #[inline]
+  fn run_verifier(
+    v: &mut ::flatbuffers::Verifier, pos: usize
+  ) -> Result<(), ::flatbuffers::InvalidFlatbuffer> {
+    v.in_buffer::<Self>(pos)
+  }
+}
+
+impl<'a> StageLatency {
+  #[allow(clippy::too_many_arguments)]
+  pub fn new(
+    n: u32,
+    p50_us: f64,
+    p99_us: f64,
+  ) -> Self {
+    let mut s = Self([0; 24]);
+    s.set_n(n);
+    s.set_p50_us(p50_us);
+    s.set_p99_us(p99_us);
+    s
+  }
+
+  pub fn n(&self) -> u32 {
+    let mut mem = ::core::mem::MaybeUninit::<<u32 as ::flatbuffers::EndianScalar>::Scalar>::uninit();
+    // Safety:
+    // Created from a valid Table for this object
+    // Which contains a valid value in this slot
+    ::flatbuffers::EndianScalar::from_little_endian(unsafe {
+      ::core::ptr::copy_nonoverlapping(
+        self.0[0..].as_ptr(),
+        mem.as_mut_ptr() as *mut u8,
+        ::core::mem::size_of::<<u32 as ::flatbuffers::EndianScalar>::Scalar>(),
+      );
+      mem.assume_init()
+    })
+  }
+
+  pub fn set_n(&mut self, x: u32) {
+    let x_le = ::flatbuffers::EndianScalar::to_little_endian(x);
+    // Safety:
+    // Created from a valid Table for this object
+    // Which contains a valid value in this slot
+    unsafe {
+      ::core::ptr::copy_nonoverlapping(
+        &x_le as *const _ as *const u8,
+        self.0[0..].as_mut_ptr(),
+        ::core::mem::size_of::<<u32 as ::flatbuffers::EndianScalar>::Scalar>(),
+      );
+    }
+  }
+
+  pub fn p50_us(&self) -> f64 {
+    let mut mem = ::core::mem::MaybeUninit::<<f64 as ::flatbuffers::EndianScalar>::Scalar>::uninit();
+    // Safety:
+    // Created from a valid Table for this object
+    // Which contains a valid value in this slot
+    ::flatbuffers::EndianScalar::from_little_endian(unsafe {
+      ::core::ptr::copy_nonoverlapping(
+        self.0[8..].as_ptr(),
+        mem.as_mut_ptr() as *mut u8,
+        ::core::mem::size_of::<<f64 as ::flatbuffers::EndianScalar>::Scalar>(),
+      );
+      mem.assume_init()
+    })
+  }
+
+  pub fn set_p50_us(&mut self, x: f64) {
+    let x_le = ::flatbuffers::EndianScalar::to_little_endian(x);
+    // Safety:
+    // Created from a valid Table for this object
+    // Which contains a valid value in this slot
+    unsafe {
+      ::core::ptr::copy_nonoverlapping(
+        &x_le as *const _ as *const u8,
+        self.0[8..].as_mut_ptr(),
+        ::core::mem::size_of::<<f64 as ::flatbuffers::EndianScalar>::Scalar>(),
+      );
+    }
+  }
+
+  pub fn p99_us(&self) -> f64 {
+    let mut mem = ::core::mem::MaybeUninit::<<f64 as ::flatbuffers::EndianScalar>::Scalar>::uninit();
+    // Safety:
+    // Created from a valid Table for this object
+    // Which contains a valid value in this slot
+    ::flatbuffers::EndianScalar::from_little_endian(unsafe {
+      ::core::ptr::copy_nonoverlapping(
+        self.0[16..].as_ptr(),
+        mem.as_mut_ptr() as *mut u8,
+        ::core::mem::size_of::<<f64 as ::flatbuffers::EndianScalar>::Scalar>(),
+      );
+      mem.assume_init()
+    })
+  }
+
+  pub fn set_p99_us(&mut self, x: f64) {
+    let x_le = ::flatbuffers::EndianScalar::to_little_endian(x);
+    // Safety:
+    // Created from a valid Table for this object
+    // Which contains a valid value in this slot
+    unsafe {
+      ::core::ptr::copy_nonoverlapping(
+        &x_le as *const _ as *const u8,
+        self.0[16..].as_mut_ptr(),
+        ::core::mem::size_of::<<f64 as ::flatbuffers::EndianScalar>::Scalar>(),
+      );
+    }
+  }
+
+}
+
 pub enum InertialDataOffset {}
 #[derive(Copy, Clone, PartialEq)]
 
@@ -2334,6 +2494,8 @@ impl<'a> JointState<'a> {
   pub const VT_VELOCITIES: ::flatbuffers::VOffsetT = 10;
   pub const VT_COMMANDS: ::flatbuffers::VOffsetT = 12;
   pub const VT_LIMIT_VIOLATIONS: ::flatbuffers::VOffsetT = 14;
+  pub const VT_GLOVE_SEQS: ::flatbuffers::VOffsetT = 16;
+  pub const VT_GLOVE_RECEIVED_NS: ::flatbuffers::VOffsetT = 18;
 
   #[inline]
   pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
@@ -2349,6 +2511,8 @@ impl<'a> JointState<'a> {
     builder.add_commands(args.commands);
     builder.add_t(args.t);
     builder.add_seq(args.seq);
+    if let Some(x) = args.glove_received_ns { builder.add_glove_received_ns(x); }
+    if let Some(x) = args.glove_seqs { builder.add_glove_seqs(x); }
     if let Some(x) = args.velocities { builder.add_velocities(x); }
     if let Some(x) = args.positions { builder.add_positions(x); }
     builder.finish()
@@ -2402,6 +2566,23 @@ impl<'a> JointState<'a> {
     // which contains a valid value in this slot
     unsafe { self._tab.get::<u64>(JointState::VT_LIMIT_VIOLATIONS, Some(0)).unwrap()}
   }
+  /// The glove frames whose first command (the first with that `JointCommand.glove_seq`) arrived since the
+  /// previous state: their sequence numbers and, at the same index, the robot's wall clock at that arrival (ns
+  /// since the Unix epoch). The bridge joins them with its own stages (`Status.latency.robot_received`).
+  #[inline]
+  pub fn glove_seqs(&self) -> Option<::flatbuffers::Vector<'a, u64>> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<::flatbuffers::ForwardsUOffset<::flatbuffers::Vector<'a, u64>>>(JointState::VT_GLOVE_SEQS, None)}
+  }
+  #[inline]
+  pub fn glove_received_ns(&self) -> Option<::flatbuffers::Vector<'a, u64>> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<::flatbuffers::ForwardsUOffset<::flatbuffers::Vector<'a, u64>>>(JointState::VT_GLOVE_RECEIVED_NS, None)}
+  }
 }
 
 impl ::flatbuffers::Verifiable for JointState<'_> {
@@ -2416,6 +2597,8 @@ impl ::flatbuffers::Verifiable for JointState<'_> {
      .visit_field::<::flatbuffers::ForwardsUOffset<::flatbuffers::Vector<'_, f64>>>("velocities", Self::VT_VELOCITIES, false)?
      .visit_field::<u64>("commands", Self::VT_COMMANDS, false)?
      .visit_field::<u64>("limit_violations", Self::VT_LIMIT_VIOLATIONS, false)?
+     .visit_field::<::flatbuffers::ForwardsUOffset<::flatbuffers::Vector<'_, u64>>>("glove_seqs", Self::VT_GLOVE_SEQS, false)?
+     .visit_field::<::flatbuffers::ForwardsUOffset<::flatbuffers::Vector<'_, u64>>>("glove_received_ns", Self::VT_GLOVE_RECEIVED_NS, false)?
      .finish();
     Ok(())
   }
@@ -2427,6 +2610,8 @@ pub struct JointStateArgs<'a> {
     pub velocities: Option<::flatbuffers::WIPOffset<::flatbuffers::Vector<'a, f64>>>,
     pub commands: u64,
     pub limit_violations: u64,
+    pub glove_seqs: Option<::flatbuffers::WIPOffset<::flatbuffers::Vector<'a, u64>>>,
+    pub glove_received_ns: Option<::flatbuffers::WIPOffset<::flatbuffers::Vector<'a, u64>>>,
 }
 impl<'a> Default for JointStateArgs<'a> {
   #[inline]
@@ -2438,6 +2623,8 @@ impl<'a> Default for JointStateArgs<'a> {
       velocities: None,
       commands: 0,
       limit_violations: 0,
+      glove_seqs: None,
+      glove_received_ns: None,
     }
   }
 }
@@ -2472,6 +2659,14 @@ impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> JointStateBuilder<'a, 'b, A> 
     self.fbb_.push_slot::<u64>(JointState::VT_LIMIT_VIOLATIONS, limit_violations, 0);
   }
   #[inline]
+  pub fn add_glove_seqs(&mut self, glove_seqs: ::flatbuffers::WIPOffset<::flatbuffers::Vector<'b , u64>>) {
+    self.fbb_.push_slot_always::<::flatbuffers::WIPOffset<_>>(JointState::VT_GLOVE_SEQS, glove_seqs);
+  }
+  #[inline]
+  pub fn add_glove_received_ns(&mut self, glove_received_ns: ::flatbuffers::WIPOffset<::flatbuffers::Vector<'b , u64>>) {
+    self.fbb_.push_slot_always::<::flatbuffers::WIPOffset<_>>(JointState::VT_GLOVE_RECEIVED_NS, glove_received_ns);
+  }
+  #[inline]
   pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> JointStateBuilder<'a, 'b, A> {
     let start = _fbb.start_table();
     JointStateBuilder {
@@ -2495,6 +2690,238 @@ impl ::core::fmt::Debug for JointState<'_> {
       ds.field("velocities", &self.velocities());
       ds.field("commands", &self.commands());
       ds.field("limit_violations", &self.limit_violations());
+      ds.field("glove_seqs", &self.glove_seqs());
+      ds.field("glove_received_ns", &self.glove_received_ns());
+      ds.finish()
+  }
+}
+pub enum LatencyOffset {}
+#[derive(Copy, Clone, PartialEq)]
+
+/// Where the glove frames' time went, over the bridge pair's window (its last `window` frames, the ones that
+/// reached a command). Every stage is cumulative from the glove message's `sent_ns` (the glove's wall clock) to
+/// the end of that stage, so each is at least the one before it: the percentiles of every stage are taken over
+/// the same frames (those the robot reported, when it reported any; else all the trusted ones). Meaningful only
+/// when the glove and the bridge share one clock (one machine, or synchronised clocks).
+pub struct Latency<'a> {
+  pub _tab: ::flatbuffers::Table<'a>,
+}
+
+impl<'a> ::flatbuffers::Follow<'a> for Latency<'a> {
+  type Inner = Latency<'a>;
+  #[inline]
+  unsafe fn follow(buf: &'a [u8], loc: usize) -> Self::Inner {
+    Self { _tab: unsafe { ::flatbuffers::Table::new(buf, loc) } }
+  }
+}
+
+impl<'a> Latency<'a> {
+  pub const VT_WINDOW: ::flatbuffers::VOffsetT = 4;
+  pub const VT_RECEIVED: ::flatbuffers::VOffsetT = 6;
+  pub const VT_FUSED: ::flatbuffers::VOffsetT = 8;
+  pub const VT_PLANNED: ::flatbuffers::VOffsetT = 10;
+  pub const VT_COMMAND_PUT: ::flatbuffers::VOffsetT = 12;
+  pub const VT_ROBOT_RECEIVED: ::flatbuffers::VOffsetT = 14;
+  pub const VT_IN_BRIDGE: ::flatbuffers::VOffsetT = 16;
+  pub const VT_UNTRUSTED_SENT: ::flatbuffers::VOffsetT = 18;
+
+  #[inline]
+  pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
+    Latency { _tab: table }
+  }
+  #[allow(unused_mut)]
+  pub fn create<'bldr: 'args, 'args: 'mut_bldr, 'mut_bldr, A: ::flatbuffers::Allocator + 'bldr>(
+    _fbb: &'mut_bldr mut ::flatbuffers::FlatBufferBuilder<'bldr, A>,
+    args: &'args LatencyArgs<'args>
+  ) -> ::flatbuffers::WIPOffset<Latency<'bldr>> {
+    let mut builder = LatencyBuilder::new(_fbb);
+    builder.add_untrusted_sent(args.untrusted_sent);
+    if let Some(x) = args.in_bridge { builder.add_in_bridge(x); }
+    if let Some(x) = args.robot_received { builder.add_robot_received(x); }
+    if let Some(x) = args.command_put { builder.add_command_put(x); }
+    if let Some(x) = args.planned { builder.add_planned(x); }
+    if let Some(x) = args.fused { builder.add_fused(x); }
+    if let Some(x) = args.received { builder.add_received(x); }
+    builder.add_window(args.window);
+    builder.finish()
+  }
+
+
+  /// Frames in the window.
+  #[inline]
+  pub fn window(&self) -> u32 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<u32>(Latency::VT_WINDOW, Some(0)).unwrap()}
+  }
+  /// sent -> the bridge received the frame (the network).
+  #[inline]
+  pub fn received(&self) -> Option<&'a StageLatency> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<StageLatency>(Latency::VT_RECEIVED, None)}
+  }
+  /// -> pushed into the pipeline (fusion and the fingers' retargeting).
+  #[inline]
+  pub fn fused(&self) -> Option<&'a StageLatency> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<StageLatency>(Latency::VT_FUSED, None)}
+  }
+  /// -> the control step that first reflects it ran (IK target and trajectory).
+  #[inline]
+  pub fn planned(&self) -> Option<&'a StageLatency> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<StageLatency>(Latency::VT_PLANNED, None)}
+  }
+  /// -> its joint command handed to zenoh.
+  #[inline]
+  pub fn command_put(&self) -> Option<&'a StageLatency> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<StageLatency>(Latency::VT_COMMAND_PUT, None)}
+  }
+  /// -> the robot received that command (from its `JointState.glove_received_ns`; n = 0 when it reports none).
+  #[inline]
+  pub fn robot_received(&self) -> Option<&'a StageLatency> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<StageLatency>(Latency::VT_ROBOT_RECEIVED, None)}
+  }
+  /// From the frame's arrival to its command put, every frame in the window (trusted `sent_ns` or not).
+  #[inline]
+  pub fn in_bridge(&self) -> Option<&'a StageLatency> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<StageLatency>(Latency::VT_IN_BRIDGE, None)}
+  }
+  /// Frames, since the pair started, whose `sent_ns` is no plausible time on the bridge's clock (later than the
+  /// arrival, or more than 1 s before it: a replayed recording's original times, or another machine's clock):
+  /// they count in `in_bridge` only, never as a latency from `sent_ns`.
+  #[inline]
+  pub fn untrusted_sent(&self) -> u64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<u64>(Latency::VT_UNTRUSTED_SENT, Some(0)).unwrap()}
+  }
+}
+
+impl ::flatbuffers::Verifiable for Latency<'_> {
+  #[inline]
+  fn run_verifier(
+    v: &mut ::flatbuffers::Verifier, pos: usize
+  ) -> Result<(), ::flatbuffers::InvalidFlatbuffer> {
+    v.visit_table(pos)?
+     .visit_field::<u32>("window", Self::VT_WINDOW, false)?
+     .visit_field::<StageLatency>("received", Self::VT_RECEIVED, false)?
+     .visit_field::<StageLatency>("fused", Self::VT_FUSED, false)?
+     .visit_field::<StageLatency>("planned", Self::VT_PLANNED, false)?
+     .visit_field::<StageLatency>("command_put", Self::VT_COMMAND_PUT, false)?
+     .visit_field::<StageLatency>("robot_received", Self::VT_ROBOT_RECEIVED, false)?
+     .visit_field::<StageLatency>("in_bridge", Self::VT_IN_BRIDGE, false)?
+     .visit_field::<u64>("untrusted_sent", Self::VT_UNTRUSTED_SENT, false)?
+     .finish();
+    Ok(())
+  }
+}
+pub struct LatencyArgs<'a> {
+    pub window: u32,
+    pub received: Option<&'a StageLatency>,
+    pub fused: Option<&'a StageLatency>,
+    pub planned: Option<&'a StageLatency>,
+    pub command_put: Option<&'a StageLatency>,
+    pub robot_received: Option<&'a StageLatency>,
+    pub in_bridge: Option<&'a StageLatency>,
+    pub untrusted_sent: u64,
+}
+impl<'a> Default for LatencyArgs<'a> {
+  #[inline]
+  fn default() -> Self {
+    LatencyArgs {
+      window: 0,
+      received: None,
+      fused: None,
+      planned: None,
+      command_put: None,
+      robot_received: None,
+      in_bridge: None,
+      untrusted_sent: 0,
+    }
+  }
+}
+
+pub struct LatencyBuilder<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> {
+  fbb_: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>,
+  start_: ::flatbuffers::WIPOffset<::flatbuffers::TableUnfinishedWIPOffset>,
+}
+impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> LatencyBuilder<'a, 'b, A> {
+  #[inline]
+  pub fn add_window(&mut self, window: u32) {
+    self.fbb_.push_slot::<u32>(Latency::VT_WINDOW, window, 0);
+  }
+  #[inline]
+  pub fn add_received(&mut self, received: &StageLatency) {
+    self.fbb_.push_slot_always::<&StageLatency>(Latency::VT_RECEIVED, received);
+  }
+  #[inline]
+  pub fn add_fused(&mut self, fused: &StageLatency) {
+    self.fbb_.push_slot_always::<&StageLatency>(Latency::VT_FUSED, fused);
+  }
+  #[inline]
+  pub fn add_planned(&mut self, planned: &StageLatency) {
+    self.fbb_.push_slot_always::<&StageLatency>(Latency::VT_PLANNED, planned);
+  }
+  #[inline]
+  pub fn add_command_put(&mut self, command_put: &StageLatency) {
+    self.fbb_.push_slot_always::<&StageLatency>(Latency::VT_COMMAND_PUT, command_put);
+  }
+  #[inline]
+  pub fn add_robot_received(&mut self, robot_received: &StageLatency) {
+    self.fbb_.push_slot_always::<&StageLatency>(Latency::VT_ROBOT_RECEIVED, robot_received);
+  }
+  #[inline]
+  pub fn add_in_bridge(&mut self, in_bridge: &StageLatency) {
+    self.fbb_.push_slot_always::<&StageLatency>(Latency::VT_IN_BRIDGE, in_bridge);
+  }
+  #[inline]
+  pub fn add_untrusted_sent(&mut self, untrusted_sent: u64) {
+    self.fbb_.push_slot::<u64>(Latency::VT_UNTRUSTED_SENT, untrusted_sent, 0);
+  }
+  #[inline]
+  pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> LatencyBuilder<'a, 'b, A> {
+    let start = _fbb.start_table();
+    LatencyBuilder {
+      fbb_: _fbb,
+      start_: start,
+    }
+  }
+  #[inline]
+  pub fn finish(self) -> ::flatbuffers::WIPOffset<Latency<'a>> {
+    let o = self.fbb_.end_table(self.start_);
+    ::flatbuffers::WIPOffset::new(o.value())
+  }
+}
+
+impl ::core::fmt::Debug for Latency<'_> {
+  fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
+    let mut ds = f.debug_struct("Latency");
+      ds.field("window", &self.window());
+      ds.field("received", &self.received());
+      ds.field("fused", &self.fused());
+      ds.field("planned", &self.planned());
+      ds.field("command_put", &self.command_put());
+      ds.field("robot_received", &self.robot_received());
+      ds.field("in_bridge", &self.in_bridge());
+      ds.field("untrusted_sent", &self.untrusted_sent());
       ds.finish()
   }
 }
@@ -2529,6 +2956,7 @@ impl<'a> Status<'a> {
   pub const VT_REJECTED: ::flatbuffers::VOffsetT = 26;
   pub const VT_MISSED_PERIODS: ::flatbuffers::VOffsetT = 28;
   pub const VT_ENGAGE: ::flatbuffers::VOffsetT = 30;
+  pub const VT_LATENCY: ::flatbuffers::VOffsetT = 32;
 
   #[inline]
   pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
@@ -2550,6 +2978,7 @@ impl<'a> Status<'a> {
     builder.add_glove_frames(args.glove_frames);
     builder.add_t(args.t);
     builder.add_seq(args.seq);
+    if let Some(x) = args.latency { builder.add_latency(x); }
     if let Some(x) = args.message { builder.add_message(x); }
     if let Some(x) = args.node { builder.add_node(x); }
     builder.add_engage(args.engage);
@@ -2664,6 +3093,14 @@ impl<'a> Status<'a> {
     // which contains a valid value in this slot
     unsafe { self._tab.get::<EngageState>(Status::VT_ENGAGE, Some(EngageState::Engaged)).unwrap()}
   }
+  /// Latency per stage, glove sent to robot received (absent from older bridges).
+  #[inline]
+  pub fn latency(&self) -> Option<Latency<'a>> {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<::flatbuffers::ForwardsUOffset<Latency>>(Status::VT_LATENCY, None)}
+  }
 }
 
 impl ::flatbuffers::Verifiable for Status<'_> {
@@ -2686,6 +3123,7 @@ impl ::flatbuffers::Verifiable for Status<'_> {
      .visit_field::<u64>("rejected", Self::VT_REJECTED, false)?
      .visit_field::<u64>("missed_periods", Self::VT_MISSED_PERIODS, false)?
      .visit_field::<EngageState>("engage", Self::VT_ENGAGE, false)?
+     .visit_field::<::flatbuffers::ForwardsUOffset<Latency>>("latency", Self::VT_LATENCY, false)?
      .finish();
     Ok(())
   }
@@ -2705,6 +3143,7 @@ pub struct StatusArgs<'a> {
     pub rejected: u64,
     pub missed_periods: u64,
     pub engage: EngageState,
+    pub latency: Option<::flatbuffers::WIPOffset<Latency<'a>>>,
 }
 impl<'a> Default for StatusArgs<'a> {
   #[inline]
@@ -2724,6 +3163,7 @@ impl<'a> Default for StatusArgs<'a> {
       rejected: 0,
       missed_periods: 0,
       engage: EngageState::Engaged,
+      latency: None,
     }
   }
 }
@@ -2790,6 +3230,10 @@ impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> StatusBuilder<'a, 'b, A> {
     self.fbb_.push_slot::<EngageState>(Status::VT_ENGAGE, engage, EngageState::Engaged);
   }
   #[inline]
+  pub fn add_latency(&mut self, latency: ::flatbuffers::WIPOffset<Latency<'b >>) {
+    self.fbb_.push_slot_always::<::flatbuffers::WIPOffset<Latency>>(Status::VT_LATENCY, latency);
+  }
+  #[inline]
   pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> StatusBuilder<'a, 'b, A> {
     let start = _fbb.start_table();
     StatusBuilder {
@@ -2821,6 +3265,7 @@ impl ::core::fmt::Debug for Status<'_> {
       ds.field("rejected", &self.rejected());
       ds.field("missed_periods", &self.missed_periods());
       ds.field("engage", &self.engage());
+      ds.field("latency", &self.latency());
       ds.finish()
   }
 }

@@ -334,3 +334,37 @@ fn a_fist_on_the_glove_toggles_the_clutch_through_the_pipeline() {
     // The fingers' targets lag no frame behind the glove: each fist toggles 0.5 s after it closed.
     assert_eq!(changes, vec![(100, Transition::Disengaged), (250, Transition::Engaged)]);
 }
+
+/// Disengaged, the fingers hold whatever the glove does: the fist that re-engages does not close the robot's
+/// hand while the clutch is open, and engaged again the fingers follow the glove from where they stand.
+#[test]
+fn disengaged_the_fingers_hold_and_follow_again_after_the_engage() {
+    let mut p = pipeline();
+    let mut c = Clutch::new(ClutchConfig { anchor: AnchorMode::Position, gesture: Some(FistGesture::default()) });
+    let n_arm = p.n_arm_joints();
+    // Glove at 100 Hz: open 0.5 s, fist 1 s (disengages at 1.0 s), open 1 s, fist 1 s (engages at 3.0 s), open.
+    let flex = |t: f64| if (0.5..1.5).contains(&t) || (2.5..3.5).contains(&t) { 1.4 } else { 0.1 };
+    let mut rows: Vec<(f64, EngageState, Vec<f64>)> = Vec::new();
+    for k in 0..450u64 {
+        let t = k as f64 * 0.01;
+        c.push_glove(&mut p, &glove(k, t, flex(t))).unwrap();
+        for _ in 0..10 {
+            rows.push((t, c.state(), p.step().pos[n_arm..].to_vec()));
+        }
+    }
+    let spread = |from: f64, to: f64| {
+        let w: Vec<&Vec<f64>> = rows.iter().filter(|r| r.0 >= from && r.0 < to).map(|r| &r.2).collect();
+        w.iter().flat_map(|q| q.iter().zip(w[0]).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
+    };
+    let state_at = |t: f64| rows.iter().find(|r| r.0 >= t).unwrap().1;
+    assert_eq!((state_at(0.9), state_at(1.1), state_at(2.9), state_at(3.1)), {
+        use EngageState::*;
+        (Engaged, Disengaged, Disengaged, Engaged)
+    });
+    // The fingers had closed with the fist while it was held engaged; after their smooth stop they stay there
+    // through the opening (1.5 s) and the closing (2.5 s) of the glove.
+    assert!(spread(0.5, 1.0) > 0.5, "the fingers follow the glove while engaged");
+    assert_eq!(spread(1.3, 3.0), 0.0, "disengaged, the fingers hold");
+    // Engaged again: they follow the glove's opening at 3.5 s.
+    assert!(spread(3.0, 4.5) > 0.5, "engaged again, the fingers follow");
+}

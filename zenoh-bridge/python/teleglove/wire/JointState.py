@@ -116,8 +116,65 @@ class JointState(object):
             return self._tab.Get(flatbuffers.number_types.Uint64Flags, o + self._tab.Pos)
         return 0
 
+    # The glove frames whose first command (the first with that `JointCommand.glove_seq`) arrived since the
+    # previous state: their sequence numbers and, at the same index, the robot's wall clock at that arrival (ns
+    # since the Unix epoch). The bridge joins them with its own stages (`Status.latency.robot_received`).
+    # JointState
+    def GloveSeqs(self, j):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(16))
+        if o != 0:
+            a = self._tab.Vector(o)
+            return self._tab.Get(flatbuffers.number_types.Uint64Flags, a + flatbuffers.number_types.UOffsetTFlags.py_type(j * 8))
+        return 0
+
+    # JointState
+    def GloveSeqsAsNumpy(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(16))
+        if o != 0:
+            return self._tab.GetVectorAsNumpy(flatbuffers.number_types.Uint64Flags, o)
+        return 0
+
+    # JointState
+    def GloveSeqsLength(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(16))
+        if o != 0:
+            return self._tab.VectorLen(o)
+        return 0
+
+    # JointState
+    def GloveSeqsIsNone(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(16))
+        return o == 0
+
+    # JointState
+    def GloveReceivedNs(self, j):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(18))
+        if o != 0:
+            a = self._tab.Vector(o)
+            return self._tab.Get(flatbuffers.number_types.Uint64Flags, a + flatbuffers.number_types.UOffsetTFlags.py_type(j * 8))
+        return 0
+
+    # JointState
+    def GloveReceivedNsAsNumpy(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(18))
+        if o != 0:
+            return self._tab.GetVectorAsNumpy(flatbuffers.number_types.Uint64Flags, o)
+        return 0
+
+    # JointState
+    def GloveReceivedNsLength(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(18))
+        if o != 0:
+            return self._tab.VectorLen(o)
+        return 0
+
+    # JointState
+    def GloveReceivedNsIsNone(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(18))
+        return o == 0
+
 def JointStateStart(builder):
-    builder.StartObject(6)
+    builder.StartObject(8)
 
 def Start(builder):
     JointStateStart(builder)
@@ -169,6 +226,30 @@ def JointStateAddLimitViolations(builder, limitViolations):
 
 def AddLimitViolations(builder, limitViolations):
     JointStateAddLimitViolations(builder, limitViolations)
+
+def JointStateAddGloveSeqs(builder, gloveSeqs):
+    builder.PrependUOffsetTRelativeSlot(6, flatbuffers.number_types.UOffsetTFlags.py_type(gloveSeqs), 0)
+
+def AddGloveSeqs(builder, gloveSeqs):
+    JointStateAddGloveSeqs(builder, gloveSeqs)
+
+def JointStateStartGloveSeqsVector(builder, numElems):
+    return builder.StartVector(8, numElems, 8)
+
+def StartGloveSeqsVector(builder, numElems):
+    return JointStateStartGloveSeqsVector(builder, numElems)
+
+def JointStateAddGloveReceivedNs(builder, gloveReceivedNs):
+    builder.PrependUOffsetTRelativeSlot(7, flatbuffers.number_types.UOffsetTFlags.py_type(gloveReceivedNs), 0)
+
+def AddGloveReceivedNs(builder, gloveReceivedNs):
+    JointStateAddGloveReceivedNs(builder, gloveReceivedNs)
+
+def JointStateStartGloveReceivedNsVector(builder, numElems):
+    return builder.StartVector(8, numElems, 8)
+
+def StartGloveReceivedNsVector(builder, numElems):
+    return JointStateStartGloveReceivedNsVector(builder, numElems)
 
 def JointStateEnd(builder):
     return builder.EndObject()

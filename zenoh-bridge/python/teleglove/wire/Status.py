@@ -135,8 +135,20 @@ class Status(object):
             return self._tab.Get(flatbuffers.number_types.Uint8Flags, o + self._tab.Pos)
         return 0
 
+    # Latency per stage, glove sent to robot received (absent from older bridges).
+    # Status
+    def Latency(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(32))
+        if o != 0:
+            x = self._tab.Indirect(o + self._tab.Pos)
+            from teleglove.wire.Latency import Latency
+            obj = Latency()
+            obj.Init(self._tab.Bytes, x)
+            return obj
+        return None
+
 def StatusStart(builder):
-    builder.StartObject(14)
+    builder.StartObject(15)
 
 def Start(builder):
     StatusStart(builder)
@@ -224,6 +236,12 @@ def StatusAddEngage(builder, engage):
 
 def AddEngage(builder, engage):
     StatusAddEngage(builder, engage)
+
+def StatusAddLatency(builder, latency):
+    builder.PrependUOffsetTRelativeSlot(14, flatbuffers.number_types.UOffsetTFlags.py_type(latency), 0)
+
+def AddLatency(builder, latency):
+    StatusAddLatency(builder, latency)
 
 def StatusEnd(builder):
     return builder.EndObject()
