@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="e99993ee-4cf6-aab2-cd96-b3045ff0e694" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="a9f87737-3d2d-5e70-48d3-fd8a6706c787" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -670,6 +670,9 @@
     <ScalarVariable name="calibration.mode" valueReference="4" description="Operator-to-robot calibration: fit (the default, as teleglove plan does: the operator holds still for calibration.fit_duration at the start, the arm holds its home pose meanwhile, and the mean tracker pose of that time then maps onto the tool of the calibration&apos;s reference configuration, near home with margin to the limits, which the arm moves to smoothly), nominal (the same for an outstretched arm, palm down; no wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as given)." causality="parameter" variability="fixed" initial="exact">
       <String start="fit"/>
     </ScalarVariable>
+    <ScalarVariable name="calibration.file" valueReference="5" description="A saved operator calibration, as teleglove calibrate writes it (and bridge --calibration reads it): a file path (relative: in the FMU&apos;s resources), a file: URI, or the file&apos;s JSON text itself (starting with {). It gives the workspace mapping, the reference configuration the arm starts at, the hand length (unless hand.operator.file is set) and, for a bend glove, the polynomials (unless bend.calibrated is set), and calibration.mode is then not used. A file of another format version or for another robot is an error at fmi2ExitInitializationMode. Empty (the default): calibration.mode decides (fit: the online fit)." causality="parameter" variability="fixed" initial="exact">
+      <String start=""/>
+    </ScalarVariable>
     <ScalarVariable name="calibration.fit_duration" valueReference="168" description="Calibration (mode fit): the tracker poses of this long after the first one are the reference pose; the hand may move at most 5 cm meanwhile (otherwise a warning, and the nominal calibration), s." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="CalibrationDuration" start="0.1"/>
     </ScalarVariable>
@@ -859,7 +862,7 @@
     <ScalarVariable name="bend.little.phi[6]" valueReference="229" description="Bend glove: coefficient c_5 of the little&apos;s calibrated polynomial phi = c_0 + c_1 u + ... + c_5 u^5, the fingertip polar angle (formula 1) for a reading, rad." causality="parameter" variability="fixed" initial="exact">
       <Real declaredType="Angle" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="safety.scene" valueReference="5" description="Collision guard (on by default): default (the robot preset&apos;s scene, robots/&lt;name&gt;.scene.toml, with the robot&apos;s own body; no guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is in the FMU&apos;s resources). With a guard no commanded row brings two checked bodies closer than safety.margin." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="safety.scene" valueReference="6" description="Collision guard (on by default): default (the robot preset&apos;s scene, robots/&lt;name&gt;.scene.toml, with the robot&apos;s own body; no guard for a robot without a collision model), none (no guard), or a scene file *.toml (a relative path is in the FMU&apos;s resources). With a guard no commanded row brings two checked bodies closer than safety.margin." causality="parameter" variability="fixed" initial="exact">
       <String start="default"/>
     </ScalarVariable>
     <ScalarVariable name="safety.margin" valueReference="230" description="Collision guard: the smallest distance allowed between two checked bodies, m." causality="parameter" variability="fixed" initial="exact">
@@ -1039,7 +1042,7 @@
     <ScalarVariable name="stop_reset" valueReference="20" description="true (with stop false) releases a latched stop: the clutch is then disengaged until clutch.engaged engages it (set it false and true again, or it engages at the next step when already true)." causality="input" variability="discrete">
       <Boolean start="false"/>
     </ScalarVariable>
-    <ScalarVariable name="clutch.anchor" valueReference="6" description="What a re-engage re-anchors: position (the offset between the mapped hand and the tool position) or pose (the orientation too)." causality="parameter" variability="fixed" initial="exact">
+    <ScalarVariable name="clutch.anchor" valueReference="7" description="What a re-engage re-anchors: position (the offset between the mapped hand and the tool position) or pose (the orientation too)." causality="parameter" variability="fixed" initial="exact">
       <String start="position"/>
     </ScalarVariable>
     <ScalarVariable name="clutch.fist_hold" valueReference="283" description="The glove gesture that toggles the clutch (for gloves without a button): a fist (mean finger flexion &gt;= 1 rad) held this long, s; 0 turns the gesture off." causality="parameter" variability="fixed" initial="exact">
@@ -1051,7 +1054,6 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="260"/>
       <Unknown index="261"/>
       <Unknown index="262"/>
       <Unknown index="263"/>
@@ -1106,10 +1108,10 @@
       <Unknown index="312"/>
       <Unknown index="313"/>
       <Unknown index="314"/>
-      <Unknown index="320"/>
+      <Unknown index="315"/>
+      <Unknown index="321"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="260"/>
       <Unknown index="261"/>
       <Unknown index="262"/>
       <Unknown index="263"/>
@@ -1164,7 +1166,8 @@
       <Unknown index="312"/>
       <Unknown index="313"/>
       <Unknown index="314"/>
-      <Unknown index="320"/>
+      <Unknown index="315"/>
+      <Unknown index="321"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

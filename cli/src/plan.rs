@@ -65,6 +65,10 @@ pub struct Args {
     /// Stop the robot after this long without a good input, s.
     #[arg(long, default_value_t = 0.1)]
     pub stale_timeout: f64,
+    /// The expected glove and tracker rate, Hz (the pipeline's input period is its inverse); default: from the
+    /// median time between the recording's frames. `bridge --input-rate` is the same setting.
+    #[arg(long)]
+    pub input_rate: Option<f64>,
     /// Calibrate from the first this many seconds of the recording: the operator's shoulder maps onto the
     /// robot's, and the operator's pose then onto a reference configuration with margin in every direction,
     /// where the robot starts (0: the nominal calibration, an outstretched arm palm down).
@@ -169,7 +173,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     config.start_time_s = t_first;
     config.stale_timeout_s = args.stale_timeout;
     config.finger_mode = if args.fingers == "per-joint" { FingerMode::PerJoint } else { FingerMode::Paper };
-    config.input_period_s = median_period(&samples.iter().map(|s| s.0.t).collect::<Vec<_>>()).unwrap_or(0.01);
+    config.input_period_s = match args.input_rate {
+        Some(hz) if hz.is_finite() && hz > 0.0 => 1.0 / hz,
+        Some(hz) => bail!("--input-rate must be positive, got {hz}"),
+        None => median_period(&samples.iter().map(|s| s.0.t).collect::<Vec<_>>()).unwrap_or(0.01),
+    };
     if args.calibrate_s > 0.0 && saved.is_none() {
         let reference: Vec<TrackerPose> =
             samples.iter().take_while(|s| s.1.t <= t_first + args.calibrate_s).map(|s| s.1).collect();

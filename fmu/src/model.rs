@@ -609,14 +609,18 @@ mod tests {
         assert!(outcomes.iter().any(|o| o.events.iter().any(|e| e.contains("calibrated from"))), "{outcomes:?}");
         assert_eq!(model.outputs().arm_q, home, "disengaged, the arm holds through the calibration");
         assert_eq!(model.clutch(ClutchInput::Engage(true)), Transition::Engaged);
-        run(&mut model, 100..150, |_| hand);
-        let moved = model.outputs().arm_q.iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(moved < 1e-6, "re-engaged with the hand held still, the arm stays where it stood: {moved} rad");
-        // Engaged through the window (the default), the arm moves to the reference.
+        run(&mut model, 100..300, |_| hand);
+        // Re-anchored on the tool's position where the arm stood (the orientation follows the hand's, as the
+        // position anchor does): the tool stays where it was.
+        let chain = model.pipeline().config().robot.arm.clone();
+        let tool = |q: &[f64]| chain.fk(q).translation.vector;
+        let moved = (tool(&model.outputs().arm_q) - tool(&home)).norm();
+        assert!(moved < 1e-4, "re-engaged with the hand held still, the tool stays where it stood: {moved} m");
+        // Engaged through the window (the default), the arm goes to the reference: its tool moves.
         let mut engaged = Model::new(&params(CalibrationChoice::Fit { duration_s: 0.1 })).unwrap();
-        run(&mut engaged, 0..150, |_| hand);
-        let moved = engaged.outputs().arm_q.iter().zip(&home).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(moved > 1e-2, "engaged, the arm goes to its reference: {moved} rad");
+        run(&mut engaged, 0..300, |_| hand);
+        let moved = (tool(&engaged.outputs().arm_q) - tool(&home)).norm();
+        assert!(moved > 1e-2, "engaged, the arm goes to its reference: {moved} m");
     }
 
     fn run(model: &mut Model, steps: std::ops::Range<usize>, position: impl Fn(usize) -> [f64; 3]) -> Vec<PushOutcome> {

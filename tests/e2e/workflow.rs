@@ -400,7 +400,8 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     // Replayed: every frame's sent time is the demo's, not a latency on this clock.
     eprintln!("replay latency: {}", st.latency);
     let frames = c["glove_frames"].as_u64().unwrap();
-    assert_eq!(st.latency.untrusted_sent, frames, "{:?}", st.latency);
+    // Every frame a command reflects: all but the last, which in lockstep waits for a next frame to be stepped.
+    assert_eq!(st.latency.untrusted_sent, frames - 1, "{:?}", st.latency);
     assert_eq!((st.latency.received.n, st.latency.robot_received.n), (0, 0), "{:?}", st.latency);
     assert!(st.latency.in_bridge.n > 0 && st.latency.in_bridge.p50_us.is_finite(), "{:?}", st.latency);
 
@@ -409,7 +410,9 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     };
     let p = |f: &str| dir.join(f).to_str().unwrap().to_owned();
-    // The same pipeline as the bridge's: the nominal mapping (no online fit) and the bridge's stale timeout.
+    // The same pipeline as the bridge's: the nominal mapping (no online fit), the bridge's stale timeout and input
+    // period (1/100 s, not the recording's median 0.010000000000000009 s: that one ulp, 3.5e-18 rad at row 66,
+    // grows to 3e-8 rad by 1.05 s and then, through a plan decision, to 2.8 rad/s² in the accelerations).
     run(&args(&[
         "plan",
         "--glove",
@@ -418,6 +421,8 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
         "0",
         "--stale-timeout",
         "0.25",
+        "--input-rate",
+        "100",
         "--out",
         &p("lockstep-plan.csv"),
     ]));
@@ -428,9 +433,17 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     for (k, (t, pos, vel, acc)) in rows.iter().enumerate() {
         // The bridge's first row is plan's row 1 (plan's row 0 is the initial state).
         let (pt, ppos, pvel, pacc) = &planned[k + 1];
-        assert_eq!(t, pt, "row {k}: the same control time");
-        for (a, b) in [(pos, ppos), (vel, pvel), (acc, pacc)] {
-            worst = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(worst, f64::max);
+        // (The chunk's rows are at t0 + r·dt, the plan's at k·dt: equal to rounding.)
+        assert!((t - pt).abs() < 1e-12, "row {k}: control time {t} s against {pt} s");
+        for (what, a, b) in [("pos", pos, ppos), ("vel", vel, pvel), ("acc", acc, pacc)] {
+            let d = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            if d > 0.0 && worst == 0.0 {
+                eprintln!("first difference: row {k} (t = {t} s), {what}: {d:e}");
+            }
+            if d > 1e-9 && worst <= 1e-9 {
+                eprintln!("first difference above 1e-9: row {k} (t = {t} s), {what}: {d:e}");
+            }
+            worst = worst.max(d);
         }
     }
     eprintln!("lockstep replay against plan: {} rows, largest difference {worst:e}", rows.len());
