@@ -115,7 +115,8 @@ class Latency(object):
 
     # Frames, since the pair started, whose `sent_ns` is no plausible time on the bridge's clock (later than the
     # arrival, or more than 1 s before it: a replayed recording's original times, or another machine's clock):
-    # they count in `in_bridge` only, never as a latency from `sent_ns`.
+    # they count in `in_bridge` only, never as a latency from `sent_ns`. (A frame really delivered more than 1 s
+    # late, on a stalled machine, counts here too: the stages then leave out their worst frames.)
     # Latency
     def UntrustedSent(self):
         o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(18))
