@@ -991,7 +991,8 @@ impl PairOutputs {
         }
     }
 
-    /// Encodes `row` as command `seq` and puts it, timing the encoding and the put.
+    /// Encodes `row` as command `seq` and puts it, timing the encoding and the put; returns when it was handed to
+    /// zenoh (the put began: a subscriber on this session may receive it before the put returns).
     fn put_command(
         &mut self,
         node: &str,
@@ -1000,7 +1001,7 @@ impl PairOutputs {
         state: ControlState,
         latest_glove: (u64, u64),
         timings: &mut Timings,
-    ) {
+    ) -> Instant {
         let cmd = &mut self.cmd;
         cmd.seq = seq;
         cmd.t = row.t;
@@ -1026,6 +1027,7 @@ impl PairOutputs {
             tracing::warn!(node = %node, "command put failed: {e}");
         }
         timings.put.add(putting.elapsed());
+        putting
     }
 
     /// Appends `row` to the trajectory chunk, sending the chunk when it is full.
@@ -1413,7 +1415,7 @@ impl PairCore {
         }
         self.judge_loop();
         let tally = &mut self.tally;
-        self.out.put_command(
+        let handed = self.out.put_command(
             &self.node,
             &self.row,
             tally.counters.commands,
@@ -1422,7 +1424,7 @@ impl PairCore {
             &mut tally.timings,
         );
         if let Some((mut s, arrived)) = stages {
-            s.put_after_ns = arrived.elapsed().as_nanos() as u64;
+            s.put_after_ns = handed.saturating_duration_since(arrived).as_nanos() as u64;
             tally.latency.frame(s);
         }
         if let Some(ros2) = &mut self.out.ros2 {

@@ -2779,7 +2779,8 @@ impl<'a> Latency<'a> {
     // which contains a valid value in this slot
     unsafe { self._tab.get::<StageLatency>(Latency::VT_PLANNED, None)}
   }
-  /// -> its joint command handed to zenoh.
+  /// -> its joint command handed to zenoh (the put began; a subscriber in the same process may have it before
+  /// the put returns).
   #[inline]
   pub fn command_put(&self) -> Option<&'a StageLatency> {
     // Safety:

@@ -77,7 +77,8 @@ class Latency(object):
             return obj
         return None
 
-    # -> its joint command handed to zenoh.
+    # -> its joint command handed to zenoh (the put began; a subscriber in the same process may have it before
+    # the put returns).
     # Latency
     def CommandPut(self):
         o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(12))
