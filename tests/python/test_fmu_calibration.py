@@ -15,7 +15,7 @@ from fmu_helpers import Recorder, initialized, set_values, variable, vr
 H = 0.01
 ERROR = 3
 ARM_Q = [f"arm.q[{j}]" for j in range(1, 8)]
-FINGER_Q = [f"{f}.q[{k}]" for f in ("thumb", "index", "middle", "ring", "little") for k in (1, 2, 3)]
+FINGER_Q = [f"hand.{f}.q[{k}]" for f in ("thumb", "index", "middle", "ring", "little") for k in (1, 2, 3)]
 
 
 def start(name):
