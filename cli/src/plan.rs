@@ -422,6 +422,7 @@ mod tests {
             out: dir.join(out),
             plot: None,
             control_rate: 1000.0,
+            input_rate: None,
             fingers: "paper".into(),
             stale_timeout: 0.1,
             calibrate_s: 0.1,

@@ -357,7 +357,7 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     );
     let session = client_session_peer(port);
     let arm = RobotArm::new("paper", "arm").unwrap();
-    let rows: Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)>>> = Arc::default();
+    let rows: Arc<Mutex<Vec<PlanRow>>> = Arc::default();
     let _sub = {
         let rows = rows.clone();
         session
@@ -462,9 +462,11 @@ fn a_recorded_demo_replays_into_a_fresh_bridge() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-/// The rows of a `teleglove plan` CSV: time, then every joint's position, velocity and acceleration.
-#[allow(clippy::type_complexity)]
-fn read_plan(path: &std::path::Path) -> Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)> {
+/// One trajectory row: time (s), every joint's position (rad), velocity (rad/s) and acceleration (rad/s²).
+type PlanRow = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The rows of a `teleglove plan` CSV.
+fn read_plan(path: &std::path::Path) -> Vec<PlanRow> {
     let text = std::fs::read_to_string(path).unwrap();
     text.lines()
         .skip(1)

@@ -494,12 +494,15 @@ pub struct McapView {
     scene_schema: Option<u16>,
     arms: BTreeMap<String, McapArm>,
     /// The status schema and each arm's status channel with its sequence counter.
-    status: Option<(u16, BTreeMap<String, (u16, u32)>)>,
+    status: Option<JsonChannels>,
     /// The input-stamp schema and each operator hand's channel with its sequence counter.
-    stamps: Option<(u16, BTreeMap<String, (u16, u32)>)>,
+    stamps: Option<JsonChannels>,
     /// Commands that could not be shown (wrong joint count for the model, bad key).
     pub skipped: u64,
 }
+
+/// A JSON schema's id, and per key its channel id and the channel's next sequence number.
+type JsonChannels = (u16, BTreeMap<String, (u16, u32)>);
 
 #[derive(Debug)]
 struct McapArm {

@@ -577,7 +577,8 @@ mod saved_tests {
             SavedCalibration::from_json(v2, &paper),
             Err(SavedCalibrationError::Version { got: 2, expected: SAVED_CALIBRATION_VERSION })
         );
-        let cases: [(&str, fn(&SavedCalibrationError) -> bool); 3] = [
+        type Expect = fn(&SavedCalibrationError) -> bool;
+        let cases: [(&str, Expect); 3] = [
             (r#"{"operator": "alice"}"#, |e| *e == SavedCalibrationError::NoVersion),
             ("not json", |e| matches!(e, SavedCalibrationError::Parse(_))),
             (r#"{"version": 1, "operator": "alice"}"#, |e| matches!(e, SavedCalibrationError::Parse(_))),
