@@ -72,7 +72,8 @@ fn bench_pairs(c: &mut Criterion) {
         pose: Isometry3::translation(0.1, 0.0, -0.2),
         cuboid: parry3d_f64::shape::Cuboid::new(Vector3::new(0.09, 0.085, 0.2)),
     };
-    per_query(c, "capsule_box_parry", &|x, _| distance::capsule_box(x, &cuboid));
+    per_query(c, "capsule_box_closed_form", &|x, _| distance::capsule_box(x, &cuboid));
+    per_query(c, "capsule_box_parry", &|x, _| distance::parry_capsule_box(x, &cuboid));
     per_query(c, "capsule_plane_closed_form", &|x, _| distance::capsule_plane(x, &Vector3::z(), -0.3));
 }
 

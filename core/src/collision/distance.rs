@@ -1,12 +1,13 @@
-//! Distances between the primitive shapes of the collision model, m: closed forms for capsule–capsule and
-//! capsule–plane, parry3d-f64 for capsule–box (and, in the tests and the benchmark, parry's own capsule–capsule as
-//! the independent reference).
+//! Distances between the primitive shapes of the collision model, m: closed forms for capsule–capsule,
+//! capsule–plane and capsule–box (and, in the tests and the benchmark, parry3d-f64's capsule–capsule and
+//! segment–cuboid as the independent references).
 //!
 //! A capsule is the set of points within `r` of a segment `[a, b]` (a sphere is a capsule with `a = b`). The
 //! distance of two capsules is the distance of their segments minus both radii: exact, and negative by the
-//! penetration depth when they overlap (a signed distance). Capsule–plane is signed too. Capsule–box through parry
-//! is the segment–box distance minus the radius: exact outside, `-r` at most inside (parry's `distance` is 0 for
-//! overlapping shapes), so it is negative whenever they overlap, but not the penetration depth.
+//! penetration depth when they overlap (a signed distance). Capsule–plane is signed too. Capsule–box is the
+//! segment–box distance minus the radius: exact outside, `-r` when the core touches or enters the box (like
+//! parry's `distance`, 0 for overlapping shapes), so it is negative whenever they overlap, but not the penetration
+//! depth.
 //!
 //! Segment–segment closest points: C. Ericson, *Real-Time Collision Detection* (2005) §5.1.9
 //! (`ClosestPtSegmentSegment`), after V. J. Lumelsky, Information Processing Letters 21(2), 1985.
@@ -95,9 +96,81 @@ pub struct BoxShape {
     pub cuboid: Cuboid,
 }
 
-/// The distance from a capsule to a box, m: parry's segment–cuboid distance minus the radius (see the module
-/// documentation: `-r` at most when the core touches or enters the box).
+/// The distance from a capsule to a box, m: the segment–box distance ([`segment_box_sq`], closed form) minus the
+/// radius (see the module documentation: `-r` when the core touches or enters the box); NaN for a non-finite
+/// capsule.
 pub fn capsule_box(c: &Capsule, b: &BoxShape) -> f64 {
+    let a = b.pose.inverse_transform_point(&Point3::from(c.a)).coords;
+    let e = b.pose.inverse_transform_point(&Point3::from(c.b)).coords;
+    segment_box_sq(&a, &e, &b.cuboid.half_extents).sqrt() - c.r
+}
+
+/// The squared distance from the segment `[a, b]` to the axis-aligned box `[-h, h]` about the origin (all in the
+/// box's frame), m²; 0 when the segment touches or enters the box; NaN when an end is not finite.
+///
+/// Along the segment `p(t) = a + t·(b − a)`, `g(t) = Σᵢ max(|pᵢ(t)| − hᵢ, 0)²` is convex and, between the (at most
+/// six) parameters where a coordinate crosses a face plane `pᵢ = ±hᵢ`, a single quadratic. Its minimum is the
+/// least over those intervals of the quadratic's minimiser clamped into the interval, evaluated exactly.
+pub fn segment_box_sq(a: &Vector3<f64>, b: &Vector3<f64>, h: &Vector3<f64>) -> f64 {
+    if !(a.iter().chain(b.iter()).all(|v| v.is_finite())) {
+        return f64::NAN;
+    }
+    let d = b - a;
+    let g = |t: f64| -> f64 {
+        (0..3)
+            .map(|i| {
+                let over = (a[i] + t * d[i]).abs() - h[i];
+                if over > 0.0 { over * over } else { 0.0 }
+            })
+            .sum()
+    };
+    // Interval ends: 0, 1 and every crossing of a face plane inside (0, 1), sorted.
+    let mut ts = [0.0f64; 8];
+    let mut n = 1;
+    for i in 0..3 {
+        if d[i] != 0.0 {
+            for face in [-h[i], h[i]] {
+                let t = (face - a[i]) / d[i];
+                if t > 0.0 && t < 1.0 {
+                    ts[n] = t;
+                    n += 1;
+                }
+            }
+        }
+    }
+    ts[n] = 1.0;
+    n += 1;
+    ts[..n].sort_unstable_by(f64::total_cmp);
+    let mut best = g(0.0).min(g(1.0));
+    for k in 0..n - 1 {
+        let (t0, t1) = (ts[k], ts[k + 1]);
+        if t1 <= t0 {
+            continue;
+        }
+        // The quadratic of this interval: the coordinates outside their slab at its middle, each against its face.
+        let tm = 0.5 * (t0 + t1);
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..3 {
+            let pm = a[i] + tm * d[i];
+            let c = if pm > h[i] {
+                a[i] - h[i]
+            } else if pm < -h[i] {
+                a[i] + h[i]
+            } else {
+                continue;
+            };
+            num -= c * d[i];
+            den += d[i] * d[i];
+        }
+        let t = if den > 0.0 { (num / den).clamp(t0, t1) } else { t0 };
+        best = best.min(g(t));
+    }
+    best
+}
+
+/// parry's segment–cuboid distance (GJK) minus the radius, m: the independent reference of [`capsule_box`] (0 before
+/// the radius when the core touches or enters the box).
+pub fn parry_capsule_box(c: &Capsule, b: &BoxShape) -> f64 {
     let a = b.pose.inverse_transform_point(&Point3::from(c.a));
     let e = b.pose.inverse_transform_point(&Point3::from(c.b));
     let id = Isometry3::identity();

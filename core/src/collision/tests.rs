@@ -57,6 +57,44 @@ proptest! {
         }
     }
 
+    /// The closed-form capsule–box distance agrees with parry's segment–cuboid GJK to 1e-9 m for random poses and
+    /// sizes: separated, touching (the core's end on a face, edge or corner), crossing and inside, for segments and
+    /// points, some parallel to the box's faces; when the core touches or enters the box both are `-r`.
+    #[test]
+    fn closed_form_box_agrees_with_parry(
+        centre in prop::array::uniform3(-0.3f64..0.3),
+        axis in prop::array::uniform3(-1.0f64..1.0),
+        angle in -3.2f64..3.2,
+        half in prop::array::uniform3(0.005f64..0.2),
+        local in prop::array::uniform3(-1.6f64..1.6),
+        dir in prop::array::uniform3(-0.3f64..0.3),
+        snap in prop::array::uniform3(0usize..4),
+        r in 0.0f64..0.09,
+    ) {
+        let pose = nalgebra::Isometry3::new(Vector3::from(centre), Vector3::from(axis) * angle);
+        let half = Vector3::from(half);
+        let b = BoxShape { pose, cuboid: parry3d_f64::shape::Cuboid::new(half) };
+        // One end in the box's frame, in units of the half extents (|u| ≤ 1 inside); `snap` puts coordinates on a
+        // face plane exactly (touching cases) and makes the segment parallel to faces.
+        let mut p = Vector3::from_fn(|i, _| local[i] * half[i]);
+        let mut d = Vector3::from(dir);
+        for i in 0..3 {
+            match snap[i] {
+                1 => p[i] = half[i] * local[i].signum(),
+                2 => d[i] = 0.0,
+                _ => {}
+            }
+        }
+        let points = [(p, p + d), (p, p), (p + d, p)];
+        for (a, e) in points {
+            let c = Capsule { a: (pose * nalgebra::Point3::from(a)).coords, b: (pose * nalgebra::Point3::from(e)).coords, r };
+            let ours = distance::capsule_box(&c, &b);
+            let reference = distance::parry_capsule_box(&c, &b);
+            prop_assert!((ours - reference).abs() < 1e-9, "closed form {ours} against parry {reference} for {c:?}");
+            prop_assert!(ours >= -r - 1e-15, "{ours} below -r");
+        }
+    }
+
     /// The sweep bound holds: no distance changes by more than Σ Rᵢ·|Δqᵢ| between two configurations.
     #[test]
     fn distances_change_no_faster_than_the_sweep_bound(
