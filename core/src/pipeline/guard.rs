@@ -195,6 +195,13 @@ pub(crate) struct Guard {
     /// Where every pair was last evaluated, rad, and the distances there, m.
     last_q: Vec<f64>,
     pair_d: Vec<f64>,
+    /// Per joint, the largest reach of any body about it, m/rad (`maxᵦ Rᵢ,b`): `Σ reach_max_i·|Δqᵢ|` bounds the
+    /// sweep of every pair.
+    reach_max: Vec<f64>,
+    /// The anchor of [`Guard::keeps_margin`]'s shortcut: a configuration (rad) at which every pair's lower bound
+    /// from the current evaluation was `anchor_lb` (m) or more.
+    anchor_q: Vec<f64>,
+    anchor_lb: f64,
     /// Prefix sums over the joints per body (`(n + 1)` entries for each of the `n + 2` bodies), m: of the sweep
     /// since `last_q`, and of a second weight (the braking sweep, or the sweep of a target segment).
     since: Vec<f64>,
@@ -240,12 +247,17 @@ impl Guard {
         if !(config.target_buffer_m.is_finite() && config.target_buffer_m >= 0.0) {
             return Err(GuardError::BadBuffer(config.target_buffer_m));
         }
-        let n = model.dof();
+        let (n, nb) = (model.dof(), model.n_bodies());
+        let reach = model.reach_body_m();
+        let reach_max = (0..n).map(|i| reach[i * nb..(i + 1) * nb].iter().fold(0.0, |m: f64, r| m.max(*r))).collect();
         Ok(Guard {
             margin_m: config.safety_margin_m,
             buffer_m: config.target_buffer_m,
             last_q: vec![0.0; n],
             pair_d: vec![f64::NEG_INFINITY; model.n_pairs()],
+            reach_max,
+            anchor_q: vec![0.0; n],
+            anchor_lb: f64::NEG_INFINITY,
             since: vec![0.0; (n + 1) * model.n_bodies()],
             weight: vec![0.0; (n + 1) * model.n_bodies()],
             per_joint: vec![0.0; n],
@@ -282,7 +294,10 @@ impl Guard {
         let n = self.last_q.len();
         self.last_q.copy_from_slice(&q[..n]);
         self.n_evaluations += 1;
-        self.model.pair_distances(q, &mut self.pair_d)
+        let d = self.model.pair_distances(q, &mut self.pair_d);
+        self.anchor_q.copy_from_slice(&q[..n]);
+        self.anchor_lb = d.distance_m;
+        d
     }
 
     /// Fills `since` with the prefix sums of the sweep from the last evaluation to `q`.
@@ -322,9 +337,53 @@ impl Guard {
 
     /// Whether the arm at `q` (rad) keeps the margin: by the lower bound of the last exact evaluation, else
     /// exactly.
+    ///
+    /// Shortcut (saves the per-pair bound on most rows of a plan): at the anchor `q_a` every pair's lower bound
+    /// `d_p − sweep_p(q_a)` was at least `anchor_lb`. The sweep since the last evaluation grows from `q_a` to
+    /// `q` by at most `Σᵢ reach_max_i·|qᵢ − q_a,i|` for every pair (triangle inequality per joint, `Rᵢ,b ≤
+    /// reach_max_i`), so if that is not more than `anchor_lb − margin` every pair's lower bound at `q` keeps the margin: the
+    /// per-pair check would pass as well (1e-12 m and a relative 1e-9 are kept for rounding), and the guard's
+    /// decisions and evaluations are the same.
     pub(crate) fn keeps_margin(&mut self, q: &[f64]) -> bool {
+        let mut travel = 0.0;
+        for ((x, a), r) in q.iter().zip(&self.anchor_q).zip(&self.reach_max) {
+            travel += r * (x - a).abs();
+        }
+        if travel * (1.0 + 1e-9) + 1e-12 <= self.anchor_lb - self.margin_m {
+            return true;
+        }
         self.sweep_since(q);
-        self.every_pair_keeps(self.margin_m, 0.0) || self.evaluate(q).distance_m >= self.margin_m
+        if self.every_pair_keeps(self.margin_m, 0.0) {
+            let n = self.anchor_q.len();
+            self.anchor_q.copy_from_slice(&q[..n]);
+            self.anchor_lb = self.least_lower_bound();
+            return true;
+        }
+        self.evaluate(q).distance_m >= self.margin_m
+    }
+
+    /// Turns [`Guard::keeps_margin`]'s shortcut off until the next check passes (for the test that it changes
+    /// nothing).
+    #[cfg(test)]
+    pub(crate) fn forget_anchor(&mut self) {
+        self.anchor_lb = f64::NEG_INFINITY;
+    }
+
+    /// The least lower bound of any pair (its last distance less `since`), m; −∞ if one is NaN.
+    fn least_lower_bound(&self) -> f64 {
+        let stride = self.model.dof() + 1;
+        let pairs = self.model.pair_joints().iter().zip(self.model.pair_bodies());
+        self.pair_d.iter().zip(pairs).fold(f64::INFINITY, |m, (d, (&(lo, hi), &b))| {
+            let (lo, hi) = (b as usize * stride + lo as usize, b as usize * stride + hi as usize);
+            let lb = d - (self.since[hi] - self.since[lo]);
+            if lb >= m {
+                m
+            } else if lb < m {
+                lb
+            } else {
+                f64::NEG_INFINITY
+            }
+        })
     }
 
     /// Whether every row `arm` gives from now until it comes to rest keeps the margin: the rest of its plan, any

@@ -287,3 +287,35 @@ fn a_stream_straight_through_the_body_stops_at_it() {
         assert!(r.final_min_m < DEFAULT_SAFETY_MARGIN_M + 0.01, "{robot}: rests {} m from its body", r.final_min_m);
     }
 }
+
+proptest! {
+    /// `keeps_margin`'s shortcut (the anchor's slack against the travel since it) changes neither an answer nor
+    /// the exact evaluations: a guard with it and one without, walked through the same rows (random walks of plan
+    /// sized steps from a random configuration, margins about the start's distance so that rows pass by the
+    /// shortcut, by the per-pair bound and exactly, and fail), agree on every row.
+    #[test]
+    fn the_margin_shortcut_changes_no_decision(
+        robot in prop::sample::select(vec!["iiwa14", "panda", "paper"]),
+        u in prop::array::uniform7(0.2f64..0.8),
+        steps in prop::collection::vec(prop::array::uniform7(-0.004f64..0.004), 300),
+        offset in -0.01f64..0.04,
+    ) {
+        let preset = Robot::preset(robot).unwrap();
+        let model = preset.collision_model(&Scene::preset(robot).unwrap()).unwrap();
+        let limits = preset.arm.limits();
+        let mut q: Vec<f64> = limits.iter().zip(u).map(|(l, u)| l.min + u * (l.max - l.min)).collect();
+        let mut config = SafetyConfig::new(Scene::preset(robot).unwrap());
+        config.safety_margin_m = (model.min_distance(&q) - offset).max(0.0);
+        let mut with = super::guard::Guard::new(model.clone(), &config).unwrap();
+        let mut without = super::guard::Guard::new(model, &config).unwrap();
+        for (k, dq) in steps.iter().enumerate() {
+            for (q, d) in q.iter_mut().zip(dq) {
+                *q += d;
+            }
+            without.forget_anchor();
+            let (a, b) = (with.keeps_margin(&q), without.keeps_margin(&q));
+            prop_assert_eq!(a, b, "row {}", k);
+            prop_assert_eq!(with.n_evaluations, without.n_evaluations, "row {}", k);
+        }
+    }
+}
