@@ -40,9 +40,9 @@
 //! - **World**: every moving body against every scene obstacle, except the obstacle's `exclude` list.
 //!
 //! # Distances
-//! Capsule–capsule and capsule–plane in closed form, capsule–box through parry3d-f64 (see [`distance`]). The
-//! smallest of them is [`MinDistance::distance_m`]: negative when two bodies overlap (for a box, at least the
-//! capsule's radius deep), infinite when nothing is checked.
+//! Capsule–capsule, capsule–plane and capsule–box in closed form, each tested against parry3d-f64 (see
+//! [`distance`]). The smallest of them is [`MinDistance::distance_m`]: negative when two bodies overlap (for a box,
+//! at least the capsule's radius deep), infinite when nothing is checked.
 //!
 //! # How fast a distance can change
 //! Turning joint `i` by `Δqᵢ` moves no point of a body by more than `Rᵢ·|Δqᵢ|`, where `Rᵢ` bounds the distance of
