@@ -47,6 +47,11 @@ pub struct Args {
     /// `/forward_position_controller/commands` and `/hand_forward_position_controller/commands`). See `configs/ros2/`.
     #[arg(long, default_value = "trajectory")]
     pub ros2_controller: teleglove_zenoh_bridge::ros2::Ros2Controller,
+    /// The names of the robot's arm and hand controllers in its ros2_control configuration, `ARM,HAND` (e.g.
+    /// `joint_trajectory_controller,gripper_controller`): the topics become `/<name>/joint_trajectory` (or
+    /// `/<name>/commands` for `forward`). Default: the names of `configs/ros2/`.
+    #[arg(long, value_name = "ARM,HAND", value_parser = controller_names)]
+    pub ros2_controller_names: Option<ControllerNames>,
     /// JointTrajectory messages per second (trajectory controllers), Hz; each holds the next 50 ms every 5 ms.
     #[arg(long, default_value_t = 100.0)]
     pub ros2_rate: f64,
@@ -149,6 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ros2: args.ros2.clone(),
         ros2_options: teleglove_zenoh_bridge::ros2::Ros2Options {
             controller: args.ros2_controller,
+            controller_names: args.ros2_controller_names.clone().map(|n| n.0),
             horizon: teleglove_zenoh_bridge::ros2::Horizon {
                 rate_hz: args.ros2_rate,
                 ..teleglove_zenoh_bridge::ros2::Horizon::default()
@@ -187,4 +193,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     use teleglove_zenoh_bridge::zenoh::Wait;
     session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
     Ok(())
+}
+
+/// The arm's and the hand's ros2_control controller names (`--ros2-controller-names ARM,HAND`).
+#[derive(Debug, Clone)]
+pub struct ControllerNames(pub [String; 2]);
+
+fn controller_names(s: &str) -> Result<ControllerNames, String> {
+    match s.split(',').map(str::trim).collect::<Vec<_>>()[..] {
+        [arm, hand] if !arm.is_empty() && !hand.is_empty() => Ok(ControllerNames([arm.to_owned(), hand.to_owned()])),
+        _ => Err(format!("{s:?}: expected two controller names, ARM,HAND")),
+    }
 }

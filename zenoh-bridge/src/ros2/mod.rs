@@ -280,6 +280,13 @@ impl Ros2Topics {
     /// `/joint_commands` and the default controllers' topics of `controller`.
     pub fn for_controller(controller: Ros2Controller) -> Self {
         let [arm, hand] = controller.default_names();
+        Self::for_controllers(controller, arm, hand)
+    }
+
+    /// `/joint_commands` and the topics of the arm's and the hand's controllers of kind `controller`, named
+    /// `arm` and `hand` as in the robot's ros2_control configuration (e.g. `joint_trajectory_controller` gives
+    /// `/joint_trajectory_controller/joint_trajectory`). The names are checked where the keys are made.
+    pub fn for_controllers(controller: Ros2Controller, arm: &str, hand: &str) -> Self {
         Self { joint_state: "/joint_commands".into(), arm: controller.topic(arm), hand: controller.topic(hand) }
     }
 

@@ -119,6 +119,10 @@ impl Ros2Sink {
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Ros2Options {
     pub controller: Ros2Controller,
+    /// The names of the arm's and the hand's controllers in the robot's ros2_control configuration, which name
+    /// their topics; `None`: the defaults of `controller` ([`Ros2Controller::default_names`]), as in the shipped
+    /// `configs/ros2/` files.
+    pub controller_names: Option<[String; 2]>,
     pub horizon: Horizon,
     pub node: graph::NodeName,
     /// The robot's measured `sensor_msgs/msg/JointState` topic (e.g. `/joint_states`): the bridge waits for it,
@@ -164,7 +168,10 @@ impl PairSink {
         let (joint_names, arm_joints, period_s) =
             (controller.joint_names(), controller.arm_joints(), controller.period_s());
         let err = |source| crate::Error::Ros2 { pair: pair.to_string(), source };
-        let topics = Ros2Topics::for_controller(options.controller);
+        let topics = match &options.controller_names {
+            Some([arm, hand]) => Ros2Topics::for_controllers(options.controller, arm, hand),
+            None => Ros2Topics::for_controller(options.controller),
+        };
         let topics = if shared { topics.under(&[&pair.robot.robot, &pair.robot.arm]) } else { topics };
         let output =
             Ros2Output::new(profile, &topics, options.controller, joint_names, arm_joints, session.zid().to_le_bytes())

@@ -373,3 +373,24 @@ fn topics_under_a_robot_namespace_are_valid_ros2_names() {
         profile.key(topic, RosType::JointState).unwrap_or_else(|e| panic!("{topic}: {e}"));
     }
 }
+
+#[test]
+fn controller_names_name_the_topics_and_bad_ones_are_refused() {
+    let t = Ros2Topics::for_controllers(Ros2Controller::Trajectory, "joint_trajectory_controller", "gripper_ctrl");
+    assert_eq!(t.arm, "/joint_trajectory_controller/joint_trajectory");
+    assert_eq!(t.hand, "/gripper_ctrl/joint_trajectory");
+    assert_eq!(t.joint_state, "/joint_commands");
+    let t = Ros2Topics::for_controllers(Ros2Controller::Forward, "arm_fwd", "hand_fwd");
+    assert_eq!((t.arm.as_str(), t.hand.as_str()), ("/arm_fwd/commands", "/hand_fwd/commands"));
+    assert_eq!(
+        Ros2Topics::for_controllers(Ros2Controller::Trajectory, "arm_controller", "hand_controller"),
+        Ros2Topics::for_controller(Ros2Controller::Trajectory)
+    );
+    let joints: Vec<String> = ["a1", "a2", "f1"].map(String::from).into();
+    let trajectory = Ros2Controller::Trajectory;
+    for bad in ["7arm", "arm controller", "arm/**", "", "arm$"] {
+        let topics = Ros2Topics::for_controllers(trajectory, bad, "hand_controller");
+        let made = Ros2Output::new(&Ros2Profile::default(), &topics, trajectory, joints.clone(), 2, [3; 16]);
+        assert!(matches!(made, Err(Ros2Error::BadName { .. })), "{bad:?}: {made:?}");
+    }
+}
