@@ -489,3 +489,90 @@ fn client_session_peer(port: u16) -> zenoh::Session {
     };
     opts.open().unwrap()
 }
+
+/// The fist gesture through the real bridge (`--fist-gesture 0.5`, for gloves without a button): a fist held
+/// 0.5 s disengages (the arm holds while disengaged), an open hand changes nothing, the next fist engages again.
+#[test]
+fn a_fist_toggles_the_clutch_through_the_binaries() {
+    use teleglove_core::frame::{GloveData, GloveFrame, TrackerPose};
+    use teleglove_core::pipeline::calibration::{
+        NOMINAL_HAND_ORIENTATION, NOMINAL_OPERATOR_ARM_M, NOMINAL_OPERATOR_SHOULDER,
+    };
+    let _serial = crate::nodes::one_at_a_time();
+    let port = free_port();
+    let router = Node::spawn("router", &with(args(&["router"]), net("router", &[], &[port])));
+    std::thread::sleep(Duration::from_millis(500));
+    let client = || net("client", &[port], &[]);
+    let pair = "frank/right=fist/arm";
+    let bridge_args = args(&["bridge", "--pair", pair, "--rt-priority", "0", "--fist-gesture", "0.5"]);
+    let bridge = Node::spawn("bridge", &with(bridge_args, client()));
+    let robot_node = Node::spawn("robot", &robot("fist", client()));
+    let session = client_session(port);
+    let hand = OperatorHand::new("frank", "right").unwrap();
+    let arm = RobotArm::new("fist", "arm").unwrap();
+    let seen = Arc::new(Mutex::new(Vec::<Seen>::new()));
+    let start = Instant::now();
+    let _sub = {
+        let seen = seen.clone();
+        session
+            .declare_subscriber(arm.command())
+            .callback(move |sample| {
+                if let Ok(wire::Message { body: Body::Command(c), .. }) =
+                    wire::decode_kind(&sample.payload().to_bytes(), Kind::Command)
+                {
+                    seen.lock().unwrap().push(Seen { at: start.elapsed(), pos: c.positions, vel: c.velocities });
+                }
+            })
+            .wait()
+            .unwrap()
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    // The glove at 100 Hz from 1 s: open 1 s, fist 1 s (disengages 0.5 s into it), open 1 s, fist 1 s (engages),
+    // open 0.5 s; the hand still at the nominal reference, so only the gesture changes anything.
+    let fist = |t: f64| (1.0..2.0).contains(&t) || (3.0..4.0).contains(&t);
+    let publisher = {
+        let session = session.clone();
+        let (glove_key, pose_key) = (hand.glove(), hand.pose());
+        std::thread::spawn(move || {
+            let s = NOMINAL_OPERATOR_SHOULDER;
+            for k in 0..450u64 {
+                let t = k as f64 * 0.01;
+                sleep_until(start, Duration::from_secs_f64(1.0 + t));
+                let flex = if fist(t) { 1.4 } else { 0.1 };
+                let frame = GloveFrame { seq: k + 1, t, data: GloveData::Joints { angles: [[flex; 3]; 5] } };
+                let pose = TrackerPose {
+                    seq: k + 1,
+                    t,
+                    position: [s[0] + 0.8 * NOMINAL_OPERATOR_ARM_M, s[1], s[2] - 0.05],
+                    orientation: NOMINAL_HAND_ORIENTATION,
+                };
+                let put = |key: &str, body: Body| {
+                    let payload = wire::encode(&wire::Message { sent_ns: wire::now_ns(), body });
+                    session.put(key, payload).wait().unwrap();
+                };
+                put(pose_key.as_str(), Body::Pose(pose));
+                put(glove_key.as_str(), Body::Glove { frame, side: wire::Side::Right });
+            }
+        })
+    };
+    let s = |x: f64| Duration::from_secs_f64(1.0 + x);
+    sleep_until(start, s(0.9));
+    assert_eq!(status(&session, &arm).engage, EngageState::Engaged, "engaged before any fist");
+    sleep_until(start, s(1.9));
+    let st = status(&session, &arm);
+    assert_eq!(st.engage, EngageState::Disengaged, "a fist held 0.5 s disengages: {st:?}");
+    sleep_until(start, s(2.9));
+    assert_eq!(status(&session, &arm).engage, EngageState::Disengaged, "opening the hand changes nothing");
+    let n_arm = Robot::preset("paper").unwrap().arm.joint_names().len();
+    let held = window(&seen, s(2.2), s(2.9));
+    assert!(held.len() > 300, "commands go on while disengaged: {}", held.len());
+    assert!(spread(&held, n_arm) < 1e-9, "the arm holds: {} rad", spread(&held, n_arm));
+    sleep_until(start, s(3.9));
+    assert_eq!(status(&session, &arm).engage, EngageState::Engaged, "the next fist engages again");
+    publisher.join().unwrap();
+    let bridge = bridge.interrupt();
+    let robot = robot_node.interrupt();
+    drop(router);
+    assert_eq!(robot["limit_violations"], 0, "{robot}");
+    assert!(pair_counters(&bridge, pair)["commands"].as_u64().unwrap() > 2000, "{bridge}");
+}
