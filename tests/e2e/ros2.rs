@@ -470,24 +470,7 @@ fn bridge_process_publishes_the_ros2_profile() {
         Node::spawn("bridge ros2dds", &a)
     };
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let mut emulate = args(&[
-        "emulate",
-        "--publish",
-        "--operator",
-        "alice",
-        "--hand",
-        "right",
-        "--data",
-        "fingertips",
-        "--scenario",
-        "open-close",
-        "--seconds",
-        "2",
-        "--seed",
-        "3",
-    ]);
-    emulate.extend(net());
-    let glove = Node::spawn("glove", &emulate).wait_json(std::time::Duration::from_secs(30));
+    let glove = emulate_glove(&net(), "2", "3").wait_json(std::time::Duration::from_secs(30));
     assert!(glove["frames"].as_u64().unwrap_or(0) > 100, "{glove}");
     std::thread::sleep(std::time::Duration::from_millis(300));
 
@@ -734,7 +717,8 @@ fn collect_commands(session: &zenoh::Session, robot: &str) -> (zenoh::pubsub::Su
     (sub, got)
 }
 
-fn emulate_glove(net: &[String], seconds: &str) -> crate::nodes::Node {
+/// The emulated glove of operator alice (right hand, fingertips, open-close) publishing for `seconds` with `seed`.
+fn emulate_glove(net: &[String], seconds: &str, seed: &str) -> crate::nodes::Node {
     let mut a = crate::nodes::args(&[
         "emulate",
         "--publish",
@@ -749,7 +733,7 @@ fn emulate_glove(net: &[String], seconds: &str) -> crate::nodes::Node {
         "--seconds",
         seconds,
         "--seed",
-        "5",
+        seed,
     ]);
     a.extend(net.iter().cloned());
     crate::nodes::Node::spawn("glove", &a)
@@ -805,7 +789,7 @@ fn the_bridge_starts_where_the_ros2_robot_stands() {
         Node::spawn("bridge", &a)
     };
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let glove = emulate_glove(&net, "4");
+    let glove = emulate_glove(&net, "4", "5");
     std::thread::sleep(std::time::Duration::from_millis(1000));
     // The glove runs, the robot is not there yet: nothing is commanded, and the status says why.
     let waiting = status_of(&session, "r1");
@@ -943,7 +927,7 @@ fn the_watchdog_stops_the_arm_when_the_ros2_robot_freezes_or_falls_silent() {
         })
         .collect();
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let glove = emulate_glove(&net, "3").wait_json(std::time::Duration::from_secs(30));
+    let glove = emulate_glove(&net, "3", "5").wait_json(std::time::Duration::from_secs(30));
     assert!(glove["frames"].as_u64().unwrap_or(0) > 100, "{glove}");
     std::thread::sleep(std::time::Duration::from_millis(300));
     let statuses: Vec<_> = ["r2", "r3"].iter().map(|r| status_of(&session, r)).collect();

@@ -40,6 +40,28 @@ fn engage(session: &zenoh::Session, hand: &OperatorHand, seq: u64, engaged: bool
     session.put(hand.engage(), payload).congestion_control(zenoh::qos::CongestionControl::Block).wait().unwrap();
 }
 
+/// The commands the bridge puts for `arm`, as the test sees them (time since `start`), while the subscriber lives.
+fn watch_commands(
+    session: &zenoh::Session,
+    arm: &RobotArm,
+    start: Instant,
+) -> (Arc<Mutex<Vec<Seen>>>, zenoh::pubsub::Subscriber<()>) {
+    let seen = Arc::new(Mutex::new(Vec::<Seen>::new()));
+    let sink = seen.clone();
+    let sub = session
+        .declare_subscriber(arm.command())
+        .callback(move |sample| {
+            if let Ok(wire::Message { body: Body::Command(c), .. }) =
+                wire::decode_kind(&sample.payload().to_bytes(), Kind::Command)
+            {
+                sink.lock().unwrap().push(Seen { at: start.elapsed(), pos: c.positions, vel: c.velocities });
+            }
+        })
+        .wait()
+        .unwrap();
+    (seen, sub)
+}
+
 /// The commands seen in `[from, to)` (test time).
 fn window(seen: &Mutex<Vec<Seen>>, from: Duration, to: Duration) -> Vec<Seen> {
     seen.lock().unwrap().iter().filter(|s| s.at >= from && s.at < to).cloned().collect()
@@ -115,21 +137,7 @@ fn clutch_and_latched_stop_through_the_binaries() {
     let hand = OperatorHand::new("frank", "right").unwrap();
     let arm = RobotArm::new("clutch", "arm").unwrap();
     let start = Instant::now();
-    let seen = Arc::new(Mutex::new(Vec::<Seen>::new()));
-    let _sub = {
-        let seen = seen.clone();
-        session
-            .declare_subscriber(arm.command())
-            .callback(move |sample| {
-                if let Ok(wire::Message { body: Body::Command(c), .. }) =
-                    wire::decode_kind(&sample.payload().to_bytes(), Kind::Command)
-                {
-                    seen.lock().unwrap().push(Seen { at: start.elapsed(), pos: c.positions, vel: c.velocities });
-                }
-            })
-            .wait()
-            .unwrap()
-    };
+    let (seen, _sub) = watch_commands(&session, &arm, start);
     std::thread::sleep(Duration::from_secs(1));
     let glove = Node::spawn(
         "glove",
@@ -510,22 +518,8 @@ fn a_fist_toggles_the_clutch_through_the_binaries() {
     let session = client_session(port);
     let hand = OperatorHand::new("frank", "right").unwrap();
     let arm = RobotArm::new("fist", "arm").unwrap();
-    let seen = Arc::new(Mutex::new(Vec::<Seen>::new()));
     let start = Instant::now();
-    let _sub = {
-        let seen = seen.clone();
-        session
-            .declare_subscriber(arm.command())
-            .callback(move |sample| {
-                if let Ok(wire::Message { body: Body::Command(c), .. }) =
-                    wire::decode_kind(&sample.payload().to_bytes(), Kind::Command)
-                {
-                    seen.lock().unwrap().push(Seen { at: start.elapsed(), pos: c.positions, vel: c.velocities });
-                }
-            })
-            .wait()
-            .unwrap()
-    };
+    let (seen, _sub) = watch_commands(&session, &arm, start);
     std::thread::sleep(Duration::from_secs(1));
     // The glove at 100 Hz from 1 s: open 1 s, fist 1 s (disengages 0.5 s into it), open 1 s, fist 1 s (engages),
     // open 0.5 s; the hand still at the nominal reference, so only the gesture changes anything.
