@@ -18,10 +18,13 @@ pub struct Args {
     /// An operator hand driving a robot arm, as <operator>/<hand>=<robot>/<arm> (repeatable).
     #[arg(long = "pair", default_value = "alice/right=paper/arm")]
     pub pairs: Vec<Pair>,
-    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
-    /// `--base-link` and `--tip-link`).
-    #[arg(long, default_value = "paper")]
-    pub model: String,
+    /// The robot of every pair: a preset (paper, iiwa14, panda), a robot file (`*.toml`), a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`), or a body preset (ar601), whose arm each pair's `<arm>` names. Default:
+    /// each pair's `<robot>/<arm>` when that is a preset (`ar601/left`), else its `<robot>` when that is one
+    /// (`iiwa14/arm`), else paper. Pairs on the arms of one body share one collision world: each arm's guard keeps
+    /// its margin from the other arms' newest commands.
+    #[arg(long)]
+    pub model: Option<String>,
     #[command(flatten)]
     pub links: crate::robot_spec::UrdfLinks,
     /// Control rate, Hz (one joint command per period).
@@ -125,10 +128,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             anyhow::bail!("{flag} must be positive: {v}");
         }
     }
-    let robot = args.links.source(&args.model)?;
+    let model = args.model.as_deref().map(|m| args.links.source(m)).transpose()?;
+    let robots: Vec<_> = args.pairs.iter().map(|p| p.robot.source_with(model.as_ref())).collect();
     let calibration = match &args.calibration {
         Some(path) => {
-            let loaded = teleglove_zenoh_bridge::load_robot(&robot)?;
+            let loaded = teleglove_zenoh_bridge::load_robot(&robots[0])?;
             let saved = crate::calibrate::load(path, &loaded)?;
             tracing::info!(operator = %saved.operator, "calibration from {}", path.display());
             Some(saved)
@@ -136,7 +140,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     let settings = PipelineSettings {
-        robot,
+        robot: robots[0].clone(),
         hand_length_m: args.hand_length,
         control_rate_hz: args.rate,
         input_rate_hz: args.input_rate,
@@ -172,10 +176,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..BridgeConfig::default()
     };
     let session = args.net.open()?;
-    let factory = settings.factory();
+    let per_pair: Vec<_> = args
+        .pairs
+        .iter()
+        .zip(&robots)
+        .map(|(p, robot)| (p.clone(), PipelineSettings { robot: robot.clone(), ..settings.clone() }))
+        .collect();
+    let factory = teleglove_zenoh_bridge::world::pair_factory(per_pair);
     let bridge = Bridge::start(&session, cfg, &factory)?;
-    for p in &args.pairs {
-        tracing::info!(pair = %p, "bridging {} -> {}", p.operator.glove(), p.robot.command());
+    for (p, robot) in args.pairs.iter().zip(&robots) {
+        tracing::info!(pair = %p, "bridging {} -> {} ({robot:?})", p.operator.glove(), p.robot.command());
     }
     wait_for_signal(args.seconds.map(Duration::from_secs_f64))?;
     let timings = bridge.timings();

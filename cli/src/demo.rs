@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use teleglove_demo::{
     emulated::FrameData,
-    job::{self, DemoConfig},
+    job::{self, DemoConfig, DemoHands},
 };
 use teleglove_glove_emulator::{GloveKind, Scenario};
 use teleglove_zenoh_bridge::controller::PipelineSettings;
@@ -18,9 +18,15 @@ pub struct Args {
     /// Length of the glove stream, s.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
-    /// What the operator does: open-close, pinch, point, wave, reach-grasp, random.
-    #[arg(long, default_value = "reach-grasp")]
-    pub scenario: Scenario,
+    /// What the operator does: open-close, pinch, point, wave, reach-grasp, random (default reach-grasp; with
+    /// `--hands both` the two-handed hand-over).
+    #[arg(long)]
+    pub scenario: Option<Scenario>,
+    /// `one`: one glove (`alice/right`) on one arm (`paper/arm`); `both`: two gloves (`alice/left`, `alice/right`)
+    /// on the two arms of a body (`--model ar601`, the default then: keys `ar601/left`, `ar601/right`), which the
+    /// bridge keeps apart.
+    #[arg(long, default_value = "one")]
+    pub hands: crate::net::Hands,
     /// The emulated glove: inertial or bend.
     #[arg(long, default_value = "inertial")]
     pub glove: GloveKind,
@@ -36,9 +42,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1000.0)]
     pub control_rate: f64,
     /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
-    /// `--base-link` and `--tip-link`).
-    #[arg(long, default_value = "paper")]
-    pub model: String,
+    /// `--base-link` and `--tip-link`); with `--hands both` a body preset (ar601). Default: paper, or ar601 with
+    /// `--hands both`.
+    #[arg(long)]
+    pub model: Option<String>,
     #[command(flatten)]
     pub links: crate::robot_spec::UrdfLinks,
     /// Seed of the emulator.
@@ -62,6 +69,9 @@ pub struct Args {
     pub net: NetArgs,
 }
 
+/// The scenario of `demo --hands both` without `--scenario`.
+const TWO_HANDED_DEFAULT: Scenario = Scenario::ReachGrasp;
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     // The embedded default: a peer on loopback that discovers nothing else, on a port the OS picks
     // (printed, so that other processes can join with -e). Any flag or config file overrides this.
@@ -73,16 +83,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         net.no_multicast_scouting = true;
     }
     net.mode.get_or_insert_with(|| "peer".into());
+    let both = args.hands == crate::net::Hands::Both;
+    let model = args.model.clone().unwrap_or_else(|| if both { "ar601".into() } else { "paper".into() });
+    let robot = if both {
+        teleglove_core::robot_source::RobotSource::Preset(model.clone())
+    } else {
+        args.links.source(&model)?
+    };
     let session = net.open()?;
     let cfg = DemoConfig {
         seconds: args.seconds,
-        scenario: args.scenario,
+        scenario: args.scenario.unwrap_or(if both { TWO_HANDED_DEFAULT } else { Scenario::ReachGrasp }),
+        hands: if both { DemoHands::Both } else { DemoHands::One },
         glove: args.glove,
         data: args.data,
         rate_hz: args.rate,
         seed: args.seed,
         pipeline: PipelineSettings {
-            robot: args.links.source(&args.model)?,
+            robot,
             control_rate_hz: args.control_rate,
             input_rate_hz: args.rate,
             guard: !args.guard.no_guard,
@@ -109,6 +127,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if summary.limit_violations > 0 {
         anyhow::bail!("{} joint commands broke the robot's limits", summary.limit_violations);
+    }
+    if let Some(d) = summary.between_arms.as_ref().filter(|d| d.under_margin > 0) {
+        anyhow::bail!(
+            "the two arms came closer than the margin ({:.0} mm) at {} instants (smallest {:.1} mm)",
+            d.margin_m * 1e3,
+            d.under_margin,
+            d.min_distance_m * 1e3
+        );
     }
     if summary.executed_breaches > 0 {
         anyhow::bail!(

@@ -73,7 +73,19 @@ fn parse_gap(text: &str) -> Result<Gap, String> {
 }
 
 impl Args {
-    /// The emulator configuration these arguments describe.
+    /// The emulator configuration of every hand these arguments play: the hand's name and its emulator (one
+    /// hand, or with `--hands both` the left and the right).
+    pub fn configs(&self) -> anyhow::Result<Vec<(String, EmulatorConfig)>> {
+        let base = self.config()?;
+        Ok(self
+            .publish_args
+            .hands()
+            .into_iter()
+            .map(|(name, side)| (name, EmulatorConfig { side, ..base.clone() }))
+            .collect())
+    }
+
+    /// The emulator configuration these arguments describe, for the first hand they play (`--hand`, `--side`).
     pub fn config(&self) -> anyhow::Result<EmulatorConfig> {
         let hand = HandModel::human(self.hand_length).context("--hand-length")?;
         let mut config = EmulatorConfig {
@@ -85,6 +97,7 @@ impl Args {
             gap: self.gap,
             mount_error_rad: self.mount_error_deg.to_radians(),
             hand,
+            side: self.publish_args.hands()[0].1,
             ..EmulatorConfig::new(self.scenario, self.glove, self.seed)
         };
         if self.noiseless {
@@ -112,30 +125,40 @@ fn write_recording(emulator: Emulator, sensors: &Path, truth: &Path) -> anyhow::
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let config = args.config()?;
+    let configs = args.configs()?;
     if args.publish {
-        return crate::net::publish(config, args.hand_length, &args.publish_args);
+        return crate::net::publish(configs, args.hand_length, &args.publish_args);
     }
-    let out = args.out.clone().context("--out is required unless --publish")?;
-    let emulator = Emulator::new(config.clone()).context("invalid emulator settings")?;
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let total = emulator.n_samples();
-    let (sensors, truth) = (out.join("sensors.csv"), out.join("truth.csv"));
-    let n = write_recording(emulator, &sensors, &truth)?;
-    println!(
-        "{} glove, scenario {}, {} s at {} Hz, seed {}: {n} of {total} samples written to {} and {}",
-        config.glove,
-        config.scenario,
-        config.seconds,
-        config.rate_hz,
-        config.seed,
-        sensors.display(),
-        truth.display()
-    );
-    if args.with_calibration {
-        let (sensors, truth) = (out.join("calibration-sensors.csv"), out.join("calibration-truth.csv"));
-        let n = write_recording(Emulator::calibration(&config)?, &sensors, &truth)?;
-        println!("calibration: {n} samples written to {} and {}", sensors.display(), truth.display());
+    let root = args.out.clone().context("--out is required unless --publish")?;
+    let both = configs.len() > 1;
+    // Every hand's settings are checked before anything is created.
+    let emulators = configs
+        .iter()
+        .map(|(_, c)| Emulator::new(c.clone()).context("invalid emulator settings"))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for ((name, config), emulator) in configs.iter().zip(emulators) {
+        // Two hands: one directory each, named after the hand.
+        let out = if both { root.join(name) } else { root.clone() };
+        std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+        let total = emulator.n_samples();
+        let (sensors, truth) = (out.join("sensors.csv"), out.join("truth.csv"));
+        let n = write_recording(emulator, &sensors, &truth)?;
+        println!(
+            "{} glove, {} hand, scenario {}, {} s at {} Hz, seed {}: {n} of {total} samples written to {} and {}",
+            config.glove,
+            config.side,
+            config.scenario,
+            config.seconds,
+            config.rate_hz,
+            config.seed,
+            sensors.display(),
+            truth.display()
+        );
+        if args.with_calibration {
+            let (sensors, truth) = (out.join("calibration-sensors.csv"), out.join("calibration-truth.csv"));
+            let n = write_recording(Emulator::calibration(config)?, &sensors, &truth)?;
+            println!("calibration: {n} samples written to {} and {}", sensors.display(), truth.display());
+        }
     }
     Ok(())
 }
@@ -143,7 +166,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use clap::Parser;
-    use teleglove_glove_emulator::csv::{read_sensors_path, read_truth_path};
+    use teleglove_glove_emulator::{
+        Side,
+        csv::{read_sensors_path, read_truth_path},
+    };
 
     use super::*;
 
@@ -188,6 +214,48 @@ mod tests {
         }
         let cal = read_sensors_path(&dir.join("calibration-sensors.csv")).unwrap();
         assert_eq!(cal.len(), Emulator::calibration(&config).unwrap().count());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `--hand left|right` plays that hand (the right mirrors the scenario: the hand's y changes sign), `--side`
+    /// overrides the name, and `--hands both` writes one directory per hand, the right the left's mirror image.
+    #[test]
+    fn the_hand_names_the_side_and_both_hands_mirror() {
+        let side =
+            |argv: &[&str]| Cli::parse_from([&["emulate", "--out", "x"], argv].concat()).args.config().unwrap().side;
+        assert_eq!(side(&["--hand", "left"]), Side::Left);
+        assert_eq!(side(&["--hand", "right"]), Side::Right);
+        assert_eq!(side(&["--hand", "glove2"]), Side::Left);
+        assert_eq!(side(&["--hand", "glove2", "--side", "right"]), Side::Right);
+        assert_eq!(side(&["--hand", "right", "--side", "left"]), Side::Left);
+        assert!(Cli::try_parse_from(["emulate", "--out", "x", "--hands", "both", "--hand", "left"]).is_err());
+
+        let dir = std::env::temp_dir().join(format!("teleglove-emulate-both-{}", std::process::id()));
+        let out = dir.to_str().unwrap();
+        let argv =
+            ["emulate", "--scenario", "reach-grasp", "--seconds", "1", "--noiseless", "--hands", "both", "--out", out];
+        let cli = Cli::parse_from(argv);
+        let configs = cli.args.configs().unwrap();
+        assert_eq!(
+            configs.iter().map(|(n, c)| (n.as_str(), c.side)).collect::<Vec<_>>(),
+            [("left", Side::Left), ("right", Side::Right)]
+        );
+        run(cli.args).unwrap();
+        let left = read_truth_path(&dir.join("left/truth.csv")).unwrap();
+        let right = read_truth_path(&dir.join("right/truth.csv")).unwrap();
+        assert_eq!(left.len(), right.len());
+        assert!(left.len() > 50);
+        let mut moved = 0.0_f64;
+        for (l, r) in left.iter().zip(&right) {
+            let (a, b) = (l.hand_position, r.hand_position);
+            assert!(
+                (a[0] - b[0]).abs() < 1e-12 && (a[1] + b[1]).abs() < 1e-12 && (a[2] - b[2]).abs() < 1e-12,
+                "{a:?} vs {b:?}"
+            );
+            let d: f64 = (0..3).map(|k| (a[k] - left[0].hand_position[k]).powi(2)).sum();
+            moved = moved.max(d.sqrt());
+        }
+        assert!(moved > 0.01 && left[0].hand_position[1].abs() > 0.01, "the hands move, off the body's midline");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -8,6 +8,16 @@ use teleglove_core::collision::Scene;
 use teleglove_core::pipeline::SafetyConfig;
 use teleglove_core::robot::Robot;
 
+/// The scene file at `path`, if given (an error names the file).
+pub fn read_scene(path: Option<&std::path::Path>) -> anyhow::Result<Option<Scene>> {
+    let Some(path) = path else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let scene = Scene::from_toml_str(&text).with_context(|| format!("scene {}", path.display()))?;
+    Ok(Some(scene))
+}
+
 /// How the collision guard runs.
 #[derive(Debug, Clone, clap::Args)]
 pub struct GuardArgs {
@@ -24,12 +34,7 @@ pub struct GuardArgs {
 impl GuardArgs {
     /// The scene of `--scene`, if given.
     pub fn scene(&self) -> anyhow::Result<Option<Scene>> {
-        let Some(path) = &self.scene else {
-            return Ok(None);
-        };
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let scene = Scene::from_toml_str(&text).with_context(|| format!("scene {}", path.display()))?;
-        Ok(Some(scene))
+        read_scene(self.scene.as_deref())
     }
 
     /// The guard of `robot`: none with `--no-guard`; the scene of `--scene`; else the preset's (none for a

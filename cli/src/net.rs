@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use teleglove_glove_emulator::Side;
 use teleglove_zenoh_bridge::{
     SessionOptions,
     zenoh::{self, Wait},
@@ -71,15 +72,46 @@ pub fn router(args: RouterArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Which hands an emulated operator plays (`teleglove emulate --hand NAME [--side left|right]` or `--hands both`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hands {
+    /// One hand, the one of `--hand`/`--side`.
+    One,
+    /// Both hands: `<operator>/left` (the scenario as written) and `<operator>/right` (its mirror image).
+    Both,
+}
+
+impl std::str::FromStr for Hands {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Hands, String> {
+        match s {
+            "one" => Ok(Hands::One),
+            "both" => Ok(Hands::Both),
+            _ => Err(format!("unknown hands {s:?} (one, both)")),
+        }
+    }
+}
+
 /// The options of `teleglove emulate --publish`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PublishArgs {
     /// With --publish: the operator's name in the key space.
     #[arg(long, default_value = "alice")]
     pub operator: String,
-    /// With --publish: the hand's name in the key space.
+    /// The hand's name in the key space (`teleglove/<operator>/<hand>/...`). `left` and `right` also choose the
+    /// hand that plays the scenario (the scenarios are written for the left hand; the right plays their mirror
+    /// image), unless `--side` says otherwise.
     #[arg(long = "hand", default_value = "right")]
     pub hand_name: String,
+    /// Which hand plays the scenario: left (as written) or right (mirrored). Default: the `--hand` name when it is
+    /// left or right, else left.
+    #[arg(long, value_parser = ["left", "right"])]
+    pub side: Option<String>,
+    /// `both`: the operator's two hands at once, `<operator>/left` and `<operator>/right`, each playing its side
+    /// (with --publish two gloves on their keys; with --out the directories `left/` and `right/`). `one`: the hand
+    /// of `--hand`.
+    #[arg(long, default_value = "one", conflicts_with_all = ["hand_name", "side"])]
+    pub hands: Hands,
     /// With --publish: what the frames carry: sensors (the glove's own readings), or fingertips or joints (an
     /// ideal fingertip- or joint-measuring glove fed from the emulator's ground truth).
     #[arg(long, default_value = "sensors")]
@@ -88,54 +120,103 @@ pub struct PublishArgs {
     pub net: NetArgs,
 }
 
-/// `teleglove emulate --publish`: streams the emulator over Zenoh at its real rate; prints a JSON summary.
+impl PublishArgs {
+    /// Every hand to play: its name in the key space and the side that plays it.
+    pub fn hands(&self) -> Vec<(String, Side)> {
+        match self.hands {
+            Hands::Both => vec![("left".into(), Side::Left), ("right".into(), Side::Right)],
+            Hands::One => {
+                let side = match self.side.as_deref().unwrap_or(&self.hand_name) {
+                    "right" => Side::Right,
+                    _ => Side::Left,
+                };
+                vec![(self.hand_name.clone(), side)]
+            }
+        }
+    }
+}
+
+/// The emulator's side as the wire's (the hand a glove frame says it comes from).
+pub fn wire_side(side: Side) -> teleglove_zenoh_bridge::wire::Side {
+    match side {
+        Side::Left => teleglove_zenoh_bridge::wire::Side::Left,
+        Side::Right => teleglove_zenoh_bridge::wire::Side::Right,
+    }
+}
+
+/// `teleglove emulate --publish`: streams the emulator over Zenoh at its real rate, one glove per entry of
+/// `configs` (hand name, its emulator), all at once; prints one JSON summary per glove.
 pub fn publish(
-    config: teleglove_glove_emulator::EmulatorConfig,
+    configs: Vec<(String, teleglove_glove_emulator::EmulatorConfig)>,
     hand_length: f64,
     args: &PublishArgs,
 ) -> anyhow::Result<()> {
+    use std::sync::{
+        Arc,
+        atomic::{AtomicBool, Ordering},
+    };
     use teleglove_zenoh_bridge::{
         glove::{GlovePublisher, PublishConfig},
         keys::OperatorHand,
-        wire::{Calibration, Side},
+        wire::Calibration,
     };
-    let source = OperatorHand::new(&args.operator, &args.hand_name)?;
-    let (samples, _truth) = teleglove_demo::emulated::emulated_stream(config, args.data)?;
     let session = args.net.open()?;
-    let publisher = GlovePublisher::new(
-        &session,
-        PublishConfig {
-            source: source.clone(),
-            side: Side::Left,
-            calibration: Some(Calibration { seq: 0, hand_length, bend: Vec::new() }),
-            real_time: true,
-        },
-    )?;
+    let mut gloves = Vec::new();
+    for (hand, config) in configs {
+        let source = OperatorHand::new(&args.operator, &hand)?;
+        let side = wire_side(config.side);
+        let (samples, _truth) = teleglove_demo::emulated::emulated_stream(config, args.data)?;
+        let publisher = GlovePublisher::new(
+            &session,
+            PublishConfig {
+                source: source.clone(),
+                side,
+                calibration: Some(Calibration { seq: 0, hand_length, bend: Vec::new() }),
+                real_time: true,
+            },
+        )?;
+        gloves.push((source, samples, publisher));
+    }
     // Give the declarations a moment to reach the bridge before the first frame.
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
         std::thread::spawn(move || {
             if teleglove_zenoh_bridge::session::wait_for_signal(None).unwrap_or(false) {
-                stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                stop.store(true, Ordering::SeqCst);
             }
         });
     }
-    tracing::info!(glove = %source.glove(), "publishing {} samples", samples.len());
-    let summary = publisher.run(samples, || !stop.load(std::sync::atomic::Ordering::Relaxed))?;
-    println!(
-        "{}",
-        serde_json::json!({
-            "node": "emulate",
-            "source": source.to_string(),
-            "frames": summary.frames,
-            "poses": summary.poses,
-            "seconds": summary.seconds,
-            "max_late_ms": summary.max_late_s * 1e3,
-        })
-    );
-    drop(publisher);
+    // One thread per glove, started together: the hands move at once, as the operator's do.
+    let results: Vec<anyhow::Result<serde_json::Value>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = gloves
+            .iter()
+            .map(|(source, samples, publisher)| {
+                let stop = &stop;
+                scope.spawn(move || -> anyhow::Result<serde_json::Value> {
+                    tracing::info!(glove = %source.glove(), "publishing {} samples", samples.len());
+                    let summary = publisher.run(samples.iter().cloned(), || !stop.load(Ordering::Relaxed))?;
+                    Ok(serde_json::json!({
+                        "node": "emulate",
+                        "source": source.to_string(),
+                        "frames": summary.frames,
+                        "poses": summary.poses,
+                        "seconds": summary.seconds,
+                        "max_late_ms": summary.max_late_s * 1e3,
+                    }))
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a glove thread panicked"))))
+            .collect()
+    });
+    for r in results {
+        println!("{}", r?);
+    }
+    drop(gloves);
     session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
     Ok(())
 }

@@ -25,6 +25,10 @@ pub struct Args {
     /// (`/tf` frame transforms, `/<robot>/<arm>/joint_states`), or `none`.
     #[arg(long, default_value = "paper")]
     pub view_model: String,
+    /// The obstacles drawn on those channels' `/<robot>/<arm>/collision`: a scene file (as `--scene` of the
+    /// bridge). Default: the preset's scene.
+    #[arg(long)]
+    pub view_scene: Option<PathBuf>,
     /// Stop after this many seconds (default: run until Ctrl-C).
     #[arg(long)]
     pub seconds: Option<f64>,
@@ -39,6 +43,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         key_expr: args.key_expr.clone(),
         name: args.name.clone(),
         view_model: (args.view_model != "none").then(|| args.view_model.clone()),
+        view_scene: crate::guard_args::read_scene(args.view_scene.as_deref())?,
     };
     let recorder = Recorder::start(&session, cfg)?;
     tracing::info!(out = %args.out.display(), key_expr = %args.key_expr, "recording; Ctrl-C to finish");

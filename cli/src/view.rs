@@ -22,6 +22,10 @@ pub struct Args {
     pub model: String,
     #[command(flatten)]
     pub links: crate::robot_spec::UrdfLinks,
+    /// The obstacles drawn on `/<robot>/<arm>/collision`: a scene file (the one the bridge's `--scene` guards
+    /// against). Default: the robot preset's scene.
+    #[arg(long)]
+    pub scene: Option<std::path::PathBuf>,
     /// The address the Foxglove WebSocket server listens on.
     #[arg(long, default_value = "127.0.0.1")]
     pub host: String,
@@ -46,6 +50,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .iter()
             .map(|a| Ok((a.clone(), args.links.source(&args.model)?)))
             .collect::<anyhow::Result<_>>()?,
+        scene: crate::guard_args::read_scene(args.scene.as_deref())?,
         host: args.host.clone(),
         port: args.port,
         rate_hz: args.rate,

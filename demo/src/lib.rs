@@ -26,6 +26,8 @@ pub enum Error {
     Pipeline(#[from] teleglove_core::pipeline::PipelineError),
     #[error("{path}: {source}")]
     Io { path: std::path::PathBuf, source: std::io::Error },
+    #[error("demo: {0}")]
+    Config(String),
     #[error("plot {path}: {message}")]
     Plot { path: std::path::PathBuf, message: String },
 }

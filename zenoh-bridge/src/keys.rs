@@ -174,6 +174,42 @@ impl std::str::FromStr for RobotArm {
     }
 }
 
+impl RobotArm {
+    /// The robot this arm's key names, by the one rule of the nodes: `<robot>/<arm>` when that is a preset (an arm
+    /// of a body preset: `ar601/left`), else `<robot>` when that is a preset (`iiwa14/arm` is the iiwa14), else
+    /// `None` (the caller's default robot).
+    pub fn preset_source(&self) -> Option<teleglove_core::robot_source::RobotSource> {
+        use teleglove_core::robot_source::RobotSource;
+        [self.to_string(), self.robot.clone()].into_iter().find_map(|spec| {
+            match RobotSource::parse(&spec, None, None) {
+                Ok(source @ RobotSource::Preset(_)) => Some(source),
+                _ => None,
+            }
+        })
+    }
+
+    /// The robot driving this arm: `model` when given, but the arm `<model>/<arm>` of a body preset `model`
+    /// (`--model ar601` with the key `ar601/left`, or any `<robot>/left`); without `model`, [`Self::preset_source`],
+    /// else `paper`.
+    pub fn source_with(
+        &self,
+        model: Option<&teleglove_core::robot_source::RobotSource>,
+    ) -> teleglove_core::robot_source::RobotSource {
+        use teleglove_core::robot_source::RobotSource;
+        match model {
+            Some(RobotSource::Preset(body)) => {
+                let arm = format!("{body}/{}", self.arm);
+                match RobotSource::parse(&arm, None, None) {
+                    Ok(source @ RobotSource::Preset(_)) => source,
+                    _ => RobotSource::Preset(body.clone()),
+                }
+            }
+            Some(other) => other.clone(),
+            None => self.preset_source().unwrap_or_else(|| RobotSource::Preset("paper".into())),
+        }
+    }
+}
+
 /// The liveliness token of a recorder.
 pub fn recorder_alive(name: &str) -> String {
     format!("{ROOT}/alive/recorder/{name}")
@@ -218,6 +254,33 @@ mod tests {
         assert_eq!(pair.robot.status(), "teleglove/paper/arm/status");
         assert_eq!(pair.robot.alive(), "teleglove/alive/robot/paper/arm");
         assert_eq!(pair.to_string(), "alice/right=paper/arm");
+    }
+
+    /// Which robot an arm's key means: a preset named by the key, else the default; `--model` wins, and picks
+    /// the key's arm of a body.
+    #[test]
+    fn an_arm_key_names_its_robot() {
+        use teleglove_core::robot_source::RobotSource;
+        let arm = |s: &str| s.parse::<RobotArm>().unwrap();
+        let preset = |s: &str| RobotSource::Preset(s.into());
+        assert_eq!(arm("iiwa14/arm").preset_source(), Some(preset("iiwa14")));
+        assert_eq!(arm("clutch/arm").preset_source(), None);
+        assert_eq!(arm("clutch/arm").source_with(None), preset("paper"));
+        assert_eq!(arm("panda/x").source_with(None), preset("panda"));
+        assert_eq!(arm("panda/x").source_with(Some(&preset("iiwa14"))), preset("iiwa14"));
+        let file = RobotSource::File("robots/iiwa14.toml".into());
+        assert_eq!(arm("iiwa14/arm").source_with(Some(&file)), file);
+        // An arm of a body preset, by its key or by the body as --model.
+        for (name, _) in teleglove_core::robot::BODY_PRESETS {
+            let body = teleglove_core::robot::Body::preset(name).unwrap();
+            for a in body.arms() {
+                let key = arm(&format!("{name}/{}", a.name));
+                let want = preset(&format!("{name}/{}", a.name));
+                assert_eq!(key.preset_source(), Some(want.clone()));
+                assert_eq!(key.source_with(Some(&preset(name))), want);
+                assert_eq!(arm(&format!("other/{}", a.name)).source_with(Some(&preset(name))), want);
+            }
+        }
     }
 
     #[test]

@@ -25,6 +25,7 @@ pub mod session;
 pub mod stats;
 pub mod view;
 pub mod wire;
+pub mod world;
 
 /// The code flatc 25.12.19 generates from `schema/teleglove.fbs` (`cargo xtask codegen`; do not edit).
 ///

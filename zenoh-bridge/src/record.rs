@@ -39,6 +39,9 @@ pub struct RecorderConfig {
     /// The robot model (preset) whose Foxglove channels (`/tf`, `/<robot>/<arm>/joint_states`) are written beside
     /// the raw ones, from the commands (see [`crate::view::McapView`]); `None`: raw channels only.
     pub view_model: Option<String>,
+    /// The obstacles those channels draw on `/<robot>/<arm>/collision` (a scene file's, robot base frame);
+    /// `None`: the preset's scene.
+    pub view_scene: Option<teleglove_core::collision::Scene>,
 }
 
 impl RecorderConfig {
@@ -49,6 +52,7 @@ impl RecorderConfig {
             key_expr: keys::ALL.into(),
             name: "recorder".into(),
             view_model: Some("paper".into()),
+            view_scene: None,
         }
     }
 }
@@ -105,7 +109,10 @@ impl Recorder {
         let schema = writer.add_schema(wire::ROOT_TABLE, "flatbuffer", wire::BFBS)?;
         let (tx, rx) = std::sync::mpsc::channel::<Item>();
         let path = cfg.out.clone();
-        let view = cfg.view_model.clone().map(|m| crate::view::McapView::new(m, crate::view::RECORDING_RATE_HZ));
+        let view = cfg
+            .view_model
+            .clone()
+            .map(|m| crate::view::McapView::new(m, crate::view::RECORDING_RATE_HZ).with_scene(cfg.view_scene.clone()));
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || write_loop(writer, schema, rx, path, view))

@@ -107,7 +107,17 @@ impl CollisionView {
     /// The drawing of `robot`'s collision model with its preset's scene and margin, its entities named under
     /// `prefix` (e.g. `paper/arm/`); `None` when the robot has no collision model (nothing is checked).
     pub fn new(robot: &Robot, prefix: impl Into<String>) -> Option<CollisionView> {
-        let (model, margin_m) = crate::robot::command_collision(robot)?;
+        CollisionView::new_in(robot, prefix, None)
+    }
+
+    /// As [`CollisionView::new`], with the obstacles of `scene` (a scene file's, robot base frame) instead of the
+    /// preset's scene when given: the drawing of what a guard with `--scene` checks.
+    pub fn new_in(
+        robot: &Robot,
+        prefix: impl Into<String>,
+        scene: Option<&teleglove_core::collision::Scene>,
+    ) -> Option<CollisionView> {
+        let (model, margin_m) = crate::robot::command_collision_in(robot, scene)?;
         (!model.is_empty()).then(|| CollisionView::with_model(robot, prefix, model, margin_m))
     }
 
@@ -244,29 +254,34 @@ pub fn scene_update_schema() -> foxglove::Schema {
     SceneUpdate::get_schema().expect("the SDK's well-known types carry their schema")
 }
 
-/// The live view's collision drawing of `arm` (robot `source`) and its channel on `ctx`; `None` for a robot
-/// without a collision model.
+/// The live view's collision drawing of `arm` (robot `source`, with the obstacles of `scene` or else the preset's)
+/// and its channel on `ctx`; `None` for a robot without a collision model.
 pub(crate) fn live_channel(
     ctx: &Arc<foxglove::Context>,
     source: &RobotSource,
     arm: &RobotArm,
+    scene: Option<&teleglove_core::collision::Scene>,
 ) -> Result<Option<(CollisionView, foxglove::Channel<SceneUpdate>)>, Error> {
     let robot = crate::load_robot(source)?;
-    let Some(view) = CollisionView::new(&robot, format!("{}/{}/", arm.robot, arm.arm)) else { return Ok(None) };
+    let Some(view) = CollisionView::new_in(&robot, format!("{}/{}/", arm.robot, arm.arm), scene) else {
+        return Ok(None);
+    };
     Ok(Some((view, ctx.channel_builder(collision_topic(arm)).build::<SceneUpdate>())))
 }
 
-/// A recording's collision drawing of `arm` as the preset `model`, and its MCAP channel (the schema added once,
-/// kept in `schema`); `None` for an unknown arm or a robot without a collision model.
+/// A recording's collision drawing of `arm` as the robot `model` (with the obstacles of `scene`, else the
+/// preset's), and its MCAP channel (the schema added once, kept in `schema`); `None` for an unknown arm or a robot
+/// without a collision model.
 pub(crate) fn mcap_channel<W: std::io::Write + std::io::Seek>(
     writer: &mut mcap::Writer<W>,
     schema: &mut Option<u16>,
-    model: &str,
+    model: Option<&RobotSource>,
     arm: Option<&RobotArm>,
+    scene: Option<&teleglove_core::collision::Scene>,
 ) -> Result<Option<(CollisionView, u16)>, mcap::McapError> {
     let Some(arm) = arm else { return Ok(None) };
-    let robot = RobotSource::parse(model, None, None).ok().and_then(|s| crate::load_robot(&s).ok());
-    let Some(view) = robot.and_then(|r| CollisionView::new(&r, format!("{}/{}/", arm.robot, arm.arm))) else {
+    let robot = model.and_then(|s| crate::load_robot(s).ok());
+    let Some(view) = robot.and_then(|r| CollisionView::new_in(&r, format!("{}/{}/", arm.robot, arm.arm), scene)) else {
         return Ok(None);
     };
     let schema_id = match *schema {
@@ -437,6 +452,32 @@ mod tests {
             + paper.collision.boxes.len();
         assert!(expected >= 3, "torso, head, pelvis at least");
         assert_eq!(body, expected);
+    }
+
+    /// A scene file replaces the preset's obstacles in the drawing (the file's sphere drawn where it is, the
+    /// preset's table gone), and the distance text measures against it, as the guard of `--scene` does.
+    #[test]
+    fn a_scene_file_is_drawn_instead_of_the_presets() {
+        let iiwa = Robot::preset("iiwa14").unwrap();
+        let scene = teleglove_core::collision::Scene::from_toml_str(
+            "[[sphere]]\nname = \"lamp\"\ncenter = [0.5, -0.1, 0.6]\nradius = 0.05\n",
+        )
+        .unwrap();
+        let view = CollisionView::new_in(&iiwa, "iiwa14/arm/", Some(&scene)).unwrap();
+        let q = q_of(&iiwa, 3);
+        let update = view.update(0, &q).unwrap();
+        assert!(update.entities.iter().all(|e| e.id != "iiwa14/arm/scene/table"), "the preset's table is replaced");
+        let lamp = update.entities.iter().find(|e| e.id == "iiwa14/arm/scene/lamp").expect("the file's sphere");
+        let s = &lamp.spheres[0];
+        let c = vec_of(s.pose.as_ref().unwrap().position.as_ref().unwrap());
+        assert!((c - V3::new(0.5, -0.1, 0.6)).norm() < 1e-12, "{c}");
+        assert!((s.size.as_ref().unwrap().x - 0.1).abs() < 1e-12);
+        let text = update.entities.iter().find(|e| e.id == "iiwa14/arm/min_distance").unwrap();
+        let drawn: f64 = text.metadata.iter().find(|m| m.key == "distance_m").unwrap().value.parse().unwrap();
+        let model = iiwa.collision_model(&scene).unwrap();
+        assert_eq!(drawn, model.distances(&q[..iiwa.arm.dof()]).distance_m);
+        let preset = CollisionView::new(&iiwa, "iiwa14/arm/").unwrap().update(0, &q).unwrap();
+        assert!(preset.entities.iter().any(|e| e.id == "iiwa14/arm/scene/table"));
     }
 
     #[test]

@@ -342,6 +342,9 @@ impl Decimator {
 pub struct ViewConfig {
     /// The arms to show, each with its robot (a preset, a robot file or a URDF).
     pub arms: Vec<(RobotArm, RobotSource)>,
+    /// The obstacles drawn on `/<robot>/<arm>/collision` (a scene file's, robot base frame: what the guard of
+    /// `--scene` checks); `None`: the robot preset's scene.
+    pub scene: Option<teleglove_core::collision::Scene>,
     /// Where the WebSocket server listens.
     pub host: String,
     /// The port (0: the OS picks one; see [`View::port`]).
@@ -382,7 +385,7 @@ impl View {
         let mut subscribers = Vec::new();
         for (arm, model) in &cfg.arms {
             let view = RobotView::for_arm(model, arm)?;
-            let scene = crate::scene::live_channel(&ctx, model, arm)?;
+            let scene = crate::scene::live_channel(&ctx, model, arm, cfg.scene.as_ref())?;
             let joints = ctx
                 .channel_builder(joint_state_topic(arm))
                 .message_encoding("json")
@@ -488,6 +491,8 @@ fn status_subscriber(
 #[derive(Debug)]
 pub struct McapView {
     model: String,
+    /// The obstacles drawn (a scene file's); `None`: the preset's scene.
+    scene: Option<teleglove_core::collision::Scene>,
     rate_hz: f64,
     schemas: Option<(u16, u16)>,
     tf_channel: Option<u16>,
@@ -519,6 +524,7 @@ impl McapView {
     pub fn new(model: impl Into<String>, rate_hz: f64) -> McapView {
         McapView {
             model: model.into(),
+            scene: None,
             rate_hz,
             schemas: None,
             tf_channel: None,
@@ -528,6 +534,12 @@ impl McapView {
             stamps: None,
             skipped: 0,
         }
+    }
+
+    /// Draws the obstacles of `scene` (robot base frame) on the collision channels instead of the preset's scene.
+    pub fn with_scene(mut self, scene: Option<teleglove_core::collision::Scene>) -> McapView {
+        self.scene = scene;
+        self
     }
 
     /// Writes the status of a bridge pair (a message on `teleglove/<robot>/<arm>/status`) on its status channel.
@@ -644,11 +656,20 @@ impl McapView {
         let no_metadata = BTreeMap::new();
         if !self.arms.contains_key(arm) {
             let robot_arm: Option<RobotArm> = arm.parse().ok();
-            let source = RobotSource::parse(&self.model, None, None).ok();
-            let view = robot_arm.as_ref().zip(source).and_then(|(a, s)| RobotView::for_arm(&s, a).ok());
+            // The key's own robot when it names an arm of a body preset (`ar601/left`), else the recorder's model.
+            // (A model that is no single robot is taken as a body preset's name, `ar601`.)
+            let model = RobotSource::parse(&self.model, None, None).unwrap_or(RobotSource::Preset(self.model.clone()));
+            let source = robot_arm.as_ref().map(|a| a.source_with(Some(&model)));
+            let view = robot_arm.as_ref().zip(source.as_ref()).and_then(|(a, s)| RobotView::for_arm(s, a).ok());
             let topic = robot_arm.as_ref().map_or_else(|| format!("/{arm}/joint_states"), joint_state_topic);
             let channel = writer.add_channel(js_schema, &topic, "json", &no_metadata)?;
-            let scene = crate::scene::mcap_channel(writer, &mut self.scene_schema, &self.model, robot_arm.as_ref())?;
+            let scene = crate::scene::mcap_channel(
+                writer,
+                &mut self.scene_schema,
+                source.as_ref(),
+                robot_arm.as_ref(),
+                self.scene.as_ref(),
+            )?;
             self.arms.insert(
                 arm.to_owned(),
                 McapArm { view, channel, decimator: Decimator::new(self.rate_hz), sequence: 0, scene },
