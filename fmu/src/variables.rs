@@ -331,6 +331,15 @@ pub struct Layout {
     pub clutch_fist_hold: u32,
     /// Integer output: 0 engaged, 1 disengaged, 2 stopped.
     pub clutch_state: u32,
+    // The other arm of a two-arm body (`robot = "ar601/left"`: the right arm), last so that older value references
+    // keep their numbers.
+    /// Boolean input: whether `other_arm_q` carries the other arm's joints (false: it stands at rest).
+    pub other_arm_connected: u32,
+    /// Real inputs: the other arm's commanded joint positions, rad.
+    pub other_arm_q: [u32; N_ARM],
+    /// Real output: the smallest distance between this arm and the other arm at the commanded row, m (-1 for a
+    /// robot without another arm or without a guard).
+    pub other_arm_distance: u32,
 }
 
 /// The variable table: every variable in `ModelVariables` order, and the layout.
@@ -916,6 +925,7 @@ fn build() -> VariableTable {
     );
 
     clutch_variables(&mut b, &mut l);
+    other_arm_variables(&mut b, &mut l);
 
     let mut by_vr: [Vec<usize>; 4] = Default::default();
     for (i, v) in b.vars.iter().enumerate() {
@@ -986,6 +996,38 @@ fn clutch_variables(b: &mut Builder, l: &mut Layout) {
         None,
         "The clutch: 0 = engaged (copying the operator), 1 = disengaged (the arm holds), 2 = stopped (the latched \
          stop: every input refused until stop_reset).",
+    );
+}
+
+/// The other arm of a two-arm body: its joints as inputs (wired from the other arm's FMU instance's `arm.q`
+/// outputs) and the distance to it as an output.
+fn other_arm_variables(b: &mut Builder, l: &mut Layout) {
+    l.other_arm_connected = b.push(
+        "other_arm.connected",
+        Type::Boolean,
+        Causality::Input,
+        Variability::Discrete,
+        None,
+        Start::Boolean(false),
+        None,
+        "For an arm of a two-arm body (robot = ar601/left or ar601/right): true takes the other arm's joints from          other_arm.q (wire them from the other arm's instance's arm.q outputs), and the guard keeps the margin          from that arm where it stands; false: the other arm stands at its rest configuration (the body file's).          Ignored for a single-arm robot.",
+    );
+    for j in 0..N_ARM {
+        l.other_arm_q[j] = b.real_input(
+            format!("other_arm.q[{}]", j + 1),
+            0.0,
+            types::ANGLE,
+            format!(
+                "With other_arm.connected: the other arm's commanded position of joint {} (its arm.q[{}]), rad.",
+                j + 1,
+                j + 1
+            ),
+        );
+    }
+    l.other_arm_distance = b.real_output(
+        "safety.other_arm_distance",
+        types::LENGTH,
+        "For an arm of a two-arm body: the smallest distance between this arm's links and hand and the other          arm's at the commanded row, m (included in safety.min_distance); -1 for a single-arm robot or without a          guard.",
     );
 }
 
