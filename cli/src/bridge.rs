@@ -128,7 +128,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             anyhow::bail!("{flag} must be positive: {v}");
         }
     }
-    let model = args.model.as_deref().map(|m| args.links.source(m)).transpose()?;
+    let model = args.model.as_deref().map(|m| model_source(&args.links, m)).transpose()?;
     let robots: Vec<_> = args.pairs.iter().map(|p| p.robot.source_with(model.as_ref())).collect();
     let calibration = match &args.calibration {
         Some(path) => {
@@ -203,6 +203,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     use teleglove_zenoh_bridge::zenoh::Wait;
     session.close().wait().map_err(|e| anyhow::anyhow!("closing the session: {e}"))?;
     Ok(())
+}
+
+/// The robot of `--model`: a robot (preset, file, URDF) or a body preset (`ar601`), whose arms the pairs name.
+pub fn model_source(
+    links: &crate::robot_spec::UrdfLinks,
+    model: &str,
+) -> anyhow::Result<teleglove_core::robot_source::RobotSource> {
+    if teleglove_core::robot::BODY_PRESETS.iter().any(|(n, _)| *n == model) {
+        return Ok(teleglove_core::robot_source::RobotSource::Preset(model.into()));
+    }
+    links.source(model)
 }
 
 /// The arm's and the hand's ros2_control controller names (`--ros2-controller-names ARM,HAND`).

@@ -16,10 +16,11 @@ pub struct Args {
     /// A robot arm to show, as <robot>/<arm> (repeatable).
     #[arg(long = "arm", default_value = "paper/arm")]
     pub arms: Vec<RobotArm>,
-    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`) or a URDF (`*.urdf`, with
-    /// `--base-link` and `--tip-link`).
-    #[arg(long, default_value = "paper")]
-    pub model: String,
+    /// The robot: a preset (paper, iiwa14, panda), a robot file (`*.toml`), a URDF (`*.urdf`, with
+    /// `--base-link` and `--tip-link`) or a body preset (ar601, whose arm each `--arm` names). Default: each arm's
+    /// key when it names a preset (`ar601/left`, `iiwa14/arm`), else paper (as the bridge).
+    #[arg(long)]
+    pub model: Option<String>,
     #[command(flatten)]
     pub links: crate::robot_spec::UrdfLinks,
     /// The obstacles drawn on `/<robot>/<arm>/collision`: a scene file (the one the bridge's `--scene` guards
@@ -43,13 +44,10 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let model = args.model.as_deref().map(|m| crate::bridge::model_source(&args.links, m)).transpose()?;
     let session = args.net.open()?;
     let cfg = ViewConfig {
-        arms: args
-            .arms
-            .iter()
-            .map(|a| Ok((a.clone(), args.links.source(&args.model)?)))
-            .collect::<anyhow::Result<_>>()?,
+        arms: args.arms.iter().map(|a| (a.clone(), a.source_with(model.as_ref()))).collect(),
         scene: crate::guard_args::read_scene(args.scene.as_deref())?,
         host: args.host.clone(),
         port: args.port,

@@ -69,6 +69,8 @@ pub struct CollisionView {
     arm: Chain,
     model: Arc<CollisionModel>,
     margin_m: f64,
+    /// Whether the robot's fixed body is drawn (`false` for the second arm of one body: the first draws it).
+    draw_body: bool,
 }
 
 fn v3(v: &V3<f64>) -> Vector3 {
@@ -128,7 +130,13 @@ impl CollisionView {
         model: Arc<CollisionModel>,
         margin_m: f64,
     ) -> CollisionView {
-        CollisionView { prefix: prefix.into(), arm: robot.arm.clone(), model, margin_m }
+        CollisionView { prefix: prefix.into(), arm: robot.arm.clone(), model, margin_m, draw_body: true }
+    }
+
+    /// Leaves the robot's fixed body out of the drawing (another arm of the same body draws it).
+    pub fn without_body(mut self) -> CollisionView {
+        self.draw_body = false;
+        self
     }
 
     /// The collision model drawn.
@@ -156,6 +164,9 @@ impl CollisionView {
         let mut per_body: std::collections::HashMap<BodyId, usize> = std::collections::HashMap::new();
         let mut n_fixed_body = 0usize;
         for shape in &shapes {
+            if !self.draw_body && !shape.moving && matches!(shape.owner, BodyId::Link(_)) {
+                continue;
+            }
             let name = self.model.body_name(shape.owner).to_owned();
             let (id, kind, base_color) = match (shape.moving, shape.owner) {
                 (true, _) => {
@@ -254,6 +265,21 @@ pub fn scene_update_schema() -> foxglove::Schema {
     SceneUpdate::get_schema().expect("the SDK's well-known types carry their schema")
 }
 
+/// The robot a drawing shows for `source`: an arm of a body preset (`ar601/left`) as the shared world has it (its
+/// links and hand and the body, the other arm drawn by its own commands: [`crate::world::body_arm`]), else the
+/// robot itself.
+pub fn drawn_robot(source: &RobotSource) -> Result<Robot, Error> {
+    match crate::world::body_arm(source) {
+        Some((_, _, arm)) => Ok(arm.robot),
+        None => crate::load_robot(source),
+    }
+}
+
+/// The body an arm belongs to (`ar601` for `ar601/left`), for drawing its fixed body once.
+pub fn body_of(source: &RobotSource) -> Option<String> {
+    crate::world::body_arm(source).map(|(body, _, _)| body.name)
+}
+
 /// The live view's collision drawing of `arm` (robot `source`, with the obstacles of `scene` or else the preset's)
 /// and its channel on `ctx`; `None` for a robot without a collision model.
 pub(crate) fn live_channel(
@@ -261,11 +287,15 @@ pub(crate) fn live_channel(
     source: &RobotSource,
     arm: &RobotArm,
     scene: Option<&teleglove_core::collision::Scene>,
+    draw_body: bool,
 ) -> Result<Option<(CollisionView, foxglove::Channel<SceneUpdate>)>, Error> {
-    let robot = crate::load_robot(source)?;
-    let Some(view) = CollisionView::new_in(&robot, format!("{}/{}/", arm.robot, arm.arm), scene) else {
+    let robot = drawn_robot(source)?;
+    let Some(mut view) = CollisionView::new_in(&robot, format!("{}/{}/", arm.robot, arm.arm), scene) else {
         return Ok(None);
     };
+    if !draw_body {
+        view = view.without_body();
+    }
     Ok(Some((view, ctx.channel_builder(collision_topic(arm)).build::<SceneUpdate>())))
 }
 
@@ -278,12 +308,17 @@ pub(crate) fn mcap_channel<W: std::io::Write + std::io::Seek>(
     model: Option<&RobotSource>,
     arm: Option<&RobotArm>,
     scene: Option<&teleglove_core::collision::Scene>,
+    draw_body: bool,
 ) -> Result<Option<(CollisionView, u16)>, mcap::McapError> {
     let Some(arm) = arm else { return Ok(None) };
-    let robot = model.and_then(|s| crate::load_robot(s).ok());
-    let Some(view) = robot.and_then(|r| CollisionView::new_in(&r, format!("{}/{}/", arm.robot, arm.arm), scene)) else {
+    let robot = model.and_then(|s| drawn_robot(s).ok());
+    let Some(mut view) = robot.and_then(|r| CollisionView::new_in(&r, format!("{}/{}/", arm.robot, arm.arm), scene))
+    else {
         return Ok(None);
     };
+    if !draw_body {
+        view = view.without_body();
+    }
     let schema_id = match *schema {
         Some(id) => id,
         None => {

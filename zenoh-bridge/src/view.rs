@@ -383,9 +383,12 @@ impl View {
             )?;
         let shown = Arc::new(Mutex::new(BTreeMap::new()));
         let mut subscribers = Vec::new();
+        let mut bodies_drawn = std::collections::BTreeSet::new();
         for (arm, model) in &cfg.arms {
             let view = RobotView::for_arm(model, arm)?;
-            let scene = crate::scene::live_channel(&ctx, model, arm, cfg.scene.as_ref())?;
+            // The fixed body of a two-arm robot is drawn with its first arm only.
+            let draw_body = crate::scene::body_of(model).is_none_or(|b| bodies_drawn.insert(b));
+            let scene = crate::scene::live_channel(&ctx, model, arm, cfg.scene.as_ref(), draw_body)?;
             let joints = ctx
                 .channel_builder(joint_state_topic(arm))
                 .message_encoding("json")
@@ -498,6 +501,8 @@ pub struct McapView {
     tf_channel: Option<u16>,
     scene_schema: Option<u16>,
     arms: BTreeMap<String, McapArm>,
+    /// The bodies whose fixed shapes a collision channel draws already (one arm of each draws them).
+    bodies_drawn: std::collections::BTreeSet<String>,
     /// The status schema and each arm's status channel with its sequence counter.
     status: Option<JsonChannels>,
     /// The input-stamp schema and each operator hand's channel with its sequence counter.
@@ -530,6 +535,7 @@ impl McapView {
             tf_channel: None,
             scene_schema: None,
             arms: BTreeMap::new(),
+            bodies_drawn: std::collections::BTreeSet::new(),
             status: None,
             stamps: None,
             skipped: 0,
@@ -663,12 +669,15 @@ impl McapView {
             let view = robot_arm.as_ref().zip(source.as_ref()).and_then(|(a, s)| RobotView::for_arm(s, a).ok());
             let topic = robot_arm.as_ref().map_or_else(|| format!("/{arm}/joint_states"), joint_state_topic);
             let channel = writer.add_channel(js_schema, &topic, "json", &no_metadata)?;
+            let body = source.as_ref().and_then(crate::scene::body_of);
+            let draw_body = body.is_none_or(|b| self.bodies_drawn.insert(b));
             let scene = crate::scene::mcap_channel(
                 writer,
                 &mut self.scene_schema,
                 source.as_ref(),
                 robot_arm.as_ref(),
                 self.scene.as_ref(),
+                draw_body,
             )?;
             self.arms.insert(
                 arm.to_owned(),

@@ -18,3 +18,17 @@ pub fn pair_factory(
         f(pair)
     }
 }
+
+/// The arm `spec` of a body preset (`ar601/left`), as the shared world has it: the body and the arm's own links and
+/// hand, without the other arms at rest that the single-arm preset [`teleglove_core::robot::Body::arm_robot`] adds
+/// (in a shared world the other arms are where their commands put them). With it, the body's name and the arm's
+/// name. `None` for any other robot.
+pub fn body_arm(
+    source: &teleglove_core::robot_source::RobotSource,
+) -> Option<(teleglove_core::robot::Body, String, teleglove_core::robot::BodyArm)> {
+    let teleglove_core::robot_source::RobotSource::Preset(spec) = source else { return None };
+    let (body, arm) = spec.split_once('/')?;
+    let body = teleglove_core::robot::Body::preset(body).ok()?;
+    let arm_spec = body.arm(arm).ok()?.clone();
+    Some((body, arm.to_owned(), arm_spec))
+}
