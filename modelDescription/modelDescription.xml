@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="a9f87737-3d2d-5e70-48d3-fd8a6706c787" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="7af97237-bd3b-ea51-1002-1e4a4752de97" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -1051,6 +1051,117 @@
     <ScalarVariable name="clutch.state" valueReference="7" description="The clutch: 0 = engaged (copying the operator), 1 = disengaged (the arm holds), 2 = stopped (the latched stop: every input refused until stop_reset)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
+    <ScalarVariable name="other_arm.connected" valueReference="21" description="For an arm of a two-arm body (robot = ar601/left or ar601/right): true takes the other arm from other_arm.q, other_arm.q_min and other_arm.q_max (wire them from the other arm&apos;s instance&apos;s arm.q, arm.box_min and arm.box_max), and the guard keeps the margin from it wherever it is in the joint box spanned by q_min, q_max and q; false: the other arm stands at its rest configuration (the body file&apos;s). Ignored for a single-arm robot." causality="input" variability="discrete">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[1]" valueReference="284" description="With other_arm.connected: the other arm&apos;s commanded position of joint 1 (its arm.q[1]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[2]" valueReference="285" description="With other_arm.connected: the other arm&apos;s commanded position of joint 2 (its arm.q[2]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[3]" valueReference="286" description="With other_arm.connected: the other arm&apos;s commanded position of joint 3 (its arm.q[3]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[4]" valueReference="287" description="With other_arm.connected: the other arm&apos;s commanded position of joint 4 (its arm.q[4]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[5]" valueReference="288" description="With other_arm.connected: the other arm&apos;s commanded position of joint 5 (its arm.q[5]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[6]" valueReference="289" description="With other_arm.connected: the other arm&apos;s commanded position of joint 6 (its arm.q[6]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q[7]" valueReference="290" description="With other_arm.connected: the other arm&apos;s commanded position of joint 7 (its arm.q[7]), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[1]" valueReference="291" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 1 until the next communication point (its arm.box_min[1]; its arm.q[1] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[2]" valueReference="292" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 2 until the next communication point (its arm.box_min[2]; its arm.q[2] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[3]" valueReference="293" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 3 until the next communication point (its arm.box_min[3]; its arm.q[3] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[4]" valueReference="294" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 4 until the next communication point (its arm.box_min[4]; its arm.q[4] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[5]" valueReference="295" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 5 until the next communication point (its arm.box_min[5]; its arm.q[5] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[6]" valueReference="296" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 6 until the next communication point (its arm.box_min[6]; its arm.q[6] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_min[7]" valueReference="297" description="With other_arm.connected: the lowest position of the other arm&apos;s joint 7 until the next communication point (its arm.box_min[7]; its arm.q[7] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[1]" valueReference="298" description="With other_arm.connected: the highest position of the other arm&apos;s joint 1 until the next communication point (its arm.box_max[1]; its arm.q[1] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[2]" valueReference="299" description="With other_arm.connected: the highest position of the other arm&apos;s joint 2 until the next communication point (its arm.box_max[2]; its arm.q[2] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[3]" valueReference="300" description="With other_arm.connected: the highest position of the other arm&apos;s joint 3 until the next communication point (its arm.box_max[3]; its arm.q[3] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[4]" valueReference="301" description="With other_arm.connected: the highest position of the other arm&apos;s joint 4 until the next communication point (its arm.box_max[4]; its arm.q[4] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[5]" valueReference="302" description="With other_arm.connected: the highest position of the other arm&apos;s joint 5 until the next communication point (its arm.box_max[5]; its arm.q[5] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[6]" valueReference="303" description="With other_arm.connected: the highest position of the other arm&apos;s joint 6 until the next communication point (its arm.box_max[6]; its arm.q[6] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="other_arm.q_max[7]" valueReference="304" description="With other_arm.connected: the highest position of the other arm&apos;s joint 7 until the next communication point (its arm.box_max[7]; its arm.q[7] for a plain position), rad." causality="input" variability="continuous">
+      <Real declaredType="Angle" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[1]" valueReference="305" description="This arm&apos;s motion box: the lowest position arm joint 1 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[1]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[2]" valueReference="306" description="This arm&apos;s motion box: the lowest position arm joint 2 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[2]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[3]" valueReference="307" description="This arm&apos;s motion box: the lowest position arm joint 3 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[3]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[4]" valueReference="308" description="This arm&apos;s motion box: the lowest position arm joint 4 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[4]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[5]" valueReference="309" description="This arm&apos;s motion box: the lowest position arm joint 5 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[5]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[6]" valueReference="310" description="This arm&apos;s motion box: the lowest position arm joint 6 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[6]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_min[7]" valueReference="311" description="This arm&apos;s motion box: the lowest position arm joint 7 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_min[7]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[1]" valueReference="312" description="This arm&apos;s motion box: the highest position arm joint 1 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[1]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[2]" valueReference="313" description="This arm&apos;s motion box: the highest position arm joint 2 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[2]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[3]" valueReference="314" description="This arm&apos;s motion box: the highest position arm joint 3 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[3]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[4]" valueReference="315" description="This arm&apos;s motion box: the highest position arm joint 4 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[4]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[5]" valueReference="316" description="This arm&apos;s motion box: the highest position arm joint 5 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[5]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[6]" valueReference="317" description="This arm&apos;s motion box: the highest position arm joint 6 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[6]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="arm.box_max[7]" valueReference="318" description="This arm&apos;s motion box: the highest position arm joint 7 takes while the current plan stands, its stop included (wire to the other arm&apos;s other_arm.q_max[7]), rad." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Angle"/>
+    </ScalarVariable>
+    <ScalarVariable name="safety.other_arm_distance" valueReference="319" description="For an arm of a two-arm body: the smallest distance between this arm&apos;s links and hand at the commanded row and the other arm&apos;s at other_arm.q (at rest while not connected), m; -1 for a single-arm robot or without a guard." causality="output" variability="continuous" initial="calculated">
+      <Real declaredType="Length"/>
+    </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
@@ -1110,6 +1221,21 @@
       <Unknown index="314"/>
       <Unknown index="315"/>
       <Unknown index="321"/>
+      <Unknown index="344"/>
+      <Unknown index="345"/>
+      <Unknown index="346"/>
+      <Unknown index="347"/>
+      <Unknown index="348"/>
+      <Unknown index="349"/>
+      <Unknown index="350"/>
+      <Unknown index="351"/>
+      <Unknown index="352"/>
+      <Unknown index="353"/>
+      <Unknown index="354"/>
+      <Unknown index="355"/>
+      <Unknown index="356"/>
+      <Unknown index="357"/>
+      <Unknown index="358"/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="261"/>
@@ -1168,6 +1294,21 @@
       <Unknown index="314"/>
       <Unknown index="315"/>
       <Unknown index="321"/>
+      <Unknown index="344"/>
+      <Unknown index="345"/>
+      <Unknown index="346"/>
+      <Unknown index="347"/>
+      <Unknown index="348"/>
+      <Unknown index="349"/>
+      <Unknown index="350"/>
+      <Unknown index="351"/>
+      <Unknown index="352"/>
+      <Unknown index="353"/>
+      <Unknown index="354"/>
+      <Unknown index="355"/>
+      <Unknown index="356"/>
+      <Unknown index="357"/>
+      <Unknown index="358"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -55,7 +55,9 @@
 //! that of the whole system on one machine; the CPU of both sides is reported.
 //!
 //! Settings (environment): `BENCH_SECONDS` (per part and K, default 5), `BENCH_GLOVES` (the K, default
-//! `1,2,5,10,20,30`), `BENCH_SKIP_LATENCY` (capacity only), `BENCH_ZENOH_CONFIG` (a zenoh JSON5 file every session
+//! `1,2,5,10,20,30`), `BENCH_BIMANUAL` (K bimanual operators instead of K gloves: each operator's left and right
+//! glove, mirrored random motion, drive the left and right arm of one `ar601` body, the two pipelines sharing one
+//! collision world in the bridge: `teleglove_zenoh_bridge::world`), `BENCH_SKIP_LATENCY` (capacity only), `BENCH_ZENOH_CONFIG` (a zenoh JSON5 file every session
 //! of the benchmark reads first, to try zenoh settings).
 
 use std::{
@@ -109,7 +111,25 @@ fn options(mode: &str, connect: Option<u16>, listen: Option<u16>) -> SessionOpti
     }
 }
 
+/// Bimanual operators (`BENCH_BIMANUAL`): each operator's two gloves drive the two arms of one `ar601` body,
+/// whose pipelines share one collision world in the bridge.
+fn bimanual() -> bool {
+    std::env::var_os("BENCH_BIMANUAL").is_some()
+}
+
+/// Glove `i`'s side: with bimanual operators, even gloves are left hands and odd ones right hands.
+fn side(i: usize) -> teleglove_glove_emulator::Side {
+    if bimanual() && i % 2 == 1 { teleglove_glove_emulator::Side::Right } else { teleglove_glove_emulator::Side::Left }
+}
+
 fn pair(i: usize) -> Pair {
+    if bimanual() {
+        let hand = side(i).name();
+        return Pair {
+            operator: OperatorHand::new(&format!("op{}", i / 2), hand).expect("valid name"),
+            robot: RobotArm::new(&format!("body{}", i / 2), hand).expect("valid name"),
+        };
+    }
     Pair {
         operator: OperatorHand::new(&format!("op{i}"), "right").expect("valid name"),
         robot: RobotArm::new(&format!("robot{i}"), "arm").expect("valid name"),
@@ -179,7 +199,18 @@ fn bridge(how: &str, port: u16, pairs: usize) -> Result<()> {
         _ => options("peer", Some(port), None),
     }
     .open()?;
-    let factory = settings().factory();
+    let per_pair = (0..pairs)
+        .map(|i| {
+            let p = pair(i);
+            let robot = if bimanual() {
+                teleglove_core::robot_source::RobotSource::Preset(format!("ar601/{}", p.robot.arm))
+            } else {
+                settings().robot
+            };
+            (p, PipelineSettings { robot, ..settings() })
+        })
+        .collect();
+    let factory = teleglove_zenoh_bridge::world::pair_factory(per_pair);
     let cfg = BridgeConfig { pairs: (0..pairs).map(pair).collect(), ..BridgeConfig::default() };
     let bridge = Bridge::start(&session, cfg, &factory)?;
     wait_for_parent();
@@ -275,6 +306,7 @@ fn recording(glove: usize, ticks: u64) -> Result<Vec<GloveSample>> {
     let cfg = EmulatorConfig {
         seconds: ticks as f64 / RATE_HZ as f64,
         rate_hz: RATE_HZ as f64,
+        side: side(glove),
         ..EmulatorConfig::new(Scenario::Random, GloveKind::Inertial, glove as u64)
     };
     let (samples, _) = emulated_stream(cfg, FrameData::Sensors)?;
@@ -285,9 +317,13 @@ fn recording(glove: usize, ticks: u64) -> Result<Vec<GloveSample>> {
 }
 
 /// Tick `k`'s glove frame on the wire, stamped (`sent_ns`) before it is encoded.
-fn glove_payload(samples: &[GloveSample], k: u64) -> Vec<u8> {
+fn glove_payload(samples: &[GloveSample], k: u64, glove: usize) -> Vec<u8> {
     let frame = samples[k as usize].frame.clone();
-    wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Glove { frame, side: Side::Left } })
+    let side = match side(glove) {
+        teleglove_glove_emulator::Side::Left => Side::Left,
+        teleglove_glove_emulator::Side::Right => Side::Right,
+    };
+    wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Glove { frame, side } })
 }
 
 /// Tick `k`'s tracker pose on the wire (poses are numbered at their own rate).
@@ -503,11 +539,11 @@ fn latency(session: &zenoh::Session, port: u16, seconds: f64) -> Result<()> {
         match slot {
             0 | 1 if slot == ping_slot => {
                 let stamp = wire::now_ns();
-                let mut payload = glove_payload(&samples, k);
+                let mut payload = glove_payload(&samples, k, 0);
                 payload[..8].copy_from_slice(&stamp.to_le_bytes());
                 ping.put(payload).wait()?;
             }
-            0 | 1 => glove.put(glove_payload(&samples, k)).wait()?,
+            0 | 1 => glove.put(glove_payload(&samples, k, 0)).wait()?,
             3 if k % POSE_EVERY == 0 => pose_pub.put(pose_payload(&samples, k)?).wait()?,
             _ => {}
         }
@@ -653,7 +689,7 @@ fn capacity(gloves: usize, seconds: f64) -> Result<Capacity> {
             if k % POSE_EVERY == i as u64 % POSE_EVERY {
                 pose_pub.put(pose_payload(samples, k)?).wait()?;
             }
-            glove.put(glove_payload(samples, k)).wait()?;
+            glove.put(glove_payload(samples, k, i)).wait()?;
         }
         Ok(())
     })?;
@@ -758,9 +794,18 @@ fn main() -> Result<()> {
         latency(&session, port, seconds)?;
         session.close().wait()?;
     }
-    println!("## Capacity: K gloves at 1 kHz into one bridge ({seconds} s + 1 s warm-up each)\n");
+    let per_operator = if bimanual() { 2 } else { 1 };
+    if bimanual() {
+        println!(
+            "## Capacity: K bimanual operators (two gloves each, on the two arms of one ar601 body sharing one \
+             collision world) at 1 kHz into one bridge ({seconds} s + 1 s warm-up each)\n"
+        );
+    } else {
+        println!("## Capacity: K gloves at 1 kHz into one bridge ({seconds} s + 1 s warm-up each)\n");
+    }
     println!(
-        "| gloves | frames sent | frames lost | commands lost (of them in stall windows) | frames superseded in stall windows / outside | periods skipped; robots without command > 10 ms outside stall windows (longest ms) | latency p50 / p99 µs | outside stall windows: p50 / p99 µs | freshness outside stall windows: p50 / p99 / max µs | last second p50 µs | bridge: CPU %, own work per frame µs | gloves + robots CPU % | probe: late > 1 ms / > 10 ms (max ms), steal ms | stall windows % of run | zero loss: strict / but commands dropped in stalls | own command per frame |"
+        "| {} | frames sent | frames lost | commands lost (of them in stall windows) | frames superseded in stall windows / outside | periods skipped; robots without command > 10 ms outside stall windows (longest ms) | latency p50 / p99 µs | outside stall windows: p50 / p99 µs | freshness outside stall windows: p50 / p99 / max µs | last second p50 µs | bridge: CPU %, own work per frame µs | gloves + robots CPU % | probe: late > 1 ms / > 10 ms (max ms), steal ms | stall windows % of run | zero loss: strict / but commands dropped in stalls | own command per frame |",
+        if bimanual() { "operators (gloves)" } else { "gloves" }
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let counts: Vec<usize> = std::env::var("BENCH_GLOVES")
@@ -774,11 +819,12 @@ fn main() -> Result<()> {
     let yes = |b: bool| if b { "yes" } else { "**no**" };
     let cpu = |v: Option<f64>| v.map_or("?".into(), |v| format!("{v:.0}"));
     for k in counts {
-        let c = capacity(k, seconds)?;
+        let c = capacity(k * per_operator, seconds)?;
         let (p, o, f) = (c.all.percentiles(), c.outside.percentiles(), c.freshness.percentiles());
         let m = &c.machine;
+        let label = if bimanual() { format!("{k} ({})", 2 * k) } else { k.to_string() };
         println!(
-            "| {k} | {} | {} | {} ({}) | {} / {} | {}; {} ({:.0}) | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {:.0} | {}, {:.0} | {} | {} / {} ({:.0}), {} | {:.1} | {} / {} | {}{} |",
+            "| {label} | {} | {} | {} ({}) | {} / {} | {}; {} ({:.0}) | {:.0} / {:.0} | {:.0} / {:.0} | {:.0} / {:.0} / {:.0} | {:.0} | {}, {:.0} | {} | {} / {} ({:.0}), {} | {:.1} | {} / {} | {}{} |",
             c.sent,
             c.frames_lost,
             c.commands_lost,
@@ -830,9 +876,10 @@ fn main() -> Result<()> {
         println!("| {k} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |", s[0], s[1], s[2], s[3], s[4]);
     }
     println!(
-        "\nlargest number of 1 kHz gloves served with zero loss (and every smaller count too): {}; the same but for \
+        "\nlargest number of {} served with zero loss (and every smaller count too): {}; the same but for \
          commands dropped during machine stalls: {}; with zero loss and a command of its own for every frame outside \
          stall windows: {} (load average after: {})",
+        if bimanual() { "bimanual operators (2 gloves of 1 kHz each)" } else { "1 kHz gloves" },
         best[0],
         best[1],
         best[2],

@@ -427,9 +427,22 @@ fn demo_arms(cfg: &DemoConfig) -> Result<Vec<DemoArm>, Error> {
                 .collect::<Result<_, Error>>()?
         }
     };
+    // The pipelines as the bridge starts them (the references of the tracking error): two arms of one body in one
+    // shared world, with one shared calibration.
+    let references: Vec<Pipeline> = match cfg.hands {
+        DemoHands::One => vec![Pipeline::new(cfg.pipeline.config()?)?],
+        DemoHands::Both => {
+            let body = teleglove_zenoh_bridge::world::body_arm(&hands[0].3.robot)
+                .map(|(b, _, _)| b)
+                .ok_or_else(|| Error::Config(format!("{:?} is no arm of a body preset", hands[0].3.robot)))?;
+            let bi = teleglove_zenoh_bridge::world::shared_pipelines(&body, [&hands[0].3, &hands[1].3])?;
+            vec![bi.arm(0).clone(), bi.arm(1).clone()]
+        }
+    };
     hands
         .into_iter()
-        .map(|(operator, side, robot, settings)| {
+        .zip(references)
+        .map(|((operator, side, robot, settings), reference)| {
             let emu_cfg = EmulatorConfig {
                 seconds: cfg.seconds,
                 rate_hz: cfg.rate_hz,
@@ -437,7 +450,6 @@ fn demo_arms(cfg: &DemoConfig) -> Result<Vec<DemoArm>, Error> {
                 ..EmulatorConfig::new(cfg.scenario, cfg.glove, cfg.seed)
             };
             let (samples, truth) = emulated_stream(emu_cfg, cfg.data)?;
-            let reference = Pipeline::new(settings.config()?)?;
             Ok(DemoArm { pair: Pair { operator, robot }, side, settings, reference, samples, truth })
         })
         .collect()

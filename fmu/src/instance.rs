@@ -472,6 +472,20 @@ impl Instance {
         v.reals[l.rotation_residual as usize] = o.rotation_residual;
         v.integers[l.rejected as usize] = o.rejected;
         v.reals[l.min_distance as usize] = o.min_distance;
+        for j in 0..l.arm_box_min.len() {
+            v.reals[l.arm_box_min[j] as usize] = o.box_min[j];
+            v.reals[l.arm_box_max[j] as usize] = o.box_max[j];
+        }
+        v.reals[l.other_arm_distance as usize] = o.other_arm_distance;
+    }
+
+    /// The other arm's `other_arm.q`, `q_min` and `q_max` when `other_arm.connected`, else `None` (at rest).
+    fn other_arm_inputs(&self) -> Option<[Vec<f64>; 3]> {
+        let l = &table().layout;
+        let v = &self.core.values;
+        let read = |vrs: &[u32]| vrs.iter().map(|&vr| v.reals[vr as usize]).collect::<Vec<f64>>();
+        v.booleans[l.other_arm_connected as usize]
+            .then(|| [read(&l.other_arm_q), read(&l.other_arm_q_min), read(&l.other_arm_q_max)])
     }
 
     fn write_clutch_state(&mut self) {
@@ -753,9 +767,19 @@ impl Instance {
         let period = self.core.values.reals[table().layout.control_period as usize];
         let start = self.core.start_time;
         let inputs = self.clutch_inputs();
+        let other = self.other_arm_inputs();
         let Some(model) = self.core.model.as_mut() else {
             return self.error("fmi2DoStep: the model is not built");
         };
+        // The other arm of a two-arm body where its instance says it is until the next communication point.
+        let mut other_warning = None;
+        if model.has_other_arm() && !model.set_other_arm(other.as_ref().map(|[q, lo, hi]| [&q[..], &lo[..], &hi[..]])) {
+            other_warning = Some(
+                "other_arm.q, q_min, q_max: a value is not finite; the arm keeps clear of the other arm's whole \
+                 reach"
+                    .to_owned(),
+            );
+        }
         let mut clutch_events = Vec::new();
         for input in inputs {
             let before = model.clutch_state();
@@ -765,6 +789,7 @@ impl Instance {
             }
         }
         let mut pushed = model.push(&glove, &pose);
+        pushed.warnings.extend(other_warning);
         clutch_events.append(&mut pushed.events);
         pushed.events = clutch_events;
         // A tick at exactly the end of the step belongs to this step; the tolerance is far below one period.

@@ -38,10 +38,11 @@ use teleglove_core::{
     kinematics::Chain,
     limits::JointLimits,
     pipeline::{
-        Calibration, OperatorBody, Pipeline, PipelineConfig, Rejected, SafetyConfig, SavedCalibration,
+        Calibration, OperatorBody, OtherArm, Pipeline, PipelineConfig, Rejected, SafetyConfig, SavedCalibration,
+        bimanual::SharedWorld,
         engage::{Clutch, ClutchConfig, ClutchInput, EngageState, Transition},
     },
-    robot::Robot,
+    robot::{Body, BodyArm, Robot},
     robot_source::{LoadError, RobotSource},
 };
 
@@ -226,6 +227,16 @@ pub struct Outputs {
     pub rejected: i32,
     /// The smallest distance between two checked bodies at the commanded row, m; -1 without a guard.
     pub min_distance: f64,
+    /// This arm's motion box (an arm of a two-arm body): the lowest and highest position of each arm joint while
+    /// its plan stands, rad (the commanded position for a single-arm robot). Absent from older states.
+    #[serde(default)]
+    pub box_min: [f64; N_ARM],
+    #[serde(default)]
+    pub box_max: [f64; N_ARM],
+    /// The smallest distance between this arm and the other arm of its body (at the middle of the other arm's
+    /// box), m; -1 for a single-arm robot or without a guard. Absent from older states.
+    #[serde(default)]
+    pub other_arm_distance: f64,
 }
 
 /// Position residual below which the arm's target counts as reaching the hand target, m.
@@ -265,6 +276,22 @@ pub struct Model {
     /// earlier versions: engaged, no offset).
     #[serde(default)]
     clutch: Clutch,
+    /// The other arm of a two-arm body (`robot = "ar601/left"`), when this arm is one (absent from states of
+    /// earlier versions: none).
+    #[serde(default)]
+    other: Option<OtherArmState>,
+}
+
+/// Where the other arm of a two-arm body is, as the model last took it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct OtherArmState {
+    /// Its rest configuration (the body file's), rad: where it stands while `other_arm.connected` is false.
+    rest_q: Vec<f64>,
+    /// Its commanded configuration, rad (for `safety.other_arm_distance`).
+    q: Vec<f64>,
+    /// The exact world of both arms, for `safety.other_arm_distance` (rebuilt after a restore).
+    #[serde(skip)]
+    world: Option<SharedWorld>,
 }
 
 /// The path of a named resource file, `resources/<dir>/<name>.toml`, if it exists.
@@ -292,6 +319,16 @@ fn in_resources(p: &ModelParams, path: &Path) -> PathBuf {
         Some(dir) if path.is_relative() => dir.join(path),
         _ => path.to_path_buf(),
     }
+}
+
+/// An arm of a body preset (`ar601/left`): the arm in the shared world (its own links and hand and the body) and
+/// the other arm of the body, with their `mirrored` flags and rest configurations; `None` for any other robot.
+fn body_arms(p: &ModelParams) -> Option<(BodyArm, BodyArm)> {
+    let (body, arm) = p.robot.split_once('/')?;
+    let body = Body::preset(body).ok()?;
+    let me = body.arm(arm).ok()?.clone();
+    let other = body.arms().iter().find(|a| a.name != arm)?.clone();
+    Some((me, other))
 }
 
 /// The robot by the one rule of `teleglove_core::robot_source` (a preset, a robot file `*.toml` or a URDF); a
@@ -361,7 +398,13 @@ fn scaled(l: JointLimits, vel: f64, acc: f64) -> JointLimits {
 impl Model {
     /// Builds the model from its parameters.
     pub fn new(p: &ModelParams) -> Result<Self, ModelError> {
-        let mut robot = robot(p)?;
+        // An arm of a two-arm body: the shared world's robot (its own links and hand and the body); the other arm
+        // is the guard's moving obstacle, at rest until `other_arm.connected` (see `Model::set_other_arm`).
+        let arms = body_arms(p);
+        let mut robot = match &arms {
+            Some((me, _)) => me.robot.clone(),
+            None => robot(p)?,
+        };
         if robot.arm.dof() != N_ARM {
             return Err(ModelError::ArmDof { name: robot.name, got: robot.arm.dof() });
         }
@@ -379,9 +422,12 @@ impl Model {
             robot.hand.limits = scaled(robot.hand.limits, v, a);
         }
         let saved = saved_calibration(p, &robot)?;
+        let mirrored = arms.as_ref().is_some_and(|(me, _)| me.mirrored);
         let operator_hand = if p.operator_hand_file.is_empty() {
-            HandModel::human(saved.as_ref().map_or(p.operator_hand_length, |s| s.hand_length_m))
-                .map_err(|e| ModelError::Invalid { what: "hand.operator.length".into(), reason: e.to_string() })?
+            let hand = HandModel::human(saved.as_ref().map_or(p.operator_hand_length, |s| s.hand_length_m))
+                .map_err(|e| ModelError::Invalid { what: "hand.operator.length".into(), reason: e.to_string() })?;
+            // The mirrored arm of a body is driven by the operator's other hand, the mirror image.
+            if mirrored { hand.mirrored() } else { hand }
         } else {
             hand_file(p, &p.operator_hand_file)?
         };
@@ -410,12 +456,26 @@ impl Model {
             });
         }
         let mut config = PipelineConfig::calibrated(robot, operator_hand, calibration, bend);
-        config.operator = OperatorBody { shoulder: p.operator_shoulder, arm_m: p.operator_arm_length };
+        // The operator's shoulder is given for the left arm; the mirrored arm's is its mirror image.
+        let [x, y, z] = p.operator_shoulder;
+        let shoulder = if mirrored { [x, -y, z] } else { [x, y, z] };
+        config.operator = OperatorBody { shoulder, arm_m: p.operator_arm_length };
         config.control_period_s = p.control_period;
         config.input_period_s = p.input_period;
         config.stale_timeout_s = p.stale_timeout;
         config.start_time_s = p.start_time;
         config.safety = safety(p, &config.robot)?;
+        if let (Some(safety), Some((_, other))) = (config.safety.as_mut(), &arms) {
+            safety.other_arm = Some(OtherArm { robot: other.robot.clone(), q: other.rest_q.clone() });
+        }
+        let other = match (&config.safety, &arms) {
+            (Some(_), Some((_, other))) => Some(OtherArmState {
+                rest_q: other.rest_q.clone(),
+                q: other.rest_q.clone(),
+                world: SharedWorld::new([&config.robot, &other.robot]).ok(),
+            }),
+            _ => None,
+        };
         let pipeline = Pipeline::new(config)
             .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
         let window = match p.calibration {
@@ -431,6 +491,7 @@ impl Model {
             rotation_residual: 0.0,
             outputs: Outputs::default(),
             clutch: Clutch::new(p.clutch),
+            other,
         };
         model.fill_outputs();
         Ok(model)
@@ -523,6 +584,37 @@ impl Model {
         self.rotation_residual = rotation_distance(&target.rotation, &tool.rotation);
     }
 
+    /// Whether this arm has another arm in its world (an arm of a two-arm body, with the guard on).
+    pub fn has_other_arm(&self) -> bool {
+        self.other.is_some()
+    }
+
+    /// Puts the other arm of a two-arm body at `q` (rad) and anywhere in the joint box spanned by `lo`, `hi` and
+    /// `q` (where it is until the next communication point: its instance's motion box), or at rest (`None`).
+    /// Returns `false` (the arm then keeps clear of the other arm's whole reach, fail-safe) for a wrong length or a
+    /// non-finite value, and without another arm.
+    pub fn set_other_arm(&mut self, other: Option<[&[f64]; 3]>) -> bool {
+        let Some(o) = self.other.as_mut() else { return false };
+        let rest = o.rest_q.clone();
+        let [q, lo, hi] = other.unwrap_or([&rest, &rest, &rest]);
+        if q.len() != lo.len() || q.len() != hi.len() {
+            self.pipeline.set_other_arm_box(&[], &[]);
+            return false;
+        }
+        let lo: Vec<f64> = lo.iter().zip(q).map(|(a, b)| a.min(*b)).collect();
+        let hi: Vec<f64> = hi.iter().zip(q).map(|(a, b)| a.max(*b)).collect();
+        // A NaN survives min/max only where both are NaN; the pipeline refuses any left (fail-safe).
+        let finite = q.iter().all(|v| v.is_finite());
+        let ok = self.pipeline.set_other_arm_box(&lo, &hi) && finite;
+        if !finite {
+            self.pipeline.set_other_arm_box(&[], &[]);
+        }
+        if ok {
+            o.q = q.to_vec();
+        }
+        ok
+    }
+
     /// Runs one control period.
     pub fn step(&mut self) -> &Outputs {
         self.pipeline.step();
@@ -553,6 +645,25 @@ impl Model {
         let stats = self.pipeline.stats();
         o.rejected = i32::try_from(stats.n_glove_rejected + stats.n_poses_rejected).unwrap_or(i32::MAX);
         o.min_distance = self.pipeline.min_distance_m().unwrap_or(-1.0);
+        let q: [f64; N_ARM] = o.arm_q;
+        match self.other.as_mut() {
+            Some(other) => {
+                let (mut lo, mut hi) = ([0.0; N_ARM], [0.0; N_ARM]);
+                self.pipeline.motion_box(&mut lo, &mut hi);
+                let o = &mut self.outputs;
+                (o.box_min, o.box_max) = (lo, hi);
+                if other.world.is_none() {
+                    let robots = self.pipeline.config().safety.as_ref().and_then(|s| s.other_arm.as_ref());
+                    other.world = robots.and_then(|r| SharedWorld::new([&self.pipeline.config().robot, &r.robot]).ok());
+                }
+                o.other_arm_distance = other.world.as_mut().map_or(-1.0, |w| w.arm_distance(&q, &other.q));
+            }
+            None => {
+                let o = &mut self.outputs;
+                (o.box_min, o.box_max) = (q, q);
+                o.other_arm_distance = -1.0;
+            }
+        }
     }
 }
 

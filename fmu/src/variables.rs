@@ -333,12 +333,20 @@ pub struct Layout {
     pub clutch_state: u32,
     // The other arm of a two-arm body (`robot = "ar601/left"`: the right arm), last so that older value references
     // keep their numbers.
-    /// Boolean input: whether `other_arm_q` carries the other arm's joints (false: it stands at rest).
+    /// Boolean input: whether `other_arm_q_min`/`_max` carry the other arm's joints (false: it stands at rest).
     pub other_arm_connected: u32,
-    /// Real inputs: the other arm's commanded joint positions, rad.
+    /// Real inputs: the other arm's commanded joint positions (its `arm.q` outputs), rad.
     pub other_arm_q: [u32; N_ARM],
-    /// Real output: the smallest distance between this arm and the other arm at the commanded row, m (-1 for a
-    /// robot without another arm or without a guard).
+    /// Real inputs: the lowest and highest position of each of the other arm's joints until the next
+    /// communication point (its `arm.box_min`/`arm.box_max` outputs), rad.
+    pub other_arm_q_min: [u32; N_ARM],
+    pub other_arm_q_max: [u32; N_ARM],
+    /// Real outputs: this arm's motion box, the lowest and highest position of each joint while its current plan
+    /// stands (`Pipeline::motion_box`), rad.
+    pub arm_box_min: [u32; N_ARM],
+    pub arm_box_max: [u32; N_ARM],
+    /// Real output: the smallest distance between this arm at the commanded row and the other arm at
+    /// `other_arm_q`, m (-1 for a robot without another arm or without a guard).
     pub other_arm_distance: u32,
 }
 
@@ -999,8 +1007,8 @@ fn clutch_variables(b: &mut Builder, l: &mut Layout) {
     );
 }
 
-/// The other arm of a two-arm body: its joints as inputs (wired from the other arm's FMU instance's `arm.q`
-/// outputs) and the distance to it as an output.
+/// The other arm of a two-arm body: its joints as inputs (wired from the other arm's FMU instance's motion box
+/// outputs), this arm's motion box and the distance to the other arm as outputs.
 fn other_arm_variables(b: &mut Builder, l: &mut Layout) {
     l.other_arm_connected = b.push(
         "other_arm.connected",
@@ -1010,7 +1018,11 @@ fn other_arm_variables(b: &mut Builder, l: &mut Layout) {
         None,
         Start::Boolean(false),
         None,
-        "For an arm of a two-arm body (robot = ar601/left or ar601/right): true takes the other arm's joints from          other_arm.q (wire them from the other arm's instance's arm.q outputs), and the guard keeps the margin          from that arm where it stands; false: the other arm stands at its rest configuration (the body file's).          Ignored for a single-arm robot.",
+        "For an arm of a two-arm body (robot = ar601/left or ar601/right): true takes the other arm from \
+         other_arm.q, other_arm.q_min and other_arm.q_max (wire them from the other arm's instance's arm.q, \
+         arm.box_min and arm.box_max), and the guard keeps the margin from it wherever it is in the joint box \
+         spanned by q_min, q_max and q; false: the other arm stands at its rest configuration (the body file's). \
+         Ignored for a single-arm robot.",
     );
     for j in 0..N_ARM {
         l.other_arm_q[j] = b.real_input(
@@ -1024,10 +1036,52 @@ fn other_arm_variables(b: &mut Builder, l: &mut Layout) {
             ),
         );
     }
+    for (bound, word) in [("min", "lowest"), ("max", "highest")] {
+        for j in 0..N_ARM {
+            let vr = b.real_input(
+                format!("other_arm.q_{bound}[{}]", j + 1),
+                0.0,
+                types::ANGLE,
+                format!(
+                    "With other_arm.connected: the {word} position of the other arm's joint {} until the next \
+                     communication point (its arm.box_{bound}[{}]; its arm.q[{}] for a plain position), rad.",
+                    j + 1,
+                    j + 1,
+                    j + 1
+                ),
+            );
+            if bound == "min" {
+                l.other_arm_q_min[j] = vr;
+            } else {
+                l.other_arm_q_max[j] = vr;
+            }
+        }
+    }
+    for (bound, word) in [("min", "lowest"), ("max", "highest")] {
+        for j in 0..N_ARM {
+            let vr = b.real_output(
+                format!("arm.box_{bound}[{}]", j + 1),
+                types::ANGLE,
+                format!(
+                    "This arm's motion box: the {word} position arm joint {} takes while the current plan stands, \
+                     its stop included (wire to the other arm's other_arm.q_{bound}[{}]), rad.",
+                    j + 1,
+                    j + 1
+                ),
+            );
+            if bound == "min" {
+                l.arm_box_min[j] = vr;
+            } else {
+                l.arm_box_max[j] = vr;
+            }
+        }
+    }
     l.other_arm_distance = b.real_output(
         "safety.other_arm_distance",
         types::LENGTH,
-        "For an arm of a two-arm body: the smallest distance between this arm's links and hand and the other          arm's at the commanded row, m (included in safety.min_distance); -1 for a single-arm robot or without a          guard.",
+        "For an arm of a two-arm body: the smallest distance between this arm's links and hand at the commanded \
+         row and the other arm's at other_arm.q (at rest while not connected), m; -1 for a single-arm robot or \
+         without a guard.",
     );
 }
 

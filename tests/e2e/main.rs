@@ -1,5 +1,6 @@
 //! The one integration test binary: every end-to-end test is a module here.
 
+mod bimanual;
 mod broad;
 mod fmu;
 mod glove;

@@ -38,6 +38,10 @@ impl PipelineController {
     pub fn pipeline(&self) -> &Pipeline {
         &self.pipeline
     }
+    /// The pipeline, to change (the shared world of two arms: `crate::world`).
+    pub fn pipeline_mut(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
 }
 
 impl Controller for PipelineController {
