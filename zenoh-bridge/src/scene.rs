@@ -515,6 +515,44 @@ mod tests {
         assert!(preset.entities.iter().any(|e| e.id == "iiwa14/arm/scene/table"));
     }
 
+    /// The two arms of one body: each drawn as the shared world has it (its links and hand, no copy of the other
+    /// arm at rest), the body once (with the first arm), the right arm the mirror image of the left at the same
+    /// joints.
+    #[test]
+    fn both_arms_of_a_body_are_drawn_with_the_body_once() {
+        let source = |arm: &str| RobotSource::Preset(format!("ar601/{arm}"));
+        let (left, right) = (drawn_robot(&source("left")).unwrap(), drawn_robot(&source("right")).unwrap());
+        assert_eq!(body_of(&source("left")).as_deref(), Some("ar601"));
+        assert_eq!(body_of(&RobotSource::Preset("paper".into())), None);
+        let l = CollisionView::new(&left, "ar601/left/").unwrap();
+        let r = CollisionView::new(&right, "ar601/right/").unwrap().without_body();
+        let q = q_of(&left, 4);
+        let (ul, ur) = (l.update(0, &q).unwrap(), r.update(0, &q).unwrap());
+        let of_kind = |u: &SceneUpdate, kind: &str| -> Vec<SceneEntity> {
+            u.entities
+                .iter()
+                .filter(|e| e.metadata.iter().any(|m| m.key == "kind" && m.value == kind))
+                .cloned()
+                .collect()
+        };
+        let body = teleglove_core::robot::Body::preset("ar601").unwrap();
+        let shapes = body.collision.capsule.len() + body.collision.sphere.len() + body.collision.boxes.len();
+        assert_eq!(of_kind(&ul, "body").len(), shapes, "the torso, neck, head and pelvis, and no arm at rest");
+        assert!(of_kind(&ur, "body").is_empty(), "the body is drawn once");
+        let (ll, rl) = (of_kind(&ul, "link"), of_kind(&ur, "link"));
+        assert_eq!(ll.len(), rl.len());
+        assert!(!ll.is_empty());
+        for (a, b) in ll.iter().zip(&rl) {
+            for (sa, sb) in a.spheres.iter().zip(&b.spheres) {
+                let (pa, pb) = (
+                    vec_of(sa.pose.as_ref().unwrap().position.as_ref().unwrap()),
+                    vec_of(sb.pose.as_ref().unwrap().position.as_ref().unwrap()),
+                );
+                assert!((pa - V3::new(pb.x, -pb.y, pb.z)).norm() < 1e-9, "{}: {pa} vs {pb}", a.id);
+            }
+        }
+    }
+
     #[test]
     fn bad_commands_are_refused() {
         let robot = Robot::preset("panda").unwrap();

@@ -81,10 +81,10 @@ pub fn pair_factory(
                 message: "its shared-world controller was taken already (a pair given twice?)".into(),
             });
         }
-        let (_, f) = factories.iter().find(|(p, _)| p == pair).ok_or_else(|| Error::Controller {
-            pair: pair.to_string(),
-            message: "no settings for this pair".into(),
-        })?;
+        let (_, f) = factories
+            .iter()
+            .find(|(p, _)| p == pair)
+            .ok_or_else(|| Error::Controller { pair: pair.to_string(), message: "no settings for this pair".into() })?;
         f(pair)
     }
 }
@@ -126,7 +126,11 @@ pub fn shared_pipelines(body: &Body, settings: [&PipelineSettings; 2]) -> Result
     let err = |message: String| Error::Controller { pair: String::new(), message };
     let arms: Vec<BodyArm> = settings
         .iter()
-        .map(|s| body_arm(&s.robot).map(|(_, _, a)| a).ok_or_else(|| err(format!("{:?} is no arm of {}", s.robot, body.name))))
+        .map(|s| {
+            body_arm(&s.robot)
+                .map(|(_, _, a)| a)
+                .ok_or_else(|| err(format!("{:?} is no arm of {}", s.robot, body.name)))
+        })
         .collect::<Result<_, _>>()?;
     let mut configs = [arm_config(&arms[0], settings[0])?, arm_config(&arms[1], settings[1])?];
     if settings.iter().any(|s| s.calibration.is_some()) {
@@ -265,7 +269,7 @@ impl Controller for WorldController {
 mod tests {
     use teleglove_core::{
         frame::GloveData,
-        pipeline::{bimanual::mirror_orientation, bimanual::SharedWorld, calibration::NOMINAL_HAND_ORIENTATION},
+        pipeline::{bimanual::SharedWorld, bimanual::mirror_orientation, calibration::NOMINAL_HAND_ORIENTATION},
     };
 
     use super::*;
@@ -287,7 +291,8 @@ mod tests {
         let s = OperatorPair::default().shoulder(side);
         let f = (k as f64 / 200.0).min(1.0);
         let y = s[1] + f * (-s[1] - s[1].signum() * 0.2);
-        let orientation = if side == 0 { NOMINAL_HAND_ORIENTATION } else { mirror_orientation(NOMINAL_HAND_ORIENTATION) };
+        let orientation =
+            if side == 0 { NOMINAL_HAND_ORIENTATION } else { mirror_orientation(NOMINAL_HAND_ORIENTATION) };
         TrackerPose { seq: k, t: k as f64 * 0.01, position: [s[0] + 0.45, y, s[2] + 0.1], orientation }
     }
 
@@ -304,7 +309,11 @@ mod tests {
             let order = if (k / 7) % 2 == 0 { [0, 1] } else { [1, 0] };
             for i in order {
                 if k % 10 == 0 {
-                    let frame = GloveFrame { seq: k / 10, t: k as f64 * 1e-3, data: GloveData::Joints { angles: [[0.2; 3]; 5] } };
+                    let frame = GloveFrame {
+                        seq: k / 10,
+                        t: k as f64 * 1e-3,
+                        data: GloveData::Joints { angles: [[0.2; 3]; 5] },
+                    };
                     controllers[i].push_glove(&frame).unwrap();
                     controllers[i].push_pose(&crossing_pose(i, k / 10)).unwrap();
                 }
