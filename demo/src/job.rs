@@ -506,7 +506,7 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
     let bridge = Bridge::start(session, bridge_cfg, &factory)?;
 
     // What each robot's key carries, as received: for latency, tracking error and the distance between the arms.
-    let received: Vec<Arc<Mutex<Vec<(u64, Command)>>>> = arms.iter().map(|_| Arc::default()).collect();
+    let received: Vec<Arc<Mutex<Received>>> = arms.iter().map(|_| Arc::default()).collect();
     let mut subscribers = Vec::new();
     for (arm, received) in arms.iter().zip(&received) {
         let received = received.clone();
@@ -793,13 +793,15 @@ fn tracking_error(
     }
 }
 
+/// The commands one robot received: (wall clock at reception, ns since the epoch; the command).
+type Received = Vec<(u64, Command)>;
+
+/// One arm in the plot: the arm, its received commands and when its latched stop came (controller time, s).
+type PlotArm<'a> = (&'a DemoArm, &'a [(u64, Command)], Option<f64>);
+
 /// Writes an SVG plot: per arm, its arm joints commanded over time and the index finger's φ (robot against
 /// truth); with two arms, their distance against the margin.
-fn write_plot(
-    path: &Path,
-    arms: &[(&DemoArm, &[(u64, Command)], Option<f64>)],
-    between: Option<&Option<BetweenArms>>,
-) -> Result<(), Error> {
+fn write_plot(path: &Path, arms: &[PlotArm<'_>], between: Option<&Option<BetweenArms>>) -> Result<(), Error> {
     let mut panels: Vec<(String, Vec<Series>)> = Vec::new();
     let named = |title: &str, arm: &DemoArm| {
         if arms.len() > 1 { format!("{}: {title}", arm.pair.robot) } else { title.to_owned() }
