@@ -70,7 +70,7 @@ pub struct Args {
 }
 
 /// The scenario of `demo --hands both` without `--scenario`.
-const TWO_HANDED_DEFAULT: Scenario = Scenario::ReachGrasp;
+const TWO_HANDED_DEFAULT: Scenario = Scenario::Handover;
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     // The embedded default: a peer on loopback that discovers nothing else, on a port the OS picks
