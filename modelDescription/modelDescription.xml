@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="7af97237-bd3b-ea51-1002-1e4a4752de97" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="teleglove" guid="38150736-3184-5aed-a4fc-c29ea9c0dc7f" description="Copies an operator&apos;s hands onto a robot: data-glove and VR-tracker samples in, commanded joint positions and velocities of a 7-DOF arm and a five-finger hand out (Petrenko et al.)." author="teleglove developers" version="0.1.0" license="MIT OR Apache-2.0" generationTool="teleglove-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="teleglove" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="rad">
@@ -1030,7 +1030,7 @@
     <ScalarVariable name="rejected" valueReference="6" description="Number of glove frames and tracker poses the pipeline rejected so far (non-finite or out of range)." causality="output" variability="discrete" initial="calculated">
       <Integer/>
     </ScalarVariable>
-    <ScalarVariable name="safety.min_distance" valueReference="282" description="Collision guard: the smallest distance between two checked bodies (links, hand, body, scene) at the commanded row, m; -1 without a guard (safety.scene = none)." causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="safety.min_distance" valueReference="282" description="Collision guard: the smallest distance between two checked bodies (links, hand, body, scene; for an arm of a two-arm body also the other arm at other_arm.q, exactly) at the commanded row, m; -1 without a guard (safety.scene = none)." causality="output" variability="continuous" initial="calculated">
       <Real declaredType="Length"/>
     </ScalarVariable>
     <ScalarVariable name="clutch.engaged" valueReference="18" description="The operator&apos;s clutch: true copies the operator; false disengages (the arm comes to a smooth stop and holds, the hand moves freely). The next true re-anchors the mapping: the robot continues from where it stands (clutch.anchor)." causality="input" variability="discrete">

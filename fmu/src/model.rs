@@ -38,8 +38,9 @@ use teleglove_core::{
     kinematics::Chain,
     limits::JointLimits,
     pipeline::{
-        Calibration, OperatorBody, OtherArm, Pipeline, PipelineConfig, Rejected, SafetyConfig, SavedCalibration,
-        bimanual::SharedWorld,
+        Bimanual, Calibration, OperatorBody, OtherArm, Pipeline, PipelineConfig, Rejected, SafetyConfig,
+        SavedCalibration,
+        bimanual::{OperatorPair, SharedWorld},
         engage::{Clutch, ClutchConfig, ClutchInput, EngageState, Transition},
     },
     robot::{Body, BodyArm, Robot},
@@ -289,9 +290,21 @@ struct OtherArmState {
     rest_q: Vec<f64>,
     /// Its commanded configuration, rad (for `safety.other_arm_distance`).
     q: Vec<f64>,
-    /// The exact world of both arms, for `safety.other_arm_distance` (rebuilt after a restore).
+    /// The box the guard has, rad.
+    #[serde(default)]
+    placed: Option<(Vec<f64>, Vec<f64>)>,
+    /// The exact world of both arms, for `safety.other_arm_distance`, and this arm's own model (links, hand,
+    /// body, scene) without the other arm, for `safety.min_distance` (both rebuilt after a restore).
     #[serde(skip)]
-    world: Option<SharedWorld>,
+    world: Option<(SharedWorld, teleglove_core::collision::CollisionModel)>,
+}
+
+/// The exact world of an arm of a body and the other arm (see [`OtherArmState::world`]).
+fn exact_world(config: &PipelineConfig) -> Option<(SharedWorld, teleglove_core::collision::CollisionModel)> {
+    let safety = config.safety.as_ref()?;
+    let other = safety.other_arm.as_ref()?;
+    let world = SharedWorld::new([&config.robot, &other.robot]).ok()?;
+    Some((world, config.robot.collision_model(&safety.scene).ok()?))
 }
 
 /// The path of a named resource file, `resources/<dir>/<name>.toml`, if it exists.
@@ -468,12 +481,25 @@ impl Model {
         if let (Some(safety), Some((_, other))) = (config.safety.as_mut(), &arms) {
             safety.other_arm = Some(OtherArm { robot: other.robot.clone(), q: other.rest_q.clone() });
         }
+        if let Some((me, other)) = &arms {
+            // Both arms of the body at the default home would reach into each other: an arm of a body starts at
+            // the reference configuration of the body's shared nominal calibration (one map from the operator's
+            // body centre to the body's), which `nominal` also takes as its calibration.
+            let side = usize::from(me.mirrored);
+            let robots = if side == 0 { [&config.robot, &other.robot] } else { [&other.robot, &config.robot] };
+            let shared = Bimanual::nominal_calibration(robots, &OperatorPair::default())
+                .map_err(|e| ModelError::Invalid { what: format!("robot {:?}", p.robot), reason: e.to_string() })?;
+            let [c0, c1] = shared;
+            let mine = if side == 0 { c0 } else { c1 };
+            config.home_q.clone_from(&mine.reference_q);
+            if saved.is_none() && p.calibration == CalibrationChoice::Nominal {
+                config.calibration = Some(mine);
+            }
+        }
         let other = match (&config.safety, &arms) {
-            (Some(_), Some((_, other))) => Some(OtherArmState {
-                rest_q: other.rest_q.clone(),
-                q: other.rest_q.clone(),
-                world: SharedWorld::new([&config.robot, &other.robot]).ok(),
-            }),
+            (Some(_), Some((_, other))) => {
+                Some(OtherArmState { rest_q: other.rest_q.clone(), q: other.rest_q.clone(), placed: None, world: None })
+            }
             _ => None,
         };
         let pipeline = Pipeline::new(config)
@@ -603,11 +629,20 @@ impl Model {
         }
         let lo: Vec<f64> = lo.iter().zip(q).map(|(a, b)| a.min(*b)).collect();
         let hi: Vec<f64> = hi.iter().zip(q).map(|(a, b)| a.max(*b)).collect();
+        if o.placed.as_ref().is_some_and(|(l, h)| *l == lo && *h == hi) && q.iter().all(|v| v.is_finite()) {
+            // The same box as before: nothing to tell the guard (a new box forgets its cached distances).
+            o.q = q.to_vec();
+            return true;
+        }
+        o.placed = Some((lo.clone(), hi.clone()));
         // A NaN survives min/max only where both are NaN; the pipeline refuses any left (fail-safe).
         let finite = q.iter().all(|v| v.is_finite());
         let ok = self.pipeline.set_other_arm_box(&lo, &hi) && finite;
         if !finite {
             self.pipeline.set_other_arm_box(&[], &[]);
+        }
+        if !ok {
+            o.placed = None;
         }
         if ok {
             o.q = q.to_vec();
@@ -653,10 +688,17 @@ impl Model {
                 let o = &mut self.outputs;
                 (o.box_min, o.box_max) = (lo, hi);
                 if other.world.is_none() {
-                    let robots = self.pipeline.config().safety.as_ref().and_then(|s| s.other_arm.as_ref());
-                    other.world = robots.and_then(|r| SharedWorld::new([&self.pipeline.config().robot, &r.robot]).ok());
+                    other.world = exact_world(self.pipeline.config());
                 }
-                o.other_arm_distance = other.world.as_mut().map_or(-1.0, |w| w.arm_distance(&q, &other.q));
+                // Exact distances: the guard's own figure holds the other arm as its inflated motion box (a bound,
+                // far below the true distance while the other arm moves).
+                match other.world.as_mut() {
+                    Some((world, own)) => {
+                        o.other_arm_distance = world.arm_distance(&q, &other.q);
+                        o.min_distance = own.distances(&q).distance_m.min(o.other_arm_distance);
+                    }
+                    None => o.other_arm_distance = -1.0,
+                }
             }
             None => {
                 let o = &mut self.outputs;

@@ -928,8 +928,9 @@ fn build() -> VariableTable {
     l.min_distance = b.real_output(
         "safety.min_distance",
         types::LENGTH,
-        "Collision guard: the smallest distance between two checked bodies (links, hand, body, scene) at the \
-         commanded row, m; -1 without a guard (safety.scene = none).",
+        "Collision guard: the smallest distance between two checked bodies (links, hand, body, scene; for an arm \
+         of a two-arm body also the other arm at other_arm.q, exactly) at the commanded row, m; -1 without a guard \
+         (safety.scene = none).",
     );
 
     clutch_variables(&mut b, &mut l);
