@@ -450,6 +450,183 @@ fn diagnose(dir: &Path, n_paths: usize) {
     }
 }
 
+/// One tracked run of the feasible rows for `ik_bench branches`: per path where the start is relative to the
+/// path's own configuration, its rows on target and its reconfigurations; and every reconfiguration's length.
+struct BranchRun {
+    /// Per path: the start's placement, rows on target, reconfigurations.
+    paths: Vec<(teleglove_core::ik::diagnosis::Placement, usize, usize)>,
+    /// Rows per reconfiguration (forced switch), in order.
+    episodes: Vec<usize>,
+    /// Rows on target in all.
+    on_target: usize,
+}
+
+/// Tracks the feasible rows: each path from the solver's cold answer (or, `start_path`, the path's own first
+/// configuration). With `oracle`, every reconfiguration the solver starts is replaced by a straight joint-space
+/// move, at most the solver's `reconfigure_step_rad` per row, from the last answer to the path's own configuration
+/// (which moves with the path), after which the solver tracks from there: a perfect choice of the switch's goal
+/// (it is known to stay open), at the same speed. Not a solver: the oracle reads the path, the solver never does.
+fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: bool) -> BranchRun {
+    let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
+    let mut solver = Solver::new(&chain.clone());
+    let max_step = SolverConfig::default().reconfigure_step_rad;
+    let mut out = BranchRun { paths: Vec::new(), episodes: Vec::new(), on_target: 0 };
+    for (p, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
+        let base = p * FEASIBLE_STEPS;
+        let (mut on, mut eps, mut run) = (0usize, 0usize, 0usize);
+        let mut q: Vec<f64> = Vec::new();
+        let mut moving = false;
+        let mut placement = teleglove_core::ik::diagnosis::Placement::Unknown;
+        for (k, row) in path.iter().enumerate() {
+            let target = &targets[base + k];
+            let own = &row[..7];
+            let mut reconfiguring = false;
+            if k == 0 {
+                let sol = solver.solve(target, if start_path { Seed::Joints(own) } else { Seed::Mid });
+                placement = solver.placement(target, &sol.q, own);
+                q = sol.q;
+            } else if moving {
+                reconfiguring = true;
+            } else {
+                let sol = solver.solve(target, Seed::Previous);
+                if sol.status == IkStatus::Reconfiguring {
+                    reconfiguring = true;
+                    if oracle {
+                        moving = true;
+                    } else {
+                        q = sol.q;
+                    }
+                } else {
+                    q = sol.q;
+                }
+            }
+            if moving {
+                let d = q.iter().zip(own).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                if d <= max_step {
+                    q = own.to_vec();
+                    moving = false;
+                    reconfiguring = false;
+                    solver.set_previous(Some(own));
+                } else {
+                    let f = max_step / d;
+                    for (v, g) in q.iter_mut().zip(own) {
+                        *v += (g - *v) * f;
+                    }
+                }
+            }
+            if reconfiguring {
+                run += 1;
+            } else if run > 0 {
+                out.episodes.push(run);
+                eps += 1;
+                run = 0;
+            }
+            if on_target(chain, &q, row, 1e-5) {
+                on += 1;
+            }
+        }
+        if run > 0 {
+            out.episodes.push(run);
+            eps += 1;
+        }
+        out.on_target += on;
+        out.paths.push((placement, on, eps));
+    }
+    out
+}
+
+/// `ik_bench branches DIR [N]`: which branch the arm is on, and what a perfect choice of branch would give (the
+/// feasible workload and its harder variant, the first `N` paths per robot). Three tables:
+/// - per start placement (the solver's cold answer against the path's own first configuration: the same branch
+///   and arc, the same branch on another arc, another branch): paths, their rows on target, reconfigurations per
+///   path;
+/// - the oracle bounds: rows on target and reconfigurations of the solver as it is, started on the path's own
+///   configuration, with the oracle's switch goal ([`branch_run`]), and both;
+/// - the lengths of the reconfigurations (rows of 10 ms), as is and with the oracle.
+fn branches(dir: &Path, n_paths: usize) {
+    use teleglove_core::ik::diagnosis::Placement;
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
+    let mut starts = String::new();
+    let mut bounds = String::new();
+    let mut lengths = String::new();
+    let pct =
+        |a: usize, b: usize| if b == 0 { "–".to_string() } else { format!("{:.3} %", 100.0 * a as f64 / b as f64) };
+    for v in VARIANTS {
+        write_feasible(dir, n_paths, v);
+        for name in ROBOTS {
+            if only.as_deref().is_some_and(|o| o != name) {
+                continue;
+            }
+            let chain = Robot::preset(name).unwrap().arm;
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            let n_rows = rows.len();
+            let runs: Vec<BranchRun> = [(false, false), (true, false), (false, true), (true, true)]
+                .iter()
+                .map(|&(s, o)| branch_run(&chain, &rows, s, o))
+                .collect();
+            let _ = write!(starts, "| {name} | {} |", v.name);
+            for pl in Placement::ALL {
+                let sel: Vec<_> = runs[0].paths.iter().filter(|x| x.0 == pl).collect();
+                if sel.is_empty() {
+                    starts.push_str(" 0 | – | – |");
+                    continue;
+                }
+                let on: usize = sel.iter().map(|x| x.1).sum();
+                let eps: usize = sel.iter().map(|x| x.2).sum();
+                let _ = write!(
+                    starts,
+                    " {} | {} | {:.2} |",
+                    sel.len(),
+                    pct(on, sel.len() * FEASIBLE_STEPS),
+                    eps as f64 / sel.len() as f64
+                );
+            }
+            starts.push('\n');
+            let _ = write!(bounds, "| {name} | {} |", v.name);
+            for r in &runs {
+                let _ = write!(
+                    bounds,
+                    " {} ({} / {}) |",
+                    pct(r.on_target, n_rows),
+                    r.episodes.len(),
+                    r.episodes.iter().sum::<usize>()
+                );
+            }
+            bounds.push('\n');
+            for (label, r) in [("as is", &runs[0]), ("oracle switch", &runs[2])] {
+                let mut e = r.episodes.clone();
+                e.sort_unstable();
+                let bins = [(1, 5), (6, 10), (11, 20), (21, usize::MAX)];
+                let _ = write!(lengths, "| {name} | {} | {label} | {} |", v.name, e.len());
+                for (lo, hi) in bins {
+                    let _ = write!(lengths, " {} |", e.iter().filter(|&&x| x >= lo && x <= hi).count());
+                }
+                let q = |f: f64| if e.is_empty() { 0 } else { e[((e.len() - 1) as f64 * f).round() as usize] * 10 };
+                let _ =
+                    writeln!(lengths, " {} ms | {} ms | {} ms |", q(0.5), q(0.9), e.last().copied().unwrap_or(0) * 10);
+            }
+        }
+    }
+    print!("| robot | workload |");
+    for pl in Placement::ALL {
+        print!(" {0}: paths | on target | reconfigurations per path |", pl.as_str());
+    }
+    println!("\n|---|---|{}", "---|".repeat(3 * Placement::ALL.len()));
+    print!("{starts}");
+    println!();
+    println!(
+        "| robot | workload | as is: on target (reconfigurations / rows) | start on the path | oracle switch | both |"
+    );
+    println!("|---|---|---|---|---|---|");
+    print!("{bounds}");
+    println!();
+    println!(
+        "| robot | workload | switch goal | reconfigurations | 1-5 rows | 6-10 | 11-20 | > 20 | median | p90 | longest |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    print!("{lengths}");
+}
+
 fn generate(dir: &Path) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
@@ -894,6 +1071,7 @@ fn main() {
         }
         Some("feasible") => feasible_only(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("diagnose") => diagnose(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
+        Some("branches") => branches(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
         _ => eprintln!(
             "usage: ik_bench gen|run|judge DIR, ik_bench feasible DIR [N_PATHS], or ik_bench continuity [N_PATHS]"

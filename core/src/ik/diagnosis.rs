@@ -151,3 +151,72 @@ impl Solver {
         out
     }
 }
+
+/// Where a configuration is on its target's self-motion, relative to another one (`ik_bench branches`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Placement {
+    /// The same branch and the same arc (connected piece of the self-motion).
+    SameArc,
+    /// The same branch, another arc.
+    OtherArc,
+    /// Another branch.
+    OtherBranch,
+    /// The chain has no analytic solver, or a configuration does not describe.
+    Unknown,
+}
+
+impl Placement {
+    /// Every placement, in the report's order.
+    pub const ALL: [Placement; 4] =
+        [Placement::SameArc, Placement::OtherArc, Placement::OtherBranch, Placement::Unknown];
+
+    /// A short name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Placement::SameArc => "same branch and arc",
+            Placement::OtherArc => "same branch, other arc",
+            Placement::OtherBranch => "other branch",
+            Placement::Unknown => "unknown",
+        }
+    }
+}
+
+impl Solver {
+    /// Diagnosis: where the answer `q` to `target` is relative to another answer `reference` to it (both rad):
+    /// on the same branch and arc, the same branch on another arc, or another branch.
+    pub fn placement(&self, target: &Pose, q: &[f64], reference: &[f64]) -> Placement {
+        let Some(tf) = usable_target(target) else { return Placement::Unknown };
+        if q.len() < 7 || reference.len() < 7 {
+            return Placement::Unknown;
+        }
+        let a: [f64; 7] = std::array::from_fn(|i| q[i]);
+        let b: [f64; 7] = std::array::from_fn(|i| reference[i]);
+        match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => {
+                let (Some((ba, pa)), Some((bb, pb))) = (an.describe(&tf, &a), an.describe(&tf, &b)) else {
+                    return Placement::Unknown;
+                };
+                if ba != bb {
+                    return Placement::OtherBranch;
+                }
+                let arc_a = an.arc_holding(&tf, ba, pa).map(|x| x.0);
+                if arc_a.is_some() && arc_a == an.arc_holding(&tf, bb, pb).map(|x| x.0) {
+                    Placement::SameArc
+                } else {
+                    Placement::OtherArc
+                }
+            }
+            (None, Some(ow)) => {
+                let (ba, bb) = (ow.branch_of(&a), ow.branch_of(&b));
+                if ba != bb {
+                    Placement::OtherBranch
+                } else if ow.connected(&tf, ba, &a, &b, 2000) {
+                    Placement::SameArc
+                } else {
+                    Placement::OtherArc
+                }
+            }
+            _ => Placement::Unknown,
+        }
+    }
+}
