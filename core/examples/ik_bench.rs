@@ -450,6 +450,17 @@ fn diagnose(dir: &Path, n_paths: usize) {
     }
 }
 
+/// The oracle of [`branch_run`]'s forced switches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Oracle {
+    /// The solver's own reconfiguration.
+    None,
+    /// A straight move to the path's own configuration.
+    Path,
+    /// A straight move to the nearest answer on the path's component (S-R-S; the path's configuration otherwise).
+    Nearest,
+}
+
 /// One tracked run of the feasible rows for `ik_bench branches`: per path where the start is relative to the
 /// path's own configuration, its rows on target and its reconfigurations; and every reconfiguration's length.
 struct BranchRun {
@@ -459,28 +470,39 @@ struct BranchRun {
     episodes: Vec<usize>,
     /// Rows on target in all.
     on_target: usize,
+    /// Rows where the path's own branch label changes (it crosses a shoulder, elbow or wrist singularity).
+    path_crossings: usize,
+    /// Reconfigurations with a branch change of the path since the start or the previous one.
+    after_crossing: usize,
 }
 
 /// Tracks the feasible rows: each path from the solver's cold answer (or, `start_path`, the path's own first
-/// configuration). With `oracle`, every reconfiguration the solver starts is replaced by a straight joint-space
+/// configuration). With an `oracle`, every reconfiguration the solver starts is replaced by a straight joint-space
 /// move, at most the solver's `reconfigure_step_rad` per row, from the last answer to the path's own configuration
-/// (which moves with the path), after which the solver tracks from there: a perfect choice of the switch's goal
-/// (it is known to stay open), at the same speed. Not a solver: the oracle reads the path, the solver never does.
-fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: bool) -> BranchRun {
+/// or to the nearest answer on the path's component (both move with the path, and are re-chosen every row), after
+/// which the solver tracks from there: a perfect choice of the switch's goal (a component known to stay open),
+/// at the same speed. Not a solver: the oracle reads the path, the solver never does.
+fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: Oracle) -> BranchRun {
     let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
     let mut solver = Solver::new(&chain.clone());
     let max_step = SolverConfig::default().reconfigure_step_rad;
-    let mut out = BranchRun { paths: Vec::new(), episodes: Vec::new(), on_target: 0 };
+    let mut out =
+        BranchRun { paths: Vec::new(), episodes: Vec::new(), on_target: 0, path_crossings: 0, after_crossing: 0 };
     for (p, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
         let base = p * FEASIBLE_STEPS;
         let (mut on, mut eps, mut run) = (0usize, 0usize, 0usize);
         let mut q: Vec<f64> = Vec::new();
         let mut moving = false;
         let mut placement = teleglove_core::ik::diagnosis::Placement::Unknown;
+        let mut crossed = false;
         for (k, row) in path.iter().enumerate() {
             let target = &targets[base + k];
             let own = &row[..7];
             let mut reconfiguring = false;
+            if k > 0 && solver.branch_label(own) != solver.branch_label(&path[k - 1][..7]) {
+                out.path_crossings += 1;
+                crossed = true;
+            }
             if k == 0 {
                 let sol = solver.solve(target, if start_path { Seed::Joints(own) } else { Seed::Mid });
                 placement = solver.placement(target, &sol.q, own);
@@ -491,7 +513,7 @@ fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: bool) 
                 let sol = solver.solve(target, Seed::Previous);
                 if sol.status == IkStatus::Reconfiguring {
                     reconfiguring = true;
-                    if oracle {
+                    if oracle != Oracle::None {
                         moving = true;
                     } else {
                         q = sol.q;
@@ -501,6 +523,11 @@ fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: bool) 
                 }
             }
             if moving {
+                let goal = match oracle {
+                    Oracle::Nearest => solver.nearest_on_component(target, &q, own).unwrap_or_else(|| own.to_vec()),
+                    _ => own.to_vec(),
+                };
+                let own = &goal[..];
                 let d = q.iter().zip(own).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
                 if d <= max_step {
                     q = own.to_vec();
@@ -515,6 +542,10 @@ fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: bool) 
                 }
             }
             if reconfiguring {
+                if run == 0 {
+                    out.after_crossing += crossed as usize;
+                    crossed = false;
+                }
                 run += 1;
             } else if run > 0 {
                 out.episodes.push(run);
@@ -541,8 +572,9 @@ fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: bool) 
 ///   and arc, the same branch on another arc, another branch): paths, their rows on target, reconfigurations per
 ///   path;
 /// - the oracle bounds: rows on target and reconfigurations of the solver as it is, started on the path's own
-///   configuration, with the oracle's switch goal ([`branch_run`]), and both;
-/// - the lengths of the reconfigurations (rows of 10 ms), as is and with the oracle.
+///   configuration, with the oracle's switch goal ([`branch_run`]: the path's configuration, or the nearest answer
+///   on the path's component), and with both;
+/// - the lengths of the reconfigurations (rows of 10 ms), as is and with the two oracles.
 fn branches(dir: &Path, n_paths: usize) {
     use teleglove_core::ik::diagnosis::Placement;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
@@ -560,10 +592,17 @@ fn branches(dir: &Path, n_paths: usize) {
             let chain = Robot::preset(name).unwrap().arm;
             let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
             let n_rows = rows.len();
-            let runs: Vec<BranchRun> = [(false, false), (true, false), (false, true), (true, true)]
-                .iter()
-                .map(|&(s, o)| branch_run(&chain, &rows, s, o))
-                .collect();
+            let runs: Vec<BranchRun> = [
+                (false, Oracle::None),
+                (true, Oracle::None),
+                (false, Oracle::Path),
+                (true, Oracle::Path),
+                (false, Oracle::Nearest),
+                (true, Oracle::Nearest),
+            ]
+            .iter()
+            .map(|&(s, o)| branch_run(&chain, &rows, s, o))
+            .collect();
             let _ = write!(starts, "| {name} | {} |", v.name);
             for pl in Placement::ALL {
                 let sel: Vec<_> = runs[0].paths.iter().filter(|x| x.0 == pl).collect();
@@ -582,18 +621,32 @@ fn branches(dir: &Path, n_paths: usize) {
                 );
             }
             starts.push('\n');
-            let _ = write!(bounds, "| {name} | {} |", v.name);
-            for r in &runs {
+            let _ = write!(
+                bounds,
+                "| {name} | {} | {} | {} ({} / {}; {}) |",
+                v.name,
+                runs[0].path_crossings,
+                pct(runs[0].on_target, n_rows),
+                runs[0].episodes.len(),
+                runs[0].episodes.iter().sum::<usize>(),
+                runs[0].after_crossing
+            );
+            for r in &runs[1..] {
                 let _ = write!(
                     bounds,
-                    " {} ({} / {}) |",
+                    " {} ({} / {}; {}) |",
                     pct(r.on_target, n_rows),
                     r.episodes.len(),
-                    r.episodes.iter().sum::<usize>()
+                    r.episodes.iter().sum::<usize>(),
+                    r.after_crossing
                 );
             }
             bounds.push('\n');
-            for (label, r) in [("as is", &runs[0]), ("oracle switch", &runs[2])] {
+            for (label, r) in [
+                ("as is", &runs[0]),
+                ("oracle: the path's configuration", &runs[2]),
+                ("oracle: nearest on the path's component", &runs[4]),
+            ] {
                 let mut e = r.episodes.clone();
                 e.sort_unstable();
                 let bins = [(1, 5), (6, 10), (11, 20), (21, usize::MAX)];
@@ -615,9 +668,9 @@ fn branches(dir: &Path, n_paths: usize) {
     print!("{starts}");
     println!();
     println!(
-        "| robot | workload | as is: on target (reconfigurations / rows) | start on the path | oracle switch | both |"
+        "| robot | workload | path's branch changes | as is: on target (reconfigurations / rows; after a branch change of the path) | start on the path | switch to the path | both | switch to the nearest on the path's component | start on the path and that |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     print!("{bounds}");
     println!();
     println!(

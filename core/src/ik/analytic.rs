@@ -890,6 +890,36 @@ impl Analytic {
         best.map(|(_, q)| q)
     }
 
+    /// Diagnosis (`ik_bench branches`' oracle): the in-limit answer to `target` on the arc of branch `branch` that
+    /// holds `psi` (rad) with the smallest largest joint change from `seed`, by a scan of 2048 points per turn
+    /// refined around its best point; `None` when `psi` is on no arc.
+    pub fn nearest_on_arc(&self, target: &Tf, branch: u8, psi: f64, seed: &[f64]) -> Option<[f64; 7]> {
+        let ((lo, hi), _) = self.arc_holding(target, branch, psi)?;
+        let sign = |bit: u8| if branch & bit != 0 { -1.0 } else { 1.0 };
+        let (td, x_sw) = self.normal_target(target)?;
+        let el = self.elbow(&td.r, &x_sw, sign(2), true)?;
+        let fns = Self::joints(&el, sign(1), sign(4));
+        let at = |p: f64| {
+            let mut q = self.eval(&el, &fns, p);
+            self.fit(&mut q).then_some(q)
+        };
+        let neg_dist = |p: f64| {
+            at(p).map_or(f64::NEG_INFINITY, |q| -q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+        };
+        let k = (((hi - lo) / TAU * 2048.0).ceil() as usize).max(16);
+        let h = (hi - lo) / k as f64;
+        let (mut bp, mut bv) = (lo, neg_dist(lo));
+        for j in 0..=k {
+            let p = lo + j as f64 * h;
+            let v = neg_dist(p);
+            if v > bv {
+                (bp, bv) = (p, v);
+            }
+        }
+        let (p, v) = golden_max((bp - h).max(lo), (bp + h).min(hi), 40, neg_dist);
+        at(if v > bv { p } else { bp })
+    }
+
     /// Diagnosis (`ik_bench diagnose`): per branch, the smallest largest joint change (rad) from `seed` of an
     /// in-limit answer to `target`, by a dense scan of the branch's feasible arcs (`per_turn` points per turn of
     /// ψ, at least 16 per arc) refined around its best point; infinite for a branch without an answer.

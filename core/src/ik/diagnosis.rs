@@ -219,4 +219,30 @@ impl Solver {
             _ => Placement::Unknown,
         }
     }
+
+    /// Diagnosis (`ik_bench branches`' oracle, S-R-S chains): the in-limit answer to `target` nearest `q` (largest
+    /// joint change, rad) on the component of `reference` (its branch and the arc holding its arm angle), which a
+    /// perfect choice of a switch's goal would go to; `None` for other chains or when `reference` does not describe.
+    pub fn nearest_on_component(&self, target: &Pose, q: &[f64], reference: &[f64]) -> Option<Vec<f64>> {
+        let tf = usable_target(target)?;
+        let an = self.analytic.as_ref()?;
+        if q.len() < 7 || reference.len() < 7 {
+            return None;
+        }
+        let (branch, psi) = an.describe(&tf, reference)?;
+        an.nearest_on_arc(&tf, branch, psi, q).map(|x| x.to_vec())
+    }
+
+    /// Diagnosis: the branch label of joint values `q` (rad) of an analytic chain (see
+    /// [`super::IkSolution::branch`]; the Panda's, of its chain without joint 7's offset); `None` for other chains.
+    pub fn branch_label(&self, q: &[f64]) -> Option<u8> {
+        if q.len() < 7 {
+            return None;
+        }
+        match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => Some(an.branch_of(q)),
+            (None, Some(ow)) => Some(ow.branch_of(q)),
+            _ => None,
+        }
+    }
 }
