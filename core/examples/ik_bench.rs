@@ -380,6 +380,7 @@ fn diagnose(dir: &Path, n_paths: usize) {
     const WINDOW: usize = 10;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
     let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
+    let mut floors = String::new();
     print!("| robot | workload | reconfigurations (rows) |");
     for c in EndCause::ALL {
         print!(" {} |", c.as_str());
@@ -400,6 +401,9 @@ fn diagnose(dir: &Path, n_paths: usize) {
             let (mut episodes, mut ep_rows) = (0usize, 0usize);
             let mut current: Option<EndCause> = None;
             let mut prev: Option<(Vec<f64>, IkStatus)> = None;
+            // Per reconfiguration: the distance to the nearest answer on any branch at its first row (rad, largest
+            // joint change; infinite when not diagnosed) and its rows.
+            let mut lengths: Vec<(f64, usize, f64)> = Vec::new();
             for (i, target) in targets.iter().enumerate() {
                 let k = i % FEASIBLE_STEPS;
                 if k == 0 {
@@ -407,6 +411,20 @@ fn diagnose(dir: &Path, n_paths: usize) {
                     current = None;
                 }
                 let sol = solver.solve(target, if k == 0 { Seed::Mid } else { Seed::Previous });
+                if std::env::var("IK_BENCH_TRACE").ok().and_then(|t| t.parse::<usize>().ok())
+                    == Some(i / FEASIBLE_STEPS)
+                {
+                    let st = prev
+                        .as_ref()
+                        .map_or(0.0, |p| p.0.iter().zip(&sol.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+                    eprintln!(
+                        "trace {k} {:?} step {st:.3} label {:?} own {:?} q {:?}",
+                        sol.status,
+                        solver.branch_label(&sol.q),
+                        solver.branch_label(&rows[i][..7]),
+                        sol.q.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>()
+                    );
+                }
                 if sol.status == IkStatus::Reconfiguring {
                     if current.is_none() {
                         let cause = match &prev {
@@ -425,9 +443,13 @@ fn diagnose(dir: &Path, n_paths: usize) {
                                         d.any_branch_step
                                     );
                                 }
+                                lengths.push((d.any_branch_step, 0, solver.boundary_sin(q).unwrap_or(1.0)));
                                 d.cause
                             }
-                            _ => EndCause::Other,
+                            _ => {
+                                lengths.push((f64::INFINITY, 0, 1.0));
+                                EndCause::Other
+                            }
                         };
                         current = Some(cause);
                         episodes += 1;
@@ -435,6 +457,9 @@ fn diagnose(dir: &Path, n_paths: usize) {
                     }
                     ep_rows += 1;
                     counts.entry(current.unwrap()).or_default().1 += 1;
+                    if let Some(l) = lengths.last_mut() {
+                        l.1 += 1;
+                    }
                 } else {
                     current = None;
                 }
@@ -446,8 +471,42 @@ fn diagnose(dir: &Path, n_paths: usize) {
                 print!(" {e} ({r}) |");
             }
             println!();
+            // How short the reconfigurations could be: from the distance d to the nearest answer at the first row,
+            // at least ceil(d / reconfigure_step) rows under the jump bound (the target moves on, so this is a
+            // floor of the solver's own schedule), and d / (the fastest joint's velocity limit) on the arm.
+            let step = SolverConfig::default().reconfigure_step_rad;
+            let vmax = (0..chain.dof()).map(|j| chain.joint_limits(j).max_vel).fold(0.0, f64::max);
+            if std::env::var_os("IK_BENCH_LENGTHS").is_some() {
+                for l in &lengths {
+                    eprintln!("{name} {} {:.4} {} {:.4}", v.name, l.0, l.1, l.2);
+                }
+            }
+            let mut d: Vec<f64> = lengths.iter().map(|l| l.0).filter(|x| x.is_finite()).collect();
+            d.sort_by(f64::total_cmp);
+            let floor_rows: usize = d.iter().map(|x| (x / step).ceil() as usize).sum();
+            let within_50ms = d.iter().filter(|x| (*x / step).ceil() <= 5.0).count();
+            let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
+            // The reconfigurations that start at a branch boundary (the last on-target answer within |sin| 0.1 of a
+            // shoulder, elbow or wrist singularity).
+            let at_boundary: Vec<_> = lengths.iter().filter(|l| l.2 < 0.1).collect();
+            let _ = writeln!(
+                floors,
+                "| {name} | {} | {} of {episodes} | {median:.2} rad | {within_50ms} | {floor_rows} | {} | {:.0} ms | {} ({}) |",
+                v.name,
+                d.len(),
+                lengths.iter().filter(|l| l.0.is_finite()).map(|l| l.1).sum::<usize>(),
+                median / vmax * 1e3,
+                at_boundary.len(),
+                at_boundary.iter().map(|l| l.1).sum::<usize>(),
+            );
         }
     }
+    println!();
+    println!(
+        "| robot | workload | diagnosed reconfigurations | median distance to the nearest answer | of them ≤ 5 rows at the jump bound | rows at the jump bound (floor) | rows taken | median at the fastest joint's velocity limit | starting at a branch boundary, sin below 0.1 (rows) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    print!("{floors}");
 }
 
 /// The oracle of [`branch_run`]'s forced switches.

@@ -998,6 +998,12 @@ impl Analytic {
         branch_bits(g2, g4, g6)
     }
 
+    /// The |sin| of the shoulder's, the elbow's and the wrist's singular angles of joint values `q` (0 at a
+    /// singularity, a branch boundary).
+    pub fn boundary_sins(&self, q: &[f64]) -> [f64; 3] {
+        self.seed_branch(q).1
+    }
+
     /// Whether `q` is near a shoulder, elbow or wrist singularity (a branch boundary).
     pub fn near_singular(&self, q: &[f64]) -> bool {
         self.seed_branch(q).1.iter().any(|n| *n < NEAR)
@@ -1332,6 +1338,11 @@ impl OffsetWrist {
     /// Whether `q` is near a shoulder, elbow or wrist singularity of the chain without joint 7's offset.
     pub fn near_singular(&self, q: &[f64]) -> bool {
         self.srs.near_singular(q)
+    }
+
+    /// [`Analytic::boundary_sins`] of the chain without joint 7's offset.
+    pub fn boundary_sins(&self, q: &[f64]) -> [f64; 3] {
+        self.srs.boundary_sins(q)
     }
 
     /// |sin| of the closed-form singular angles at `q` (those of the chain without joint 7's offset).

@@ -245,4 +245,19 @@ impl Solver {
             _ => None,
         }
     }
+
+    /// Diagnosis: the smallest |sin| of the shoulder's, the elbow's and the wrist's singular angles of joint values
+    /// `q` (rad) of an analytic chain (0 at a branch boundary; the Panda's, of its chain without joint 7's offset);
+    /// `None` for other chains.
+    pub fn boundary_sin(&self, q: &[f64]) -> Option<f64> {
+        if q.len() < 7 {
+            return None;
+        }
+        let sins = match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => an.boundary_sins(q),
+            (None, Some(ow)) => ow.boundary_sins(q),
+            _ => return None,
+        };
+        Some(sins.iter().copied().fold(f64::INFINITY, f64::min))
+    }
 }
