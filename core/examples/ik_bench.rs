@@ -1099,7 +1099,7 @@ fn judge_feasible(dir: &Path) {
         "| robot | workload | solver | rows | on target @1e-5 | held rows | longest hold | reconfigurations | reconfiguring rows | longest reconfiguration | jumps > 0.2 rad | mean | mean CPU | p99 |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let ms = |rows: usize| format!("{} ms", rows as f64 * FEASIBLE_DT_S * 1e3);
+    let ms = |rows: usize| format!("{:.0} ms", rows as f64 * FEASIBLE_DT_S * 1e3);
     for f in files {
         let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
         let mut parts = stem.splitn(3, '_');

@@ -925,3 +925,78 @@ fn the_diagnosis_finds_an_open_continuation_and_none_within_a_zero_bound() {
         }
     }
 }
+
+#[test]
+fn the_placement_tells_branch_and_arc_and_the_oracle_stays_on_the_component() {
+    use super::diagnosis::Placement;
+    // S-R-S: for a random in-limit q0 and its target, every branch's every arc's middle is placed against q0 by
+    // the definition (another branch; the same branch on the arc holding q0's arm angle; another arc), and the
+    // oracle's nearest answer on q0's component reaches the target, is on it, and is no farther than q0 itself.
+    let step = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let mut seen = std::collections::BTreeSet::new();
+    for name in ["paper", "iiwa14"] {
+        let chain = chain(name);
+        let solver = Solver::new(&chain);
+        let an = Analytic::new(&chain).unwrap();
+        let mut rng = SplitMix(0x91AC);
+        for _ in 0..20 {
+            let q0 = random_q(&mut rng, &chain, 0.8);
+            let target = chain.fk(&q0);
+            let tf = usable_target(&target).unwrap();
+            let (b0, psi0) = an.describe(&tf, &q0).unwrap();
+            assert_eq!(solver.branch_label(&q0), Some(b0));
+            assert_eq!(solver.placement(&target, &q0, &q0), Placement::SameArc, "{name} {q0:?}");
+            let arc0 = an.arc_holding(&tf, b0, psi0).map(|a| a.0);
+            for branch in 0..8u8 {
+                for (lo, hi) in an.feasible_arcs(&tf, branch) {
+                    let Some(q) = an.solve_at(&tf, branch, 0.5 * (lo + hi)) else { continue };
+                    if !chain.within_limits(&q, 0.0) {
+                        continue;
+                    }
+                    let expected = if branch != b0 {
+                        Placement::OtherBranch
+                    } else if arc0 == Some((lo, hi)) {
+                        Placement::SameArc
+                    } else {
+                        Placement::OtherArc
+                    };
+                    assert_eq!(solver.placement(&target, &q, &q0), expected, "{name} branch {branch} arc {lo}..{hi}");
+                    seen.insert(expected);
+                    let near = solver.nearest_on_component(&target, &q, &q0).expect("q0's component holds q0");
+                    assert!(chain.within_limits(&near, 0.0), "{name}: {near:?}");
+                    let reached = chain.fk(&near);
+                    assert!((reached.translation.vector - target.translation.vector).norm() < 1e-9);
+                    assert!(reached.rotation.angle_to(&target.rotation) < 1e-9);
+                    assert_eq!(solver.placement(&target, &near, &q0), Placement::SameArc, "{name}: {near:?}");
+                    assert!(step(&near, &q) <= step(&q0, &q) + 1e-6, "{name}: farther than q0 itself");
+                }
+            }
+        }
+    }
+    assert!(seen.contains(&Placement::OtherBranch) && seen.contains(&Placement::SameArc), "{seen:?}");
+    // The Panda: the same configuration is on its own component; a numeric chain has no placement.
+    let panda = chain("panda");
+    let solver = Solver::new(&panda);
+    let q0 = random_q(&mut SplitMix(5), &panda, 0.8);
+    assert_eq!(solver.placement(&panda.fk(&q0), &q0, &q0), Placement::SameArc);
+    assert!(solver.nearest_on_component(&panda.fk(&q0), &q0, &q0).is_none());
+    let numeric = Solver::numeric_only(&panda);
+    assert_eq!(numeric.placement(&panda.fk(&q0), &q0, &q0), Placement::Unknown);
+    assert_eq!(numeric.branch_label(&q0), None);
+}
+
+#[test]
+fn the_boundary_sine_is_zero_at_a_singularity_and_positive_away_from_one() {
+    // The stretched, upright arm (every joint 0) is at the shoulder, elbow and wrist singularities of the S-R-S
+    // presets; a random in-limit configuration is almost surely away from every one.
+    for name in ["paper", "iiwa14"] {
+        let chain = chain(name);
+        let solver = Solver::new(&chain);
+        let s0 = solver.boundary_sin(&[0.0; 7]).unwrap();
+        assert!(s0 < 1e-9, "{name}: {s0}");
+        let q = random_q(&mut SplitMix(11), &chain, 0.8);
+        let s = solver.boundary_sin(&q).unwrap();
+        assert!(s > 1e-3 && s <= 1.0, "{name}: {s} at {q:?}");
+    }
+    assert_eq!(Solver::numeric_only(&chain("paper")).boundary_sin(&[0.0; 7]), None);
+}
