@@ -152,8 +152,9 @@ pub struct SolverConfig {
     /// comes to rest within 1 s).
     #[serde(default = "default_self_motion_step")]
     pub self_motion_step_s: f64,
-    /// Largest joint change per solve while reconfiguring to another branch, rad (0.19: under the 0.2 rad that
-    /// counts as a jump).
+    /// Largest joint change per solve while reconfiguring to another branch, rad (0.199: just under the 0.2 rad
+    /// that counts as a jump, so that a forced switch is as short as that bound allows; 0.19 gave 4-10 % more
+    /// reconfiguring rows in `ik_bench feasible`, BENCHMARKS.md "Session 8: issue 15").
     #[serde(default = "default_reconfigure_step")]
     pub reconfigure_step_rad: f64,
 }
@@ -167,7 +168,7 @@ fn default_self_motion_step() -> f64 {
 }
 
 fn default_reconfigure_step() -> f64 {
-    0.19
+    0.199
 }
 
 /// The default [`SolverConfig::track_max_jump_rad`], rad: tracking never steps a joint further in one solve (the
