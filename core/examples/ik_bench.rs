@@ -29,7 +29,18 @@
 //! - `ik_bench diagnose DIR [N]`: the same feasible rows solved the same way, and every reconfiguration's first row
 //!   diagnosed (`Solver::diagnose_end`): an arc left open, a crossing at the answer, the path crossing a
 //!   singularity, or the tracked arc closed (the path in another branch, on another arc, or the same arc split).
-//!   A table of reconfigurations and rows per cause; `IK_BENCH_VERBOSE=1` prints each one on stderr.
+//!   A table of reconfigurations and rows per cause; `IK_BENCH_VERBOSE=1` prints each one on stderr. A second
+//!   table: how short the reconfigurations could be (the distance to the nearest answer at their first row, the
+//!   floor of rows it implies at the jump bound, the time at the velocity limit), and how many start at a branch
+//!   boundary. `IK_BENCH_LENGTHS=1` prints each reconfiguration's distance, rows and boundary sine on stderr,
+//!   `IK_BENCH_TRACE=<path index>` every row of that path (status, step, branch labels of the answer and the
+//!   path, the answer).
+//!
+//! - `ik_bench branches DIR [N]`: which branch the arm is on. Per robot, the paths whose cold answer is on the
+//!   path's own branch and arc, on its branch only, or on another branch, and their rows on target; the bound a
+//!   perfect choice of branch would give (an oracle in the benchmark that starts on the path's configuration and
+//!   sends every switch to the path's configuration or to the nearest answer on its component; the solver never
+//!   reads the path); the lengths of the switches.
 //!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
@@ -380,6 +391,7 @@ fn diagnose(dir: &Path, n_paths: usize) {
     const WINDOW: usize = 10;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
     let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
+    let trace = std::env::var("IK_BENCH_TRACE").ok().and_then(|t| t.parse::<usize>().ok());
     let mut floors = String::new();
     print!("| robot | workload | reconfigurations (rows) |");
     for c in EndCause::ALL {
@@ -411,9 +423,7 @@ fn diagnose(dir: &Path, n_paths: usize) {
                     current = None;
                 }
                 let sol = solver.solve(target, if k == 0 { Seed::Mid } else { Seed::Previous });
-                if std::env::var("IK_BENCH_TRACE").ok().and_then(|t| t.parse::<usize>().ok())
-                    == Some(i / FEASIBLE_STEPS)
-                {
+                if trace == Some(i / FEASIBLE_STEPS) {
                     let st = prev
                         .as_ref()
                         .map_or(0.0, |p| p.0.iter().zip(&sol.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
@@ -1186,7 +1196,7 @@ fn main() {
         Some("branches") => branches(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
         _ => eprintln!(
-            "usage: ik_bench gen|run|judge DIR, ik_bench feasible DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
+            "usage: ik_bench gen|run|judge DIR, ik_bench feasible|diagnose|branches DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
         ),
     }
 }
