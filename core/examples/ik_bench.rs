@@ -40,7 +40,8 @@
 //!   path's own branch and arc, on its branch only, or on another branch, and their rows on target; the bound a
 //!   perfect choice of branch would give (an oracle in the benchmark that starts on the path's configuration and
 //!   sends every switch to the path's configuration or to the nearest answer on its component; the solver never
-//!   reads the path); the lengths of the switches.
+//!   reads the path); the lengths of the switches. `IK_BENCH_RATE=<rad>` sets the solver's redundancy rate (0: no
+//!   self-motion).
 //!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
@@ -553,8 +554,13 @@ struct BranchRun {
 /// at the same speed. Not a solver: the oracle reads the path, the solver never does.
 fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: Oracle) -> BranchRun {
     let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
-    let mut solver = Solver::new(&chain.clone());
-    let max_step = SolverConfig::default().reconfigure_step_rad;
+    // A diagnostic: `IK_BENCH_RATE=<rad>` sets the redundancy rate (0: no self-motion, the nearest continuation).
+    let mut config = SolverConfig::default();
+    if let Some(rate) = std::env::var("IK_BENCH_RATE").ok().and_then(|r| r.parse().ok()) {
+        config.redundancy_rate_rad = rate;
+    }
+    let mut solver = Solver::with_config(chain, config);
+    let max_step = config.reconfigure_step_rad;
     let mut out =
         BranchRun { paths: Vec::new(), episodes: Vec::new(), on_target: 0, path_crossings: 0, after_crossing: 0 };
     for (p, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
