@@ -29,7 +29,19 @@
 //! - `ik_bench diagnose DIR [N]`: the same feasible rows solved the same way, and every reconfiguration's first row
 //!   diagnosed (`Solver::diagnose_end`): an arc left open, a crossing at the answer, the path crossing a
 //!   singularity, or the tracked arc closed (the path in another branch, on another arc, or the same arc split).
-//!   A table of reconfigurations and rows per cause; `IK_BENCH_VERBOSE=1` prints each one on stderr.
+//!   A table of reconfigurations and rows per cause; `IK_BENCH_VERBOSE=1` prints each one on stderr. A second
+//!   table: how short the reconfigurations could be (the distance to the nearest answer at their first row, the
+//!   floor of rows it implies at the jump bound, the time at the velocity limit), and how many start at a branch
+//!   boundary. `IK_BENCH_LENGTHS=1` prints each reconfiguration's distance, rows and boundary sine on stderr,
+//!   `IK_BENCH_TRACE=<path index>` every row of that path (status, step, branch labels of the answer and the
+//!   path, the answer).
+//!
+//! - `ik_bench branches DIR [N]`: which branch the arm is on. Per robot, the paths whose cold answer is on the
+//!   path's own branch and arc, on its branch only, or on another branch, and their rows on target; the bound a
+//!   perfect choice of branch would give (an oracle in the benchmark that starts on the path's configuration and
+//!   sends every switch to the path's configuration or to the nearest answer on its component; the solver never
+//!   reads the path); the lengths of the switches. `IK_BENCH_RATE=<rad>` sets the solver's redundancy rate (0: no
+//!   self-motion).
 //!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
@@ -380,6 +392,8 @@ fn diagnose(dir: &Path, n_paths: usize) {
     const WINDOW: usize = 10;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
     let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
+    let trace = std::env::var("IK_BENCH_TRACE").ok().and_then(|t| t.parse::<usize>().ok());
+    let mut floors = String::new();
     print!("| robot | workload | reconfigurations (rows) |");
     for c in EndCause::ALL {
         print!(" {} |", c.as_str());
@@ -400,6 +414,9 @@ fn diagnose(dir: &Path, n_paths: usize) {
             let (mut episodes, mut ep_rows) = (0usize, 0usize);
             let mut current: Option<EndCause> = None;
             let mut prev: Option<(Vec<f64>, IkStatus)> = None;
+            // Per reconfiguration: the distance to the nearest answer on any branch at its first row (rad, largest
+            // joint change; infinite when not diagnosed) and its rows.
+            let mut lengths: Vec<(f64, usize, f64)> = Vec::new();
             for (i, target) in targets.iter().enumerate() {
                 let k = i % FEASIBLE_STEPS;
                 if k == 0 {
@@ -407,6 +424,18 @@ fn diagnose(dir: &Path, n_paths: usize) {
                     current = None;
                 }
                 let sol = solver.solve(target, if k == 0 { Seed::Mid } else { Seed::Previous });
+                if trace == Some(i / FEASIBLE_STEPS) {
+                    let st = prev
+                        .as_ref()
+                        .map_or(0.0, |p| p.0.iter().zip(&sol.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+                    eprintln!(
+                        "trace {k} {:?} step {st:.3} label {:?} own {:?} q {:?}",
+                        sol.status,
+                        solver.branch_label(&sol.q),
+                        solver.branch_label(&rows[i][..7]),
+                        sol.q.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>()
+                    );
+                }
                 if sol.status == IkStatus::Reconfiguring {
                     if current.is_none() {
                         let cause = match &prev {
@@ -425,9 +454,13 @@ fn diagnose(dir: &Path, n_paths: usize) {
                                         d.any_branch_step
                                     );
                                 }
+                                lengths.push((d.any_branch_step, 0, solver.boundary_sin(q).unwrap_or(1.0)));
                                 d.cause
                             }
-                            _ => EndCause::Other,
+                            _ => {
+                                lengths.push((f64::INFINITY, 0, 1.0));
+                                EndCause::Other
+                            }
                         };
                         current = Some(cause);
                         episodes += 1;
@@ -435,6 +468,9 @@ fn diagnose(dir: &Path, n_paths: usize) {
                     }
                     ep_rows += 1;
                     counts.entry(current.unwrap()).or_default().1 += 1;
+                    if let Some(l) = lengths.last_mut() {
+                        l.1 += 1;
+                    }
                 } else {
                     current = None;
                 }
@@ -446,8 +482,277 @@ fn diagnose(dir: &Path, n_paths: usize) {
                 print!(" {e} ({r}) |");
             }
             println!();
+            // How short the reconfigurations could be: from the distance d to the nearest answer at the first row,
+            // at least ceil(d / reconfigure_step) rows under the jump bound (the target moves on, so this is a
+            // floor of the solver's own schedule), and d / (the fastest joint's velocity limit) on the arm.
+            let step = SolverConfig::default().reconfigure_step_rad;
+            let vmax = (0..chain.dof()).map(|j| chain.joint_limits(j).max_vel).fold(0.0, f64::max);
+            if std::env::var_os("IK_BENCH_LENGTHS").is_some() {
+                for l in &lengths {
+                    eprintln!("{name} {} {:.4} {} {:.4}", v.name, l.0, l.1, l.2);
+                }
+            }
+            let mut d: Vec<f64> = lengths.iter().map(|l| l.0).filter(|x| x.is_finite()).collect();
+            d.sort_by(f64::total_cmp);
+            let floor_rows: usize = d.iter().map(|x| (x / step).ceil() as usize).sum();
+            let within_50ms = d.iter().filter(|x| (*x / step).ceil() <= 5.0).count();
+            let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
+            // The reconfigurations that start at a branch boundary (the last on-target answer within |sin| 0.1 of a
+            // shoulder, elbow or wrist singularity).
+            let at_boundary: Vec<_> = lengths.iter().filter(|l| l.2 < 0.1).collect();
+            let _ = writeln!(
+                floors,
+                "| {name} | {} | {} of {episodes} | {median:.2} rad | {within_50ms} | {floor_rows} | {} | {:.0} ms | {} ({}) |",
+                v.name,
+                d.len(),
+                lengths.iter().filter(|l| l.0.is_finite()).map(|l| l.1).sum::<usize>(),
+                median / vmax * 1e3,
+                at_boundary.len(),
+                at_boundary.iter().map(|l| l.1).sum::<usize>(),
+            );
         }
     }
+    println!();
+    println!(
+        "| robot | workload | diagnosed reconfigurations | median distance to the nearest answer | of them ≤ 5 rows at the jump bound | rows at the jump bound (floor) | rows taken | median at the fastest joint's velocity limit | starting at a branch boundary, sin below 0.1 (rows) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    print!("{floors}");
+}
+
+/// The oracle of [`branch_run`]'s forced switches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Oracle {
+    /// The solver's own reconfiguration.
+    None,
+    /// A straight move to the path's own configuration.
+    Path,
+    /// A straight move to the nearest answer on the path's component (S-R-S; the path's configuration otherwise).
+    Nearest,
+}
+
+/// One tracked run of the feasible rows for `ik_bench branches`: per path where the start is relative to the
+/// path's own configuration, its rows on target and its reconfigurations; and every reconfiguration's length.
+struct BranchRun {
+    /// Per path: the start's placement, rows on target, reconfigurations.
+    paths: Vec<(teleglove_core::ik::diagnosis::Placement, usize, usize)>,
+    /// Rows per reconfiguration (forced switch), in order.
+    episodes: Vec<usize>,
+    /// Rows on target in all.
+    on_target: usize,
+    /// Rows where the path's own branch label changes (it crosses a shoulder, elbow or wrist singularity).
+    path_crossings: usize,
+    /// Reconfigurations with a branch change of the path since the start or the previous one.
+    after_crossing: usize,
+}
+
+/// Tracks the feasible rows: each path from the solver's cold answer (or, `start_path`, the path's own first
+/// configuration). With an `oracle`, every reconfiguration the solver starts is replaced by a straight joint-space
+/// move, at most the solver's `reconfigure_step_rad` per row, from the last answer to the path's own configuration
+/// or to the nearest answer on the path's component (both move with the path, and are re-chosen every row), after
+/// which the solver tracks from there: a perfect choice of the switch's goal (a component known to stay open),
+/// at the same speed. Not a solver: the oracle reads the path, the solver never does.
+fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: Oracle) -> BranchRun {
+    let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
+    // A diagnostic: `IK_BENCH_RATE=<rad>` sets the redundancy rate (0: no self-motion, the nearest continuation).
+    let mut config = SolverConfig::default();
+    if let Some(rate) = std::env::var("IK_BENCH_RATE").ok().and_then(|r| r.parse().ok()) {
+        config.redundancy_rate_rad = rate;
+    }
+    let mut solver = Solver::with_config(chain, config);
+    let max_step = config.reconfigure_step_rad;
+    let mut out =
+        BranchRun { paths: Vec::new(), episodes: Vec::new(), on_target: 0, path_crossings: 0, after_crossing: 0 };
+    for (p, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
+        let base = p * FEASIBLE_STEPS;
+        let (mut on, mut eps, mut run) = (0usize, 0usize, 0usize);
+        let mut q: Vec<f64> = Vec::new();
+        let mut moving = false;
+        let mut placement = teleglove_core::ik::diagnosis::Placement::Unknown;
+        let mut crossed = false;
+        for (k, row) in path.iter().enumerate() {
+            let target = &targets[base + k];
+            let own = &row[..7];
+            let mut reconfiguring = false;
+            if k > 0 && solver.branch_label(own) != solver.branch_label(&path[k - 1][..7]) {
+                out.path_crossings += 1;
+                crossed = true;
+            }
+            if k == 0 {
+                let sol = solver.solve(target, if start_path { Seed::Joints(own) } else { Seed::Mid });
+                placement = solver.placement(target, &sol.q, own);
+                q = sol.q;
+            } else if moving {
+                reconfiguring = true;
+            } else {
+                let sol = solver.solve(target, Seed::Previous);
+                if sol.status == IkStatus::Reconfiguring {
+                    reconfiguring = true;
+                    if oracle != Oracle::None {
+                        moving = true;
+                    } else {
+                        q = sol.q;
+                    }
+                } else {
+                    q = sol.q;
+                }
+            }
+            if moving {
+                let goal = match oracle {
+                    Oracle::Nearest => solver.nearest_on_component(target, &q, own).unwrap_or_else(|| own.to_vec()),
+                    _ => own.to_vec(),
+                };
+                let own = &goal[..];
+                let d = q.iter().zip(own).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                if d <= max_step {
+                    q = own.to_vec();
+                    moving = false;
+                    reconfiguring = false;
+                    solver.set_previous(Some(own));
+                } else {
+                    let f = max_step / d;
+                    for (v, g) in q.iter_mut().zip(own) {
+                        *v += (g - *v) * f;
+                    }
+                }
+            }
+            if reconfiguring {
+                if run == 0 {
+                    out.after_crossing += crossed as usize;
+                    crossed = false;
+                }
+                run += 1;
+            } else if run > 0 {
+                out.episodes.push(run);
+                eps += 1;
+                run = 0;
+            }
+            if on_target(chain, &q, row, 1e-5) {
+                on += 1;
+            }
+        }
+        if run > 0 {
+            out.episodes.push(run);
+            eps += 1;
+        }
+        out.on_target += on;
+        out.paths.push((placement, on, eps));
+    }
+    out
+}
+
+/// `ik_bench branches DIR [N]`: which branch the arm is on, and what a perfect choice of branch would give (the
+/// feasible workload and its harder variant, the first `N` paths per robot). Three tables:
+/// - per start placement (the solver's cold answer against the path's own first configuration: the same branch
+///   and arc, the same branch on another arc, another branch): paths, their rows on target, reconfigurations per
+///   path;
+/// - the oracle bounds: rows on target and reconfigurations of the solver as it is, started on the path's own
+///   configuration, with the oracle's switch goal ([`branch_run`]: the path's configuration, or the nearest answer
+///   on the path's component), and with both;
+/// - the lengths of the reconfigurations (rows of 10 ms), as is and with the two oracles.
+fn branches(dir: &Path, n_paths: usize) {
+    use teleglove_core::ik::diagnosis::Placement;
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
+    let mut starts = String::new();
+    let mut bounds = String::new();
+    let mut lengths = String::new();
+    let pct =
+        |a: usize, b: usize| if b == 0 { "–".to_string() } else { format!("{:.3} %", 100.0 * a as f64 / b as f64) };
+    for v in VARIANTS {
+        write_feasible(dir, n_paths, v);
+        for name in ROBOTS {
+            if only.as_deref().is_some_and(|o| o != name) {
+                continue;
+            }
+            let chain = Robot::preset(name).unwrap().arm;
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            let n_rows = rows.len();
+            let runs: Vec<BranchRun> = [
+                (false, Oracle::None),
+                (true, Oracle::None),
+                (false, Oracle::Path),
+                (true, Oracle::Path),
+                (false, Oracle::Nearest),
+                (true, Oracle::Nearest),
+            ]
+            .iter()
+            .map(|&(s, o)| branch_run(&chain, &rows, s, o))
+            .collect();
+            let _ = write!(starts, "| {name} | {} |", v.name);
+            for pl in Placement::ALL {
+                let sel: Vec<_> = runs[0].paths.iter().filter(|x| x.0 == pl).collect();
+                if sel.is_empty() {
+                    starts.push_str(" 0 | – | – |");
+                    continue;
+                }
+                let on: usize = sel.iter().map(|x| x.1).sum();
+                let eps: usize = sel.iter().map(|x| x.2).sum();
+                let _ = write!(
+                    starts,
+                    " {} | {} | {:.2} |",
+                    sel.len(),
+                    pct(on, sel.len() * FEASIBLE_STEPS),
+                    eps as f64 / sel.len() as f64
+                );
+            }
+            starts.push('\n');
+            let _ = write!(
+                bounds,
+                "| {name} | {} | {} | {} ({} / {}; {}) |",
+                v.name,
+                runs[0].path_crossings,
+                pct(runs[0].on_target, n_rows),
+                runs[0].episodes.len(),
+                runs[0].episodes.iter().sum::<usize>(),
+                runs[0].after_crossing
+            );
+            for r in &runs[1..] {
+                let _ = write!(
+                    bounds,
+                    " {} ({} / {}; {}) |",
+                    pct(r.on_target, n_rows),
+                    r.episodes.len(),
+                    r.episodes.iter().sum::<usize>(),
+                    r.after_crossing
+                );
+            }
+            bounds.push('\n');
+            for (label, r) in [
+                ("as is", &runs[0]),
+                ("oracle: the path's configuration", &runs[2]),
+                ("oracle: nearest on the path's component", &runs[4]),
+            ] {
+                let mut e = r.episodes.clone();
+                e.sort_unstable();
+                let bins = [(1, 5), (6, 10), (11, 20), (21, usize::MAX)];
+                let _ = write!(lengths, "| {name} | {} | {label} | {} |", v.name, e.len());
+                for (lo, hi) in bins {
+                    let _ = write!(lengths, " {} |", e.iter().filter(|&&x| x >= lo && x <= hi).count());
+                }
+                let q = |f: f64| if e.is_empty() { 0 } else { e[((e.len() - 1) as f64 * f).round() as usize] * 10 };
+                let _ =
+                    writeln!(lengths, " {} ms | {} ms | {} ms |", q(0.5), q(0.9), e.last().copied().unwrap_or(0) * 10);
+            }
+        }
+    }
+    print!("| robot | workload |");
+    for pl in Placement::ALL {
+        print!(" {0}: paths | on target | reconfigurations per path |", pl.as_str());
+    }
+    println!("\n|---|---|{}", "---|".repeat(3 * Placement::ALL.len()));
+    print!("{starts}");
+    println!();
+    println!(
+        "| robot | workload | path's branch changes | as is: on target (reconfigurations / rows; after a branch change of the path) | start on the path | switch to the path | both | switch to the nearest on the path's component | start on the path and that |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    print!("{bounds}");
+    println!();
+    println!(
+        "| robot | workload | switch goal | reconfigurations | 1-5 rows | 6-10 | 11-20 | > 20 | median | p90 | longest |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    print!("{lengths}");
 }
 
 fn generate(dir: &Path) {
@@ -810,7 +1115,7 @@ fn judge_feasible(dir: &Path) {
         "| robot | workload | solver | rows | on target @1e-5 | held rows | longest hold | reconfigurations | reconfiguring rows | longest reconfiguration | jumps > 0.2 rad | mean | mean CPU | p99 |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let ms = |rows: usize| format!("{} ms", rows as f64 * FEASIBLE_DT_S * 1e3);
+    let ms = |rows: usize| format!("{:.0} ms", rows as f64 * FEASIBLE_DT_S * 1e3);
     for f in files {
         let stem = f.file_name().unwrap().to_string_lossy().trim_end_matches(".sol.csv").to_string();
         let mut parts = stem.splitn(3, '_');
@@ -894,9 +1199,10 @@ fn main() {
         }
         Some("feasible") => feasible_only(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("diagnose") => diagnose(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
+        Some("branches") => branches(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
         _ => eprintln!(
-            "usage: ik_bench gen|run|judge DIR, ik_bench feasible DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
+            "usage: ik_bench gen|run|judge DIR, ik_bench feasible|diagnose|branches DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
         ),
     }
 }

@@ -151,3 +151,113 @@ impl Solver {
         out
     }
 }
+
+/// Where a configuration is on its target's self-motion, relative to another one (`ik_bench branches`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Placement {
+    /// The same branch and the same arc (connected piece of the self-motion).
+    SameArc,
+    /// The same branch, another arc.
+    OtherArc,
+    /// Another branch.
+    OtherBranch,
+    /// The chain has no analytic solver, or a configuration does not describe.
+    Unknown,
+}
+
+impl Placement {
+    /// Every placement, in the report's order.
+    pub const ALL: [Placement; 4] =
+        [Placement::SameArc, Placement::OtherArc, Placement::OtherBranch, Placement::Unknown];
+
+    /// A short name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Placement::SameArc => "same branch and arc",
+            Placement::OtherArc => "same branch, other arc",
+            Placement::OtherBranch => "other branch",
+            Placement::Unknown => "unknown",
+        }
+    }
+}
+
+impl Solver {
+    /// Diagnosis: where the answer `q` to `target` is relative to another answer `reference` to it (both rad):
+    /// on the same branch and arc, the same branch on another arc, or another branch.
+    pub fn placement(&self, target: &Pose, q: &[f64], reference: &[f64]) -> Placement {
+        let Some(tf) = usable_target(target) else { return Placement::Unknown };
+        if q.len() < 7 || reference.len() < 7 {
+            return Placement::Unknown;
+        }
+        let a: [f64; 7] = std::array::from_fn(|i| q[i]);
+        let b: [f64; 7] = std::array::from_fn(|i| reference[i]);
+        match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => {
+                let (Some((ba, pa)), Some((bb, pb))) = (an.describe(&tf, &a), an.describe(&tf, &b)) else {
+                    return Placement::Unknown;
+                };
+                if ba != bb {
+                    return Placement::OtherBranch;
+                }
+                let arc_a = an.arc_holding(&tf, ba, pa).map(|x| x.0);
+                if arc_a.is_some() && arc_a == an.arc_holding(&tf, bb, pb).map(|x| x.0) {
+                    Placement::SameArc
+                } else {
+                    Placement::OtherArc
+                }
+            }
+            (None, Some(ow)) => {
+                let (ba, bb) = (ow.branch_of(&a), ow.branch_of(&b));
+                if ba != bb {
+                    Placement::OtherBranch
+                } else if ow.connected(&tf, ba, &a, &b, 2000) {
+                    Placement::SameArc
+                } else {
+                    Placement::OtherArc
+                }
+            }
+            _ => Placement::Unknown,
+        }
+    }
+
+    /// Diagnosis (`ik_bench branches`' oracle, S-R-S chains): the in-limit answer to `target` nearest `q` (largest
+    /// joint change, rad) on the component of `reference` (its branch and the arc holding its arm angle), which a
+    /// perfect choice of a switch's goal would go to; `None` for other chains or when `reference` does not describe.
+    pub fn nearest_on_component(&self, target: &Pose, q: &[f64], reference: &[f64]) -> Option<Vec<f64>> {
+        let tf = usable_target(target)?;
+        let an = self.analytic.as_ref()?;
+        if q.len() < 7 || reference.len() < 7 {
+            return None;
+        }
+        let (branch, psi) = an.describe(&tf, reference)?;
+        an.nearest_on_arc(&tf, branch, psi, q).map(|x| x.to_vec())
+    }
+
+    /// Diagnosis: the branch label of joint values `q` (rad) of an analytic chain (see
+    /// [`super::IkSolution::branch`]; the Panda's, of its chain without joint 7's offset); `None` for other chains.
+    pub fn branch_label(&self, q: &[f64]) -> Option<u8> {
+        if q.len() < 7 {
+            return None;
+        }
+        match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => Some(an.branch_of(q)),
+            (None, Some(ow)) => Some(ow.branch_of(q)),
+            _ => None,
+        }
+    }
+
+    /// Diagnosis: the smallest |sin| of the shoulder's, the elbow's and the wrist's singular angles of joint values
+    /// `q` (rad) of an analytic chain (0 at a branch boundary; the Panda's, of its chain without joint 7's offset);
+    /// `None` for other chains.
+    pub fn boundary_sin(&self, q: &[f64]) -> Option<f64> {
+        if q.len() < 7 {
+            return None;
+        }
+        let sins = match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => an.boundary_sins(q),
+            (None, Some(ow)) => ow.boundary_sins(q),
+            _ => return None,
+        };
+        Some(sins.iter().copied().fold(f64::INFINITY, f64::min))
+    }
+}
