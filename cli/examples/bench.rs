@@ -474,15 +474,31 @@ impl CommandLog {
 type CommandLogs = Arc<Mutex<HashMap<usize, CommandLog>>>;
 
 /// Subscribes to every robot's commands (the robots' side).
+/// The index of the pair whose command key is `key` (`teleglove/robot<i>/arm/command`, or with bimanual operators
+/// `teleglove/body<n>/left|right/command`, the gloves `2n` and `2n + 1`).
+fn pair_index(key: &str) -> Option<usize> {
+    let mut parts = key.split('/').skip(1);
+    let (robot, arm) = (parts.next()?, parts.next()?);
+    if bimanual() {
+        let n: usize = robot.strip_prefix("body")?.parse().ok()?;
+        return match arm {
+            "left" => Some(2 * n),
+            "right" => Some(2 * n + 1),
+            _ => None,
+        };
+    }
+    (arm == "arm").then_some(())?;
+    robot.strip_prefix("robot")?.parse().ok()
+}
+
 fn command_logs(session: &zenoh::Session) -> Result<(zenoh::pubsub::Subscriber<()>, CommandLogs)> {
     let logs: CommandLogs = Arc::default();
     let sink = logs.clone();
     let sub = session
-        .declare_subscriber("teleglove/*/arm/command")
+        .declare_subscriber("teleglove/*/*/command")
         .callback(move |s| {
             let now = wire::now_ns();
-            let Some(i) = s.key_expr().as_str().split('/').nth(1).and_then(|r| r.strip_prefix("robot")) else { return };
-            let Ok(i) = i.parse::<usize>() else { return };
+            let Some(i) = pair_index(s.key_expr().as_str()) else { return };
             if let Ok(Message { body: Body::Command(c), .. }) =
                 wire::decode_kind(&s.payload().to_bytes(), Kind::Command)
             {

@@ -9,7 +9,9 @@
 //! rest, widened by its braking distance: `Pipeline::motion_box`). The two pairs run on their own threads (each
 //! glove's frames step its pair), so the world is one mutex: every call into an arm's pipeline (a glove frame, a
 //! pose, a control period, a clutch input) takes it, first gives the arm the other arm's newest motion box
-//! (`Pipeline::set_other_arm_box`) and afterwards publishes the arm's own. Then, as in `Bimanual`, every new plan
+//! (`Pipeline::set_other_arm_box`) and afterwards publishes the arm's own when the arm took a new plan (the box
+//! published before holds every row of an unchanged plan until rest, so it stays valid; making it is the
+//! expensive part, a step of the plan's copy per row until rest). Then, as in `Bimanual`, every new plan
 //! of an arm is checked against a box that holds every row the other arm can give while its plan stands, so no
 //! pair of rows comes under the margin; the arm whose call comes second yields (in the bridge the order is the
 //! order of the calls, not fixed as in `Bimanual`). Each arm's operator hand is its side's (the mirrored arm's
@@ -163,6 +165,7 @@ fn shared_world(body: &Body, settings: [&PipelineSettings; 2]) -> Result<[WorldC
             world: world.clone(),
             me: i,
             seen: 0,
+            plans: 0,
             lo: vec![0.0; n],
             hi: vec![0.0; n],
         };
@@ -188,6 +191,8 @@ pub struct WorldController {
     me: usize,
     /// The other arm's box version this arm's guard has.
     seen: u64,
+    /// The arm plans taken when this arm's box was last published.
+    plans: u64,
     /// Scratch for this arm's motion box, rad.
     lo: Vec<f64>,
     hi: Vec<f64>,
@@ -205,11 +210,17 @@ impl WorldController {
             self.seen = w.version[other];
         }
         let out = f(&mut self.inner);
-        self.publish(&mut w);
+        // The published box holds every row of the arm's current plan until rest; it needs to be made again only
+        // when the arm took a new plan (a new target, a stop, a guard's cut), which a motion box then covers.
+        let plans = self.inner.pipeline().stats().arm.n_plans;
+        if plans != self.plans {
+            self.publish(&mut w);
+        }
         out
     }
 
     fn publish(&mut self, w: &mut WorldState) {
+        self.plans = self.inner.pipeline().stats().arm.n_plans;
         self.inner.pipeline_mut().motion_box(&mut self.lo, &mut self.hi);
         let slot = &mut w.boxes[self.me];
         slot.0.clone_from(&self.lo);
@@ -243,7 +254,11 @@ impl Controller for WorldController {
         self.within(|c| c.stop());
     }
     fn clutch(&mut self, input: ClutchInput) -> EngageState {
-        self.within(|c| c.clutch(input))
+        let state = self.within(|c| c.clutch(input));
+        // A clutch input may re-anchor the mapping: publish the box again whatever the plans.
+        let world = self.world.clone();
+        self.publish(&mut world.lock().unwrap_or_else(|e| e.into_inner()));
+        state
     }
     fn engage_state(&self) -> EngageState {
         self.inner.engage_state()
