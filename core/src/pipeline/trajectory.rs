@@ -63,6 +63,13 @@ impl JointState {
         JointState { pos: pos.to_vec(), vel: vec![0.0; pos.len()], acc: vec![0.0; pos.len()] }
     }
 
+    /// Makes this state a copy of `other`, reusing its buffers (no allocation for equal lengths).
+    pub fn copy_from(&mut self, other: &JointState) {
+        self.pos.clone_from(&other.pos);
+        self.vel.clone_from(&other.vel);
+        self.acc.clone_from(&other.acc);
+    }
+
     /// Whether every velocity and acceleration is exactly zero.
     pub fn is_at_rest(&self) -> bool {
         self.vel.iter().chain(self.acc.iter()).all(|v| *v == 0.0)
@@ -144,6 +151,35 @@ struct Plan {
     position_limits: bool,
     /// Control periods stepped along this plan.
     n_steps: u64,
+}
+
+impl Plan {
+    /// Makes this record a copy of `other`, reusing its buffers.
+    fn copy_from(&mut self, other: &Plan) {
+        self.kind = other.kind;
+        self.start.copy_from(&other.start);
+        self.target.clone_from(&other.target);
+        self.target_vel.clone_from(&other.target_vel);
+        self.min_duration_s = other.min_duration_s;
+        self.bound = other.bound;
+        self.position_limits = other.position_limits;
+        self.n_steps = other.n_steps;
+    }
+}
+
+/// Makes `dst` sample exactly as `src` does, reusing its buffers: its profiles, section end times, duration and
+/// per-joint minimum durations. (Its position-extrema cache is not copied: `Trajectory::get_position_extrema`
+/// recomputes it on every call.)
+fn copy_trajectory(dst: &mut Trajectory<0>, src: &Trajectory<0>) {
+    dst.profiles.truncate(src.profiles.len());
+    for (d, s) in dst.profiles.iter_mut().zip(&src.profiles) {
+        d.copy_from(s);
+    }
+    let n = dst.profiles.len();
+    dst.profiles.extend(src.profiles[n..].iter().cloned());
+    dst.cumulative_times.clone_from(&src.cumulative_times);
+    dst.duration = src.duration;
+    dst.independent_min_durations.copy_from(&src.independent_min_durations);
 }
 
 /// Reduced limits of a plan: a share of every joint's acceleration limit, and a jerk limit that takes at least
@@ -340,11 +376,40 @@ impl TrajectoryGenerator {
         self.plan.as_ref().map(|p| p.kind)
     }
 
-    /// Makes this generator an exact copy of `other`, including the planner's working objects (no recomputation
-    /// of the current plan): a scratch copy to try a plan on, or to step ahead without moving `other`.
+    /// Makes this generator an exact copy of `other`, including the current plan's trajectory (no recomputation
+    /// of it): a scratch copy to try a plan on, or to step ahead without moving `other`.
+    ///
+    /// Allocates nothing when `self` was copied from a generator of the same joints before (the guard's probe and
+    /// simulation copies): every buffer is overwritten in place. Only what determines the copy's future rows is
+    /// copied: the state, targets, plan record, counters and the plan's trajectory; Ruckig's calculator, request
+    /// and scratch trajectory are working storage that every plan overwrites (a plan depends on its request only,
+    /// see `compute`), so they stay `self`'s own.
     pub fn copy_from(&mut self, other: &TrajectoryGenerator) {
-        self.clone_from(other);
-        self.engine = Engine(other.engine.0.clone());
+        let same_engine = self.limits == other.limits && self.period_s == other.period_s;
+        self.period_s = other.period_s;
+        self.limits.clone_from(&other.limits);
+        self.sync = other.sync;
+        self.coast_s = other.coast_s;
+        self.track_acc_fraction = other.track_acc_fraction;
+        self.track_ramp_s = other.track_ramp_s;
+        self.state.copy_from(&other.state);
+        self.target.clone_from(&other.target);
+        self.target_vel.clone_from(&other.target_vel);
+        match (&mut self.plan, &other.plan) {
+            (Some(mine), Some(theirs)) => mine.copy_from(theirs),
+            (mine, theirs) => mine.clone_from(theirs),
+        }
+        self.stats = other.stats;
+        match (self.engine.0.as_deref_mut(), other.engine.0.as_deref()) {
+            (Some(mine), Some(theirs)) if same_engine => {
+                copy_trajectory(&mut mine.traj, &theirs.traj);
+                mine.synced = theirs.synced;
+            }
+            // No trajectory to copy: the copy recomputes the plan's when it steps (as after a deserialisation).
+            (Some(mine), None) if same_engine => mine.synced = false,
+            // Built once per copy target (or again should the joints' limits change).
+            (_, theirs) => self.engine = Engine(theirs.map(|inner| Box::new(inner.clone()))),
+        }
     }
 
     /// Counters since the generator was made.
@@ -952,6 +1017,79 @@ mod tests {
         assert!(bounded.at_acc_limit < 0.01, "{} of the periods at the acceleration limit", bounded.at_acc_limit);
         assert!(bounded.rms_rad < 1.2 * full.rms_rad, "{} rad RMS against {}", bounded.rms_rad, full.rms_rad);
         assert!(bounded.lag_s <= full.lag_s + 0.005, "lag {} s against {}", bounded.lag_s, full.lag_s);
+    }
+
+    /// A copy made by [`TrajectoryGenerator::copy_from`] into a reused generator (one that was a copy of other
+    /// generators, in other states, before) gives bit for bit the rows of the original, stepping along its plan
+    /// and after new targets, tracking plans and stops; so does one copied from a generator whose engine was not
+    /// built yet, and one rebuilt by a plain clone (which recomputes the plan).
+    #[test]
+    fn a_reused_copy_moves_exactly_as_the_original() {
+        let limits = Robot::preset("panda").unwrap().arm.limits().to_vec();
+        let n = limits.len();
+        let home = [0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8];
+        let make = || {
+            let mut g = TrajectoryGenerator::new(1e-3, limits.clone(), Synchronisation::Time, &home).unwrap();
+            g.set_coast_s(0.015);
+            g
+        };
+        let target = |k: usize| -> Vec<f64> {
+            (0..n).map(|j| home[j] + 0.3 * ((k * 7 + j) as f64 * 0.37).sin()).collect::<Vec<f64>>()
+        };
+        // Drives a generator through the step `k` of a deterministic script.
+        let act = |g: &mut TrajectoryGenerator, k: usize| match k % 5 {
+            0 => {
+                g.set_target(&target(k));
+            }
+            1 => {
+                g.track(&target(k), &vec![0.2; n], 0.03);
+            }
+            2 => {
+                g.stop();
+            }
+            3 => {
+                g.set_target_with_velocity(&target(k), &vec![-0.3; n]);
+            }
+            _ => {}
+        };
+        let same = |a: &TrajectoryGenerator, b: &TrajectoryGenerator, what: &str| {
+            assert_eq!(a.state(), b.state(), "{what}");
+            assert_eq!(a.target(), b.target(), "{what}");
+            assert_eq!(a.plan_kind(), b.plan_kind(), "{what}");
+            assert_eq!(a.stats(), b.stats(), "{what}");
+        };
+        let mut original = make();
+        let mut probe = make();
+        // A generator that never stepped has no engine: copying from it first exercises that case.
+        probe.copy_from(&original);
+        same(&probe, &original, "from an unbuilt engine");
+        let mut other = make();
+        for k in 0..40 {
+            act(&mut original, k);
+            act(&mut other, k + 3);
+            for _ in 0..(k % 7) * 6 {
+                original.step();
+                other.step();
+            }
+            // The probe was last a copy of another generator (another plan, another state).
+            probe.copy_from(&other);
+            probe.copy_from(&original);
+            let mut cloned = original.clone();
+            let mut reference = original.clone();
+            reference.copy_from(&original);
+            for j in 0..25 {
+                if j == 10 {
+                    act(&mut reference, k + 1);
+                    act(&mut probe, k + 1);
+                    act(&mut cloned, k + 1);
+                }
+                reference.step();
+                probe.step();
+                cloned.step();
+                same(&probe, &reference, &format!("script step {k}, row {j}"));
+                same(&cloned, &reference, &format!("clone, script step {k}, row {j}"));
+            }
+        }
     }
 
     /// The preview `k` periods ahead is the state the generator reaches after `k` steps when no target comes,
