@@ -387,6 +387,33 @@ impl Chain {
         Matrix6xX::from_fn(self.dof(), |r, c| cols[c][r])
     }
 
+    /// Yoshikawa's manipulability of the tool at `q` (rad): `√det(J Jᵀ)` of the geometric Jacobian (see
+    /// [`Chain::jacobian`]) with its linear rows divided by `length_m` (m, the arm's reach), so that every entry
+    /// is per radian and the measure is dimensionless (`√det(Jᵀ J)` for a chain of fewer than 6 joints). It is
+    /// 0 at a singular configuration (the Jacobian loses rank: the tool cannot move some way, and IK near it
+    /// asks large joint motions for small tool motions), and larger the further away. Allocates nothing for up
+    /// to 6 joints' Gram matrix (any chain of 6 or more joints).
+    pub fn manipulability(&self, q: &[f64], length_m: f64) -> f64 {
+        let n = self.dof();
+        let mut cols = [Vector6::zeros(); MAX_DOF];
+        self.jacobian_into(q, &mut cols);
+        for c in cols.iter_mut().take(n) {
+            for r in 0..3 {
+                c[r] /= length_m;
+            }
+        }
+        let det = if n >= 6 {
+            let mut jjt = nalgebra::Matrix6::<f64>::zeros();
+            for c in cols.iter().take(n) {
+                jjt += c * c.transpose();
+            }
+            jjt.determinant()
+        } else {
+            nalgebra::DMatrix::from_fn(n, n, |a, b| cols[a].dot(&cols[b])).determinant()
+        };
+        det.max(0.0).sqrt()
+    }
+
     /// The geometric Jacobian (see [`Chain::jacobian`]) written into `cols` (one column per joint), returning
     /// the tool pose as well. Allocates nothing.
     pub(crate) fn jacobian_into(&self, q: &[f64], cols: &mut [Vector6<f64>]) -> Tf {

@@ -256,3 +256,36 @@ fn spherical_normal_form_decomposes() {
     let back = rot_z(r[(0, 2)].atan2(-r[(1, 2)])) * rot_x(H) * rot_z(r[(2, 0)].atan2(r[(2, 1)]));
     assert!((r - back).abs().max() < 1e-12);
 }
+
+/// The manipulability is the product of the singular values of the Jacobian with its linear rows divided by the
+/// length (an independent computation: nalgebra's SVD of `Chain::jacobian`), on random configurations of every
+/// preset; it is 0 (to rounding) with the iiwa's and the paper arm's elbow stretched (q4 = 0), not with it bent.
+#[test]
+fn manipulability_is_the_product_of_singular_values() {
+    let mut rng = Rng(0x6d61_6e69);
+    for preset in ["iiwa14", "panda", "paper"] {
+        let chain = Robot::preset(preset).unwrap().arm;
+        let limits = chain.limits().to_vec();
+        for _ in 0..50 {
+            let q: Vec<f64> = limits.iter().map(|l| l.min + rng.next() * (l.max - l.min)).collect();
+            let length = 0.5 + rng.next();
+            let mut j = chain.jacobian(&q);
+            for mut c in j.column_iter_mut() {
+                for r in 0..3 {
+                    c[r] /= length;
+                }
+            }
+            let product: f64 = j.clone().svd(false, false).singular_values.iter().product();
+            let m = chain.manipulability(&q, length);
+            assert!((m - product).abs() <= 1e-9 * product.max(1e-3), "{preset} {q:?}: {m} against {product}");
+        }
+        if preset != "panda" {
+            let mut q: Vec<f64> = limits.iter().map(|l| l.clamp(0.3)).collect();
+            q[3] = 0.0;
+            let m = chain.manipulability(&q, 1.0);
+            assert!(m < 1e-9, "{preset}: the stretched elbow gives {m}");
+            q[3] = 0.3;
+            assert!(chain.manipulability(&q, 1.0) > 1e-4, "{preset}: the bent elbow");
+        }
+    }
+}

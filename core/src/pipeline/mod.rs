@@ -37,6 +37,8 @@ pub mod trajectory;
 #[cfg(test)]
 mod guard_tests;
 #[cfg(test)]
+mod singularity_tests;
+#[cfg(test)]
 mod tests;
 
 use serde::{Deserialize, Serialize};
@@ -526,6 +528,9 @@ struct CacheInner {
     /// pipeline restarts the orientation fusion).
     glove: Option<GloveProcessor>,
     solver: Solver,
+    /// The arm's reach, m ([`robot_arm_length`]): the length unit of [`Pipeline::manipulability`], computed
+    /// when first needed.
+    reach_m: Option<f64>,
 }
 
 /// The default home configuration of an arm: for a 7-joint arm a bent, comfortable posture
@@ -1236,6 +1241,22 @@ impl Pipeline {
         self.guard.0.as_deref().map(|g| g.model.min_distance(q))
     }
 
+    /// Yoshikawa's manipulability of the last row's arm configuration (the commanded one), dimensionless:
+    /// `√det(J Jᵀ)` with the Jacobian's linear rows divided by the arm's reach ([`robot_arm_length`]; see
+    /// `Chain::manipulability`). 0 at a singular configuration (stretched elbow, aligned wrist axes). A per-row
+    /// diagnostic like [`Pipeline::min_distance_m`], evaluated when asked (about one Jacobian).
+    pub fn manipulability(&mut self) -> f64 {
+        let reach_m = match self.cache().reach_m {
+            Some(r) => r,
+            None => {
+                let r = robot_arm_length(&self.config.robot);
+                self.cache().reach_m = Some(r);
+                r
+            }
+        };
+        self.config.robot.arm.manipulability(&self.arm.state().pos, reach_m)
+    }
+
     fn fill_row(&mut self, status: RowStatus) {
         self.row.t = self.config.start_time_s + self.n_steps as f64 * self.config.control_period_s;
         self.row.status = status;
@@ -1261,6 +1282,7 @@ impl Pipeline {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
                 solver: tracking_solver(config),
                 glove: GloveProcessor::new(config.glove_config()).ok(),
+                reach_m: None,
             })
         })
     }
