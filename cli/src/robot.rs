@@ -129,6 +129,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "first_violation": stats.first_violation,
         "rejected": stats.rejected,
         "first_rejection": stats.first_rejection,
+        "commander": stats.commander,
+        "second_source": stats.second_source,
+        "first_second_source": stats.first_second_source,
         "sequence": {
             "duplicates": stats.sequence.duplicates,
             "reordered": stats.sequence.reordered,

@@ -107,6 +107,10 @@ pub struct DemoSummary {
     /// Commands the robot rejected by its own checks (and did not follow), with the first reason.
     pub commands_rejected: u64,
     pub first_rejection: Option<String>,
+    /// Commands the robot received from a publisher other than its bridge's, or naming none (counted apart, see
+    /// `teleglove_zenoh_bridge::robot`), and the first one's source.
+    pub commands_second_source: u64,
+    pub first_second_source: Option<String>,
     /// The monitor of the simulated robot's executed motion: breaches of the limits or of the collision margin
     /// (by the robot's own model), the first one, and the smallest collision distance of the executed motion and
     /// of the accepted commands, m (`None` without a guard).
@@ -194,6 +198,12 @@ impl std::fmt::Display for DemoSummary {
         match &self.first_rejection {
             Some(why) => writeln!(f, "  commands rejected by the robot: {} (first: {why})", self.commands_rejected)?,
             None => writeln!(f, "  commands rejected by the robot: {}", self.commands_rejected)?,
+        }
+        match &self.first_second_source {
+            Some(who) => {
+                writeln!(f, "  commands from a second source: {} (first: {who})", self.commands_second_source)?
+            }
+            None => writeln!(f, "  commands from a second source: {}", self.commands_second_source)?,
         }
         let mm = |d: Option<f64>| d.map_or("no collision model".to_string(), |d| format!("{:.1} mm", d * 1e3));
         writeln!(
@@ -350,6 +360,8 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         limit_violations: robot_stats.limit_violations,
         commands_rejected: robot_stats.rejected,
         first_rejection: robot_stats.first_rejection.clone(),
+        commands_second_source: robot_stats.second_source,
+        first_second_source: robot_stats.first_second_source.clone(),
         executed_breaches: robot_stats.executed_breaches,
         first_breach: robot_stats.first_breach.clone(),
         executed_min_distance_m: robot_stats.executed_min_distance_m,

@@ -1023,7 +1023,10 @@ impl PairOutputs {
         let payload = self.fbb.finished_data().to_vec();
         let putting = Instant::now();
         timings.encode.add(putting - encoding);
-        if let Err(e) = self.command.put(payload).wait() {
+        // The source info names this publisher (its entity global id), so that the robot counts commands from
+        // any other source apart (`robot::RobotStats::second_source`).
+        let source = zenoh::sample::SourceInfo::new(self.command.id(), seq as u32);
+        if let Err(e) = self.command.put(payload).source_info(source).wait() {
             tracing::warn!(node = %node, "command put failed: {e}");
         }
         timings.put.add(putting.elapsed());

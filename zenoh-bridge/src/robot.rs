@@ -7,6 +7,14 @@
 //! or a position step from the previous command that needs more than `max_vel` (all with a small tolerance for
 //! rounding). The simulated joints move towards the newest command no faster than `max_vel`; the robot starts
 //! where its first command puts it (it has no other idea of its posture), so joining late is not a violation.
+//!
+//! Second sources: the bridge names its command publisher in every sample's source info (zenoh's entity global
+//! id: the session's zenoh id and the publisher's entity id). The robot takes the first command that names a
+//! source as its commander's, and counts every command from any other publisher, or naming none, as
+//! `second_source` (with the first offender's id); such a command is still checked and, if it fails the checks,
+//! rejected as any other. This is a diagnostic, not a protection: any session may write any source info. The
+//! real protection is the access control of the secure configurations (only the bridge may put on the command
+//! key). A restarted bridge is a new publisher: its commands count as a second source's.
 
 use std::{
     sync::{
@@ -21,6 +29,7 @@ use teleglove_core::{collision::CollisionModel, limits::JointLimits};
 use zenoh::{
     Session, Wait,
     qos::{CongestionControl, Priority},
+    session::EntityGlobalId,
 };
 
 use crate::{
@@ -87,6 +96,13 @@ pub struct RobotStats {
     pub executed_min_distance_m: Option<f64>,
     /// First violation seen, for the report.
     pub first_violation: Option<String>,
+    /// The publisher the robot takes its commands from (`<zenoh id>/<entity id>`): the source of the first command
+    /// that named one in its source info.
+    pub commander: Option<String>,
+    /// Commands from any other publisher, or naming none (see the module documentation).
+    pub second_source: u64,
+    /// The first such command's source (`<zenoh id>/<entity id>`, or `unnamed`).
+    pub first_second_source: Option<String>,
 }
 
 #[derive(Debug, Default)]
@@ -97,6 +113,8 @@ struct Shared {
     /// for the bridge's last latency stage; and the newest `glove_seq` seen.
     glove_received: Vec<(u64, u64)>,
     last_glove_seq: Option<u64>,
+    /// The commander's publisher (see [`RobotStats::commander`]).
+    commander: Option<EntityGlobalId>,
 }
 
 /// Glove frames a state message reports at most (the newest are kept).
@@ -116,6 +134,25 @@ impl Shared {
 }
 
 impl Shared {
+    /// Counts a command from `source` (the sample's source info, if any) apart unless it is the commander's; the
+    /// first named source becomes the commander.
+    fn note_source(&mut self, source: Option<EntityGlobalId>) {
+        let describe = |id: &EntityGlobalId| format!("{}/{}", id.zid(), id.eid());
+        match (source, self.commander) {
+            (Some(id), None) => {
+                self.commander = Some(id);
+                self.stats.commander = Some(describe(&id));
+            }
+            (Some(id), Some(c)) if id == c => {}
+            (other, _) => {
+                self.stats.second_source += 1;
+                self.stats
+                    .first_second_source
+                    .get_or_insert_with(|| other.map_or("unnamed".into(), |id| describe(&id)));
+            }
+        }
+    }
+
     /// Takes `cmd` as the target if it passes the robot's own checks (its sequence number, its limits, and the
     /// step from the last accepted command); otherwise holds the last valid target, counts the rejection and
     /// says why. The robot does not trust the bridge: it never follows what it flags.
@@ -238,6 +275,7 @@ impl SimulatedRobot {
                     match wire::decode_kind(&payload, Kind::Command) {
                         Ok(Message { body: Body::Command(cmd), .. }) => {
                             s.stats.commands += 1;
+                            s.note_source(sample.source_info().map(|i| *i.source_id()));
                             s.note_arrival(cmd.glove_seq, arrived_ns);
                             if let Err(why) = s.accept(&limits, collision.as_ref(), cmd) {
                                 log.log(
@@ -487,6 +525,101 @@ mod tests {
         assert_eq!((s.stats.rejected, s.stats.limit_violations, s.stats.missing_commands), (5, 3, 0));
         assert_eq!(s.stats.sequence, SeqCounts { duplicates: 1, out_of_range: 1, ..SeqCounts::default() });
         assert!(s.stats.first_rejection.as_deref().is_some_and(|w| w.contains("outside")));
+    }
+
+    /// Commands from a second session, on the command key, are counted apart; the real bridge's are not. The
+    /// robot and a real bridge run on one peer session; an intruder's peer session connects to it over loopback
+    /// and puts copies of the bridge's real commands: 20 naming no source and 20 naming its own publisher.
+    #[test]
+    fn commands_from_a_second_source_are_counted_apart() {
+        let open = |listen: Vec<String>, connect: Vec<String>| {
+            crate::SessionOptions {
+                mode: Some("peer".into()),
+                listen,
+                connect,
+                no_multicast_scouting: true,
+                ..Default::default()
+            }
+            .open()
+            .unwrap()
+        };
+        let home = open(vec!["tcp/127.0.0.1:0".into()], vec![]);
+        let locators: Vec<String> = home.info().locators().wait().iter().map(|l| l.to_string()).collect();
+        let pair: crate::keys::Pair = "eve/right=twin/arm".parse().unwrap();
+        let model = teleglove_core::robot::Robot::preset("paper").unwrap();
+        let robot = SimulatedRobot::start(
+            &home,
+            RobotConfig {
+                arm: pair.robot.clone(),
+                limits: command_limits(&model),
+                sim_rate_hz: 1000.0,
+                state_rate_hz: 100.0,
+                collision: command_collision(&model),
+                start: None,
+                ros2: None,
+            },
+        )
+        .unwrap();
+        let factory = crate::controller::PipelineSettings::default().factory();
+        let cfg =
+            crate::bridge::BridgeConfig { pairs: vec![pair.clone()], realtime_priority: None, ..Default::default() };
+        let bridge = crate::bridge::Bridge::start(&home, cfg, &factory).unwrap();
+        // The bridge commands once a glove frame came: a still hand at 100 Hz.
+        let gloving = Arc::new(AtomicBool::new(true));
+        let glove = {
+            let (session, key, gloving) = (home.clone(), pair.operator.glove(), gloving.clone());
+            std::thread::spawn(move || {
+                let mut seq = 0;
+                while gloving.load(Ordering::Relaxed) {
+                    let frame = teleglove_core::frame::GloveFrame {
+                        seq,
+                        t: seq as f64 * 0.01,
+                        data: teleglove_core::frame::GloveData::Joints { angles: [[0.2; 3]; 5] },
+                    };
+                    let body = Body::Glove { frame, side: wire::Side::Right };
+                    let _ = session.put(key.as_str(), wire::encode(&Message { sent_ns: wire::now_ns(), body })).wait();
+                    seq += 1;
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+            })
+        };
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while robot.stats().commands < 200 {
+            assert!(Instant::now() < deadline, "the bridge's commands did not arrive: {:?}", robot.stats());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let intruder = open(vec![], locators);
+        let publisher = intruder
+            .declare_publisher(pair.robot.command())
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        let before = robot.stats();
+        assert_eq!(before.second_source, 0, "{before:?}");
+        let real = before.last_command.clone().expect("a command");
+        for k in 0..40u64 {
+            let mut forged = real.clone();
+            forged.seq += 1 + k;
+            let payload = wire::encode(&Message { sent_ns: wire::now_ns(), body: Body::Command(forged) });
+            let put = publisher.put(payload);
+            let put = if k % 2 == 0 {
+                put
+            } else {
+                put.source_info(zenoh::sample::SourceInfo::new(publisher.id(), k as u32))
+            };
+            put.wait().unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        gloving.store(false, Ordering::Relaxed);
+        glove.join().unwrap();
+        let _ = bridge.stop();
+        let stats = robot.stop();
+        let bridge_zid = home.zid().to_string();
+        assert!(stats.commander.as_deref().is_some_and(|c| c.starts_with(&bridge_zid)), "{stats:?}");
+        assert_eq!(stats.second_source, 40, "{stats:?}");
+        assert_eq!(stats.first_second_source.as_deref(), Some("unnamed"), "{stats:?}");
+        assert!(stats.commands > before.commands + 40, "the bridge's commands went on: {stats:?}");
     }
 
     /// The monitor of the executed motion: a simulated step inside the limits and clear of collision passes with
