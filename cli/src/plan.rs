@@ -217,6 +217,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut record: Vec<String> = Vec::with_capacity(header.len());
     let mut next_sample = 0;
     let mut n_rejected_inputs = 0u64;
+    let mut min_manipulability = f64::INFINITY;
     for row_idx in 0..=n_rows {
         if row_idx > 0 {
             // Every input stamped up to this period's end is pushed before the period is stepped.
@@ -235,6 +236,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .check(row.t, &row.pos, &row.vel, &row.acc)
             .with_context(|| format!("safety invariant broken at t = {} s", row.t))?;
         status_counts[usize::from(row.status.code())] += 1;
+        min_manipulability = min_manipulability.min(pipeline.manipulability());
+        let row = pipeline.row();
         record.clear();
         record.push(row.t.to_string());
         for idx in 0..row.pos.len() {
@@ -280,6 +283,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stats.arm.n_refused_plans,
         stats.fingers.n_plans,
         stats.fingers.n_refused_plans
+    );
+    println!(
+        "smallest manipulability of the commanded arm configurations: {min_manipulability:.3e} (√det(J Jᵀ), the \
+         linear rows over the arm's reach; 0 at a singular configuration)"
     );
     if n_rejected_inputs > 0 {
         tracing::warn!("{n_rejected_inputs} inputs were rejected; the rows with status `rejected` follow them");

@@ -111,6 +111,9 @@ pub struct DemoSummary {
     /// `teleglove_zenoh_bridge::robot`), and the first one's source.
     pub commands_second_source: u64,
     pub first_second_source: Option<String>,
+    /// The smallest manipulability of the commands' arm configurations (dimensionless, see
+    /// `teleglove_core::pipeline::Pipeline::manipulability`; `None` without a command).
+    pub min_manipulability: Option<f64>,
     /// The monitor of the simulated robot's executed motion: breaches of the limits or of the collision margin
     /// (by the robot's own model), the first one, and the smallest collision distance of the executed motion and
     /// of the accepted commands, m (`None` without a guard).
@@ -198,6 +201,9 @@ impl std::fmt::Display for DemoSummary {
         match &self.first_rejection {
             Some(why) => writeln!(f, "  commands rejected by the robot: {} (first: {why})", self.commands_rejected)?,
             None => writeln!(f, "  commands rejected by the robot: {}", self.commands_rejected)?,
+        }
+        if let Some(m) = self.min_manipulability {
+            writeln!(f, "  smallest manipulability of the commands: {m:.3e} (0 at a singular arm configuration)")?;
         }
         match &self.first_second_source {
             Some(who) => {
@@ -361,6 +367,15 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
         commands_rejected: robot_stats.rejected,
         first_rejection: robot_stats.first_rejection.clone(),
         commands_second_source: robot_stats.second_source,
+        min_manipulability: {
+            let (chain, n_arm) = (&reference.config().robot.arm, reference.n_arm_joints());
+            let reach = teleglove_core::pipeline::robot_arm_length(&reference.config().robot);
+            received
+                .iter()
+                .filter(|(_, c)| c.positions.len() >= n_arm)
+                .map(|(_, c)| chain.manipulability(&c.positions[..n_arm], reach))
+                .reduce(f64::min)
+        },
         first_second_source: robot_stats.first_second_source.clone(),
         executed_breaches: robot_stats.executed_breaches,
         first_breach: robot_stats.first_breach.clone(),

@@ -165,8 +165,9 @@ LATENCY_STAGES = ["received", "fused", "planned", "command_put", "robot_received
 
 
 def decode_status(payload: bytes) -> dict | None:
-    """A bridge pair's status as a dict: the clutch (`engage`), the counters it is asked about and the latency
-    per stage (`latency[stage] = {n, p50_us, p99_us}`), or None when the payload is not a status."""
+    """A bridge pair's status as a dict: the clutch (`engage`), the counters it is asked about, the
+    manipulability and the latency per stage (`latency[stage] = {n, p50_us, p99_us}`), or None when the payload is
+    not a status."""
     if not Message.Message.MessageBufferHasIdentifier(payload, 0):
         return None
     msg = Message.Message.GetRootAs(payload, 0)
@@ -180,6 +181,9 @@ def decode_status(payload: bytes) -> dict | None:
         "glove_frames": st.GloveFrames(),
         "commands": st.Commands(),
         "latency": None,
+        # The newest command's manipulability and the smallest so far (dimensionless; NaN from older bridges).
+        "manipulability": st.Manipulability(),
+        "min_manipulability": st.MinManipulability(),
     }
     lat = st.Latency()
     if lat is not None:

@@ -156,6 +156,11 @@ pub trait Controller: Send {
     fn start_at(&mut self, _measured: &[f64]) -> Result<(), String> {
         Err("this controller cannot start from a measured configuration".into())
     }
+    /// The manipulability of the last row's arm configuration (dimensionless; see
+    /// `teleglove_core::pipeline::Pipeline::manipulability`), carried in the status; `None`: not known.
+    fn manipulability(&mut self) -> Option<f64> {
+        None
+    }
 }
 
 /// Makes the controller of a pair.
@@ -265,6 +270,9 @@ struct Shared {
     engage: EngageState,
     status_seq: u64,
     t: f64,
+    /// The newest command's manipulability and the smallest so far (see [`Controller::manipulability`]).
+    manipulability: Option<f64>,
+    min_manipulability: Option<f64>,
 }
 
 /// What the outbox thread puts (blocking): the index of the pair and the payload.
@@ -675,6 +683,8 @@ fn status_payload(node: &str, s: &Shared, counters: Counters, latency: LatencyRe
             counters,
             engage: s.engage,
             latency,
+            manipulability: s.manipulability,
+            min_manipulability: s.min_manipulability,
         }),
     })
 }
@@ -1439,6 +1449,10 @@ impl PairCore {
         }
         tally.counters.commands += 1;
         self.shared.t = self.row.t;
+        if let Some(m) = self.controller.manipulability() {
+            self.shared.manipulability = Some(m);
+            self.shared.min_manipulability = Some(self.shared.min_manipulability.map_or(m, |s| s.min(m)));
+        }
         self.out.append_row(&self.row, self.clock.period);
     }
 

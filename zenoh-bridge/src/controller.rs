@@ -97,6 +97,9 @@ impl Controller for PipelineController {
     fn time_s(&self) -> Option<f64> {
         Some(self.pipeline.time_s())
     }
+    fn manipulability(&mut self) -> Option<f64> {
+        Some(self.pipeline.manipulability())
+    }
     fn preview(&mut self, ahead: u64, out: &mut Row) -> Option<bool> {
         let n = self.pipeline.joint_names().len();
         for v in [&mut out.pos, &mut out.vel, &mut out.acc] {

@@ -588,6 +588,13 @@ mod tests {
             assert!(Instant::now() < deadline, "the bridge's commands did not arrive: {:?}", robot.stats());
             std::thread::sleep(Duration::from_millis(20));
         }
+        // The bridge's status carries the commanded configuration's manipulability and the smallest so far.
+        let replies = home.get(pair.robot.status()).timeout(Duration::from_secs(5)).wait().unwrap();
+        let reply = replies.recv_timeout(Duration::from_secs(5)).unwrap().expect("a status reply");
+        let status = wire::decode_kind(&reply.result().unwrap().payload().to_bytes(), Kind::Status).unwrap();
+        let Body::Status(status) = status.body else { unreachable!() };
+        let (m, least) = (status.manipulability.unwrap(), status.min_manipulability.unwrap());
+        assert!(m > 0.0 && least > 0.0 && least <= m, "{status:?}");
         let intruder = open(vec![], locators);
         let publisher = intruder
             .declare_publisher(pair.robot.command())

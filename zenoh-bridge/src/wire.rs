@@ -209,6 +209,11 @@ pub struct StatusReport {
     pub engage: EngageState,
     /// Latency per stage (absent from older statuses: empty).
     pub latency: LatencyReport,
+    /// The manipulability of the newest command's arm configuration, and the smallest of any command the pair
+    /// sent (dimensionless, see `teleglove_core::pipeline::Pipeline::manipulability`); `None` when not known (on
+    /// the wire NaN, the default: older statuses and controllers without an arm model).
+    pub manipulability: Option<f64>,
+    pub min_manipulability: Option<f64>,
 }
 
 /// The operator's clutch input (level-triggered).
@@ -469,6 +474,8 @@ pub fn encode_into(fbb: &mut FlatBufferBuilder<'_>, msg: &Message) {
                 missed_periods: c.missed_periods,
                 engage: engage_to_fb(s.engage),
                 latency,
+                manipulability: s.manipulability.unwrap_or(f64::NAN),
+                min_manipulability: s.min_manipulability.unwrap_or(f64::NAN),
             };
             (fb::Body::Status, fb::Status::create(fbb, &args).as_union_value())
         }
@@ -665,6 +672,8 @@ pub fn decode(bytes: &[u8]) -> Result<Message, WireError> {
                 },
                 engage: engage_from_fb(s.engage()),
                 latency: s.latency().map(latency_from).transpose()?.unwrap_or_default(),
+                manipulability: Some(s.manipulability()).filter(|m| m.is_finite()),
+                min_manipulability: Some(s.min_manipulability()).filter(|m| m.is_finite()),
             })
         }
         fb::Body::Calibration => {
@@ -933,6 +942,8 @@ mod tests {
                     in_bridge: StageLatency { n: 100, p50_us: 110.0, p99_us: 250.0 },
                     untrusted_sent: 10,
                 },
+                manipulability: Some(0.042),
+                min_manipulability: Some(1.5e-6),
             }),
             Body::Engage(EngageInput { seq: 7, t: 4.5, engaged: true }),
             Body::Stop(StopRequest { seq: 8, reset: true, by: "safety".into() }),

@@ -2959,6 +2959,8 @@ impl<'a> Status<'a> {
   pub const VT_MISSED_PERIODS: ::flatbuffers::VOffsetT = 28;
   pub const VT_ENGAGE: ::flatbuffers::VOffsetT = 30;
   pub const VT_LATENCY: ::flatbuffers::VOffsetT = 32;
+  pub const VT_MANIPULABILITY: ::flatbuffers::VOffsetT = 34;
+  pub const VT_MIN_MANIPULABILITY: ::flatbuffers::VOffsetT = 36;
 
   #[inline]
   pub unsafe fn init_from_table(table: ::flatbuffers::Table<'a>) -> Self {
@@ -2970,6 +2972,8 @@ impl<'a> Status<'a> {
     args: &'args StatusArgs<'args>
   ) -> ::flatbuffers::WIPOffset<Status<'bldr>> {
     let mut builder = StatusBuilder::new(_fbb);
+    builder.add_min_manipulability(args.min_manipulability);
+    builder.add_manipulability(args.manipulability);
     builder.add_missed_periods(args.missed_periods);
     builder.add_rejected(args.rejected);
     builder.add_stale_events(args.stale_events);
@@ -3103,6 +3107,24 @@ impl<'a> Status<'a> {
     // which contains a valid value in this slot
     unsafe { self._tab.get::<::flatbuffers::ForwardsUOffset<Latency>>(Status::VT_LATENCY, None)}
   }
+  /// Yoshikawa's manipulability of the newest command's arm configuration: sqrt(det(J J^T)) with the Jacobian's
+  /// linear rows divided by the arm's reach, dimensionless; 0 at a singular configuration (NaN: not known, as
+  /// from older bridges or controllers without an arm model).
+  #[inline]
+  pub fn manipulability(&self) -> f64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<f64>(Status::VT_MANIPULABILITY, Some(f64::NAN)).unwrap()}
+  }
+  /// The smallest manipulability of any command the pair sent (NaN: not known).
+  #[inline]
+  pub fn min_manipulability(&self) -> f64 {
+    // Safety:
+    // Created from valid Table for this object
+    // which contains a valid value in this slot
+    unsafe { self._tab.get::<f64>(Status::VT_MIN_MANIPULABILITY, Some(f64::NAN)).unwrap()}
+  }
 }
 
 impl ::flatbuffers::Verifiable for Status<'_> {
@@ -3126,6 +3148,8 @@ impl ::flatbuffers::Verifiable for Status<'_> {
      .visit_field::<u64>("missed_periods", Self::VT_MISSED_PERIODS, false)?
      .visit_field::<EngageState>("engage", Self::VT_ENGAGE, false)?
      .visit_field::<::flatbuffers::ForwardsUOffset<Latency>>("latency", Self::VT_LATENCY, false)?
+     .visit_field::<f64>("manipulability", Self::VT_MANIPULABILITY, false)?
+     .visit_field::<f64>("min_manipulability", Self::VT_MIN_MANIPULABILITY, false)?
      .finish();
     Ok(())
   }
@@ -3146,6 +3170,8 @@ pub struct StatusArgs<'a> {
     pub missed_periods: u64,
     pub engage: EngageState,
     pub latency: Option<::flatbuffers::WIPOffset<Latency<'a>>>,
+    pub manipulability: f64,
+    pub min_manipulability: f64,
 }
 impl<'a> Default for StatusArgs<'a> {
   #[inline]
@@ -3166,6 +3192,8 @@ impl<'a> Default for StatusArgs<'a> {
       missed_periods: 0,
       engage: EngageState::Engaged,
       latency: None,
+      manipulability: f64::NAN,
+      min_manipulability: f64::NAN,
     }
   }
 }
@@ -3236,6 +3264,14 @@ impl<'a: 'b, 'b, A: ::flatbuffers::Allocator + 'a> StatusBuilder<'a, 'b, A> {
     self.fbb_.push_slot_always::<::flatbuffers::WIPOffset<Latency>>(Status::VT_LATENCY, latency);
   }
   #[inline]
+  pub fn add_manipulability(&mut self, manipulability: f64) {
+    self.fbb_.push_slot::<f64>(Status::VT_MANIPULABILITY, manipulability, f64::NAN);
+  }
+  #[inline]
+  pub fn add_min_manipulability(&mut self, min_manipulability: f64) {
+    self.fbb_.push_slot::<f64>(Status::VT_MIN_MANIPULABILITY, min_manipulability, f64::NAN);
+  }
+  #[inline]
   pub fn new(_fbb: &'b mut ::flatbuffers::FlatBufferBuilder<'a, A>) -> StatusBuilder<'a, 'b, A> {
     let start = _fbb.start_table();
     StatusBuilder {
@@ -3268,6 +3304,8 @@ impl ::core::fmt::Debug for Status<'_> {
       ds.field("missed_periods", &self.missed_periods());
       ds.field("engage", &self.engage());
       ds.field("latency", &self.latency());
+      ds.field("manipulability", &self.manipulability());
+      ds.field("min_manipulability", &self.min_manipulability());
       ds.finish()
   }
 }

@@ -147,8 +147,26 @@ class Status(object):
             return obj
         return None
 
+    # Yoshikawa's manipulability of the newest command's arm configuration: sqrt(det(J J^T)) with the Jacobian's
+    # linear rows divided by the arm's reach, dimensionless; 0 at a singular configuration (NaN: not known, as
+    # from older bridges or controllers without an arm model).
+    # Status
+    def Manipulability(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(34))
+        if o != 0:
+            return self._tab.Get(flatbuffers.number_types.Float64Flags, o + self._tab.Pos)
+        return float('nan')
+
+    # The smallest manipulability of any command the pair sent (NaN: not known).
+    # Status
+    def MinManipulability(self):
+        o = flatbuffers.number_types.UOffsetTFlags.py_type(self._tab.Offset(36))
+        if o != 0:
+            return self._tab.Get(flatbuffers.number_types.Float64Flags, o + self._tab.Pos)
+        return float('nan')
+
 def StatusStart(builder):
-    builder.StartObject(15)
+    builder.StartObject(17)
 
 def Start(builder):
     StatusStart(builder)
@@ -242,6 +260,18 @@ def StatusAddLatency(builder, latency):
 
 def AddLatency(builder, latency):
     StatusAddLatency(builder, latency)
+
+def StatusAddManipulability(builder, manipulability):
+    builder.PrependFloat64Slot(15, manipulability, float('nan'))
+
+def AddManipulability(builder, manipulability):
+    StatusAddManipulability(builder, manipulability)
+
+def StatusAddMinManipulability(builder, minManipulability):
+    builder.PrependFloat64Slot(16, minManipulability, float('nan'))
+
+def AddMinManipulability(builder, minManipulability):
+    StatusAddMinManipulability(builder, minManipulability)
 
 def StatusEnd(builder):
     return builder.EndObject()
