@@ -247,11 +247,11 @@ fn the_guard_gives_the_ik_its_clearance_term() {
 /// (within a few mm of the margin and buffer, not held far above it), then slides along the table after the hand
 /// (the guard's target less its approach to the closest pair, or, when that is stuck too, only the joints that move
 /// no pair near the boundary: the Panda's first joint). Measured: the tool slides 0.41 m (iiwa14) and 0.34 m
-/// (Panda) sideways; the iiwa brakes hard 8 times on the way down (from plans its braking bound passed earlier),
-/// the Panda never. The bounds hold those figures against regression.
+/// (Panda) sideways; neither brakes hard (the iiwa did 8 times on the way down, while its slow-down plans aimed at
+/// the tracking plans' targets beyond the table). The bounds hold those figures against regression.
 #[test]
 fn the_tool_slides_along_the_table() {
-    for (robot, max_stops) in [("iiwa14", 8), ("panda", 0)] {
+    for (robot, max_stops) in [("iiwa14", 0), ("panda", 0)] {
         let press = |t: f64| start() - Vector3::new(0.0, 0.0, 0.8 * ramp(t, 0.3, 1.5));
         let sweep = move |t: f64| press(t) + Vector3::new(0.0, 0.25 * ramp(t, 2.0, 4.0), 0.0);
         let r = run(robot, "table", 4.5, move |t| (sweep(t), nominal_orientation()));

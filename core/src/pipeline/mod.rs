@@ -1186,10 +1186,16 @@ impl Pipeline {
         if by_bound {
             return;
         }
-        // Slow down to rest at the plan's target instead (a plan to a rest target rather than through it), if that
-        // keeps the margin; else brake.
+        // Slow down to rest at the plan's target instead (a plan to a rest target rather than through it), cut
+        // where the straight way to it leaves the target threshold (a tracking plan's target, met later than the
+        // horizon the guard checked, can lie beyond the boundary), if that keeps the margin; else brake.
         let mut target = std::mem::take(&mut g.aim);
         target.copy_from_slice(self.arm.target());
+        let from = &self.arm.state().pos;
+        let cut = g.safe_fraction(from, &target);
+        for (t, f) in target.iter_mut().zip(from) {
+            *t = f + cut.s * (*t - f);
+        }
         let (outcome, taken) = self.plan_guarded(|arm| arm.set_target(&target));
         if let Some(g) = self.guard.0.as_deref_mut() {
             g.aim = target;
