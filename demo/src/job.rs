@@ -124,6 +124,13 @@ pub struct ArmReport {
     /// Commands the robot rejected by its own checks (and did not follow), with the first reason.
     pub commands_rejected: u64,
     pub first_rejection: Option<String>,
+    /// Commands the robot received from a publisher other than its bridge's, or naming none (counted apart, see
+    /// `teleglove_zenoh_bridge::robot`), and the first one's source.
+    pub commands_second_source: u64,
+    pub first_second_source: Option<String>,
+    /// The smallest manipulability of the commands' arm configurations (dimensionless, see
+    /// `teleglove_core::pipeline::Pipeline::manipulability`; `None` without a command).
+    pub min_manipulability: Option<f64>,
     /// The monitor of the simulated robot's executed motion: breaches of the limits or of the collision margin
     /// (by the robot's own model), the first one, and the smallest collision distance of the executed motion and
     /// of the accepted commands, m (`None` without a guard).
@@ -159,6 +166,13 @@ pub struct DemoSummary {
     /// Commands the robot rejected by its own checks (and did not follow), with the first reason.
     pub commands_rejected: u64,
     pub first_rejection: Option<String>,
+    /// Commands the robot received from a publisher other than its bridge's, or naming none (counted apart, see
+    /// `teleglove_zenoh_bridge::robot`), and the first one's source.
+    pub commands_second_source: u64,
+    pub first_second_source: Option<String>,
+    /// The smallest manipulability of the commands' arm configurations (dimensionless, see
+    /// `teleglove_core::pipeline::Pipeline::manipulability`; `None` without a command).
+    pub min_manipulability: Option<f64>,
     /// The monitor of the simulated robot's executed motion: breaches of the limits or of the collision margin
     /// (by the robot's own model), the first one, and the smallest collision distance of the executed motion and
     /// of the accepted commands, m (`None` without a guard).
@@ -226,6 +240,9 @@ impl DemoSummary {
             limit_violations: sum(&|a| a.limit_violations),
             commands_rejected: sum(&|a| a.commands_rejected),
             first_rejection: arms.iter().find_map(|a| a.first_rejection.clone()),
+            commands_second_source: sum(&|a| a.commands_second_source),
+            first_second_source: arms.iter().find_map(|a| a.first_second_source.clone()),
+            min_manipulability: min_of(&|a| a.min_manipulability),
             executed_breaches: sum(&|a| a.executed_breaches),
             first_breach: arms.iter().find_map(|a| a.first_breach.clone()),
             executed_min_distance_m: min_of(&|a| a.executed_min_distance_m),
@@ -315,6 +332,13 @@ fn write_arm(
     match &r.first_rejection {
         Some(why) => writeln!(f, "{indent}commands rejected by the robot: {} (first: {why})", r.commands_rejected)?,
         None => writeln!(f, "{indent}commands rejected by the robot: {}", r.commands_rejected)?,
+    }
+    if let Some(m) = r.min_manipulability {
+        writeln!(f, "{indent}smallest manipulability of the commands: {m:.3e} (0 at a singular arm configuration)")?;
+    }
+    match &r.first_second_source {
+        Some(who) => writeln!(f, "{indent}commands from a second source: {} (first: {who})", r.commands_second_source)?,
+        None => writeln!(f, "{indent}commands from a second source: {}", r.commands_second_source)?,
     }
     let mm = |d: Option<f64>| d.map_or("no collision model".to_string(), |d| format!("{:.1} mm", d * 1e3));
     writeln!(
@@ -611,6 +635,17 @@ pub fn run(session: &Session, cfg: &DemoConfig) -> Result<DemoSummary, Error> {
             limit_violations: stats.limit_violations,
             commands_rejected: stats.rejected,
             first_rejection: stats.first_rejection.clone(),
+            commands_second_source: stats.second_source,
+            first_second_source: stats.first_second_source.clone(),
+            min_manipulability: {
+                let reference = &arm.reference;
+                let (chain, n_arm) = (&reference.config().robot.arm, reference.n_arm_joints());
+                let reach = teleglove_core::pipeline::robot_arm_length(&reference.config().robot);
+                rx.iter()
+                    .filter(|(_, c)| c.positions.len() >= n_arm)
+                    .map(|(_, c)| chain.manipulability(&c.positions[..n_arm], reach))
+                    .reduce(f64::min)
+            },
             executed_breaches: stats.executed_breaches,
             first_breach: stats.first_breach.clone(),
             executed_min_distance_m: stats.executed_min_distance_m,

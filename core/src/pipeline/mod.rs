@@ -38,6 +38,8 @@ pub mod trajectory;
 #[cfg(test)]
 mod guard_tests;
 #[cfg(test)]
+mod singularity_tests;
+#[cfg(test)]
 mod tests;
 
 use serde::{Deserialize, Serialize};
@@ -477,6 +479,10 @@ pub struct Pipeline {
     /// again when the guard is rebuilt (after a clone or a deserialisation).
     #[serde(default)]
     other_arm_box: Option<(Vec<f64>, Vec<f64>)>,
+    /// The other arm's latest envelope (capsules `[a, b, r]`, m; see [`Pipeline::set_other_arm_envelope`]), applied
+    /// again when the guard is rebuilt; it replaces the box when it is the later one.
+    #[serde(default)]
+    other_arm_capsules: Option<Vec<[f64; 7]>>,
     stats: PipelineStats,
     row: TrajectoryRow,
     #[serde(skip)]
@@ -543,6 +549,9 @@ struct CacheInner {
     /// pipeline restarts the orientation fusion).
     glove: Option<GloveProcessor>,
     solver: Solver,
+    /// The arm's reach, m ([`robot_arm_length`]): the length unit of [`Pipeline::manipulability`], computed
+    /// when first needed.
+    reach_m: Option<f64>,
 }
 
 /// The default home configuration of an arm: for a 7-joint arm a bent, comfortable posture
@@ -650,6 +659,7 @@ impl Pipeline {
             workspace,
             workspace_limited: false,
             other_arm_box: None,
+            other_arm_capsules: None,
             stats: PipelineStats::default(),
             row: TrajectoryRow {
                 t: config.start_time_s,
@@ -1042,7 +1052,7 @@ impl Pipeline {
             // The configuration was checked when the guard was first built; the arm's position may have moved,
             // and it kept the margin (the guard's invariant), so building again cannot fail but on a changed file.
             let q = self.arm.state().pos.clone();
-            self.guard.0 = if self.other_arm_box.is_some() {
+            self.guard.0 = if self.other_arm_box.is_some() || self.other_arm_capsules.is_some() {
                 // The other arm is where it was last set, not at its configured start.
                 build_guard_unchecked(&self.config).ok().flatten()
             } else {
@@ -1050,6 +1060,10 @@ impl Pipeline {
             };
             if let (Some(g), Some((lo, hi))) = (self.guard.0.as_deref_mut(), &self.other_arm_box) {
                 g.set_other_box(lo, hi);
+            }
+            if let (Some(g), Some(caps)) = (self.guard.0.as_deref_mut(), &self.other_arm_capsules) {
+                let caps: Vec<crate::collision::Capsule> = caps.iter().map(bimanual::capsule_from).collect();
+                g.set_other_capsules(&caps);
             }
         }
         self.guard.0.as_deref_mut()
@@ -1207,10 +1221,16 @@ impl Pipeline {
         if by_bound {
             return;
         }
-        // Slow down to rest at the plan's target instead (a plan to a rest target rather than through it), if that
-        // keeps the margin; else brake.
+        // Slow down to rest at the plan's target instead (a plan to a rest target rather than through it), cut
+        // where the straight way to it leaves the target threshold (a tracking plan's target, met later than the
+        // horizon the guard checked, can lie beyond the boundary), if that keeps the margin; else brake.
         let mut target = std::mem::take(&mut g.aim);
         target.copy_from_slice(self.arm.target());
+        let from = &self.arm.state().pos;
+        let cut = g.safe_fraction(from, &target);
+        for (t, f) in target.iter_mut().zip(from) {
+            *t = f + cut.s * (*t - f);
+        }
         let (outcome, taken) = self.plan_guarded(|arm| arm.set_target(&target));
         if let Some(g) = self.guard.0.as_deref_mut() {
             g.aim = target;
@@ -1262,6 +1282,22 @@ impl Pipeline {
         self.guard.0.as_deref().map(|g| g.model.min_distance(q))
     }
 
+    /// Yoshikawa's manipulability of the last row's arm configuration (the commanded one), dimensionless:
+    /// `√det(J Jᵀ)` with the Jacobian's linear rows divided by the arm's reach ([`robot_arm_length`]; see
+    /// `Chain::manipulability`). 0 at a singular configuration (stretched elbow, aligned wrist axes). A per-row
+    /// diagnostic like [`Pipeline::min_distance_m`], evaluated when asked (about one Jacobian).
+    pub fn manipulability(&mut self) -> f64 {
+        let reach_m = match self.cache().reach_m {
+            Some(r) => r,
+            None => {
+                let r = robot_arm_length(&self.config.robot);
+                self.cache().reach_m = Some(r);
+                r
+            }
+        };
+        self.config.robot.arm.manipulability(&self.arm.state().pos, reach_m)
+    }
+
     fn fill_row(&mut self, status: RowStatus) {
         self.row.t = self.config.start_time_s + self.n_steps as f64 * self.config.control_period_s;
         self.row.status = status;
@@ -1287,6 +1323,7 @@ impl Pipeline {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
                 solver: tracking_solver(config),
                 glove: GloveProcessor::new(config.glove_config()).ok(),
+                reach_m: None,
             })
         })
     }
