@@ -5,14 +5,14 @@
 //! drive the two arms of one body preset on one robot key (`--pair alice/left=ar601/left --pair
 //! alice/right=ar601/right`), their
 //! pipelines share one collision world, as `teleglove_core::pipeline::Bimanual` runs it: each arm's guard has the
-//! body and the other arm as obstacles, the other arm as its **motion box** (every row its current plan gives until
-//! rest, widened by its braking distance: `Pipeline::motion_box`). The two pairs run on their own threads (each
+//! body and the other arm as obstacles, the other arm as its **motion envelope** (capsules holding every row its current plan
+//! gives until rest and any stop from them: `Pipeline::motion_envelope`). The two pairs run on their own threads (each
 //! glove's frames step its pair), so the world is one mutex: every call into an arm's pipeline (a glove frame, a
-//! pose, a control period, a clutch input) takes it, first gives the arm the other arm's newest motion box
-//! (`Pipeline::set_other_arm_box`) and afterwards publishes the arm's own when the arm took a new plan (the box
+//! pose, a control period, a clutch input) takes it, first gives the arm the other arm's newest motion envelope
+//! (`Pipeline::set_other_arm_envelope`) and afterwards publishes the arm's own when the arm took a new plan (the envelope
 //! published before holds every row of an unchanged plan until rest, so it stays valid; making it is the
 //! expensive part, a step of the plan's copy per row until rest). Then, as in `Bimanual`, every new plan
-//! of an arm is checked against a box that holds every row the other arm can give while its plan stands, so no
+//! of an arm is checked against an envelope that holds every row the other arm can give while its plan stands, so no
 //! pair of rows comes under the margin; the arm whose call comes second yields (in the bridge the order is the
 //! order of the calls, not fixed as in `Bimanual`). Each arm's operator hand is its side's (the mirrored arm's
 //! operator hand mirrored), and both arms share one calibration (`Bimanual::nominal_calibration`: one map from the
@@ -159,15 +159,13 @@ fn shared_world(body: &Body, settings: [&PipelineSettings; 2]) -> Result<[WorldC
     let world = Arc::new(Mutex::new(WorldState::default()));
     let make = |i: usize| {
         let pipeline = bimanual.arm(i).clone();
-        let n = pipeline.n_arm_joints();
         let mut c = WorldController {
             inner: PipelineController::with_clutch(pipeline, settings[i].clutch),
             world: world.clone(),
             me: i,
             seen: 0,
             plans: 0,
-            lo: vec![0.0; n],
-            hi: vec![0.0; n],
+            envelope: Vec::new(),
         };
         c.publish(&mut c.world.clone().lock().unwrap_or_else(|e| e.into_inner()));
         c
@@ -175,10 +173,11 @@ fn shared_world(body: &Body, settings: [&PipelineSettings; 2]) -> Result<[WorldC
     Ok([make(0), make(1)])
 }
 
-/// The newest motion box of each arm of a shared world and how many it published (rad).
+/// The newest motion envelope of each arm of a shared world (capsules in the body frame, m) and how many it
+/// published.
 #[derive(Debug, Default)]
 struct WorldState {
-    boxes: [(Vec<f64>, Vec<f64>); 2],
+    envelopes: [Vec<teleglove_core::collision::Capsule>; 2],
     version: [u64; 2],
 }
 
@@ -189,29 +188,27 @@ pub struct WorldController {
     world: Arc<Mutex<WorldState>>,
     /// This arm's index in the world (0, 1).
     me: usize,
-    /// The other arm's box version this arm's guard has.
+    /// The other arm's envelope version this arm's guard has.
     seen: u64,
-    /// The arm plans taken when this arm's box was last published.
+    /// The arm plans taken when this arm's envelope was last published.
     plans: u64,
-    /// Scratch for this arm's motion box, rad.
-    lo: Vec<f64>,
-    hi: Vec<f64>,
+    /// Scratch for this arm's motion envelope.
+    envelope: Vec<teleglove_core::collision::Capsule>,
 }
 
 impl WorldController {
-    /// Runs `f` on the arm inside the world: the other arm's newest box first, this arm's new box after.
+    /// Runs `f` on the arm inside the world: the other arm's newest envelope first, this arm's new envelope after.
     fn within<T>(&mut self, f: impl FnOnce(&mut PipelineController) -> T) -> T {
         let world = self.world.clone();
         let mut w = world.lock().unwrap_or_else(|e| e.into_inner());
         let other = 1 - self.me;
         if w.version[other] != self.seen {
-            let (lo, hi) = &w.boxes[other];
-            self.inner.pipeline_mut().set_other_arm_box(lo, hi);
+            self.inner.pipeline_mut().set_other_arm_envelope(&w.envelopes[other]);
             self.seen = w.version[other];
         }
         let out = f(&mut self.inner);
-        // The published box holds every row of the arm's current plan until rest; it needs to be made again only
-        // when the arm took a new plan (a new target, a stop, a guard's cut), which a motion box then covers.
+        // The published envelope holds every row of the arm's current plan until rest; it needs to be made again only
+        // when the arm took a new plan (a new target, a stop, a guard's cut), which a motion envelope then covers.
         let plans = self.inner.pipeline().stats().arm.n_plans;
         if plans != self.plans {
             self.publish(&mut w);
@@ -221,10 +218,8 @@ impl WorldController {
 
     fn publish(&mut self, w: &mut WorldState) {
         self.plans = self.inner.pipeline().stats().arm.n_plans;
-        self.inner.pipeline_mut().motion_box(&mut self.lo, &mut self.hi);
-        let slot = &mut w.boxes[self.me];
-        slot.0.clone_from(&self.lo);
-        slot.1.clone_from(&self.hi);
+        self.inner.pipeline_mut().motion_envelope(&mut self.envelope);
+        w.envelopes[self.me].clone_from(&self.envelope);
         w.version[self.me] += 1;
     }
 
@@ -255,7 +250,7 @@ impl Controller for WorldController {
     }
     fn clutch(&mut self, input: ClutchInput) -> EngageState {
         let state = self.within(|c| c.clutch(input));
-        // A clutch input may re-anchor the mapping: publish the box again whatever the plans.
+        // A clutch input may re-anchor the mapping: publish the envelope again whatever the plans.
         let world = self.world.clone();
         self.publish(&mut world.lock().unwrap_or_else(|e| e.into_inner()));
         state
