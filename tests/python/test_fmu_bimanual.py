@@ -131,8 +131,8 @@ def test_two_instances_keep_the_arms_apart(connected_run):
 
 @pytest.mark.xfail(strict=True, reason="measured 2026-12-21: with the body's shared nominal reference configuration "
                    "as the start (the two default homes reach into each other), each arm is held at the guard's "
-                   "boundary (collision_guard) in 82-98 % of the hand-over's steps, connected or not; the same arm "
-                   "as the single-arm preset ar601/left from the default home tracks with 0 %")
+                   "boundary (collision_guard) in 46-58 % of the hand-over's steps and at the end (82-98 % before "
+                   "bimanual's envelope change); the single-arm preset ar601/left from the default home: 0 %")
 def test_both_arms_track(connected_run):
     _, log = connected_run
     for side, d in log.items():
