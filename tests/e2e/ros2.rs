@@ -551,8 +551,10 @@ fn bridge_process_publishes_the_ros2_profile() {
         assert!(m.position.iter().zip(&limits).all(|(q, (lo, hi))| q >= lo && q <= hi), "{:?}", m.position);
         assert!(states.insert(a.sequence_number, m.position).is_none(), "sequence number {} twice", a.sequence_number);
     }
-    // Latest-value streams may drop under load (Drop congestion control, by design); most arrive on loopback.
-    assert!(states.len() as u64 * 2 >= rmw_sent, "{} of {rmw_sent} JointStates arrived", states.len());
+    // Latest-value streams may drop under load (Drop congestion control, by design): on a quiet loopback nearly
+    // all arrive, on a loaded 2-core machine about half (measured 48.7 %), so a quarter is the bound that still
+    // catches a stream that stopped or a bridge that sends one sample in several.
+    assert!(states.len() as u64 * 4 >= rmw_sent, "{} of {rmw_sent} JointStates arrived", states.len());
     let mut same = 0;
     for (seq, q) in &states {
         // Sequence numbers count from 1, command numbers from 0: the same control step.
@@ -593,14 +595,14 @@ fn bridge_process_publishes_the_ros2_profile() {
     // ros2dds with forward controllers: the same JointStates on the plain topic keys, without an attachment, and
     // a Float64MultiArray of positions per controller every control period.
     let dds_states: Vec<_> = drain(&dds_state.1).into_iter().collect();
-    assert!(dds_states.len() as u64 * 2 >= dds_sent, "{} of {dds_sent} arrived", dds_states.len());
+    assert!(dds_states.len() as u64 * 4 >= dds_sent, "{} of {dds_sent} arrived", dds_states.len());
     for s in &dds_states {
         assert!(s.attachment().is_none());
         assert_eq!(Js::from_cdr(&s.payload().to_bytes()).expect("CDR").name, names);
     }
     for (got, n) in [(&dds_arm.1, arm_joints), (&dds_hand.1, names.len() - arm_joints)] {
         let arrays = drain(got);
-        assert!(arrays.len() as u64 * 2 >= dds_sent, "{} of {dds_sent} arrived", arrays.len());
+        assert!(arrays.len() as u64 * 4 >= dds_sent, "{} of {dds_sent} arrived", arrays.len());
         for s in arrays {
             let m = Float64MultiArray::from_cdr(&s.payload().to_bytes()).expect("CDR");
             assert_eq!(m.data.len(), n);
