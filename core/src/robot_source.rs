@@ -4,7 +4,8 @@
 //! - a path ending in `.toml` is a robot file (`robots/*.toml` is the format);
 //! - a path ending in `.urdf` is a URDF, whose arm is the chain from `base_link` to `tip_link` (both required), with
 //!   the hand of the `paper` preset (a URDF arm carries no finger model of ours);
-//! - anything else is a preset name (`paper`, `iiwa14`, `panda`).
+//! - anything else is a preset name (`paper`, `iiwa14`, `panda`), or an arm of a body preset, `<body>/<arm>`
+//!   (`ar601/left`, `ar601/right`: see [`crate::robot::Body`]).
 //!
 //! A spec is only parsed here; reading the file is the caller's ([`RobotSource::load`] takes a reader), so that core
 //! stays free of I/O and the FMU can resolve a relative path against its `resources/` directory.
@@ -12,7 +13,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::{
-    robot::{PRESETS, Robot, RobotError},
+    robot::{BODY_PRESETS, Body, PRESETS, Robot, RobotError},
     urdf::{UrdfError, UrdfOptions, chain_from_urdf, collision_from_urdf},
 };
 
@@ -56,11 +57,8 @@ impl RobotSource {
             (Some("urdf"), _, _) => Err(LoadError::UrdfLinks { path: path.into() }),
             (_, Some(_), _) | (_, _, Some(_)) => Err(LoadError::LinksWithoutUrdf { spec: spec.into() }),
             (Some("toml"), None, None) => Ok(RobotSource::File(path.into())),
-            _ if PRESETS.iter().any(|(name, _)| *name == spec) => Ok(RobotSource::Preset(spec.into())),
-            _ => Err(LoadError::Unknown {
-                spec: spec.into(),
-                presets: PRESETS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-            }),
+            _ if preset_names().iter().any(|name| name == spec) => Ok(RobotSource::Preset(spec.into())),
+            _ => Err(LoadError::Unknown { spec: spec.into(), presets: preset_names().join(", ") }),
         }
     }
 
@@ -88,6 +86,17 @@ impl RobotSource {
             }
         }
     }
+}
+
+/// Every preset name: the single-arm presets, then every arm of every body preset as `<body>/<arm>`.
+pub fn preset_names() -> Vec<String> {
+    let mut names: Vec<String> = PRESETS.iter().map(|(n, _)| n.to_string()).collect();
+    for (body, _) in BODY_PRESETS {
+        if let Ok(b) = Body::preset(body) {
+            names.extend(b.arms().iter().map(|a| format!("{body}/{}", a.name)));
+        }
+    }
+    names
 }
 
 /// [`RobotSource::parse`] then [`RobotSource::load`].
@@ -124,8 +133,11 @@ mod tests {
     #[test]
     fn every_face_names_a_robot_by_one_rule() {
         type Case = (&'static str, Option<&'static str>, Option<&'static str>, Result<usize, &'static str>);
-        let cases: [Case; 10] = [
+        let cases: [Case; 13] = [
             ("paper", None, None, Ok(7)),
+            ("ar601/left", None, None, Ok(7)),
+            ("ar601/right", None, None, Ok(7)),
+            ("ar601/middle", None, None, Err("\"ar601/middle\" is not a robot")),
             ("iiwa14", None, None, Ok(7)),
             ("panda", None, None, Ok(7)),
             ("arms/iiwa.toml", None, None, Ok(7)),

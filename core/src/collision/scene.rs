@@ -34,7 +34,8 @@
 use serde::{Deserialize, Serialize};
 
 /// The embedded default scenes of the presets, by robot name.
-pub const PRESET_SCENES: [(&str, &str); 3] = [
+pub const PRESET_SCENES: [(&str, &str); 4] = [
+    ("ar601", include_str!("../../../robots/ar601.scene.toml")),
     ("paper", include_str!("../../../robots/paper.scene.toml")),
     ("iiwa14", include_str!("../../../robots/iiwa14.scene.toml")),
     ("panda", include_str!("../../../robots/panda.scene.toml")),
@@ -150,11 +151,13 @@ impl Scene {
         Scene::default()
     }
 
-    /// The default scene of a preset robot (`robots/<name>.scene.toml`).
+    /// The default scene of a preset robot (`robots/<name>.scene.toml`); an arm of a body
+    /// preset (`ar601/left`) has its body's scene.
     pub fn preset(robot: &str) -> Result<Scene, SceneError> {
+        let body = robot.split_once('/').map_or(robot, |(b, _)| b);
         let text = PRESET_SCENES
             .iter()
-            .find(|(n, _)| *n == robot)
+            .find(|(n, _)| *n == body)
             .map(|(_, t)| *t)
             .ok_or_else(|| SceneError::UnknownPreset(robot.to_string()))?;
         Scene::from_toml_str(text)
