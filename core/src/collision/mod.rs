@@ -244,6 +244,16 @@ pub struct CollisionModel {
     /// Per pair, the body whose motion relative to the other changes the pair's distance (the distal link of a
     /// self pair, the link of a world pair).
     pair_body: Vec<u8>,
+    /// The other arm of a shared world ([`CollisionModel::add_other_arm`]): the index of its first capsule in
+    /// `fixed`, and per capsule the other model's moving shape.
+    other: Option<OtherSlots>,
+}
+
+/// Where the capsules of another arm sit among the fixed shapes (see [`CollisionModel::add_other_arm`]).
+#[derive(Debug, Clone, PartialEq)]
+struct OtherSlots {
+    first: usize,
+    shapes: Vec<MovingShape>,
 }
 
 fn vec3(v: &[f64; 3]) -> Vector3<f64> {
@@ -427,7 +437,93 @@ impl CollisionModel {
             reach_m,
             reach_body,
             pair_body,
+            other: None,
         })
+    }
+
+    /// Adds another arm of the same body as obstacles (a shared world, issue 19): one capsule obstacle per shape
+    /// on `other`'s moving bodies (its links and hand; its own base shapes are not added: the body is this
+    /// model's base already), named `<prefix>.<body>`, checked against every moving body of this model. Both
+    /// models must have the same world frame (the body frame of [`crate::robot::Body`]). The capsules start at
+    /// `other`'s zero configuration; [`CollisionModel::place_other_arm`] moves them. Replaces an arm added before.
+    pub fn add_other_arm(&mut self, other: &CollisionModel, prefix: &str) {
+        if let Some(slots) = self.other.take() {
+            // Drop the previous arm's obstacles and their pairs (they are the last fixed shapes).
+            let n_self = self.self_pairs.len();
+            let keep: Vec<bool> = self.fixed_pairs.iter().map(|&(_, j)| (j as usize) < slots.first).collect();
+            let mut k = keep.iter();
+            self.fixed_pairs.retain(|_| *k.next().unwrap_or(&true));
+            let mut idx = 0usize;
+            self.pair_joints.retain(|_| {
+                idx += 1;
+                idx <= n_self || keep[idx - 1 - n_self]
+            });
+            let mut idx = 0usize;
+            self.pair_body.retain(|_| {
+                idx += 1;
+                idx <= n_self || keep[idx - 1 - n_self]
+            });
+            self.fixed.truncate(slots.first);
+            self.obstacle_names.truncate(self.fixed.iter().filter(|f| matches!(f.owner, BodyId::Obstacle(_))).count());
+        }
+        let first = self.fixed.len();
+        let n = self.dof();
+        for m in &other.moving {
+            let idx = self.obstacle_names.len();
+            self.obstacle_names.push(format!("{prefix}.{}", other.body_name(BodyId::Link(m.body))));
+            let j = self.fixed.len() as u16;
+            self.fixed.push(FixedShape { owner: BodyId::Obstacle(idx as u16), geom: FixedGeom::Capsule(m.local) });
+            for (i, mine) in self.moving.iter().enumerate() {
+                self.fixed_pairs.push((i as u16, j));
+                self.pair_joints.push((0, mine.body.min(n as u8)));
+                self.pair_body.push(mine.body);
+            }
+        }
+        self.other = Some(OtherSlots { first, shapes: other.moving.clone() });
+        let zero = vec![0.0; other.dof()];
+        let none = vec![0.0; other.n_bodies()];
+        self.place_other_arm(other, &zero, &none);
+    }
+
+    /// Whether another arm was added ([`CollisionModel::add_other_arm`]).
+    pub fn has_other_arm(&self) -> bool {
+        self.other.is_some()
+    }
+
+    /// Puts the other arm's capsules ([`CollisionModel::add_other_arm`]) at `other`'s joint values `q` (rad), each
+    /// capsule's radius grown by `inflation_m[b]` for its body `b` (m; a body index of `other`: base, links,
+    /// hand), so that one placement covers every configuration of a joint box around `q` (see
+    /// [`CollisionModel::inflation_m`]). `false`, and nothing moved, without another arm or when a value is not
+    /// finite or an inflation is negative. Allocates nothing.
+    pub fn place_other_arm(&mut self, other: &CollisionModel, q: &[f64], inflation_m: &[f64]) -> bool {
+        let Some(slots) = &self.other else {
+            return false;
+        };
+        if inflation_m.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
+            return false;
+        }
+        let mut frames = [Tf::IDENTITY; MAX_BODIES];
+        if !other.fill_frames(q, &mut frames) {
+            return false;
+        }
+        for (k, m) in slots.shapes.iter().enumerate() {
+            let f = &frames[m.body as usize];
+            let grow = inflation_m.get(m.body as usize).copied().unwrap_or(0.0);
+            let c = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r + grow };
+            self.fixed[slots.first + k].geom = FixedGeom::Capsule(c);
+        }
+        true
+    }
+
+    /// How far each body of this model (base, links, hand) can be from where it is at `center` (rad) while every
+    /// joint `i` stays within `half_width[i]` (rad) of it, m: `Σᵢ Rᵢ,b·half_widthᵢ` ([`CollisionModel::reach_body_m`];
+    /// every core point moves along a path in the box by at most that), into `out` (one value per body). So a
+    /// capsule of body `b` placed at `center` and grown by `out[b]` contains the body's capsule anywhere in the box.
+    pub fn inflation_m(&self, half_width: &[f64], out: &mut [f64]) {
+        let nb = self.n_bodies();
+        for (b, o) in out.iter_mut().enumerate().take(nb) {
+            *o = half_width.iter().enumerate().map(|(i, h)| self.reach_body[i * nb + b] * h.abs()).sum();
+        }
     }
 
     /// The number of joints the model expects.

@@ -77,6 +77,22 @@ pub struct SafetyConfig {
     /// `workspace_limited`).
     #[serde(default)]
     pub workspace: Option<Workspace>,
+    /// Another arm of the same body sharing this arm's world (issue 19; see [`OtherArm`]); `None`: none (absent
+    /// from older configurations).
+    #[serde(default)]
+    pub other_arm: Option<OtherArm>,
+}
+
+/// The other arm of a shared world (issue 19): its link and hand capsules are obstacles of this arm's guard, at a
+/// configuration set from outside ([`super::Pipeline::set_other_arm`], [`super::Pipeline::set_other_arm_box`]).
+/// Both arms' robots must share one world frame (the body frame of [`crate::robot::Body`]: take both from
+/// [`crate::robot::BodyArm::robot`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OtherArm {
+    /// The other arm as a robot (only its arm and its moving collision shapes are used), world frame shared.
+    pub robot: crate::robot::Robot,
+    /// Where the other arm is at the start (at rest), rad.
+    pub q: Vec<f64>,
 }
 
 /// A region of the robot base frame that tool targets are kept in, m.
@@ -149,6 +165,7 @@ impl SafetyConfig {
             safety_margin_m: DEFAULT_SAFETY_MARGIN_M,
             target_buffer_m: DEFAULT_TARGET_BUFFER_M,
             workspace: None,
+            other_arm: None,
         }
     }
 }
@@ -167,6 +184,8 @@ pub enum GuardError {
     StartsUnderMargin { distance_m: f64, a: String, b: String, margin_m: f64 },
     #[error("collision model: {0}")]
     Model(#[from] crate::collision::CollisionError),
+    #[error("the other arm's configuration has {got} values for {expected} joints, or a value is not finite")]
+    BadOtherArm { expected: usize, got: usize },
 }
 
 /// An upper bound of the distance a joint travels while braking to rest, jerk-limited, from velocity `v` (rad/s)
@@ -221,6 +240,17 @@ pub(crate) struct Guard {
     sim: Option<TrajectoryGenerator>,
     /// Scratch for the sliding target: every pair's distance at its start, m.
     slide_d: Vec<f64>,
+    /// The other arm of a shared world: its own model (for its frames and reach), and scratch for its placement
+    /// (the box centre and half widths, rad, and the inflation per body, m).
+    other: Option<Box<OtherModel>>,
+}
+
+#[derive(Debug, Clone)]
+struct OtherModel {
+    model: CollisionModel,
+    center: Vec<f64>,
+    half: Vec<f64>,
+    inflation: Vec<f64>,
 }
 
 /// Pairs this close to the target threshold (m) hold their joints in a sliding target (see [`Guard::free_target`]).
@@ -271,7 +301,93 @@ impl Guard {
             sim: None,
             slide_d: vec![0.0; model.n_pairs()],
             model,
+            other: None,
         })
+    }
+
+    /// Adds the other arm of a shared world (see [`OtherArm`]) at rest at its configuration.
+    pub fn add_other_arm(&mut self, other: &OtherArm) -> Result<(), GuardError> {
+        let model = other.robot.collision_model(&Scene::empty())?;
+        let n = model.dof();
+        if other.q.len() != n || other.q.iter().any(|v| !v.is_finite()) {
+            return Err(GuardError::BadOtherArm { expected: n, got: other.q.len() });
+        }
+        self.model.add_other_arm(&model, "other");
+        self.pair_d = vec![f64::NEG_INFINITY; self.model.n_pairs()];
+        self.slide_d = vec![0.0; self.model.n_pairs()];
+        let nb = model.n_bodies();
+        self.other =
+            Some(Box::new(OtherModel { model, center: vec![0.0; n], half: vec![0.0; n], inflation: vec![0.0; nb] }));
+        self.set_other_box(&other.q, &other.q);
+        Ok(())
+    }
+
+    /// Puts the other arm anywhere in the joint box `[lo, hi]` (rad, per joint; `lo = hi`: at rest there): its
+    /// capsules at the box's centre, grown by how far each body can move inside the box
+    /// ([`CollisionModel::inflation_m`]), so that every later check keeps the margin against the other arm
+    /// wherever it is in the box. Forgets every cached distance. `false`, and nothing changed, without another arm
+    /// or for a wrong length or a non-finite value.
+    pub fn set_other_box(&mut self, lo: &[f64], hi: &[f64]) -> bool {
+        let Some(o) = self.other.as_deref_mut() else {
+            return false;
+        };
+        let n = o.center.len();
+        if lo.len() != n || hi.len() != n || lo.iter().chain(hi).any(|v| !v.is_finite()) {
+            return false;
+        }
+        for i in 0..n {
+            o.center[i] = 0.5 * (lo[i] + hi[i]);
+            o.half[i] = 0.5 * (hi[i] - lo[i]).abs();
+        }
+        o.model.inflation_m(&o.half, &mut o.inflation);
+        if !self.model.place_other_arm(&o.model, &o.center, &o.inflation) {
+            return false;
+        }
+        // The obstacles moved: no lower bound from an earlier evaluation holds.
+        self.pair_d.iter_mut().for_each(|d| *d = f64::NEG_INFINITY);
+        self.anchor_lb = f64::NEG_INFINITY;
+        true
+    }
+
+    /// The joint box (rad) that holds every row `arm` gives from now on while its plan stands: the rest of its plan,
+    /// its coasting and the stop after it (stepped on a copy of the generator, up to [`VERIFY_MAX_ROWS`] rows, as
+    /// [`Guard::plan_is_safe`] does), each row widened by its joint's braking distance bound
+    /// ([`braking_distance_bound`], with the 5 % the row check uses), so that a stop begun at any of those rows
+    /// (the row check's, a stale stream's) stays inside too. A plan that does not come to rest within the row
+    /// budget gives the box so far widened to the joint limits (any row later is possible). Into `lo`, `hi`.
+    pub fn motion_box(&mut self, arm: &TrajectoryGenerator, lo: &mut [f64], hi: &mut [f64]) {
+        let mut sim = self.sim.take().unwrap_or_else(|| arm.clone());
+        sim.copy_from(arm);
+        let limits = arm.limits();
+        let widen = |state: &super::trajectory::JointState, lo: &mut [f64], hi: &mut [f64], first: bool| {
+            for (i, l) in limits.iter().enumerate() {
+                let b = 1.05 * braking_distance_bound(l, state.vel[i], state.acc[i]) + 1e-7;
+                let (a, z) = (state.pos[i] - b, state.pos[i] + b);
+                if first {
+                    (lo[i], hi[i]) = (a, z);
+                } else {
+                    lo[i] = lo[i].min(a);
+                    hi[i] = hi[i].max(z);
+                }
+            }
+        };
+        widen(sim.state(), lo, hi, true);
+        let mut rests = false;
+        for _ in 0..VERIFY_MAX_ROWS {
+            if sim.plan_kind().is_none() {
+                rests = true;
+                break;
+            }
+            let state = sim.step();
+            widen(state, lo, hi, false);
+        }
+        if !rests {
+            for (i, l) in limits.iter().enumerate() {
+                lo[i] = lo[i].min(l.min);
+                hi[i] = hi[i].max(l.max);
+            }
+        }
+        self.sim = Some(sim);
     }
 
     /// An error unless `q` keeps the margin.

@@ -28,6 +28,7 @@
 //! their own time stamps are only checked for order, so the output's timing is independent of the glove's rate and
 //! jitter. Staleness is measured in control time, from the step at which the last good input was pushed.
 
+pub mod bimanual;
 pub mod calibration;
 pub mod engage;
 pub mod guard;
@@ -53,11 +54,12 @@ use crate::ik::{IkStatus, Seed, Solver, SolverConfig};
 use crate::limits::JointLimits;
 use crate::robot::Robot;
 
+pub use bimanual::{Bimanual, BimanualError};
 pub use calibration::{
     Calibration, CalibrationError, OperatorBody, RobotReference, SAVED_CALIBRATION_VERSION, SavedCalibration,
     SavedCalibrationError, WORKSPACE_MARGIN, fit_bend_calibration, reference_configuration,
 };
-pub use guard::{GuardError, SafetyConfig, Workspace};
+pub use guard::{GuardError, OtherArm, SafetyConfig, Workspace};
 pub use trajectory::{JointState, Synchronisation, TrajectoryGenerator, TrajectoryStats};
 
 /// Names of the three flexion joints of each long finger, proximal first.
@@ -473,6 +475,10 @@ pub struct Pipeline {
     /// A tool target was clamped onto the workspace since the previous row.
     #[serde(default)]
     workspace_limited: bool,
+    /// The other arm's latest joint box of a shared world (rad; see [`Pipeline::set_other_arm_box`]), applied
+    /// again when the guard is rebuilt (after a clone or a deserialisation).
+    #[serde(default)]
+    other_arm_box: Option<(Vec<f64>, Vec<f64>)>,
     stats: PipelineStats,
     row: TrajectoryRow,
     #[serde(skip)]
@@ -502,12 +508,23 @@ fn workspace_of(config: &PipelineConfig, q: &[f64]) -> Result<Option<Workspace>,
 
 /// Builds the guard of a configuration at the arm position `q` (rad), checking that `q` keeps the margin.
 fn build_guard(config: &PipelineConfig, q: &[f64]) -> Result<Option<Box<guard::Guard>>, GuardError> {
+    let mut g = build_guard_unchecked(config)?;
+    if let Some(g) = g.as_deref_mut() {
+        g.check_start(q)?;
+    }
+    Ok(g)
+}
+
+/// [`build_guard`] without the check of the start (with another arm, at its configured start).
+fn build_guard_unchecked(config: &PipelineConfig) -> Result<Option<Box<guard::Guard>>, GuardError> {
     let Some(safety) = &config.safety else {
         return Ok(None);
     };
     let model = config.robot.collision_model(&safety.scene)?;
     let mut g = guard::Guard::new(model, safety)?;
-    g.check_start(q)?;
+    if let Some(other) = &safety.other_arm {
+        g.add_other_arm(other)?;
+    }
     Ok(Some(Box::new(g)))
 }
 
@@ -637,6 +654,7 @@ impl Pipeline {
             plan_verified: false,
             workspace,
             workspace_limited: false,
+            other_arm_box: None,
             stats: PipelineStats::default(),
             row: TrajectoryRow {
                 t: config.start_time_s,
@@ -1029,7 +1047,15 @@ impl Pipeline {
             // The configuration was checked when the guard was first built; the arm's position may have moved,
             // and it kept the margin (the guard's invariant), so building again cannot fail but on a changed file.
             let q = self.arm.state().pos.clone();
-            self.guard.0 = build_guard(&self.config, &q).ok().flatten();
+            self.guard.0 = if self.other_arm_box.is_some() {
+                // The other arm is where it was last set, not at its configured start.
+                build_guard_unchecked(&self.config).ok().flatten()
+            } else {
+                build_guard(&self.config, &q).ok().flatten()
+            };
+            if let (Some(g), Some((lo, hi))) = (self.guard.0.as_deref_mut(), &self.other_arm_box) {
+                g.set_other_box(lo, hi);
+            }
         }
         self.guard.0.as_deref_mut()
     }
