@@ -452,10 +452,7 @@ impl Emulator {
     }
 
     fn motion_and_pose(&self, t: f64) -> (scenario::Motion, skeleton::SkeletonPose) {
-        let motion = match self.config.side {
-            Side::Left => self.trajectory.motion(t),
-            Side::Right => self.trajectory.motion(t).mirrored(),
-        };
+        let motion = self.trajectory.motion_of(t, self.config.side);
         let [yaw, pitch, roll] = motion.hand_angles;
         let hand = Body::translating(UnitQuaternion::identity(), motion.hand_position)
             .joint(&Vector3::z_axis(), yaw)
@@ -611,5 +608,54 @@ impl Iterator for Emulator {
             self.config.gap.is_some() || (self.config.glove == GloveKind::Bend && self.config.dropout_rate > 0.0);
         let lower = if lossy { 0 } else { left };
         (lower, Some(left))
+    }
+}
+
+/// Both hands of one operator from one configuration and one seed (issue 19): the left hand plays the scenario as
+/// written, the right hand in mirror image ([`Side::Right`]), or each its own part of a two-handed scenario
+/// ([`Scenario::TWO_HANDED`]; the scenario's seeded parameters, such as the meeting point, are shared). Both
+/// gloves come from the same seed, so the right glove's parts are the left's (mirrored with the hand). An iterator
+/// of `[left, right]` sample pairs, one per sample time; a sample lost on either glove (a gap, a dropped bend
+/// frame) is `None`.
+#[derive(Debug, Clone)]
+pub struct TwoHands {
+    hands: [Emulator; 2],
+    next: u64,
+}
+
+impl TwoHands {
+    /// Both hands of `config` (its [`EmulatorConfig::side`] is ignored).
+    pub fn new(config: EmulatorConfig) -> Result<Self, EmulatorError> {
+        let left = Emulator::new(EmulatorConfig { side: Side::Left, ..config.clone() })?;
+        let right = Emulator::new(EmulatorConfig { side: Side::Right, ..config })?;
+        Ok(Self { hands: [left, right], next: 0 })
+    }
+
+    /// The two emulators, left then right.
+    pub fn hands(&self) -> &[Emulator; 2] {
+        &self.hands
+    }
+
+    /// The ground truth of both hands at time `t` (s), labelled with `seq`.
+    pub fn truth_at(&self, t: f64, seq: u64) -> [GroundTruth; 2] {
+        [self.hands[0].truth_at(t, seq), self.hands[1].truth_at(t, seq)]
+    }
+
+    /// The number of sample times.
+    pub fn n_samples(&self) -> u64 {
+        self.hands[0].n_samples()
+    }
+}
+
+impl Iterator for TwoHands {
+    type Item = [Option<Sample>; 2];
+
+    fn next(&mut self) -> Option<[Option<Sample>; 2]> {
+        if self.next >= self.n_samples() {
+            return None;
+        }
+        let k = self.next;
+        self.next += 1;
+        Some([self.hands[0].sample(k), self.hands[1].sample(k)])
     }
 }

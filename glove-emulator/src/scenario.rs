@@ -47,6 +47,15 @@ pub enum Scenario {
     /// An operator who attacks the collision guard: large elbow motions across the body, the hand swept from far
     /// left to far right of the body and up and down, rolling.
     ElbowSweep,
+    /// Two hands (issue 19): the left hand grasps an object at its home, brings it to the middle in front of the
+    /// chest, the right hand comes to meet it, grasps it, the left releases, and both go home (the right holding).
+    Handover,
+    /// Two hands: both reach to one seeded point ahead of the chest, hold it between them (palms facing, 0.2 m
+    /// apart, as around a box), and return.
+    BothReach,
+    /// Two hands: the hands cross in front of the chest (the left above, the right below), hold crossed, uncross
+    /// and come home.
+    Cross,
 }
 
 impl Scenario {
@@ -65,6 +74,15 @@ impl Scenario {
     /// workspace on purpose, through tables and bodies).
     pub const ATTACKS: [Scenario; 3] = [Scenario::TablePush, Scenario::SelfReach, Scenario::ElbowSweep];
 
+    /// The two-handed scenarios (not in [`Scenario::ALL`]: each hand's part differs, see
+    /// [`Trajectory::motion_of`]). Every other scenario is played by either hand alone.
+    pub const TWO_HANDED: [Scenario; 3] = [Scenario::Handover, Scenario::BothReach, Scenario::Cross];
+
+    /// Whether the scenario is written for two hands.
+    pub fn is_two_handed(self) -> bool {
+        Scenario::TWO_HANDED.contains(&self)
+    }
+
     /// The scenario's name on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
@@ -78,6 +96,9 @@ impl Scenario {
             Scenario::TablePush => "table-push",
             Scenario::SelfReach => "self-reach",
             Scenario::ElbowSweep => "elbow-sweep",
+            Scenario::Handover => "handover",
+            Scenario::BothReach => "both-reach",
+            Scenario::Cross => "cross",
         }
     }
 
@@ -94,6 +115,9 @@ impl Scenario {
             Scenario::TablePush => 8.0,
             Scenario::SelfReach => 8.0,
             Scenario::ElbowSweep => 10.0,
+            Scenario::Handover => 9.0,
+            Scenario::BothReach => 7.0,
+            Scenario::Cross => 9.0,
         }
     }
 }
@@ -108,7 +132,7 @@ impl fmt::Display for Scenario {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
     "unknown scenario {0:?} (expected one of open-close, pinch, point, wave, reach-grasp, random, calibration, \
-     table-push, self-reach, elbow-sweep)"
+     table-push, self-reach, elbow-sweep, handover, both-reach, cross)"
 )]
 pub struct UnknownScenario(pub String);
 
@@ -118,6 +142,7 @@ impl FromStr for Scenario {
         Scenario::ALL
             .into_iter()
             .chain(Scenario::ATTACKS)
+            .chain(Scenario::TWO_HANDED)
             .find(|sc| sc.name() == s)
             .ok_or_else(|| UnknownScenario(s.to_owned()))
     }
@@ -306,6 +331,9 @@ pub struct Trajectory {
     reaches: Vec<Reach>,
     /// Random scenario: position (3), angles (3), closure per finger (5), deviation per finger (5), spread (5).
     sines: Vec<SineSum>,
+    /// Two-handed scenarios: the seeded meeting point in front of the chest (operator frame, m; `y` is the offset
+    /// from the middle).
+    meet: [f64; 3],
 }
 
 impl Trajectory {
@@ -346,7 +374,79 @@ impl Trajectory {
             }
             _ => {}
         }
-        Self { scenario, reaches, sines }
+        let mut meet = [0.40, 0.0, -0.27];
+        if scenario.is_two_handed() {
+            meet = [rng.random_range(0.36..0.44), rng.random_range(-0.03..0.03), rng.random_range(-0.30..-0.22)];
+        }
+        Self { scenario, reaches, sines, meet }
+    }
+
+    /// The motion of one hand at time `t` (s): for a one-handed scenario the scenario as written for the left
+    /// hand, or its mirror image for the right ([`Motion::mirrored`]); for a two-handed one each hand's own part
+    /// ([`Scenario::TWO_HANDED`]), in the operator frame.
+    pub fn motion_of(&self, t: f64, side: crate::Side) -> Motion {
+        match (side, self.scenario.is_two_handed()) {
+            (crate::Side::Left, _) => self.motion(t),
+            (crate::Side::Right, false) => self.motion(t).mirrored(),
+            // The right hand's part is written as a left hand would play it on the mirrored side.
+            (crate::Side::Right, true) => self.duet(t, 1).mirrored(),
+        }
+    }
+
+    /// A two-handed scenario's part of hand `role` (0 the left hand, 1 the right hand written as its mirror image:
+    /// `y` towards the hand's own side), as a left hand's motion.
+    fn duet(&self, t: f64, role: usize) -> Motion {
+        let zero = Jet::constant(0.0);
+        let all = |c: Jet| std::array::from_fn(|f| synergy(f, c, zero));
+        let [mx, my, mz] = self.meet;
+        // `y` of the meeting point seen from this hand's side (the right hand's part is mirrored afterwards).
+        let my = if role == 0 { my } else { -my };
+        let go = |knots: &[(f64, [f64; 3])]| -> [Jet; 3] {
+            std::array::from_fn(|i| keyframes(t, &knots.iter().map(|(k, p)| (*k, p[i])).collect::<Vec<_>>()))
+        };
+        match self.scenario {
+            Scenario::Handover => {
+                // The hands meet 0.2 m apart (0.1 m either side of the point), palms facing.
+                let at = [mx, my + 0.10, mz];
+                let pos = go(&[(0.0, HOME), (1.0, HOME), (2.5, at), (5.0, at), (6.5, HOME), (9.0, HOME)]);
+                let turn = keyframes(t, &[(0.0, 0.0), (1.0, 0.0), (2.5, -70.0 * DEG), (5.0, -70.0 * DEG), (6.5, 0.0)]);
+                // The giver (left) holds from 0.2 s and lets go at 4 s; the taker (right) closes at 3.2 s and
+                // releases at home at 7 s.
+                let c = if role == 0 {
+                    min_jerk(t, 0.2, 0.8) * 0.6 - min_jerk(t, 4.0, 4.6) * 0.5
+                } else {
+                    min_jerk(t, 0.0, 0.5) * 0.1 + min_jerk(t, 3.2, 3.8) * 0.5 - min_jerk(t, 7.0, 7.6) * 0.5
+                };
+                Motion { hand_position: pos, hand_angles: [zero, zero, turn], hand_base: palm_down(), fingers: all(c) }
+            }
+            Scenario::BothReach => {
+                // Both hands to the point, 0.2 m apart around it, held, back.
+                let at = [mx + 0.06, my + 0.10, mz + 0.06];
+                let pos = go(&[(0.0, HOME), (1.0, HOME), (2.5, at), (4.5, at), (6.0, HOME), (7.0, HOME)]);
+                let turn = keyframes(t, &[(0.0, 0.0), (1.0, 0.0), (2.5, -80.0 * DEG), (4.5, -80.0 * DEG), (6.0, 0.0)]);
+                let c = min_jerk(t, 2.3, 2.9) * 0.45 - min_jerk(t, 4.3, 4.9) * 0.45 + 0.1;
+                Motion { hand_position: pos, hand_angles: [zero, zero, turn], hand_base: palm_down(), fingers: all(c) }
+            }
+            Scenario::Cross => {
+                // The left hand rises 0.09 m above the middle and the right one sinks 0.09 m below it (1-2 s), both
+                // cross to the other side of the body (2-3.5 s), hold crossed, uncross (4.5-6 s) and come back to
+                // their height (6-7 s).
+                let dz = if role == 0 { 0.09 } else { -0.09 };
+                let x =
+                    keyframes(t, &[(0.0, HOME[0]), (2.0, HOME[0]), (3.5, mx - 0.03), (4.5, mx - 0.03), (6.0, HOME[0])]);
+                let y =
+                    keyframes(t, &[(0.0, HOME[1]), (2.0, HOME[1]), (3.5, -HOME[1]), (4.5, -HOME[1]), (6.0, HOME[1])]);
+                let z = keyframes(t, &[(0.0, HOME[2]), (1.0, HOME[2]), (2.0, mz + dz), (6.0, mz + dz), (7.0, HOME[2])]);
+                let yaw = keyframes(t, &[(0.0, 0.0), (2.0, 0.0), (3.5, -30.0 * DEG), (4.5, -30.0 * DEG), (6.0, 0.0)]);
+                Motion {
+                    hand_position: [x, y, z],
+                    hand_angles: [yaw, zero, zero],
+                    hand_base: palm_down(),
+                    fingers: all(zero + 0.3),
+                }
+            }
+            _ => self.motion(t),
+        }
     }
 
     /// The scenario this trajectory plays.
@@ -467,6 +567,7 @@ impl Trajectory {
                     fingers: all(zero + 0.3),
                 }
             }
+            Scenario::Handover | Scenario::BothReach | Scenario::Cross => self.duet(t, 0),
             Scenario::ElbowSweep => {
                 // Far left to far right of the body and back every 4 s, up and down every 2.5 s, rolling.
                 let y = sine(t, 0.36, 0.25, 0.0) * min_jerk(t, 0.0, 1.0) + 0.08;
@@ -510,8 +611,57 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    /// The two-handed scenarios: both hands inside the human limits and reach, in front of the body, and each
+    /// doing its part: the hands meet 0.2 m apart (handover, both-reach), they cross and uncross (cross), and at
+    /// the end both are home.
+    #[test]
+    fn two_handed_scenarios_play_both_parts() {
+        use crate::Side;
+        for sc in Scenario::TWO_HANDED {
+            for seed in 0..4 {
+                let traj = Trajectory::new(sc, sc.default_seconds(), &mut ChaCha8Rng::seed_from_u64(seed));
+                let pos = |m: &Motion| Vector3::new(m.hand_position[0].v, m.hand_position[1].v, m.hand_position[2].v);
+                let mut closest = f64::INFINITY;
+                let mut crossed = false;
+                let mut t = 0.0;
+                while t <= sc.default_seconds() {
+                    let (l, r) = (traj.motion_of(t, Side::Left), traj.motion_of(t, Side::Right));
+                    for m in [&l, &r] {
+                        for (f, finger) in m.fingers.iter().enumerate() {
+                            let values = [finger.flexion[0], finger.flexion[1], finger.flexion[2]];
+                            for (j, v) in values.iter().enumerate() {
+                                let range = HUMAN_LIMITS[f][j];
+                                assert!(v.v >= range.min - 1e-12 && v.v <= range.max + 1e-12, "{sc} t {t}");
+                            }
+                        }
+                        let p = pos(m);
+                        assert!(p.norm() > 0.25 && p.norm() < 0.65 && p.x > 0.15, "{sc} t {t}: {p}");
+                    }
+                    let (pl, pr) = (pos(&l), pos(&r));
+                    closest = closest.min((pl - pr).norm());
+                    crossed |= pl.y < pr.y - 0.2;
+                    t += 0.01;
+                }
+                let end = sc.default_seconds();
+                let (pl, pr) = (pos(&traj.motion_of(end, Side::Left)), pos(&traj.motion_of(end, Side::Right)));
+                assert!((pl - Vector3::from(HOME)).norm() < 1e-9, "{sc}: left ends at {pl}");
+                assert!((pr - Vector3::new(HOME[0], -HOME[1], HOME[2])).norm() < 1e-9, "{sc}: right ends at {pr}");
+                match sc {
+                    Scenario::Handover | Scenario::BothReach => {
+                        assert!((closest - 0.2).abs() < 1e-9, "{sc}: closest {closest}");
+                        assert!(!crossed);
+                    }
+                    _ => assert!(crossed && closest > 0.15, "{sc}: crossed {crossed}, closest {closest}"),
+                }
+            }
+        }
+    }
+
     #[test]
     fn names_round_trip() {
+        for sc in Scenario::TWO_HANDED {
+            assert_eq!(sc.name().parse::<Scenario>().unwrap(), sc);
+        }
         for sc in Scenario::ALL {
             assert_eq!(sc.name().parse::<Scenario>().unwrap(), sc);
         }
