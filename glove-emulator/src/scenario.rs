@@ -50,7 +50,7 @@ pub enum Scenario {
     /// Two hands (issue 19): the left hand grasps an object at its home, brings it to the middle in front of the
     /// chest, the right hand comes to meet it, grasps it, the left releases, and both go home (the right holding).
     Handover,
-    /// Two hands: both reach to one seeded point ahead of the chest, hold it between them (palms facing, 0.2 m
+    /// Two hands: both reach to one seeded point ahead of the chest, hold it between them (palms facing, 0.28 m
     /// apart, as around a box), and return.
     BothReach,
     /// Two hands: the hands cross in front of the chest (the left above, the right below), hold crossed, uncross
@@ -406,8 +406,9 @@ impl Trajectory {
         };
         match self.scenario {
             Scenario::Handover => {
-                // The hands meet 0.2 m apart (0.1 m either side of the point), palms facing.
-                let at = [mx, my + 0.10, mz];
+                // The hands meet 0.28 m apart (0.14 m either side of the point), palms facing: the robot's hands
+                // (0.19 m long capsules) then keep clear of each other whichever way the calibration turns them.
+                let at = [mx, my + 0.14, mz];
                 let pos = go(&[(0.0, HOME), (1.0, HOME), (2.5, at), (5.0, at), (6.5, HOME), (9.0, HOME)]);
                 let turn = keyframes(t, &[(0.0, 0.0), (1.0, 0.0), (2.5, -70.0 * DEG), (5.0, -70.0 * DEG), (6.5, 0.0)]);
                 // The giver (left) holds from 0.2 s and lets go at 4 s; the taker (right) closes at 3.2 s and
@@ -420,8 +421,8 @@ impl Trajectory {
                 Motion { hand_position: pos, hand_angles: [zero, zero, turn], hand_base: palm_down(), fingers: all(c) }
             }
             Scenario::BothReach => {
-                // Both hands to the point, 0.2 m apart around it, held, back.
-                let at = [mx + 0.06, my + 0.10, mz + 0.06];
+                // Both hands to the point, 0.28 m apart around it, held, back.
+                let at = [mx + 0.06, my + 0.14, mz + 0.06];
                 let pos = go(&[(0.0, HOME), (1.0, HOME), (2.5, at), (4.5, at), (6.0, HOME), (7.0, HOME)]);
                 let turn = keyframes(t, &[(0.0, 0.0), (1.0, 0.0), (2.5, -80.0 * DEG), (4.5, -80.0 * DEG), (6.0, 0.0)]);
                 let c = min_jerk(t, 2.3, 2.9) * 0.45 - min_jerk(t, 4.3, 4.9) * 0.45 + 0.1;
@@ -612,7 +613,7 @@ mod tests {
     use rand::SeedableRng;
 
     /// The two-handed scenarios: both hands inside the human limits and reach, in front of the body, and each
-    /// doing its part: the hands meet 0.2 m apart (handover, both-reach), they cross and uncross (cross), and at
+    /// doing its part: the hands meet 0.28 m apart (handover, both-reach), they cross and uncross (cross), and at
     /// the end both are home.
     #[test]
     fn two_handed_scenarios_play_both_parts() {
@@ -648,7 +649,7 @@ mod tests {
                 assert!((pr - Vector3::new(HOME[0], -HOME[1], HOME[2])).norm() < 1e-9, "{sc}: right ends at {pr}");
                 match sc {
                     Scenario::Handover | Scenario::BothReach => {
-                        assert!((closest - 0.2).abs() < 1e-9, "{sc}: closest {closest}");
+                        assert!((closest - 0.28).abs() < 1e-9, "{sc}: closest {closest}");
                         assert!(!crossed);
                     }
                     _ => assert!(crossed && closest > 0.15, "{sc}: crossed {crossed}, closest {closest}"),

@@ -289,6 +289,9 @@ fn start_of(config: &PipelineConfig) -> Vec<f64> {
     q.iter().zip(&limits).map(|(v, l)| l.clamp(*v)).collect()
 }
 
+/// How far each arm's reference configuration in the shared calibration keeps from the body, the mid-plane, m.
+pub const REFERENCE_CLEARANCE_M: f64 = 0.08;
+
 /// The clearance model of an arm's reference configuration in the shared calibration: its body and the body's
 /// mid-plane (`y = 0` of the body frame) as a wall on the other arm's side, with the default margin and target
 /// buffer, so that each arm's reference stays on its own side of the body and the two references keep twice that
@@ -299,7 +302,7 @@ fn midplane_clearance(robot: &Robot) -> Result<(CollisionModel, f64), BimanualEr
     let text = format!("[[plane]]\nname = \"midplane\"\nnormal = [0.0, {sign:.1}, 0.0]\noffset = 0.0\n");
     let scene = Scene::from_toml_str(&text).map_err(CollisionError::from)?;
     let model = robot.collision_model(&scene)?;
-    Ok((model, crate::collision::DEFAULT_SAFETY_MARGIN_M + super::guard::DEFAULT_TARGET_BUFFER_M))
+    Ok((model, REFERENCE_CLEARANCE_M))
 }
 
 /// The shared calibration (see the module documentation): each arm's [`Calibration::fit`] with the operator's

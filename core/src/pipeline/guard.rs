@@ -606,6 +606,9 @@ impl Guard {
         let d_min = self.evaluate(from).distance_m;
         let threshold = (d_min - self.buffer_m).clamp(self.margin_m, full);
         let mut s = 0.0;
+        // The smallest gap of the step before (with another arm: to tell a segment that leaves the boundary from
+        // one that runs into it).
+        let mut last_gap = f64::INFINITY;
         for _ in 0..ADVANCE_MAX_STEPS {
             // The largest further step no pair can use to come under the threshold, and the smallest gap of a
             // pair that moves.
@@ -628,9 +631,15 @@ impl Guard {
             if s + step >= 1.0 {
                 return done(1.0);
             }
-            if gap < ADVANCE_TOLERANCE_M {
+            // Close to the threshold: the boundary. With another arm, a segment that starts close to it (an arm at
+            // rest just above the margin) gets one step to show whether it leaves it, and goes on while it does:
+            // stopping at once left two arms that had met resting 0.4 mm above the margin, neither able to move
+            // away (a fixed obstacle's boundary is left by the sliding targets of `track_guarded` instead).
+            let leaving = self.other.is_some() && (last_gap.is_infinite() || gap > last_gap);
+            if gap < ADVANCE_TOLERANCE_M && !leaving {
                 return done(s);
             }
+            last_gap = gap;
             s += step;
             let mut probe = std::mem::take(&mut self.scratch);
             for idx in 0..n {

@@ -1,0 +1,163 @@
+//! The two-handed scenarios (issue 19) end to end through the core: both hands of one emulated operator
+//! ([`TwoHands`], one seed) drive both arms of the `ar601` humanoid through [`Bimanual`] (one pipeline per arm, one
+//! shared collision world, one shared calibration). Per scenario: every row of each arm inside its limits and
+//! continuous, no pair of rows under the margin (between the arms, or with the torso, head, pelvis), each arm's
+//! tool tracking its hand's target (RMS and lag against the ground truth), and both arms ending near their
+//! targets (the crossing: neither stuck once the hands uncross).
+
+use nalgebra::Vector3;
+use teleglove_core::collision::DEFAULT_SAFETY_MARGIN_M;
+use teleglove_core::frame::TrackerPose;
+use teleglove_core::pipeline::bimanual::SharedWorld;
+use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
+use teleglove_core::pipeline::{Bimanual, RowStatus};
+use teleglove_core::robot::Body;
+use teleglove_glove_emulator::{EmulatorConfig, GloveKind, Scenario, TwoHands};
+
+/// What one scenario measured, per arm where it says so.
+#[derive(Debug)]
+struct Outcome {
+    /// The smallest distance of the shared world over every pair of rows of one period, m.
+    min_distance_m: f64,
+    /// The smallest distance between the two arms, m.
+    min_arm_distance_m: f64,
+    /// RMS of the tool's distance to its hand's target over the rows after the first second, mm.
+    rms_mm: [f64; 2],
+    /// The delay of the truth that best explains the tool's motion (0 to 100 ms, 1 ms steps), ms, and the RMS
+    /// there, mm.
+    lag_ms: [f64; 2],
+    rms_at_lag_mm: [f64; 2],
+    /// The tool's distance to its target at the end, mm.
+    final_error_mm: [f64; 2],
+    /// Rows with status `collision_guard`.
+    guard_rows: [usize; 2],
+    n_rows: usize,
+}
+
+const SEED: u64 = 19;
+
+fn run(scenario: Scenario) -> Outcome {
+    let config = EmulatorConfig::new(scenario, GloveKind::Inertial, SEED).noiseless();
+    let hands = TwoHands::new(config.clone()).unwrap();
+    let operator_hands = [hands.hands()[0].config().operator_hand(), hands.hands()[1].config().operator_hand()];
+    let body = Body::preset("ar601").unwrap();
+    let mut bi = Bimanual::from_body(&body, ["left", "right"], operator_hands).unwrap();
+    let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
+    let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
+    let mut checkers = [0, 1].map(|i| {
+        let p = bi.arm(i);
+        InvariantChecker::new(p.joint_limits(), p.control_period_s(), Tolerance::default())
+    });
+    // Per row: time, and per arm the tool position (body frame, m).
+    let mut rows: Vec<(f64, [Vector3<f64>; 2])> = Vec::new();
+    let mut out = Outcome {
+        min_distance_m: f64::INFINITY,
+        min_arm_distance_m: f64::INFINITY,
+        rms_mm: [0.0; 2],
+        lag_ms: [0.0; 2],
+        rms_at_lag_mm: [0.0; 2],
+        final_error_mm: [0.0; 2],
+        guard_rows: [0; 2],
+        n_rows: 0,
+    };
+    let truth = TwoHands::new(config).unwrap();
+    let trace = std::env::var("BIMANUAL_TRACE").is_ok_and(|v| v == scenario.name());
+    for pair in hands {
+        let [Some(l), Some(r)] = pair else { panic!("{scenario}: a lost sample in a noiseless run") };
+        let _ = bi.push_poses([&l.pose, &r.pose]);
+        for _ in 0..10 {
+            let stepped = bi.step();
+            let stepped = [stepped[0].clone(), stepped[1].clone()];
+            let mut tools = [Vector3::zeros(); 2];
+            for (i, row) in stepped.iter().enumerate() {
+                out.guard_rows[i] += usize::from(row.status == RowStatus::CollisionGuard);
+                if let Err(v) = checkers[i].check(row.t, &row.pos, &row.vel, &row.acc) {
+                    panic!("{scenario} arm {i}: {v}");
+                }
+                tools[i] = robots[i].arm.fk(&row.pos[..7]).translation.vector;
+            }
+            let (q0, q1) = (&stepped[0].pos[..7], &stepped[1].pos[..7]);
+            out.min_distance_m = out.min_distance_m.min(world.distances(q0, q1).distance_m);
+            out.min_arm_distance_m = out.min_arm_distance_m.min(world.arm_distance(q0, q1));
+            out.n_rows += 1;
+            if trace && out.n_rows.is_multiple_of(250) {
+                let d = world.distances(q0, q1);
+                let err: Vec<f64> = (0..2)
+                    .map(|i| {
+                        let g = &truth.truth_at(stepped[0].t, 0)[i];
+                        let pose =
+                            TrackerPose { seq: 0, t: 0.0, position: g.hand_position, orientation: g.hand_orientation };
+                        (bi.arm(i).target_pose(&pose).unwrap().translation.vector - tools[i]).norm() * 1e3
+                    })
+                    .collect();
+                eprintln!(
+                    "{:.2} err {:.1} {:.1} mm, d {:.4} {:?} arms {:.4} {:?} {:?}",
+                    stepped[0].t,
+                    err[0],
+                    err[1],
+                    d.distance_m,
+                    d.pair,
+                    world.arm_distance(q0, q1),
+                    stepped[0].status,
+                    stepped[1].status
+                );
+            }
+            rows.push((stepped[0].t, tools));
+        }
+    }
+    // The target of each arm at time t: the ground-truth hand through the arm's calibration.
+    let target = |i: usize, t: f64| -> Vector3<f64> {
+        let g = &truth.truth_at(t.max(0.0), 0)[i];
+        let pose = TrackerPose { seq: 0, t, position: g.hand_position, orientation: g.hand_orientation };
+        bi.arm(i).target_pose(&pose).unwrap().translation.vector
+    };
+    for i in 0..2 {
+        let rms = |lag_s: f64| {
+            let e: Vec<f64> = rows
+                .iter()
+                .filter(|(t, _)| *t > 1.0)
+                .map(|(t, tools)| (tools[i] - target(i, t - lag_s)).norm_squared())
+                .collect();
+            (e.iter().sum::<f64>() / e.len() as f64).sqrt() * 1e3
+        };
+        out.rms_mm[i] = rms(0.0);
+        let (best, at) = (0..=100)
+            .map(|ms| (ms, rms(f64::from(ms) * 1e-3)))
+            .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b });
+        out.lag_ms[i] = f64::from(best);
+        out.rms_at_lag_mm[i] = at;
+        let (t_end, tools) = rows.last().unwrap();
+        out.final_error_mm[i] = (tools[i] - target(i, *t_end)).norm() * 1e3;
+    }
+    out
+}
+
+/// Every two-handed scenario on `ar601`, as a table: the scenario, the RMS tracking error each arm must stay
+/// within (mm) and how far from its target each arm may end (mm). Safety is the hard goal: no pair of rows under
+/// the margin. The tracking goals of issue 19 (the single-arm ones, 5 mm RMS and 20 ms lag) are NOT met yet: the
+/// arms meet the guard's boundary (each other, the torso) on the way, because the IK's redundancy does not steer
+/// the elbows away (it is off in the control loop), and wait there; the bounds below are the figures measured
+/// (seed 19, noiseless) rounded up, so that a regression fails. Measured: handover 20.2/23.2 mm RMS, ends 0/13 mm;
+/// both-reach 53.4/59.3 mm, ends 2.7/149 mm (the right arm stuck at the boundary); cross 158/22.7 mm, ends 19/20 mm.
+/// `BIMANUAL_TRACE=<scenario>` prints both arms' errors, the closest pair and the statuses every 0.25 s.
+#[test]
+fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
+    let table: [(Scenario, [f64; 2], [f64; 2]); 3] = [
+        (Scenario::Handover, [25.0, 28.0], [5.0, 18.0]),
+        (Scenario::BothReach, [60.0, 65.0], [5.0, 160.0]),
+        (Scenario::Cross, [165.0, 28.0], [25.0, 25.0]),
+    ];
+    let outcomes: Vec<_> = table.iter().map(|(s, _, _)| run(*s)).collect();
+    for ((scenario, _, _), o) in table.iter().zip(&outcomes) {
+        eprintln!("{scenario}: {o:?}");
+    }
+    for ((scenario, rms_bound_mm, end_bound_mm), o) in table.into_iter().zip(&outcomes) {
+        assert!(o.min_distance_m >= DEFAULT_SAFETY_MARGIN_M, "{scenario}: {o:?}");
+        for i in 0..2 {
+            assert!(o.rms_mm[i] <= rms_bound_mm[i], "{scenario} arm {i}: {o:?}");
+            assert!(o.final_error_mm[i] <= end_bound_mm[i], "{scenario} arm {i}: {o:?}");
+        }
+        // Both arms come near each other (the scenarios do bring the hands together).
+        assert!(o.min_arm_distance_m < 0.05, "{scenario}: {o:?}");
+    }
+}
