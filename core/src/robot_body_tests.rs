@@ -134,3 +134,31 @@ fn a_two_chain_urdf_fills_a_body() {
     let err = Body::from_urdf(urdf, "duo", "torso", &[("left", "l1", "l_tip")]).unwrap_err();
     assert!(matches!(err, BodyError::UrdfMovingBase { .. }), "{err}");
 }
+
+/// The IK of the mirrored arm gives the same joints for the mirrored target (tracking from mirrored seeds).
+#[test]
+fn the_mirrored_arm_solves_the_mirrored_target_alike() {
+    let body = Body::preset("ar601").unwrap();
+    let (left, right) = (&body.arm("left").unwrap().robot, &body.arm("right").unwrap().robot);
+    let mut sl = crate::ik::Solver::with_config(&left.arm, crate::pipeline::tracking_ik_config());
+    let mut sr = crate::ik::Solver::with_config(&right.arm, crate::pipeline::tracking_ik_config());
+    let m = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+    let n = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+    let (mut ql, mut qr) = (vec![0.0, 0.5, 0.0, 1.2, 0.0, 0.6, 0.0], vec![0.0, 0.5, 0.0, 1.2, 0.0, 0.6, 0.0]);
+    let mut worst = 0.0f64;
+    for k in 1..=300u32 {
+        // A smooth path of targets: the left arm's FK along a path of joints, mirrored for the right.
+        let t = f64::from(k) * 0.01;
+        let qp =
+            [0.3 * t.sin(), 0.5 + 0.3 * (0.7 * t).sin(), 0.2 * (1.3 * t).cos(), 1.2 + 0.4 * t.sin(), 0.1, 0.6, 0.1 * t];
+        let tl = left.arm.fk(&qp);
+        let r = m * tl.rotation.to_rotation_matrix().into_inner() * n;
+        let tr = crate::kinematics::pose_from_matrix(r, m * tl.translation.vector);
+        let a = sl.solve(&tl, crate::ik::Seed::Joints(&ql));
+        let b = sr.solve(&tr, crate::ik::Seed::Joints(&qr));
+        (ql, qr) = (a.q.clone(), b.q.clone());
+        let d = a.q.iter().zip(&b.q).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        worst = worst.max(d);
+    }
+    assert!(worst < 1e-6, "left and right IK differ by {worst} rad");
+}

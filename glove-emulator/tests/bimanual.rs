@@ -90,6 +90,19 @@ fn run(scenario: Scenario) -> Outcome {
                         (bi.arm(i).target_pose(&pose).unwrap().translation.vector - tools[i]).norm() * 1e3
                     })
                     .collect();
+                let views: Vec<String> = (0..2)
+                    .map(|i| {
+                        let q = if i == 0 { q0.to_vec() } else { q1.to_vec() };
+                        bi.with_arm(i, |p| {
+                            p.collision_model().map_or(String::new(), |m| {
+                                let d = m.distances(&q);
+                                let name = |b| m.body_name(b).to_string();
+                                format!("{:.4} {:?}", d.distance_m, d.pair.map(|(a, b)| (name(a), name(b))))
+                            })
+                        })
+                    })
+                    .collect();
+                eprintln!("   guard views: {views:?}");
                 eprintln!(
                     "{:.2} err {:.1} {:.1} mm, d {:.4} {:?} arms {:.4} {:?} {:?}",
                     stepped[0].t,
@@ -137,15 +150,15 @@ fn run(scenario: Scenario) -> Outcome {
 /// the margin. The tracking goals of issue 19 (the single-arm ones, 5 mm RMS and 20 ms lag) are NOT met yet: the
 /// arms meet the guard's boundary (each other, the torso) on the way, because the IK's redundancy does not steer
 /// the elbows away (it is off in the control loop), and wait there; the bounds below are the figures measured
-/// (seed 19, noiseless) rounded up, so that a regression fails. Measured: handover 20.2/23.2 mm RMS, ends 0/13 mm;
-/// both-reach 53.4/59.3 mm, ends 2.7/149 mm (the right arm stuck at the boundary); cross 158/22.7 mm, ends 19/20 mm.
+/// (seed 19, noiseless) rounded up, so that a regression fails. Measured: handover 7.4/22.1 mm RMS, ends 9.0/3.0 mm;
+/// both-reach 14.1/75.6 mm, ends 0.9/183 mm (the right arm stuck); cross 161/26.5 mm, ends 19.3/18.0 mm.
 /// `BIMANUAL_TRACE=<scenario>` prints both arms' errors, the closest pair and the statuses every 0.25 s.
 #[test]
 fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
     let table: [(Scenario, [f64; 2], [f64; 2]); 3] = [
-        (Scenario::Handover, [25.0, 28.0], [5.0, 18.0]),
-        (Scenario::BothReach, [60.0, 65.0], [5.0, 160.0]),
-        (Scenario::Cross, [165.0, 28.0], [25.0, 25.0]),
+        (Scenario::Handover, [10.0, 25.0], [12.0, 6.0]),
+        (Scenario::BothReach, [17.0, 80.0], [3.0, 190.0]),
+        (Scenario::Cross, [165.0, 30.0], [22.0, 21.0]),
     ];
     let outcomes: Vec<_> = table.iter().map(|(s, _, _)| run(*s)).collect();
     for ((scenario, _, _), o) in table.iter().zip(&outcomes) {

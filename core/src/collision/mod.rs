@@ -71,6 +71,12 @@ pub const MAX_BODIES: usize = MAX_DOF + 2;
 /// The largest number of shapes on moving bodies.
 pub const MAX_MOVING_SHAPES: usize = 64;
 
+/// How many capsules stand for each moving shape of the other arm of a shared world: its motion envelope is cut
+/// into this many consecutive stretches of rows, each covered by its own capsule (see
+/// [`CollisionModel::add_other_arm`], [`crate::pipeline::Pipeline::motion_envelope`]). Measured on the two-handed
+/// scenarios, 4 pieces tracked no better than 1 (handover 13/17 against 7/22 mm RMS, both-reach 43/67 against 14/76).
+pub const OTHER_ARM_PIECES: usize = 1;
+
 /// The default safety margin: no two checked bodies closer than this, m (MoveIt Servo's scene threshold, pink's
 /// `d_min`).
 pub const DEFAULT_SAFETY_MARGIN_M: f64 = 0.020;
@@ -441,9 +447,10 @@ impl CollisionModel {
         })
     }
 
-    /// Adds another arm of the same body as obstacles (a shared world, issue 19): one capsule obstacle per shape
-    /// on `other`'s moving bodies (its links and hand; its own base shapes are not added: the body is this
-    /// model's base already), named `<prefix>.<body>`, checked against every moving body of this model. Both
+    /// Adds another arm of the same body as obstacles (a shared world, issue 19): [`OTHER_ARM_PIECES`] capsule
+    /// obstacles per shape on `other`'s moving bodies (its links and hand; its own base shapes are not added: the
+    /// body is this model's base already), named `<prefix>.<body>`, checked against every moving body of this
+    /// model. Both
     /// models must have the same world frame (the body frame of [`crate::robot::Body`]). The capsules start at
     /// `other`'s zero configuration; [`CollisionModel::place_other_arm`] moves them. Replaces an arm added before.
     pub fn add_other_arm(&mut self, other: &CollisionModel, prefix: &str) {
@@ -468,7 +475,8 @@ impl CollisionModel {
         }
         let first = self.fixed.len();
         let n = self.dof();
-        for m in &other.moving {
+        let pieces: Vec<MovingShape> = (0..OTHER_ARM_PIECES).flat_map(|_| other.moving.iter().cloned()).collect();
+        for m in &pieces {
             let idx = self.obstacle_names.len();
             self.obstacle_names.push(format!("{prefix}.{}", other.body_name(BodyId::Link(m.body))));
             let j = self.fixed.len() as u16;
@@ -479,7 +487,7 @@ impl CollisionModel {
                 self.pair_body.push(mine.body);
             }
         }
-        self.other = Some(OtherSlots { first, shapes: other.moving.clone() });
+        self.other = Some(OtherSlots { first, shapes: pieces });
         let zero = vec![0.0; other.dof()];
         let none = vec![0.0; other.n_bodies()];
         self.place_other_arm(other, &zero, &none);
@@ -511,6 +519,50 @@ impl CollisionModel {
             let grow = inflation_m.get(m.body as usize).copied().unwrap_or(0.0);
             let c = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r + grow };
             self.fixed[slots.first + k].geom = FixedGeom::Capsule(c);
+        }
+        true
+    }
+
+    /// The number of shapes on moving bodies (links and hand).
+    pub fn n_moving_shapes(&self) -> usize {
+        self.moving.len()
+    }
+
+    /// The body (index: base, links, hand) of each moving shape, in the order of [`CollisionModel::moving_capsules`].
+    pub fn moving_shape_body(&self, k: usize) -> u8 {
+        self.moving[k].body
+    }
+
+    /// Every moving shape's capsule in the world frame for joint values `q` (rad) into `out` (at least
+    /// [`CollisionModel::n_moving_shapes`] long), in declaration order; `false` if a value is not finite.
+    /// Allocates nothing.
+    pub fn moving_capsules(&self, q: &[f64], out: &mut [Capsule]) -> bool {
+        let mut frames = [Tf::IDENTITY; MAX_BODIES];
+        if !self.fill_frames(q, &mut frames) {
+            return false;
+        }
+        for (o, m) in out.iter_mut().zip(&self.moving) {
+            let f = &frames[m.body as usize];
+            *o = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r };
+        }
+        true
+    }
+
+    /// Puts the other arm's capsules ([`CollisionModel::add_other_arm`]) where `caps` says (world frame,
+    /// [`OTHER_ARM_PIECES`] times one per moving shape of the other model, piece after piece, each in the other
+    /// model's shape order; each may be grown to cover a motion, see
+    /// [`crate::pipeline::Pipeline::motion_envelope`]). `false`, and nothing moved, without another arm, for a
+    /// wrong count, a non-finite value or a negative radius.
+    pub fn place_other_capsules(&mut self, caps: &[Capsule]) -> bool {
+        let Some(slots) = &self.other else {
+            return false;
+        };
+        let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+        if caps.len() != slots.shapes.len() || caps.iter().any(|c| !(finite(&c.a) && finite(&c.b) && c.r >= 0.0)) {
+            return false;
+        }
+        for (k, c) in caps.iter().enumerate() {
+            self.fixed[slots.first + k].geom = FixedGeom::Capsule(*c);
         }
         true
     }

@@ -3,31 +3,32 @@
 //! # The shared world
 //! Each arm's guard has the body (torso, neck, head, pelvis: its robot's base shapes) and the other arm's link
 //! and hand capsules as obstacles ([`OtherArm`] in its [`SafetyConfig`]). The other arm moves, so it is not placed
-//! at one configuration but as a **joint box** ([`Pipeline::set_other_arm_box`]): its capsules at the box's centre,
-//! each grown by how far its body can move inside the box (`Σᵢ Rᵢ,b·half_widthᵢ`, the guard's own sweep bound,
-//! [`CollisionModel::inflation_m`]). The box an arm publishes is its **motion box**
-//! ([`Pipeline::motion_box`]): every row of its current plan until rest (the plan, its coasting, the stop after
-//! it, stepped exactly as the arm will give them if no new target comes), each widened by the braking distance
-//! bound of its velocity and acceleration, so that a stop begun at any of those rows stays inside as well.
+//! at one configuration but as its **motion envelope** ([`Pipeline::set_other_arm_envelope`]): per shape, one
+//! capsule (world frame) that holds the shape at every row of the other arm's current plan until rest (the plan,
+//! its coasting, the stop after it, stepped exactly as the arm will give them if no new target comes) and in a
+//! stop begun at any of those rows (each row's braking distance bound through the sweep bound `Σᵢ Rᵢ,b·bᵢ`):
+//! [`Pipeline::motion_envelope`]. The FMU, which only knows the other arm's joints, can give a joint box instead
+//! ([`Pipeline::set_other_arm_box`]: the capsules grown by `Σᵢ Rᵢ,b·half_widthᵢ`, [`CollisionModel::inflation_m`]),
+//! or the other arm at rest ([`Pipeline::set_other_arm`]).
 //!
 //! # The rule (why no row comes under the margin between the arms)
-//! [`Bimanual`] steps the arms in a fixed order, the first then the second, and after every call into an arm
-//! (a pose, a glove frame, a control period) gives the other arm's guard that arm's new motion box. Every new plan
-//! of an arm is checked by its guard (as for a single arm: its next row can brake clear, or every row until rest
-//! keeps the margin) against the other arm's box *as it is then*. So at any time, of the two current plans, the
-//! one taken later was checked against a box that holds every row the other arm can give while its plan stands
-//! (including any stop from it), and a plan that ends (replaced, or stopped) ends inside its own box. By
-//! induction from a safe start, every pair of rows keeps the margin. The row check of the arm whose plan was taken
-//! first may then see the other's box closer than the margin (the box is larger than the arm): it brakes or comes
-//! to rest, inside its box: safe, and the reason why an arm yields.
+//! [`Bimanual`] steps the two arms one after the other and, after every call into an arm (a pose, a glove
+//! frame, a control period), gives the other arm's guard that arm's new envelope. Every new plan of an arm is
+//! checked by its guard (as for a single arm: its next row can brake clear, or every row until rest keeps the
+//! margin) against the other arm's envelope *as it is then*. So at any time, of the two current plans, the one
+//! taken later was checked against an envelope that holds every row the other arm can give while its plan stands
+//! (including any stop from it), and a plan that ends (replaced, or stopped) ends inside its own envelope. By
+//! induction from a safe start, every pair of rows keeps the margin (property test over hostile pairs of
+//! streams). The guard of the arm whose plan was taken first may then see the other's envelope closer than the
+//! margin (the envelope is larger than the arm): it brakes or comes to rest, inside its own envelope: safe.
 //!
-//! **Who yields**: within a period the second arm is checked against the first arm's new plan, so when both
-//! arms move towards each other in the same period, the **second arm yields** (its plan is cut at the first's
-//! box, status `collision_guard`); across periods the arm that moves into the other's box yields, the one already
-//! there goes on. The order is fixed ([`Bimanual::new`]'s first configuration first) so that the outcome does not
-//! depend on timing; the demo and the bridge put the left arm first. The price of the boxes: an arm keeps the
-//! margin against the space the other arm could *still* reach by braking, which at 1 rad/s is a few centimetres;
-//! at rest the box is the arm itself.
+//! **Who yields**: the arm checked second. Within a pose pair or a period the second arm is checked against the
+//! first arm's new plan, so when both move towards each other at once the **second yields** (its target is cut
+//! at the first's envelope, status `collision_guard`); across periods the arm that moves into the other's
+//! envelope yields, the one already there goes on. The order **alternates** (the left arm first on even pose
+//! pairs and periods, the right first on odd ones), so that neither arm always yields; it depends on the count
+//! only, never on timing. The price of the envelopes: an arm keeps the margin against the space the other arm
+//! could still reach by braking, several centimetres at 1 rad/s; at rest the envelope is the arm itself.
 //!
 //! # One body frame for both hands
 //! [`Bimanual::nominal_calibration`] and [`Bimanual::calibrate`] map both hands with one map, from the operator's
@@ -47,7 +48,7 @@ use super::{
     OtherArm, Pipeline, PipelineConfig, PipelineError, Rejected, SafetyConfig, TrajectoryRow, guard_of_preset,
     robot_arm_length, robot_reference,
 };
-use crate::collision::{CollisionError, CollisionModel, MinDistance, Scene};
+use crate::collision::{Capsule, CollisionError, CollisionModel, MinDistance, Scene};
 use crate::frame::{GloveFrame, TrackerPose};
 use crate::hand::HandModel;
 use crate::pipeline::calibration::{
@@ -118,14 +119,18 @@ pub struct Bimanual {
     arms: [Pipeline; 2],
     /// The shared world's exact distances (no boxes), for reports and tests.
     world: SharedWorld,
-    /// Scratch: a motion box, rad.
+    /// Scratch: a motion box, rad, and a motion envelope.
     lo: Vec<f64>,
     hi: Vec<f64>,
+    envelope: Vec<Capsule>,
+    /// Control periods stepped and pose pairs taken (the order alternates with each).
+    n_periods: u64,
+    n_pushes: u64,
 }
 
 impl Bimanual {
-    /// Two pipelines from their configurations (the first is stepped first and so never yields to the second
-    /// within a period). Each configuration needs a guard; its [`SafetyConfig::other_arm`] is set here to the
+    /// Two pipelines from their configurations (checked one after the other, alternating; see the module
+    /// documentation). Each configuration needs a guard; its [`SafetyConfig::other_arm`] is set here to the
     /// other arm's robot at its start, so both robots must share a world frame (take them from one [`Body`]).
     /// Fails if either start breaks the margin (against the body, or against the other arm).
     pub fn new(first: PipelineConfig, second: PipelineConfig) -> Result<Bimanual, BimanualError> {
@@ -150,13 +155,21 @@ impl Bimanual {
         ];
         let world = SharedWorld::new([&robots[0], &robots[1]])?;
         let n = robots.iter().map(|r| r.arm.dof()).max().unwrap_or(0);
-        let mut bi = Bimanual { arms, world, lo: vec![0.0; n], hi: vec![0.0; n] };
+        let mut bi = Bimanual {
+            arms,
+            world,
+            lo: vec![0.0; n],
+            hi: vec![0.0; n],
+            envelope: Vec::new(),
+            n_periods: 0,
+            n_pushes: 0,
+        };
         bi.publish(0);
         bi.publish(1);
         Ok(bi)
     }
 
-    /// Both arms of `body` (`names[0]` stepped first), each with the operator hand of its side, the body's default
+    /// Both arms of `body` (`names[0]` first on even pose pairs and periods), each with the operator hand of its side, the body's default
     /// scene and the default guard, and one shared calibration ([`Bimanual::nominal_calibration`] for the nominal
     /// operator). The operator's left hand drives `names[0]`.
     pub fn from_body(body: &Body, names: [&str; 2], operator_hands: [HandModel; 2]) -> Result<Bimanual, BimanualError> {
@@ -227,7 +240,7 @@ impl Bimanual {
         &self.arms[i]
     }
 
-    /// Runs `f` on arm `i`'s pipeline and then gives the other arm its new motion box, so that the rule holds
+    /// Runs `f` on arm `i`'s pipeline and then gives the other arm its new motion envelope, so that the rule holds
     /// whatever `f` does (a clutch hold, a new calibration).
     pub fn with_arm<T>(&mut self, i: usize, f: impl FnOnce(&mut Pipeline) -> T) -> T {
         let out = f(&mut self.arms[i]);
@@ -235,13 +248,22 @@ impl Bimanual {
         out
     }
 
-    /// Takes one tracker pose per arm, first arm first (each arm's result as [`Pipeline::push_pose`]'s).
+    /// Takes one tracker pose per arm, the order alternating per pair (each arm's result as
+    /// [`Pipeline::push_pose`]'s, in arm order).
     pub fn push_poses(&mut self, poses: [&TrackerPose; 2]) -> [Result<(), Rejected>; 2] {
-        let a = self.arms[0].push_pose(poses[0]);
-        self.publish(0);
-        let b = self.arms[1].push_pose(poses[1]);
-        self.publish(1);
-        [a, b]
+        let [first, second] = if self.n_pushes.is_multiple_of(2) { [0, 1] } else { [1, 0] };
+        self.n_pushes += 1;
+        let a = self.arms[first].push_pose(poses[first]);
+        self.publish(first);
+        let b = self.arms[second].push_pose(poses[second]);
+        self.publish(second);
+        if first == 0 { [a, b] } else { [b, a] }
+    }
+
+    /// Which arm goes first in this period: `[0, 1]` on even periods, `[1, 0]` on odd ones (see the module
+    /// documentation: who yields).
+    fn order(&self) -> [usize; 2] {
+        if self.n_periods.is_multiple_of(2) { [0, 1] } else { [1, 0] }
     }
 
     /// Takes one glove frame per arm (the fingers are not in the shared world).
@@ -249,12 +271,14 @@ impl Bimanual {
         [self.arms[0].push_glove(frames[0]), self.arms[1].push_glove(frames[1])]
     }
 
-    /// Advances both arms one control period, first arm first, and returns both rows.
+    /// Advances both arms one control period, the order alternating per period, and returns both rows (arm order).
     pub fn step(&mut self) -> [&TrajectoryRow; 2] {
-        self.arms[0].step();
-        self.publish(0);
-        self.arms[1].step();
-        self.publish(1);
+        let [first, second] = self.order();
+        self.arms[first].step();
+        self.publish(first);
+        self.arms[second].step();
+        self.publish(second);
+        self.n_periods += 1;
         [self.arms[0].row(), self.arms[1].row()]
     }
 
@@ -267,14 +291,18 @@ impl Bimanual {
         self.world.distances(q0, q1)
     }
 
-    /// Gives the other arm arm `i`'s motion box.
+    /// Gives the other arm arm `i`'s motion envelope ([`Pipeline::motion_envelope`]).
     fn publish(&mut self, i: usize) {
-        let n = self.arms[i].n_arm_joints();
-        let (lo, hi) = (&mut self.lo[..n], &mut self.hi[..n]);
         let (a, b) = self.arms.split_at_mut(1);
         let (me, other) = if i == 0 { (&mut a[0], &mut b[0]) } else { (&mut b[0], &mut a[0]) };
-        me.motion_box(lo, hi);
-        other.set_other_arm_box(lo, hi);
+        me.motion_envelope(&mut self.envelope);
+        if !other.set_other_arm_envelope(&self.envelope) {
+            // Cannot happen for two guarded arms of one body; the box of its motion is the fallback.
+            let n = me.n_arm_joints();
+            let (lo, hi) = (&mut self.lo[..n], &mut self.hi[..n]);
+            me.motion_box(lo, hi);
+            other.set_other_arm_box(lo, hi);
+        }
     }
 }
 
@@ -330,7 +358,15 @@ fn shared_calibration_from(
             };
             Calibration::fit(references[arm], &op, &robot)
         };
-        let mut cal = fit(homes[arm]).map_err(|source| BimanualError::Calibration { arm, source })?;
+        // The second arm first tries the first arm's reference configuration as its seed: for a body whose arms
+        // are mirror images (and an operator whose hands are), it is the mirrored posture, and both arms then move
+        // alike (seeded from its own home, the right arm of `ar601` took another posture, and tracked worse).
+        let first_ref =
+            out.first().and_then(|c: &Calibration| c.reference_q.clone()).filter(|q| q.len() == homes[arm].len());
+        let mut cal = match first_ref.map(|q| fit(&q)) {
+            Some(Ok(c)) => c,
+            _ => fit(homes[arm]).map_err(|source| BimanualError::Calibration { arm, source })?,
+        };
         // The search is a local descent with the clearance as a soft cost: when its reference breaks the
         // clearance, search again from seeds with the shoulder turned (deterministic), and keep the first clear one.
         if let Some((model, c)) = clear[arm] {
@@ -409,6 +445,11 @@ impl SharedWorld {
     }
 }
 
+/// A capsule from its stored form `[a, b, r]` (m).
+pub(crate) fn capsule_from(c: &[f64; 7]) -> Capsule {
+    Capsule { a: Vector3::new(c[0], c[1], c[2]), b: Vector3::new(c[3], c[4], c[5]), r: c[6] }
+}
+
 impl Pipeline {
     /// The other arm of a shared world (see [`OtherArm`]) at rest at `q` (rad): [`Pipeline::set_other_arm_box`]
     /// with `lo = hi = q`.
@@ -433,15 +474,48 @@ impl Pipeline {
                 }
                 slot => *slot = Some((lo.to_vec(), hi.to_vec())),
             }
+            self.other_arm_capsules = None;
         } else if let Some(g) = self.guard.0.as_deref_mut() {
             let limits = self.config.safety.as_ref().and_then(|s| s.other_arm.as_ref()).map(|o| o.robot.arm.limits());
             if let Some(limits) = limits {
                 let (l, h): (Vec<f64>, Vec<f64>) = limits.iter().map(|l| (l.min, l.max)).unzip();
                 g.set_other_box(&l, &h);
                 self.other_arm_box = Some((l, h));
+                self.other_arm_capsules = None;
             }
         }
         ok
+    }
+
+    /// The other arm of a shared world as an envelope: one capsule per moving shape of the other arm (world frame,
+    /// its [`Pipeline::motion_envelope`]), each holding that shape wherever the other arm goes until the next call.
+    /// From now on every plan and row check of this arm keeps the margin against them (the latest envelope or box
+    /// replaces the one before). Bad capsules (wrong count, not finite, negative radius) put the other arm anywhere
+    /// inside its joint limits (fail-safe) and return `false`; `false` too without a guard or another arm.
+    pub fn set_other_arm_envelope(&mut self, caps: &[Capsule]) -> bool {
+        let ok = self.guard_mut().is_some_and(|g| g.set_other_capsules(caps));
+        if ok {
+            let flat = caps.iter().map(|c| [c.a.x, c.a.y, c.a.z, c.b.x, c.b.y, c.b.z, c.r]);
+            match &mut self.other_arm_capsules {
+                Some(v) if v.len() == caps.len() => v.iter_mut().zip(flat).for_each(|(o, c)| *o = c),
+                slot => *slot = Some(flat.collect()),
+            }
+            self.other_arm_box = None;
+        } else {
+            self.set_other_arm_box(&[], &[]);
+        }
+        ok
+    }
+
+    /// This arm's motion envelope (see [`super::guard`]'s `motion_envelope`): one world-frame capsule per moving
+    /// shape of its collision model, holding the shape at every row the arm gives from now on while its current
+    /// plan stands, and in a stop begun at any of them. Into `out` (cleared first); empty without a guard.
+    pub fn motion_envelope(&mut self, out: &mut Vec<Capsule>) {
+        out.clear();
+        self.guard_mut();
+        if let Some(g) = self.guard.0.as_deref_mut() {
+            g.motion_envelope(&self.arm, out);
+        }
     }
 
     /// This arm's motion box (rad, into `lo`, `hi`, one value per arm joint): a joint box that holds every row the

@@ -198,3 +198,42 @@ fn hands_driven_into_each_other_stop_short() {
     assert!(r.min_arm_distance_m < DEFAULT_SAFETY_MARGIN_M + 0.06, "the arms never got near: {r:?}");
     assert!(r.guard_rows[0] > 0 && r.guard_rows[1] > 0, "{r:?}");
 }
+
+/// Who yields: the left hand held still in front of the chest, the right hand driven through it. The arm that
+/// moves into the other's envelope is the one cut: the right tool stops short of its target, the left one stays
+/// where its hand is (the left arm may show `collision_guard` while the right's envelope is near, but it holds).
+#[test]
+fn the_arm_that_moves_into_the_other_yields() {
+    let c = Vector3::from(OperatorPair::default().centre());
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(0.5, 0.5, 0.5, -0.5));
+    let m = mirror_orientation([rot.w, rot.i, rot.j, rot.k]);
+    let rot_r = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(m[0], m[1], m[2], m[3]));
+    let held = c + Vector3::new(0.45, 0.06, 0.0);
+    let mut bi = ar601();
+    let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
+    let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
+    let (mut left_settled, mut left_drift, mut right_short) = (None, 0.0f64, 0.0f64);
+    for k in 0..300u64 {
+        let t = k as f64 * 0.01;
+        let y = -0.18 + 0.36 * ((t - 1.0) / 1.5).clamp(0.0, 1.0);
+        let (a, b) = (pose(k + 1, t, held, rot), pose(k + 1, t, c + Vector3::new(0.45, y, 0.0), rot_r));
+        let _ = bi.push_poses([&a, &b]);
+        for _ in 0..10 {
+            let rows = bi.step();
+            let (q0, q1) = (rows[0].pos[..7].to_vec(), rows[1].pos[..7].to_vec());
+            assert!(world.distances(&q0, &q1).distance_m >= DEFAULT_SAFETY_MARGIN_M);
+            let tool0 = robots[0].arm.fk(&q0).translation.vector;
+            if t >= 0.9 {
+                let settled = *left_settled.get_or_insert(tool0);
+                left_drift = left_drift.max((tool0 - settled).norm());
+            }
+            if t >= 2.5 {
+                // The right target is through the left hand by then.
+                let target = bi.arm(1).target_pose(&b).unwrap().translation.vector;
+                right_short = right_short.max((robots[1].arm.fk(&q1).translation.vector - target).norm());
+            }
+        }
+    }
+    assert!(left_drift < 0.002, "the held arm moved {left_drift} m");
+    assert!(right_short > 0.05, "the moving arm was not cut ({right_short} m short at most)");
+}

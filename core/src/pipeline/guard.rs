@@ -204,6 +204,9 @@ pub fn braking_distance_bound(l: &JointLimits, v: f64, a: f64) -> f64 {
 /// pass the braking bound).
 const VERIFY_MAX_ROWS: usize = 1500;
 
+/// The longest plan [`Guard::motion_envelope`] steps through, control periods (a longer one gives the whole reach).
+const ENVELOPE_MAX_ROWS: usize = 10_000;
+
 /// The guard's working state: the model and the last exact evaluation of every pair (see the module
 /// documentation).
 #[derive(Debug, Clone)]
@@ -243,6 +246,9 @@ pub(crate) struct Guard {
     /// The other arm of a shared world: its own model (for its frames and reach), and scratch for its placement
     /// (the box centre and half widths, rad, and the inflation per body, m).
     other: Option<Box<OtherModel>>,
+    /// Scratch of [`Guard::motion_envelope`]: every row's moving capsules, and each one's braking growth, m.
+    env_rows: Vec<crate::collision::Capsule>,
+    env_grow: Vec<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -302,6 +308,8 @@ impl Guard {
             slide_d: vec![0.0; model.n_pairs()],
             model,
             other: None,
+            env_rows: Vec::new(),
+            env_grow: Vec::new(),
         })
     }
 
@@ -347,6 +355,114 @@ impl Guard {
         self.pair_d.iter_mut().for_each(|d| *d = f64::NEG_INFINITY);
         self.anchor_lb = f64::NEG_INFINITY;
         true
+    }
+
+    /// Puts the other arm's capsules where `caps` says (see [`CollisionModel::place_other_capsules`]) and forgets
+    /// every cached distance; `false`, and nothing changed, without another arm or for bad capsules.
+    pub fn set_other_capsules(&mut self, caps: &[crate::collision::Capsule]) -> bool {
+        if self.other.is_none() || !self.model.place_other_capsules(caps) {
+            return false;
+        }
+        self.pair_d.iter_mut().for_each(|d| *d = f64::NEG_INFINITY);
+        self.anchor_lb = f64::NEG_INFINITY;
+        true
+    }
+
+    /// The motion envelope of `arm` (this guard's own arm) into `out`: capsules in the world frame that hold every
+    /// moving shape of the model at every row `arm` gives from now on while its plan stands (the rest of its plan,
+    /// its coasting and the stop after it, stepped on a copy of the generator as [`Guard::plan_is_safe`] does) and
+    /// in every stop begun at one of those rows. The rows are cut into
+    /// [`crate::collision::OTHER_ARM_PIECES`] consecutive stretches, and each stretch has one capsule per shape
+    /// (piece after piece, shapes in model order): its core is the shape's at the stretch's middle row; its radius grows by the farthest any row's core end gets from that core (a
+    /// capsule's core points are convex combinations of its ends, and the distance to a segment is convex) plus,
+    /// per row, how far a stop from it can take the body (`Σᵢ Rᵢ,b·bᵢ`, [`braking_distance_bound`] with the row
+    /// check's 5 %). A plan that does not rest within [`ENVELOPE_MAX_ROWS`] rows gives the capsules of the whole
+    /// reach (the joint box widened to the limits, see [`Guard::motion_box`]).
+    pub fn motion_envelope(&mut self, arm: &TrajectoryGenerator, out: &mut Vec<crate::collision::Capsule>) {
+        use crate::collision::{Capsule, distance::segment_segment_sq};
+        let k = self.model.n_moving_shapes();
+        let (n, nb) = (self.model.dof(), self.model.n_bodies());
+        let mut rows = std::mem::take(&mut self.env_rows);
+        let mut grow = std::mem::take(&mut self.env_grow);
+        rows.clear();
+        grow.clear();
+        let mut sim = self.sim.take().unwrap_or_else(|| arm.clone());
+        sim.copy_from(arm);
+        let limits = arm.limits().to_vec();
+        let mut caps = [Capsule::ZERO; crate::collision::MAX_MOVING_SHAPES];
+        let reach = self.model.reach_body_m().to_vec();
+        let mut push = |state: &super::trajectory::JointState, rows: &mut Vec<Capsule>, grow: &mut Vec<f64>| {
+            if !self.model.moving_capsules(&state.pos, &mut caps) {
+                return false;
+            }
+            rows.extend_from_slice(&caps[..k]);
+            for shape in 0..k {
+                let b = self.model.moving_shape_body(shape) as usize;
+                let mut g = 0.0;
+                for (i, l) in limits.iter().enumerate().take(n) {
+                    g += reach[i * nb + b] * (1.05 * braking_distance_bound(l, state.vel[i], state.acc[i]) + 1e-7);
+                }
+                grow.push(g);
+            }
+            true
+        };
+        let mut ok = push(sim.state(), &mut rows, &mut grow);
+        let mut rests = false;
+        for _ in 0..ENVELOPE_MAX_ROWS {
+            if !ok {
+                break;
+            }
+            if sim.plan_kind().is_none() {
+                rests = true;
+                break;
+            }
+            let state = sim.step();
+            ok = push(state, &mut rows, &mut grow);
+        }
+        self.sim = Some(sim);
+        out.clear();
+        let n_rows = rows.len() / k.max(1);
+        if !(ok && rests) || n_rows == 0 {
+            // Anywhere in the reach: the box widened to the limits.
+            let (mut lo, mut hi) = (vec![0.0; n], vec![0.0; n]);
+            for (i, l) in limits.iter().enumerate() {
+                (lo[i], hi[i]) = (l.min, l.max);
+            }
+            let centre: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
+            let half: Vec<f64> = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (b - a)).collect();
+            let mut inflation = vec![0.0; nb];
+            self.model.inflation_m(&half, &mut inflation);
+            self.model.moving_capsules(&centre, &mut caps);
+            for _ in 0..crate::collision::OTHER_ARM_PIECES {
+                for (shape, c) in caps.iter().enumerate().take(k) {
+                    let b = self.model.moving_shape_body(shape) as usize;
+                    out.push(Capsule { r: c.r + inflation[b], ..*c });
+                }
+            }
+        } else {
+            // Consecutive stretches of rows, one capsule each (the last stretches repeat when there are fewer
+            // rows than pieces).
+            let pieces = crate::collision::OTHER_ARM_PIECES;
+            for piece in 0..pieces {
+                let lo = (piece * n_rows / pieces).min(n_rows - 1);
+                let hi = ((piece + 1) * n_rows / pieces).clamp(lo + 1, n_rows);
+                let mid = (lo + hi) / 2;
+                for shape in 0..k {
+                    let core = rows[mid * k + shape];
+                    let mut extra = 0.0f64;
+                    for r in lo..hi {
+                        let c = &rows[r * k + shape];
+                        let da = segment_segment_sq(&c.a, &c.a, &core.a, &core.b).sqrt();
+                        let db = segment_segment_sq(&c.b, &c.b, &core.a, &core.b).sqrt();
+                        extra = extra.max(da.max(db) + grow[r * k + shape]);
+                    }
+                    // A relative 1e-9 and 1e-9 m for rounding.
+                    out.push(Capsule { r: core.r + extra * (1.0 + 1e-9) + 1e-9, ..core });
+                }
+            }
+        }
+        self.env_rows = rows;
+        self.env_grow = grow;
     }
 
     /// The joint box (rad) that holds every row `arm` gives from now on while its plan stands: the rest of its plan,

@@ -479,6 +479,10 @@ pub struct Pipeline {
     /// again when the guard is rebuilt (after a clone or a deserialisation).
     #[serde(default)]
     other_arm_box: Option<(Vec<f64>, Vec<f64>)>,
+    /// The other arm's latest envelope (capsules `[a, b, r]`, m; see [`Pipeline::set_other_arm_envelope`]), applied
+    /// again when the guard is rebuilt; it replaces the box when it is the later one.
+    #[serde(default)]
+    other_arm_capsules: Option<Vec<[f64; 7]>>,
     stats: PipelineStats,
     row: TrajectoryRow,
     #[serde(skip)]
@@ -655,6 +659,7 @@ impl Pipeline {
             workspace,
             workspace_limited: false,
             other_arm_box: None,
+            other_arm_capsules: None,
             stats: PipelineStats::default(),
             row: TrajectoryRow {
                 t: config.start_time_s,
@@ -1047,7 +1052,7 @@ impl Pipeline {
             // The configuration was checked when the guard was first built; the arm's position may have moved,
             // and it kept the margin (the guard's invariant), so building again cannot fail but on a changed file.
             let q = self.arm.state().pos.clone();
-            self.guard.0 = if self.other_arm_box.is_some() {
+            self.guard.0 = if self.other_arm_box.is_some() || self.other_arm_capsules.is_some() {
                 // The other arm is where it was last set, not at its configured start.
                 build_guard_unchecked(&self.config).ok().flatten()
             } else {
@@ -1055,6 +1060,10 @@ impl Pipeline {
             };
             if let (Some(g), Some((lo, hi))) = (self.guard.0.as_deref_mut(), &self.other_arm_box) {
                 g.set_other_box(lo, hi);
+            }
+            if let (Some(g), Some(caps)) = (self.guard.0.as_deref_mut(), &self.other_arm_capsules) {
+                let caps: Vec<crate::collision::Capsule> = caps.iter().map(bimanual::capsule_from).collect();
+                g.set_other_capsules(&caps);
             }
         }
         self.guard.0.as_deref_mut()
