@@ -223,6 +223,7 @@ mod tests {
     fn the_hand_names_the_side_and_both_hands_mirror() {
         let side =
             |argv: &[&str]| Cli::parse_from([&["emulate", "--out", "x"], argv].concat()).args.config().unwrap().side;
+        assert_eq!(side(&[]), Side::Left, "no --hand: the left hand plays, on the default key");
         assert_eq!(side(&["--hand", "left"]), Side::Left);
         assert_eq!(side(&["--hand", "right"]), Side::Right);
         assert_eq!(side(&["--hand", "glove2"]), Side::Left);

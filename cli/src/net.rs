@@ -98,11 +98,12 @@ pub struct PublishArgs {
     /// With --publish: the operator's name in the key space.
     #[arg(long, default_value = "alice")]
     pub operator: String,
-    /// The hand's name in the key space (`teleglove/<operator>/<hand>/...`). `left` and `right` also choose the
-    /// hand that plays the scenario (the scenarios are written for the left hand; the right plays their mirror
-    /// image), unless `--side` says otherwise.
-    #[arg(long = "hand", default_value = "right")]
-    pub hand_name: String,
+    /// The hand's name in the key space (`teleglove/<operator>/<hand>/...`; default `right`, the bridge's default
+    /// pair). Given as `left` or `right`, it also chooses the hand that plays the scenario (the scenarios are
+    /// written for the left hand; the right plays their mirror image), unless `--side` says otherwise. Not given,
+    /// the left hand plays (the one-arm presets are left arms) on the default key.
+    #[arg(long = "hand")]
+    pub hand_name: Option<String>,
     /// Which hand plays the scenario: left (as written) or right (mirrored). Default: the `--hand` name when it is
     /// left or right, else left.
     #[arg(long, value_parser = ["left", "right"])]
@@ -126,11 +127,11 @@ impl PublishArgs {
         match self.hands {
             Hands::Both => vec![("left".into(), Side::Left), ("right".into(), Side::Right)],
             Hands::One => {
-                let side = match self.side.as_deref().unwrap_or(&self.hand_name) {
-                    "right" => Side::Right,
+                let side = match self.side.as_deref().or(self.hand_name.as_deref()) {
+                    Some("right") => Side::Right,
                     _ => Side::Left,
                 };
-                vec![(self.hand_name.clone(), side)]
+                vec![(self.hand_name.clone().unwrap_or_else(|| "right".into()), side)]
             }
         }
     }
