@@ -157,6 +157,23 @@ pub struct SolverConfig {
     /// reconfiguring rows in `ik_bench feasible`, BENCHMARKS.md "Session 8: issue 15").
     #[serde(default = "default_reconfigure_step")]
     pub reconfigure_step_rad: f64,
+    /// The time between two tracking solves, s (the control loop's tracker period), or 0 when unknown. With it
+    /// the self-motion of a solve is also bounded by what the joints' acceleration and jerk limits leave after
+    /// the tracking motion (see [`SolverConfig::self_motion_limit_share`]), and the self-motion is taken from the
+    /// damped-least-squares answer (whose tracking step is then known) instead of the closed-form fast path.
+    #[serde(default)]
+    pub solve_period_s: f64,
+    /// With [`SolverConfig::solve_period_s`] `T`: the share `s` of each joint's limits a solve's motion may use.
+    /// Joint i's self-motion per solve is at most `½·max(0, s·a_i·T² − |Δtrack_i|)` and `½·s·j_i·T³` (rad),
+    /// `a_i` and `j_i` its acceleration (rad/s²) and jerk (rad/s³) limits and `Δtrack_i` the change of the
+    /// tracking step (rad per solve) since the previous solve (its acceleration times `T²`); the ½ because a
+    /// self-motion step that starts and one that stops change the joint's velocity by up to twice it.
+    #[serde(default = "default_self_motion_limit_share")]
+    pub self_motion_limit_share: f64,
+}
+
+fn default_self_motion_limit_share() -> f64 {
+    0.5
 }
 
 fn default_redundancy_rate() -> f64 {
@@ -194,6 +211,8 @@ impl Default for SolverConfig {
             redundancy_rate_rad: default_redundancy_rate(),
             self_motion_step_s: default_self_motion_step(),
             reconfigure_step_rad: default_reconfigure_step(),
+            solve_period_s: 0.0,
+            self_motion_limit_share: default_self_motion_limit_share(),
         }
     }
 }
@@ -218,6 +237,9 @@ pub struct Solver {
     rest_goal: Option<(u8, f64)>,
     /// Whether the previous solve was a step of a reconfiguration (the next one tries the goal first).
     reconfiguring: bool,
+    /// The previous solve's tracking step (its continuous answer minus its seed, without the self-motion), rad;
+    /// `None` after a cold solve or a reconfiguration.
+    last_track: Option<[f64; MAX_DOF]>,
 }
 
 impl Solver {
@@ -240,6 +262,7 @@ impl Solver {
             last_target: None,
             rest_goal: None,
             reconfiguring: false,
+            last_track: None,
         }
     }
 
@@ -334,6 +357,11 @@ impl Solver {
         let (mut cand, mut status) =
             self.select(&target_tf, &seed_q, cold, reconfiguring, still.then_some(&mut rest_goal));
         self.reconfiguring = status == IkStatus::Reconfiguring;
+        self.last_track = if cold || self.reconfiguring {
+            None
+        } else {
+            Some(cand.track.unwrap_or_else(|| std::array::from_fn(|i| cand.q[i] - seed_q[i])))
+        };
         self.rest_goal = rest_goal;
         let mut clamped = false;
         for (i, v) in cand.q.iter_mut().enumerate().take(n) {
@@ -410,6 +438,7 @@ impl Solver {
         if rest.is_none()
             && !reconfiguring
             && self.config.redundancy_rate_rad > 0.0
+            && self.config.solve_period_s <= 0.0
             && let Some((c, boundary)) = self.fast_track(target, seed)
             && self.reaches(c.residuals)
             && c.step <= if boundary { self.config.track_jump_rad.min(bound) } else { bound }
@@ -438,18 +467,23 @@ impl Solver {
             // the target moves, not near a singularity, where the branch the self-motion would choose can end
             // while the path crosses over.
             // With the redundancy resolution off there is no step to take.
+            let n = self.chain.dof();
+            let track: [f64; MAX_DOF] = std::array::from_fn(|i| if i < n { continuous.q[i] - seed[i] } else { 0.0 });
+            let caps = self.self_motion_caps(Some(&track));
             if self.config.redundancy_rate_rad > 0.0
                 && (rest.is_some() || !self.near_singular(&continuous.q))
-                && let Some(mut c) = self.redundant_track(target, &continuous.q, rest)
+                && let Some(mut c) = self.redundant_track(target, &continuous.q, rest, &caps)
             {
-                c.step = step(&c.q[..self.chain.dof()], &seed[..self.chain.dof()]);
+                c.step = step(&c.q[..n], &seed[..n]);
+                c.track = Some(track);
                 if ok(&c) {
                     return (c, IkStatus::Converged);
                 }
             }
-            return (continuous, IkStatus::Converged);
+            return (Candidate { track: Some(track), ..continuous }, IkStatus::Converged);
         }
-        match (self.redundant_track(target, seed, rest).filter(ok), ok(&continuous)) {
+        let caps = self.self_motion_caps(None);
+        match (self.redundant_track(target, seed, rest, &caps).filter(ok), ok(&continuous)) {
             (Some(c), true) if c.step < continuous.step => return (c, IkStatus::Converged),
             (_, true) => return (continuous, IkStatus::Converged),
             (Some(c), false) => return (c, IkStatus::Converged),
@@ -488,7 +522,7 @@ impl Solver {
         let mut buf = *seed;
         buf[..n].copy_from_slice(&q[..n]);
         let residuals = residuals(&self.fast.fk(&buf[..n]), target);
-        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations, srs: None }
+        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations, srs: None, track: None }
     }
 
     /// The straight joint-space line from `seed` towards `goal`, `max_step` rad (largest joint change) along it:
@@ -526,10 +560,30 @@ impl Solver {
         }
     }
 
-    /// Per joint, the largest self-motion of one solve, rad ([`SolverConfig::self_motion_step_s`] times the
-    /// joint's velocity limit).
-    fn self_motion_caps(&self) -> [f64; 7] {
-        std::array::from_fn(|i| self.limits.get(i).map_or(0.0, |l| l.max_vel * self.config.self_motion_step_s))
+    /// Per joint, the largest self-motion of one solve, rad: [`SolverConfig::self_motion_step_s`] times the
+    /// joint's velocity limit, and with [`SolverConfig::solve_period_s`] also the acceleration and jerk budget
+    /// left after the tracking step `track` (rad per solve; `None`: unknown, the previous solve's taken as it).
+    fn self_motion_caps(&self, track: Option<&[f64; MAX_DOF]>) -> [f64; 7] {
+        let t = self.config.solve_period_s;
+        let share = self.config.self_motion_limit_share.clamp(0.0, 1.0);
+        std::array::from_fn(|i| {
+            let Some(l) = self.limits.get(i) else { return 0.0 };
+            let vel_cap = l.max_vel * self.config.self_motion_step_s;
+            if !(t > 0.0 && t.is_finite()) {
+                return vel_cap;
+            }
+            // The tracking step's change since the previous solve (its acceleration times T²); unknown: 0 with a
+            // known previous step and the current one unknown, the whole budget when neither is known.
+            let d_track = match (track, &self.last_track) {
+                (Some(now), Some(before)) => (now[i] - before[i]).abs(),
+                (None, Some(_)) | (None, None) => 0.0,
+                (Some(_), None) => share * l.max_acc * t * t,
+            };
+            let acc_cap = 0.5 * (share * l.max_acc * t * t - d_track).max(0.0);
+            let jerk_cap = 0.5 * share * l.max_jerk * t * t * t;
+            let cap = vel_cap.min(acc_cap).min(jerk_cap);
+            if cap.is_finite() { cap } else { 0.0 }
+        })
     }
 
     /// Strategy: the continuous answer from the seed plus one self-motion step towards the objective's best (the
@@ -540,16 +594,16 @@ impl Solver {
         target: &Tf,
         seed: &[f64; MAX_DOF],
         rest: Option<&mut Option<(u8, f64)>>,
+        caps: &[f64; 7],
     ) -> Option<Candidate> {
         let rate = self.config.redundancy_rate_rad;
-        let caps = self.self_motion_caps();
         let score = |q: &[f64; 7]| self.score(q);
         let q = if let Some(an) = &self.analytic {
-            an.track_redundant(target, &seed[..7], rate, &caps, score, rest)?.q
+            an.track_redundant(target, &seed[..7], rate, caps, score, rest)?.q
         } else {
             let ow = self.offset_wrist.as_ref()?;
             let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
-            ow.track_redundant(target, &seed[..7], rate, &caps, bound, score)?
+            ow.track_redundant(target, &seed[..7], rate, caps, bound, score)?
         };
         Some(self.candidate(target, seed, &q, 0))
     }
@@ -560,7 +614,7 @@ impl Solver {
     fn fast_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<(Candidate, bool)> {
         let an = self.analytic.as_ref()?;
         let weights: [f64; 7] = std::array::from_fn(|i| 1.0 / (self.limits[i].max_vel * self.limits[i].max_vel));
-        let caps = self.self_motion_caps();
+        let caps = self.self_motion_caps(None);
         let (sol, boundary) =
             an.track_fast(target, &seed[..7], &weights, self.config.redundancy_rate_rad, &caps, |q| self.score(q))?;
         let mut c = self.candidate(target, seed, &sol.q, 0);
@@ -580,6 +634,7 @@ impl Solver {
             step: step(&out.q[..n], &seed[..n]),
             iterations: out.iterations,
             srs: None,
+            track: None,
         }
     }
 
@@ -651,6 +706,8 @@ struct Candidate {
     iterations: u32,
     /// The S-R-S branch and arm angle (rad) when the strategy knows them (else the solve describes the answer).
     srs: Option<(u8, f64)>,
+    /// The tracking step (continuous answer minus seed, rad) when the answer adds a self-motion to it.
+    track: Option<[f64; MAX_DOF]>,
 }
 
 /// The largest joint change between two configurations, rad.

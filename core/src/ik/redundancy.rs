@@ -48,7 +48,10 @@ const CLEARANCE_CAP_M: f64 = 0.2;
 ///   steeply near a limit);
 /// - the singularity term, the mean of `ln |sin θ|` over the closed-form singular angles (S-R-S: the shoulder's
 ///   and the wrist's middle joints in the spherical normal form, 0 at a singularity);
-/// - the clearance term, `min(clearance, 0.2 m)` in m, when a [`Clearance`] is set.
+/// - the clearance term, `min(clearance, 0.2 m)` in m, when a [`Clearance`] is set;
+/// - the reference-posture term, `−mean(((q − q_ref)/half-range)²)` (0 at the reference, dimensionless), when a
+///   reference posture is set (the pipeline sets the calibration's reference configuration, so that a held hand
+///   rests at one configuration near it, whatever the path there).
 ///
 /// Clone is cheap (the clearance is shared), and the objective is `Send + Sync`, so a [`super::Solver`] holding one
 /// can live in the pipeline and the FMU.
@@ -62,6 +65,10 @@ pub struct RedundancyObjective {
     pub clearance_weight: f64,
     /// The collision clearance, when the safety layer provides one.
     pub clearance: Option<Arc<dyn Clearance>>,
+    /// Weight of the reference-posture term (per unit of mean squared distance in half-ranges).
+    pub reference_weight: f64,
+    /// The reference posture, rad (one value per joint), when one is set.
+    pub reference: Option<Arc<[f64]>>,
 }
 
 impl std::fmt::Debug for RedundancyObjective {
@@ -71,15 +78,25 @@ impl std::fmt::Debug for RedundancyObjective {
             .field("singularity", &self.singularity)
             .field("clearance_weight", &self.clearance_weight)
             .field("clearance", &self.clearance.as_ref().map(|_| "set"))
+            .field("reference_weight", &self.reference_weight)
+            .field("reference", &self.reference)
             .finish()
     }
 }
 
 impl Default for RedundancyObjective {
     /// Joint limits first, singularities a tenth as much (the feasible-paths benchmark: 0.1 holds the most rows on
-    /// target of 0, 0.05, 0.1, 0.25 and 1 with the easy paths at 100 % on the paper arm), no clearance.
+    /// target of 0, 0.05, 0.1, 0.25 and 1 with the easy paths at 100 % on the paper arm), no clearance, no
+    /// reference posture (its weight 1: as strong as the limit term near the middle of the ranges).
     fn default() -> Self {
-        RedundancyObjective { limits: 1.0, singularity: 0.1, clearance_weight: 10.0, clearance: None }
+        RedundancyObjective {
+            limits: 1.0,
+            singularity: 0.1,
+            clearance_weight: 10.0,
+            clearance: None,
+            reference_weight: 1.0,
+            reference: None,
+        }
     }
 }
 
@@ -108,8 +125,27 @@ impl RedundancyObjective {
                 v += self.clearance_weight * CLEARANCE_CAP_M * d.signum();
             }
         }
+        if let Some(r) = &self.reference
+            && self.reference_weight != 0.0
+        {
+            v -= self.reference_weight * reference_term(q, r, limits);
+        }
         if v.is_nan() { f64::NEG_INFINITY } else { v }
     }
+}
+
+/// The mean over the joints of `((q − q_ref)/half-range)²` (a joint with a full turn or more counts its range as
+/// ±π); 0 at the reference posture.
+fn reference_term(q: &[f64], reference: &[f64], limits: &[JointLimits]) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for ((v, r), l) in q.iter().zip(reference).zip(limits) {
+        let half = (0.5 * (l.max - l.min)).min(std::f64::consts::PI).max(1e-9);
+        let u = (v - r) / half;
+        sum += u * u;
+        n += 1;
+    }
+    if n == 0 { 0.0 } else { sum / n as f64 }
 }
 
 /// The joint-limit term: the mean of `ln(1 − u²)` over the joints whose range is less than a full turn, with
@@ -259,5 +295,23 @@ mod tests {
         let nan = RedundancyObjective { clearance: Some(Arc::new(|_: &[f64]| f64::NAN)), ..o.clone() };
         assert!(nan.value(&[0.5], &[l], &[]).is_finite());
         let _ = format!("{o:?}");
+    }
+
+    #[test]
+    fn the_reference_posture_term_is_best_at_the_reference() {
+        let l = JointLimits { min: -1.0, max: 1.0, max_vel: 1.0, max_acc: 1.0, max_jerk: 1.0 };
+        let o = RedundancyObjective {
+            limits: 0.0,
+            singularity: 0.0,
+            reference: Some(Arc::from(vec![0.3, -0.2])),
+            ..RedundancyObjective::default()
+        };
+        let at = o.value(&[0.3, -0.2], &[l, l], &[]);
+        assert_eq!(at, 0.0);
+        for q in [[0.31, -0.2], [0.3, -0.19], [-0.5, 0.5]] {
+            assert!(o.value(&q, &[l, l], &[]) < at, "{q:?}");
+        }
+        // Off by 0.1 half-ranges in one of two joints: −0.01 / 2.
+        assert!((o.value(&[0.4, -0.2], &[l, l], &[]) + 0.005).abs() < 1e-12);
     }
 }

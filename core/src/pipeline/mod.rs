@@ -737,6 +737,13 @@ impl Pipeline {
             // The next pose's velocity estimate starts afresh.
             self.filter_fresh = true;
         }
+        if let Some(cache) = self.cache.0.as_mut() {
+            let objective = crate::ik::RedundancyObjective {
+                reference: reference_posture(Some(&calibration), self.ik_q.len()),
+                ..cache.solver.objective().clone()
+            };
+            cache.solver.set_objective(objective);
+        }
         self.config.calibration = Some(calibration.clone());
         self.calibration = calibration;
     }
@@ -1317,11 +1324,15 @@ impl Pipeline {
     }
 
     fn cache(&mut self) -> &mut CacheInner {
-        let config = &self.config;
+        let (config, calibration) = (&self.config, &self.calibration);
         self.cache.0.get_or_insert_with(|| {
+            let mut solver = tracking_solver(config);
+            // The calibration in use (the nominal one when the configuration has none).
+            let reference = reference_posture(Some(calibration), config.robot.arm.dof());
+            solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
             Box::new(CacheInner {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
-                solver: tracking_solver(config),
+                solver,
                 glove: GloveProcessor::new(config.glove_config()).ok(),
                 reach_m: None,
             })
@@ -1431,19 +1442,27 @@ impl Pipeline {
     }
 }
 
-/// The control loop's IK solver: [`tracking_ik_config`], and with a collision guard the collision model as the
-/// clearance term of its redundancy objective (the elbow swings away from obstacles before the guard has to stop
-/// the arm).
-fn tracking_solver(config: &PipelineConfig) -> Solver {
-    let mut solver = Solver::with_config(&config.robot.arm, tracking_ik_config());
+/// The control loop's IK solver: [`tracking_ik_config`] with the tracker period as its solve period, the
+/// calibration's reference configuration as the reference posture of its redundancy objective, and with a
+/// collision guard the collision model as the objective's clearance term (the elbow swings away from obstacles
+/// before the guard has to stop the arm).
+pub fn tracking_solver(config: &PipelineConfig) -> Solver {
+    let ik = SolverConfig { solve_period_s: config.input_period_s, ..tracking_ik_config() };
+    let mut solver = Solver::with_config(&config.robot.arm, ik);
+    let mut objective = solver.objective().clone();
     if let Some(model) = config.safety.as_ref().and_then(|s| config.robot.collision_model(&s.scene).ok()) {
-        let objective = crate::ik::RedundancyObjective {
-            clearance: Some(std::sync::Arc::new(model)),
-            ..solver.objective().clone()
-        };
-        solver.set_objective(objective);
+        objective.clearance = Some(std::sync::Arc::new(model));
     }
+    objective.reference = reference_posture(config.calibration.as_ref(), config.robot.arm.dof());
+    solver.set_objective(objective);
     solver
+}
+
+/// The reference posture of the control loop's redundancy objective: the calibration's reference configuration
+/// (rad) when it has one of `dof` joints.
+fn reference_posture(calibration: Option<&Calibration>, dof: usize) -> Option<std::sync::Arc<[f64]>> {
+    let q = calibration?.reference_q.as_ref()?;
+    (q.len() == dof).then(|| std::sync::Arc::from(q.as_slice()))
 }
 
 /// The collision guard a robot gets by default: its preset's scene (`robots/<name>.scene.toml`) when it is a
