@@ -170,7 +170,8 @@ impl PathDemand {
 pub fn path_demand(p: &Pipeline, samples: &[Sample], q0: &[f64]) -> PathDemand {
     let arm = &p.config().robot.arm;
     let limits = arm.limits();
-    let mut solver = teleglove_core::ik::Solver::with_config(arm, teleglove_core::pipeline::tracking_ik_config());
+    // The control loop's own solver (its period, reference posture and clearance term).
+    let mut solver = teleglove_core::pipeline::tracking_solver(p.config());
     let mut q = q0.to_vec();
     let mut path: Vec<(f64, Vec<f64>)> = Vec::with_capacity(samples.len());
     let mut n_converged = 0usize;

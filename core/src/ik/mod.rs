@@ -305,6 +305,11 @@ impl Solver {
         buf
     }
 
+    /// The tolerances and budgets.
+    pub fn config(&self) -> &SolverConfig {
+        &self.config
+    }
+
     /// The redundancy objective the free parameter maximises (see [`redundancy`]).
     pub fn objective(&self) -> &RedundancyObjective {
         &self.objective

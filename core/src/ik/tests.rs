@@ -1000,3 +1000,96 @@ fn the_boundary_sine_is_zero_at_a_singularity_and_positive_away_from_one() {
     }
     assert_eq!(Solver::numeric_only(&chain("paper")).boundary_sin(&[0.0; 7]), None);
 }
+
+/// The rate (rad per solve) the control loop's redundancy resolution was measured with on.
+const LOOP_ON_RATE_RAD: f64 = 0.02;
+
+/// The control loop's redundancy settings turned on (`pipeline::loop_ik_config` with a 10 ms tracker period, the
+/// reference posture `reference`, rad, at the loop's weight), for a bare chain.
+fn loop_solver(chain: &Chain, reference: &[f64]) -> Solver {
+    let config = crate::pipeline::loop_ik_config(0.01, LOOP_ON_RATE_RAD);
+    let mut solver = Solver::with_config(chain, config);
+    solver.set_objective(RedundancyObjective {
+        reference: Some(std::sync::Arc::from(reference)),
+        reference_weight: crate::pipeline::LOOP_REFERENCE_WEIGHT,
+        ..RedundancyObjective::default()
+    });
+    solver
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 12,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x100F),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn the_loops_self_motion_keeps_the_tool_stays_within_its_budget_and_stops(
+        preset in 0usize..3, seed in any::<u64>(),
+    ) {
+        // A still target from a seed on its self-motion, the reference posture a little away along it: every solve
+        // keeps the tool within the loop's tolerance (10 µm, 0.1 mrad), moves no joint more than the jerk budget
+        // (½ · 0.5 · j · T³), and after 20 s (2000 solves at 100 Hz) no joint moves more than 1e-6 rad per solve.
+        let chain = chain(PRESETS[preset]);
+        let mut rng = SplitMix(seed);
+        let q0 = random_q(&mut rng, &chain, 0.8);
+        let reference: Vec<f64> = q0.iter().map(|v| v + 0.02 * (rng.next_f64() - 0.5)).collect();
+        let mut solver = loop_solver(&chain, &reference);
+        let target = chain.fk(&q0);
+        let limits = chain.limits();
+        let cfg = *solver.config();
+        let mut q = q0.clone();
+        let mut moved = 0.0f64;
+        let mut last_moves = 0.0f64;
+        for k in 0..2100 {
+            let sol = solver.solve(&target, Seed::Joints(&q));
+            prop_assert_eq!(sol.status, IkStatus::Converged);
+            prop_assert!(chain.within_limits(&sol.q, 0.0));
+            prop_assert!(sol.pos_residual_m <= cfg.accept_pos_m && sol.rot_residual_rad <= cfg.accept_rot_rad);
+            for ((a, b), l) in sol.q.iter().zip(&q).zip(&limits) {
+                let cap = 0.5 * cfg.self_motion_limit_share * l.max_jerk * cfg.solve_period_s.powi(3);
+                // The tracking step at a still target is damped least squares' correction within the tolerance.
+                prop_assert!((a - b).abs() <= cap + 1e-6, "joint moved {} rad, budget {}", (a - b).abs(), cap);
+            }
+            let d = step(&sol.q, &q);
+            moved = moved.max(step(&sol.q, &q0));
+            if k >= 2000 {
+                last_moves = last_moves.max(d);
+            }
+            q = sol.q;
+        }
+        prop_assert!(last_moves <= 1e-6, "still moving {:e} rad per solve after 20 s", last_moves);
+        // The test must be able to fail: the self-motion moved the arm towards the reference posture.
+        prop_assert!(moved > 1e-5, "the arm moved only {:e} rad", moved);
+    }
+}
+
+#[test]
+fn the_loops_solver_takes_the_calibrations_reference_posture_and_the_tracker_period() {
+    use crate::{hand::HandModel, pipeline::PipelineConfig};
+    // A fitted calibration's reference configuration is the loop objective's reference posture, at the loop's
+    // weight; the tracker period is the solve period; without a reference configuration there is no reference.
+    for preset in PRESETS {
+        let mut config = PipelineConfig::new(Robot::preset(preset).unwrap(), HandModel::human(0.19).unwrap());
+        config.input_period_s = 0.02;
+        let reference: Vec<crate::frame::TrackerPose> = (0..11)
+            .map(|k| crate::frame::TrackerPose {
+                seq: k,
+                t: k as f64 * 0.01,
+                position: [0.4, 0.1, -0.3],
+                orientation: crate::pipeline::calibration::NOMINAL_HAND_ORIENTATION,
+            })
+            .collect();
+        config.fit_calibration(&reference).unwrap();
+        let q_ref = config.calibration.as_ref().unwrap().reference_q.clone().unwrap();
+        let solver = crate::pipeline::tracking_solver(&config);
+        assert_eq!(solver.objective().reference.as_deref(), Some(&q_ref[..]), "{preset}");
+        assert_eq!(solver.objective().reference_weight, crate::pipeline::LOOP_REFERENCE_WEIGHT);
+        assert_eq!(solver.config().solve_period_s, 0.02);
+        assert_eq!(solver.config().redundancy_rate_rad, crate::pipeline::LOOP_REDUNDANCY_RATE_RAD);
+        config.calibration.as_mut().unwrap().reference_q = None;
+        assert!(crate::pipeline::tracking_solver(&config).objective().reference.is_none(), "{preset}");
+    }
+}

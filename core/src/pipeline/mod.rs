@@ -1445,18 +1445,48 @@ impl Pipeline {
 /// The control loop's IK solver: [`tracking_ik_config`] with the tracker period as its solve period, the
 /// calibration's reference configuration as the reference posture of its redundancy objective, and with a
 /// collision guard the collision model as the objective's clearance term (the elbow swings away from obstacles
-/// before the guard has to stop the arm).
+/// before the guard has to stop the arm). The loop's redundancy resolution is off ([`LOOP_REDUNDANCY_RATE_RAD`]), so
+/// today the objective decides only the offset wrist's reconfiguration goals.
 pub fn tracking_solver(config: &PipelineConfig) -> Solver {
-    let ik = SolverConfig { solve_period_s: config.input_period_s, ..tracking_ik_config() };
+    let ik = loop_ik_config(config.input_period_s, LOOP_REDUNDANCY_RATE_RAD);
     let mut solver = Solver::with_config(&config.robot.arm, ik);
     let mut objective = solver.objective().clone();
     if let Some(model) = config.safety.as_ref().and_then(|s| config.robot.collision_model(&s.scene).ok()) {
         objective.clearance = Some(std::sync::Arc::new(model));
     }
     objective.reference = reference_posture(config.calibration.as_ref(), config.robot.arm.dof());
+    objective.reference_weight = LOOP_REFERENCE_WEIGHT;
     solver.set_objective(objective);
     solver
 }
+
+/// The control loop's largest arm-angle (or offset-wrist joint 7) change per solve, rad: 0, the redundancy
+/// resolution off in the loop. Measured on (0.02 rad, the self-motion bounded by the acceleration and jerk budget,
+/// the reference posture in the objective; BENCHMARKS.md "Session 8: issue 15, the control loop"): every run of
+/// the e2e scenario table still qualifies and paper and iiwa14 open-close improve, but iiwa14 point and random and
+/// the Panda's open-close get slightly worse, and a held hand's arm does not come to rest within 1e-9 rad in 4 s
+/// (the FMU's rest contract). [`loop_ik_config`] with a positive rate turns it on.
+pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.0;
+
+/// The control loop's IK settings for tracker poses every `period_s` seconds with the redundancy resolution at
+/// `redundancy_rate_rad` (rad per solve, 0 off): [`tracking_ik_config`] with the period as the solve period (the
+/// self-motion's acceleration and jerk budget), and with the redundancy on without damped least squares' push
+/// out of the limit margin (the objective's joint-limit term keeps the joints from their limits, and the push
+/// would fight it at rest).
+pub fn loop_ik_config(period_s: f64, redundancy_rate_rad: f64) -> SolverConfig {
+    let base = tracking_ik_config();
+    SolverConfig {
+        solve_period_s: period_s,
+        redundancy_rate_rad,
+        limit_push: if redundancy_rate_rad > 0.0 { 0.0 } else { base.limit_push },
+        ..base
+    }
+}
+
+/// The weight of the reference posture in the control loop's redundancy objective (see
+/// [`crate::ik::RedundancyObjective::reference_weight`]): a hundred times the joint-limit term's, so that a held
+/// hand rests close to the calibration's reference configuration.
+pub const LOOP_REFERENCE_WEIGHT: f64 = 1e4;
 
 /// The reference posture of the control loop's redundancy objective: the calibration's reference configuration
 /// (rad) when it has one of `dof` joints.
@@ -1478,8 +1508,9 @@ pub fn guard_of_preset(robot: &Robot) -> Option<SafetyConfig> {
 /// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
 /// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and the redundancy
 /// resolution is off (`redundancy_rate_rad` 0): the pipeline's and the FMU's contract is that a held hand rests at
-/// the calibration's reference configuration, which is not the objective's best on its arc (the objective would
-/// need the reference posture as a term first). Reconfigurations to another branch still apply.
+/// the calibration's reference configuration; [`loop_ik_config`] adds the period and the rate (measured on, the arm
+/// does not rest within that contract yet, see [`LOOP_REDUNDANCY_RATE_RAD`]). Reconfigurations to another branch
+/// still apply.
 pub fn tracking_ik_config() -> SolverConfig {
     SolverConfig {
         accept_pos_m: 1e-5,
