@@ -140,7 +140,7 @@ fn reference_term(q: &[f64], reference: &[f64], limits: &[JointLimits]) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
     for ((v, r), l) in q.iter().zip(reference).zip(limits) {
-        let half = (0.5 * (l.max - l.min)).min(std::f64::consts::PI).max(1e-9);
+        let half = (0.5 * (l.max - l.min)).clamp(1e-9, std::f64::consts::PI);
         let u = (v - r) / half;
         sum += u * u;
         n += 1;
