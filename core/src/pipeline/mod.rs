@@ -1484,8 +1484,9 @@ pub fn loop_ik_config(period_s: f64, redundancy_rate_rad: f64) -> SolverConfig {
 }
 
 /// The weight of the reference posture in the control loop's redundancy objective (see
-/// [`crate::ik::RedundancyObjective::reference_weight`]): a hundred times the joint-limit term's, so that a held
-/// hand rests close to the calibration's reference configuration.
+/// [`crate::ik::RedundancyObjective::reference_weight`]): ten thousand times the joint-limit term's, so that a held
+/// hand rests close to the calibration's reference configuration (with 1 its best lay 0.08 rad from it, with 100
+/// 1.2e-2 rad on the paper arm).
 pub const LOOP_REFERENCE_WEIGHT: f64 = 1e4;
 
 /// The reference posture of the control loop's redundancy objective: the calibration's reference configuration
