@@ -174,3 +174,75 @@ fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
         assert!(o.min_arm_distance_m < 0.05, "{scenario}: {o:?}");
     }
 }
+
+/// Where the targets of the two-handed scenarios land (issue 19 diagnosis): per scenario and arm, over the
+/// ground truth every 50 ms after the first second, the tool target's smallest distance to the torso box (m), the
+/// smallest distance between the two tool targets, and the best clearance (own links and body, m) of an in-limit
+/// IK answer at the target (a cold solve maximising the clearance). Prints the figures; asserts that every target
+/// is reachable (position within 1 mm).
+#[test]
+fn targets_of_the_two_handed_scenarios_against_the_body() {
+    use std::sync::Arc;
+    use teleglove_core::ik::{RedundancyObjective, Seed, Solver};
+    let body = Body::preset("ar601").unwrap();
+    for scenario in Scenario::TWO_HANDED {
+        let config = EmulatorConfig::new(scenario, GloveKind::Inertial, SEED).noiseless();
+        let hands = TwoHands::new(config.clone()).unwrap();
+        let operator_hands = [hands.hands()[0].config().operator_hand(), hands.hands()[1].config().operator_hand()];
+        let bi = Bimanual::from_body(&body, ["left", "right"], operator_hands).unwrap();
+        let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
+        let models = robots.clone().map(|r| Arc::new(r.collision_model(&teleglove_core::collision::Scene::empty()).unwrap()));
+        let mut solvers = [0, 1].map(|i| {
+            let mut s = Solver::new(&robots[i].arm);
+            let m = models[i].clone();
+            s.set_objective(RedundancyObjective {
+                clearance: Some(Arc::new(move |q: &[f64]| m.min_distance(q))),
+                clearance_weight: 100.0,
+                ..RedundancyObjective::default()
+            });
+            s
+        });
+        let torso = |p: &Vector3<f64>| {
+            let c = Vector3::new(0.0, 0.0, -0.30);
+            let h = Vector3::new(0.09, 0.085, 0.20);
+            let d = (p - c).abs() - h;
+            d.map(|v| v.max(0.0)).norm()
+        };
+        let (mut torso_min, mut clear_min, mut pos_max) = ([f64::INFINITY; 2], [f64::INFINITY; 2], [0.0f64; 2]);
+        let mut between_min = f64::INFINITY;
+        let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
+        let mut world_min = f64::INFINITY;
+        let mut t = 1.0;
+        while t < scenario.default_seconds() {
+            let g = hands.truth_at(t, 0);
+            let mut tools = [Vector3::zeros(); 2];
+            let mut qs = [Vec::new(), Vec::new()];
+            for i in 0..2 {
+                let pose = TrackerPose {
+                    seq: 0,
+                    t,
+                    position: g[i].hand_position,
+                    orientation: g[i].hand_orientation,
+                };
+                let target = bi.arm(i).target_pose(&pose).unwrap();
+                tools[i] = target.translation.vector;
+                torso_min[i] = torso_min[i].min(torso(&tools[i]));
+                let sol = solvers[i].solve(&target, Seed::Mid);
+                pos_max[i] = pos_max[i].max(sol.pos_residual_m);
+                clear_min[i] = clear_min[i].min(models[i].min_distance(&sol.q));
+                qs[i] = sol.q;
+            }
+            world_min = world_min.min(world.distances(&qs[0], &qs[1]).distance_m);
+            between_min = between_min.min((tools[0] - tools[1]).norm());
+            t += 0.05;
+        }
+        eprintln!(
+            "{scenario}: tool target to torso box min {:.3} / {:.3} m; between the targets min {:.3} m; \
+             best IK clearance at the target min {:.4} / {:.4} m; IK position residual max {:.2e} / {:.2e} m; both answers together min {:.4} m; reference q {:?} / {:?}",
+            torso_min[0], torso_min[1], between_min, clear_min[0], clear_min[1], pos_max[0], pos_max[1], world_min,
+            bi.arm(0).config().calibration.as_ref().and_then(|c| c.reference_q.clone()),
+            bi.arm(1).config().calibration.as_ref().and_then(|c| c.reference_q.clone()),
+        );
+        assert!(pos_max.iter().all(|r| *r < 1e-3), "{scenario}: unreachable target {pos_max:?}");
+    }
+}
