@@ -178,8 +178,9 @@ fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
 /// Where the targets of the two-handed scenarios land (issue 19 diagnosis): per scenario and arm, over the
 /// ground truth every 50 ms after the first second, the tool target's smallest distance to the torso box (m), the
 /// smallest distance between the two tool targets, and the best clearance (own links and body, m) of an in-limit
-/// IK answer at the target (a cold solve maximising the clearance). Prints the figures; asserts that every target
-/// is reachable (position within 1 mm).
+/// IK answer at the target (a cold solve maximising the clearance), and the distance between the arms when each
+/// takes its own best answer. Prints the figures; asserts the measured bounds (every target reachable, far from
+/// the torso, with room for the margin).
 #[test]
 fn targets_of_the_two_handed_scenarios_against_the_body() {
     use std::sync::Arc;
@@ -191,7 +192,8 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
         let operator_hands = [hands.hands()[0].config().operator_hand(), hands.hands()[1].config().operator_hand()];
         let bi = Bimanual::from_body(&body, ["left", "right"], operator_hands).unwrap();
         let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
-        let models = robots.clone().map(|r| Arc::new(r.collision_model(&teleglove_core::collision::Scene::empty()).unwrap()));
+        let models =
+            robots.clone().map(|r| Arc::new(r.collision_model(&teleglove_core::collision::Scene::empty()).unwrap()));
         let mut solvers = [0, 1].map(|i| {
             let mut s = Solver::new(&robots[i].arm);
             let m = models[i].clone();
@@ -218,12 +220,7 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
             let mut tools = [Vector3::zeros(); 2];
             let mut qs = [Vec::new(), Vec::new()];
             for i in 0..2 {
-                let pose = TrackerPose {
-                    seq: 0,
-                    t,
-                    position: g[i].hand_position,
-                    orientation: g[i].hand_orientation,
-                };
+                let pose = TrackerPose { seq: 0, t, position: g[i].hand_position, orientation: g[i].hand_orientation };
                 let target = bi.arm(i).target_pose(&pose).unwrap();
                 tools[i] = target.translation.vector;
                 torso_min[i] = torso_min[i].min(torso(&tools[i]));
@@ -239,10 +236,22 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
         eprintln!(
             "{scenario}: tool target to torso box min {:.3} / {:.3} m; between the targets min {:.3} m; \
              best IK clearance at the target min {:.4} / {:.4} m; IK position residual max {:.2e} / {:.2e} m; both answers together min {:.4} m; reference q {:?} / {:?}",
-            torso_min[0], torso_min[1], between_min, clear_min[0], clear_min[1], pos_max[0], pos_max[1], world_min,
+            torso_min[0],
+            torso_min[1],
+            between_min,
+            clear_min[0],
+            clear_min[1],
+            pos_max[0],
+            pos_max[1],
+            world_min,
             bi.arm(0).config().calibration.as_ref().and_then(|c| c.reference_q.clone()),
             bi.arm(1).config().calibration.as_ref().and_then(|c| c.reference_q.clone()),
         );
         assert!(pos_max.iter().all(|r| *r < 1e-3), "{scenario}: unreachable target {pos_max:?}");
+        // Measured (seed 19): every target at least 0.215 m in front of / beside the torso box, and each arm alone
+        // has an answer at every target at least 63 mm from its own links and the body: the map does not put the
+        // hands into the body; what the arms miss is on the way, not at the targets.
+        assert!(torso_min.iter().all(|d| *d >= 0.2), "{scenario}: a target near the torso {torso_min:?}");
+        assert!(clear_min.iter().all(|d| *d >= 0.06), "{scenario}: a target without clearance {clear_min:?}");
     }
 }
