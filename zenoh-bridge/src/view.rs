@@ -92,7 +92,9 @@ pub const STATUS_SCHEMA: &str = r#"{
     "latency": {
       "type": "object",
       "description": "Cumulative from the glove's sent time, µs: received, fused, planned, command_put, robot_received, each {n, p50_us, p99_us}; in_bridge (arrival to command put); window; untrusted_sent (frames with an implausible sent time, left out)."
-    }
+    },
+    "manipulability": { "type": ["number", "null"], "description": "Yoshikawa's manipulability of the newest command's arm configuration (dimensionless; null when not known)." },
+    "min_manipulability": { "type": ["number", "null"], "description": "The smallest manipulability of any command the pair sent (dimensionless; null when not known)." }
   },
   "required": ["timestamp", "seq", "state", "engage", "latency"]
 }"#;
@@ -139,6 +141,8 @@ pub fn status_json(t_ns: u64, s: &wire::StatusReport) -> Vec<u8> {
         "message": s.message,
         "counters": s.counters,
         "latency": s.latency,
+        "manipulability": s.manipulability.filter(|m| m.is_finite()),
+        "min_manipulability": s.min_manipulability.filter(|m| m.is_finite()),
     })
     .to_string()
     .into_bytes()
@@ -780,6 +784,20 @@ mod tests {
         let mut q = vec![0.0; 22];
         q[9] = f64::NAN;
         assert_eq!(view.transforms(0, &q), Err(ViewError::NotFinite { index: 9 }));
+    }
+
+    #[test]
+    fn the_status_carries_the_manipulability_and_null_when_unknown() {
+        let json = |m: Option<f64>, min: Option<f64>| -> serde_json::Value {
+            let s = wire::StatusReport { manipulability: m, min_manipulability: min, ..Default::default() };
+            serde_json::from_slice(&status_json(0, &s)).unwrap()
+        };
+        let v = json(Some(0.042), Some(1.5e-6));
+        assert_eq!((v["manipulability"].as_f64(), v["min_manipulability"].as_f64()), (Some(0.042), Some(1.5e-6)));
+        let v = json(None, Some(f64::NAN));
+        assert!(v["manipulability"].is_null() && v["min_manipulability"].is_null(), "{v}");
+        let schema: serde_json::Value = serde_json::from_str(STATUS_SCHEMA).unwrap();
+        assert!(schema["properties"]["manipulability"].is_object());
     }
 
     #[test]
