@@ -755,6 +755,114 @@ fn branches(dir: &Path, n_paths: usize) {
     print!("{lengths}");
 }
 
+/// `ik_bench crossings DIR [N]`: what the solver does where the path crosses a shoulder, elbow or wrist
+/// singularity (the feasible workload and its harder variant, the first `N` paths per robot, solved as in
+/// `feasible`). Per singular angle (its |sin| signed by the branch label's bit,
+/// `Solver::singular_coordinates`): the path's crossings (the sign changes between two rows); of them, those the
+/// solver met (its own coordinate below sin 0.1 within 3 rows), and of those the ones it followed (its sign changed
+/// too within 3 rows) or bounced at (it came back: a reversal of that angle's velocity in one row, the answer
+/// nearest the previous one on the old side). Then the reconfigurations, and how many come after (later in the
+/// same path, with no reconfiguration between) a bounce at a crossing of the path, or after a path crossing the
+/// solver did not meet (it was at another arm angle); and the median joint-velocity change in one row at a bounce
+/// (rad per row, largest joint). Reads the path for the diagnosis only; the solver never does.
+fn crossings(dir: &Path, n_paths: usize) {
+    const WINDOW: usize = 3;
+    const MET_SIN: f64 = 0.1;
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
+    println!(
+        "| robot | workload | path crossings (shoulder / elbow / wrist) | met by the solver | followed | bounced (shoulder / elbow / wrist) | solver's own crossings | reconfigurations | after a bounce at a path crossing | after a path crossing not met | median velocity change at a bounce | on target |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for v in VARIANTS {
+        write_feasible(dir, n_paths, v);
+        for name in ROBOTS {
+            if only.as_deref().is_some_and(|o| o != name) {
+                continue;
+            }
+            let chain = Robot::preset(name).unwrap().arm;
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            let mut solver = Solver::new(&chain);
+            let (mut crossings, mut met, mut followed, mut bounced, mut own) = ([0usize; 3], 0, 0, [0usize; 3], 0usize);
+            let (mut reconf, mut after_bounce, mut after_unmet, mut on) = (0usize, 0usize, 0usize, 0usize);
+            let mut dv: Vec<f64> = Vec::new();
+            for path in rows.chunks(FEASIBLE_STEPS) {
+                let mut qs: Vec<Vec<f64>> = Vec::with_capacity(path.len());
+                let mut st: Vec<IkStatus> = Vec::with_capacity(path.len());
+                for (k, row) in path.iter().enumerate() {
+                    let target = pose_from_fields(&row[7..]);
+                    let sol = solver.solve(&target, if k == 0 { Seed::Mid } else { Seed::Previous });
+                    on += on_target(&chain, &sol.q, row, 1e-5) as usize;
+                    qs.push(sol.q);
+                    st.push(sol.status);
+                }
+                let sc: Vec<[f64; 3]> = qs.iter().map(|q| solver.singular_coordinates(q).unwrap_or([1.0; 3])).collect();
+                let pc: Vec<[f64; 3]> =
+                    path.iter().map(|r| solver.singular_coordinates(&r[..7]).unwrap_or([1.0; 3])).collect();
+                // Per row: a bounce at a path crossing, a path crossing not met.
+                let mut bounce_at = vec![false; path.len()];
+                let mut unmet_at = vec![false; path.len()];
+                for k in 1..path.len() {
+                    for b in 0..3 {
+                        if (sc[k][b] < 0.0) != (sc[k - 1][b] < 0.0) {
+                            own += 1;
+                        }
+                        if (pc[k][b] < 0.0) == (pc[k - 1][b] < 0.0) {
+                            continue;
+                        }
+                        crossings[b] += 1;
+                        let (lo, hi) = (k.saturating_sub(WINDOW).max(1), (k + WINDOW).min(path.len() - 1));
+                        let min_sin = (lo - 1..=hi).map(|j| sc[j][b].abs()).fold(f64::INFINITY, f64::min);
+                        if min_sin >= MET_SIN {
+                            unmet_at[k] = true;
+                            continue;
+                        }
+                        met += 1;
+                        if (lo..=hi).any(|j| (sc[j][b] < 0.0) != (sc[j - 1][b] < 0.0)) {
+                            followed += 1;
+                            continue;
+                        }
+                        bounced[b] += 1;
+                        bounce_at[k] = true;
+                        // The bounce's row: the solver's smallest |sin| in the window.
+                        let j = (lo..hi).min_by(|&a, &c| sc[a][b].abs().total_cmp(&sc[c][b].abs())).unwrap_or(k);
+                        if j >= 1 && j + 1 < path.len() {
+                            let d = (0..7)
+                                .map(|i| ((qs[j + 1][i] - qs[j][i]) - (qs[j][i] - qs[j - 1][i])).abs())
+                                .fold(0.0, f64::max);
+                            dv.push(d);
+                        }
+                    }
+                }
+                let (mut saw_bounce, mut saw_unmet) = (false, false);
+                for k in 0..path.len() {
+                    saw_bounce |= bounce_at[k];
+                    saw_unmet |= unmet_at[k];
+                    if st[k] == IkStatus::Reconfiguring && (k == 0 || st[k - 1] != IkStatus::Reconfiguring) {
+                        reconf += 1;
+                        after_bounce += saw_bounce as usize;
+                        after_unmet += (saw_unmet && !saw_bounce) as usize;
+                        saw_bounce = false;
+                        saw_unmet = false;
+                    }
+                }
+            }
+            dv.sort_by(f64::total_cmp);
+            let med = dv.get(dv.len() / 2).map_or("–".to_string(), |d| format!("{d:.3} rad"));
+            println!(
+                "| {name} | {} | {} / {} / {} | {met} | {followed} | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {med} | {:.3} % |",
+                v.name,
+                crossings[0],
+                crossings[1],
+                crossings[2],
+                bounced[0],
+                bounced[1],
+                bounced[2],
+                100.0 * on as f64 / rows.len() as f64
+            );
+        }
+    }
+}
+
 fn generate(dir: &Path) {
     fs::create_dir_all(dir).unwrap();
     for (ri, name) in ROBOTS.iter().enumerate() {
@@ -1200,9 +1308,10 @@ fn main() {
         Some("feasible") => feasible_only(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("diagnose") => diagnose(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("branches") => branches(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
+        Some("crossings") => crossings(dir, args.get(2).and_then(|n| n.parse().ok()).unwrap_or(FEASIBLE_PATHS)),
         Some("continuity") => continuity(args.get(1).and_then(|n| n.parse().ok()).unwrap_or(500)),
         _ => eprintln!(
-            "usage: ik_bench gen|run|judge DIR, ik_bench feasible|diagnose|branches DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
+            "usage: ik_bench gen|run|judge DIR, ik_bench feasible|diagnose|branches|crossings DIR [N_PATHS], or ik_bench continuity [N_PATHS]"
         ),
     }
 }

@@ -261,3 +261,21 @@ impl Solver {
         Some(sins.iter().copied().fold(f64::INFINITY, f64::min))
     }
 }
+
+impl Solver {
+    /// Diagnosis (`ik_bench crossings`): per singular angle of joint values `q` (rad) of an analytic chain (the
+    /// shoulder's, the elbow's and the wrist's, as in [`Solver::boundary_sin`]), its |sin| signed by the branch
+    /// label's bit (negative when the bit is set): it passes through 0 where the configuration crosses that
+    /// singularity. `None` for other chains.
+    pub fn singular_coordinates(&self, q: &[f64]) -> Option<[f64; 3]> {
+        if q.len() < 7 {
+            return None;
+        }
+        let (sins, label) = match (&self.analytic, &self.offset_wrist) {
+            (Some(an), _) => (an.boundary_sins(q), an.branch_of(q)),
+            (None, Some(ow)) => (ow.boundary_sins(q), ow.branch_of(q)),
+            _ => return None,
+        };
+        Some(std::array::from_fn(|b| if label & (1 << b) != 0 { -sins[b] } else { sins[b] }))
+    }
+}
