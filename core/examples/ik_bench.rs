@@ -766,13 +766,15 @@ fn branches(dir: &Path, n_paths: usize) {
 /// solver did not meet (it was at another arm angle); and the median joint-velocity change in one row at a bounce
 /// (rad per row, largest joint). Reads the path for the diagnosis only; the solver never does.
 fn crossings(dir: &Path, n_paths: usize) {
+    use teleglove_core::ik::diagnosis::Placement;
     const WINDOW: usize = 3;
     const MET_SIN: f64 = 0.1;
     let only = std::env::var("IK_BENCH_ROBOT").ok();
+    let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
     println!(
-        "| robot | workload | path crossings (shoulder / elbow / wrist) | met by the solver | followed | bounced (shoulder / elbow / wrist) | solver's own crossings | reconfigurations | after a bounce at a path crossing | after a path crossing not met | median velocity change at a bounce | on target |"
+        "| robot | workload | path crossings (shoulder / elbow / wrist) | met by the solver | followed (then on the path's arc) | bounced (shoulder / elbow / wrist) | solver's own crossings | reconfigurations | after a bounce at a path crossing | after a path crossing not met | after a followed crossing only | median velocity change at a bounce | on target |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for v in VARIANTS {
         write_feasible(dir, n_paths, v);
         for name in ROBOTS {
@@ -784,8 +786,9 @@ fn crossings(dir: &Path, n_paths: usize) {
             let mut solver = Solver::new(&chain);
             let (mut crossings, mut met, mut followed, mut bounced, mut own) = ([0usize; 3], 0, 0, [0usize; 3], 0usize);
             let (mut reconf, mut after_bounce, mut after_unmet, mut on) = (0usize, 0usize, 0usize, 0usize);
+            let (mut onto_path, mut after_followed) = (0usize, 0usize);
             let mut dv: Vec<f64> = Vec::new();
-            for path in rows.chunks(FEASIBLE_STEPS) {
+            for (pi, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
                 let mut qs: Vec<Vec<f64>> = Vec::with_capacity(path.len());
                 let mut st: Vec<IkStatus> = Vec::with_capacity(path.len());
                 for (k, row) in path.iter().enumerate() {
@@ -801,6 +804,7 @@ fn crossings(dir: &Path, n_paths: usize) {
                 // Per row: a bounce at a path crossing, a path crossing not met.
                 let mut bounce_at = vec![false; path.len()];
                 let mut unmet_at = vec![false; path.len()];
+                let mut followed_at = vec![false; path.len()];
                 for k in 1..path.len() {
                     for b in 0..3 {
                         if (sc[k][b] < 0.0) != (sc[k - 1][b] < 0.0) {
@@ -819,10 +823,25 @@ fn crossings(dir: &Path, n_paths: usize) {
                         met += 1;
                         if (lo..=hi).any(|j| (sc[j][b] < 0.0) != (sc[j - 1][b] < 0.0)) {
                             followed += 1;
+                            followed_at[k] = true;
+                            let target = pose_from_fields(&path[hi][7..]);
+                            if solver.placement(&target, &qs[hi], &path[hi][..7]) == Placement::SameArc {
+                                onto_path += 1;
+                            }
                             continue;
                         }
                         bounced[b] += 1;
                         bounce_at[k] = true;
+                        if verbose {
+                            let around = |c: &[[f64; 3]]| (lo - 1..=hi).map(|j| format!("{:.3}", c[j][b])).collect::<Vec<_>>();
+                            eprintln!(
+                                "{name} {} path {pi} row {k} angle {b}: solver {:?} path {:?} status {:?}",
+                                v.name,
+                                around(&sc),
+                                around(&pc),
+                                &st[lo - 1..=hi]
+                            );
+                        }
                         // The bounce's row: the solver's smallest |sin| in the window.
                         let j = (lo..hi).min_by(|&a, &c| sc[a][b].abs().total_cmp(&sc[c][b].abs())).unwrap_or(k);
                         if j >= 1 && j + 1 < path.len() {
@@ -833,23 +852,26 @@ fn crossings(dir: &Path, n_paths: usize) {
                         }
                     }
                 }
-                let (mut saw_bounce, mut saw_unmet) = (false, false);
+                let (mut saw_bounce, mut saw_unmet, mut saw_followed) = (false, false, false);
                 for k in 0..path.len() {
                     saw_bounce |= bounce_at[k];
                     saw_unmet |= unmet_at[k];
+                    saw_followed |= followed_at[k];
                     if st[k] == IkStatus::Reconfiguring && (k == 0 || st[k - 1] != IkStatus::Reconfiguring) {
                         reconf += 1;
                         after_bounce += saw_bounce as usize;
                         after_unmet += (saw_unmet && !saw_bounce) as usize;
+                        after_followed += (saw_followed && !saw_unmet && !saw_bounce) as usize;
                         saw_bounce = false;
                         saw_unmet = false;
+                        saw_followed = false;
                     }
                 }
             }
             dv.sort_by(f64::total_cmp);
             let med = dv.get(dv.len() / 2).map_or("–".to_string(), |d| format!("{d:.3} rad"));
             println!(
-                "| {name} | {} | {} / {} / {} | {met} | {followed} | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {med} | {:.3} % |",
+                "| {name} | {} | {} / {} / {} | {met} | {followed} ({onto_path}) | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {after_followed} | {med} | {:.3} % |",
                 v.name,
                 crossings[0],
                 crossings[1],
