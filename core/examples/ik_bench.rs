@@ -759,12 +759,15 @@ fn branches(dir: &Path, n_paths: usize) {
 /// singularity (the feasible workload and its harder variant, the first `N` paths per robot, solved as in
 /// `feasible`). Per singular angle (its |sin| signed by the branch label's bit,
 /// `Solver::singular_coordinates`): the path's crossings (the sign changes between two rows); of them, those the
-/// solver met (its own coordinate below sin 0.1 within 3 rows), and of those the ones it followed (its sign changed
-/// too within 3 rows) or bounced at (it came back: a reversal of that angle's velocity in one row, the answer
-/// nearest the previous one on the old side). Then the reconfigurations, and how many come after (later in the
+/// solver met (within 3 rows its own coordinate came within one of its rows' change of 0, and below sin 0.1), and
+/// of those the ones it followed (its sign changed too within 3 rows; and how many of those are then on the
+/// path's own arc) or bounced at (it came back: a reversal of that angle's velocity, the answer nearest the
+/// previous one on the old side). Then the reconfigurations, and how many come after (later in the
 /// same path, with no reconfiguration between) a bounce at a crossing of the path, or after a path crossing the
-/// solver did not meet (it was at another arm angle); and the median joint-velocity change in one row at a bounce
-/// (rad per row, largest joint). Reads the path for the diagnosis only; the solver never does.
+/// solver did not meet (it was at another arm angle), or after a crossing it followed; the median joint-velocity
+/// change in one row at a bounce (rad per row, largest joint); and the rows (on target, as both neighbours) where
+/// a joint's acceleration (second difference over 10 ms²) exceeds its limit, the solver's and the path's own.
+/// Reads the path for the diagnosis only; the solver never does.
 fn crossings(dir: &Path, n_paths: usize) {
     use teleglove_core::ik::diagnosis::Placement;
     const WINDOW: usize = 3;
@@ -772,9 +775,9 @@ fn crossings(dir: &Path, n_paths: usize) {
     let only = std::env::var("IK_BENCH_ROBOT").ok();
     let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
     println!(
-        "| robot | workload | path crossings (shoulder / elbow / wrist) | met by the solver | followed (then on the path's arc) | bounced (shoulder / elbow / wrist) | solver's own crossings | reconfigurations | after a bounce at a path crossing | after a path crossing not met | after a followed crossing only | median velocity change at a bounce | on target |"
+        "| robot | workload | path crossings (shoulder / elbow / wrist) | met by the solver | followed (then on the path's arc) | bounced (shoulder / elbow / wrist) | solver's own crossings | reconfigurations | after a bounce at a path crossing | after a path crossing not met | after a followed crossing only | median velocity change at a bounce | rows over the acceleration limit (the path's) | on target |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for v in VARIANTS {
         write_feasible(dir, n_paths, v);
         for name in ROBOTS {
@@ -787,6 +790,7 @@ fn crossings(dir: &Path, n_paths: usize) {
             let (mut crossings, mut met, mut followed, mut bounced, mut own) = ([0usize; 3], 0, 0, [0usize; 3], 0usize);
             let (mut reconf, mut after_bounce, mut after_unmet, mut on) = (0usize, 0usize, 0usize, 0usize);
             let (mut onto_path, mut after_followed) = (0usize, 0usize);
+            let (mut acc_over, mut acc_over_path) = (0usize, 0usize);
             let mut dv: Vec<f64> = Vec::new();
             for (pi, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
                 let mut qs: Vec<Vec<f64>> = Vec::with_capacity(path.len());
@@ -797,6 +801,20 @@ fn crossings(dir: &Path, n_paths: usize) {
                     on += on_target(&chain, &sol.q, row, 1e-5) as usize;
                     qs.push(sol.q);
                     st.push(sol.status);
+                }
+                // Rows (on target with both neighbours) where a joint's acceleration exceeds its limit, solver and path.
+                for k in 1..path.len() - 1 {
+                    if (k - 1..=k + 1).any(|j| st[j] != IkStatus::Converged) {
+                        continue;
+                    }
+                    let over = |a: &[f64], b: &[f64], c: &[f64]| {
+                        (0..7).any(|i| {
+                            let acc = (c[i] - 2.0 * b[i] + a[i]).abs() / (FEASIBLE_DT_S * FEASIBLE_DT_S);
+                            acc > chain.joints()[i].limits.max_acc
+                        })
+                    };
+                    acc_over += over(&qs[k - 1], &qs[k], &qs[k + 1]) as usize;
+                    acc_over_path += over(&path[k - 1], &path[k], &path[k + 1]) as usize;
                 }
                 let sc: Vec<[f64; 3]> = qs.iter().map(|q| solver.singular_coordinates(q).unwrap_or([1.0; 3])).collect();
                 let pc: Vec<[f64; 3]> =
@@ -815,8 +833,11 @@ fn crossings(dir: &Path, n_paths: usize) {
                         }
                         crossings[b] += 1;
                         let (lo, hi) = (k.saturating_sub(WINDOW).max(1), (k + WINDOW).min(path.len() - 1));
+                        // Met: the solver's coordinate came within one of its own rows' change of 0 (it was at the
+                        // singularity, where both sides reach the target).
                         let min_sin = (lo - 1..=hi).map(|j| sc[j][b].abs()).fold(f64::INFINITY, f64::min);
-                        if min_sin >= MET_SIN {
+                        let row_change = (lo..=hi).map(|j| (sc[j][b] - sc[j - 1][b]).abs()).fold(0.0, f64::max);
+                        if min_sin >= MET_SIN.min(row_change) {
                             unmet_at[k] = true;
                             continue;
                         }
@@ -833,7 +854,8 @@ fn crossings(dir: &Path, n_paths: usize) {
                         bounced[b] += 1;
                         bounce_at[k] = true;
                         if verbose {
-                            let around = |c: &[[f64; 3]]| (lo - 1..=hi).map(|j| format!("{:.3}", c[j][b])).collect::<Vec<_>>();
+                            let around =
+                                |c: &[[f64; 3]]| (lo - 1..=hi).map(|j| format!("{:.3}", c[j][b])).collect::<Vec<_>>();
                             eprintln!(
                                 "{name} {} path {pi} row {k} angle {b}: solver {:?} path {:?} status {:?}",
                                 v.name,
@@ -871,7 +893,7 @@ fn crossings(dir: &Path, n_paths: usize) {
             dv.sort_by(f64::total_cmp);
             let med = dv.get(dv.len() / 2).map_or("–".to_string(), |d| format!("{d:.3} rad"));
             println!(
-                "| {name} | {} | {} / {} / {} | {met} | {followed} ({onto_path}) | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {after_followed} | {med} | {:.3} % |",
+                "| {name} | {} | {} / {} / {} | {met} | {followed} ({onto_path}) | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {after_followed} | {med} | {acc_over} ({acc_over_path}) | {:.3} % |",
                 v.name,
                 crossings[0],
                 crossings[1],

@@ -30,7 +30,7 @@ use std::f64::consts::{PI, TAU};
 
 /// Below this |sin| of a middle joint (or of the elbow angle from straight) a configuration is near a branch
 /// boundary, where tracking tries the neighbouring branches too.
-const NEAR: f64 = 0.25;
+pub(crate) const NEAR: f64 = 0.25;
 
 /// Below this |sin| (see [`NEAR`]) tracking's fast path leaves the solve to damped least squares and the
 /// neighbouring branches.
@@ -1031,7 +1031,35 @@ impl Analytic {
         margin: f64,
         push: f64,
     ) -> Option<(AnalyticSolution, IntervalSet)> {
-        let ([g2, g4, g6], near, r_seed) = self.seed_branch(seed);
+        self.track_towards(elbows, seed, seed, margin, push)
+    }
+
+    /// Tracking through a singular crossing: of the seed's branch and its neighbours across every branch boundary
+    /// the seed is near (as [`Analytic::track`]), the in-limit answer to `target` whose joints are nearest
+    /// `reference` (rad; the seed advanced by its last tracking step, the C1 continuation), in the weighted joint
+    /// distance of `track`. Where two branches meet both continuations reach the target; the one nearest the
+    /// prediction keeps every joint's velocity, the one nearest the seed turns the singular joint back. `None`
+    /// when no such branch has an in-limit answer.
+    pub fn track_predicted(&self, target: &Tf, seed: &[f64], reference: &[f64]) -> Option<AnalyticSolution> {
+        let (td, x_sw) = self.normal_target(target)?;
+        let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
+        self.track_towards(&elbows, seed, reference, 0.0, 0.0).map(|(s, _)| s)
+    }
+
+    /// [`Analytic::track`] with the joint distance measured to `reference` (rad) instead of the seed; the
+    /// branches tried are those the seed is near.
+    fn track_towards(
+        &self,
+        elbows: &[Option<ElbowModel>; 2],
+        seed: &[f64],
+        reference: &[f64],
+        margin: f64,
+        push: f64,
+    ) -> Option<(AnalyticSolution, IntervalSet)> {
+        let ([g2, g4, g6], near, _) = self.seed_branch(seed);
+        let r_seed = self.seed_branch(reference).2;
+        // From here on the distances are to the reference.
+        let seed = reference;
         let mut weights = [0.0; 7];
         for (w, m) in weights.iter_mut().zip(&self.maps) {
             *w = 1.0 / (m.lim.max_vel * m.lim.max_vel);

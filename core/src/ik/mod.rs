@@ -405,6 +405,13 @@ impl Solver {
     ///
     /// Tracking, the first that applies (an answer "fits" when it reaches the target within
     /// [`SolverConfig::track_max_jump_rad`] of the seed):
+    /// - S-R-S, a moving target, not in a reconfiguration, at a singular crossing (the predicted configuration,
+    ///   the seed plus the previous solve's tracking step, within one such step of a shoulder, elbow or wrist
+    ///   singularity the seed is near, or past it): where two branches meet, more than one continuation reaches
+    ///   the target; the one nearest the prediction is taken ([`Solver::crossing_track`]), converged, when it fits
+    ///   and is on another branch than the seed (the C1 continuation: it keeps every joint's velocity, where the
+    ///   answer nearest the seed turns the singular joint back in one period); on the seed's own branch the steps
+    ///   below decide;
     /// 0. S-R-S, a moving target, the redundancy resolution on (the control loop, with it off, keeps damped least
     ///    squares: its e2e lag figures were measured so), not in a reconfiguration: the closed form in the seed's
     ///    branch plus one
@@ -440,6 +447,13 @@ impl Solver {
         }
         let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
         let ok = |c: &Candidate| self.reaches(c.residuals) && c.step <= bound;
+        if rest.is_none()
+            && !reconfiguring
+            && let Some(c) = self.crossing_track(target, seed)
+            && ok(&c)
+        {
+            return (c, IkStatus::Converged);
+        }
         if rest.is_none()
             && !reconfiguring
             && self.config.redundancy_rate_rad > 0.0
@@ -611,6 +625,39 @@ impl Solver {
             ow.track_redundant(target, &seed[..7], rate, caps, bound, score)?
         };
         Some(self.candidate(target, seed, &q, 0))
+    }
+
+    /// Strategy (S-R-S, tracking a moving target through a singular crossing): when the predicted configuration
+    /// (the seed plus the previous solve's tracking step, `last_track`, inside the limits) is within one such step
+    /// of a shoulder, elbow or wrist singularity the seed is near, or past it, the answer nearest that prediction
+    /// over the seed's branch and the branches across those boundaries ([`analytic::Analytic::track_predicted`]).
+    /// `None` for other chains, without a previous tracking step, away from a crossing, or when that answer is on
+    /// the seed's own branch (then the other strategies decide as before).
+    fn crossing_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
+        let an = self.analytic.as_ref()?;
+        let track = self.last_track.as_ref()?;
+        let predicted: [f64; MAX_DOF] =
+            std::array::from_fn(|i| if i < 7 { self.limits[i].clamp(seed[i] + track[i]) } else { seed[i] });
+        let signed = |q: &[f64]| {
+            let (sins, label) = (an.boundary_sins(q), an.branch_of(q));
+            let s: [f64; 3] = std::array::from_fn(|b| if label & (1 << b) != 0 { -sins[b] } else { sins[b] });
+            (s, label)
+        };
+        let ((now, label), (next, _)) = (signed(&seed[..7]), signed(&predicted[..7]));
+        let crossing = (0..3).any(|b| {
+            now[b].abs() < analytic::NEAR
+                && ((now[b] < 0.0) != (next[b] < 0.0) || next[b].abs() <= (next[b] - now[b]).abs())
+        });
+        if !crossing {
+            return None;
+        }
+        let sol = an.track_predicted(target, &seed[..7], &predicted[..7])?;
+        if sol.branch == label {
+            return None;
+        }
+        let mut c = self.candidate(target, seed, &sol.q, 0);
+        c.srs = Some((sol.branch, sol.psi));
+        Some(c)
     }
 
     /// Strategy (S-R-S, tracking a moving target away from branch boundaries): the closed form in the seed's branch

@@ -1093,3 +1093,77 @@ fn the_loops_solver_takes_the_calibrations_reference_posture_and_the_tracker_per
         assert!(crate::pipeline::tracking_solver(&config).objective().reference.is_none(), "{preset}");
     }
 }
+
+/// Rows of an elbow-crossing path (10 ms apart; the crossing halfway).
+const CROSSING_ROWS: usize = 60;
+
+/// An iiwa14 path through the elbow singularity: joint 4 passes 0 halfway at a steady `speed` (rad/s, signed),
+/// the other joints move slowly (0.2 rad/s at most) inside their limits, the shoulder's and the wrist's middle
+/// joints at least 0.5 rad from their singular 0.
+fn elbow_crossing_path(rng: &mut SplitMix, chain: &Chain, speed: f64) -> Vec<Vec<f64>> {
+    // The crossing between two rows, never on one (where both sides are the same answer).
+    let t_mid = (0.5 * CROSSING_ROWS as f64 + 0.2 + 0.6 * rng.next_f64()) * 0.01;
+    let joints: Vec<(f64, f64, f64)> = (0..7)
+        .map(|i| {
+            let l = chain.joint_limits(i);
+            let centre = match i {
+                1 | 5 => (0.6 + 0.5 * rng.next_f64()) * if rng.next_f64() < 0.5 { -1.0 } else { 1.0 },
+                _ => l.mid() + (rng.next_f64() - 0.5) * 0.5 * (l.max - l.min),
+            };
+            (centre, (rng.next_f64() - 0.5) * 0.4, rng.next_f64() * std::f64::consts::TAU)
+        })
+        .collect();
+    (0..CROSSING_ROWS)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            (0..7)
+                .map(|i| {
+                    if i == 3 {
+                        return speed * (t - t_mid);
+                    }
+                    let (c, v, ph) = joints[i];
+                    // A slow wave: velocity at most |v| ≤ 0.2 rad/s, 0.1 rad of travel.
+                    c + 0.1 * (ph + v * t * 10.0).sin()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 32,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0xC7055),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn a_crossing_of_the_elbow_singularity_stays_continuous_on_target_and_keeps_the_elbows_velocity(
+        seed in any::<u64>(), speed in 0.3f64..2.0, negative in any::<bool>(),
+    ) {
+        // The elbow angle is a function of the target alone (the shoulder-wrist distance), so at the crossing the
+        // solver is at the singularity too: the continuation nearest the previous answer turns joint 4 back (a
+        // bounce, a reversal of its velocity in one period); the one nearest the prediction goes through with the
+        // path. Started on the path's own configuration, joint 4 must equal the path's at every row.
+        let chain = chain("iiwa14");
+        let speed = if negative { -speed } else { speed };
+        let path = elbow_crossing_path(&mut SplitMix(seed), &chain, speed);
+        let mut solver = Solver::new(&chain);
+        let mut prev = path[0].clone();
+        for (k, q) in path.iter().enumerate() {
+            let target = chain.fk(q);
+            let sol = solver.solve(&target, if k == 0 { Seed::Joints(q) } else { Seed::Previous });
+            check_solution(&chain, &target, &sol, 1e-8);
+            prop_assert!(step(&sol.q, &prev) <= DEFAULT_TRACK_MAX_JUMP_RAD, "row {}: a jump", k);
+            prop_assert!(
+                (sol.q[3] - q[3]).abs() < 1e-6,
+                "row {}: joint 4 at {} where the path is at {} (it bounced)", k, sol.q[3], q[3]
+            );
+            if k > 0 {
+                prop_assert!((sol.q[3] - prev[3]) * speed > 0.0, "row {}: joint 4's velocity turned", k);
+            }
+            prev = sol.q;
+        }
+    }
+}
