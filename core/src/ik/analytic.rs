@@ -1031,23 +1031,24 @@ impl Analytic {
         margin: f64,
         push: f64,
     ) -> Option<(AnalyticSolution, IntervalSet)> {
-        self.track_towards(elbows, seed, seed, margin, push)
+        self.track_towards(elbows, seed, seed, margin, push, None)
     }
 
-    /// Tracking through a singular crossing: of the seed's branch and its neighbours across every branch boundary
-    /// the seed is near (as [`Analytic::track`]), the in-limit answer to `target` whose joints are nearest
-    /// `reference` (rad; the seed advanced by its last tracking step, the C1 continuation), in the weighted joint
-    /// distance of `track`. Where two branches meet both continuations reach the target; the one nearest the
-    /// prediction keeps every joint's velocity, the one nearest the seed turns the singular joint back. `None`
-    /// when no such branch has an in-limit answer.
-    pub fn track_predicted(&self, target: &Tf, seed: &[f64], reference: &[f64]) -> Option<AnalyticSolution> {
+    /// Tracking through a singular crossing: on the branch across the boundaries `flip` (branch bits: 1 the
+    /// shoulder, 2 the elbow, 4 the wrist; each one the seed is near, see [`Analytic::track`]) from the seed's,
+    /// the in-limit answer to `target` whose joints are nearest `reference` (rad; the seed advanced by its last
+    /// tracking step, the C1 continuation), in the weighted joint distance of `track`. Where two branches meet
+    /// both continuations reach the target; the one on the prediction's side keeps every joint's velocity, the
+    /// one nearest the seed turns the singular joint back. `None` when that branch has no in-limit answer or the
+    /// seed is not near one of those boundaries.
+    pub fn track_predicted(&self, target: &Tf, seed: &[f64], reference: &[f64], flip: u8) -> Option<AnalyticSolution> {
         let (td, x_sw) = self.normal_target(target)?;
         let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
-        self.track_towards(&elbows, seed, reference, 0.0, 0.0).map(|(s, _)| s)
+        self.track_towards(&elbows, seed, reference, 0.0, 0.0, Some(flip & 7)).map(|(s, _)| s)
     }
 
     /// [`Analytic::track`] with the joint distance measured to `reference` (rad) instead of the seed; the
-    /// branches tried are those the seed is near.
+    /// branches tried are those the seed is near (only the one across `only_flip`'s boundaries, when given).
     fn track_towards(
         &self,
         elbows: &[Option<ElbowModel>; 2],
@@ -1055,6 +1056,7 @@ impl Analytic {
         reference: &[f64],
         margin: f64,
         push: f64,
+        only_flip: Option<u8>,
     ) -> Option<(AnalyticSolution, IntervalSet)> {
         let ([g2, g4, g6], near, _) = self.seed_branch(seed);
         let r_seed = self.seed_branch(reference).2;
@@ -1078,7 +1080,7 @@ impl Analytic {
         let mut best: Option<(f64, AnalyticSolution, IntervalSet)> = None;
         for flip in 0..8u8 {
             let flips = [flip & 1 != 0, flip & 2 != 0, flip & 4 != 0];
-            if flips.iter().zip(&near).any(|(f, n)| *f && *n >= NEAR) {
+            if flips.iter().zip(&near).any(|(f, n)| *f && *n >= NEAR) || only_flip.is_some_and(|o| o != flip) {
                 continue;
             }
             let f = |g: f64, on: bool| if on { -g } else { g };

@@ -406,12 +406,11 @@ impl Solver {
     /// Tracking, the first that applies (an answer "fits" when it reaches the target within
     /// [`SolverConfig::track_max_jump_rad`] of the seed):
     /// - S-R-S, a moving target, not in a reconfiguration, at a singular crossing (the predicted configuration,
-    ///   the seed plus the previous solve's tracking step, within one such step of a shoulder, elbow or wrist
-    ///   singularity the seed is near, or past it): where two branches meet, more than one continuation reaches
-    ///   the target; the one nearest the prediction is taken ([`Solver::crossing_track`]), converged, when it fits
-    ///   and is on another branch than the seed (the C1 continuation: it keeps every joint's velocity, where the
-    ///   answer nearest the seed turns the singular joint back in one period); on the seed's own branch the steps
-    ///   below decide;
+    ///   the seed plus the previous solve's tracking step, past a shoulder, elbow or wrist singularity the seed is
+    ///   near): where two branches meet, more than one continuation reaches the target; the one on the
+    ///   prediction's side, nearest the prediction, is taken ([`Solver::crossing_track`]), converged, when it fits
+    ///   (the C1 continuation: it keeps every joint's velocity, where the answer nearest the seed turns the
+    ///   singular joint back in one period); otherwise the steps below decide;
     /// 0. S-R-S, a moving target, the redundancy resolution on (the control loop, with it off, keeps damped least
     ///    squares: its e2e lag figures were measured so), not in a reconfiguration: the closed form in the seed's
     ///    branch plus one
@@ -628,11 +627,11 @@ impl Solver {
     }
 
     /// Strategy (S-R-S, tracking a moving target through a singular crossing): when the predicted configuration
-    /// (the seed plus the previous solve's tracking step, `last_track`, inside the limits) is within one such step
-    /// of a shoulder, elbow or wrist singularity the seed is near, or past it, the answer nearest that prediction
-    /// over the seed's branch and the branches across those boundaries ([`analytic::Analytic::track_predicted`]).
-    /// `None` for other chains, without a previous tracking step, away from a crossing, or when that answer is on
-    /// the seed's own branch (then the other strategies decide as before).
+    /// (the seed plus the previous solve's tracking step, `last_track`, inside the limits) is past a shoulder,
+    /// elbow or wrist singularity the seed is near (that angle's sine has the other sign), the answer nearest that
+    /// prediction on the branch across those boundaries ([`analytic::Analytic::track_predicted`]). `None` for
+    /// other chains, without a previous tracking step, away from a crossing, or when that branch has no in-limit
+    /// answer (then the other strategies decide as before).
     fn crossing_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
         let an = self.analytic.as_ref()?;
         let track = self.last_track.as_ref()?;
@@ -644,14 +643,14 @@ impl Solver {
             (s, label)
         };
         let ((now, label), (next, _)) = (signed(&seed[..7]), signed(&predicted[..7]));
-        let crossing = (0..3).any(|b| {
-            now[b].abs() < analytic::NEAR
-                && ((now[b] < 0.0) != (next[b] < 0.0) || next[b].abs() <= (next[b] - now[b]).abs())
-        });
-        if !crossing {
+        // The boundaries the prediction has passed.
+        let flip = (0..3)
+            .filter(|&b| now[b].abs() < analytic::NEAR && (now[b] < 0.0) != (next[b] < 0.0))
+            .fold(0u8, |f, b| f | (1 << b));
+        if flip == 0 {
             return None;
         }
-        let sol = an.track_predicted(target, &seed[..7], &predicted[..7])?;
+        let sol = an.track_predicted(target, &seed[..7], &predicted[..7], flip)?;
         if sol.branch == label {
             return None;
         }
