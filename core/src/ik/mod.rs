@@ -635,6 +635,9 @@ impl Solver {
     fn crossing_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<Candidate> {
         let an = self.analytic.as_ref()?;
         let track = self.last_track.as_ref()?;
+        if !an.near_singular(&seed[..7]) {
+            return None;
+        }
         let predicted: [f64; MAX_DOF] =
             std::array::from_fn(|i| if i < 7 { self.limits[i].clamp(seed[i] + track[i]) } else { seed[i] });
         let signed = |q: &[f64]| {
