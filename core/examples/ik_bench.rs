@@ -43,6 +43,10 @@
 //!   reads the path); the lengths of the switches. `IK_BENCH_RATE=<rad>` sets the solver's redundancy rate (0: no
 //!   self-motion).
 //!
+//! - `ik_bench crossings DIR [N]`: what the solver does where the path crosses a shoulder, elbow or wrist
+//!   singularity (met, followed or bounced back; the reconfigurations after each; rows over the acceleration
+//!   limits); `IK_BENCH_VERBOSE=1` prints every bounce. See [`crossings`].
+//!
 //! With `IK_BENCH_ONLY_OURS=1` set, `run` skips the `k` crate (a quick re-measurement of ours); with
 //! `IK_BENCH_ROBOT=<name>` it runs that robot only.
 //!
