@@ -556,11 +556,18 @@ impl Analytic {
 
     /// Tracking with redundancy resolution: the continuous answer from `seed` (its branch, or a neighbouring one
     /// near a branch boundary, at the arm angle whose joints are nearest the seed), then the arm angle moved along
-    /// its feasible arc towards the best of `score` by [`redundancy::step_towards_best`] (at most `rate` rad of ψ,
-    /// and each joint by at most its `caps` entry, rad). With `rest` (the target has not moved since the last solve)
-    /// the goal is the arc's best by a global search instead, kept in `rest` as (branch, ψ) and reused while the
-    /// target stays: so a still target's resting configuration does not depend on the way there. `None` when the
-    /// seed's branches have no in-limit answer.
+    /// its feasible arc towards the best of `score`. With `rest` (the target has not moved since the last solve)
+    /// the goal is the arc's best by a global search, kept in `rest` as (branch, ψ) and reused while the target
+    /// stays: so a still target's resting configuration does not depend on the way there.
+    /// - Without a control loop (`motion` `None`): one [`redundancy::step_towards_best`] (at most `rate` rad of
+    ///   ψ, and each joint by at most its `caps` entry, rad).
+    /// - In a control loop (`motion`: the parameter's state and the joints' budget): ψ follows a jerk-limited
+    ///   profile towards the goal ([`redundancy::profile_step`]; a moving target's goal is the local best
+    ///   [`redundancy::local_best`]), at most `rate` rad per solve, and lands on a still target's goal exactly;
+    ///   a still target's solve starts from the last answer's ψ itself. The new state is returned with the answer.
+    ///
+    /// `None` when the seed's branches have no in-limit answer.
+    #[allow(clippy::too_many_arguments)]
     pub fn track_redundant(
         &self,
         target: &Tf,
@@ -569,16 +576,29 @@ impl Analytic {
         caps: &[f64; 7],
         score: impl Fn(&[f64; 7]) -> f64,
         rest: Option<&mut Option<(u8, f64)>>,
-    ) -> Option<AnalyticSolution> {
+        motion: Option<(&redundancy::Motion, &redundancy::Budget)>,
+    ) -> Option<(AnalyticSolution, Option<redundancy::Motion>)> {
         let (td, x_sw) = self.normal_target(target)?;
         let elbows = [self.elbow(&td.r, &x_sw, 1.0, true), self.elbow(&td.r, &x_sw, -1.0, true)];
-        let (cont, set) = self.track(&elbows, seed, 0.0, 0.0)?;
+        let (mut cont, set) = self.track(&elbows, seed, 0.0, 0.0)?;
         if rate <= 0.0 {
-            return Some(cont);
+            return Some((cont, None));
         }
         let sign = |bit: u8| if cont.branch & bit != 0 { -1.0 } else { 1.0 };
         let el = elbows[if sign(2) > 0.0 { 0 } else { 1 }].as_ref()?;
         let fns = Self::joints(el, sign(1), sign(4));
+        // A still target in a control loop: the last answer's own arm angle, when the continuation is (up to
+        // rounding) that answer.
+        if let (Some(_), Some((m, _))) = (&rest, motion)
+            && let Some((b, psi)) = m.last
+            && b == cont.branch
+            && wrap(psi - cont.psi, 0.0).abs() < 1e-6
+        {
+            let mut q = self.eval(el, &fns, psi);
+            if self.fit(&mut q) {
+                cont = AnalyticSolution { q, branch: b, psi };
+            }
+        }
         let mut arcs = [(0.0, 0.0); CAP];
         let n = set.arcs(&mut arcs);
         let (lo, hi, t) = arcs[..n].iter().find_map(|&(lo, hi)| {
@@ -589,9 +609,9 @@ impl Analytic {
             (t >= lo - 1e-12 && t <= hi + 1e-12).then_some((lo, hi, t.clamp(lo, hi)))
         })?;
         let f = |p: f64| score(&self.eval(el, &fns, p));
-        let mut next = match rest {
-            // A still target: the arc's best found once (a global search), then approached at `rate` and landed
-            // on exactly.
+        let still = rest.is_some();
+        let goal = match rest {
+            // A still target: the arc's best found once (a global search), then approached and landed on exactly.
             Some(goal) => {
                 let best = match *goal {
                     Some((b, g)) if b == cont.branch && (lo..=hi).contains(&wrap(g, 0.5 * (lo + hi))) => {
@@ -603,26 +623,49 @@ impl Analytic {
                         g
                     }
                 };
-                let best = if hi - lo >= TAU - 1e-9 { wrap(best, t) } else { best };
-                t + (best - t).clamp(-rate, rate)
+                Some(if hi - lo >= TAU - 1e-9 { wrap(best, t) } else { best })
             }
+            None => None,
+        };
+        if let Some((m, budget)) = motion {
+            let goal = goal.unwrap_or_else(|| redundancy::local_best(t, lo, hi, 4.0 * rate, f));
+            let (_, dq) = self.eval_d(el, &fns, t);
+            let (p, vel, acc) = redundancy::profile_step(t, m, goal, &dq, budget);
+            let next = t + (p.clamp(lo, hi) - t).clamp(-rate, rate);
+            let free = next == p;
+            let state = |psi: f64, vel: f64, acc: f64| {
+                Some(redundancy::Motion { vel, acc, last: Some((cont.branch, wrap(psi, 0.0))) })
+            };
+            if next == t {
+                return Some((cont, state(cont.psi, if free { vel } else { 0.0 }, if free { acc } else { 0.0 })));
+            }
+            let mut q = self.eval(el, &fns, next);
+            if !self.fit(&mut q) {
+                return Some((cont, state(cont.psi, 0.0, 0.0)));
+            }
+            let (vel, acc) = if free { (vel, acc) } else { (0.0, 0.0) };
+            let psi = if still && next == goal { wrap(goal, 0.0) } else { wrap(next, 0.0) };
+            return Some((AnalyticSolution { q, branch: cont.branch, psi }, state(psi, vel, acc)));
+        }
+        let mut next = match goal {
+            Some(best) => t + (best - t).clamp(-rate, rate),
             None => redundancy::step_towards_best(t, lo, hi, rate, f),
         };
         for _ in 0..4 {
             if next == t {
-                return Some(cont);
+                return Some((cont, None));
             }
             let mut q = self.eval(el, &fns, next);
             let moved = self_motion_ratio(&q, &cont.q, caps);
             if moved <= 1.0 {
                 if !self.fit(&mut q) {
-                    return Some(cont);
+                    return Some((cont, None));
                 }
-                return Some(AnalyticSolution { q, branch: cont.branch, psi: wrap(next, 0.0) });
+                return Some((AnalyticSolution { q, branch: cont.branch, psi: wrap(next, 0.0) }, None));
             }
             next = t + (next - t) * 0.9 / moved;
         }
-        Some(cont)
+        Some((cont, None))
     }
 
     /// Tracking's fast path, away from every branch boundary: the seed's own branch at the arm angle whose joints
@@ -1382,9 +1425,13 @@ impl OffsetWrist {
 
     /// Tracking with redundancy resolution, joint 7 the free parameter: the in-limit answer nearest the seed with
     /// joint 7 kept at the seed's value (every branch and arm angle), then joint 7 moved towards the best of
-    /// `score` by [`redundancy::step_towards_best`] (at most `rate` rad, each joint by at most its `caps` entry,
-    /// rad) in that answer's branch, at the arm angle nearest its own. `None` when no in-limit answer keeps
+    /// `score` in that answer's branch, at the arm angle nearest its own: without a control loop (`motion`
+    /// `None`) by one [`redundancy::step_towards_best`] (at most `rate` rad, each joint by at most its `caps`
+    /// entry, rad); in one, by one period of [`redundancy::profile_step`] towards the local best (a still
+    /// target, `rest`: found once and kept as (branch, q7)), starting from the last answer's joint 7 itself for a
+    /// still target; the new motion state is returned with the answer. `None` when no in-limit answer keeps
     /// joint 7, or the nearest is more than `max_step` rad (largest joint change) from the seed.
+    #[allow(clippy::too_many_arguments)]
     pub fn track_redundant(
         &self,
         target: &Tf,
@@ -1393,7 +1440,9 @@ impl OffsetWrist {
         caps: &[f64; 7],
         max_step: f64,
         score: impl Fn(&[f64; 7]) -> f64,
-    ) -> Option<[f64; 7]> {
+        rest: Option<&mut Option<(u8, f64)>>,
+        motion: Option<(&redundancy::Motion, &redundancy::Budget)>,
+    ) -> Option<([f64; 7], Option<redundancy::Motion>)> {
         let q7 = self.lim7.clamp(seed[6]);
         let step = |q: &[f64; 7]| q.iter().zip(seed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         let mut cont: Option<(f64, [f64; 7], u8, f64)> = None;
@@ -1430,25 +1479,77 @@ impl OffsetWrist {
         if step(&q_c) > max_step {
             return None;
         }
-        let q7 = q_c[6];
         if rate <= 0.0 {
-            return Some(q_c);
+            return Some((q_c, None));
         }
         let at = |t: f64| self.srs.at_last_joint(&self.shifted(target, t), t, branch, psi);
         let f = |t: f64| at(t).map_or(f64::NEG_INFINITY, |(q, _)| score(&q));
-        let mut next = redundancy::step_towards_best(q7, self.lim7.min, self.lim7.max, rate, f);
+        let (lo, hi) = (self.lim7.min, self.lim7.max);
+        if let Some((m, budget)) = motion {
+            // A still target: the last answer's own joint 7 (the continuation found it again up to rounding), and
+            // the goal the local best found once from there, kept in `rest` while the target stays.
+            if let (Some(_), Some((b, v))) = (&rest, m.last)
+                && b == branch
+                && (v - q_c[6]).abs() < 1e-6
+                && let Some((mut q, _)) = at(v)
+                && self.srs.fit(&mut q)
+            {
+                q_c = q;
+                q_c[6] = v;
+            }
+            let q7 = q_c[6];
+            let goal = match rest {
+                Some(goal) => match *goal {
+                    Some((b, g)) if b == branch => g,
+                    _ => {
+                        let g = redundancy::local_best(q7, lo, hi, 0.5, f);
+                        *goal = Some((branch, g));
+                        g
+                    }
+                },
+                None => redundancy::local_best(q7, lo, hi, 4.0 * rate, f),
+            };
+            // dq/dq7 by central differences (the closed form has no derivative by joint 7).
+            let h = 1e-6;
+            let tangent = match (at((q7 - h).max(lo)), at((q7 + h).min(hi))) {
+                (Some((a, _)), Some((b, _))) => {
+                    let w = (q7 + h).min(hi) - (q7 - h).max(lo);
+                    std::array::from_fn(|i| (b[i] - a[i]) / w)
+                }
+                _ => return Some((q_c, None)),
+            };
+            let (p, vel, acc) = redundancy::profile_step(q7, m, goal, &tangent, budget);
+            let next = q7 + (p.clamp(lo, hi) - q7).clamp(-rate, rate);
+            let free = next == p;
+            let state = |v: f64, vel: f64, acc: f64| {
+                let (vel, acc) = if free { (vel, acc) } else { (0.0, 0.0) };
+                Some(redundancy::Motion { vel, acc, last: Some((branch, v)) })
+            };
+            if next == q7 {
+                return Some((q_c, state(q7, vel, acc)));
+            }
+            if let Some((mut q, _)) = at(next)
+                && self.srs.fit(&mut q)
+            {
+                q[6] = next;
+                return Some((q, state(next, vel, acc)));
+            }
+            return Some((q_c, state(q7, 0.0, 0.0)));
+        }
+        let q7 = q_c[6];
+        let mut next = redundancy::step_towards_best(q7, lo, hi, rate, f);
         for _ in 0..4 {
             if next == q7 {
-                return Some(q_c);
+                return Some((q_c, None));
             }
-            let Some((mut q, _)) = at(next) else { return Some(q_c) };
+            let Some((mut q, _)) = at(next) else { return Some((q_c, None)) };
             let moved = self_motion_ratio(&q, &q_c, caps);
             if moved <= 1.0 {
-                return if self.srs.fit(&mut q) { Some(q) } else { Some(q_c) };
+                return if self.srs.fit(&mut q) { Some((q, None)) } else { Some((q_c, None)) };
             }
             next = q7 + (next - q7) * 0.9 / moved;
         }
-        Some(q_c)
+        Some((q_c, None))
     }
 
     /// A cold solve by the objective: joint 7 over a grid of `steps` points of its range, every branch and arm

@@ -49,6 +49,11 @@ use crate::{
 /// Iterations of the damped-least-squares tracking step before the analytic or restarted solve takes over.
 const TRACK_ITERS: u32 = 30;
 
+/// The share of [`SolverConfig::self_motion_limit_share`] a control loop's self-motion uses while the target moves:
+/// a gentle self-motion, which the trajectory generator follows with a small lag, so the tool stays on its path
+/// (the held hand's self-motion uses the whole share).
+const MOVING_SELF_MOTION: f64 = 0.2;
+
 /// Steps of the semi-analytic solver's sweep of joint 7 over its range.
 const OFFSET_WRIST_STEPS: usize = 64;
 
@@ -158,16 +163,17 @@ pub struct SolverConfig {
     #[serde(default = "default_reconfigure_step")]
     pub reconfigure_step_rad: f64,
     /// The time between two tracking solves, s (the control loop's tracker period), or 0 when unknown. With it
-    /// the self-motion of a solve is also bounded by what the joints' acceleration and jerk limits leave after
-    /// the tracking motion (see [`SolverConfig::self_motion_limit_share`]), and the self-motion is taken from the
-    /// damped-least-squares answer (whose tracking step is then known) instead of the closed-form fast path.
+    /// the free parameter follows a jerk-limited profile within what the joints' limits leave after the tracking
+    /// motion (see [`SolverConfig::self_motion_limit_share`] and [`redundancy`]), and the self-motion is taken
+    /// from the damped-least-squares answer (whose tracking step is then known) instead of the closed-form fast
+    /// path.
     #[serde(default)]
     pub solve_period_s: f64,
-    /// With [`SolverConfig::solve_period_s`] `T`: the share `s` of each joint's limits a solve's motion may use.
-    /// Joint i's self-motion per solve is at most `½·max(0, s·a_i·T² − |Δtrack_i|)` and `½·s·j_i·T³` (rad),
-    /// `a_i` and `j_i` its acceleration (rad/s²) and jerk (rad/s³) limits and `Δtrack_i` the change of the
-    /// tracking step (rad per solve) since the previous solve (its acceleration times `T²`); the ½ because a
-    /// self-motion step that starts and one that stops change the joint's velocity by up to twice it.
+    /// With [`SolverConfig::solve_period_s`] `T`: the share `s` of each joint's limits the self-motion may use.
+    /// Joint i's self-motion moves at most at `min(s, self_motion_step_s / T)·v_i − |track_i|/T` (rad/s),
+    /// accelerates at most at `s·a_i − |Δtrack_i|/T²` (rad/s²) and changes its acceleration at most at `s·j_i`
+    /// (rad/s³), with `v_i`, `a_i`, `j_i` its limits, `track_i` the tracking step (rad per solve) and `Δtrack_i`
+    /// its change since the previous solve.
     #[serde(default = "default_self_motion_limit_share")]
     pub self_motion_limit_share: f64,
 }
@@ -240,6 +246,9 @@ pub struct Solver {
     /// The previous solve's tracking step (its continuous answer minus its seed, without the self-motion), rad;
     /// `None` after a cold solve or a reconfiguration.
     last_track: Option<[f64; MAX_DOF]>,
+    /// The free parameter's motion in a control loop ([`SolverConfig::solve_period_s`] set): its rate and
+    /// acceleration after the previous solve (at rest after any other answer than the self-motion's).
+    motion: redundancy::Motion,
 }
 
 impl Solver {
@@ -263,6 +272,7 @@ impl Solver {
             rest_goal: None,
             reconfiguring: false,
             last_track: None,
+            motion: redundancy::Motion::default(),
         }
     }
 
@@ -368,6 +378,7 @@ impl Solver {
             Some(cand.track.unwrap_or_else(|| std::array::from_fn(|i| cand.q[i] - seed_q[i])))
         };
         self.rest_goal = rest_goal;
+        self.motion = cand.motion.unwrap_or_default();
         let mut clamped = false;
         for (i, v) in cand.q.iter_mut().enumerate().take(n) {
             let c = self.chain.joint_limits(i).clamp(*v);
@@ -483,14 +494,14 @@ impl Solver {
         if ok(&continuous) && continuous.step <= self.config.track_jump_rad {
             // The self-motion step from the continuous answer (its own branch and arm angle, or joint 7); while
             // the target moves, not near a singularity, where the branch the self-motion would choose can end
-            // while the path crosses over.
+            // while the path crosses over (a control loop's self-motion brakes there instead of stopping dead).
             // With the redundancy resolution off there is no step to take.
             let n = self.chain.dof();
             let track: [f64; MAX_DOF] = std::array::from_fn(|i| if i < n { continuous.q[i] - seed[i] } else { 0.0 });
-            let caps = self.self_motion_caps(Some(&track));
+            let caps = self.self_motion_caps();
             if self.config.redundancy_rate_rad > 0.0
-                && (rest.is_some() || !self.near_singular(&continuous.q))
-                && let Some(mut c) = self.redundant_track(target, &continuous.q, rest, &caps)
+                && (rest.is_some() || self.config.solve_period_s > 0.0 || !self.near_singular(&continuous.q))
+                && let Some(mut c) = self.redundant_track(target, &continuous.q, rest, &caps, Some(&track))
             {
                 c.step = step(&c.q[..n], &seed[..n]);
                 c.track = Some(track);
@@ -500,8 +511,8 @@ impl Solver {
             }
             return (Candidate { track: Some(track), ..continuous }, IkStatus::Converged);
         }
-        let caps = self.self_motion_caps(None);
-        match (self.redundant_track(target, seed, rest, &caps).filter(ok), ok(&continuous)) {
+        let caps = self.self_motion_caps();
+        match (self.redundant_track(target, seed, rest, &caps, None).filter(ok), ok(&continuous)) {
             (Some(c), true) if c.step < continuous.step => return (c, IkStatus::Converged),
             (_, true) => return (continuous, IkStatus::Converged),
             (Some(c), false) => return (c, IkStatus::Converged),
@@ -540,7 +551,15 @@ impl Solver {
         let mut buf = *seed;
         buf[..n].copy_from_slice(&q[..n]);
         let residuals = residuals(&self.fast.fk(&buf[..n]), target);
-        Candidate { q: buf, residuals, step: step(&buf[..n], &seed[..n]), iterations, srs: None, track: None }
+        Candidate {
+            q: buf,
+            residuals,
+            step: step(&buf[..n], &seed[..n]),
+            iterations,
+            srs: None,
+            track: None,
+            motion: None,
+        }
     }
 
     /// The straight joint-space line from `seed` towards `goal`, `max_step` rad (largest joint change) along it:
@@ -578,52 +597,76 @@ impl Solver {
         }
     }
 
-    /// Per joint, the largest self-motion of one solve, rad: [`SolverConfig::self_motion_step_s`] times the
-    /// joint's velocity limit, and with [`SolverConfig::solve_period_s`] also the acceleration and jerk budget
-    /// left after the tracking step `track` (rad per solve; `None`: unknown, the previous solve's taken as it).
-    fn self_motion_caps(&self, track: Option<&[f64; MAX_DOF]>) -> [f64; 7] {
-        let t = self.config.solve_period_s;
-        let share = self.config.self_motion_limit_share.clamp(0.0, 1.0);
+    /// Per joint, the largest self-motion of one solve without a control loop (see
+    /// [`Solver::self_motion_budget`] for one), rad: [`SolverConfig::self_motion_step_s`] times the joint's
+    /// velocity limit.
+    fn self_motion_caps(&self) -> [f64; 7] {
         std::array::from_fn(|i| {
-            let Some(l) = self.limits.get(i) else { return 0.0 };
-            let vel_cap = l.max_vel * self.config.self_motion_step_s;
-            if !(t > 0.0 && t.is_finite()) {
-                return vel_cap;
-            }
-            // The tracking step's change since the previous solve (its acceleration times T²); unknown: 0 with a
-            // known previous step and the current one unknown, the whole budget when neither is known.
-            let d_track = match (track, &self.last_track) {
-                (Some(now), Some(before)) => (now[i] - before[i]).abs(),
-                (None, Some(_)) | (None, None) => 0.0,
-                (Some(_), None) => share * l.max_acc * t * t,
-            };
-            let acc_cap = 0.5 * (share * l.max_acc * t * t - d_track).max(0.0);
-            let jerk_cap = 0.5 * share * l.max_jerk * t * t * t;
-            let cap = vel_cap.min(acc_cap).min(jerk_cap);
+            let cap = self.limits.get(i).map_or(0.0, |l| l.max_vel * self.config.self_motion_step_s);
             if cap.is_finite() { cap } else { 0.0 }
         })
     }
 
-    /// Strategy: the continuous answer from the seed plus one self-motion step towards the objective's best (the
-    /// arm angle of an S-R-S chain, joint 7 of the offset wrist; for a still target, `rest`, the S-R-S arc's
-    /// global best). `None` for other chains, or when the seed's branch has no in-limit answer near the seed.
+    /// Per joint, what the self-motion may use in a control loop (`None` without [`SolverConfig::solve_period_s`]):
+    /// with `s` = [`SolverConfig::self_motion_limit_share`] and `T` the period, the velocity
+    /// `min(s, self_motion_step_s / T)·v_max` less the tracking step's velocity, the acceleration `s·a_max` less
+    /// the tracking step's (its change since the previous solve over `T²`), and the jerk `s·j_max`; each at least
+    /// a thousandth of its share (rad/s, rad/s², rad/s³). `track`: this solve's tracking step, rad (`None`:
+    /// unknown, the previous one's taken as it).
+    fn self_motion_budget(&self, track: Option<&[f64; MAX_DOF]>, moving: bool) -> Option<redundancy::Budget> {
+        let t = self.config.solve_period_s;
+        if !(t > 0.0 && t.is_finite()) || self.limits.len() < 7 {
+            return None;
+        }
+        let share = self.config.self_motion_limit_share.clamp(0.0, 1.0) * if moving { MOVING_SELF_MOTION } else { 1.0 };
+        let vel_share = share.min(self.config.self_motion_step_s / t);
+        let joint = std::array::from_fn(|i| {
+            let l = &self.limits[i];
+            let now = track.or(self.last_track.as_ref()).map_or(0.0, |d| d[i]);
+            let d_track = match (track, &self.last_track) {
+                (Some(now), Some(before)) => (now[i] - before[i]).abs(),
+                _ => 0.0,
+            };
+            let vel = (vel_share * l.max_vel - now.abs() / t).max(1e-3 * vel_share * l.max_vel);
+            let acc = (share * l.max_acc - d_track / (t * t)).max(1e-3 * share * l.max_acc);
+            let jerk = share * l.max_jerk;
+            [vel, acc, jerk].map(|v| if v.is_finite() && v > 0.0 { v } else { 1e-9 })
+        });
+        Some(redundancy::Budget { period_s: t, joint, brake: false })
+    }
+
+    /// Strategy: the continuous answer from the seed plus its self-motion towards the objective's best (the arm
+    /// angle of an S-R-S chain, joint 7 of the offset wrist; for a still target, `rest`, the goal found once and
+    /// kept): in a control loop ([`SolverConfig::solve_period_s`]) one period of the parameter's jerk-limited
+    /// profile within the joints' budget ([`Solver::self_motion_budget`] after the tracking step `track`), else
+    /// one bounded step (`caps`). `None` for other chains, or when the seed's branch has no in-limit answer near
+    /// the seed.
     fn redundant_track(
         &self,
         target: &Tf,
         seed: &[f64; MAX_DOF],
         rest: Option<&mut Option<(u8, f64)>>,
         caps: &[f64; 7],
+        track: Option<&[f64; MAX_DOF]>,
     ) -> Option<Candidate> {
         let rate = self.config.redundancy_rate_rad;
         let score = |q: &[f64; 7]| self.score(q);
-        let q = if let Some(an) = &self.analytic {
-            an.track_redundant(target, &seed[..7], rate, caps, score, rest)?.q
+        let moving = rest.is_none();
+        let budget = self
+            .self_motion_budget(track, moving)
+            .map(|b| redundancy::Budget { brake: moving && self.near_singular(seed), ..b });
+        let motion = budget.as_ref().map(|b| (&self.motion, b));
+        let (q, state) = if let Some(an) = &self.analytic {
+            let (sol, state) = an.track_redundant(target, &seed[..7], rate, caps, score, rest, motion)?;
+            (sol.q, state)
         } else {
             let ow = self.offset_wrist.as_ref()?;
             let bound = self.config.track_max_jump_rad.unwrap_or(f64::INFINITY);
-            ow.track_redundant(target, &seed[..7], rate, caps, bound, score)?
+            ow.track_redundant(target, &seed[..7], rate, caps, bound, score, rest, motion)?
         };
-        Some(self.candidate(target, seed, &q, 0))
+        let mut c = self.candidate(target, seed, &q, 0);
+        c.motion = state;
+        Some(c)
     }
 
     /// Strategy (S-R-S, tracking a moving target through a singular crossing): when the predicted configuration
@@ -668,7 +711,7 @@ impl Solver {
     fn fast_track(&self, target: &Tf, seed: &[f64; MAX_DOF]) -> Option<(Candidate, bool)> {
         let an = self.analytic.as_ref()?;
         let weights: [f64; 7] = std::array::from_fn(|i| 1.0 / (self.limits[i].max_vel * self.limits[i].max_vel));
-        let caps = self.self_motion_caps(None);
+        let caps = self.self_motion_caps();
         let (sol, boundary) =
             an.track_fast(target, &seed[..7], &weights, self.config.redundancy_rate_rad, &caps, |q| self.score(q))?;
         let mut c = self.candidate(target, seed, &sol.q, 0);
@@ -689,6 +732,7 @@ impl Solver {
             iterations: out.iterations,
             srs: None,
             track: None,
+            motion: None,
         }
     }
 
@@ -762,6 +806,8 @@ struct Candidate {
     srs: Option<(u8, f64)>,
     /// The tracking step (continuous answer minus seed, rad) when the answer adds a self-motion to it.
     track: Option<[f64; MAX_DOF]>,
+    /// The free parameter's motion after this answer, when it is a control loop's self-motion.
+    motion: Option<redundancy::Motion>,
 }
 
 /// The largest joint change between two configurations, rad.

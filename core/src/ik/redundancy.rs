@@ -9,12 +9,22 @@
 //!   objective's gradient yet).
 //!
 //! Each tracking solve first finds the continuous answer (the one nearest the seed), then moves the free parameter
-//! towards the objective's best value by one `step_towards_best`: a Newton step on the objective along the
-//! parameter, at most [`SolverConfig::redundancy_rate_rad`](super::SolverConfig::redundancy_rate_rad), only if it
-//! improves the objective, and none below a deadband. So with a still target the parameter converges to the
-//! objective's (local) best on its arc and stops there exactly; a still target's resting configuration depends on
-//! the arc it is reached in, not on the path or the solve rate. Anticipation comes from the joint-limit term: it
-//! falls steeply near a limit, so the best value moves away from an arc's end before the end arrives.
+//! towards the objective's best value:
+//! - **In a control loop** ([`SolverConfig::solve_period_s`](super::SolverConfig::solve_period_s) set): the
+//!   parameter is a 1-D state (value, rate, acceleration) that follows a time-optimal jerk-limited profile
+//!   (`profile_step`, Ruckig) towards the best value, one solve period per solve. The parameter's velocity,
+//!   acceleration and jerk limits are the joints' budgets left after the tracking motion divided by how fast each
+//!   joint moves with the parameter, so no joint's self-motion exceeds its share of its limits. With a still
+//!   target the goal is the arc's global best, found once; the profile lands on it exactly and stops (the joints
+//!   are then the closed form at (target, branch, best), bit for bit every solve: no creep).
+//! - **Otherwise** (benchmarks, single solves): one `step_towards_best`, a Newton step on the objective along
+//!   the parameter, at most [`SolverConfig::redundancy_rate_rad`](super::SolverConfig::redundancy_rate_rad), only
+//!   if it improves the objective, and none below a deadband.
+//!
+//! So with a still target the parameter converges to the objective's best on its arc and stops there exactly; a
+//! still target's resting configuration depends on the arc it is reached in, not on the path or the solve rate.
+//! Anticipation comes from the joint-limit term: it falls steeply near a limit, so the best value moves away from
+//! an arc's end before the end arrives.
 
 use std::sync::Arc;
 
@@ -236,6 +246,121 @@ pub(crate) fn arc_best(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> (f64, f64) {
     }
     let (p, v) = super::analytic::golden_max((p_best - h).max(lo), (p_best + h).min(hi), 40, &f);
     if v > v_best { (p, v) } else { (p_best, v_best) }
+}
+
+/// The free parameter's motion between the solves of a control loop (the solver's state; see [`profile_step`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Motion {
+    /// The parameter's rate, rad/s.
+    pub vel: f64,
+    /// The parameter's acceleration, rad/s².
+    pub acc: f64,
+    /// The last answer's branch and parameter value (rad): for a still target the next solve starts from this
+    /// value exactly, not from one derived again from the joints (which differs by rounding).
+    pub last: Option<(u8, f64)>,
+}
+
+/// What the self-motion of one joint may use in a control loop: velocity (rad/s), acceleration (rad/s²) and
+/// jerk (rad/s³), each at least a thousandth of its limit's share (so that a profile can always be planned).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Budget {
+    /// The time between two solves, s (positive).
+    pub period_s: f64,
+    /// Per joint: velocity, acceleration and jerk the self-motion may use.
+    pub joint: [[f64; 3]; 7],
+    /// Brake instead: the parameter comes to rest as fast as the budget allows, wherever that is (near a
+    /// singularity, where the self-motion must not choose a branch), rather than stopping dead.
+    pub brake: bool,
+}
+
+/// One solve period of the free parameter's jerk-limited motion: from `p` (rad) at the rate and acceleration of
+/// `motion` towards `goal` (rad), where it arrives at rest. The parameter's own limits are the joints' budgets
+/// divided by how fast each joint moves with the parameter (`tangent`, dq/dp): `min_i budget_i / |tangent_i|` for
+/// velocity, acceleration and jerk, so that the self-motion of every joint stays within its budget (to first
+/// order). The profile is Ruckig's time-optimal one from the current state, sampled one period ahead; when it ends
+/// within the period the answer is the goal itself with rate and acceleration 0, so a still goal is landed on
+/// exactly. Returns the new value, rate (rad/s) and acceleration (rad/s²); (`p`, 0, 0) when no profile can be
+/// planned (not finite input).
+pub(crate) fn profile_step(p: f64, motion: &Motion, goal: f64, tangent: &[f64; 7], budget: &Budget) -> (f64, f64, f64) {
+    use rsruckig::prelude::*;
+    let t = budget.period_s;
+    let mut lim = [f64::INFINITY; 3];
+    for (d, b) in tangent.iter().zip(&budget.joint) {
+        let d = d.abs();
+        if d > 1e-12 {
+            for k in 0..3 {
+                lim[k] = lim[k].min(b[k] / d);
+            }
+        }
+    }
+    // The parameter itself: a turn in a period at most (the joints' budgets bound it first unless every joint
+    // is still along it, which a self-motion never is).
+    let cap = [std::f64::consts::TAU / t, std::f64::consts::TAU / (t * t), std::f64::consts::TAU / (t * t * t)];
+    for k in 0..3 {
+        lim[k] = lim[k].min(cap[k]);
+    }
+    let at_rest = motion.vel == 0.0 && motion.acc == 0.0;
+    if !(p.is_finite() && goal.is_finite() && motion.vel.is_finite() && motion.acc.is_finite() && t > 0.0)
+        || lim.iter().any(|l| !(l.is_finite() && *l > 0.0))
+    {
+        return (p, 0.0, 0.0);
+    }
+    if at_rest && (budget.brake || (goal - p).abs() < DEADBAND) {
+        return (p, 0.0, 0.0);
+    }
+    let mut otg = Ruckig::<1, ThrowErrorHandler>::new(None, t);
+    let mut input = InputParameter::<1>::new(None);
+    input.current_position[0] = p;
+    input.current_velocity[0] = motion.vel;
+    input.current_acceleration[0] = motion.acc;
+    input.target_position[0] = goal;
+    input.target_velocity[0] = 0.0;
+    if budget.brake {
+        input.control_interface = ControlInterface::Velocity;
+    }
+    input.target_acceleration[0] = 0.0;
+    input.max_velocity[0] = lim[0];
+    input.max_acceleration[0] = lim[1];
+    input.max_jerk[0] = lim[2];
+    let mut traj = Trajectory::<1>::new(None);
+    let mut pos = DataArrayOrVec::<f64, 1>::new(None, 0.0);
+    match otg.calculate(&input, &mut traj) {
+        Ok(RuckigResult::Working) | Ok(RuckigResult::Finished) => {}
+        _ => return (p, 0.0, 0.0),
+    }
+    let duration = traj.get_duration();
+    if !duration.is_finite() {
+        return (p, 0.0, 0.0);
+    }
+    if duration <= t {
+        if budget.brake {
+            traj.at_time(duration, &mut Some(&mut pos), &mut None, &mut None, &mut None, &mut None);
+            return if pos[0].is_finite() { (pos[0], 0.0, 0.0) } else { (p, 0.0, 0.0) };
+        }
+        return (goal, 0.0, 0.0);
+    }
+    let (mut vel, mut acc) = (DataArrayOrVec::<f64, 1>::new(None, 0.0), DataArrayOrVec::<f64, 1>::new(None, 0.0));
+    traj.at_time(t, &mut Some(&mut pos), &mut Some(&mut vel), &mut Some(&mut acc), &mut None, &mut None);
+    if pos[0].is_finite() && vel[0].is_finite() && acc[0].is_finite() {
+        (pos[0], vel[0], acc[0])
+    } else {
+        (p, 0.0, 0.0)
+    }
+}
+
+/// The objective's local best near `t` on `[lo, hi]` (rad) for a moving target: Newton steps on `f` from `t`
+/// (each at most `reach` rad, uphill where `f` is not concave) until they stop, up to eight; `t` when `f` is not
+/// finite there. The control loop's profile drives the parameter towards it.
+pub(crate) fn local_best(t: f64, lo: f64, hi: f64, reach: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let mut x = t;
+    for _ in 0..8 {
+        let next = step_towards_best(x, lo, hi, reach, &f);
+        if next == x {
+            break;
+        }
+        x = next;
+    }
+    x
 }
 
 #[cfg(test)]

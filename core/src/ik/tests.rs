@@ -867,6 +867,98 @@ fn pipeline_rest(preset: &str, position: [f64; 3], h_s: f64, seconds: f64) -> (V
     (last.unwrap(), moved)
 }
 
+/// The pipeline of [`pipeline_rest`] calibrated at `start` (m), the hand then moved to `via` and on to `end` (two
+/// legs of 0.5 s each, smooth at both ends), then held at `end` for `seconds` with poses every `h_s` seconds:
+/// the arm's position at the end (rad) and the largest joint change between two poses over the last 0.1 s.
+fn pipeline_rest_via(
+    preset: &str,
+    start: [f64; 3],
+    via: [f64; 3],
+    end: [f64; 3],
+    h_s: f64,
+    seconds: f64,
+) -> (Vec<f64>, f64) {
+    use crate::{
+        frame::TrackerPose,
+        hand::HandModel,
+        pipeline::{Pipeline, PipelineConfig, calibration::NOMINAL_HAND_ORIENTATION},
+    };
+    let config = PipelineConfig::new(Robot::preset(preset).unwrap(), HandModel::human(0.19).unwrap());
+    let mut p = Pipeline::new(config).unwrap();
+    let pose = |k: u64, position: [f64; 3]| TrackerPose {
+        seq: k,
+        t: k as f64 * h_s,
+        position,
+        orientation: NOMINAL_HAND_ORIENTATION,
+    };
+    let window = (0.1 / h_s).round() as u64 + 1;
+    let reference: Vec<TrackerPose> = (0..window).map(|k| pose(k, start)).collect();
+    let ticks = (h_s / 1e-3).round() as usize;
+    for _ in 0..window as usize * ticks {
+        p.step();
+    }
+    p.calibrate(&reference).unwrap();
+    let leg = (0.5 / h_s).round() as u64;
+    let n = 2 * leg + (seconds / h_s).round() as u64;
+    let tail = (0.1 / h_s).round() as u64;
+    let (mut moved, mut last) = (0.0f64, None::<Vec<f64>>);
+    for j in 0..n {
+        // Smoothstep blends: start → via, then via → end, then held.
+        let blend = |a: [f64; 3], b: [f64; 3], u: f64| {
+            let w = u * u * (3.0 - 2.0 * u);
+            std::array::from_fn(|i| a[i] + (b[i] - a[i]) * w)
+        };
+        let position = if j < leg {
+            blend(start, via, (j + 1) as f64 / leg as f64)
+        } else if j < 2 * leg {
+            blend(via, end, (j + 1 - leg) as f64 / leg as f64)
+        } else {
+            end
+        };
+        p.push_pose(&pose(window + j, position)).unwrap();
+        for _ in 0..ticks {
+            p.step();
+        }
+        let q = p.row().pos[..7].to_vec();
+        if j + tail >= n
+            && let Some(l) = &last
+        {
+            moved = moved.max(step(&q, l));
+        }
+        last = Some(q);
+    }
+    (last.unwrap(), moved)
+}
+
+#[test]
+fn a_still_hand_reached_along_different_paths_rests_at_one_configuration() {
+    // The contract with the loop's redundancy resolution on: a still target reached along different paths
+    // (directly, or by 6 cm detours up or sideways) and with poses every 1, 2 and 10 ms rests within 1e-6 rad of
+    // one configuration (the reference posture term makes the objective's best unique), and no joint moves more
+    // than 1e-9 rad between two poses over the last 0.1 s of 3 s held.
+    const { assert!(crate::pipeline::LOOP_REDUNDANCY_RATE_RAD > 0.0, "the loop's redundancy resolution is off") };
+    let start = [0.45, 0.1, -0.3];
+    let end = [0.48, 0.07, -0.28];
+    for preset in PRESETS {
+        let mut rests: Vec<(String, Vec<f64>)> = Vec::new();
+        for (name, via) in [("direct", end), ("up", [0.46, 0.09, -0.22]), ("side", [0.46, 0.16, -0.3])] {
+            for h in [1e-3, 2e-3, 1e-2] {
+                if name != "direct" && h == 2e-3 {
+                    continue;
+                }
+                let (q, moved) = pipeline_rest_via(preset, start, via, end, h, 3.0);
+                assert!(moved <= 1e-9, "{preset} {name} h = {h} s: still moving {moved:e} rad");
+                rests.push((format!("{name} h = {h} s"), q));
+            }
+        }
+        for (what, q) in &rests {
+            let d = step(q, &rests[0].1);
+            eprintln!("{preset} {what}: {d:e} rad from {}", rests[0].0);
+            assert!(d <= 1e-6, "{preset} {what} rests {d:e} rad from {}: {q:?} vs {:?}", rests[0].0, rests[0].1);
+        }
+    }
+}
+
 #[test]
 fn the_control_loop_rests_where_it_rests_whatever_the_input_rate() {
     // Constant inputs with poses every 1, 2 and 10 ms: one rest configuration within the 1e-6 rad (measured:
@@ -1030,8 +1122,10 @@ proptest! {
         preset in 0usize..3, seed in any::<u64>(),
     ) {
         // A still target from a seed on its self-motion, the reference posture a little away along it: every solve
-        // keeps the tool within the loop's tolerance (10 µm, 0.1 mrad), moves no joint more than the jerk budget
-        // (½ · 0.5 · j · T³), and after 20 s (2000 solves at 100 Hz) no joint moves more than 1e-6 rad per solve.
+        // keeps the tool within the loop's tolerance (10 µm, 0.1 mrad); the joints' motion, sampled every solve
+        // period T, keeps the self-motion's budget (second differences / T² within the acceleration share
+        // s·a_max, third differences / T³ within the jerk share s·j_max, up to 5 % for the joints' curvature
+        // along the arm angle); the profile lands: after 2 s no joint moves at all.
         let chain = chain(PRESETS[preset]);
         let mut rng = SplitMix(seed);
         let q0 = random_q(&mut rng, &chain, 0.8);
@@ -1040,29 +1134,34 @@ proptest! {
         let target = chain.fk(&q0);
         let limits = chain.limits();
         let cfg = *solver.config();
-        let mut q = q0.clone();
+        let (t, s) = (cfg.solve_period_s, cfg.self_motion_limit_share);
+        // The joint positions of the last four solves, newest last (the seed repeated: at rest before).
+        let mut hist = vec![q0.clone(); 4];
         let mut moved = 0.0f64;
         let mut last_moves = 0.0f64;
-        for k in 0..2100 {
+        for k in 0..300 {
+            let q = hist[3].clone();
             let sol = solver.solve(&target, Seed::Joints(&q));
             prop_assert_eq!(sol.status, IkStatus::Converged);
             prop_assert!(chain.within_limits(&sol.q, 0.0));
             prop_assert!(sol.pos_residual_m <= cfg.accept_pos_m && sol.rot_residual_rad <= cfg.accept_rot_rad);
-            for ((a, b), l) in sol.q.iter().zip(&q).zip(&limits) {
-                let cap = 0.5 * cfg.self_motion_limit_share * l.max_jerk * cfg.solve_period_s.powi(3);
-                // The tracking step at a still target is damped least squares' correction within the tolerance.
-                prop_assert!((a - b).abs() <= cap + 1e-6, "joint moved {} rad, budget {}", (a - b).abs(), cap);
+            hist.remove(0);
+            hist.push(sol.q.clone());
+            for (i, l) in limits.iter().enumerate() {
+                let p: Vec<f64> = hist.iter().map(|q| q[i]).collect();
+                let acc = (p[3] - 2.0 * p[2] + p[1]) / (t * t);
+                let jerk = (p[3] - 3.0 * p[2] + 3.0 * p[1] - p[0]) / (t * t * t);
+                prop_assert!(acc.abs() <= 1.05 * s * l.max_acc + 1e-3, "joint {} acceleration {} rad/s² at solve {}", i, acc, k);
+                prop_assert!(jerk.abs() <= 1.05 * s * l.max_jerk + 1e-1, "joint {} jerk {} rad/s³ at solve {}", i, jerk, k);
             }
-            let d = step(&sol.q, &q);
             moved = moved.max(step(&sol.q, &q0));
-            if k >= 2000 {
-                last_moves = last_moves.max(d);
+            if k >= 200 {
+                last_moves = last_moves.max(step(&sol.q, &q));
             }
-            q = sol.q;
         }
-        prop_assert!(last_moves <= 1e-6, "still moving {:e} rad per solve after 20 s", last_moves);
+        prop_assert!(last_moves == 0.0, "still moving {:e} rad per solve after 2 s", last_moves);
         // The test must be able to fail: the self-motion moved the arm towards the reference posture.
-        prop_assert!(moved > 1e-5, "the arm moved only {:e} rad", moved);
+        prop_assert!(moved > 1e-4, "the arm moved only {:e} rad", moved);
     }
 }
 

@@ -932,6 +932,12 @@ impl Pipeline {
             if dt_in > 0.0 {
                 let predicted = self.filter_q[idx] + vel[idx] * dt_in;
                 let r = qi - predicted;
+                if *qi == self.ik_q[idx] && r.abs() <= FILTER_REST_RAD && (vel[idx] * dt_in).abs() <= FILTER_REST_RAD {
+                    // A held answer that the filter has reached to rounding: at rest exactly (see FILTER_REST_RAD).
+                    self.filter_q[idx] = *qi;
+                    vel[idx] = 0.0;
+                    continue;
+                }
                 self.filter_q[idx] = predicted + alpha * r;
                 vel[idx] += beta / dt_in * r;
             } else {
@@ -1442,11 +1448,18 @@ impl Pipeline {
     }
 }
 
+/// Below this the joint filter takes an IK answer that repeats the previous one bit for bit as reached, rad (its
+/// residual, and its velocity times the pose period): the filter's position and velocity become the answer and 0
+/// exactly. Without it the alpha-beta filter of a still answer ends in a rounding fixed point (measured: a
+/// velocity stuck at 5.6e-15 rad/s after the self-motion had settled), and the trajectory generator's tracking
+/// plans towards a target moving at that velocity kicked the paper arm by 1.1e-5 rad every 19-27 poses.
+pub const FILTER_REST_RAD: f64 = 1e-12;
+
 /// The control loop's IK solver: [`tracking_ik_config`] with the tracker period as its solve period, the
 /// calibration's reference configuration as the reference posture of its redundancy objective, and with a
 /// collision guard the collision model as the objective's clearance term (the elbow swings away from obstacles
-/// before the guard has to stop the arm). The loop's redundancy resolution is off ([`LOOP_REDUNDANCY_RATE_RAD`]), so
-/// today the objective decides only the offset wrist's reconfiguration goals.
+/// before the guard has to stop the arm). The loop's redundancy resolution is on ([`LOOP_REDUNDANCY_RATE_RAD`]):
+/// the free parameter follows a jerk-limited profile towards the objective's best (see [`crate::ik::redundancy`]).
 pub fn tracking_solver(config: &PipelineConfig) -> Solver {
     let ik = loop_ik_config(config.input_period_s, LOOP_REDUNDANCY_RATE_RAD);
     let mut solver = Solver::with_config(&config.robot.arm, ik);
@@ -1460,13 +1473,11 @@ pub fn tracking_solver(config: &PipelineConfig) -> Solver {
     solver
 }
 
-/// The control loop's largest arm-angle (or offset-wrist joint 7) change per solve, rad: 0, the redundancy
-/// resolution off in the loop. Measured on (0.02 rad, the self-motion bounded by the acceleration and jerk budget,
-/// the reference posture in the objective; BENCHMARKS.md "Session 8: issue 15, the control loop"): every run of
-/// the e2e scenario table still qualifies and paper and iiwa14 open-close improve, but iiwa14 point and random and
-/// the Panda's open-close get slightly worse, and a held hand's arm does not come to rest within 1e-9 rad in 4 s
-/// (the FMU's rest contract). [`loop_ik_config`] with a positive rate turns it on.
-pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.0;
+/// The control loop's largest arm-angle (or offset-wrist joint 7) change per solve, rad (0 would turn the loop's
+/// redundancy resolution off). On, the free parameter follows a jerk-limited profile within the joints' budget
+/// left after tracking, and a held hand's arm lands on the objective's best and rests there exactly
+/// (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control loop").
+pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.02;
 
 /// The control loop's IK settings for tracker poses every `period_s` seconds with the redundancy resolution at
 /// `redundancy_rate_rad` (rad per solve, 0 off): [`tracking_ik_config`] with the period as the solve period (the
@@ -1475,12 +1486,7 @@ pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.0;
 /// would fight it at rest).
 pub fn loop_ik_config(period_s: f64, redundancy_rate_rad: f64) -> SolverConfig {
     let base = tracking_ik_config();
-    SolverConfig {
-        solve_period_s: period_s,
-        redundancy_rate_rad,
-        limit_push: if redundancy_rate_rad > 0.0 { 0.0 } else { base.limit_push },
-        ..base
-    }
+    SolverConfig { solve_period_s: period_s, redundancy_rate_rad, limit_push: base.limit_push, ..base }
 }
 
 /// The weight of the reference posture in the control loop's redundancy objective (see
@@ -1507,11 +1513,9 @@ pub fn guard_of_preset(robot: &Robot) -> Option<SafetyConfig> {
 }
 
 /// The IK settings of the control loop: a pose within 10 µm and 0.1 mrad counts as reached, an unreachable pose
-/// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and the redundancy
-/// resolution is off (`redundancy_rate_rad` 0): the pipeline's and the FMU's contract is that a held hand rests at
-/// the calibration's reference configuration; [`loop_ik_config`] adds the period and the rate (measured on, the arm
-/// does not rest within that contract yet, see [`LOOP_REDUNDANCY_RATE_RAD`]). Reconfigurations to another branch
-/// still apply.
+/// gets two numeric tries (the seed and one restart) so that a frame's cost stays bounded, and no redundancy rate
+/// (`redundancy_rate_rad` 0): [`loop_ik_config`] adds the period and the rate. Reconfigurations to another
+/// branch still apply.
 pub fn tracking_ik_config() -> SolverConfig {
     SolverConfig {
         accept_pos_m: 1e-5,
