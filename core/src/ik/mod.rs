@@ -49,11 +49,6 @@ use crate::{
 /// Iterations of the damped-least-squares tracking step before the analytic or restarted solve takes over.
 const TRACK_ITERS: u32 = 30;
 
-/// The share of [`SolverConfig::self_motion_limit_share`] a control loop's self-motion uses while the target moves:
-/// a gentle self-motion, which the trajectory generator follows with a small lag, so the tool stays on its path
-/// (the held hand's self-motion uses the whole share).
-const MOVING_SELF_MOTION: f64 = 0.2;
-
 /// Steps of the semi-analytic solver's sweep of joint 7 over its range.
 const OFFSET_WRIST_STEPS: usize = 64;
 
@@ -176,6 +171,16 @@ pub struct SolverConfig {
     /// its change since the previous solve.
     #[serde(default = "default_self_motion_limit_share")]
     pub self_motion_limit_share: f64,
+    /// The fraction of [`SolverConfig::self_motion_limit_share`] a control loop's self-motion uses while the
+    /// target moves (a still target's uses all of it), dimensionless in [0, 1]: a gentle self-motion, which the
+    /// trajectory generator follows with little lag, keeps the tool on its path; 0 keeps the free parameter still
+    /// while the target moves (it brakes to rest, and moves again when the target stands still).
+    #[serde(default = "default_moving_self_motion")]
+    pub moving_self_motion: f64,
+}
+
+fn default_moving_self_motion() -> f64 {
+    0.2
 }
 
 fn default_self_motion_limit_share() -> f64 {
@@ -219,6 +224,7 @@ impl Default for SolverConfig {
             reconfigure_step_rad: default_reconfigure_step(),
             solve_period_s: 0.0,
             self_motion_limit_share: default_self_motion_limit_share(),
+            moving_self_motion: default_moving_self_motion(),
         }
     }
 }
@@ -618,7 +624,8 @@ impl Solver {
         if !(t > 0.0 && t.is_finite()) || self.limits.len() < 7 {
             return None;
         }
-        let share = self.config.self_motion_limit_share.clamp(0.0, 1.0) * if moving { MOVING_SELF_MOTION } else { 1.0 };
+        let share = self.config.self_motion_limit_share.clamp(0.0, 1.0)
+            * if moving { self.config.moving_self_motion.clamp(0.0, 1.0) } else { 1.0 };
         let vel_share = share.min(self.config.self_motion_step_s / t);
         let joint = std::array::from_fn(|i| {
             let l = &self.limits[i];
@@ -652,9 +659,10 @@ impl Solver {
         let rate = self.config.redundancy_rate_rad;
         let score = |q: &[f64; 7]| self.score(q);
         let moving = rest.is_none();
-        let budget = self
-            .self_motion_budget(track, moving)
-            .map(|b| redundancy::Budget { brake: moving && self.near_singular(seed), ..b });
+        let budget = self.self_motion_budget(track, moving).map(|b| redundancy::Budget {
+            brake: moving && (self.near_singular(seed) || self.config.moving_self_motion <= 0.0),
+            ..b
+        });
         let motion = budget.as_ref().map(|b| (&self.motion, b));
         let (q, state) = if let Some(an) = &self.analytic {
             let (sol, state) = an.track_redundant(target, &seed[..7], rate, caps, score, rest, motion)?;

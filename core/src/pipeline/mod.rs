@@ -1461,7 +1461,10 @@ pub const FILTER_REST_RAD: f64 = 1e-12;
 /// before the guard has to stop the arm). The loop's redundancy resolution is on ([`LOOP_REDUNDANCY_RATE_RAD`]):
 /// the free parameter follows a jerk-limited profile towards the objective's best (see [`crate::ik::redundancy`]).
 pub fn tracking_solver(config: &PipelineConfig) -> Solver {
-    let ik = loop_ik_config(config.input_period_s, LOOP_REDUNDANCY_RATE_RAD);
+    let ik = SolverConfig {
+        moving_self_motion: loop_moving_self_motion(&config.robot),
+        ..loop_ik_config(config.input_period_s, LOOP_REDUNDANCY_RATE_RAD)
+    };
     let mut solver = Solver::with_config(&config.robot.arm, ik);
     let mut objective = solver.objective().clone();
     if let Some(model) = config.safety.as_ref().and_then(|s| config.robot.collision_model(&s.scene).ok()) {
@@ -1478,6 +1481,16 @@ pub fn tracking_solver(config: &PipelineConfig) -> Solver {
 /// left after tracking, and a held hand's arm lands on the objective's best and rests there exactly
 /// (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control loop").
 pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.02;
+
+/// The control loop's self-motion while the target moves ([`SolverConfig::moving_self_motion`]), per robot: 0.2 on
+/// the paper's arm (and the arms built from it), 0 on every other robot, whose free parameter then moves only
+/// while the target stands still. Measured (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control
+/// loop"): on the paper's arm, 0.2 improves both qualifying e2e runs (open-close 1.52 / 13 → 1.35 / 0 mm / ms);
+/// on the iiwa14 and the Panda every fraction tried (0.05, 0.1, 0.2) made a qualifying run worse (iiwa14 point
+/// 2.30 → 2.32-2.42 mm or 14 → 18-24 ms, Panda point 0.87 → 0.88-0.95 mm).
+pub fn loop_moving_self_motion(robot: &Robot) -> f64 {
+    if robot.name == "paper" { 0.2 } else { 0.0 }
+}
 
 /// The control loop's IK settings for tracker poses every `period_s` seconds with the redundancy resolution at
 /// `redundancy_rate_rad` (rad per solve, 0 off): [`tracking_ik_config`] with the period as the solve period (the
