@@ -939,7 +939,10 @@ fn a_still_hand_reached_along_different_paths_rests_at_one_configuration() {
     const { assert!(crate::pipeline::LOOP_REDUNDANCY_RATE_RAD > 0.0, "the loop's redundancy resolution is off") };
     let start = [0.45, 0.1, -0.3];
     let end = [0.48, 0.07, -0.28];
-    for preset in PRESETS {
+    // The presets whose loop has the redundancy on (`pipeline::loop_redundancy_rate`).
+    for preset in
+        PRESETS.into_iter().filter(|p| crate::pipeline::loop_redundancy_rate(&Robot::preset(p).unwrap()) > 0.0)
+    {
         let mut rests: Vec<(String, Vec<f64>)> = Vec::new();
         for (name, via) in [("direct", end), ("up", [0.46, 0.09, -0.22]), ("side", [0.46, 0.16, -0.3])] {
             for h in [1e-3, 2e-3, 1e-2] {
@@ -1187,7 +1190,7 @@ fn the_loops_solver_takes_the_calibrations_reference_posture_and_the_tracker_per
         assert_eq!(solver.objective().reference.as_deref(), Some(&q_ref[..]), "{preset}");
         assert_eq!(solver.objective().reference_weight, crate::pipeline::LOOP_REFERENCE_WEIGHT);
         assert_eq!(solver.config().solve_period_s, 0.02);
-        assert_eq!(solver.config().redundancy_rate_rad, crate::pipeline::LOOP_REDUNDANCY_RATE_RAD);
+        assert_eq!(solver.config().redundancy_rate_rad, crate::pipeline::loop_redundancy_rate(&config.robot));
         config.calibration.as_mut().unwrap().reference_q = None;
         assert!(crate::pipeline::tracking_solver(&config).objective().reference.is_none(), "{preset}");
     }

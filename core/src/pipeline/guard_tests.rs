@@ -319,3 +319,77 @@ proptest! {
         }
     }
 }
+
+/// With the guard on, the objective's clearance term acts in the control loop: the hand held still at the
+/// calibration's reference pose, an obstacle (a sphere) placed just outside the iiwa's elbow, and the elbow swings
+/// away from it by the self-motion alone: the obstacle's distance grows, the IK's answers keep the tool within the
+/// loop's tolerance, and no row comes under the margin.
+#[test]
+fn a_held_hand_swings_the_elbow_away_from_an_obstacle() {
+    use crate::collision::scene::SphereObstacle;
+    let robot = Robot::preset("iiwa14").unwrap();
+    let mut config = PipelineConfig::new(robot.clone(), HandModel::human(0.19).unwrap());
+    let pose = |k: u64| TrackerPose {
+        seq: k + 1,
+        t: k as f64 * 0.01,
+        position: [0.45, 0.1, -0.3],
+        orientation: NOMINAL_HAND_ORIENTATION,
+    };
+    let reference: Vec<TrackerPose> = (0..11).map(pose).collect();
+    config.fit_calibration(&reference).unwrap();
+    let q_ref = config.calibration.as_ref().unwrap().reference_q.clone().unwrap();
+    // The sphere: outward from the shoulder-wrist line through the elbow, its surface 0.14 m from the elbow.
+    let frames = robot.arm.frames(&q_ref);
+    let (shoulder, elbow, wrist) =
+        (frames[2].translation.vector, frames[4].translation.vector, frames[6].translation.vector);
+    let sw = (wrist - shoulder).normalize();
+    let out = (elbow - (shoulder + sw * (elbow - shoulder).dot(&sw))).normalize();
+    let center = elbow + out * 0.175;
+    let mut scene = Scene::preset("iiwa14").unwrap();
+    scene.sphere.push(SphereObstacle {
+        name: Some("obstacle".into()),
+        center: center.into(),
+        radius: 0.05,
+        exclude: Vec::new(),
+    });
+    config.safety = Some(SafetyConfig::new(scene.clone()));
+    let model = robot.collision_model(&scene).unwrap();
+    let obstacle_distance = |q: &[f64]| {
+        let mut d = vec![0.0; model.n_pairs()];
+        model.pair_distances(q, &mut d);
+        model
+            .checked_pairs()
+            .iter()
+            .zip(&d)
+            .filter(|((a, b), _)| *a == "obstacle" || *b == "obstacle")
+            .map(|(_, d)| *d)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let target = robot.arm.fk(&q_ref);
+    let mut p = Pipeline::new(config).unwrap();
+    let mut checker = InvariantChecker::new(p.joint_limits(), p.control_period_s(), Tolerance::default())
+        .with_collision(model.clone(), DEFAULT_SAFETY_MARGIN_M);
+    let before = obstacle_distance(&p.row().pos[..7]);
+    eprintln!("smallest distance at the start {} m, to the obstacle {before} m", model.min_distance(&p.row().pos[..7]));
+    let mut worst_tool = 0.0f64;
+    for k in 11..311 {
+        p.push_pose(&pose(k)).unwrap();
+        let ik_tool = robot.arm.fk(&p.ik_q).translation.vector;
+        worst_tool = worst_tool.max((ik_tool - target.translation.vector).norm());
+        for _ in 0..10 {
+            let row = p.step();
+            if let Err(v) = checker.check(row.t, &row.pos, &row.vel, &row.acc) {
+                panic!("{v}");
+            }
+        }
+    }
+    let after = obstacle_distance(&p.row().pos[..7]);
+    let elbow_after = robot.arm.frames(&p.row().pos[..7])[4].translation.vector;
+    eprintln!(
+        "obstacle distance {before:.4} -> {after:.4} m, elbow moved {:.4} m, IK tool within {worst_tool:.1e} m",
+        (elbow_after - elbow).norm()
+    );
+    assert!(before > DEFAULT_SAFETY_MARGIN_M && before < 0.2, "the obstacle is not near the elbow: {before} m");
+    assert!(after > before + 1e-3, "the elbow did not move away: {before} -> {after} m");
+    assert!(worst_tool <= 1e-5, "the self-motion moved the tool {worst_tool} m");
+}

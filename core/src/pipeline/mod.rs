@@ -1463,12 +1463,13 @@ pub const FILTER_REST_RAD: f64 = 1e-12;
 pub fn tracking_solver(config: &PipelineConfig) -> Solver {
     let ik = SolverConfig {
         moving_self_motion: loop_moving_self_motion(&config.robot),
-        ..loop_ik_config(config.input_period_s, LOOP_REDUNDANCY_RATE_RAD)
+        ..loop_ik_config(config.input_period_s, loop_redundancy_rate(&config.robot))
     };
     let mut solver = Solver::with_config(&config.robot.arm, ik);
     let mut objective = solver.objective().clone();
     if let Some(model) = config.safety.as_ref().and_then(|s| config.robot.collision_model(&s.scene).ok()) {
         objective.clearance = Some(std::sync::Arc::new(model));
+        objective.clearance_weight = LOOP_CLEARANCE_WEIGHT;
     }
     objective.reference = reference_posture(config.calibration.as_ref(), config.robot.arm.dof());
     objective.reference_weight = LOOP_REFERENCE_WEIGHT;
@@ -1482,14 +1483,23 @@ pub fn tracking_solver(config: &PipelineConfig) -> Solver {
 /// (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control loop").
 pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.02;
 
-/// The control loop's self-motion while the target moves ([`SolverConfig::moving_self_motion`]), per robot: 0.2 on
-/// the paper's arm (and the arms built from it), 0 on every other robot, whose free parameter then moves only
-/// while the target stands still. Measured (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control
-/// loop"): on the paper's arm, 0.2 improves both qualifying e2e runs (open-close 1.52 / 13 → 1.35 / 0 mm / ms);
-/// on the iiwa14 and the Panda every fraction tried (0.05, 0.1, 0.2) made a qualifying run worse (iiwa14 point
-/// 2.30 → 2.32-2.42 mm or 14 → 18-24 ms, Panda point 0.87 → 0.88-0.95 mm).
-pub fn loop_moving_self_motion(robot: &Robot) -> f64 {
-    if robot.name == "paper" { 0.2 } else { 0.0 }
+/// The control loop's redundancy rate per robot, rad per solve: [`LOOP_REDUNDANCY_RATE_RAD`] (on), but 0 (off, the
+/// continuous answer nearest the seed, as before session 9) on the paper's arm and the arms built from it. Measured
+/// (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control loop"): on the paper's arm the held target's
+/// self-motion after the singularity sweep's shoulder crossing swings the elbow into the guard (753 guard rows,
+/// the tool 25.6 mm off its path, `pipeline::singularity_tests`), which off it does not.
+pub fn loop_redundancy_rate(robot: &Robot) -> f64 {
+    if robot.name == "paper" { 0.0 } else { LOOP_REDUNDANCY_RATE_RAD }
+}
+
+/// The control loop's self-motion while the target moves ([`SolverConfig::moving_self_motion`]): 0 on every robot,
+/// so the free parameter moves only while the target stands still (and brakes to rest when it starts to move).
+/// Measured (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control loop"): on the iiwa14 and the Panda
+/// every fraction tried (0.05, 0.1, 0.2) made a qualifying e2e run worse (iiwa14 point 2.30 → 2.32-2.42 mm or
+/// 14 → 18-24 ms, Panda point 0.87 → 0.88-0.95 mm); on the paper's arm 0.2 improved both qualifying runs but
+/// failed the singularity sweep's shoulder crossing (the guard held the arm, 10 mm off the tool path).
+pub fn loop_moving_self_motion(_robot: &Robot) -> f64 {
+    0.0
 }
 
 /// The control loop's IK settings for tracker poses every `period_s` seconds with the redundancy resolution at
@@ -1507,6 +1517,13 @@ pub fn loop_ik_config(period_s: f64, redundancy_rate_rad: f64) -> SolverConfig {
 /// hand rests close to the calibration's reference configuration (with 1 its best lay 0.08 rad from it, with 100
 /// 1.2e-2 rad on the paper arm).
 pub const LOOP_REFERENCE_WEIGHT: f64 = 1e4;
+
+/// The weight of the clearance term in the control loop's redundancy objective, per m of clearance (up to its 0.2 m
+/// cap; see [`crate::ik::RedundancyObjective::clearance_weight`]): as strong as the reference posture
+/// ([`LOOP_REFERENCE_WEIGHT`]; the objective's default, 10 per m, is a ten-thousandth of it), so that the nearest
+/// obstacle within 0.2 m of the arm moves a held hand's elbow away from it (measured: 54 mm, from 33 to 46 mm of
+/// clearance, `pipeline::guard_tests::a_held_hand_swings_the_elbow_away_from_an_obstacle`).
+pub const LOOP_CLEARANCE_WEIGHT: f64 = 1e4;
 
 /// The reference posture of the control loop's redundancy objective: the calibration's reference configuration
 /// (rad) when it has one of `dof` joints.
