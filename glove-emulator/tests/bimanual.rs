@@ -8,7 +8,7 @@
 use nalgebra::Vector3;
 use teleglove_core::collision::DEFAULT_SAFETY_MARGIN_M;
 use teleglove_core::frame::TrackerPose;
-use teleglove_core::pipeline::bimanual::SharedWorld;
+use teleglove_core::pipeline::bimanual::{SharedIk, SharedWorld};
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
 use teleglove_core::pipeline::{Bimanual, RowStatus};
 use teleglove_core::robot::Body;
@@ -42,6 +42,12 @@ fn run(scenario: Scenario) -> Outcome {
     let operator_hands = [hands.hands()[0].config().operator_hand(), hands.hands()[1].config().operator_hand()];
     let body = Body::preset("ar601").unwrap();
     let mut bi = Bimanual::from_body(&body, ["left", "right"], operator_hands).unwrap();
+    if let Ok(v) = std::env::var("BIMANUAL_IK") {
+        // `rate,weight`: the shared IK settings to measure with (rad per solve, per m).
+        let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
+        let shared = SharedIk { redundancy_rate_rad: v[0], clearance_weight: v[1] };
+        (0..2).for_each(|i| bi.with_arm(i, |p| p.set_shared_ik(Some(shared))));
+    }
     let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
     let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
     let mut checkers = [0, 1].map(|i| {

@@ -567,6 +567,23 @@ impl CollisionModel {
         true
     }
 
+    /// Puts the other arm's capsules where they are in `src` (a model with the same other arm, e.g. a clone of
+    /// this one placed since): copies the placed capsules, allocates nothing. `false`, and nothing moved, when
+    /// either model has no other arm or their other arms differ in layout.
+    pub fn copy_other_arm_from(&mut self, src: &CollisionModel) -> bool {
+        let (Some(mine), Some(theirs)) = (&self.other, &src.other) else {
+            return false;
+        };
+        let (a, b, k) = (mine.first, theirs.first, mine.shapes.len());
+        if k != theirs.shapes.len() || self.fixed.len() < a + k || src.fixed.len() < b + k {
+            return false;
+        }
+        for j in 0..k {
+            self.fixed[a + j].geom = src.fixed[b + j].geom.clone();
+        }
+        true
+    }
+
     /// How far each body of this model (base, links, hand) can be from where it is at `center` (rad) while every
     /// joint `i` stays within `half_width[i]` (rad) of it, m: `Σᵢ Rᵢ,b·half_widthᵢ` ([`CollisionModel::reach_body_m`];
     /// every core point moves along a path in the box by at most that), into `out` (one value per body). So a

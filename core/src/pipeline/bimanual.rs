@@ -51,6 +51,7 @@ use super::{
 use crate::collision::{Capsule, CollisionError, CollisionModel, MinDistance, Scene};
 use crate::frame::{GloveFrame, TrackerPose};
 use crate::hand::HandModel;
+use crate::ik::Solver;
 use crate::pipeline::calibration::{
     Calibration, CalibrationError, NOMINAL_HAND_ORIENTATION, NOMINAL_OPERATOR_ARM_M, NOMINAL_OPERATOR_SHOULDER,
     OperatorBody, RobotReference,
@@ -149,10 +150,13 @@ impl Bimanual {
             }
         }
         let [a, b] = configs;
-        let arms = [
+        let mut arms = [
             Pipeline::new(a).map_err(|source| BimanualError::Pipeline { arm: 0, source })?,
             Pipeline::new(b).map_err(|source| BimanualError::Pipeline { arm: 1, source })?,
         ];
+        for arm in &mut arms {
+            arm.set_shared_ik(Some(SharedIk::default()));
+        }
         let world = SharedWorld::new([&robots[0], &robots[1]])?;
         let n = robots.iter().map(|r| r.arm.dof()).max().unwrap_or(0);
         let mut bi = Bimanual {
@@ -306,6 +310,52 @@ impl Bimanual {
     }
 }
 
+/// The redundancy resolution's rate of the arms of a [`Bimanual`], rad of arm angle per solve (per tracker pose),
+/// used when the control loop's own is off ([`super::LOOP_REDUNDANCY_RATE_RAD`]): the elbows swing away from
+/// each other before the guard has to stop an arm.
+pub const BIMANUAL_REDUNDANCY_RATE_RAD: f64 = 0.02;
+
+/// The weight of the clearance term in the redundancy objective of the arms of a [`Bimanual`], per m (see
+/// [`crate::ik::RedundancyObjective::clearance_weight`]).
+pub const BIMANUAL_CLEARANCE_WEIGHT: f64 = 10.0;
+
+/// The IK settings of an arm in a shared world ([`Pipeline::set_shared_ik`]). Whatever they are, once the other
+/// arm is set ([`Pipeline::set_other_arm_envelope`], [`Pipeline::set_other_arm_box`]) the redundancy objective's
+/// clearance is the guard's model: the arm's own pairs, the body and the scene, and the other arm where its
+/// envelope or box is (the smaller of the arm's own clearance and its distance to the other arm, m), updated in
+/// place (no allocation) each time the other arm is set.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SharedIk {
+    /// The redundancy resolution's rate, rad per solve, used when the control loop's own rate is 0 (a control
+    /// loop with the redundancy on keeps its own).
+    pub redundancy_rate_rad: f64,
+    /// The weight of the objective's clearance term, per m.
+    pub clearance_weight: f64,
+}
+
+impl Default for SharedIk {
+    /// [`BIMANUAL_REDUNDANCY_RATE_RAD`] and [`BIMANUAL_CLEARANCE_WEIGHT`].
+    fn default() -> SharedIk {
+        SharedIk { redundancy_rate_rad: BIMANUAL_REDUNDANCY_RATE_RAD, clearance_weight: BIMANUAL_CLEARANCE_WEIGHT }
+    }
+}
+
+impl SharedIk {
+    /// The control loop's solver `solver` of a pipeline of `config` with these settings.
+    pub(super) fn apply(&self, solver: Solver, config: &PipelineConfig) -> Solver {
+        let mut objective = solver.objective().clone();
+        objective.clearance_weight = self.clearance_weight;
+        let mut solver = if solver.config().redundancy_rate_rad == 0.0 && self.redundancy_rate_rad > 0.0 {
+            let ik = super::loop_ik_config(config.input_period_s, self.redundancy_rate_rad);
+            Solver::with_config(&config.robot.arm, ik)
+        } else {
+            solver
+        };
+        solver.set_objective(objective);
+        solver
+    }
+}
+
 /// The configuration a pipeline of `config` starts at, rad (as [`Pipeline::new`] chooses it).
 fn start_of(config: &PipelineConfig) -> Vec<f64> {
     let limits = config.robot.arm.limits();
@@ -451,6 +501,57 @@ pub(crate) fn capsule_from(c: &[f64; 7]) -> Capsule {
 }
 
 impl Pipeline {
+    /// Sets (or clears) the IK settings of an arm in a shared world (see [`SharedIk`]); the solver is rebuilt
+    /// with them (its tracking state restarts from the arm's current target).
+    pub fn set_shared_ik(&mut self, shared: Option<SharedIk>) {
+        if self.shared_ik == shared {
+            return;
+        }
+        self.shared_ik = shared;
+        if let Some(cache) = self.cache.0.as_mut() {
+            let reference = cache.solver.objective().reference.clone();
+            let mut solver = super::tracking_solver(&self.config);
+            solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
+            if let Some(s) = shared {
+                solver = s.apply(solver, &self.config);
+            }
+            cache.solver = solver;
+        }
+        self.sync_ik_clearance();
+    }
+
+    /// The IK settings of an arm in a shared world, when set.
+    pub fn shared_ik(&self) -> Option<SharedIk> {
+        self.shared_ik
+    }
+
+    /// Gives the redundancy objective the guard's model as its clearance (see [`SharedIk`]): the other arm's
+    /// capsules copied in place into the objective's model (allocates only the first time, or when the
+    /// objective's model is shared).
+    fn sync_ik_clearance(&mut self) {
+        if self.guard_mut().is_none_or(|g| !g.model.has_other_arm()) {
+            return;
+        }
+        self.cache();
+        let (Some(g), Some(c)) = (self.guard.0.as_deref(), self.cache.0.as_deref_mut()) else {
+            return;
+        };
+        let mut objective = c.solver.objective().clone();
+        objective.clearance = None;
+        // The solver lets go of its reference, so that the model can be updated in place.
+        c.solver.set_objective(objective.clone());
+        let updated = c
+            .shared_clearance
+            .as_mut()
+            .and_then(std::sync::Arc::get_mut)
+            .is_some_and(|m| m.copy_other_arm_from(&g.model));
+        if !updated {
+            c.shared_clearance = Some(std::sync::Arc::new(g.model.clone()));
+        }
+        objective.clearance = c.shared_clearance.clone().map(|m| m as std::sync::Arc<dyn crate::ik::Clearance>);
+        c.solver.set_objective(objective);
+    }
+
     /// The other arm of a shared world (see [`OtherArm`]) at rest at `q` (rad): [`Pipeline::set_other_arm_box`]
     /// with `lo = hi = q`.
     pub fn set_other_arm(&mut self, q: &[f64]) -> bool {
@@ -484,6 +585,7 @@ impl Pipeline {
                 self.other_arm_capsules = None;
             }
         }
+        self.sync_ik_clearance();
         ok
     }
 
@@ -501,6 +603,7 @@ impl Pipeline {
                 slot => *slot = Some(flat.collect()),
             }
             self.other_arm_box = None;
+            self.sync_ik_clearance();
         } else {
             self.set_other_arm_box(&[], &[]);
         }

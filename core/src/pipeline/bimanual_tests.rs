@@ -237,3 +237,40 @@ fn the_arm_that_moves_into_the_other_yields() {
     assert!(left_drift < 0.002, "the held arm moved {left_drift} m");
     assert!(right_short > 0.05, "the moving arm was not cut ({right_short} m short at most)");
 }
+
+/// The IK objective's clearance is the guard's view (issue 19): the arm's own pairs and body, and the other arm
+/// where it was last set; updated in place (the same model, no allocation) each time the other arm moves.
+#[test]
+fn the_ik_objective_sees_the_other_arm() {
+    let mut bi = ar601();
+    let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
+    let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
+    let q0 = bi.arm(0).home_q().to_vec();
+    let own = robots[0].collision_model(&bi.arm(0).config().safety.as_ref().unwrap().scene).unwrap();
+    let clearance = |p: &mut Pipeline, q: &[f64]| {
+        p.cache();
+        let c = p.cache.0.as_ref().unwrap().solver.objective().clearance.clone().unwrap();
+        (c.distance_m(q), std::sync::Arc::as_ptr(&c) as *const u8 as usize)
+    };
+    let mut ptr = None;
+    // The right arm at rest at poses swept from its home across to the left arm's side.
+    let home1 = bi.arm(1).home_q().to_vec();
+    let mut saw_other = 0;
+    for k in 0..=8 {
+        let mut q1 = home1.clone();
+        q1[0] += -0.15 * f64::from(k);
+        q1[1] += 0.1 * f64::from(k);
+        let limits = robots[1].arm.limits();
+        let q1: Vec<f64> = q1.iter().zip(&limits).map(|(v, l)| l.clamp(*v)).collect();
+        let (d, p) = bi.with_arm(0, |p| {
+            assert!(p.set_other_arm(&q1));
+            clearance(p, &q0)
+        });
+        // Exactly the smaller of the arm's own clearance and its distance to the other arm (both exact at rest).
+        let exact = own.min_distance(&q0).min(world.arm_distance(&q0, &q1));
+        assert!((d - exact).abs() < 1e-12, "k {k}: {d} against {exact}");
+        saw_other += usize::from(d < own.min_distance(&q0) - 1e-6);
+        assert_eq!(*ptr.get_or_insert(p), p, "k {k}: the clearance model was rebuilt");
+    }
+    assert!(saw_other > 0, "the other arm never came closer than the arm's own clearance");
+}

@@ -483,6 +483,9 @@ pub struct Pipeline {
     /// again when the guard is rebuilt; it replaces the box when it is the later one.
     #[serde(default)]
     other_arm_capsules: Option<Vec<[f64; 7]>>,
+    /// The IK settings of an arm in a shared world ([`bimanual::SharedIk`]), applied when the solver is built.
+    #[serde(default)]
+    shared_ik: Option<bimanual::SharedIk>,
     stats: PipelineStats,
     row: TrajectoryRow,
     #[serde(skip)]
@@ -552,6 +555,9 @@ struct CacheInner {
     /// The arm's reach, m ([`robot_arm_length`]): the length unit of [`Pipeline::manipulability`], computed
     /// when first needed.
     reach_m: Option<f64>,
+    /// The objective's clearance in a shared world: the guard's model with the other arm (see
+    /// [`bimanual::SharedIk`]), updated in place when the other arm moves.
+    shared_clearance: Option<std::sync::Arc<CollisionModel>>,
 }
 
 /// The default home configuration of an arm: for a 7-joint arm a bent, comfortable posture
@@ -660,6 +666,7 @@ impl Pipeline {
             workspace_limited: false,
             other_arm_box: None,
             other_arm_capsules: None,
+            shared_ik: None,
             stats: PipelineStats::default(),
             row: TrajectoryRow {
                 t: config.start_time_s,
@@ -1324,9 +1331,12 @@ impl Pipeline {
     }
 
     fn cache(&mut self) -> &mut CacheInner {
-        let (config, calibration) = (&self.config, &self.calibration);
+        let (config, calibration, shared_ik) = (&self.config, &self.calibration, self.shared_ik);
         self.cache.0.get_or_insert_with(|| {
             let mut solver = tracking_solver(config);
+            if let Some(s) = shared_ik {
+                solver = s.apply(solver, config);
+            }
             // The calibration in use (the nominal one when the configuration has none).
             let reference = reference_posture(Some(calibration), config.robot.arm.dof());
             solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
@@ -1335,6 +1345,7 @@ impl Pipeline {
                 solver,
                 glove: GloveProcessor::new(config.glove_config()).ok(),
                 reach_m: None,
+                shared_clearance: None,
             })
         })
     }
