@@ -153,18 +153,20 @@ fn run(scenario: Scenario) -> Outcome {
 
 /// Every two-handed scenario on `ar601`, as a table: the scenario, the RMS tracking error each arm must stay
 /// within (mm) and how far from its target each arm may end (mm). Safety is the hard goal: no pair of rows under
-/// the margin. The tracking goals of issue 19 (the single-arm ones, 5 mm RMS and 20 ms lag) are NOT met yet: the
-/// arms meet the guard's boundary (each other, the torso) on the way, because the IK's redundancy does not steer
-/// the elbows away (it is off in the control loop), and wait there; the bounds below are the figures measured
-/// (seed 19, noiseless) rounded up, so that a regression fails. Measured: handover 9.2/24.1 mm RMS, ends 12.3/0.0 mm;
-/// both-reach 14.0/75.6 mm, ends 0.9/183 mm (the right arm stuck); cross 160/26.7 mm, ends 20.1/4.7 mm.
-/// `BIMANUAL_TRACE=<scenario>` prints both arms' errors, the closest pair and the statuses every 0.25 s.
+/// the margin. The tracking goals of issue 19 (the single-arm ones, 5 mm RMS and 20 ms lag) are NOT met yet but
+/// for the hand-over's left arm; the bounds below are the figures measured (seed 19, noiseless) rounded up, so that
+/// a regression fails. Measured (session 9: each arm's IK objective sees the other arm, the redundancy resolution
+/// on for the bimanual arms, the envelope's stop sweep from the configuration's lever arms): handover 3.9/9.1 mm
+/// RMS, both-reach 29.7/24.4 mm, cross 51.3/84.1 mm, every arm ending within 5 µm of its target (none stuck).
+/// Before (session 8): 9.2/24.1, 14.0/75.6 (the right arm stuck 183 mm away), 160/26.7 mm.
+/// `BIMANUAL_TRACE=<scenario>` prints both arms' errors, the closest pair and the statuses every 0.25 s;
+/// `BIMANUAL_IK=<rate>,<weight>` measures with other shared IK settings ([`SharedIk`]).
 #[test]
 fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
     let table: [(Scenario, [f64; 2], [f64; 2]); 3] = [
-        (Scenario::Handover, [10.0, 26.0], [14.0, 6.0]),
-        (Scenario::BothReach, [17.0, 80.0], [3.0, 190.0]),
-        (Scenario::Cross, [165.0, 30.0], [22.0, 21.0]),
+        (Scenario::Handover, [4.0, 10.0], [1.0, 1.0]),
+        (Scenario::BothReach, [30.0, 25.0], [1.0, 1.0]),
+        (Scenario::Cross, [52.0, 85.0], [1.0, 1.0]),
     ];
     let outcomes: Vec<_> = table.iter().map(|(s, _, _)| run(*s)).collect();
     for ((scenario, _, _), o) in table.iter().zip(&outcomes) {
@@ -176,8 +178,8 @@ fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
             assert!(o.rms_mm[i] <= rms_bound_mm[i], "{scenario} arm {i}: {o:?}");
             assert!(o.final_error_mm[i] <= end_bound_mm[i], "{scenario} arm {i}: {o:?}");
         }
-        // Both arms come near each other (the scenarios do bring the hands together).
-        assert!(o.min_arm_distance_m < 0.05, "{scenario}: {o:?}");
+        // Both arms come near each other (the scenarios do bring the hands together: 78, 77 and 20 mm measured).
+        assert!(o.min_arm_distance_m < 0.08, "{scenario}: {o:?}");
     }
 }
 

@@ -548,6 +548,31 @@ impl CollisionModel {
         true
     }
 
+    /// [`CollisionModel::moving_capsules`], and each joint's axis in the world frame at `q` into `axes` (at least
+    /// [`CollisionModel::dof`] long: a point on the axis and its unit direction, m); `false` if a value is not
+    /// finite. Allocates nothing.
+    pub fn moving_capsules_and_axes(
+        &self,
+        q: &[f64],
+        out: &mut [Capsule],
+        axes: &mut [(Vector3<f64>, Vector3<f64>)],
+    ) -> bool {
+        let mut frames = [Tf::IDENTITY; MAX_BODIES];
+        if !self.fill_frames(q, &mut frames) {
+            return false;
+        }
+        for (o, m) in out.iter_mut().zip(&self.moving) {
+            let f = &frames[m.body as usize];
+            *o = Capsule { a: f.transform_point(&m.local.a), b: f.transform_point(&m.local.b), r: m.local.r };
+        }
+        // Joint i turns frame i + 1 about its own z axis (`mul_rz`): that axis, in the world frame.
+        for (i, a) in axes.iter_mut().enumerate().take(self.placements.len()) {
+            let f = &frames[i + 1];
+            *a = (f.p, f.r.column(2).into_owned());
+        }
+        true
+    }
+
     /// Puts the other arm's capsules ([`CollisionModel::add_other_arm`]) where `caps` says (world frame,
     /// [`OTHER_ARM_PIECES`] times one per moving shape of the other model, piece after piece, each in the other
     /// model's shape order; each may be grown to cover a motion, see

@@ -316,8 +316,10 @@ impl Bimanual {
 pub const BIMANUAL_REDUNDANCY_RATE_RAD: f64 = 0.02;
 
 /// The weight of the clearance term in the redundancy objective of the arms of a [`Bimanual`], per m (see
-/// [`crate::ik::RedundancyObjective::clearance_weight`]).
-pub const BIMANUAL_CLEARANCE_WEIGHT: f64 = 10.0;
+/// [`crate::ik::RedundancyObjective::clearance_weight`]): a hundred times the single arm's, so that it counts
+/// against the loop's reference posture (weight 1e4 per mean squared half-range); measured, 10 and 1000 track
+/// alike but for the hand-over's right arm (11.0 against 9.1 mm RMS).
+pub const BIMANUAL_CLEARANCE_WEIGHT: f64 = 1000.0;
 
 /// The IK settings of an arm in a shared world ([`Pipeline::set_shared_ik`]). Whatever they are, once the other
 /// arm is set ([`Pipeline::set_other_arm_envelope`], [`Pipeline::set_other_arm_box`]) the redundancy objective's
@@ -346,7 +348,15 @@ impl SharedIk {
         let mut objective = solver.objective().clone();
         objective.clearance_weight = self.clearance_weight;
         let mut solver = if solver.config().redundancy_rate_rad == 0.0 && self.redundancy_rate_rad > 0.0 {
-            let ik = super::loop_ik_config(config.input_period_s, self.redundancy_rate_rad);
+            // Without the solve period the self-motion is capped by the joints' velocity only (the solver's
+            // `self_motion_step_s`), not by one solve's acceleration budget: with the 10 ms budget the elbow
+            // swung too slowly to leave the other arm's way (both-reach left an arm stuck 118 mm from its
+            // target; BENCHMARKS.md "Session 9: issue 19, the arms track"). The trajectory generator keeps every
+            // row inside the limits either way.
+            let ik = crate::ik::SolverConfig {
+                solve_period_s: 0.0,
+                ..super::loop_ik_config(config.input_period_s, self.redundancy_rate_rad)
+            };
             Solver::with_config(&config.robot.arm, ik)
         } else {
             solver

@@ -207,6 +207,37 @@ const VERIFY_MAX_ROWS: usize = 1500;
 /// The longest plan [`Guard::motion_envelope`] steps through, control periods (a longer one gives the whole reach).
 const ENVELOPE_MAX_ROWS: usize = 10_000;
 
+/// How far the core of capsule `cap` of body `b` (world frame, m) can move in a stop in which joint `i` travels at
+/// most `w[i]` (rad), the joints' axes at the stop's start being `axes` (a point and a unit direction, world
+/// frame), `reach` the model's `Rᵢ,b` (index `i·nb + b`, m/rad). The core point's speed is `Σᵢ dᵢ·|q̇ᵢ|`, `dᵢ` its
+/// distance from joint `i`'s axis; the joints before `i` and `i` itself keep `dᵢ`, the joints after it change it
+/// by at most how far they move the point, `Σ_{j>i} R_{j,b}·w_j`, and at the start `dᵢ` is at most the larger of
+/// the core ends' distances (the distance from a line is convex along the core). So the sweep is at most
+/// `Σᵢ wᵢ·min(R_{i,b}, dᵢ(start) + Σ_{j>i} R_{j,b}·w_j)`, never more than the configuration-free `Σᵢ R_{i,b}·wᵢ`.
+pub(crate) fn stop_sweep_m(
+    cap: &crate::collision::Capsule,
+    b: usize,
+    axes: &[(nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)],
+    w: &[f64],
+    reach: &[f64],
+    nb: usize,
+) -> f64 {
+    let line = |p: &nalgebra::Vector3<f64>, (o, d): &(nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)| {
+        let v = p - o;
+        (v - d * d.dot(&v)).norm()
+    };
+    let (mut g, mut tail) = (0.0, 0.0);
+    for i in (0..w.len()).rev() {
+        let r = reach[i * nb + b];
+        if r > 0.0 {
+            let now = line(&cap.a, &axes[i]).max(line(&cap.b, &axes[i]));
+            g += w[i] * r.min(now + tail);
+        }
+        tail += r * w[i];
+    }
+    g
+}
+
 /// The guard's working state: the model and the last exact evaluation of every pair (see the module
 /// documentation).
 #[derive(Debug, Clone)]
@@ -390,19 +421,21 @@ impl Guard {
         sim.copy_from(arm);
         let limits = arm.limits().to_vec();
         let mut caps = [Capsule::ZERO; crate::collision::MAX_MOVING_SHAPES];
+        let mut axes = [(nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros()); crate::kinematics::MAX_DOF];
         let reach = self.model.reach_body_m().to_vec();
         let mut push = |state: &super::trajectory::JointState, rows: &mut Vec<Capsule>, grow: &mut Vec<f64>| {
-            if !self.model.moving_capsules(&state.pos, &mut caps) {
+            if !self.model.moving_capsules_and_axes(&state.pos, &mut caps, &mut axes) {
                 return false;
             }
             rows.extend_from_slice(&caps[..k]);
-            for shape in 0..k {
+            // Each joint's travel in a stop from this row, rad (the row check's 5 %).
+            let mut w = [0.0; crate::kinematics::MAX_DOF];
+            for (i, l) in limits.iter().enumerate().take(n) {
+                w[i] = 1.05 * braking_distance_bound(l, state.vel[i], state.acc[i]) + 1e-7;
+            }
+            for (shape, cap) in caps.iter().enumerate().take(k) {
                 let b = self.model.moving_shape_body(shape) as usize;
-                let mut g = 0.0;
-                for (i, l) in limits.iter().enumerate().take(n) {
-                    g += reach[i * nb + b] * (1.05 * braking_distance_bound(l, state.vel[i], state.acc[i]) + 1e-7);
-                }
-                grow.push(g);
+                grow.push(stop_sweep_m(cap, b, &axes[..n], &w[..n], &reach, nb));
             }
             true
         };

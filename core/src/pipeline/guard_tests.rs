@@ -319,3 +319,74 @@ proptest! {
         }
     }
 }
+
+/// The stop sweep bound of the motion envelope (issue 19, `stop_sweep_m`) holds: on both arms of `ar601`, from
+/// 300 configurations spread over the limits (seeded), along paths in which every joint travels at most its
+/// allowance `w[i]` (straight, and out-and-back, each sampled at 40 points), no core end of any moving shape gets
+/// farther from where it started than the bound; and the bound is never above the configuration-free
+/// `Σᵢ Rᵢ,b·wᵢ`, and below it somewhere.
+#[test]
+fn the_stop_sweep_bound_holds_along_paths() {
+    use crate::collision::{Capsule, MAX_MOVING_SHAPES};
+    let body = crate::robot::Body::preset("ar601").unwrap();
+    let mut state = 0x5eed_u64;
+    let mut next = move || {
+        // splitmix64, as a uniform number in [0, 1).
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut tighter, mut worst_ratio) = (0usize, 0.0f64);
+    for name in ["left", "right"] {
+        let robot = body.arm(name).unwrap().robot.clone();
+        let model = robot.collision_model(&Scene::empty()).unwrap();
+        let limits = robot.arm.limits();
+        let (n, nb, k) = (model.dof(), model.n_bodies(), model.n_moving_shapes());
+        let reach = model.reach_body_m().to_vec();
+        let mut caps0 = [Capsule::ZERO; MAX_MOVING_SHAPES];
+        let mut caps = [Capsule::ZERO; MAX_MOVING_SHAPES];
+        let mut axes = [(Vector3::zeros(), Vector3::zeros()); crate::kinematics::MAX_DOF];
+        for _ in 0..300 {
+            let q0: Vec<f64> = limits.iter().map(|l| l.min + next() * (l.max - l.min)).collect();
+            let w: Vec<f64> = (0..n).map(|_| 0.3 * next()).collect();
+            let dir: Vec<f64> = (0..n).map(|i| w[i] * (2.0 * next() - 1.0).signum() * next().sqrt()).collect();
+            assert!(model.moving_capsules_and_axes(&q0, &mut caps0, &mut axes));
+            let bounds: Vec<f64> = (0..k)
+                .map(|s| {
+                    super::guard::stop_sweep_m(
+                        &caps0[s],
+                        model.moving_shape_body(s) as usize,
+                        &axes[..n],
+                        &w,
+                        &reach,
+                        nb,
+                    )
+                })
+                .collect();
+            for (s, b) in bounds.iter().enumerate() {
+                let body = model.moving_shape_body(s) as usize;
+                let free: f64 = (0..n).map(|i| reach[i * nb + body] * w[i]).sum();
+                assert!(*b <= free + 1e-12, "{name}: {b} above {free}");
+                tighter += usize::from(*b < 0.9 * free);
+            }
+            for out_and_back in [false, true] {
+                for j in 0..=40 {
+                    let s = f64::from(j) / 40.0;
+                    // Out-and-back: each joint's travel (total variation) is still at most its allowance.
+                    let f = if out_and_back { 0.5 * (1.0 - (2.0 * s - 1.0).abs()) } else { s };
+                    let q: Vec<f64> = q0.iter().zip(&dir).map(|(a, d)| a + f * d).collect();
+                    assert!(model.moving_capsules(&q, &mut caps));
+                    for sh in 0..k {
+                        let moved = (caps[sh].a - caps0[sh].a).norm().max((caps[sh].b - caps0[sh].b).norm());
+                        worst_ratio = worst_ratio.max(moved / bounds[sh].max(1e-12));
+                        assert!(moved <= bounds[sh] + 1e-12, "{name} shape {sh}: moved {moved} > bound {}", bounds[sh]);
+                    }
+                }
+            }
+        }
+    }
+    assert!(tighter > 0, "the configuration's lever arms never tightened the bound");
+    eprintln!("stop sweep: worst moved/bound {worst_ratio:.3}; {tighter} shape bounds under 0.9 of the free one");
+}
