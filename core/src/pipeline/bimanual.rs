@@ -310,9 +310,9 @@ impl Bimanual {
     }
 }
 
-/// The redundancy resolution's rate of the arms of a [`Bimanual`], rad of arm angle per solve (per tracker pose),
-/// used when the control loop's own is off ([`super::LOOP_REDUNDANCY_RATE_RAD`]): the elbows swing away from
-/// each other before the guard has to stop an arm.
+/// The redundancy resolution's rate of the arms of a [`Bimanual`], rad of arm angle per solve (per tracker pose;
+/// the control loop's [`super::LOOP_REDUNDANCY_RATE_RAD`] when that is larger): the elbows swing away from each
+/// other before the guard has to stop an arm.
 pub const BIMANUAL_REDUNDANCY_RATE_RAD: f64 = 0.02;
 
 /// The weight of the clearance term in the redundancy objective of the arms of a [`Bimanual`], per m (see
@@ -328,8 +328,7 @@ pub const BIMANUAL_CLEARANCE_WEIGHT: f64 = 1000.0;
 /// place (no allocation) each time the other arm is set.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SharedIk {
-    /// The redundancy resolution's rate, rad per solve, used when the control loop's own rate is 0 (a control
-    /// loop with the redundancy on keeps its own).
+    /// The redundancy resolution's rate, rad per solve (the control loop's when that is larger).
     pub redundancy_rate_rad: f64,
     /// The weight of the objective's clearance term, per m.
     pub clearance_weight: f64,
@@ -347,20 +346,15 @@ impl SharedIk {
     pub(super) fn apply(&self, solver: Solver, config: &PipelineConfig) -> Solver {
         let mut objective = solver.objective().clone();
         objective.clearance_weight = self.clearance_weight;
-        let mut solver = if solver.config().redundancy_rate_rad == 0.0 && self.redundancy_rate_rad > 0.0 {
-            // Without the solve period the self-motion is capped by the joints' velocity only (the solver's
-            // `self_motion_step_s`), not by one solve's acceleration budget: with the 10 ms budget the elbow
-            // swung too slowly to leave the other arm's way (both-reach left an arm stuck 118 mm from its
-            // target; BENCHMARKS.md "Session 9: issue 19, the arms track"). The trajectory generator keeps every
-            // row inside the limits either way.
-            let ik = crate::ik::SolverConfig {
-                solve_period_s: 0.0,
-                ..super::loop_ik_config(config.input_period_s, self.redundancy_rate_rad)
-            };
-            Solver::with_config(&config.robot.arm, ik)
-        } else {
-            solver
-        };
+        // The self-motion capped by the joints' velocity only (the solver's `self_motion_step_s`), not by one
+        // solve's acceleration budget (no solve period), and moving while the target moves: with the loop's
+        // budgeted self-motion the elbows swung too slowly to leave each other's way (both-reach left an arm stuck
+        // 118 mm from its target; with the loop's session-9 settings, which keep the parameter still while the
+        // target moves, 73 mm; BENCHMARKS.md "Session 9: issue 19, the arms track"). The trajectory generator keeps
+        // every row inside the limits either way.
+        let rate = solver.config().redundancy_rate_rad.max(self.redundancy_rate_rad);
+        let ik = crate::ik::SolverConfig { solve_period_s: 0.0, redundancy_rate_rad: rate, ..solver.config().clone() };
+        let mut solver = Solver::with_config(&config.robot.arm, ik);
         solver.set_objective(objective);
         solver
     }
