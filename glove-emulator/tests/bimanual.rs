@@ -222,6 +222,15 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
         let mut between_min = f64::INFINITY;
         let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
         let mut world_min = f64::INFINITY;
+        // Coordinated answers: one arm takes its own best answer, the other the best with that answer as an
+        // obstacle (both orders; the better one counts), and how much of the time the own best answers overlap.
+        let others = [0, 1].map(|i| {
+            let mut m = (*models[i]).clone();
+            m.add_other_arm(&models[1 - i], "other");
+            m
+        });
+        let (mut coordinated_min, mut overlap, mut samples) = (f64::INFINITY, 0usize, 0usize);
+        let mut coordinated_under = 0usize;
         let mut t = 1.0;
         while t < scenario.default_seconds() {
             let g = hands.truth_at(t, 0);
@@ -237,13 +246,45 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
                 clear_min[i] = clear_min[i].min(models[i].min_distance(&sol.q));
                 qs[i] = sol.q;
             }
-            world_min = world_min.min(world.distances(&qs[0], &qs[1]).distance_m);
+            let own = world.distances(&qs[0], &qs[1]).distance_m;
+            world_min = world_min.min(own);
+            overlap += usize::from(own < DEFAULT_SAFETY_MARGIN_M);
+            samples += 1;
+            let mut best = f64::NEG_INFINITY;
+            for first in 0..2 {
+                let second = 1 - first;
+                let mut m = others[second].clone();
+                let none = vec![0.0; models[first].n_bodies()];
+                assert!(m.place_other_arm(&models[first], &qs[first], &none));
+                let m = Arc::new(m);
+                let mut s = Solver::new(&robots[second].arm);
+                s.set_objective(RedundancyObjective {
+                    clearance: Some(Arc::new(move |q: &[f64]| m.min_distance(q))),
+                    clearance_weight: 100.0,
+                    ..RedundancyObjective::default()
+                });
+                let pose = TrackerPose {
+                    seq: 0,
+                    t,
+                    position: g[second].hand_position,
+                    orientation: g[second].hand_orientation,
+                };
+                let sol = s.solve(&bi.arm(second).target_pose(&pose).unwrap(), Seed::Mid);
+                let q = [if first == 0 { &qs[0] } else { &sol.q }, if first == 0 { &sol.q } else { &qs[1] }];
+                if sol.pos_residual_m < 1e-6 {
+                    best = best.max(world.distances(q[0], q[1]).distance_m);
+                }
+            }
+            coordinated_min = coordinated_min.min(best);
+            coordinated_under += usize::from(best < DEFAULT_SAFETY_MARGIN_M);
             between_min = between_min.min((tools[0] - tools[1]).norm());
             t += 0.05;
         }
         eprintln!(
             "{scenario}: tool target to torso box min {:.3} / {:.3} m; between the targets min {:.3} m; \
-             best IK clearance at the target min {:.4} / {:.4} m; IK position residual max {:.2e} / {:.2e} m; both answers together min {:.4} m; reference q {:?} / {:?}",
+             best IK clearance at the target min {:.4} / {:.4} m; IK position residual max {:.2e} / {:.2e} m; both answers together min {:.4} m \
+             (under the margin at {overlap} of {samples} samples); coordinated answers min {coordinated_min:.4} m \
+             (under the margin at {coordinated_under}); reference q {:?} / {:?}",
             torso_min[0],
             torso_min[1],
             between_min,
@@ -261,5 +302,15 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
         // hands into the body; what the arms miss is on the way, not at the targets.
         assert!(torso_min.iter().all(|d| *d >= 0.2), "{scenario}: a target near the torso {torso_min:?}");
         assert!(clear_min.iter().all(|d| *d >= 0.06), "{scenario}: a target without clearance {clear_min:?}");
+        // Measured (issue 19, session 9): the hand-over's and both-reach's targets have answers that keep the
+        // margin together at every sample (78 mm); the crossing's do not: its own best answers overlap at 51 of
+        // 161 samples, and even with one arm solving around the other's answer (both orders) they come under the
+        // margin at 47 (by up to 4.6 mm of overlap): there, tracking both hands exactly is not possible with these
+        // answers, and one arm must leave its target.
+        if scenario == Scenario::Cross {
+            assert!(coordinated_under > 0 && coordinated_min < DEFAULT_SAFETY_MARGIN_M, "{scenario}: now feasible");
+        } else {
+            assert!(coordinated_under == 0 && overlap == 0, "{scenario}: targets that collide");
+        }
     }
 }
