@@ -353,7 +353,7 @@ impl SharedIk {
         // target moves, 73 mm; BENCHMARKS.md "Session 9: issue 19, the arms track"). The trajectory generator keeps
         // every row inside the limits either way.
         let rate = solver.config().redundancy_rate_rad.max(self.redundancy_rate_rad);
-        let ik = crate::ik::SolverConfig { solve_period_s: 0.0, redundancy_rate_rad: rate, ..solver.config().clone() };
+        let ik = crate::ik::SolverConfig { solve_period_s: 0.0, redundancy_rate_rad: rate, ..*solver.config() };
         let mut solver = Solver::with_config(&config.robot.arm, ik);
         solver.set_objective(objective);
         solver
