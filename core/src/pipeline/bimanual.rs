@@ -6,7 +6,7 @@
 //! at one configuration but as its **motion envelope** ([`Pipeline::set_other_arm_envelope`]): per shape, one
 //! capsule (world frame) that holds the shape at every row of the other arm's current plan until rest (the plan,
 //! its coasting, the stop after it, stepped exactly as the arm will give them if no new target comes) and in a
-//! stop begun at any of those rows (each row's braking distance bound through the sweep bound `Σᵢ Rᵢ,b·bᵢ`):
+//! stop begun at any of those rows (each row's braking distance bound through the joints' lever arms there):
 //! [`Pipeline::motion_envelope`]. The FMU, which only knows the other arm's joints, can give a joint box instead
 //! ([`Pipeline::set_other_arm_box`]: the capsules grown by `Σᵢ Rᵢ,b·half_widthᵢ`, [`CollisionModel::inflation_m`]),
 //! or the other arm at rest ([`Pipeline::set_other_arm`]).

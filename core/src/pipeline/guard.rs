@@ -406,9 +406,10 @@ impl Guard {
     /// [`crate::collision::OTHER_ARM_PIECES`] consecutive stretches, and each stretch has one capsule per shape
     /// (piece after piece, shapes in model order): its core is the shape's at the stretch's middle row; its radius grows by the farthest any row's core end gets from that core (a
     /// capsule's core points are convex combinations of its ends, and the distance to a segment is convex) plus,
-    /// per row, how far a stop from it can take the body (`Σᵢ Rᵢ,b·bᵢ`, [`braking_distance_bound`] with the row
-    /// check's 5 %). A plan that does not rest within [`ENVELOPE_MAX_ROWS`] rows gives the capsules of the whole
-    /// reach (the joint box widened to the limits, see [`Guard::motion_box`]).
+    /// per row, how far a stop from it can take the shape ([`stop_sweep_m`]: the joints' travels `bᵢ`,
+    /// [`braking_distance_bound`] with the row check's 5 %, through the lever arms at that row). A plan that does
+    /// not rest within [`ENVELOPE_MAX_ROWS`] rows gives the capsules of the whole reach (the joint box widened to
+    /// the limits, see [`Guard::motion_box`]).
     pub fn motion_envelope(&mut self, arm: &TrajectoryGenerator, out: &mut Vec<crate::collision::Capsule>) {
         use crate::collision::{Capsule, distance::segment_segment_sq};
         let k = self.model.n_moving_shapes();
