@@ -8,7 +8,7 @@
 use nalgebra::Vector3;
 use teleglove_core::collision::DEFAULT_SAFETY_MARGIN_M;
 use teleglove_core::frame::TrackerPose;
-use teleglove_core::pipeline::bimanual::SharedWorld;
+use teleglove_core::pipeline::bimanual::{SharedIk, SharedWorld};
 use teleglove_core::pipeline::invariants::{InvariantChecker, Tolerance};
 use teleglove_core::pipeline::{Bimanual, RowStatus};
 use teleglove_core::robot::Body;
@@ -42,6 +42,12 @@ fn run(scenario: Scenario) -> Outcome {
     let operator_hands = [hands.hands()[0].config().operator_hand(), hands.hands()[1].config().operator_hand()];
     let body = Body::preset("ar601").unwrap();
     let mut bi = Bimanual::from_body(&body, ["left", "right"], operator_hands).unwrap();
+    if let Ok(v) = std::env::var("BIMANUAL_IK") {
+        // `rate,weight`: the shared IK settings to measure with (rad per solve, per m).
+        let v: Vec<f64> = v.split(',').map(|x| x.parse().unwrap()).collect();
+        let shared = SharedIk { redundancy_rate_rad: v[0], clearance_weight: v[1] };
+        (0..2).for_each(|i| bi.with_arm(i, |p| p.set_shared_ik(Some(shared))));
+    }
     let robots = [bi.arm(0).config().robot.clone(), bi.arm(1).config().robot.clone()];
     let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
     let mut checkers = [0, 1].map(|i| {
@@ -147,18 +153,20 @@ fn run(scenario: Scenario) -> Outcome {
 
 /// Every two-handed scenario on `ar601`, as a table: the scenario, the RMS tracking error each arm must stay
 /// within (mm) and how far from its target each arm may end (mm). Safety is the hard goal: no pair of rows under
-/// the margin. The tracking goals of issue 19 (the single-arm ones, 5 mm RMS and 20 ms lag) are NOT met yet: the
-/// arms meet the guard's boundary (each other, the torso) on the way, because the IK's redundancy does not steer
-/// the elbows away (it is off in the control loop), and wait there; the bounds below are the figures measured
-/// (seed 19, noiseless) rounded up, so that a regression fails. Measured: handover 9.2/24.1 mm RMS, ends 12.3/0.0 mm;
-/// both-reach 14.0/75.6 mm, ends 0.9/183 mm (the right arm stuck); cross 160/26.7 mm, ends 20.1/4.7 mm.
-/// `BIMANUAL_TRACE=<scenario>` prints both arms' errors, the closest pair and the statuses every 0.25 s.
+/// the margin. The tracking goals of issue 19 (the single-arm ones, 5 mm RMS and 20 ms lag) are NOT met yet but
+/// for the hand-over's left arm; the bounds below are the figures measured (seed 19, noiseless) rounded up, so that
+/// a regression fails. Measured (session 9: each arm's IK objective sees the other arm, the redundancy resolution
+/// on for the bimanual arms, the envelope's stop sweep from the configuration's lever arms): handover 3.9/9.1 mm
+/// RMS, both-reach 29.7/24.4 mm, cross 51.3/84.1 mm, every arm ending within 5 µm of its target (none stuck).
+/// Before (session 8): 9.2/24.1, 14.0/75.6 (the right arm stuck 183 mm away), 160/26.7 mm.
+/// `BIMANUAL_TRACE=<scenario>` prints both arms' errors, the closest pair and the statuses every 0.25 s;
+/// `BIMANUAL_IK=<rate>,<weight>` measures with other shared IK settings ([`SharedIk`]).
 #[test]
 fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
     let table: [(Scenario, [f64; 2], [f64; 2]); 3] = [
-        (Scenario::Handover, [10.0, 26.0], [14.0, 6.0]),
-        (Scenario::BothReach, [17.0, 80.0], [3.0, 190.0]),
-        (Scenario::Cross, [165.0, 30.0], [22.0, 21.0]),
+        (Scenario::Handover, [4.0, 10.0], [1.0, 1.0]),
+        (Scenario::BothReach, [30.0, 25.0], [1.0, 1.0]),
+        (Scenario::Cross, [52.0, 85.0], [1.0, 1.0]),
     ];
     let outcomes: Vec<_> = table.iter().map(|(s, _, _)| run(*s)).collect();
     for ((scenario, _, _), o) in table.iter().zip(&outcomes) {
@@ -170,8 +178,8 @@ fn two_handed_scenarios_keep_the_arms_apart_and_track_as_measured() {
             assert!(o.rms_mm[i] <= rms_bound_mm[i], "{scenario} arm {i}: {o:?}");
             assert!(o.final_error_mm[i] <= end_bound_mm[i], "{scenario} arm {i}: {o:?}");
         }
-        // Both arms come near each other (the scenarios do bring the hands together).
-        assert!(o.min_arm_distance_m < 0.05, "{scenario}: {o:?}");
+        // Both arms come near each other (the scenarios do bring the hands together: 78, 77 and 20 mm measured).
+        assert!(o.min_arm_distance_m < 0.08, "{scenario}: {o:?}");
     }
 }
 
@@ -214,6 +222,15 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
         let mut between_min = f64::INFINITY;
         let mut world = SharedWorld::new([&robots[0], &robots[1]]).unwrap();
         let mut world_min = f64::INFINITY;
+        // Coordinated answers: one arm takes its own best answer, the other the best with that answer as an
+        // obstacle (both orders; the better one counts), and how much of the time the own best answers overlap.
+        let others = [0, 1].map(|i| {
+            let mut m = (*models[i]).clone();
+            m.add_other_arm(&models[1 - i], "other");
+            m
+        });
+        let (mut coordinated_min, mut overlap, mut samples) = (f64::INFINITY, 0usize, 0usize);
+        let mut coordinated_under = 0usize;
         let mut t = 1.0;
         while t < scenario.default_seconds() {
             let g = hands.truth_at(t, 0);
@@ -229,13 +246,45 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
                 clear_min[i] = clear_min[i].min(models[i].min_distance(&sol.q));
                 qs[i] = sol.q;
             }
-            world_min = world_min.min(world.distances(&qs[0], &qs[1]).distance_m);
+            let own = world.distances(&qs[0], &qs[1]).distance_m;
+            world_min = world_min.min(own);
+            overlap += usize::from(own < DEFAULT_SAFETY_MARGIN_M);
+            samples += 1;
+            let mut best = f64::NEG_INFINITY;
+            for first in 0..2 {
+                let second = 1 - first;
+                let mut m = others[second].clone();
+                let none = vec![0.0; models[first].n_bodies()];
+                assert!(m.place_other_arm(&models[first], &qs[first], &none));
+                let m = Arc::new(m);
+                let mut s = Solver::new(&robots[second].arm);
+                s.set_objective(RedundancyObjective {
+                    clearance: Some(Arc::new(move |q: &[f64]| m.min_distance(q))),
+                    clearance_weight: 100.0,
+                    ..RedundancyObjective::default()
+                });
+                let pose = TrackerPose {
+                    seq: 0,
+                    t,
+                    position: g[second].hand_position,
+                    orientation: g[second].hand_orientation,
+                };
+                let sol = s.solve(&bi.arm(second).target_pose(&pose).unwrap(), Seed::Mid);
+                let q = [if first == 0 { &qs[0] } else { &sol.q }, if first == 0 { &sol.q } else { &qs[1] }];
+                if sol.pos_residual_m < 1e-6 {
+                    best = best.max(world.distances(q[0], q[1]).distance_m);
+                }
+            }
+            coordinated_min = coordinated_min.min(best);
+            coordinated_under += usize::from(best < DEFAULT_SAFETY_MARGIN_M);
             between_min = between_min.min((tools[0] - tools[1]).norm());
             t += 0.05;
         }
         eprintln!(
             "{scenario}: tool target to torso box min {:.3} / {:.3} m; between the targets min {:.3} m; \
-             best IK clearance at the target min {:.4} / {:.4} m; IK position residual max {:.2e} / {:.2e} m; both answers together min {:.4} m; reference q {:?} / {:?}",
+             best IK clearance at the target min {:.4} / {:.4} m; IK position residual max {:.2e} / {:.2e} m; both answers together min {:.4} m \
+             (under the margin at {overlap} of {samples} samples); coordinated answers min {coordinated_min:.4} m \
+             (under the margin at {coordinated_under}); reference q {:?} / {:?}",
             torso_min[0],
             torso_min[1],
             between_min,
@@ -253,5 +302,15 @@ fn targets_of_the_two_handed_scenarios_against_the_body() {
         // hands into the body; what the arms miss is on the way, not at the targets.
         assert!(torso_min.iter().all(|d| *d >= 0.2), "{scenario}: a target near the torso {torso_min:?}");
         assert!(clear_min.iter().all(|d| *d >= 0.06), "{scenario}: a target without clearance {clear_min:?}");
+        // Measured (issue 19, session 9): the hand-over's and both-reach's targets have answers that keep the
+        // margin together at every sample (78 mm); the crossing's do not: its own best answers overlap at 51 of
+        // 161 samples, and even with one arm solving around the other's answer (both orders) they come under the
+        // margin at 47 (by up to 4.6 mm of overlap): there, tracking both hands exactly is not possible with these
+        // answers, and one arm must leave its target.
+        if scenario == Scenario::Cross {
+            assert!(coordinated_under > 0 && coordinated_min < DEFAULT_SAFETY_MARGIN_M, "{scenario}: now feasible");
+        } else {
+            assert!(coordinated_under == 0 && overlap == 0, "{scenario}: targets that collide");
+        }
     }
 }

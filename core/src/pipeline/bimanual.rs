@@ -6,7 +6,7 @@
 //! at one configuration but as its **motion envelope** ([`Pipeline::set_other_arm_envelope`]): per shape, one
 //! capsule (world frame) that holds the shape at every row of the other arm's current plan until rest (the plan,
 //! its coasting, the stop after it, stepped exactly as the arm will give them if no new target comes) and in a
-//! stop begun at any of those rows (each row's braking distance bound through the sweep bound `Σᵢ Rᵢ,b·bᵢ`):
+//! stop begun at any of those rows (each row's braking distance bound through the joints' lever arms there):
 //! [`Pipeline::motion_envelope`]. The FMU, which only knows the other arm's joints, can give a joint box instead
 //! ([`Pipeline::set_other_arm_box`]: the capsules grown by `Σᵢ Rᵢ,b·half_widthᵢ`, [`CollisionModel::inflation_m`]),
 //! or the other arm at rest ([`Pipeline::set_other_arm`]).
@@ -51,6 +51,7 @@ use super::{
 use crate::collision::{Capsule, CollisionError, CollisionModel, MinDistance, Scene};
 use crate::frame::{GloveFrame, TrackerPose};
 use crate::hand::HandModel;
+use crate::ik::Solver;
 use crate::pipeline::calibration::{
     Calibration, CalibrationError, NOMINAL_HAND_ORIENTATION, NOMINAL_OPERATOR_ARM_M, NOMINAL_OPERATOR_SHOULDER,
     OperatorBody, RobotReference,
@@ -149,10 +150,13 @@ impl Bimanual {
             }
         }
         let [a, b] = configs;
-        let arms = [
+        let mut arms = [
             Pipeline::new(a).map_err(|source| BimanualError::Pipeline { arm: 0, source })?,
             Pipeline::new(b).map_err(|source| BimanualError::Pipeline { arm: 1, source })?,
         ];
+        for arm in &mut arms {
+            arm.set_shared_ik(Some(SharedIk::default()));
+        }
         let world = SharedWorld::new([&robots[0], &robots[1]])?;
         let n = robots.iter().map(|r| r.arm.dof()).max().unwrap_or(0);
         let mut bi = Bimanual {
@@ -306,6 +310,56 @@ impl Bimanual {
     }
 }
 
+/// The redundancy resolution's rate of the arms of a [`Bimanual`], rad of arm angle per solve (per tracker pose;
+/// the control loop's [`super::LOOP_REDUNDANCY_RATE_RAD`] when that is larger): the elbows swing away from each
+/// other before the guard has to stop an arm.
+pub const BIMANUAL_REDUNDANCY_RATE_RAD: f64 = 0.02;
+
+/// The weight of the clearance term in the redundancy objective of the arms of a [`Bimanual`], per m (see
+/// [`crate::ik::RedundancyObjective::clearance_weight`]): a hundred times the single arm's, so that it counts
+/// against the loop's reference posture (weight 1e4 per mean squared half-range); measured, 10 and 1000 track
+/// alike but for the hand-over's right arm (11.0 against 9.1 mm RMS).
+pub const BIMANUAL_CLEARANCE_WEIGHT: f64 = 1000.0;
+
+/// The IK settings of an arm in a shared world ([`Pipeline::set_shared_ik`]). Whatever they are, once the other
+/// arm is set ([`Pipeline::set_other_arm_envelope`], [`Pipeline::set_other_arm_box`]) the redundancy objective's
+/// clearance is the guard's model: the arm's own pairs, the body and the scene, and the other arm where its
+/// envelope or box is (the smaller of the arm's own clearance and its distance to the other arm, m), updated in
+/// place (no allocation) each time the other arm is set.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SharedIk {
+    /// The redundancy resolution's rate, rad per solve (the control loop's when that is larger).
+    pub redundancy_rate_rad: f64,
+    /// The weight of the objective's clearance term, per m.
+    pub clearance_weight: f64,
+}
+
+impl Default for SharedIk {
+    /// [`BIMANUAL_REDUNDANCY_RATE_RAD`] and [`BIMANUAL_CLEARANCE_WEIGHT`].
+    fn default() -> SharedIk {
+        SharedIk { redundancy_rate_rad: BIMANUAL_REDUNDANCY_RATE_RAD, clearance_weight: BIMANUAL_CLEARANCE_WEIGHT }
+    }
+}
+
+impl SharedIk {
+    /// The control loop's solver `solver` of a pipeline of `config` with these settings.
+    pub(super) fn apply(&self, solver: Solver, config: &PipelineConfig) -> Solver {
+        let mut objective = solver.objective().clone();
+        objective.clearance_weight = self.clearance_weight;
+        // The self-motion capped by the joints' velocity only (the solver's `self_motion_step_s`), not by one
+        // solve's acceleration budget (no solve period), and moving while the target moves: with the loop's
+        // budgeted self-motion the elbows swung too slowly to leave each other's way (both-reach left an arm stuck
+        // 118 mm from its target; with the loop's session-9 settings, which keep the parameter still while the
+        // target moves, 73 mm; BENCHMARKS.md "Session 9: issue 19, the arms track"). The trajectory generator keeps
+        // every row inside the limits either way.
+        let rate = solver.config().redundancy_rate_rad.max(self.redundancy_rate_rad);
+        let ik = crate::ik::SolverConfig { solve_period_s: 0.0, redundancy_rate_rad: rate, ..*solver.config() };
+        let mut solver = Solver::with_config(&config.robot.arm, ik);
+        solver.set_objective(objective);
+        solver
+    }
+}
+
 /// The configuration a pipeline of `config` starts at, rad (as [`Pipeline::new`] chooses it).
 fn start_of(config: &PipelineConfig) -> Vec<f64> {
     let limits = config.robot.arm.limits();
@@ -451,6 +505,57 @@ pub(crate) fn capsule_from(c: &[f64; 7]) -> Capsule {
 }
 
 impl Pipeline {
+    /// Sets (or clears) the IK settings of an arm in a shared world (see [`SharedIk`]); the solver is rebuilt
+    /// with them (its tracking state restarts from the arm's current target).
+    pub fn set_shared_ik(&mut self, shared: Option<SharedIk>) {
+        if self.shared_ik == shared {
+            return;
+        }
+        self.shared_ik = shared;
+        if let Some(cache) = self.cache.0.as_mut() {
+            let reference = cache.solver.objective().reference.clone();
+            let mut solver = super::tracking_solver(&self.config);
+            solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
+            if let Some(s) = shared {
+                solver = s.apply(solver, &self.config);
+            }
+            cache.solver = solver;
+        }
+        self.sync_ik_clearance();
+    }
+
+    /// The IK settings of an arm in a shared world, when set.
+    pub fn shared_ik(&self) -> Option<SharedIk> {
+        self.shared_ik
+    }
+
+    /// Gives the redundancy objective the guard's model as its clearance (see [`SharedIk`]): the other arm's
+    /// capsules copied in place into the objective's model (allocates only the first time, or when the
+    /// objective's model is shared).
+    fn sync_ik_clearance(&mut self) {
+        if self.guard_mut().is_none_or(|g| !g.model.has_other_arm()) {
+            return;
+        }
+        self.cache();
+        let (Some(g), Some(c)) = (self.guard.0.as_deref(), self.cache.0.as_deref_mut()) else {
+            return;
+        };
+        let mut objective = c.solver.objective().clone();
+        objective.clearance = None;
+        // The solver lets go of its reference, so that the model can be updated in place.
+        c.solver.set_objective(objective.clone());
+        let updated = c
+            .shared_clearance
+            .as_mut()
+            .and_then(std::sync::Arc::get_mut)
+            .is_some_and(|m| m.copy_other_arm_from(&g.model));
+        if !updated {
+            c.shared_clearance = Some(std::sync::Arc::new(g.model.clone()));
+        }
+        objective.clearance = c.shared_clearance.clone().map(|m| m as std::sync::Arc<dyn crate::ik::Clearance>);
+        c.solver.set_objective(objective);
+    }
+
     /// The other arm of a shared world (see [`OtherArm`]) at rest at `q` (rad): [`Pipeline::set_other_arm_box`]
     /// with `lo = hi = q`.
     pub fn set_other_arm(&mut self, q: &[f64]) -> bool {
@@ -484,6 +589,7 @@ impl Pipeline {
                 self.other_arm_capsules = None;
             }
         }
+        self.sync_ik_clearance();
         ok
     }
 
@@ -501,6 +607,7 @@ impl Pipeline {
                 slot => *slot = Some(flat.collect()),
             }
             self.other_arm_box = None;
+            self.sync_ik_clearance();
         } else {
             self.set_other_arm_box(&[], &[]);
         }
