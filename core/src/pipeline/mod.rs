@@ -1495,7 +1495,8 @@ pub fn tracking_solver(config: &PipelineConfig) -> Solver {
 pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.02;
 
 /// The control loop's redundancy rate per robot, rad per solve: [`LOOP_REDUNDANCY_RATE_RAD`] (on), but 0 (off, the
-/// continuous answer nearest the seed, as before session 9) on the paper's arm and the arms built from it. Measured
+/// continuous answer nearest the seed, as before session 9) on the single-arm `paper` preset (the `ar601` arms,
+/// the same arm on a body, keep it on: their shared world sets its own, [`bimanual::SharedIk`]). Measured
 /// (BENCHMARKS.md "Session 9: issue 15, redundancy on in the control loop"): on the paper's arm the held target's
 /// self-motion after the singularity sweep's shoulder crossing swings the elbow into the guard (753 guard rows,
 /// the tool 25.6 mm off its path, `pipeline::singularity_tests`), which off it does not.
