@@ -153,8 +153,9 @@ pub fn shared_pipelines(body: &Body, settings: [&PipelineSettings; 2]) -> Result
     Bimanual::new(c0, c1).map_err(|e| err(e.to_string()))
 }
 
-/// The two controllers of one shared world: `settings[0]` drives the first arm, `settings[1]` the second.
-fn shared_world(body: &Body, settings: [&PipelineSettings; 2]) -> Result<[WorldController; 2], Error> {
+/// The two controllers of one shared world: `settings[0]` drives the first arm, `settings[1]` the second (what
+/// [`pair_factory`] gives the two pairs; public for in-process drivers such as `cli/examples/world_cost.rs`).
+pub fn shared_world(body: &Body, settings: [&PipelineSettings; 2]) -> Result<[WorldController; 2], Error> {
     let bimanual = shared_pipelines(body, settings)?;
     let world = Arc::new(Mutex::new(WorldState::default()));
     let make = |i: usize| {
@@ -166,6 +167,7 @@ fn shared_world(body: &Body, settings: [&PipelineSettings; 2]) -> Result<[WorldC
             seen: 0,
             plans: 0,
             envelope: Vec::new(),
+            cost: EnvelopeCost::default(),
         };
         c.publish(&mut c.world.clone().lock().unwrap_or_else(|e| e.into_inner()));
         c
@@ -194,6 +196,18 @@ pub struct WorldController {
     plans: u64,
     /// Scratch for this arm's motion envelope.
     envelope: Vec<teleglove_core::collision::Capsule>,
+    /// What making this arm's envelopes cost.
+    cost: EnvelopeCost,
+}
+
+/// What making one arm's motion envelopes cost (wall clock, with the world's lock held).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EnvelopeCost {
+    /// Envelopes made.
+    pub n: u64,
+    /// Their time, in total and the longest one, µs.
+    pub total_us: f64,
+    pub max_us: f64,
 }
 
 impl WorldController {
@@ -218,9 +232,19 @@ impl WorldController {
 
     fn publish(&mut self, w: &mut WorldState) {
         self.plans = self.inner.pipeline().stats().arm.n_plans;
+        let t0 = std::time::Instant::now();
         self.inner.pipeline_mut().motion_envelope(&mut self.envelope);
+        let us = t0.elapsed().as_secs_f64() * 1e6;
+        self.cost.n += 1;
+        self.cost.total_us += us;
+        self.cost.max_us = self.cost.max_us.max(us);
         w.envelopes[self.me].clone_from(&self.envelope);
         w.version[self.me] += 1;
+    }
+
+    /// What making this arm's motion envelopes cost so far.
+    pub fn envelope_cost(&self) -> EnvelopeCost {
+        self.cost
     }
 
     /// The pipeline.

@@ -691,8 +691,14 @@ impl TrajectoryGenerator {
             position_limits: kind == PlanKind::Stop,
         };
         let mut accepted = compute(inner, &self.limits, self.sync, &request);
-        if !accepted && !request.position_limits {
-            request.position_limits = true;
+        if !accepted {
+            // The other way round: a reach first planned without Ruckig's position limits tries with them; a stop
+            // that Ruckig's position-limit repair refused (it does so for some states far from any limit, e.g. the
+            // elbow of `ar601` braking from 2e-4 rad/s at 1.64 rad), the time-optimal brake without them. `compute`
+            // checks either against the limits with its own extrema, so nothing refused before is let through
+            // unchecked; a refused stop would leave the group on its previous plan, coasting (trying again every
+            // period).
+            request.position_limits = !request.position_limits;
             accepted = compute(inner, &self.limits, self.sync, &request);
         }
         if !accepted {
@@ -1017,6 +1023,48 @@ mod tests {
         assert!(bounded.at_acc_limit < 0.01, "{} of the periods at the acceleration limit", bounded.at_acc_limit);
         assert!(bounded.rms_rad < 1.2 * full.rms_rad, "{} rad RMS against {}", bounded.rms_rad, full.rms_rad);
         assert!(bounded.lag_s <= full.lag_s + 0.005, "lag {} s against {}", bounded.lag_s, full.lag_s);
+    }
+
+    /// A stop that Ruckig's position-limit repair refuses far from any limit (a state the bimanual benchmark's
+    /// envelopes met: the paper elbow at 1.64 rad of 0..2.53 braking from 2e-4 rad/s) is planned without Ruckig's
+    /// position limits, checked by our own extrema: accepted, at rest inside the limits. Before, the refused stop
+    /// left the generator coasting on its old plan, a stop tried again (and refused) every period.
+    #[test]
+    fn a_stop_ruckig_refuses_far_from_the_limits_brakes_without_its_position_limits() {
+        let limits = Robot::preset("paper").unwrap().arm.limits().to_vec();
+        let pos =
+            [-0.0026058319040956, -1.6909747148806542, -0.9112460889502505, 1.6413018741157812, 0.0098650622090281];
+        let pos = [pos[0], pos[1], pos[2], pos[3], pos[4], 0.1045540851452133, 0.0415079834921429];
+        let sign = [-1.0, -1.0, 1.0, 1.0, 1.0, -1.0, -1.0];
+        let mut g = TrajectoryGenerator::new(1e-3, limits.clone(), Synchronisation::Time, &pos).unwrap();
+        for (i, s) in sign.iter().enumerate() {
+            g.state.vel[i] = 2e-4 * s;
+            g.state.acc[i] = 0.2 * s;
+        }
+        let zero = vec![0.0; pos.len()];
+        let start = g.state.clone();
+        g.ensure_engine();
+        let request = |position_limits: bool| Request {
+            kind: PlanKind::Stop,
+            start: &start,
+            target: &pos,
+            target_vel: &zero,
+            min_duration_s: 0.0,
+            bound: None,
+            position_limits,
+        };
+        let inner = g.engine.0.as_mut().unwrap();
+        assert!(!compute(inner, &limits, Synchronisation::Time, &request(true)), "Ruckig refuses it (the case)");
+        assert!(compute(inner, &limits, Synchronisation::Time, &request(false)));
+        assert!(g.plan(PlanKind::Stop, &pos, &zero, 0.0, None));
+        let mut rows = 0;
+        while g.plan_kind().is_some() && rows < 1000 {
+            let s = g.step();
+            assert!(s.pos.iter().zip(&limits).all(|(q, l)| *q >= l.min && *q <= l.max));
+            rows += 1;
+        }
+        assert!(g.state().is_at_rest() && rows < 100, "{rows} rows");
+        assert!(g.state().pos.iter().zip(&pos).all(|(a, b)| (a - b).abs() < 1e-3));
     }
 
     /// A copy made by [`TrajectoryGenerator::copy_from`] into a reused generator (one that was a copy of other
