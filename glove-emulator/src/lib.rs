@@ -9,7 +9,8 @@
 //! It is an iterator of [`Sample`]s: the glove frame and the tracker pose exactly as `core` consumes them, and the
 //! [`GroundTruth`] to check them against. [`csv`] writes and reads the same data as files.
 //!
-//! Randomness comes from five independent ChaCha8 streams of one seed: the scenario's parameters, the sensor parts
+//! Randomness comes from five independent ChaCha8 streams of one seed (another four per further glove of
+//! [`TwoHands`]): the scenario's parameters, the sensor parts
 //! (biases, scale factors, flex-sensor spread, mounting errors), the per-sample sensor noise, the dropouts and the
 //! tracker's jitter. So the same seed gives the same glove parts in every scenario (a calibration recorded with
 //! [`Emulator::calibration`] fits the glove of any later run with that seed), and turning dropouts on does not
@@ -332,9 +333,14 @@ pub struct Emulator {
     noise_rng: ChaCha8Rng,
     dropout_rng: ChaCha8Rng,
     tracker_rng: ChaCha8Rng,
+    /// Which glove of the operator this is (see [`Emulator::with_glove`]).
+    glove: u64,
     next: u64,
     n_samples: u64,
 }
+
+/// How far apart the ChaCha8 streams of two gloves of one seed are (see [`TwoHands`]).
+const GLOVE_STREAMS: u64 = 16;
 
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -356,6 +362,14 @@ fn wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
 impl Emulator {
     /// Checks the configuration and draws the scenario and the glove's parts.
     pub fn new(config: EmulatorConfig) -> Result<Self, EmulatorError> {
+        Self::with_glove(config, 0)
+    }
+
+    /// [`Emulator::new`] for glove `glove` of one operator (0: the only or the left one, 1: [`TwoHands`]' right
+    /// one): the scenario from the seed's stream 1 whatever the glove (so both hands play one scenario), the
+    /// glove's parts, noise, dropouts and tracker jitter from streams `2..=5` plus [`GLOVE_STREAMS`]`·glove`, so
+    /// that each glove of one seed has its own sensor errors.
+    fn with_glove(config: EmulatorConfig, glove: u64) -> Result<Self, EmulatorError> {
         if !config.rate_hz.is_finite() || config.rate_hz <= 0.0 {
             return Err(EmulatorError::BadRate(config.rate_hz));
         }
@@ -384,7 +398,8 @@ impl Emulator {
         }
         config.hand.validate()?;
         let trajectory = Trajectory::new(config.scenario, config.seconds, &mut stream(config.seed, 1));
-        let mut parts_rng = stream(config.seed, 2);
+        let sensors = GLOVE_STREAMS * glove;
+        let mut parts_rng = stream(config.seed, 2 + sensors);
         let imus = (0..N_IMUS).map(|_| ImuPart::new(&config.imu_noise, &mut parts_rng)).collect();
         let flex = (0..N_FINGERS).map(|_| FlexSensor::new(&config.bend_noise, &mut parts_rng)).collect();
         // Drawn after the other parts, so that turning mounting errors on does not change them.
@@ -401,9 +416,10 @@ impl Emulator {
             flex,
             mountings,
             held_mag: vec![None; N_IMUS],
-            noise_rng: stream(config.seed, 3),
-            dropout_rng: stream(config.seed, 4),
-            tracker_rng: stream(config.seed, 5),
+            noise_rng: stream(config.seed, 3 + sensors),
+            dropout_rng: stream(config.seed, 4 + sensors),
+            tracker_rng: stream(config.seed, 5 + sensors),
+            glove,
             next: 0,
             n_samples: n as u64,
             config,
@@ -413,12 +429,22 @@ impl Emulator {
     /// The calibration recording of the same glove (same seed, so the same parts): the [`Scenario::Calibration`]
     /// sequence (flat hand, closing, fist, opening, flat) over its natural duration, without dropouts.
     pub fn calibration(config: &EmulatorConfig) -> Result<Self, EmulatorError> {
-        Self::new(EmulatorConfig {
+        Self::with_glove(Self::calibration_config(config), 0)
+    }
+
+    fn calibration_config(config: &EmulatorConfig) -> EmulatorConfig {
+        EmulatorConfig {
             scenario: Scenario::Calibration,
             seconds: Scenario::Calibration.default_seconds(),
             dropout_rate: 0.0,
             ..config.clone()
-        })
+        }
+    }
+
+    /// This emulator's calibration recording: [`Emulator::calibration`] of its configuration, with its own glove's
+    /// parts (for [`TwoHands`]' right glove too).
+    pub fn own_calibration(&self) -> Result<Self, EmulatorError> {
+        Self::with_glove(Self::calibration_config(&self.config), self.glove)
     }
 
     /// The configuration.
@@ -613,8 +639,11 @@ impl Iterator for Emulator {
 
 /// Both hands of one operator from one configuration and one seed (issue 19): the left hand plays the scenario as
 /// written, the right hand in mirror image ([`Side::Right`]), or each its own part of a two-handed scenario
-/// ([`Scenario::TWO_HANDED`]; the scenario's seeded parameters, such as the meeting point, are shared). Both
-/// gloves come from the same seed, so the right glove's parts are the left's (mirrored with the hand). An iterator
+/// ([`Scenario::TWO_HANDED`]; the scenario's seeded parameters, such as the meeting point, are shared). Each
+/// glove has its own sensor errors, drawn from its own streams of the seed (parts, noise, dropouts, tracker jitter;
+/// the left glove's are those of a one-hand [`Emulator`] of the seed, the right's come from other streams), so
+/// two gloves of one operator do not err alike; the scenario and so the ground truth do not depend on them. Deterministic
+/// given the seed. [`Emulator::own_calibration`] gives each glove's calibration recording. An iterator
 /// of `[left, right]` sample pairs, one per sample time; a sample lost on either glove (a gap, a dropped bend
 /// frame) is `None`.
 #[derive(Debug, Clone)]
@@ -627,7 +656,7 @@ impl TwoHands {
     /// Both hands of `config` (its [`EmulatorConfig::side`] is ignored).
     pub fn new(config: EmulatorConfig) -> Result<Self, EmulatorError> {
         let left = Emulator::new(EmulatorConfig { side: Side::Left, ..config.clone() })?;
-        let right = Emulator::new(EmulatorConfig { side: Side::Right, ..config })?;
+        let right = Emulator::with_glove(EmulatorConfig { side: Side::Right, ..config }, 1)?;
         Ok(Self { hands: [left, right], next: 0 })
     }
 
@@ -657,5 +686,66 @@ impl Iterator for TwoHands {
         let k = self.next;
         self.next += 1;
         Some([self.hands[0].sample(k), self.hands[1].sample(k)])
+    }
+}
+
+#[cfg(test)]
+mod two_hands_tests {
+    use super::*;
+
+    /// The configurations tried: both gloves, several seeds, a one-handed and a two-handed scenario.
+    fn configs() -> Vec<EmulatorConfig> {
+        let mut out = Vec::new();
+        for seed in 0..3 {
+            for (scenario, glove) in [(Scenario::Random, GloveKind::Bend), (Scenario::Handover, GloveKind::Inertial)] {
+                let mount_error_rad = if glove == GloveKind::Inertial { 0.02 } else { 0.0 };
+                out.push(EmulatorConfig {
+                    seconds: 0.5,
+                    mount_error_rad,
+                    ..EmulatorConfig::new(scenario, glove, seed)
+                });
+            }
+        }
+        out
+    }
+
+    /// Each glove of [`TwoHands`] has its own sensor errors (flex sensors, IMU biases, mounting errors, tracker
+    /// jitter), the left one those of a one-hand emulator of the seed; the ground truth of each hand is the one a
+    /// one-hand emulator of that side gives; and the same configuration gives the same samples.
+    #[test]
+    fn each_hand_has_its_own_sensor_errors_and_the_truth_is_unchanged() {
+        for config in configs() {
+            let two = TwoHands::new(config.clone()).unwrap();
+            let [left, right] = two.hands();
+            let one = |side| Emulator::new(EmulatorConfig { side, ..config.clone() }).unwrap();
+            let (one_left, one_right) = (one(Side::Left), one(Side::Right));
+            let bends = |e: &Emulator| e.flex_sensors().iter().map(|f| f.resistance(0.7)).collect::<Vec<_>>();
+            assert_eq!(bends(left), bends(&one_left), "the left glove is the one-hand glove of the seed");
+            assert!(bends(left).iter().zip(bends(right)).all(|(a, b)| *a != b), "{:?}", config.seed);
+            assert_ne!(left.imu_parts(), right.imu_parts());
+            assert_eq!(right.own_calibration().unwrap().flex_sensors(), right.flex_sensors());
+            assert_eq!(one_right.flex_sensors(), left.flex_sensors(), "a one-hand right glove keeps the seed's parts");
+            if config.mount_error_rad > 0.0 {
+                assert_ne!(left.imu_mountings(), right.imu_mountings());
+            }
+            let pairs: Vec<_> = TwoHands::new(config.clone()).unwrap().collect();
+            assert_eq!(pairs, TwoHands::new(config.clone()).unwrap().collect::<Vec<_>>(), "deterministic");
+            let singles = [one_left.collect::<Vec<_>>(), one_right.collect::<Vec<_>>()];
+            let mut jitter_differs = false;
+            for (k, pair) in pairs.iter().enumerate() {
+                for side in 0..2 {
+                    let s = pair[side].as_ref().unwrap();
+                    assert_eq!(s.truth, singles[side][k].truth, "truth of hand {side} at {k}");
+                }
+                let jitter = |s: &Sample| {
+                    let p = s.pose.position;
+                    let t = s.truth.hand_position;
+                    [p[0] - t[0], p[1] - t[1], p[2] - t[2]]
+                };
+                let (l, r) = (jitter(pair[0].as_ref().unwrap()), jitter(pair[1].as_ref().unwrap()));
+                jitter_differs |= l[0] != r[0] && l[2] != r[2] && l[1].abs() != r[1].abs();
+            }
+            assert!(jitter_differs, "the trackers' jitter differs");
+        }
     }
 }
