@@ -36,7 +36,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::trajectory::{PlanKind, TrajectoryGenerator};
+use super::trajectory::TrajectoryGenerator;
 use crate::collision::{CollisionModel, DEFAULT_SAFETY_MARGIN_M, MinDistance, Scene};
 use crate::limits::JointLimits;
 
@@ -402,9 +402,7 @@ impl Guard {
     /// The motion envelope of `arm` (this guard's own arm) into `out`: capsules in the world frame that hold every
     /// moving shape of the model at every row `arm` gives from now on while its plan stands (the rest of its plan,
     /// its coasting and the stop after it, stepped on a copy of the generator as [`Guard::plan_is_safe`] does) and
-    /// in every stop begun at one of those rows. The stepping ends where a stop begins (the plan's own, after its
-    /// coast, or one under way): every row of that stop is held by the braking growth of the row it began at, so
-    /// a plan costs its tracking and coasting rows only (about 25 at 100 Hz poses, against some 250 with the stop). The rows are cut into
+    /// in every stop begun at one of those rows. The rows are cut into
     /// [`crate::collision::OTHER_ARM_PIECES`] consecutive stretches, and each stretch has one capsule per shape
     /// (piece after piece, shapes in model order): its core is the shape's at the stretch's middle row; its radius grows by the farthest any row's core end gets from that core (a
     /// capsule's core points are convex combinations of its ends, and the distance to a segment is convex) plus,
@@ -448,9 +446,7 @@ impl Guard {
             if !ok {
                 break;
             }
-            // At rest, or braking: a stop's rows are each within the braking bound of the row it began at (the row
-            // check's premise), whose growth holds them.
-            if matches!(sim.plan_kind(), None | Some(PlanKind::Stop)) {
+            if sim.plan_kind().is_none() {
                 rests = true;
                 break;
             }
@@ -504,8 +500,7 @@ impl Guard {
     }
 
     /// The joint box (rad) that holds every row `arm` gives from now on while its plan stands: the rest of its plan,
-    /// its coasting and the stop after it (stepped on a copy of the generator until the stop begins, whose rows the
-    /// braking bound of its first row holds, up to [`VERIFY_MAX_ROWS`] rows, as
+    /// its coasting and the stop after it (stepped on a copy of the generator, up to [`VERIFY_MAX_ROWS`] rows, as
     /// [`Guard::plan_is_safe`] does), each row widened by its joint's braking distance bound
     /// ([`braking_distance_bound`], with the 5 % the row check uses), so that a stop begun at any of those rows
     /// (the row check's, a stale stream's) stays inside too. A plan that does not come to rest within the row
@@ -529,8 +524,7 @@ impl Guard {
         widen(sim.state(), lo, hi, true);
         let mut rests = false;
         for _ in 0..VERIFY_MAX_ROWS {
-            // A stop's rows are within the braking bound of the row it began at (see `motion_envelope`).
-            if matches!(sim.plan_kind(), None | Some(PlanKind::Stop)) {
+            if sim.plan_kind().is_none() {
                 rests = true;
                 break;
             }
