@@ -384,6 +384,7 @@ impl Instance {
         let calibration = match mode.as_str() {
             "fit" => CalibrationChoice::Fit { duration_s: r(l.calibration_fit_duration) },
             "nominal" => CalibrationChoice::Nominal,
+            "body" => CalibrationChoice::Body { duration_s: r(l.calibration_fit_duration) },
             "explicit" => CalibrationChoice::Explicit(CalibrationParams {
                 eyes_rotation: l.calibration_eyes_rotation.map(r),
                 robot_shoulder: l.calibration_robot_shoulder.map(r),

@@ -40,7 +40,7 @@ use teleglove_core::{
     pipeline::{
         Bimanual, Calibration, OperatorBody, OtherArm, Pipeline, PipelineConfig, Rejected, SafetyConfig,
         SavedCalibration,
-        bimanual::{OperatorPair, SharedWorld},
+        bimanual::{OperatorPair, SharedWorld, mirror_orientation},
         engage::{Clutch, ClutchConfig, ClutchInput, EngageState, Transition},
     },
     robot::{Body, BodyArm, Robot},
@@ -89,6 +89,14 @@ pub enum CalibrationChoice {
     Fit { duration_s: f64 },
     /// `Calibration::nominal`, its reference configuration searched from the robot's home pose.
     Nominal,
+    /// An arm of a two-arm body (`ar601/left`): fitted as [`CalibrationChoice::Fit`] from this hand's tracker
+    /// poses of the first `duration_s` seconds, but in the body's shared frame, as
+    /// `teleglove_core::pipeline::Bimanual::calibrate` maps both hands: one map from the operator's body centre
+    /// (the mid-point between the shoulders, `calibration.operator_shoulder` and its mirror image) to the body's
+    /// origin, with one scale for both arms, so that two instances (one per arm) keep the vector between the
+    /// hands, scaled. The other hand's reference, which only seeds the second (right) arm's posture search, is
+    /// taken as this hand's mirror image.
+    Body { duration_s: f64 },
     /// As given.
     Explicit(CalibrationParams),
 }
@@ -281,6 +289,57 @@ pub struct Model {
     /// earlier versions: none).
     #[serde(default)]
     other: Option<OtherArmState>,
+    /// `calibration.mode = body`: what the shared body frame's fit needs (absent from states of earlier versions:
+    /// none, the arm's own fit).
+    #[serde(default)]
+    body: Option<BodyCalibration>,
+}
+
+/// The shared body frame's fit of one arm of a two-arm body ([`CalibrationChoice::Body`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct BodyCalibration {
+    /// The body preset (`ar601`) and its arms' names, the one the left hand drives first.
+    body: String,
+    names: [String; 2],
+    /// This arm's index in `names` (0: driven by the left hand).
+    side: usize,
+    operator: OperatorPair,
+}
+
+impl BodyCalibration {
+    /// This arm's calibration in the body's shared frame from this hand's reference poses (see
+    /// [`CalibrationChoice::Body`]): `Bimanual::calibrate` of the body with this hand's poses and their mirror
+    /// image as the other hand's.
+    fn calibration(&self, poses: &[TrackerPose]) -> Result<Calibration, String> {
+        let body = Body::preset(&self.body).map_err(|e| e.to_string())?;
+        let arm = |i: usize| body.arm(&self.names[i]).map(|a| a.robot.clone()).map_err(|e| e.to_string());
+        let robots = [arm(0)?, arm(1)?];
+        // The arms' homes: the references of the body's nominal shared calibration, where both arms start.
+        let nominal = Bimanual::nominal_calibration([&robots[0], &robots[1]], &OperatorPair::default())
+            .map_err(|e| e.to_string())?;
+        let homes: Vec<Vec<f64>> = nominal.iter().map(|c| c.reference_q.clone().unwrap_or_default()).collect();
+        let mirrored: Vec<TrackerPose> = poses
+            .iter()
+            .map(|p| TrackerPose {
+                position: [p.position[0], -p.position[1], p.position[2]],
+                orientation: mirror_orientation(p.orientation),
+                ..*p
+            })
+            .collect();
+        let refs: [&[TrackerPose]; 2] = if self.side == 0 { [poses, &mirrored] } else { [&mirrored, poses] };
+        let cals = Bimanual::shared_calibration(refs, [&robots[0], &robots[1]], &self.operator, [&homes[0], &homes[1]])
+            .map_err(|e| e.to_string())?;
+        let [left, right] = cals;
+        Ok(if self.side == 0 { left } else { right })
+    }
+
+    /// The event that says what was fitted.
+    fn describe(&self, c: &Calibration) -> String {
+        format!(
+            "calibration.mode = body: {} in the shared frame of {}: operator centre {:?} m onto the body origin {:?}              m, workspace scale {:.6}, eyes rotation {:?}",
+            self.names[self.side], self.body, c.operator_shoulder, c.robot_shoulder, c.scale, c.eyes_rotation
+        )
+    }
 }
 
 /// Where the other arm of a two-arm body is, as the model last took it.
@@ -454,8 +513,14 @@ impl Model {
                 hand_to_tool: c.hand_to_tool,
                 reference_q: None,
             }),
-            CalibrationChoice::Fit { .. } | CalibrationChoice::Nominal => None,
+            CalibrationChoice::Fit { .. } | CalibrationChoice::Nominal | CalibrationChoice::Body { .. } => None,
         };
+        if matches!(p.calibration, CalibrationChoice::Body { .. }) && arms.is_none() && saved.is_none() {
+            return Err(ModelError::Invalid {
+                what: "calibration.mode = body".into(),
+                reason: format!("{:?} is no arm of a two-arm body (e.g. ar601/left)", p.robot),
+            });
+        }
         let bend = match p.bend.as_ref().map(bend_calibration).transpose()? {
             None => saved.as_ref().and_then(|s| s.bend.clone()),
             own => own,
@@ -506,7 +571,9 @@ impl Model {
             .map_err(|e| ModelError::Invalid { what: "pipeline".into(), reason: e.to_string() })?;
         let window = match p.calibration {
             _ if saved.is_some() => None,
-            CalibrationChoice::Fit { duration_s } => Some(CalibrationWindow { duration_s, poses: Vec::new() }),
+            CalibrationChoice::Fit { duration_s } | CalibrationChoice::Body { duration_s } => {
+                Some(CalibrationWindow { duration_s, poses: Vec::new() })
+            }
             _ => None,
         };
         let mut model = Model {
@@ -518,6 +585,19 @@ impl Model {
             outputs: Outputs::default(),
             clutch: Clutch::new(p.clutch),
             other,
+            body: match (&p.calibration, &arms) {
+                (CalibrationChoice::Body { .. }, Some((me, other))) => Some(BodyCalibration {
+                    body: p.robot.split_once('/').map(|(b, _)| b.to_owned()).unwrap_or_default(),
+                    names: if me.mirrored {
+                        [other.name.clone(), me.name.clone()]
+                    } else {
+                        [me.name.clone(), other.name.clone()]
+                    },
+                    side: usize::from(me.mirrored),
+                    operator: OperatorPair { left_shoulder: p.operator_shoulder, arm_m: p.operator_arm_length },
+                }),
+                _ => None,
+            },
         };
         model.fill_outputs();
         Ok(model)
@@ -556,7 +636,14 @@ impl Model {
                 return out;
             }
             let window = self.window.take().expect("the window is open");
-            match self.pipeline.calibrate(&window.poses) {
+            let fitted = match &self.body {
+                Some(body) => body.calibration(&window.poses).and_then(|c| {
+                    out.events.push(body.describe(&c));
+                    self.pipeline.set_calibration(c).map_err(|e| e.to_string())
+                }),
+                None => self.pipeline.calibrate(&window.poses).map_err(|e| e.to_string()),
+            };
+            match fitted {
                 Ok(()) => {
                     // Calibrating sends the arm to the new reference; a disengaged (or stopped) arm holds instead,
                     // and the next engage re-anchors from where it stands.
@@ -790,6 +877,89 @@ mod tests {
                 out
             })
             .collect()
+    }
+
+    /// Runs a model of `robot` with `calibration` for 0.3 s with the hand held at `position`, `orientation`
+    /// (operator frame); returns the model and its events.
+    fn held(robot: &str, calibration: CalibrationChoice, position: [f64; 3], orientation: [f64; 4]) -> (Model, String) {
+        let mut model = Model::new(&ModelParams { robot: robot.into(), ..params(calibration) }).unwrap();
+        let tips = straight_fingertips(defaults::OPERATOR_HAND_LENGTH_M);
+        let mut events = String::new();
+        for k in 0..30 {
+            let t = k as f64 * 0.01;
+            let glove = GloveFrame { seq: k, t, data: GloveData::Fingertips { tips } };
+            let out = model.push(&glove, &TrackerPose { seq: k, t, position, orientation });
+            assert!(out.warnings.is_empty(), "{robot}: {:?}", out.warnings);
+            events.push_str(&out.events.join("\n"));
+            for _ in 0..10 {
+                model.step();
+            }
+        }
+        (model, events)
+    }
+
+    /// `calibration.mode = body`: two instances, one per arm of `ar601`, each fitted from its own hand only, map
+    /// both hands with one map (the same operator centre, body origin, scale and eyes rotation), so the vector
+    /// between the mapped hands is the vector between the hands scaled and turned, to rounding; the left arm's
+    /// calibration is exactly `Bimanual::calibrate`'s. Each arm fitted on its own (`fit`) does not keep that
+    /// vector. Mode `body` on a single-arm robot is an error.
+    #[test]
+    fn body_mode_maps_both_hands_in_one_shared_frame() {
+        use teleglove_core::pipeline::calibration::NOMINAL_HAND_ORIENTATION;
+        let s = OperatorPair::default();
+        let (l, r) = (s.shoulder(0), s.shoulder(1));
+        // Two hands that are not each other's mirror image.
+        let hands = [[l[0] + 0.40, l[1] + 0.03, l[2] + 0.02], [r[0] + 0.36, r[1] - 0.05, r[2] - 0.04]];
+        let orientations = [NOMINAL_HAND_ORIENTATION, mirror_orientation(NOMINAL_HAND_ORIENTATION)];
+        let robots = ["ar601/left", "ar601/right"];
+        let gap = |mode: CalibrationChoice| {
+            let models: Vec<(Model, String)> =
+                (0..2).map(|i| held(robots[i], mode.clone(), hands[i], orientations[i])).collect();
+            let cals: Vec<Calibration> = models.iter().map(|(m, _)| m.pipeline().calibration().clone()).collect();
+            let pose = |i: usize| teleglove_core::geometry::pose_from_parts(hands[i], orientations[i]).unwrap();
+            let v = |p: [f64; 3]| {
+                teleglove_core::geometry::pose_from_parts(p, [1.0, 0.0, 0.0, 0.0]).unwrap().translation.vector
+            };
+            let mapped = cals[0].map(&pose(0)).translation.vector - cals[1].map(&pose(1)).translation.vector;
+            let eyes = teleglove_core::geometry::pose_from_parts([0.0; 3], cals[0].eyes_rotation).unwrap();
+            let expected = eyes.transform_vector(&((v(hands[0]) - v(hands[1])) * cals[0].scale));
+            ((mapped - expected).norm(), models, cals)
+        };
+        let (err, models, cals) = gap(CalibrationChoice::Body { duration_s: 0.1 });
+        assert!(err < 1e-12, "the vector between the mapped hands is off by {err} m");
+        assert_eq!(cals[0].operator_shoulder, s.centre());
+        assert_eq!(
+            (cals[0].operator_shoulder, cals[0].robot_shoulder),
+            (cals[1].operator_shoulder, cals[1].robot_shoulder)
+        );
+        assert_eq!((cals[0].scale, cals[0].eyes_rotation), (cals[1].scale, cals[1].eyes_rotation));
+        assert!(models.iter().all(|(_, events)| events.contains("calibration.mode = body")));
+        // The left arm: exactly the shared world's calibration of these two hands (`Bimanual::calibrate`'s).
+        let body = Body::preset("ar601").unwrap();
+        let robots = [&body.arm("left").unwrap().robot, &body.arm("right").unwrap().robot];
+        let nominal = Bimanual::nominal_calibration(robots, &s).unwrap();
+        let homes = [nominal[0].reference_q.clone().unwrap(), nominal[1].reference_q.clone().unwrap()];
+        let refs: Vec<Vec<TrackerPose>> = (0..2)
+            .map(|i| {
+                (0..11)
+                    .map(|k| TrackerPose {
+                        seq: k,
+                        t: k as f64 * 0.01,
+                        position: hands[i],
+                        orientation: orientations[i],
+                    })
+                    .collect()
+            })
+            .collect();
+        let shared = Bimanual::shared_calibration([&refs[0], &refs[1]], robots, &s, [&homes[0], &homes[1]]).unwrap();
+        assert_eq!(cals[0], shared[0]);
+        assert_eq!((cals[1].scale, cals[1].operator_shoulder), (shared[1].scale, shared[1].operator_shoulder));
+        // Each arm on its own.
+        let (err_fit, ..) = gap(CalibrationChoice::Fit { duration_s: 0.1 });
+        assert!(err_fit > 0.01, "fitted one by one, the arms keep the vector to {err_fit} m");
+        let single =
+            Model::new(&ModelParams { robot: "paper".into(), ..params(CalibrationChoice::Body { duration_s: 0.1 }) });
+        assert!(matches!(single, Err(ModelError::Invalid { .. })));
     }
 
     /// The default: the poses of the first 0.1 s (11 poses at 100 Hz, both ends included) are the reference, the arm

@@ -253,7 +253,7 @@ pub struct Layout {
     pub operator_hand_file: u32,
     /// String: robot hand file name.
     pub robot_hand_file: u32,
-    /// String: how the calibration is found: `fit`, `nominal` or `explicit` ([`CALIBRATION_MODES`]).
+    /// String: how the calibration is found: `fit`, `nominal`, `explicit` or `body` ([`CALIBRATION_MODES`]).
     pub calibration_mode: u32,
     /// String: a saved operator calibration (`teleglove calibrate`): a path (relative: in the resources), a
     /// `file:` URI, or the file's JSON itself; empty: `calibration_mode` decides.
@@ -439,7 +439,7 @@ pub mod defaults {
 pub const GLOVE_KINDS: [&str; 3] = ["inertial", "bend", "fingertips"];
 
 /// The calibration modes the `calibration.mode` parameter accepts.
-pub const CALIBRATION_MODES: [&str; 3] = ["fit", "nominal", "explicit"];
+pub const CALIBRATION_MODES: [&str; 4] = ["fit", "nominal", "explicit", "body"];
 
 /// The variable table, built once per process (immutable data, no mutable global state).
 pub fn table() -> &'static VariableTable {
@@ -676,8 +676,11 @@ fn build() -> VariableTable {
          calibration.fit_duration at the start, the arm holds its home pose meanwhile, and the mean tracker pose of \
          that time then maps onto the tool of the calibration's reference configuration, near home with margin to \
          the limits, which the arm moves to smoothly), nominal (the same for an outstretched arm, palm down; no \
-         wait) or explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as \
-         given).",
+         wait), explicit (calibration.eyes_rotation, robot_shoulder, scale and hand_to_tool as \
+         given) or body (an arm of a two-arm body, robot = ar601/left or ar601/right: fitted as fit, but both \
+         hands in one shared body frame, as the bridge's shared world maps them: one map from the operator's body \
+         centre, midway between calibration.operator_shoulder and its mirror image, onto the body's origin, with \
+         one scale for both arms, so two instances, one per arm, keep the vector between the hands, scaled).",
     );
     l.calibration_file = b.string_param(
         "calibration.file",

@@ -8,7 +8,11 @@ The targets are the emulator's two-handed hand-over (`teleglove emulate --hands 
 hand's and the right hand's ground truth, fingertips and tracker poses). On every step, both arms keep the collision
 margin: each instance's `safety.min_distance` (every checked pair, exactly, the other arm where it stands included)
 and `safety.other_arm_distance` are at least `safety.margin`, and both arms move with their hands. That they track
-their hands within the single-arm goals is not met yet (`test_both_arms_track`, a strict xfail)."""
+their hands within the single-arm goals is not met yet (`test_both_arms_track`, a strict xfail).
+
+`calibration.mode = body` (`test_body_mode_maps_both_hands_in_one_frame`): each instance fits its arm's calibration
+from its own hand only, in the body's shared frame (one map from the operator's body centre onto the body origin, one
+scale), as the bridge's shared world maps both hands, so the vector between the hands is kept, scaled."""
 
 import csv
 import subprocess
@@ -17,7 +21,9 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from fmu_helpers import initialized, set_values, variable, vr
+import re
+
+from fmu_helpers import initialized, set_values, slave, variable, vr
 from node_helpers import teleglove_binary
 
 H = 0.01
@@ -155,3 +161,63 @@ def test_a_non_finite_other_arm_input_is_refused(recording):
     assert s.getReal([vr("safety.min_distance")])[0] >= s.getReal([vr("safety.margin")])[0] - 1e-9
     s.terminate()
     s.freeInstance()
+
+
+def calibrated(mode, recording, side, seconds=0.5):
+    """A `side` instance in calibration mode `mode`, stepped `seconds` of `recording` (logging events); returns its
+    calibration event and the instance."""
+    s = slave(f"arm-{side}-{mode}", logging_on=True)
+    s.setupExperiment(startTime=0.0, stopTime=SECONDS + 1)
+    set_values(s, {"robot": f"ar601/{side}", "glove.kind": "fingertips", "calibration.mode": mode})
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    t = 0.0
+    for k in range(round(seconds / H)):
+        set_values(s, inputs_of(recording[side][k]))
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        t += H
+    events = [m[2] for m in s.recorder.messages if "calibrat" in m[2] and "fmi2DoStep" in m[2]]
+    return events, s
+
+
+def numbers(text):
+    return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?(?:e-?\d+)?", text)]
+
+
+def test_body_mode_maps_both_hands_in_one_frame(recording):
+    """Two instances in mode `body`, each with its own hand of the hand-over: both fit one map (the same operator
+    centre, the body origin, the same scale and eyes rotation); in mode `fit` each arm maps from its own shoulder
+    onto its own shoulder, two different maps."""
+    maps = {}
+    for mode in ("body", "fit"):
+        for side in ("left", "right"):
+            events, s = calibrated(mode, recording, side)
+            assert not s.recorder.errors(), s.recorder.messages
+            assert any("calibrated from" in e for e in events), events
+            mine = [e for e in events if ("shared frame" if mode == "body" else "calibrated from") in e]
+            assert len(mine) == 1, events
+            maps[mode, side] = mine[0]
+            s.terminate()
+            s.freeInstance()
+    for side in ("left", "right"):
+        assert "calibration.mode = body" in maps["body", side], maps["body", side]
+    left, right = (maps["body", side].split("in the shared frame of")[1] for side in ("left", "right"))
+    assert numbers(left) == numbers(right), (left, right)
+    centre = numbers(left.split("operator centre")[1])[:3]
+    assert centre[1] == 0.0, "the body centre is midway between the operator's shoulders"
+    assert numbers(left.split("body origin")[1])[:3] == [0.0, 0.0, 0.0]
+    shoulders = {side: maps["fit", side].split("robot shoulder")[1] for side in ("left", "right")}
+    assert numbers(shoulders["left"]) != numbers(shoulders["right"]), "one by one, each arm has its own map"
+
+
+def test_body_mode_keeps_the_arms_apart(recording):
+    """The connected hand-over with both instances in mode `body`: the margin holds on every step."""
+    global CALIBRATION
+    before, CALIBRATION = CALIBRATION, "body"
+    try:
+        margin, log = run(recording)
+    finally:
+        CALIBRATION = before
+    for side, d in log.items():
+        assert d["min"].min() >= margin - 1e-9, side
+        assert d["other"].min() >= margin - 1e-9, side

@@ -234,6 +234,20 @@ impl Bimanual {
         Ok(())
     }
 
+    /// The shared calibration [`Bimanual::calibrate`] fits for two arms of one body (`robots`, at homes `homes`,
+    /// rad) from each hand's reference recording, without applying it: for one instance per arm (the FMU), each
+    /// knowing only its robot, the body and its own hand.
+    pub fn shared_calibration(
+        references: [&[TrackerPose]; 2],
+        robots: [&Robot; 2],
+        operator: &OperatorPair,
+        homes: [&[f64]; 2],
+    ) -> Result<[Calibration; 2], BimanualError> {
+        let models = [midplane_clearance(robots[0])?, midplane_clearance(robots[1])?];
+        let clear = [Some((&models[0].0, models[0].1)), Some((&models[1].0, models[1].1))];
+        shared_calibration_from(references, robots, operator, homes, clear)
+    }
+
     /// The two pipelines (first, second).
     pub fn arms(&self) -> &[Pipeline; 2] {
         &self.arms
