@@ -13,8 +13,16 @@
 //! published before holds every row of an unchanged plan until rest, so it stays valid; making it is the
 //! expensive part, a step of the plan's copy per row until rest). Then, as in `Bimanual`, every new plan
 //! of an arm is checked against an envelope that holds every row the other arm can give while its plan stands, so no
-//! pair of rows comes under the margin; the arm whose call comes second yields (in the bridge the order is the
-//! order of the calls, not fixed as in `Bimanual`). Each arm's operator hand is its side's (the mirrored arm's
+//! pair of rows comes under the margin.
+//!
+//! **Who yields** in the bridge: the arm whose call comes second (first come, first served), as within a period of
+//! `Bimanual`; but where `Bimanual` alternates which arm comes first by count, the bridge takes the calls in the
+//! order they arrive (holding one glove's frame or pose back for the other's would add that wait to its arm's
+//! latency). For safety the order is equivalent: the induction above does not depend on it (each new plan is checked
+//! against the other arm's newest envelope under the world's lock; test
+//! `two_pairs_of_one_body_keep_the_margin_between_the_arms`, the order changing every 7 periods). For who yields it
+//! is not: with two gloves at a steady phase, the arm whose frames and poses arrive later yields whenever both move
+//! into each other at once (test `the_arm_whose_call_comes_second_yields`). Each arm's operator hand is its side's (the mirrored arm's
 //! operator hand mirrored), and both arms share one calibration (`Bimanual::nominal_calibration`: one map from the
 //! operator's body centre to the body's, so the distance between the hands is kept, scaled).
 //!
@@ -333,15 +341,23 @@ mod tests {
     /// Runs both arms' controllers for 3 s at 1 kHz with 100 Hz poses of crossing hands, the arms stepped in turns
     /// as two glove threads would; returns the smallest exact distance between the arms' rows (m).
     fn cross(controllers: &mut [Box<dyn Controller>], robots: [&teleglove_core::robot::Robot; 2]) -> f64 {
+        // The order of the arms changes from period to period, as the arrival of two gloves' frames does.
+        cross_in_order(controllers, robots, |k| if (k / 7) % 2 == 0 { [0, 1] } else { [1, 0] })
+    }
+
+    /// [`cross`] with the arms' calls in period `k` in the order `order(k)`.
+    fn cross_in_order<C: std::ops::DerefMut<Target = dyn Controller>>(
+        controllers: &mut [C],
+        robots: [&teleglove_core::robot::Robot; 2],
+        order: impl Fn(u64) -> [usize; 2],
+    ) -> f64 {
         let mut world = SharedWorld::new(robots).unwrap();
         let mut rows = [Row::default(), Row::default()];
         let mut min = f64::INFINITY;
         let mut moved = [0.0_f64; 2];
         let mut first: [Option<Vec<f64>>; 2] = [None, None];
         for k in 0..3000u64 {
-            // The order of the arms changes from period to period, as the arrival of two gloves' frames does.
-            let order = if (k / 7) % 2 == 0 { [0, 1] } else { [1, 0] };
-            for i in order {
+            for i in order(k) {
                 if k % 10 == 0 {
                     let frame = GloveFrame {
                         seq: k / 10,
@@ -400,5 +416,29 @@ mod tests {
         let lone = |p: &str| body_arm(&p.parse::<Pair>().unwrap().robot.source_with(None)).is_some();
         assert!(lone("a/left=ar601/left"));
         assert!(!lone("c/x=paper/arm"));
+    }
+
+    /// The bridge's yield rule, stated: the arm whose call comes second yields. The crossing hands, both arms
+    /// moving into each other at once, with one arm's glove always first: the other arm's targets are the ones
+    /// the guard cuts (it yields); with the order turned round, the first arm yields. Either way the margin holds
+    /// (the rule's induction does not depend on the order).
+    #[test]
+    fn the_arm_whose_call_comes_second_yields() {
+        let body = Body::preset("ar601").unwrap();
+        let robots = [&body.arm("left").unwrap().robot, &body.arm("right").unwrap().robot];
+        let mut cut = Vec::new();
+        for first in [0usize, 1] {
+            let settings = pairs();
+            let [mut a, mut b] = shared_world(&body, [&settings[0].1, &settings[1].1]).unwrap();
+            let mut arms: Vec<&mut dyn Controller> = vec![&mut a, &mut b];
+            let d = cross_in_order(&mut arms, robots, |_| [first, 1 - first]);
+            assert!(d >= teleglove_core::collision::DEFAULT_SAFETY_MARGIN_M - 1e-9, "{d} m");
+            // The guard's cut targets of each arm.
+            let n = [a.pipeline().stats().n_guarded_targets, b.pipeline().stats().n_guarded_targets];
+            eprintln!("arm {first} first: guarded targets {n:?}, closest {:.1} mm", d * 1e3);
+            cut.push(n);
+        }
+        assert!(cut[0][1] > cut[0][0], "left first: the right arm yields, {:?}", cut[0]);
+        assert!(cut[1][0] > cut[1][1], "right first: the left arm yields, {:?}", cut[1]);
     }
 }
