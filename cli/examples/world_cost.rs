@@ -63,9 +63,9 @@ fn main() -> anyhow::Result<()> {
         worst.push((us, k, arm, kind));
     };
     let wall = Instant::now();
-    for k in 0..ticks.min(recordings[0].len()).min(recordings[1].len()) {
-        for arm in 0..2 {
-            let sample = &recordings[arm][k];
+    let n = ticks.min(recordings[0].len()).min(recordings[1].len());
+    for (k, pair) in recordings[0][..n].iter().zip(&recordings[1][..n]).enumerate() {
+        for (arm, sample) in [pair.0, pair.1].into_iter().enumerate() {
             timed(0, k, arm, &mut || {
                 let _ = arms[arm].push_glove(&sample.frame);
             });
