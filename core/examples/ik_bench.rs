@@ -369,20 +369,29 @@ fn write_feasible(dir: &Path, n_paths: usize, v: &Variant) {
     }
 }
 
+/// The feasible-paths workloads, each written first (`write_feasible`, the first `n_paths` paths per robot): per
+/// variant and robot (only `IK_BENCH_ROBOT` when it is set), the variant, the robot's name, its arm and its rows.
+fn feasible_workloads(
+    dir: &Path,
+    n_paths: usize,
+) -> impl Iterator<Item = (&'static Variant, &'static str, Chain, Vec<Vec<f64>>)> + '_ {
+    let only = std::env::var("IK_BENCH_ROBOT").ok();
+    VARIANTS.into_iter().flat_map(move |v| {
+        write_feasible(dir, n_paths, v);
+        let only = only.clone();
+        ROBOTS.into_iter().filter(move |name| only.as_deref().is_none_or(|o| o == *name)).map(move |name| {
+            let chain = Robot::preset(name).unwrap().arm;
+            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
+            (v, name, chain, rows)
+        })
+    })
+}
+
 /// `ik_bench feasible DIR [N]`: the feasible-paths workload and its harder variant alone, ours only (a quick
 /// re-measurement): the first `N` paths per robot (500), solved and judged.
 fn feasible_only(dir: &Path, n_paths: usize) {
-    let only = std::env::var("IK_BENCH_ROBOT").ok();
-    for v in VARIANTS {
-        write_feasible(dir, n_paths, v);
-        for name in ROBOTS {
-            if only.as_deref().is_some_and(|o| o != name) {
-                continue;
-            }
-            let chain = Robot::preset(name).unwrap().arm;
-            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
-            solve_feasible_ours(dir, &format!("{name}_{}_ours", v.name), &mut Solver::new(&chain), &rows);
-        }
+    for (v, name, chain, rows) in feasible_workloads(dir, n_paths) {
+        solve_feasible_ours(dir, &format!("{name}_{}_ours", v.name), &mut Solver::new(&chain), &rows);
     }
     judge_feasible(dir);
 }
@@ -394,7 +403,6 @@ fn feasible_only(dir: &Path, n_paths: usize) {
 fn diagnose(dir: &Path, n_paths: usize) {
     use teleglove_core::ik::diagnosis::EndCause;
     const WINDOW: usize = 10;
-    let only = std::env::var("IK_BENCH_ROBOT").ok();
     let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
     let trace = std::env::var("IK_BENCH_TRACE").ok().and_then(|t| t.parse::<usize>().ok());
     let mut floors = String::new();
@@ -404,117 +412,109 @@ fn diagnose(dir: &Path, n_paths: usize) {
     }
     println!();
     println!("|---|---|---|{}", "---|".repeat(EndCause::ALL.len()));
-    for v in VARIANTS {
-        write_feasible(dir, n_paths, v);
-        for name in ROBOTS {
-            if only.as_deref().is_some_and(|o| o != name) {
-                continue;
+    for (v, name, chain, rows) in feasible_workloads(dir, n_paths) {
+        let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
+        let mut solver = Solver::new(&chain);
+        let mut counts: BTreeMap<EndCause, (usize, usize)> = BTreeMap::new();
+        let (mut episodes, mut ep_rows) = (0usize, 0usize);
+        let mut current: Option<EndCause> = None;
+        let mut prev: Option<(Vec<f64>, IkStatus)> = None;
+        // Per reconfiguration: the distance to the nearest answer on any branch at its first row (rad, largest
+        // joint change; infinite when not diagnosed) and its rows.
+        let mut lengths: Vec<(f64, usize, f64)> = Vec::new();
+        for (i, target) in targets.iter().enumerate() {
+            let k = i % FEASIBLE_STEPS;
+            if k == 0 {
+                prev = None;
+                current = None;
             }
-            let chain = Robot::preset(name).unwrap().arm;
-            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
-            let targets: Vec<Pose> = rows.iter().map(|r| pose_from_fields(&r[7..])).collect();
-            let mut solver = Solver::new(&chain);
-            let mut counts: BTreeMap<EndCause, (usize, usize)> = BTreeMap::new();
-            let (mut episodes, mut ep_rows) = (0usize, 0usize);
-            let mut current: Option<EndCause> = None;
-            let mut prev: Option<(Vec<f64>, IkStatus)> = None;
-            // Per reconfiguration: the distance to the nearest answer on any branch at its first row (rad, largest
-            // joint change; infinite when not diagnosed) and its rows.
-            let mut lengths: Vec<(f64, usize, f64)> = Vec::new();
-            for (i, target) in targets.iter().enumerate() {
-                let k = i % FEASIBLE_STEPS;
-                if k == 0 {
-                    prev = None;
-                    current = None;
-                }
-                let sol = solver.solve(target, if k == 0 { Seed::Mid } else { Seed::Previous });
-                if trace == Some(i / FEASIBLE_STEPS) {
-                    let st = prev
-                        .as_ref()
-                        .map_or(0.0, |p| p.0.iter().zip(&sol.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
-                    eprintln!(
-                        "trace {k} {:?} step {st:.3} label {:?} own {:?} q {:?}",
-                        sol.status,
-                        solver.branch_label(&sol.q),
-                        solver.branch_label(&rows[i][..7]),
-                        sol.q.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>()
-                    );
-                }
-                if sol.status == IkStatus::Reconfiguring {
-                    if current.is_none() {
-                        let cause = match &prev {
-                            Some((q, IkStatus::Converged)) => {
-                                let path: Vec<&[f64]> = rows[i - k.min(WINDOW)..=i].iter().map(|r| &r[..7]).collect();
-                                let d = solver.diagnose_end(&targets[i - 1], target, q, &path, 0.2);
-                                if verbose {
-                                    eprintln!(
-                                        "{name} {} path {} row {k}: {:?} (branch {:?}, path {:?}, steps {:.3}/{:.3})",
-                                        v.name,
-                                        i / FEASIBLE_STEPS,
-                                        d.cause,
-                                        d.branch,
-                                        d.path_branch,
-                                        d.same_branch_step,
-                                        d.any_branch_step
-                                    );
-                                }
-                                lengths.push((d.any_branch_step, 0, solver.boundary_sin(q).unwrap_or(1.0)));
-                                d.cause
+            let sol = solver.solve(target, if k == 0 { Seed::Mid } else { Seed::Previous });
+            if trace == Some(i / FEASIBLE_STEPS) {
+                let st = prev
+                    .as_ref()
+                    .map_or(0.0, |p| p.0.iter().zip(&sol.q).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+                eprintln!(
+                    "trace {k} {:?} step {st:.3} label {:?} own {:?} q {:?}",
+                    sol.status,
+                    solver.branch_label(&sol.q),
+                    solver.branch_label(&rows[i][..7]),
+                    sol.q.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>()
+                );
+            }
+            if sol.status == IkStatus::Reconfiguring {
+                if current.is_none() {
+                    let cause = match &prev {
+                        Some((q, IkStatus::Converged)) => {
+                            let path: Vec<&[f64]> = rows[i - k.min(WINDOW)..=i].iter().map(|r| &r[..7]).collect();
+                            let d = solver.diagnose_end(&targets[i - 1], target, q, &path, 0.2);
+                            if verbose {
+                                eprintln!(
+                                    "{name} {} path {} row {k}: {:?} (branch {:?}, path {:?}, steps {:.3}/{:.3})",
+                                    v.name,
+                                    i / FEASIBLE_STEPS,
+                                    d.cause,
+                                    d.branch,
+                                    d.path_branch,
+                                    d.same_branch_step,
+                                    d.any_branch_step
+                                );
                             }
-                            _ => {
-                                lengths.push((f64::INFINITY, 0, 1.0));
-                                EndCause::Other
-                            }
-                        };
-                        current = Some(cause);
-                        episodes += 1;
-                        counts.entry(cause).or_default().0 += 1;
-                    }
-                    ep_rows += 1;
-                    counts.entry(current.unwrap()).or_default().1 += 1;
-                    if let Some(l) = lengths.last_mut() {
-                        l.1 += 1;
-                    }
-                } else {
-                    current = None;
+                            lengths.push((d.any_branch_step, 0, solver.boundary_sin(q).unwrap_or(1.0)));
+                            d.cause
+                        }
+                        _ => {
+                            lengths.push((f64::INFINITY, 0, 1.0));
+                            EndCause::Other
+                        }
+                    };
+                    current = Some(cause);
+                    episodes += 1;
+                    counts.entry(cause).or_default().0 += 1;
                 }
-                prev = Some((sol.q, sol.status));
-            }
-            print!("| {name} | {} | {episodes} ({ep_rows}) |", v.name);
-            for c in EndCause::ALL {
-                let (e, r) = counts.get(&c).copied().unwrap_or_default();
-                print!(" {e} ({r}) |");
-            }
-            println!();
-            // How short the reconfigurations could be: from the distance d to the nearest answer at the first row,
-            // at least ceil(d / reconfigure_step) rows under the jump bound (the target moves on, so this is a
-            // floor of the solver's own schedule), and d / (the fastest joint's velocity limit) on the arm.
-            let step = SolverConfig::default().reconfigure_step_rad;
-            let vmax = (0..chain.dof()).map(|j| chain.joint_limits(j).max_vel).fold(0.0, f64::max);
-            if std::env::var_os("IK_BENCH_LENGTHS").is_some() {
-                for l in &lengths {
-                    eprintln!("{name} {} {:.4} {} {:.4}", v.name, l.0, l.1, l.2);
+                ep_rows += 1;
+                counts.entry(current.unwrap()).or_default().1 += 1;
+                if let Some(l) = lengths.last_mut() {
+                    l.1 += 1;
                 }
+            } else {
+                current = None;
             }
-            let mut d: Vec<f64> = lengths.iter().map(|l| l.0).filter(|x| x.is_finite()).collect();
-            d.sort_by(f64::total_cmp);
-            let floor_rows: usize = d.iter().map(|x| (x / step).ceil() as usize).sum();
-            let within_50ms = d.iter().filter(|x| (*x / step).ceil() <= 5.0).count();
-            let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
-            // The reconfigurations that start at a branch boundary (the last on-target answer within |sin| 0.1 of a
-            // shoulder, elbow or wrist singularity).
-            let at_boundary: Vec<_> = lengths.iter().filter(|l| l.2 < 0.1).collect();
-            let _ = writeln!(
-                floors,
-                "| {name} | {} | {} of {episodes} | {median:.2} rad | {within_50ms} | {floor_rows} | {} | {:.0} ms | {} ({}) |",
-                v.name,
-                d.len(),
-                lengths.iter().filter(|l| l.0.is_finite()).map(|l| l.1).sum::<usize>(),
-                median / vmax * 1e3,
-                at_boundary.len(),
-                at_boundary.iter().map(|l| l.1).sum::<usize>(),
-            );
+            prev = Some((sol.q, sol.status));
         }
+        print!("| {name} | {} | {episodes} ({ep_rows}) |", v.name);
+        for c in EndCause::ALL {
+            let (e, r) = counts.get(&c).copied().unwrap_or_default();
+            print!(" {e} ({r}) |");
+        }
+        println!();
+        // How short the reconfigurations could be: from the distance d to the nearest answer at the first row,
+        // at least ceil(d / reconfigure_step) rows under the jump bound (the target moves on, so this is a
+        // floor of the solver's own schedule), and d / (the fastest joint's velocity limit) on the arm.
+        let step = SolverConfig::default().reconfigure_step_rad;
+        let vmax = (0..chain.dof()).map(|j| chain.joint_limits(j).max_vel).fold(0.0, f64::max);
+        if std::env::var_os("IK_BENCH_LENGTHS").is_some() {
+            for l in &lengths {
+                eprintln!("{name} {} {:.4} {} {:.4}", v.name, l.0, l.1, l.2);
+            }
+        }
+        let mut d: Vec<f64> = lengths.iter().map(|l| l.0).filter(|x| x.is_finite()).collect();
+        d.sort_by(f64::total_cmp);
+        let floor_rows: usize = d.iter().map(|x| (x / step).ceil() as usize).sum();
+        let within_50ms = d.iter().filter(|x| (*x / step).ceil() <= 5.0).count();
+        let median = d.get(d.len() / 2).copied().unwrap_or(0.0);
+        // The reconfigurations that start at a branch boundary (the last on-target answer within |sin| 0.1 of a
+        // shoulder, elbow or wrist singularity).
+        let at_boundary: Vec<_> = lengths.iter().filter(|l| l.2 < 0.1).collect();
+        let _ = writeln!(
+            floors,
+            "| {name} | {} | {} of {episodes} | {median:.2} rad | {within_50ms} | {floor_rows} | {} | {:.0} ms | {} ({}) |",
+            v.name,
+            d.len(),
+            lengths.iter().filter(|l| l.0.is_finite()).map(|l| l.1).sum::<usize>(),
+            median / vmax * 1e3,
+            at_boundary.len(),
+            at_boundary.iter().map(|l| l.1).sum::<usize>(),
+        );
     }
     println!();
     println!(
@@ -656,87 +656,77 @@ fn branch_run(chain: &Chain, rows: &[Vec<f64>], start_path: bool, oracle: Oracle
 /// - the lengths of the reconfigurations (rows of 10 ms), as is and with the two oracles.
 fn branches(dir: &Path, n_paths: usize) {
     use teleglove_core::ik::diagnosis::Placement;
-    let only = std::env::var("IK_BENCH_ROBOT").ok();
     let mut starts = String::new();
     let mut bounds = String::new();
     let mut lengths = String::new();
     let pct =
         |a: usize, b: usize| if b == 0 { "–".to_string() } else { format!("{:.3} %", 100.0 * a as f64 / b as f64) };
-    for v in VARIANTS {
-        write_feasible(dir, n_paths, v);
-        for name in ROBOTS {
-            if only.as_deref().is_some_and(|o| o != name) {
+    for (v, name, chain, rows) in feasible_workloads(dir, n_paths) {
+        let n_rows = rows.len();
+        let runs: Vec<BranchRun> = [
+            (false, Oracle::None),
+            (true, Oracle::None),
+            (false, Oracle::Path),
+            (true, Oracle::Path),
+            (false, Oracle::Nearest),
+            (true, Oracle::Nearest),
+        ]
+        .iter()
+        .map(|&(s, o)| branch_run(&chain, &rows, s, o))
+        .collect();
+        let _ = write!(starts, "| {name} | {} |", v.name);
+        for pl in Placement::ALL {
+            let sel: Vec<_> = runs[0].paths.iter().filter(|x| x.0 == pl).collect();
+            if sel.is_empty() {
+                starts.push_str(" 0 | – | – |");
                 continue;
             }
-            let chain = Robot::preset(name).unwrap().arm;
-            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
-            let n_rows = rows.len();
-            let runs: Vec<BranchRun> = [
-                (false, Oracle::None),
-                (true, Oracle::None),
-                (false, Oracle::Path),
-                (true, Oracle::Path),
-                (false, Oracle::Nearest),
-                (true, Oracle::Nearest),
-            ]
-            .iter()
-            .map(|&(s, o)| branch_run(&chain, &rows, s, o))
-            .collect();
-            let _ = write!(starts, "| {name} | {} |", v.name);
-            for pl in Placement::ALL {
-                let sel: Vec<_> = runs[0].paths.iter().filter(|x| x.0 == pl).collect();
-                if sel.is_empty() {
-                    starts.push_str(" 0 | – | – |");
-                    continue;
-                }
-                let on: usize = sel.iter().map(|x| x.1).sum();
-                let eps: usize = sel.iter().map(|x| x.2).sum();
-                let _ = write!(
-                    starts,
-                    " {} | {} | {:.2} |",
-                    sel.len(),
-                    pct(on, sel.len() * FEASIBLE_STEPS),
-                    eps as f64 / sel.len() as f64
-                );
-            }
-            starts.push('\n');
+            let on: usize = sel.iter().map(|x| x.1).sum();
+            let eps: usize = sel.iter().map(|x| x.2).sum();
+            let _ = write!(
+                starts,
+                " {} | {} | {:.2} |",
+                sel.len(),
+                pct(on, sel.len() * FEASIBLE_STEPS),
+                eps as f64 / sel.len() as f64
+            );
+        }
+        starts.push('\n');
+        let _ = write!(
+            bounds,
+            "| {name} | {} | {} | {} ({} / {}; {}) |",
+            v.name,
+            runs[0].path_crossings,
+            pct(runs[0].on_target, n_rows),
+            runs[0].episodes.len(),
+            runs[0].episodes.iter().sum::<usize>(),
+            runs[0].after_crossing
+        );
+        for r in &runs[1..] {
             let _ = write!(
                 bounds,
-                "| {name} | {} | {} | {} ({} / {}; {}) |",
-                v.name,
-                runs[0].path_crossings,
-                pct(runs[0].on_target, n_rows),
-                runs[0].episodes.len(),
-                runs[0].episodes.iter().sum::<usize>(),
-                runs[0].after_crossing
+                " {} ({} / {}; {}) |",
+                pct(r.on_target, n_rows),
+                r.episodes.len(),
+                r.episodes.iter().sum::<usize>(),
+                r.after_crossing
             );
-            for r in &runs[1..] {
-                let _ = write!(
-                    bounds,
-                    " {} ({} / {}; {}) |",
-                    pct(r.on_target, n_rows),
-                    r.episodes.len(),
-                    r.episodes.iter().sum::<usize>(),
-                    r.after_crossing
-                );
+        }
+        bounds.push('\n');
+        for (label, r) in [
+            ("as is", &runs[0]),
+            ("oracle: the path's configuration", &runs[2]),
+            ("oracle: nearest on the path's component", &runs[4]),
+        ] {
+            let mut e = r.episodes.clone();
+            e.sort_unstable();
+            let bins = [(1, 5), (6, 10), (11, 20), (21, usize::MAX)];
+            let _ = write!(lengths, "| {name} | {} | {label} | {} |", v.name, e.len());
+            for (lo, hi) in bins {
+                let _ = write!(lengths, " {} |", e.iter().filter(|&&x| x >= lo && x <= hi).count());
             }
-            bounds.push('\n');
-            for (label, r) in [
-                ("as is", &runs[0]),
-                ("oracle: the path's configuration", &runs[2]),
-                ("oracle: nearest on the path's component", &runs[4]),
-            ] {
-                let mut e = r.episodes.clone();
-                e.sort_unstable();
-                let bins = [(1, 5), (6, 10), (11, 20), (21, usize::MAX)];
-                let _ = write!(lengths, "| {name} | {} | {label} | {} |", v.name, e.len());
-                for (lo, hi) in bins {
-                    let _ = write!(lengths, " {} |", e.iter().filter(|&&x| x >= lo && x <= hi).count());
-                }
-                let q = |f: f64| if e.is_empty() { 0 } else { e[((e.len() - 1) as f64 * f).round() as usize] * 10 };
-                let _ =
-                    writeln!(lengths, " {} ms | {} ms | {} ms |", q(0.5), q(0.9), e.last().copied().unwrap_or(0) * 10);
-            }
+            let q = |f: f64| if e.is_empty() { 0 } else { e[((e.len() - 1) as f64 * f).round() as usize] * 10 };
+            let _ = writeln!(lengths, " {} ms | {} ms | {} ms |", q(0.5), q(0.9), e.last().copied().unwrap_or(0) * 10);
         }
     }
     print!("| robot | workload |");
@@ -776,138 +766,129 @@ fn crossings(dir: &Path, n_paths: usize) {
     use teleglove_core::ik::diagnosis::Placement;
     const WINDOW: usize = 3;
     const MET_SIN: f64 = 0.1;
-    let only = std::env::var("IK_BENCH_ROBOT").ok();
     let verbose = std::env::var_os("IK_BENCH_VERBOSE").is_some();
     println!(
         "| robot | workload | path crossings (shoulder / elbow / wrist) | met by the solver | followed (then on the path's arc) | bounced (shoulder / elbow / wrist) | solver's own crossings | reconfigurations | after a bounce at a path crossing | after a path crossing not met | after a followed crossing only | median velocity change at a bounce | rows over the acceleration limit (the path's) | on target |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for v in VARIANTS {
-        write_feasible(dir, n_paths, v);
-        for name in ROBOTS {
-            if only.as_deref().is_some_and(|o| o != name) {
-                continue;
+    for (v, name, chain, rows) in feasible_workloads(dir, n_paths) {
+        let mut solver = Solver::new(&chain);
+        let (mut crossings, mut met, mut followed, mut bounced, mut own) = ([0usize; 3], 0, 0, [0usize; 3], 0usize);
+        let (mut reconf, mut after_bounce, mut after_unmet, mut on) = (0usize, 0usize, 0usize, 0usize);
+        let (mut onto_path, mut after_followed) = (0usize, 0usize);
+        let (mut acc_over, mut acc_over_path) = (0usize, 0usize);
+        let mut dv: Vec<f64> = Vec::new();
+        for (pi, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
+            let mut qs: Vec<Vec<f64>> = Vec::with_capacity(path.len());
+            let mut st: Vec<IkStatus> = Vec::with_capacity(path.len());
+            for (k, row) in path.iter().enumerate() {
+                let target = pose_from_fields(&row[7..]);
+                let sol = solver.solve(&target, if k == 0 { Seed::Mid } else { Seed::Previous });
+                on += on_target(&chain, &sol.q, row, 1e-5) as usize;
+                qs.push(sol.q);
+                st.push(sol.status);
             }
-            let chain = Robot::preset(name).unwrap().arm;
-            let rows = read_rows(&dir.join(format!("{name}_{}.csv", v.name)));
-            let mut solver = Solver::new(&chain);
-            let (mut crossings, mut met, mut followed, mut bounced, mut own) = ([0usize; 3], 0, 0, [0usize; 3], 0usize);
-            let (mut reconf, mut after_bounce, mut after_unmet, mut on) = (0usize, 0usize, 0usize, 0usize);
-            let (mut onto_path, mut after_followed) = (0usize, 0usize);
-            let (mut acc_over, mut acc_over_path) = (0usize, 0usize);
-            let mut dv: Vec<f64> = Vec::new();
-            for (pi, path) in rows.chunks(FEASIBLE_STEPS).enumerate() {
-                let mut qs: Vec<Vec<f64>> = Vec::with_capacity(path.len());
-                let mut st: Vec<IkStatus> = Vec::with_capacity(path.len());
-                for (k, row) in path.iter().enumerate() {
-                    let target = pose_from_fields(&row[7..]);
-                    let sol = solver.solve(&target, if k == 0 { Seed::Mid } else { Seed::Previous });
-                    on += on_target(&chain, &sol.q, row, 1e-5) as usize;
-                    qs.push(sol.q);
-                    st.push(sol.status);
+            // Rows (on target with both neighbours) where a joint's acceleration exceeds its limit, solver and path.
+            for k in 1..path.len() - 1 {
+                if (k - 1..=k + 1).any(|j| st[j] != IkStatus::Converged) {
+                    continue;
                 }
-                // Rows (on target with both neighbours) where a joint's acceleration exceeds its limit, solver and path.
-                for k in 1..path.len() - 1 {
-                    if (k - 1..=k + 1).any(|j| st[j] != IkStatus::Converged) {
+                let over = |a: &[f64], b: &[f64], c: &[f64]| {
+                    (0..7).any(|i| {
+                        let acc = (c[i] - 2.0 * b[i] + a[i]).abs() / (FEASIBLE_DT_S * FEASIBLE_DT_S);
+                        acc > chain.joints()[i].limits.max_acc
+                    })
+                };
+                acc_over += over(&qs[k - 1], &qs[k], &qs[k + 1]) as usize;
+                acc_over_path += over(&path[k - 1], &path[k], &path[k + 1]) as usize;
+            }
+            let sc: Vec<[f64; 3]> = qs.iter().map(|q| solver.singular_coordinates(q).unwrap_or([1.0; 3])).collect();
+            let pc: Vec<[f64; 3]> =
+                path.iter().map(|r| solver.singular_coordinates(&r[..7]).unwrap_or([1.0; 3])).collect();
+            // Per row: a bounce at a path crossing, a path crossing not met.
+            let mut bounce_at = vec![false; path.len()];
+            let mut unmet_at = vec![false; path.len()];
+            let mut followed_at = vec![false; path.len()];
+            for k in 1..path.len() {
+                for b in 0..3 {
+                    if (sc[k][b] < 0.0) != (sc[k - 1][b] < 0.0) {
+                        own += 1;
+                    }
+                    if (pc[k][b] < 0.0) == (pc[k - 1][b] < 0.0) {
                         continue;
                     }
-                    let over = |a: &[f64], b: &[f64], c: &[f64]| {
-                        (0..7).any(|i| {
-                            let acc = (c[i] - 2.0 * b[i] + a[i]).abs() / (FEASIBLE_DT_S * FEASIBLE_DT_S);
-                            acc > chain.joints()[i].limits.max_acc
-                        })
-                    };
-                    acc_over += over(&qs[k - 1], &qs[k], &qs[k + 1]) as usize;
-                    acc_over_path += over(&path[k - 1], &path[k], &path[k + 1]) as usize;
-                }
-                let sc: Vec<[f64; 3]> = qs.iter().map(|q| solver.singular_coordinates(q).unwrap_or([1.0; 3])).collect();
-                let pc: Vec<[f64; 3]> =
-                    path.iter().map(|r| solver.singular_coordinates(&r[..7]).unwrap_or([1.0; 3])).collect();
-                // Per row: a bounce at a path crossing, a path crossing not met.
-                let mut bounce_at = vec![false; path.len()];
-                let mut unmet_at = vec![false; path.len()];
-                let mut followed_at = vec![false; path.len()];
-                for k in 1..path.len() {
-                    for b in 0..3 {
-                        if (sc[k][b] < 0.0) != (sc[k - 1][b] < 0.0) {
-                            own += 1;
-                        }
-                        if (pc[k][b] < 0.0) == (pc[k - 1][b] < 0.0) {
-                            continue;
-                        }
-                        crossings[b] += 1;
-                        let (lo, hi) = (k.saturating_sub(WINDOW).max(1), (k + WINDOW).min(path.len() - 1));
-                        // Met: the solver's coordinate came within one of its own rows' change of 0 (it was at the
-                        // singularity, where both sides reach the target).
-                        let min_sin = (lo - 1..=hi).map(|j| sc[j][b].abs()).fold(f64::INFINITY, f64::min);
-                        let row_change = (lo..=hi).map(|j| (sc[j][b] - sc[j - 1][b]).abs()).fold(0.0, f64::max);
-                        if min_sin >= MET_SIN.min(row_change) {
-                            unmet_at[k] = true;
-                            continue;
-                        }
-                        met += 1;
-                        if (lo..=hi).any(|j| (sc[j][b] < 0.0) != (sc[j - 1][b] < 0.0)) {
-                            followed += 1;
-                            followed_at[k] = true;
-                            let target = pose_from_fields(&path[hi][7..]);
-                            if solver.placement(&target, &qs[hi], &path[hi][..7]) == Placement::SameArc {
-                                onto_path += 1;
-                            }
-                            continue;
-                        }
-                        bounced[b] += 1;
-                        bounce_at[k] = true;
-                        if verbose {
-                            let around =
-                                |c: &[[f64; 3]]| (lo - 1..=hi).map(|j| format!("{:.3}", c[j][b])).collect::<Vec<_>>();
-                            eprintln!(
-                                "{name} {} path {pi} row {k} angle {b}: solver {:?} path {:?} status {:?}",
-                                v.name,
-                                around(&sc),
-                                around(&pc),
-                                &st[lo - 1..=hi]
-                            );
-                        }
-                        // The bounce's row: the solver's smallest |sin| in the window.
-                        let j = (lo..hi).min_by(|&a, &c| sc[a][b].abs().total_cmp(&sc[c][b].abs())).unwrap_or(k);
-                        if j >= 1 && j + 1 < path.len() {
-                            let d = (0..7)
-                                .map(|i| ((qs[j + 1][i] - qs[j][i]) - (qs[j][i] - qs[j - 1][i])).abs())
-                                .fold(0.0, f64::max);
-                            dv.push(d);
-                        }
+                    crossings[b] += 1;
+                    let (lo, hi) = (k.saturating_sub(WINDOW).max(1), (k + WINDOW).min(path.len() - 1));
+                    // Met: the solver's coordinate came within one of its own rows' change of 0 (it was at the
+                    // singularity, where both sides reach the target).
+                    let min_sin = (lo - 1..=hi).map(|j| sc[j][b].abs()).fold(f64::INFINITY, f64::min);
+                    let row_change = (lo..=hi).map(|j| (sc[j][b] - sc[j - 1][b]).abs()).fold(0.0, f64::max);
+                    if min_sin >= MET_SIN.min(row_change) {
+                        unmet_at[k] = true;
+                        continue;
                     }
-                }
-                let (mut saw_bounce, mut saw_unmet, mut saw_followed) = (false, false, false);
-                for k in 0..path.len() {
-                    saw_bounce |= bounce_at[k];
-                    saw_unmet |= unmet_at[k];
-                    saw_followed |= followed_at[k];
-                    if st[k] == IkStatus::Reconfiguring && (k == 0 || st[k - 1] != IkStatus::Reconfiguring) {
-                        reconf += 1;
-                        after_bounce += saw_bounce as usize;
-                        after_unmet += (saw_unmet && !saw_bounce) as usize;
-                        after_followed += (saw_followed && !saw_unmet && !saw_bounce) as usize;
-                        saw_bounce = false;
-                        saw_unmet = false;
-                        saw_followed = false;
+                    met += 1;
+                    if (lo..=hi).any(|j| (sc[j][b] < 0.0) != (sc[j - 1][b] < 0.0)) {
+                        followed += 1;
+                        followed_at[k] = true;
+                        let target = pose_from_fields(&path[hi][7..]);
+                        if solver.placement(&target, &qs[hi], &path[hi][..7]) == Placement::SameArc {
+                            onto_path += 1;
+                        }
+                        continue;
+                    }
+                    bounced[b] += 1;
+                    bounce_at[k] = true;
+                    if verbose {
+                        let around =
+                            |c: &[[f64; 3]]| (lo - 1..=hi).map(|j| format!("{:.3}", c[j][b])).collect::<Vec<_>>();
+                        eprintln!(
+                            "{name} {} path {pi} row {k} angle {b}: solver {:?} path {:?} status {:?}",
+                            v.name,
+                            around(&sc),
+                            around(&pc),
+                            &st[lo - 1..=hi]
+                        );
+                    }
+                    // The bounce's row: the solver's smallest |sin| in the window.
+                    let j = (lo..hi).min_by(|&a, &c| sc[a][b].abs().total_cmp(&sc[c][b].abs())).unwrap_or(k);
+                    if j >= 1 && j + 1 < path.len() {
+                        let d = (0..7)
+                            .map(|i| ((qs[j + 1][i] - qs[j][i]) - (qs[j][i] - qs[j - 1][i])).abs())
+                            .fold(0.0, f64::max);
+                        dv.push(d);
                     }
                 }
             }
-            dv.sort_by(f64::total_cmp);
-            let med = dv.get(dv.len() / 2).map_or("–".to_string(), |d| format!("{d:.3} rad"));
-            println!(
-                "| {name} | {} | {} / {} / {} | {met} | {followed} ({onto_path}) | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {after_followed} | {med} | {acc_over} ({acc_over_path}) | {:.3} % |",
-                v.name,
-                crossings[0],
-                crossings[1],
-                crossings[2],
-                bounced[0],
-                bounced[1],
-                bounced[2],
-                100.0 * on as f64 / rows.len() as f64
-            );
+            let (mut saw_bounce, mut saw_unmet, mut saw_followed) = (false, false, false);
+            for k in 0..path.len() {
+                saw_bounce |= bounce_at[k];
+                saw_unmet |= unmet_at[k];
+                saw_followed |= followed_at[k];
+                if st[k] == IkStatus::Reconfiguring && (k == 0 || st[k - 1] != IkStatus::Reconfiguring) {
+                    reconf += 1;
+                    after_bounce += saw_bounce as usize;
+                    after_unmet += (saw_unmet && !saw_bounce) as usize;
+                    after_followed += (saw_followed && !saw_unmet && !saw_bounce) as usize;
+                    saw_bounce = false;
+                    saw_unmet = false;
+                    saw_followed = false;
+                }
+            }
         }
+        dv.sort_by(f64::total_cmp);
+        let med = dv.get(dv.len() / 2).map_or("–".to_string(), |d| format!("{d:.3} rad"));
+        println!(
+            "| {name} | {} | {} / {} / {} | {met} | {followed} ({onto_path}) | {} / {} / {} | {own} | {reconf} | {after_bounce} | {after_unmet} | {after_followed} | {med} | {acc_over} ({acc_over_path}) | {:.3} % |",
+            v.name,
+            crossings[0],
+            crossings[1],
+            crossings[2],
+            bounced[0],
+            bounced[1],
+            bounced[2],
+            100.0 * on as f64 / rows.len() as f64
+        );
     }
 }
 
