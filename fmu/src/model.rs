@@ -336,7 +336,7 @@ impl BodyCalibration {
     /// The event that says what was fitted.
     fn describe(&self, c: &Calibration) -> String {
         format!(
-            "calibration.mode = body: {} in the shared frame of {}: operator centre {:?} m onto the body origin {:?}              m, workspace scale {:.6}, eyes rotation {:?}",
+            "calibration.mode = body: {} in the shared frame of {}: operator centre {:?} m onto the body origin {:?} m, workspace scale {:.6}, eyes rotation {:?}",
             self.names[self.side], self.body, c.operator_shoulder, c.robot_shoulder, c.scale, c.eyes_rotation
         )
     }
