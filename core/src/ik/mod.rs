@@ -177,6 +177,19 @@ pub struct SolverConfig {
     /// while the target moves (it brakes to rest, and moves again when the target stands still).
     #[serde(default = "default_moving_self_motion")]
     pub moving_self_motion: f64,
+    /// A nearly still target's tolerance: the target counts as still (the free parameter moves with a still
+    /// target's whole budget towards the best of the current target's arc, found again each solve) once it has
+    /// stayed within this distance (m) and [`SolverConfig::near_still_rad`] of where it was
+    /// [`SolverConfig::near_still_solves`] solves before, and until it leaves twice these (hysteresis). 0 (the
+    /// default): only a target repeated bit for bit is still.
+    #[serde(default)]
+    pub near_still_m: f64,
+    /// The rotation tolerance of [`SolverConfig::near_still_m`], rad.
+    #[serde(default)]
+    pub near_still_rad: f64,
+    /// How many solves a target stays within the tolerances before it counts as nearly still.
+    #[serde(default)]
+    pub near_still_solves: u32,
 }
 
 fn default_moving_self_motion() -> f64 {
@@ -225,6 +238,9 @@ impl Default for SolverConfig {
             solve_period_s: 0.0,
             self_motion_limit_share: default_self_motion_limit_share(),
             moving_self_motion: default_moving_self_motion(),
+            near_still_m: 0.0,
+            near_still_rad: 0.0,
+            near_still_solves: 0,
         }
     }
 }
@@ -247,6 +263,14 @@ pub struct Solver {
     last_target: Option<[f64; 12]>,
     /// For a still target: the branch and arm angle (rad) of the objective's best on the tracked arc.
     rest_goal: Option<(u8, f64)>,
+    /// The nearly still test's anchor (the target where the window began, as `last_target`), the solves since,
+    /// and whether the target counts as nearly still (see [`SolverConfig::near_still_m`]).
+    still_anchor: Option<[f64; 12]>,
+    still_count: u32,
+    near_still: bool,
+    /// Whether this solve's target is nearly but not exactly still: its tracking step is the tracker's jitter,
+    /// which the joint filter and the trajectory generator smooth, so the self-motion's budget is not reduced by it.
+    jitter: bool,
     /// Whether the previous solve was a step of a reconfiguration (the next one tries the goal first).
     reconfiguring: bool,
     /// The previous solve's tracking step (its continuous answer minus its seed, without the self-motion), rad;
@@ -276,6 +300,10 @@ impl Solver {
             previous: None,
             last_target: None,
             rest_goal: None,
+            still_anchor: None,
+            still_count: 0,
+            near_still: false,
+            jitter: false,
             reconfiguring: false,
             last_track: None,
             motion: redundancy::Motion::default(),
@@ -371,12 +399,18 @@ impl Solver {
             };
         };
         let key: [f64; 12] = std::array::from_fn(|i| if i < 9 { target_tf.r[i] } else { target_tf.p[i - 9] });
-        let still = self.last_target == Some(key);
+        let exact = self.last_target == Some(key);
         self.last_target = Some(key);
-        let mut rest_goal = if still { self.rest_goal.take() } else { None };
+        let near = self.nearly_still(&key) && !exact;
+        self.jitter = near;
+        // Exactly still: the goal found once and kept; nearly still: the current target's goal, found again.
+        let mut rest_goal = if exact { self.rest_goal.take() } else { None };
         let reconfiguring = self.reconfiguring && !cold;
         let (mut cand, mut status) =
-            self.select(&target_tf, &seed_q, cold, reconfiguring, still.then_some(&mut rest_goal));
+            self.select(&target_tf, &seed_q, cold, reconfiguring, (exact || near).then_some(&mut rest_goal));
+        if !exact {
+            rest_goal = None;
+        }
         self.reconfiguring = status == IkStatus::Reconfiguring;
         self.last_track = if cold || self.reconfiguring {
             None
@@ -413,6 +447,31 @@ impl Solver {
             arm_angle,
             iterations: cand.iterations,
         }
+    }
+
+    /// The nearly still test (see [`SolverConfig::near_still_m`]) for the target `key` (rotation, then
+    /// position): updates the anchor, the count and the state with hysteresis.
+    fn nearly_still(&mut self, key: &[f64; 12]) -> bool {
+        let (tol_m, tol_rad) = (self.config.near_still_m, self.config.near_still_rad);
+        if !(tol_m > 0.0 && tol_rad > 0.0) {
+            return false;
+        }
+        let k = if self.near_still { 2.0 } else { 1.0 };
+        let within = self.still_anchor.as_ref().is_some_and(|a| {
+            let dp = (0..3).map(|i| (key[9 + i] - a[9 + i]).powi(2)).sum::<f64>().sqrt();
+            // The rotation angle between the two: |R - A|_F = 2·sqrt(2)·sin(angle / 2).
+            let fro = (0..9).map(|i| (key[i] - a[i]).powi(2)).sum::<f64>().sqrt();
+            let angle = 2.0 * (fro / 8f64.sqrt()).min(1.0).asin();
+            dp <= k * tol_m && angle <= k * tol_rad
+        });
+        if within {
+            self.still_count = self.still_count.saturating_add(1);
+        } else {
+            self.still_anchor = Some(*key);
+            self.still_count = 0;
+        }
+        self.near_still = within && self.still_count >= self.config.near_still_solves;
+        self.near_still
     }
 
     /// The selection policy over the strategies' candidates.
@@ -627,9 +686,11 @@ impl Solver {
         let share = self.config.self_motion_limit_share.clamp(0.0, 1.0)
             * if moving { self.config.moving_self_motion.clamp(0.0, 1.0) } else { 1.0 };
         let vel_share = share.min(self.config.self_motion_step_s / t);
+        // A nearly still target's tracking step is jitter (see `Solver::jitter`): the whole share is the budget.
+        let track = if self.jitter { None } else { track };
         let joint = std::array::from_fn(|i| {
             let l = &self.limits[i];
-            let now = track.or(self.last_track.as_ref()).map_or(0.0, |d| d[i]);
+            let now = if self.jitter { 0.0 } else { track.or(self.last_track.as_ref()).map_or(0.0, |d| d[i]) };
             let d_track = match (track, &self.last_track) {
                 (Some(now), Some(before)) => (now[i] - before[i]).abs(),
                 _ => 0.0,

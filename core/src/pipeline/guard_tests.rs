@@ -326,16 +326,38 @@ proptest! {
 /// loop's tolerance, and no row comes under the margin.
 #[test]
 fn a_held_hand_swings_the_elbow_away_from_an_obstacle() {
+    let (before, after, _) = held_hand_near_an_obstacle(0.0, 0.0);
+    assert!(before > DEFAULT_SAFETY_MARGIN_M && before < 0.2, "the obstacle is not near the elbow: {before} m");
+    assert!(after > before + 1e-3, "the elbow did not move away: {before} -> {after} m");
+}
+
+/// As [`a_held_hand_swings_the_elbow_away_from_an_obstacle`] with a live operator's held hand: the tracker pose
+/// jitters (seeded Gaussian noise, 0.3 mm per axis and 0.3 mrad per rotation axis), so no target repeats bit for
+/// bit, and the nearly still test ([`super::LOOP_NEAR_STILL_M`]) lets the self-motion act: the elbow moves away,
+/// and the IK's answers stay on their own (current) targets.
+#[test]
+fn a_noisy_held_hand_swings_the_elbow_away_from_an_obstacle() {
+    let (before, after, moved) = held_hand_near_an_obstacle(3e-4, 3e-4);
+    assert!(before > DEFAULT_SAFETY_MARGIN_M && before < 0.2, "the obstacle is not near the elbow: {before} m");
+    assert!(after > before + 1e-3, "the elbow did not move away: {before} -> {after} m");
+    assert!(moved > 0.01, "the elbow moved only {moved} m");
+}
+
+/// The held hand's run of the obstacle tests: the tracker pose jittered by seeded Gaussian noise of `noise_m` (m,
+/// per axis) and `noise_rad` (rad, per rotation axis), 3 s of poses every 10 ms. Checks the invariants (limits and
+/// margin) on every row and that every IK answer's tool is within 10 µm of its own target; returns the obstacle's
+/// distance before and after (m) and how far the elbow moved (m).
+fn held_hand_near_an_obstacle(noise_m: f64, noise_rad: f64) -> (f64, f64, f64) {
     use crate::collision::scene::SphereObstacle;
     let robot = Robot::preset("iiwa14").unwrap();
     let mut config = PipelineConfig::new(robot.clone(), HandModel::human(0.19).unwrap());
-    let pose = |k: u64| TrackerPose {
+    let held = |k: u64| TrackerPose {
         seq: k + 1,
         t: k as f64 * 0.01,
         position: [0.45, 0.1, -0.3],
         orientation: NOMINAL_HAND_ORIENTATION,
     };
-    let reference: Vec<TrackerPose> = (0..11).map(pose).collect();
+    let reference: Vec<TrackerPose> = (0..11).map(held).collect();
     config.fit_calibration(&reference).unwrap();
     let q_ref = config.calibration.as_ref().unwrap().reference_q.clone().unwrap();
     // The sphere: outward from the shoulder-wrist line through the elbow, its surface 0.14 m from the elbow.
@@ -365,7 +387,19 @@ fn a_held_hand_swings_the_elbow_away_from_an_obstacle() {
             .map(|(_, d)| *d)
             .fold(f64::INFINITY, f64::min)
     };
-    let target = robot.arm.fk(&q_ref);
+    // Seeded Gaussian noise (splitmix64, Box-Muller).
+    let mut state = 0x5717_u64;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut gauss = move || {
+        let (u, v) = (uniform().max(1e-300), uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
     let mut p = Pipeline::new(config).unwrap();
     let mut checker = InvariantChecker::new(p.joint_limits(), p.control_period_s(), Tolerance::default())
         .with_collision(model.clone(), DEFAULT_SAFETY_MARGIN_M);
@@ -373,7 +407,21 @@ fn a_held_hand_swings_the_elbow_away_from_an_obstacle() {
     eprintln!("smallest distance at the start {} m, to the obstacle {before} m", model.min_distance(&p.row().pos[..7]));
     let mut worst_tool = 0.0f64;
     for k in 11..311 {
-        p.push_pose(&pose(k)).unwrap();
+        let mut pose = held(k);
+        for x in pose.position.iter_mut() {
+            *x += noise_m * gauss();
+        }
+        let w = Vector3::new(gauss(), gauss(), gauss()) * noise_rad;
+        let q = UnitQuaternion::from_scaled_axis(w)
+            * UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                pose.orientation[0],
+                pose.orientation[1],
+                pose.orientation[2],
+                pose.orientation[3],
+            ));
+        pose.orientation = [q.w, q.i, q.j, q.k];
+        p.push_pose(&pose).unwrap();
+        let target = p.target_pose(&pose).unwrap();
         let ik_tool = robot.arm.fk(&p.ik_q).translation.vector;
         worst_tool = worst_tool.max((ik_tool - target.translation.vector).norm());
         for _ in 0..10 {
@@ -385,13 +433,12 @@ fn a_held_hand_swings_the_elbow_away_from_an_obstacle() {
     }
     let after = obstacle_distance(&p.row().pos[..7]);
     let elbow_after = robot.arm.frames(&p.row().pos[..7])[4].translation.vector;
+    let moved = (elbow_after - elbow).norm();
     eprintln!(
-        "obstacle distance {before:.4} -> {after:.4} m, elbow moved {:.4} m, IK tool within {worst_tool:.1e} m",
-        (elbow_after - elbow).norm()
+        "obstacle distance {before:.4} -> {after:.4} m, elbow moved {moved:.4} m, IK tool within {worst_tool:.1e} m"
     );
-    assert!(before > DEFAULT_SAFETY_MARGIN_M && before < 0.2, "the obstacle is not near the elbow: {before} m");
-    assert!(after > before + 1e-3, "the elbow did not move away: {before} -> {after} m");
     assert!(worst_tool <= 1e-5, "the self-motion moved the tool {worst_tool} m");
+    (before, after, moved)
 }
 
 /// The stop sweep bound of the motion envelope (issue 19, `stop_sweep_m`) holds: on both arms of `ar601`, from

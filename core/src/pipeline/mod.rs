@@ -1474,6 +1474,9 @@ pub const FILTER_REST_RAD: f64 = 1e-12;
 pub fn tracking_solver(config: &PipelineConfig) -> Solver {
     let ik = SolverConfig {
         moving_self_motion: loop_moving_self_motion(&config.robot),
+        near_still_m: LOOP_NEAR_STILL_M,
+        near_still_rad: LOOP_NEAR_STILL_RAD,
+        near_still_solves: loop_near_still_solves(config.input_period_s),
         ..loop_ik_config(config.input_period_s, loop_redundancy_rate(&config.robot))
     };
     let mut solver = Solver::with_config(&config.robot.arm, ik);
@@ -1502,6 +1505,27 @@ pub const LOOP_REDUNDANCY_RATE_RAD: f64 = 0.02;
 /// the tool 25.6 mm off its path, `pipeline::singularity_tests`), which off it does not.
 pub fn loop_redundancy_rate(robot: &Robot) -> f64 {
     if robot.name == "paper" { 0.0 } else { LOOP_REDUNDANCY_RATE_RAD }
+}
+
+/// The control loop's nearly still tolerance, m ([`SolverConfig::near_still_m`]): a live operator's held hand
+/// (tracker noise 0.1-0.5 mm) is never still to the bit; within this (and [`LOOP_NEAR_STILL_RAD`]) of where it was
+/// for [`LOOP_NEAR_STILL_S`] the self-motion acts as for a still target (BENCHMARKS.md "Session 9: issue 15,
+/// nearly still hands").
+pub const LOOP_NEAR_STILL_M: f64 = 1e-3;
+
+/// The control loop's nearly still rotation tolerance, rad (see [`LOOP_NEAR_STILL_M`]).
+pub const LOOP_NEAR_STILL_RAD: f64 = 2e-3;
+
+/// How long a target stays within the nearly still tolerances before it counts as nearly still, s.
+pub const LOOP_NEAR_STILL_S: f64 = 0.1;
+
+/// [`LOOP_NEAR_STILL_S`] in solves of `period_s` seconds (at least 1).
+fn loop_near_still_solves(period_s: f64) -> u32 {
+    if period_s > 0.0 && period_s.is_finite() {
+        (LOOP_NEAR_STILL_S / period_s).ceil().clamp(1.0, 1e6) as u32
+    } else {
+        1
+    }
 }
 
 /// The control loop's self-motion while the target moves ([`SolverConfig::moving_self_motion`]): 0 on every robot,
