@@ -179,9 +179,9 @@ pub struct SolverConfig {
     pub moving_self_motion: f64,
     /// A nearly still target's tolerance: the target counts as still (the free parameter moves with a still
     /// target's whole budget towards the best of the current target's arc, found again each solve) once it has
-    /// stayed within this distance (m) and [`SolverConfig::near_still_rad`] of where it was
-    /// [`SolverConfig::near_still_solves`] solves before, and until it leaves twice these (hysteresis). 0 (the
-    /// default): only a target repeated bit for bit is still.
+    /// stayed for [`SolverConfig::near_still_solves`] solves within this distance (m) and
+    /// [`SolverConfig::near_still_rad`] of where it was when that window began, and until it leaves twice these
+    /// (hysteresis). 0 (the default): only a target repeated bit for bit is still.
     #[serde(default)]
     pub near_still_m: f64,
     /// The rotation tolerance of [`SolverConfig::near_still_m`], rad.
