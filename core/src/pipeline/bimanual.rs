@@ -367,7 +367,18 @@ impl SharedIk {
         // target moves, 73 mm; BENCHMARKS.md "Session 9: issue 19, the arms track"). The trajectory generator keeps
         // every row inside the limits either way.
         let rate = solver.config().redundancy_rate_rad.max(self.redundancy_rate_rad);
-        let ik = crate::ik::SolverConfig { solve_period_s: 0.0, redundancy_rate_rad: rate, ..*solver.config() };
+        // Without the loop's nearly still test: these arms' self-motion acts while the target moves anyway, and a
+        // nearly still target's goal (the arc's global best, found again every solve) pulled the arms off their
+        // way around each other (measured, glove-emulator's bimanual test: handover 3.9 / 9.1 -> 9.1 / 7.9 mm RMS,
+        // lag 35 / 64 -> 100 / 100 ms; cross 51.3 / 84.1 -> 124.7 / 16.8 mm).
+        let ik = crate::ik::SolverConfig {
+            solve_period_s: 0.0,
+            redundancy_rate_rad: rate,
+            near_still_m: 0.0,
+            near_still_rad: 0.0,
+            near_still_solves: 0,
+            ..*solver.config()
+        };
         let mut solver = Solver::with_config(&config.robot.arm, ik);
         solver.set_objective(objective);
         solver
