@@ -388,14 +388,7 @@ fn held_hand_near_an_obstacle(noise_m: f64, noise_rad: f64) -> (f64, f64, f64) {
             .fold(f64::INFINITY, f64::min)
     };
     // Seeded Gaussian noise (splitmix64, Box-Muller).
-    let mut state = 0x5717_u64;
-    let mut uniform = move || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = splitmix_uniform(0x5717);
     let mut gauss = move || {
         let (u, v) = (uniform().max(1e-300), uniform());
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
@@ -450,15 +443,7 @@ fn held_hand_near_an_obstacle(noise_m: f64, noise_rad: f64) -> (f64, f64, f64) {
 fn the_stop_sweep_bound_holds_along_paths() {
     use crate::collision::{Capsule, MAX_MOVING_SHAPES};
     let body = crate::robot::Body::preset("ar601").unwrap();
-    let mut state = 0x5eed_u64;
-    let mut next = move || {
-        // splitmix64, as a uniform number in [0, 1).
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = splitmix_uniform(0x5eed);
     let (mut tighter, mut worst_ratio) = (0usize, 0.0f64);
     for name in ["left", "right"] {
         let robot = body.arm(name).unwrap().robot.clone();
@@ -510,4 +495,16 @@ fn the_stop_sweep_bound_holds_along_paths() {
     }
     assert!(tighter > 0, "the configuration's lever arms never tightened the bound");
     eprintln!("stop sweep: worst moved/bound {worst_ratio:.3}; {tighter} shape bounds under 0.9 of the free one");
+}
+
+/// A seeded stream of uniform numbers in [0, 1) (splitmix64), for the tests' deterministic noise and samples.
+fn splitmix_uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
 }
