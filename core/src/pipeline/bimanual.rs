@@ -538,13 +538,7 @@ impl Pipeline {
         }
         self.shared_ik = shared;
         if let Some(cache) = self.cache.0.as_mut() {
-            let reference = cache.solver.objective().reference.clone();
-            let mut solver = super::tracking_solver(&self.config);
-            solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
-            if let Some(s) = shared {
-                solver = s.apply(solver, &self.config);
-            }
-            cache.solver = solver;
+            cache.solver = super::loop_solver(&self.config, &self.calibration, shared);
         }
         self.sync_ik_clearance();
     }

@@ -1339,13 +1339,7 @@ impl Pipeline {
     fn cache(&mut self) -> &mut CacheInner {
         let (config, calibration, shared_ik) = (&self.config, &self.calibration, self.shared_ik);
         self.cache.0.get_or_insert_with(|| {
-            let mut solver = tracking_solver(config);
-            if let Some(s) = shared_ik {
-                solver = s.apply(solver, config);
-            }
-            // The calibration in use (the nominal one when the configuration has none).
-            let reference = reference_posture(Some(calibration), config.robot.arm.dof());
-            solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
+            let solver = loop_solver(config, calibration, shared_ik);
             Box::new(CacheInner {
                 retargeter: Retargeter::new(&config.robot.hand.model).expect("the robot hand was checked in new"),
                 solver,
@@ -1457,6 +1451,19 @@ impl Pipeline {
         }
         Ok(targets)
     }
+}
+
+/// The solver a pipeline runs: [`tracking_solver`], in a shared world with its [`bimanual::SharedIk`] settings,
+/// and with `calibration`'s reference configuration (the calibration in use, the nominal one when the
+/// configuration has none) as the objective's reference posture.
+fn loop_solver(config: &PipelineConfig, calibration: &Calibration, shared_ik: Option<bimanual::SharedIk>) -> Solver {
+    let mut solver = tracking_solver(config);
+    if let Some(s) = shared_ik {
+        solver = s.apply(solver, config);
+    }
+    let reference = reference_posture(Some(calibration), config.robot.arm.dof());
+    solver.set_objective(crate::ik::RedundancyObjective { reference, ..solver.objective().clone() });
+    solver
 }
 
 /// Below this the joint filter takes an IK answer that repeats the previous one bit for bit as reached, rad (its
